@@ -1,0 +1,1 @@
+//! `visualization_msgs/msg/MarkerArray` (obstacles, goals) — filled in by the replay work.

@@ -1,0 +1,41 @@
+//! Topic names and record names of the channel contract (`docs/contract.md`).
+
+/// Positions of demonstration `k` (`geometry_msgs/msg/PointStamped`).
+pub fn demo_position(k: usize) -> String {
+    format!("/cdsp/demos/{k}/position")
+}
+/// Finite-difference velocities of demonstration `k` (`geometry_msgs/msg/Vector3Stamped`).
+pub fn demo_velocity(k: usize) -> String {
+    format!("/cdsp/demos/{k}/velocity")
+}
+/// Generated positions of rollout `k` (`geometry_msgs/msg/PointStamped`).
+pub fn rollout_position(k: usize) -> String {
+    format!("/cdsp/rollouts/{k}/position")
+}
+/// Parses `/cdsp/demos/<k>/<what>` into `(k, what)`.
+pub fn parse_demo_topic(topic: &str) -> Option<(usize, &str)> {
+    let rest = topic.strip_prefix("/cdsp/demos/")?;
+    let (k, what) = rest.split_once('/')?;
+    Some((k.parse().ok()?, what))
+}
+
+pub const TF: &str = "/tf";
+pub const OBSTACLES: &str = "/cdsp/obstacles";
+pub const JOINT_STATES: &str = "/robot/joint_states";
+pub const ROBOT_DESCRIPTION: &str = "/robot_description";
+pub const TRAINING_PROGRESS: &str = "/cdsp/learn/progress";
+
+pub const METADATA_INGEST: &str = "cdsp.ingest";
+pub const METADATA_LEARN: &str = "cdsp.learn";
+pub const METADATA_REPLAY: &str = "cdsp.replay";
+pub const MODEL_ATTACHMENT: &str = "cdsp-model.json";
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn demo_topics_parse_back() {
+        assert_eq!(super::parse_demo_topic(&super::demo_velocity(12)), Some((12, "velocity")));
+        assert_eq!(super::parse_demo_topic("/cdsp/demos/x/position"), None);
+        assert_eq!(super::parse_demo_topic("/tf"), None);
+    }
+}

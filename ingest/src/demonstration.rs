@@ -1,0 +1,60 @@
+//! [`Demonstration`]: one reaching motion of one joint, as time-stamped positions and velocities.
+
+use nalgebra::Vector3;
+use serde::{Deserialize, Serialize};
+
+/// One demonstrated motion: strictly increasing stamps, positions (metres, or the source's units for
+/// 2-D benchmarks such as LASA) and finite-difference velocities at the same stamps.
+///
+/// 2-D data (`dim == 2`) keeps `z == 0` in every sample.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Demonstration {
+    /// The frame the positions are expressed in (e.g. `openni_depth_frame`).
+    pub frame_id: String,
+    /// Number of meaningful coordinates: 2 (planar benchmarks) or 3.
+    pub dim: usize,
+    /// Sample times in nanoseconds (ROS time of the source, or since its start when it has none).
+    pub stamps_ns: Vec<u64>,
+    pub positions: Vec<Vector3<f64>>,
+    pub velocities: Vec<Vector3<f64>>,
+}
+
+impl Demonstration {
+    pub fn len(&self) -> usize {
+        self.stamps_ns.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.stamps_ns.is_empty()
+    }
+
+    /// Sample times in seconds since this demonstration's first sample.
+    pub fn times_s(&self) -> Vec<f64> {
+        let t0 = self.stamps_ns.first().copied().unwrap_or(0);
+        self.stamps_ns.iter().map(|&t| (t - t0) as f64 * 1e-9).collect()
+    }
+
+    pub fn duration_s(&self) -> f64 {
+        match (self.stamps_ns.first(), self.stamps_ns.last()) {
+            (Some(a), Some(b)) => (b - a) as f64 * 1e-9,
+            _ => 0.0,
+        }
+    }
+
+    /// Mean sampling period in seconds (0 for fewer than two samples).
+    pub fn mean_period_s(&self) -> f64 {
+        if self.len() < 2 {
+            0.0
+        } else {
+            self.duration_s() / (self.len() - 1) as f64
+        }
+    }
+
+    pub fn start(&self) -> Option<Vector3<f64>> {
+        self.positions.first().copied()
+    }
+
+    pub fn end(&self) -> Option<Vector3<f64>> {
+        self.positions.last().copied()
+    }
+}

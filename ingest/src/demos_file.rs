@@ -1,0 +1,224 @@
+//! `demos.mcap`: writing demonstrations in the channel contract (`docs/contract.md`) and reading them back.
+
+use crate::demonstration::Demonstration;
+use contract::msgs::{Header, PointStamped, Vector3Stamped};
+use contract::{topics, McapFile, ReadError, Ros2McapWriter, WriterError};
+use nalgebra::Vector3;
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::io::{Seek, Write};
+use std::path::{Path, PathBuf};
+use thiserror::Error;
+
+/// Where a recording came from.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SourceRef {
+    pub path: String,
+    pub sha256: String,
+    /// Detected format, e.g. `ros1-bag`, `rosbag2-mcap`, `lasa-mat`.
+    pub format: String,
+}
+
+/// The `cdsp.ingest` metadata record: provenance and every setting of the run.
+///
+/// In the MCAP metadata map every field is stored under its own key as JSON text.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct IngestRecord {
+    pub tool_version: String,
+    pub sources: Vec<SourceRef>,
+    pub joint: String,
+    pub user: Option<String>,
+    pub frame_id: String,
+    pub dim: usize,
+    /// Every option of the run (smoothing, segmentation, outlier thresholds, ...).
+    pub settings: serde_json::Value,
+    /// Per-demonstration report and the spread of the end points.
+    pub summary: serde_json::Value,
+}
+
+/// Demonstrations with the record of how they were made.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DemoSet {
+    pub demos: Vec<Demonstration>,
+    pub record: IngestRecord,
+    /// SHA-256 of the demos file itself, when read from disk (the next stage's provenance).
+    pub file_sha256: Option<String>,
+}
+
+#[derive(Debug, Error)]
+pub enum DemosFileError {
+    #[error(transparent)]
+    Read(#[from] ReadError),
+    #[error(transparent)]
+    Write(#[from] WriterError),
+    #[error("{path}: metadata record {record} is malformed: {detail}")]
+    BadRecord { path: PathBuf, record: String, detail: String },
+    #[error("{path}: demonstration {k} has {positions} positions but {velocities} velocities")]
+    Mismatch { path: PathBuf, k: usize, positions: usize, velocities: usize },
+    #[error("{path}: demonstration {k}: velocity stamp {velocity_ns} does not match position stamp {position_ns}")]
+    StampMismatch { path: PathBuf, k: usize, position_ns: u64, velocity_ns: u64 },
+    #[error("{path} holds no demonstrations (no /cdsp/demos/<k>/position topics)")]
+    Empty { path: PathBuf },
+    #[error("cannot read {path}: {source}")]
+    Io { path: PathBuf, source: std::io::Error },
+}
+
+fn to_map(record: &IngestRecord) -> Result<BTreeMap<String, String>, serde_json::Error> {
+    let value = serde_json::to_value(record)?;
+    let object = value.as_object().expect("IngestRecord serializes to an object");
+    Ok(object.iter().map(|(k, v)| (k.clone(), v.to_string())).collect())
+}
+
+fn from_map(map: &BTreeMap<String, String>) -> Result<IngestRecord, serde_json::Error> {
+    let object = map
+        .iter()
+        .map(|(k, v)| Ok((k.clone(), serde_json::from_str(v)?)))
+        .collect::<Result<serde_json::Map<_, _>, serde_json::Error>>()?;
+    serde_json::from_value(serde_json::Value::Object(object))
+}
+
+/// Writes every demonstration's position and velocity channel and the `cdsp.ingest` record.
+///
+/// Channels are declared in demonstration order and messages written demonstration by demonstration,
+/// so the same input always gives the same bytes.
+pub fn write_demos<W: Write + Seek>(writer: &mut Ros2McapWriter<W>, demos: &[Demonstration], record: &IngestRecord) -> Result<(), WriterError> {
+    for k in 0..demos.len() {
+        writer.declare::<PointStamped>(&topics::demo_position(k))?;
+        writer.declare::<Vector3Stamped>(&topics::demo_velocity(k))?;
+    }
+    for (k, demo) in demos.iter().enumerate() {
+        let (pos_topic, vel_topic) = (topics::demo_position(k), topics::demo_velocity(k));
+        for ((&t, p), v) in demo.stamps_ns.iter().zip(&demo.positions).zip(&demo.velocities) {
+            let header = Header::new(t, &demo.frame_id);
+            writer.write(&pos_topic, t, &PointStamped { header: header.clone(), point: [p.x, p.y, p.z] })?;
+            writer.write(&vel_topic, t, &Vector3Stamped { header, vector: [v.x, v.y, v.z] })?;
+        }
+    }
+    writer.metadata(topics::METADATA_INGEST, to_map(record)?)
+}
+
+/// Reads the demonstrations of a `demos.mcap` written by `cdsp-ingest`.
+pub fn read_demonstrations(path: &Path) -> Result<DemoSet, DemosFileError> {
+    let file = McapFile::open(path)?;
+    let map = file.metadata(topics::METADATA_INGEST, "cdsp-ingest")?;
+    let bad = |detail: String| DemosFileError::BadRecord { path: path.into(), record: topics::METADATA_INGEST.into(), detail };
+    let record = from_map(&map).map_err(|e| bad(e.to_string()))?;
+    if record.dim != 2 && record.dim != 3 {
+        return Err(bad(format!("dim is {}, expected 2 or 3", record.dim)));
+    }
+
+    let mut positions: BTreeMap<usize, Vec<PointStamped>> = BTreeMap::new();
+    let mut velocities: BTreeMap<usize, Vec<Vector3Stamped>> = BTreeMap::new();
+    for (topic, _) in file.topics() {
+        if let Some((k, what)) = topics::parse_demo_topic(&topic) {
+            match what {
+                "position" => file.expect_type::<PointStamped>(&topic)?,
+                "velocity" => file.expect_type::<Vector3Stamped>(&topic)?,
+                _ => continue,
+            }
+            positions.entry(k).or_default();
+            velocities.entry(k).or_default();
+        }
+    }
+    file.for_each_message(|topic, _, data| {
+        match topics::parse_demo_topic(topic) {
+            Some((k, "position")) => positions.entry(k).or_default().push(file.decode(topic, data)?),
+            Some((k, "velocity")) => velocities.entry(k).or_default().push(file.decode(topic, data)?),
+            _ => {}
+        }
+        Ok(())
+    })?;
+    if positions.is_empty() {
+        return Err(DemosFileError::Empty { path: path.into() });
+    }
+
+    let mut demos = Vec::with_capacity(positions.len());
+    for (k, mut pos) in positions {
+        let mut vel = velocities.remove(&k).unwrap_or_default();
+        if pos.len() != vel.len() {
+            return Err(DemosFileError::Mismatch { path: path.into(), k, positions: pos.len(), velocities: vel.len() });
+        }
+        // Readers may deliver messages in log-time order across chunks; order by stamp to be safe.
+        pos.sort_by_key(|m| m.header.stamp);
+        vel.sort_by_key(|m| m.header.stamp);
+        let mut demo = Demonstration {
+            frame_id: pos.first().map(|m| m.header.frame_id.clone()).unwrap_or_default(),
+            dim: record.dim,
+            stamps_ns: Vec::with_capacity(pos.len()),
+            positions: Vec::with_capacity(pos.len()),
+            velocities: Vec::with_capacity(pos.len()),
+        };
+        for (p, v) in pos.iter().zip(&vel) {
+            let (position_ns, velocity_ns) = (p.header.stamp.nanos().unwrap_or(0), v.header.stamp.nanos().unwrap_or(0));
+            if position_ns != velocity_ns {
+                return Err(DemosFileError::StampMismatch { path: path.into(), k, position_ns, velocity_ns });
+            }
+            demo.stamps_ns.push(position_ns);
+            demo.positions.push(Vector3::from(p.point));
+            demo.velocities.push(Vector3::from(v.vector));
+        }
+        demos.push(demo);
+    }
+    let file_sha256 = Some(contract::sha256_file(path).map_err(|source| DemosFileError::Io { path: path.into(), source })?);
+    Ok(DemoSet { demos, record, file_sha256 })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use contract::AtomicOutput;
+
+    fn sample() -> (Vec<Demonstration>, IngestRecord) {
+        let demo = |offset: f64| Demonstration {
+            frame_id: "openni_depth_frame".into(),
+            dim: 3,
+            stamps_ns: (0..5).map(|i| 1_000_000_000 + i * 33_333_333).collect(),
+            positions: (0..5).map(|i| Vector3::new(offset + i as f64, 0.5, -0.25)).collect(),
+            velocities: (0..5).map(|_| Vector3::new(30.0, 0.0, 0.0)).collect(),
+        };
+        let record = IngestRecord {
+            tool_version: contract::TOOL_VERSION.into(),
+            sources: vec![SourceRef { path: "kinect.bag".into(), sha256: "00".repeat(32), format: "ros1-bag".into() }],
+            joint: "right_hand".into(),
+            user: Some("1".into()),
+            frame_id: "openni_depth_frame".into(),
+            dim: 3,
+            settings: serde_json::json!({"smoothing": {"window": 9, "order": 3}}),
+            summary: serde_json::json!({"demos": 2}),
+        };
+        (vec![demo(0.0), demo(10.0)], record)
+    }
+
+    fn write(path: &Path, demos: &[Demonstration], record: &IngestRecord) {
+        let out = AtomicOutput::create(path, &[]).unwrap();
+        let mut w = Ros2McapWriter::new(out).unwrap();
+        write_demos(&mut w, demos, record).unwrap();
+        w.finish().unwrap().commit().unwrap();
+    }
+
+    #[test]
+    fn round_trip_is_exact_and_deterministic() {
+        let dir = tempfile::tempdir().unwrap();
+        let (demos, record) = sample();
+        let (a, b) = (dir.path().join("a.mcap"), dir.path().join("b.mcap"));
+        write(&a, &demos, &record);
+        write(&b, &demos, &record);
+        assert_eq!(std::fs::read(&a).unwrap(), std::fs::read(&b).unwrap());
+        let set = read_demonstrations(&a).unwrap();
+        assert_eq!(set.demos, demos);
+        assert_eq!(set.record, record);
+        assert_eq!(set.file_sha256.unwrap(), contract::sha256_file(&a).unwrap());
+    }
+
+    #[test]
+    fn a_file_without_the_record_is_refused() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("plain.mcap");
+        let out = AtomicOutput::create(&path, &[]).unwrap();
+        let mut w = Ros2McapWriter::new(out).unwrap();
+        w.write("/cdsp/demos/0/position", 1, &PointStamped::default()).unwrap();
+        w.finish().unwrap().commit().unwrap();
+        let err = read_demonstrations(&path).unwrap_err().to_string();
+        assert!(err.contains("cdsp.ingest"), "{err}");
+    }
+}

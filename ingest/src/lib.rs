@@ -1,0 +1,14 @@
+//! cdsp's first stage: recordings (Kinect skeletons in ROS bags, skeleton exports, LASA `.mat` files)
+//! become [`Demonstration`]s of one joint, written as `demos.mcap` in the channel contract.
+//!
+//! Data flows `sources` (file → [`Recording`]) → pipeline (cleaning, segmentation, smoothing,
+//! differentiation → [`Demonstration`]s) → [`demos_file`] (the MCAP contract).
+
+pub mod demonstration;
+pub mod demos_file;
+pub mod recording;
+pub mod sources;
+
+pub use demonstration::Demonstration;
+pub use demos_file::{read_demonstrations, write_demos, DemoSet, DemosFileError, IngestRecord, SourceRef};
+pub use recording::{NaturalSegmentation, Recording, Track, TrackSample};

@@ -1,0 +1,85 @@
+//! [`Recording`]: what every source reader produces — time series of joint positions, per person,
+//! before demonstrations are cut out of them. Sources only parse; cleaning and segmentation happen later.
+
+use nalgebra::Vector3;
+use std::collections::BTreeMap;
+
+/// One sample of one joint. `None` means the source reported the joint as not tracked at that time
+/// (tracking state 0, a missing transform, an all-zero position); it is kept so that gaps stay visible.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TrackSample {
+    pub stamp_ns: u64,
+    pub position: Option<Vector3<f64>>,
+}
+
+/// The positions of one joint of one person, in one frame, in time order as the source gave them
+/// (the pipeline checks ordering and duplicates; sources do not silently sort).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Track {
+    /// Canonical joint name in openni_tracker style: `right_hand`, `left_elbow`, `head`, ...
+    /// (sources map their own names, e.g. Kinect v2 `HandRight` or Azure `HAND_RIGHT`, to these).
+    pub joint: String,
+    /// The person: openni user number, Kinect body id, ...; `None` for single-person sources.
+    pub user: Option<String>,
+    /// The frame positions are in (after composing chains), without a leading `/`.
+    pub frame_id: String,
+    /// Index of the episode in files that hold several separate recordings (LASA's 7 demos); 0 otherwise.
+    pub episode: usize,
+    pub samples: Vec<TrackSample>,
+}
+
+/// How a source is naturally divided into demonstrations.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum NaturalSegmentation {
+    /// A continuous recording of several reaches: cut at rest (speed threshold).
+    Continuous,
+    /// Each episode is one demonstration (LASA).
+    OnePerEpisode,
+}
+
+/// Everything one input file holds.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Recording {
+    /// Detected format, e.g. `ros1-bag`, `rosbag2-mcap`, `rosbag2-sqlite3`, `kinect-v2-csv`,
+    /// `ntu-skeleton`, `azure-kinect-json`, `lasa-mat`.
+    pub format: String,
+    /// 2 for planar data (z is 0), else 3.
+    pub dim: usize,
+    pub tracks: Vec<Track>,
+    pub segmentation: NaturalSegmentation,
+    /// Topics (or tables/sections) in the file with their type and message count, for `--list`.
+    pub topics: BTreeMap<String, TopicInfo>,
+    /// Bones between joints (pairs of canonical joint names) for drawing the skeleton.
+    pub bones: Vec<(String, String)>,
+}
+
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct TopicInfo {
+    pub type_name: String,
+    pub messages: u64,
+}
+
+impl Recording {
+    /// Tracks of `joint` for `user` (any user when `None`).
+    pub fn tracks_of<'a>(&'a self, joint: &'a str, user: Option<&'a str>) -> impl Iterator<Item = &'a Track> + 'a {
+        self.tracks
+            .iter()
+            .filter(move |t| t.joint == joint && (user.is_none() || t.user.as_deref() == user))
+    }
+
+    /// Distinct joint names, sorted.
+    pub fn joints(&self) -> Vec<&str> {
+        let mut v: Vec<&str> = self.tracks.iter().map(|t| t.joint.as_str()).collect();
+        v.sort();
+        v.dedup();
+        v
+    }
+
+    /// Distinct users, sorted.
+    pub fn users(&self) -> Vec<&str> {
+        let mut v: Vec<&str> = self.tracks.iter().filter_map(|t| t.user.as_deref()).collect();
+        v.sort();
+        v.dedup();
+        v
+    }
+}

@@ -1,0 +1,91 @@
+//! Source readers: each turns one kind of file into a [`Recording`]. The format is detected from the
+//! file's magic bytes first and its extension second.
+
+use crate::recording::Recording;
+use std::path::{Path, PathBuf};
+use thiserror::Error;
+
+/// Options that select what to read from a file.
+#[derive(Debug, Clone, Default)]
+pub struct SourceOptions {
+    /// Read this topic (PointStamped / PoseStamped / TransformStamped / TFMessage) instead of `/tf`.
+    pub topic: Option<String>,
+}
+
+#[derive(Debug, Error)]
+pub enum SourceError {
+    #[error("cannot read {path}: {source}")]
+    Io { path: PathBuf, source: std::io::Error },
+    #[error("{path}: unrecognised file format (expected a ROS 1 bag, a rosbag2 MCAP or .db3, a Kinect CSV/JSON/.skeleton export or a LASA .mat)")]
+    UnknownFormat { path: PathBuf },
+    #[error("{path}: {detail}")]
+    Corrupt { path: PathBuf, detail: String },
+    #[error("{path}: no topic {topic}; topics in the file: {available}")]
+    NoSuchTopic { path: PathBuf, topic: String, available: String },
+    #[error("{path}: {detail}")]
+    Unsupported { path: PathBuf, detail: String },
+}
+
+/// The formats cdsp reads.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Format {
+    Ros1Bag,
+    Rosbag2Mcap,
+    Rosbag2Sqlite,
+    KinectCsv,
+    AzureKinectJson,
+    NtuSkeleton,
+    LasaMat,
+}
+
+/// Detects the format from the first bytes and the extension.
+pub fn detect(path: &Path) -> Result<Format, SourceError> {
+    use std::io::Read;
+    let io = |source| SourceError::Io { path: path.into(), source };
+    let target = if path.is_dir() { find_rosbag2_storage(path)? } else { path.to_path_buf() };
+    let mut head = [0u8; 128];
+    let mut file = std::fs::File::open(&target).map_err(io)?;
+    let n = file.read(&mut head).map_err(io)?;
+    let head = &head[..n];
+    let ext = target.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase).unwrap_or_default();
+    let format = if head.starts_with(b"#ROSBAG V2.0\n") {
+        Format::Ros1Bag
+    } else if head.starts_with(b"\x89MCAP0\r\n") {
+        Format::Rosbag2Mcap
+    } else if head.starts_with(b"SQLite format 3\0") {
+        Format::Rosbag2Sqlite
+    } else if head.starts_with(b"MATLAB 5.0 MAT-file") {
+        Format::LasaMat
+    } else {
+        match ext.as_str() {
+            "csv" => Format::KinectCsv,
+            "json" => Format::AzureKinectJson,
+            "skeleton" => Format::NtuSkeleton,
+            _ => return Err(SourceError::UnknownFormat { path: path.into() }),
+        }
+    };
+    Ok(format)
+}
+
+/// A rosbag2 bag is a directory with `metadata.yaml` and one storage file; accept the directory.
+pub fn find_rosbag2_storage(dir: &Path) -> Result<PathBuf, SourceError> {
+    let entries = std::fs::read_dir(dir).map_err(|source| SourceError::Io { path: dir.into(), source })?;
+    let mut files: Vec<PathBuf> = entries
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| matches!(p.extension().and_then(|e| e.to_str()), Some("mcap" | "db3")))
+        .collect();
+    files.sort();
+    match files.len() {
+        1 => Ok(files.remove(0)),
+        0 => Err(SourceError::UnknownFormat { path: dir.into() }),
+        _ => Err(SourceError::Unsupported { path: dir.into(), detail: format!("rosbag2 directory with {} storage files; split bags are not read yet, pass one file", files.len()) }),
+    }
+}
+
+/// Reads a whole file into a [`Recording`].
+pub fn open(path: &Path, options: &SourceOptions) -> Result<Recording, SourceError> {
+    let _ = options;
+    match detect(path)? {
+        other => Err(SourceError::Unsupported { path: path.into(), detail: format!("{other:?} is not implemented yet") }),
+    }
+}

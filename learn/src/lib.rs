@@ -1,0 +1,1 @@
+//! Certified contracting neural vector fields learned from demonstrations.

@@ -1,0 +1,1 @@
+//! Motion generation from learned contracting models: rollouts, perturbations, goals, tasks and obstacles.

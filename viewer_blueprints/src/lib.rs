@@ -1,0 +1,1 @@
+//! Rerun blueprints (viewer layouts) for cdsp's recordings.

@@ -1,6 +1,10 @@
 //! Source readers: each turns one kind of file into a [`Recording`]. The format is detected from the
 //! file's magic bytes first and its extension second.
 
+pub mod joints;
+pub mod lasa_mat;
+pub mod matfile;
+
 use crate::recording::Recording;
 use std::path::{Path, PathBuf};
 use thiserror::Error;
@@ -61,6 +65,8 @@ pub fn detect(path: &Path) -> Result<Format, SourceError> {
             "csv" => Format::KinectCsv,
             "json" => Format::AzureKinectJson,
             "skeleton" => Format::NtuSkeleton,
+            // MAT-files without a level-5 text header (7.3, level 4) go to the MAT reader, which says why it refuses them.
+            "mat" => Format::LasaMat,
             _ => return Err(SourceError::UnknownFormat { path: path.into() }),
         }
     };
@@ -86,6 +92,7 @@ pub fn find_rosbag2_storage(dir: &Path) -> Result<PathBuf, SourceError> {
 pub fn open(path: &Path, options: &SourceOptions) -> Result<Recording, SourceError> {
     let _ = options;
     match detect(path)? {
+        Format::LasaMat => lasa_mat::read(path),
         other => Err(SourceError::Unsupported { path: path.into(), detail: format!("{other:?} is not implemented yet") }),
     }
 }

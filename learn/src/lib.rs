@@ -1,1 +1,15 @@
-//! Certified contracting neural vector fields learned from demonstrations.
+//! Certified contracting neural vector fields learned from demonstrations (DESIGN §4, `docs/learning.md`).
+//!
+//! [`ContractingNet`] is the vector field, [`certificate`] proves (and independently re-checks) that it is
+//! contracting, [`fit`] learns it from demonstrations with Levenberg–Marquardt and sequential semidefinite
+//! programs solved by Clarabel, and [`Model`] is what `model.mcap` stores and `replay` evaluates.
+
+// Links the system OpenBLAS that Clarabel's PSD cone calls through LAPACK.
+extern crate openblas_src;
+
+pub mod certificate;
+pub mod net;
+pub mod sdp;
+
+pub use certificate::{Certificate, CertificateError, CertificateMethod, CertificateReport};
+pub use net::ContractingNet;

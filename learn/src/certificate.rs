@@ -1,0 +1,429 @@
+//! Contraction certificates (DESIGN §4.3) and their independent verification.
+//!
+//! A certificate claims `sym(M J(z)) ⪯ −λ M` for every `z`, where `J(z) = −K + Σ d_i(z) w_i u_iᵀ` and
+//! `d_i ∈ (0, 1/4]`. The verifier never trusts a stored number: it recomputes every matrix from the network
+//! parameters, the metric `M`, the rate `λ` and (for the polynomial certificate) the stored `P_i`, and takes
+//! eigenvalues with nalgebra's `SymmetricEigen`.
+//!
+//! **Margin.** Both methods reduce to one number, the *margin*: the largest eigenvalue of a matrix that
+//! must be negative definite. A certificate verifies only if `margin < −tolerance`, where the tolerance
+//! bounds the floating-point error of forming those matrices and their eigenvalues:
+//! `tolerance = ROUND_OFF_FACTOR · ε · (h + n + 2) · scale`, with `scale` the sum of the Frobenius norms of
+//! every term that enters (`‖M‖‖K‖`, `¼‖M‖‖w_i‖‖u_i‖`, `λ‖M‖`, `‖P_i‖`). Backward-stable symmetric
+//! eigenvalue solvers are accurate to a small multiple of `ε‖A‖`, and forming `A` from `h + n + 2` terms adds
+//! at most that many roundings per entry; the factor 1024 leaves two orders of magnitude beyond that.
+
+use crate::net::ContractingNet;
+use nalgebra::{DMatrix, SymmetricEigen};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+use thiserror::Error;
+
+/// Multiple of machine epsilon in the verification tolerance (see the module documentation).
+pub const ROUND_OFF_FACTOR: f64 = 1024.0;
+/// The vertex check enumerates 2^h slope vectors; beyond this it is too slow to be a routine check.
+pub const MAX_VERTEX_HIDDEN: usize = 16;
+/// Upper end of the slope box: σ'(x) = σ(x)(1 − σ(x)) ≤ 1/4.
+pub const MAX_SLOPE: f64 = 0.25;
+
+/// How the certificate covers the slope box.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "method", rename_all = "snake_case")]
+pub enum CertificateMethod {
+    /// Check every vertex `d ∈ {0, 1/4}^h` (exact: the condition is affine in `d`, so convex in it).
+    Vertex,
+    /// Matrices `P_i ⪰ 0`, `P_i ⪰ ¼ sym(M w_i u_iᵀ)` with `sym(−MK) + Σ P_i ⪯ −λM` (row-major n×n each).
+    Polynomial { p: Vec<Vec<f64>> },
+}
+
+impl CertificateMethod {
+    pub fn name(&self) -> &'static str {
+        match self {
+            CertificateMethod::Vertex => "vertex",
+            CertificateMethod::Polynomial { .. } => "polynomial",
+        }
+    }
+}
+
+/// What a model file stores: the metric, the rate and how the slope box is covered.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Certificate {
+    /// M, row-major n×n, symmetric positive definite (scaled coordinates).
+    pub metric: Vec<f64>,
+    /// λ in 1/s: `|z(t)|_M ≤ exp(−λ t) |z(0)|_M`.
+    pub rate: f64,
+    #[serde(flatten)]
+    pub method: CertificateMethod,
+}
+
+/// The result of a successful verification.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CertificateReport {
+    pub rate: f64,
+    /// Largest eigenvalue that had to be negative (negative: contracting with room to spare).
+    pub margin: f64,
+    /// `"vertex"` or `"polynomial"`.
+    pub method: String,
+    /// M, row-major.
+    pub metric: Vec<f64>,
+}
+
+#[derive(Debug, Error, PartialEq)]
+pub enum CertificateError {
+    #[error("the model carries no contraction certificate (it was fitted with --unconstrained)")]
+    Missing,
+    #[error("malformed certificate: {0}")]
+    Malformed(String),
+    #[error("the metric M is not positive definite (smallest eigenvalue {min_eigenvalue:e}, tolerance {tolerance:e})")]
+    MetricNotPositiveDefinite { min_eigenvalue: f64, tolerance: f64 },
+    #[error("the {method} certificate does not hold: margin {margin:e} is not below −{tolerance:e} (rate {rate})")]
+    NotContracting {
+        method: String,
+        margin: f64,
+        tolerance: f64,
+        rate: f64,
+    },
+    #[error("the vertex check enumerates 2^h vertices and is limited to h ≤ {MAX_VERTEX_HIDDEN}; this network has h = {hidden}")]
+    TooManyVertices { hidden: usize },
+}
+
+fn mat(n: usize, data: &[f64]) -> DMatrix<f64> {
+    DMatrix::from_row_slice(n, n, data)
+}
+
+fn sym(a: &DMatrix<f64>) -> DMatrix<f64> {
+    (a + a.transpose()) * 0.5
+}
+
+pub(crate) fn max_eigenvalue(a: &DMatrix<f64>) -> f64 {
+    SymmetricEigen::new(a.clone()).eigenvalues.max()
+}
+
+pub(crate) fn min_eigenvalue(a: &DMatrix<f64>) -> f64 {
+    SymmetricEigen::new(a.clone()).eigenvalues.min()
+}
+
+/// `¼ sym(M w_i u_iᵀ)`: the largest contribution hidden unit `i` can make to `sym(M J)`.
+pub(crate) fn unit_term(net: &ContractingNet, m: &DMatrix<f64>, i: usize) -> DMatrix<f64> {
+    let n = net.dim();
+    let w = DMatrix::from_column_slice(n, 1, net.w_row(i));
+    let u = DMatrix::from_row_slice(1, n, net.u_col(i));
+    sym(&(m * w * u)) * MAX_SLOPE
+}
+
+fn frob(data: &[f64]) -> f64 {
+    data.iter().map(|v| v * v).sum::<f64>().sqrt()
+}
+
+/// The verification tolerance for a network, metric and rate (module documentation).
+pub fn tolerance(net: &ContractingNet, metric: &[f64], rate: f64, p: &[Vec<f64>]) -> f64 {
+    let m = frob(metric);
+    let mut scale = m * frob(net.k()) + rate.abs() * m;
+    for i in 0..net.hidden() {
+        scale += MAX_SLOPE * m * frob(net.w_row(i)) * frob(net.u_col(i));
+    }
+    scale += p.iter().map(|pi| frob(pi)).sum::<f64>();
+    ROUND_OFF_FACTOR * f64::EPSILON * (net.hidden() + net.dim() + 2) as f64 * scale
+}
+
+fn check_matrix(name: &str, data: &[f64], n: usize) -> Result<(), CertificateError> {
+    if data.len() != n * n {
+        return Err(CertificateError::Malformed(format!(
+            "{name} has {} entries, expected {}",
+            data.len(),
+            n * n
+        )));
+    }
+    if data.iter().any(|v| !v.is_finite()) {
+        return Err(CertificateError::Malformed(format!(
+            "{name} has a non-finite entry"
+        )));
+    }
+    for r in 0..n {
+        for c in 0..r {
+            if data[r * n + c] != data[c * n + r] {
+                return Err(CertificateError::Malformed(format!(
+                    "{name} is not symmetric (entry {r},{c})"
+                )));
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Recomputes the certificate from the parameters alone; `Ok` only when it holds beyond round-off.
+pub fn verify(
+    net: &ContractingNet,
+    cert: &Certificate,
+) -> Result<CertificateReport, CertificateError> {
+    let n = net.dim();
+    check_matrix("metric M", &cert.metric, n)?;
+    if !(cert.rate.is_finite() && cert.rate > 0.0) {
+        return Err(CertificateError::Malformed(format!(
+            "rate must be positive and finite, got {}",
+            cert.rate
+        )));
+    }
+    let m = mat(n, &cert.metric);
+    let no_p = Vec::new();
+    let p = match &cert.method {
+        CertificateMethod::Polynomial { p } => p,
+        CertificateMethod::Vertex => &no_p,
+    };
+    let tol = tolerance(net, &cert.metric, cert.rate, p);
+    let min_m = min_eigenvalue(&m);
+    if min_m <= tol {
+        return Err(CertificateError::MetricNotPositiveDefinite {
+            min_eigenvalue: min_m,
+            tolerance: tol,
+        });
+    }
+    let margin = match &cert.method {
+        CertificateMethod::Vertex => vertex_margin(net, &m, cert.rate)?,
+        CertificateMethod::Polynomial { p } => polynomial_margin(net, &m, cert.rate, p)?,
+    };
+    if margin < -tol {
+        Ok(CertificateReport {
+            rate: cert.rate,
+            margin,
+            method: cert.method.name().into(),
+            metric: cert.metric.clone(),
+        })
+    } else {
+        Err(CertificateError::NotContracting {
+            method: cert.method.name().into(),
+            margin,
+            tolerance: tol,
+            rate: cert.rate,
+        })
+    }
+}
+
+/// `max over d ∈ {0, 1/4}^h of λ_max(sym(M J(d)) + λM)`.
+pub fn vertex_margin(
+    net: &ContractingNet,
+    m: &DMatrix<f64>,
+    rate: f64,
+) -> Result<f64, CertificateError> {
+    let (n, h) = (net.dim(), net.hidden());
+    if h > MAX_VERTEX_HIDDEN {
+        return Err(CertificateError::TooManyVertices { hidden: h });
+    }
+    let mut d = vec![0.0; h];
+    let mut jac = vec![0.0; n * n];
+    let mut worst = f64::NEG_INFINITY;
+    for mask in 0u32..(1u32 << h) {
+        for (i, di) in d.iter_mut().enumerate() {
+            *di = if mask & (1 << i) != 0 { MAX_SLOPE } else { 0.0 };
+        }
+        net.jacobian_at_slopes(&d, &mut jac);
+        let a = sym(&(m * mat(n, &jac))) + m * rate;
+        worst = worst.max(max_eigenvalue(&a));
+    }
+    Ok(worst)
+}
+
+/// The polynomial certificate's margin, sound even when the `P_i` conditions hold only up to round-off:
+/// if `P_i ⪰ 0` and `P_i ⪰ ¼S_i` hold with shortfall `e_i ≥ 0` (their most negative eigenvalue), then
+/// `P_i + e_i I` satisfies both exactly, so the margin is `λ_max(sym(−MK) + Σ P_i + λM) + Σ e_i`.
+pub fn polynomial_margin(
+    net: &ContractingNet,
+    m: &DMatrix<f64>,
+    rate: f64,
+    p: &[Vec<f64>],
+) -> Result<f64, CertificateError> {
+    let (n, h) = (net.dim(), net.hidden());
+    if p.len() != h {
+        return Err(CertificateError::Malformed(format!(
+            "{} P matrices for {h} hidden units",
+            p.len()
+        )));
+    }
+    let k = mat(n, net.k());
+    let mut total = -sym(&(m * k)) + m * rate;
+    let mut shortfall = 0.0;
+    for (i, pi) in p.iter().enumerate() {
+        check_matrix(&format!("P_{i}"), pi, n)?;
+        let pm = mat(n, pi);
+        let worst = min_eigenvalue(&pm).min(min_eigenvalue(&(&pm - unit_term(net, m, i))));
+        shortfall += (-worst).max(0.0);
+        total += pm;
+    }
+    Ok(max_eigenvalue(&total) + shortfall)
+}
+
+/// The sampled witness: `max over the points of λ_max(sym(M J(z)) + λM)`. A valid certificate implies a
+/// negative witness; a positive witness refutes contraction in `M` at rate `λ`.
+pub fn sampled_witness(
+    net: &ContractingNet,
+    metric: &[f64],
+    rate: f64,
+    points: &[Vec<f64>],
+) -> f64 {
+    let n = net.dim();
+    let m = mat(n, metric);
+    let (mut f, mut jac) = (vec![0.0; n], vec![0.0; n * n]);
+    let mut worst = f64::NEG_INFINITY;
+    for z in points {
+        net.eval_with_jacobian(z, &mut f, &mut jac);
+        let a = sym(&(&m * mat(n, &jac))) + &m * rate;
+        worst = worst.max(max_eigenvalue(&a));
+    }
+    worst
+}
+
+/// Seeded witness points in scaled coordinates: `per_radius` random directions at each radius
+/// 10^-3, 10^-2.5, ..., 10^3 (near the goal, on the data, and far beyond it where the sigmoids saturate).
+pub fn witness_points(n: usize, per_radius: usize, seed: u64) -> Vec<Vec<f64>> {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut points = Vec::new();
+    for step in 0..=12 {
+        let radius = 10f64.powf(-3.0 + 0.5 * step as f64);
+        for _ in 0..per_radius {
+            let dir: Vec<f64> = (0..n).map(|_| rng.random_range(-1.0..1.0)).collect();
+            let norm = frob(&dir).max(1e-12);
+            points.push(dir.iter().map(|v| v * radius / norm).collect());
+        }
+    }
+    points
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn identity(n: usize) -> Vec<f64> {
+        let mut m = vec![0.0; n * n];
+        for i in 0..n {
+            m[i * n + i] = 1.0;
+        }
+        m
+    }
+
+    /// K = 2I, one unit with w = (1, 0), u = (4, 0): the slope term adds at most 1 to J₁₁, so
+    /// sym(J) ⪯ −I: contracting at rate 0.5 in M = I.
+    fn contracting() -> ContractingNet {
+        ContractingNet::new(
+            2,
+            1,
+            vec![2.0, 0.0, 0.0, 2.0],
+            vec![1.0, 0.0],
+            vec![4.0, 0.0],
+            vec![0.5],
+        )
+        .unwrap()
+    }
+
+    /// The same but u = (12, 0): at the steepest point J₁₁ = −2 + 3 = +1, expanding.
+    fn expanding() -> ContractingNet {
+        ContractingNet::new(
+            2,
+            1,
+            vec![2.0, 0.0, 0.0, 2.0],
+            vec![1.0, 0.0],
+            vec![12.0, 0.0],
+            vec![0.0],
+        )
+        .unwrap()
+    }
+
+    #[test]
+    fn vertex_check_accepts_contracting_and_rejects_expanding() {
+        let cert = Certificate {
+            metric: identity(2),
+            rate: 0.5,
+            method: CertificateMethod::Vertex,
+        };
+        let report = verify(&contracting(), &cert).unwrap();
+        assert!((report.margin - (-0.5)).abs() < 1e-12, "{report:?}");
+        assert_eq!(report.method, "vertex");
+        let err = verify(&expanding(), &cert).unwrap_err();
+        assert!(
+            matches!(err, CertificateError::NotContracting { margin, .. } if margin > 1.0),
+            "{err}"
+        );
+        // Exactly at the limit: rate 1 makes the worst eigenvalue 0, which must not verify.
+        let tight = Certificate {
+            metric: identity(2),
+            rate: 1.0,
+            method: CertificateMethod::Vertex,
+        };
+        assert!(verify(&contracting(), &tight).is_err());
+    }
+
+    #[test]
+    fn polynomial_check_uses_the_stored_p_and_catches_bad_ones() {
+        // ¼ sym(M w uᵀ) = diag(1, 0); P = diag(1, 0) is tight and gives sym(−K) + P = diag(−1, −2).
+        let good = Certificate {
+            metric: identity(2),
+            rate: 0.5,
+            method: CertificateMethod::Polynomial {
+                p: vec![vec![1.0, 0.0, 0.0, 0.0]],
+            },
+        };
+        let report = verify(&contracting(), &good).unwrap();
+        assert!((report.margin + 0.5).abs() < 1e-12);
+        // A P that is too small must be charged its shortfall: P = diag(0.5, 0) falls short of ¼S by 0.5,
+        // so the margin is −1 + 0.5 = −0.5 (the exact worst case), not the −1 the bare sum would claim.
+        let small = Certificate {
+            metric: identity(2),
+            rate: 0.5,
+            method: CertificateMethod::Polynomial {
+                p: vec![vec![0.5, 0.0, 0.0, 0.0]],
+            },
+        };
+        let report = verify(&contracting(), &small).unwrap();
+        assert!((report.margin + 0.5).abs() < 1e-12, "{report:?}");
+        // The expanding net has no valid P at all; the natural candidate fails.
+        let bad = Certificate {
+            metric: identity(2),
+            rate: 0.1,
+            method: CertificateMethod::Polynomial {
+                p: vec![vec![3.0, 0.0, 0.0, 0.0]],
+            },
+        };
+        assert!(verify(&expanding(), &bad).is_err());
+    }
+
+    #[test]
+    fn malformed_certificates_are_refused() {
+        let asym = Certificate {
+            metric: vec![1.0, 0.1, 0.0, 1.0],
+            rate: 0.5,
+            method: CertificateMethod::Vertex,
+        };
+        assert!(matches!(
+            verify(&contracting(), &asym),
+            Err(CertificateError::Malformed(_))
+        ));
+        let indefinite = Certificate {
+            metric: vec![1.0, 0.0, 0.0, -1.0],
+            rate: 0.5,
+            method: CertificateMethod::Vertex,
+        };
+        assert!(matches!(
+            verify(&contracting(), &indefinite),
+            Err(CertificateError::MetricNotPositiveDefinite { .. })
+        ));
+        let zero_rate = Certificate {
+            metric: identity(2),
+            rate: 0.0,
+            method: CertificateMethod::Vertex,
+        };
+        assert!(matches!(
+            verify(&contracting(), &zero_rate),
+            Err(CertificateError::Malformed(_))
+        ));
+    }
+
+    #[test]
+    fn sampled_witness_agrees_with_the_certificate() {
+        let points = witness_points(2, 200, 7);
+        let m = identity(2);
+        // Certified: every sampled point is at least as good as the certified margin.
+        assert!(sampled_witness(&contracting(), &m, 0.5, &points) <= -0.5 + 1e-12);
+        // Rejected: the sampled witness finds expanding points too (near z₁ = 0, where σ' = 1/4).
+        assert!(sampled_witness(&expanding(), &m, 0.1, &points) > 0.0);
+    }
+}

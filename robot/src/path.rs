@@ -1,0 +1,239 @@
+//! Joint trajectories for a path of tip positions: IK warm-started point to point, with a report of what the
+//! robot would have to do (position error, joint speeds against the URDF limits, unreachable stretches).
+//!
+//! Warm starting is what makes the joint trajectory smooth: each point starts from the previous solution, so the
+//! arm never switches to another IK branch between samples. There are deliberately no random restarts, which
+//! could reach a point by jumping; a point the warm start cannot reach is flagged (closest approach kept).
+
+use nalgebra::Point3;
+
+use crate::ik::{ArmSolver, IkError};
+
+/// A run of consecutive path points the tip did not reach within the tolerance.
+#[derive(Debug, Clone, PartialEq)]
+pub struct UnreachableSegment {
+    pub first: usize,
+    pub last: usize,
+    /// Largest distance between target and reached position in the run (m).
+    pub worst_error: f64,
+}
+
+/// Peak speed of one joint along the path, against its URDF limit.
+#[derive(Debug, Clone, PartialEq)]
+pub struct JointSpeed {
+    pub joint: String,
+    /// Largest |Δq/Δt| over consecutive samples (rad/s or m/s).
+    pub peak: f64,
+    /// The URDF velocity limit (infinite if it gives none).
+    pub limit: f64,
+    /// Index of the sample that starts the fastest step.
+    pub at: usize,
+}
+
+impl JointSpeed {
+    /// `peak / limit`: above 1 the robot cannot follow the path at its time stamps.
+    pub fn ratio(&self) -> f64 {
+        self.peak / self.limit
+    }
+}
+
+/// What solving a path found.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PathReport {
+    pub worst_position_error: f64,
+    pub worst_position_index: usize,
+    /// Worst |tool axis − direction| when an axis task was set.
+    pub worst_axis_error: Option<f64>,
+    pub speeds: Vec<JointSpeed>,
+    pub unreachable: Vec<UnreachableSegment>,
+    pub iterations: usize,
+}
+
+impl PathReport {
+    /// The joint closest to (or furthest beyond) its speed limit.
+    pub fn fastest(&self) -> Option<&JointSpeed> {
+        self.speeds
+            .iter()
+            .max_by(|a, b| a.ratio().total_cmp(&b.ratio()))
+    }
+    /// Joints whose peak speed exceeds the URDF limit.
+    pub fn too_fast(&self) -> impl Iterator<Item = &JointSpeed> {
+        self.speeds.iter().filter(|s| s.ratio() > 1.0)
+    }
+}
+
+/// A joint trajectory: one configuration per target, at the targets' time stamps.
+#[derive(Debug, Clone, PartialEq)]
+pub struct JointPath {
+    pub names: Vec<String>,
+    /// Seconds, as given.
+    pub stamps: Vec<f64>,
+    pub positions: Vec<Vec<f64>>,
+    /// The speed of the step that starts at each sample, `(q[k+1] − q[k]) / (t[k+1] − t[k])` (zero at the last
+    /// sample, where the motion ends): what a controller interpolating between the samples commands, and the
+    /// quantity the speed report checks against the limits.
+    pub velocities: Vec<Vec<f64>>,
+    pub targets: Vec<Point3<f64>>,
+    /// Tip positions the configurations actually reach.
+    pub reached: Vec<Point3<f64>>,
+    pub report: PathReport,
+}
+
+/// The message of [`IkError::Unreachable`].
+pub(crate) fn describe_unreachable(path: &JointPath) -> String {
+    let segments = &path.report.unreachable;
+    let points: usize = segments.iter().map(|s| s.last - s.first + 1).sum();
+    let list: Vec<String> = segments
+        .iter()
+        .take(5)
+        .map(|s| {
+            let t = &path.targets[s.first];
+            format!(
+                "points {}..={} (from ({:.3}, {:.3}, {:.3}), closest approach {:.4} m off)",
+                s.first, s.last, t.x, t.y, t.z, s.worst_error
+            )
+        })
+        .collect();
+    let more = if segments.len() > 5 {
+        format!(" and {} more", segments.len() - 5)
+    } else {
+        String::new()
+    };
+    format!(
+        "{points} of {} path points are out of reach of the arm from its warm start: {}{more}",
+        path.targets.len(),
+        list.join("; ")
+    )
+}
+
+impl ArmSolver {
+    /// Solves the targets in order from the configuration `start`, each warm-started from the previous solution.
+    ///
+    /// Errors on malformed input, and with [`IkError::Unreachable`] (holding the complete path with its flagged
+    /// segments, for inspection) if any target is missed by more than the `accept` tolerance.
+    pub fn solve_path(
+        &mut self,
+        targets: &[Point3<f64>],
+        stamps: &[f64],
+        start: &[f64],
+    ) -> Result<JointPath, IkError> {
+        if targets.is_empty() {
+            return Err(IkError::EmptyPath);
+        }
+        if targets.len() != stamps.len() {
+            return Err(IkError::StampCount {
+                targets: targets.len(),
+                stamps: stamps.len(),
+            });
+        }
+        if let Some((index, t)) = targets
+            .iter()
+            .enumerate()
+            .find(|(_, t)| !t.iter().all(|c| c.is_finite()))
+        {
+            return Err(IkError::NonFiniteTarget {
+                index,
+                x: t.x,
+                y: t.y,
+                z: t.z,
+            });
+        }
+        for (index, w) in stamps.windows(2).enumerate() {
+            if !(w[1] > w[0]) || !w[0].is_finite() || !w[1].is_finite() {
+                return Err(IkError::StampOrder {
+                    index: index + 1,
+                    before: w[0],
+                    at: w[1],
+                });
+            }
+        }
+        let mut q = start.to_vec();
+        let mut positions = Vec::with_capacity(targets.len());
+        let mut reached = Vec::with_capacity(targets.len());
+        let mut unreachable: Vec<UnreachableSegment> = Vec::new();
+        let (mut worst, mut worst_index, mut worst_axis, mut iterations) = (0.0_f64, 0, 0.0_f64, 0);
+        for (k, target) in targets.iter().enumerate() {
+            let s = self.solve(target, &mut q)?;
+            iterations += s.iterations;
+            if s.position_error > worst {
+                (worst, worst_index) = (s.position_error, k);
+            }
+            worst_axis = worst_axis.max(s.axis_error);
+            if !s.reachable {
+                match unreachable.last_mut() {
+                    Some(seg) if seg.last + 1 == k => {
+                        seg.last = k;
+                        seg.worst_error = seg.worst_error.max(s.position_error);
+                    }
+                    _ => unreachable.push(UnreachableSegment {
+                        first: k,
+                        last: k,
+                        worst_error: s.position_error,
+                    }),
+                }
+            }
+            positions.push(q.clone());
+            reached.push(s.reached);
+        }
+        let velocities = step_velocities(&positions, stamps);
+        let speeds = self
+            .chain()
+            .joints()
+            .iter()
+            .enumerate()
+            .map(|(j, joint)| {
+                let (at, peak) = velocities.iter().map(|v| v[j].abs()).enumerate().fold(
+                    (0, 0.0),
+                    |best, (k, v)| if v > best.1 { (k, v) } else { best },
+                );
+                JointSpeed {
+                    joint: joint.name.clone(),
+                    peak,
+                    limit: joint.limits.velocity,
+                    at,
+                }
+            })
+            .collect();
+        let path = JointPath {
+            names: self.chain().joint_names(),
+            stamps: stamps.to_vec(),
+            positions,
+            velocities,
+            targets: targets.to_vec(),
+            reached,
+            report: PathReport {
+                worst_position_error: worst,
+                worst_position_index: worst_index,
+                worst_axis_error: self.options().orientation.map(|_| worst_axis),
+                speeds,
+                unreachable,
+                iterations,
+            },
+        };
+        if path.report.unreachable.is_empty() {
+            Ok(path)
+        } else {
+            Err(IkError::Unreachable {
+                path: Box::new(path),
+            })
+        }
+    }
+}
+
+fn step_velocities(positions: &[Vec<f64>], stamps: &[f64]) -> Vec<Vec<f64>> {
+    let n = positions.len();
+    (0..n)
+        .map(|k| {
+            if k + 1 == n {
+                vec![0.0; positions[k].len()]
+            } else {
+                let dt = stamps[k + 1] - stamps[k];
+                positions[k + 1]
+                    .iter()
+                    .zip(&positions[k])
+                    .map(|(b, a)| (b - a) / dt)
+                    .collect()
+            }
+        })
+        .collect()
+}

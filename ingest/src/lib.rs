@@ -6,9 +6,11 @@
 
 pub mod demonstration;
 pub mod demos_file;
+pub mod pipeline;
 pub mod recording;
 pub mod sources;
 
 pub use demonstration::Demonstration;
 pub use demos_file::{read_demonstrations, write_demos, DemoSet, DemosFileError, IngestRecord, SourceRef};
+pub use pipeline::{run as run_pipeline, Outcome, PipelineError, Report, Settings, Smoothing};
 pub use recording::{NaturalSegmentation, Recording, Track, TrackSample};

@@ -1,0 +1,252 @@
+//! [`Report`]: what the pipeline made of a recording — every demonstration, every segment it dropped
+//! and why, every tracking gap, and the goal with the spread of the end points. It is printed as a table
+//! by `cdsp-ingest`, emitted with `--json`, and stored in the `cdsp.ingest` record of demos.mcap.
+
+use nalgebra::Vector3;
+use serde::{Deserialize, Serialize};
+use std::fmt;
+
+/// Times in the report are seconds since the recording's first sample (the origin of `--segment`).
+pub(crate) fn seconds_since(origin_ns: u64, stamp_ns: u64) -> f64 {
+    stamp_ns.saturating_sub(origin_ns) as f64 * 1e-9
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Report {
+    pub joint: String,
+    pub user: Option<String>,
+    /// How the user was chosen (given, the only one, or tracked longest among several).
+    pub user_choice: String,
+    pub frame_id: String,
+    pub dim: usize,
+    /// Stamp of the recording's first sample, the zero of every `*_s` time here.
+    pub recording_start_ns: u64,
+    pub segmentation: Segmentation,
+    pub samples: SampleCounts,
+    pub demos: Vec<DemoSummary>,
+    pub dropped: Vec<DroppedSegment>,
+    pub gaps: Vec<Gap>,
+    /// Mean end point of the demonstrations at the goal (the dominant cluster for rest-to-rest
+    /// segmentation, every demonstration otherwise).
+    pub goal: [f64; 3],
+    pub spread: Spread,
+}
+
+/// How the recording was cut into demonstrations.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Segmentation {
+    /// Continuous recordings: from rest to rest by speed.
+    RestToRest,
+    /// Explicit `--segment` windows.
+    Windows,
+    /// One demonstration per episode (LASA).
+    OnePerEpisode,
+}
+
+impl fmt::Display for Segmentation {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            Self::RestToRest => "rest-to-rest",
+            Self::Windows => "windows",
+            Self::OnePerEpisode => "one-per-episode",
+        })
+    }
+}
+
+/// Sample bookkeeping of the chosen tracks.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub struct SampleCounts {
+    pub total: usize,
+    /// Reported as not tracked, NaN, or exactly zero.
+    pub untracked: usize,
+    /// Identical repeated samples dropped.
+    pub duplicates: usize,
+    /// Isolated jumps faster than the speed limit, dropped.
+    pub outliers: usize,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct DemoSummary {
+    pub index: usize,
+    pub episode: usize,
+    pub start_s: f64,
+    pub end_s: f64,
+    pub duration_s: f64,
+    pub samples: usize,
+    pub start: [f64; 3],
+    pub end: [f64; 3],
+    pub distance_to_goal: f64,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct DroppedSegment {
+    pub episode: usize,
+    pub start_s: f64,
+    pub end_s: f64,
+    pub samples: usize,
+    pub end: [f64; 3],
+    pub reason: DropReason,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum DropReason {
+    /// A stretch of tracking between gaps too short to smooth and differentiate.
+    Fragment { needed: usize },
+    /// A motion shorter than the minimum duration (a twitch, not a reach).
+    TooBrief { min_duration_s: f64 },
+    /// Tracking begins (recording start or after a gap) while the hand is already moving.
+    StartsInMotion,
+    /// Tracking ends (recording end or a gap) before the hand comes to rest.
+    EndsInMotion,
+    /// Ends away from the common goal: typically the stroke back to the next start.
+    AwayFromGoal { distance: f64, radius: f64 },
+}
+
+impl fmt::Display for DropReason {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Self::Fragment { needed } => {
+                write!(f, "tracking fragment shorter than {needed} samples")
+            }
+            Self::TooBrief { min_duration_s } => {
+                write!(f, "motion shorter than {min_duration_s} s")
+            }
+            Self::StartsInMotion => write!(f, "already moving when tracking starts"),
+            Self::EndsInMotion => write!(f, "still moving when tracking ends"),
+            Self::AwayFromGoal { distance, radius } => {
+                write!(f, "ends {distance:.3} from the goal (radius {radius})")
+            }
+        }
+    }
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Gap {
+    pub episode: usize,
+    /// Time of the last sample before the gap.
+    pub start_s: f64,
+    /// Time of the first sample after it.
+    pub end_s: f64,
+    pub cause: GapCause,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum GapCause {
+    /// Longer than the gap limit without a tracked sample (`untracked_samples` reported as lost).
+    TimeGap { untracked_samples: usize },
+    /// The joint moved faster than the speed limit and did not come back: the tracker jumped.
+    Jump { speed: f64 },
+}
+
+impl fmt::Display for GapCause {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Self::TimeGap { untracked_samples } => {
+                write!(f, "no tracking ({untracked_samples} untracked samples)")
+            }
+            Self::Jump { speed } => write!(f, "jump at {speed:.1} units/s"),
+        }
+    }
+}
+
+/// Distances of the end points that define the goal to their mean.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Spread {
+    pub count: usize,
+    pub max: f64,
+    pub rms: f64,
+}
+
+impl Spread {
+    pub fn of(points: &[Vector3<f64>], goal: &Vector3<f64>) -> Self {
+        let d: Vec<f64> = points.iter().map(|p| (p - goal).norm()).collect();
+        let max = d.iter().copied().fold(0.0, f64::max);
+        let rms = if d.is_empty() {
+            0.0
+        } else {
+            (d.iter().map(|x| x * x).sum::<f64>() / d.len() as f64).sqrt()
+        };
+        Self {
+            count: d.len(),
+            max,
+            rms,
+        }
+    }
+}
+
+fn xyz(p: &[f64; 3], dim: usize) -> String {
+    p[..dim]
+        .iter()
+        .map(|c| format!("{c:8.3}"))
+        .collect::<Vec<_>>()
+        .join(" ")
+}
+
+impl fmt::Display for Report {
+    /// The human-readable table `cdsp-ingest` prints.
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let user = self.user.as_deref().unwrap_or("-");
+        writeln!(
+            f,
+            "joint {} of user {user} ({}) in frame {}, {} segmentation",
+            self.joint, self.user_choice, self.frame_id, self.segmentation
+        )?;
+        let c = &self.samples;
+        writeln!(
+            f,
+            "samples: {} total, {} untracked, {} duplicates dropped, {} outliers dropped",
+            c.total, c.untracked, c.duplicates, c.outliers
+        )?;
+        writeln!(
+            f,
+            "{:>3} {:>3} {:>8} {:>8} {:>7} {:>6}  {:<27}  {:<27}  {:>8}",
+            "#", "ep", "start_s", "end_s", "dur_s", "n", "start", "end", "to_goal"
+        )?;
+        for d in &self.demos {
+            writeln!(
+                f,
+                "{:>3} {:>3} {:>8.3} {:>8.3} {:>7.3} {:>6}  {:<27}  {:<27}  {:>8.3}",
+                d.index,
+                d.episode,
+                d.start_s,
+                d.end_s,
+                d.duration_s,
+                d.samples,
+                xyz(&d.start, self.dim),
+                xyz(&d.end, self.dim),
+                d.distance_to_goal
+            )?;
+        }
+        writeln!(
+            f,
+            "goal {} ; end-point spread over {} demos: max {:.4}, rms {:.4}",
+            xyz(&self.goal, self.dim),
+            self.spread.count,
+            self.spread.max,
+            self.spread.rms
+        )?;
+        for d in &self.dropped {
+            writeln!(
+                f,
+                "dropped {:.3}-{:.3} s (episode {}, {} samples, ends at {}): {}",
+                d.start_s,
+                d.end_s,
+                d.episode,
+                d.samples,
+                xyz(&d.end, self.dim),
+                d.reason
+            )?;
+        }
+        for g in &self.gaps {
+            writeln!(
+                f,
+                "gap {:.3}-{:.3} s (episode {}): {}",
+                g.start_s, g.end_s, g.episode, g.cause
+            )?;
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,182 @@
+//! Savitzky–Golay smoothing on non-uniform time stamps.
+//!
+//! Kinect streams jitter (30 Hz nominal, a few ms either way) and lose frames, so the classic
+//! fixed-coefficient filter would assume a spacing the data does not have. Instead, every sample is
+//! replaced by the value at its own time of the least-squares polynomial of degree `order` fitted, in
+//! time, to the `window` samples around it. On uniform stamps this is exactly the classic filter; at the
+//! ends the window is shifted inwards (not shrunk), which is scipy's `mode="interp"`. A polynomial of
+//! degree `<= order` is therefore reproduced exactly everywhere, whatever the spacing.
+
+use nalgebra::{DMatrix, Vector3};
+use serde::{Deserialize, Serialize};
+use std::fmt;
+use std::str::FromStr;
+
+/// A Savitzky–Golay window: `window` samples (odd, at least 3), polynomial degree `order < window`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct SavitzkyGolay {
+    pub window: usize,
+    pub order: usize,
+}
+
+impl SavitzkyGolay {
+    /// Checks the window: odd (so it centres on a sample), at least 3, and longer than the degree
+    /// (otherwise the fit interpolates and smooths nothing).
+    pub fn new(window: usize, order: usize) -> Result<Self, String> {
+        if window < 3 || window % 2 == 0 {
+            return Err(format!(
+                "smoothing window must be an odd number of samples >= 3, got {window}"
+            ));
+        }
+        if order >= window {
+            return Err(format!(
+                "smoothing order {order} must be less than the window {window}"
+            ));
+        }
+        Ok(Self { window, order })
+    }
+
+    /// Smooths `values` sampled at strictly increasing `times_s`; needs at least `window` samples
+    /// (the caller checks, see [`super::Smoothing::min_samples`]).
+    pub fn apply(&self, times_s: &[f64], values: &[Vector3<f64>]) -> Vec<Vector3<f64>> {
+        let n = values.len();
+        debug_assert_eq!(times_s.len(), n);
+        if n < self.window {
+            return values.to_vec();
+        }
+        let half = self.window / 2;
+        let cols = self.order + 1;
+        (0..n)
+            .map(|i| {
+                let start = i.saturating_sub(half).min(n - self.window);
+                let idx = start..start + self.window;
+                let tc = times_s[i];
+                // Scale time to about [-1, 1] over the window so the Vandermonde matrix stays well conditioned.
+                let scale = 0.5 * (times_s[idx.end - 1] - times_s[idx.start]);
+                let a = DMatrix::from_fn(self.window, cols, |r, c| {
+                    ((times_s[start + r] - tc) / scale).powi(c as i32)
+                });
+                let y = DMatrix::from_fn(self.window, 3, |r, c| values[start + r][c]);
+                // The fitted polynomial evaluated at tc is its constant coefficient.
+                let coeffs = a
+                    .svd(true, true)
+                    .solve(&y, 1e-12)
+                    .unwrap_or_else(|_| DMatrix::zeros(cols, 3));
+                Vector3::new(coeffs[(0, 0)], coeffs[(0, 1)], coeffs[(0, 2)])
+            })
+            .collect()
+    }
+}
+
+impl fmt::Display for SavitzkyGolay {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{},{}", self.window, self.order)
+    }
+}
+
+impl FromStr for SavitzkyGolay {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        let (w, o) = s
+            .split_once(',')
+            .ok_or_else(|| format!("expected WINDOW,ORDER (e.g. 9,3), got {s:?}"))?;
+        let parse = |x: &str, what: &str| {
+            x.trim()
+                .parse::<usize>()
+                .map_err(|_| format!("{what} {x:?} is not a whole number"))
+        };
+        Self::new(parse(w, "window")?, parse(o, "order")?)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Stamps with 30 Hz jitter and a dropped frame, as Kinect gives them.
+    fn uneven_times() -> Vec<f64> {
+        let mut t = 0.0;
+        (0..40)
+            .map(|i| {
+                let v = t;
+                t += 1.0 / 30.0
+                    + 0.004 * ((i * 7 % 5) as f64 - 2.0) / 2.0
+                    + if i == 17 { 1.0 / 30.0 } else { 0.0 };
+                v
+            })
+            .collect()
+    }
+
+    #[test]
+    fn reproduces_polynomials_of_its_order_on_uneven_stamps() {
+        let times = uneven_times();
+        let cubic = |t: f64| {
+            Vector3::new(
+                1.0 - 2.0 * t + 3.0 * t * t - 4.0 * t.powi(3),
+                0.5 * t.powi(3),
+                -t,
+            )
+        };
+        let values: Vec<_> = times.iter().map(|&t| cubic(t)).collect();
+        let smoothed = SavitzkyGolay::new(9, 3).unwrap().apply(&times, &values);
+        for (i, (s, v)) in smoothed.iter().zip(&values).enumerate() {
+            assert!((s - v).norm() < 1e-10, "sample {i}: {s:?} vs {v:?}");
+        }
+    }
+
+    #[test]
+    fn does_not_reproduce_higher_degrees() {
+        // The exactness above is not vacuous: a quartic is changed by a cubic filter.
+        let times = uneven_times();
+        let values: Vec<_> = times
+            .iter()
+            .map(|&t| Vector3::new(t.powi(4) * 50.0, 0.0, 0.0))
+            .collect();
+        let smoothed = SavitzkyGolay::new(9, 3).unwrap().apply(&times, &values);
+        let worst = smoothed
+            .iter()
+            .zip(&values)
+            .map(|(s, v)| (s - v).norm())
+            .fold(0.0, f64::max);
+        assert!(worst > 1e-6, "{worst}");
+    }
+
+    #[test]
+    fn equals_the_classic_coefficients_on_uniform_stamps() {
+        // Window 5, order 2: (-3, 12, 17, 12, -3) / 35 (Savitzky & Golay 1964, table I).
+        let times: Vec<f64> = (0..5).map(|i| i as f64 * 0.1).collect();
+        let mut values = vec![Vector3::zeros(); 5];
+        values[0].x = 1.0; // impulse response at the centre picks the first coefficient
+        let unit = |k: usize| {
+            let mut v = vec![Vector3::zeros(); 5];
+            v[k].x = 1.0;
+            SavitzkyGolay::new(5, 2).unwrap().apply(&times, &v)[2].x
+        };
+        let expected = [-3.0, 12.0, 17.0, 12.0, -3.0].map(|c| c / 35.0);
+        for (k, e) in expected.iter().enumerate() {
+            assert!(
+                (unit(k) - e).abs() < 1e-12,
+                "coefficient {k}: {} vs {e}",
+                unit(k)
+            );
+        }
+    }
+
+    #[test]
+    fn parses_and_validates_settings() {
+        assert_eq!(
+            "9,3".parse::<SavitzkyGolay>().unwrap(),
+            SavitzkyGolay {
+                window: 9,
+                order: 3
+            }
+        );
+        assert!("8,3".parse::<SavitzkyGolay>().unwrap_err().contains("odd"));
+        assert!("5,5"
+            .parse::<SavitzkyGolay>()
+            .unwrap_err()
+            .contains("less than"));
+        assert!("9".parse::<SavitzkyGolay>().is_err());
+        assert!("9,x".parse::<SavitzkyGolay>().is_err());
+    }
+}

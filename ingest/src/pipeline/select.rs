@@ -1,0 +1,105 @@
+//! Choosing the tracks to learn from: one joint of one person.
+//!
+//! The user defaults to the only one in the recording; with several, to the one whose chosen joint has
+//! the most tracked samples (ties to the lowest user name), and the report says so — Kinect trackers
+//! assign new user numbers to passers-by, who are rarely the demonstrator.
+
+use super::tracking::tracked;
+use super::PipelineError;
+use crate::{Recording, Track};
+
+#[derive(Debug)]
+pub struct Selection<'a> {
+    /// The chosen joint's tracks (one per episode), in recording order.
+    pub tracks: Vec<&'a Track>,
+    pub user: Option<String>,
+    /// How the user was chosen, for the report.
+    pub how: String,
+}
+
+pub fn select<'a>(
+    recording: &'a Recording,
+    joint: &str,
+    user: Option<&str>,
+) -> Result<Selection<'a>, PipelineError> {
+    if recording.tracks.is_empty() {
+        return Err(PipelineError::NoTracks);
+    }
+    let of_joint: Vec<&Track> = recording
+        .tracks
+        .iter()
+        .filter(|t| t.joint == joint)
+        .collect();
+    if of_joint.is_empty() {
+        return Err(PipelineError::NoSuchJoint {
+            joint: joint.into(),
+            available: recording.joints().into_iter().map(String::from).collect(),
+        });
+    }
+    let mut users: Vec<&str> = of_joint.iter().filter_map(|t| t.user.as_deref()).collect();
+    users.sort();
+    users.dedup();
+    let (user, how) = match user {
+        Some(u) => {
+            if !users.contains(&u) {
+                return Err(PipelineError::NoSuchUser {
+                    user: u.into(),
+                    joint: joint.into(),
+                    available: users.into_iter().map(String::from).collect(),
+                });
+            }
+            (Some(u.to_string()), "given".to_string())
+        }
+        None => match users.as_slice() {
+            [] => (None, "single-person source".to_string()),
+            [only] => (Some(only.to_string()), "the only user".to_string()),
+            many => {
+                let tracked_samples = |u: &str| -> usize {
+                    of_joint
+                        .iter()
+                        .filter(|t| t.user.as_deref() == Some(u))
+                        .map(|t| t.samples.iter().filter(|s| tracked(s).is_some()).count())
+                        .sum()
+                };
+                let counts: Vec<(&str, usize)> =
+                    many.iter().map(|&u| (u, tracked_samples(u))).collect();
+                // max_by_key keeps the last maximum; iterate reversed so ties go to the lowest name.
+                let best = counts
+                    .iter()
+                    .rev()
+                    .max_by_key(|(_, n)| *n)
+                    .map(|(u, _)| *u)
+                    .unwrap_or(many[0]);
+                let listing = counts
+                    .iter()
+                    .map(|(u, n)| format!("{u}: {n}"))
+                    .collect::<Vec<_>>()
+                    .join(", ");
+                (
+                    Some(best.to_string()),
+                    format!(
+                        "tracked longest of {} users (tracked samples {listing})",
+                        many.len()
+                    ),
+                )
+            }
+        },
+    };
+    let tracks = of_joint
+        .into_iter()
+        .filter(|t| user.is_none() || t.user == user)
+        .collect();
+    Ok(Selection { tracks, user, how })
+}
+
+/// A name for a track in messages: `right_hand of user 1, episode 2`.
+pub fn label(track: &Track, episodes: usize) -> String {
+    let mut s = track.joint.clone();
+    if let Some(u) = &track.user {
+        s += &format!(" of user {u}");
+    }
+    if episodes > 1 {
+        s += &format!(", episode {}", track.episode);
+    }
+    s
+}

@@ -1,0 +1,102 @@
+//! Time-stamp validation. Sources hand samples over in file order and do not sort (a reordered file is a
+//! symptom worth reporting, not hiding). The rule:
+//! - stamps must not decrease; a stamp below its predecessor (including a zero stamp after real ones)
+//!   is an error naming the sample;
+//! - a repeated stamp with the identical sample (the same message recorded twice, common when bags are
+//!   merged) is dropped and counted;
+//! - a repeated stamp with a different position is an error: there is no telling which one is right.
+//!
+//! A stamp of zero at the very start is legitimate (sources without wall time count from zero).
+
+use super::PipelineError;
+use crate::TrackSample;
+
+/// Returns the samples with strictly increasing stamps and the number of identical duplicates dropped.
+pub fn validate(
+    track: &str,
+    samples: &[TrackSample],
+) -> Result<(Vec<TrackSample>, usize), PipelineError> {
+    let mut out: Vec<TrackSample> = Vec::with_capacity(samples.len());
+    let mut duplicates = 0;
+    for (index, s) in samples.iter().enumerate() {
+        if let Some(prev) = out.last() {
+            if s.stamp_ns < prev.stamp_ns {
+                return Err(PipelineError::BackwardsStamp {
+                    track: track.into(),
+                    index,
+                    stamp_ns: s.stamp_ns,
+                    previous_ns: prev.stamp_ns,
+                });
+            }
+            if s.stamp_ns == prev.stamp_ns {
+                if same_sample(s, prev) {
+                    duplicates += 1;
+                    continue;
+                }
+                return Err(PipelineError::ConflictingDuplicate {
+                    track: track.into(),
+                    index,
+                    stamp_ns: s.stamp_ns,
+                });
+            }
+        }
+        out.push(*s);
+    }
+    Ok((out, duplicates))
+}
+
+/// Equal positions, with NaN equal to NaN (a duplicated untracked sample is still a duplicate).
+fn same_sample(a: &TrackSample, b: &TrackSample) -> bool {
+    match (a.position, b.position) {
+        (None, None) => true,
+        (Some(p), Some(q)) => p
+            .iter()
+            .zip(q.iter())
+            .all(|(x, y)| x == y || (x.is_nan() && y.is_nan())),
+        _ => false,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::Vector3;
+
+    fn s(t: u64, x: f64) -> TrackSample {
+        TrackSample {
+            stamp_ns: t,
+            position: Some(Vector3::new(x, 0.0, 1.0)),
+        }
+    }
+
+    #[test]
+    fn identical_duplicates_are_dropped() {
+        let (out, dup) = validate("t", &[s(0, 1.0), s(10, 2.0), s(10, 2.0), s(20, 3.0)]).unwrap();
+        assert_eq!(out, vec![s(0, 1.0), s(10, 2.0), s(20, 3.0)]);
+        assert_eq!(dup, 1);
+    }
+
+    #[test]
+    fn conflicting_duplicates_and_backwards_stamps_are_errors() {
+        let err = validate("right_hand", &[s(0, 1.0), s(10, 2.0), s(10, 2.5)]).unwrap_err();
+        assert_eq!(
+            err,
+            PipelineError::ConflictingDuplicate {
+                track: "right_hand".into(),
+                index: 2,
+                stamp_ns: 10
+            }
+        );
+        let err = validate("right_hand", &[s(5, 1.0), s(10, 2.0), s(0, 2.5)]).unwrap_err();
+        assert!(err.to_string().contains("sample 2"), "{err}");
+        assert!(matches!(
+            err,
+            PipelineError::BackwardsStamp {
+                index: 2,
+                stamp_ns: 0,
+                previous_ns: 10,
+                ..
+            }
+        ));
+    }
+}

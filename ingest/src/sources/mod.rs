@@ -4,6 +4,10 @@
 pub mod joints;
 pub mod lasa_mat;
 pub mod matfile;
+pub mod ros1;
+pub mod ros_topics;
+pub mod rosbag2;
+pub mod tf;
 
 use crate::recording::Recording;
 use std::path::{Path, PathBuf};
@@ -93,6 +97,9 @@ pub fn open(path: &Path, options: &SourceOptions) -> Result<Recording, SourceErr
     let _ = options;
     match detect(path)? {
         Format::LasaMat => lasa_mat::read(path),
+        Format::Ros1Bag => ros1::open(path, options),
+        Format::Rosbag2Mcap => rosbag2::open_mcap(path, options),
+        Format::Rosbag2Sqlite => rosbag2::open_sqlite(path, options),
         other => Err(SourceError::Unsupported { path: path.into(), detail: format!("{other:?} is not implemented yet") }),
     }
 }

@@ -1,0 +1,645 @@
+//! The ROS 1 bag v2.0 container: records (`u32` header length, header of `u32`-prefixed `name=value`
+//! fields, `u32` data length, data), chunks of records (uncompressed, bz2, or lz4 frames as `roslz4`
+//! writes them) and the index at the end.
+//!
+//! Written here rather than taken from the `rosbag` crate (0.6.3), which panics on truncated bags and on
+//! an index position past the end of the file. Every length read from the file is checked against the
+//! bytes that remain before it is used, and no buffer is sized from a length the file claims: a chunk
+//! decompresses into a reused buffer that grows only with data actually produced.
+//!
+//! Records are visited in file order (chunk after chunk), which is the order the recorder wrote them.
+
+use std::io::Read;
+use thiserror::Error;
+
+const MAGIC: &[u8] = b"#ROSBAG V2.0\n";
+
+const OP_MESSAGE: u8 = 0x02;
+const OP_BAG_HEADER: u8 = 0x03;
+const OP_INDEX_DATA: u8 = 0x04;
+const OP_CHUNK: u8 = 0x05;
+const OP_CHUNK_INFO: u8 = 0x06;
+const OP_CONNECTION: u8 = 0x07;
+
+/// Bytes reserved up front for a decompressed chunk, whatever size its header claims (rosbag's default
+/// chunk is 768 KiB; larger chunks grow the buffer as they decompress).
+const CHUNK_RESERVE: usize = 4 << 20;
+
+#[derive(Debug, Error, PartialEq, Eq)]
+pub enum BagError {
+    #[error("not a ROS 1 bag v2.0 (the file does not start with `#ROSBAG V2.0`)")]
+    NotABag,
+    #[error("truncated: {what} at byte {offset} needs {needed} bytes but only {available} remain")]
+    Truncated {
+        what: &'static str,
+        offset: u64,
+        needed: u64,
+        available: u64,
+    },
+    #[error("corrupt record at byte {offset}: {detail}")]
+    BadRecord { offset: u64, detail: String },
+    #[error(
+        "chunk at byte {offset} uses compression `{compression}`; cdsp reads none, bz2 and lz4"
+    )]
+    UnknownCompression { offset: u64, compression: String },
+    #[error("corrupt {compression} chunk at byte {offset}: {detail}")]
+    BadChunk {
+        offset: u64,
+        compression: String,
+        detail: String,
+    },
+    #[error("the bag was not closed (its header has no index position); `rosbag reindex` repairs such bags")]
+    Unindexed,
+    #[error("truncated: the bag header puts the index at byte {index_pos} but the file has only {len} bytes")]
+    IndexPastEnd { index_pos: u64, len: u64 },
+    #[error("incomplete: the bag header announces {expected} {what} but the file holds {found}")]
+    Incomplete {
+        what: &'static str,
+        expected: u64,
+        found: u64,
+    },
+}
+
+/// A connection: one publisher's topic with its message type.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Connection {
+    pub id: u32,
+    pub topic: String,
+    /// ROS 1 spelling, e.g. `tf2_msgs/TFMessage`.
+    pub type_name: String,
+    pub md5sum: String,
+    pub message_definition: String,
+}
+
+/// Receives the records of a bag in file order.
+pub trait Visitor {
+    type Error: From<BagError>;
+    /// A connection, the first time its id appears (always before its messages).
+    fn connection(&mut self, connection: &Connection) -> Result<(), Self::Error>;
+    /// A message on connection `conn` received at `time_ns`.
+    fn message(&mut self, conn: u32, time_ns: u64, data: &[u8]) -> Result<(), Self::Error>;
+}
+
+/// One record: its offset (in the file, or in the decompressed chunk), header fields and data.
+struct Record<'a> {
+    offset: u64,
+    header: &'a [u8],
+    data: &'a [u8],
+}
+
+impl<'a> Record<'a> {
+    /// The header's fields as `(name, value)`.
+    fn fields(&self) -> Fields<'a> {
+        Fields {
+            rest: self.header,
+            offset: self.offset + 4,
+        }
+    }
+
+    fn field(&self, name: &[u8]) -> Result<Option<&'a [u8]>, BagError> {
+        for f in self.fields() {
+            let (n, v) = f?;
+            if n == name {
+                return Ok(Some(v));
+            }
+        }
+        Ok(None)
+    }
+
+    fn require(&self, name: &'static str) -> Result<&'a [u8], BagError> {
+        self.field(name.as_bytes())?
+            .ok_or_else(|| BagError::BadRecord {
+                offset: self.offset,
+                detail: format!("header has no `{name}` field"),
+            })
+    }
+
+    fn u32_field(&self, name: &'static str) -> Result<u32, BagError> {
+        fixed(self.require(name)?, name, self.offset).map(u32::from_le_bytes)
+    }
+
+    fn u64_field(&self, name: &'static str) -> Result<u64, BagError> {
+        fixed(self.require(name)?, name, self.offset).map(u64::from_le_bytes)
+    }
+
+    fn string_field(&self, name: &'static str) -> Result<String, BagError> {
+        let v = self.require(name)?;
+        String::from_utf8(v.to_vec()).map_err(|_| BagError::BadRecord {
+            offset: self.offset,
+            detail: format!("`{name}` is not UTF-8"),
+        })
+    }
+
+    fn op(&self) -> Result<u8, BagError> {
+        let v = self.require("op")?;
+        match v {
+            [op] => Ok(*op),
+            _ => Err(BagError::BadRecord {
+                offset: self.offset,
+                detail: format!("`op` has {} bytes, expected 1", v.len()),
+            }),
+        }
+    }
+}
+
+fn fixed<const N: usize>(v: &[u8], name: &str, offset: u64) -> Result<[u8; N], BagError> {
+    v.try_into().map_err(|_| BagError::BadRecord {
+        offset,
+        detail: format!("`{name}` has {} bytes, expected {N}", v.len()),
+    })
+}
+
+/// ROS time (`u32` seconds, `u32` nanoseconds) as nanoseconds.
+fn time_ns(v: [u8; 8]) -> u64 {
+    let sec = u32::from_le_bytes([v[0], v[1], v[2], v[3]]) as u64;
+    let nsec = u32::from_le_bytes([v[4], v[5], v[6], v[7]]) as u64;
+    sec * 1_000_000_000 + nsec
+}
+
+struct Fields<'a> {
+    rest: &'a [u8],
+    offset: u64,
+}
+
+impl<'a> Iterator for Fields<'a> {
+    type Item = Result<(&'a [u8], &'a [u8]), BagError>;
+    fn next(&mut self) -> Option<Self::Item> {
+        if self.rest.is_empty() {
+            return None;
+        }
+        let item = (|| {
+            let (len, field) = split_prefixed(self.rest, "header field", self.offset)?;
+            let eq = field
+                .iter()
+                .position(|&b| b == b'=')
+                .ok_or_else(|| BagError::BadRecord {
+                    offset: self.offset,
+                    detail: "header field without `=`".to_owned(),
+                })?;
+            self.rest = &self.rest[4 + len..];
+            self.offset += 4 + len as u64;
+            Ok((&field[..eq], &field[eq + 1..]))
+        })();
+        if item.is_err() {
+            self.rest = &[];
+        }
+        Some(item)
+    }
+}
+
+/// Splits `u32 length` + that many bytes off the front of `bytes` (at `offset`), checking the length.
+fn split_prefixed<'a>(
+    bytes: &'a [u8],
+    what: &'static str,
+    offset: u64,
+) -> Result<(usize, &'a [u8]), BagError> {
+    let available = bytes.len() as u64;
+    let Some(len) = bytes.get(..4) else {
+        return Err(BagError::Truncated {
+            what,
+            offset,
+            needed: 4,
+            available,
+        });
+    };
+    let len = u32::from_le_bytes(len.try_into().expect("4 bytes")) as usize;
+    bytes
+        .get(4..4 + len)
+        .map(|b| (len, b))
+        .ok_or(BagError::Truncated {
+            what,
+            offset,
+            needed: 4 + len as u64,
+            available,
+        })
+}
+
+/// Iterates the records in `bytes`; `base` is the offset of `bytes[0]` for error messages.
+struct Records<'a> {
+    bytes: &'a [u8],
+    pos: usize,
+    base: u64,
+}
+
+impl<'a> Records<'a> {
+    fn new(bytes: &'a [u8], base: u64) -> Self {
+        Self {
+            bytes,
+            pos: 0,
+            base,
+        }
+    }
+}
+
+impl<'a> Iterator for Records<'a> {
+    type Item = Result<Record<'a>, BagError>;
+    fn next(&mut self) -> Option<Self::Item> {
+        if self.pos == self.bytes.len() {
+            return None;
+        }
+        let offset = self.base + self.pos as u64;
+        let rest = &self.bytes[self.pos..];
+        let item = split_prefixed(rest, "record header", offset).and_then(|(hlen, header)| {
+            let (dlen, data) =
+                split_prefixed(&rest[4 + hlen..], "record data", offset + 4 + hlen as u64)?;
+            self.pos += 8 + hlen + dlen;
+            Ok(Record {
+                offset,
+                header,
+                data,
+            })
+        });
+        if item.is_err() {
+            self.pos = self.bytes.len();
+        }
+        Some(item)
+    }
+}
+
+/// Reads the whole bag `data`, calling `visitor` for every connection and message in file order.
+pub fn read<V: Visitor>(data: &[u8], visitor: &mut V) -> Result<(), V::Error> {
+    let body = data.strip_prefix(MAGIC).ok_or(BagError::NotABag)?;
+    let len = data.len() as u64;
+    let mut records = Records::new(body, MAGIC.len() as u64);
+    let header = records.next().ok_or(BagError::Truncated {
+        what: "bag header record",
+        offset: MAGIC.len() as u64,
+        needed: 4,
+        available: 0,
+    })??;
+    if header.op()? != OP_BAG_HEADER {
+        return Err(BagError::BadRecord {
+            offset: header.offset,
+            detail: "the first record is not the bag header".into(),
+        }
+        .into());
+    }
+    let index_pos = header.u64_field("index_pos")?;
+    let conn_count = header.u32_field("conn_count")? as u64;
+    let chunk_count = header.u32_field("chunk_count")? as u64;
+    if index_pos == 0 {
+        return Err(BagError::Unindexed.into());
+    }
+    if index_pos > len {
+        return Err(BagError::IndexPastEnd { index_pos, len }.into());
+    }
+
+    let mut state = State::default();
+    let mut chunk_buf = Vec::new();
+    let (mut chunks, mut chunk_infos, mut index_connections, mut index_found) =
+        (0u64, 0u64, 0u64, false);
+    for record in records {
+        let record = record?;
+        index_found |= record.offset == index_pos;
+        match record.op()? {
+            OP_CHUNK => {
+                chunks += 1;
+                let (bytes, base) = decompress(&record, &mut chunk_buf)?;
+                for inner in Records::new(bytes, base) {
+                    let inner = inner.map_err(|e| in_chunk(&record, e))?;
+                    match inner.op().map_err(|e| in_chunk(&record, e))? {
+                        OP_MESSAGE => state
+                            .message(&inner, visitor)
+                            .map_err(|e| e.map(|e| in_chunk(&record, e)))?,
+                        OP_CONNECTION => state
+                            .connection(&inner, visitor)
+                            .map_err(|e| e.map(|e| in_chunk(&record, e)))?,
+                        op => return Err(in_chunk(&record, unexpected(&inner, op)).into()),
+                    }
+                }
+            }
+            OP_CONNECTION => {
+                if record.offset >= index_pos {
+                    index_connections += 1;
+                }
+                state
+                    .connection(&record, visitor)
+                    .map_err(StepError::into_error)?;
+            }
+            OP_MESSAGE => state
+                .message(&record, visitor)
+                .map_err(StepError::into_error)?,
+            OP_INDEX_DATA => {}
+            OP_CHUNK_INFO => chunk_infos += 1,
+            op => return Err(unexpected(&record, op).into()),
+        }
+    }
+    if !index_found {
+        return Err(BagError::BadRecord {
+            offset: index_pos,
+            detail: "the bag header's index position is not the start of a record".into(),
+        }
+        .into());
+    }
+    for (what, expected, found) in [
+        ("chunks", chunk_count, chunks),
+        ("chunk index records", chunk_count, chunk_infos),
+        ("index connections", conn_count, index_connections),
+    ] {
+        if expected != found {
+            return Err(BagError::Incomplete {
+                what,
+                expected,
+                found,
+            }
+            .into());
+        }
+    }
+    Ok(())
+}
+
+fn unexpected(record: &Record<'_>, op: u8) -> BagError {
+    BagError::BadRecord {
+        offset: record.offset,
+        detail: format!("unexpected record type (op {op:#04x})"),
+    }
+}
+
+/// Errors inside a decompressed chunk carry the chunk's file offset; inner offsets are within the chunk.
+fn in_chunk(chunk: &Record<'_>, e: BagError) -> BagError {
+    match e {
+        BagError::BadChunk { .. } | BagError::UnknownCompression { .. } => e,
+        other => BagError::BadChunk {
+            offset: chunk.offset,
+            compression: chunk
+                .field(b"compression")
+                .ok()
+                .flatten()
+                .map(|c| String::from_utf8_lossy(c).into_owned())
+                .unwrap_or_default(),
+            detail: format!("{other} (offset within the decompressed chunk)"),
+        },
+    }
+}
+
+/// The chunk's records as bytes, and the offset they are reported at (the file offset of the data for
+/// uncompressed chunks; 0 = start of the decompressed data otherwise).
+fn decompress<'a>(chunk: &Record<'a>, buf: &'a mut Vec<u8>) -> Result<(&'a [u8], u64), BagError> {
+    let compression = chunk.string_field("compression")?;
+    let size = chunk.u32_field("size")? as usize;
+    let data_offset = chunk.offset + 4 + chunk.header.len() as u64 + 4;
+    let bad = |detail: String| BagError::BadChunk {
+        offset: chunk.offset,
+        compression: compression.clone(),
+        detail,
+    };
+    let decoded = match compression.as_str() {
+        "none" => {
+            if chunk.data.len() != size {
+                return Err(bad(format!(
+                    "holds {} bytes but its header says {size}",
+                    chunk.data.len()
+                )));
+            }
+            return Ok((chunk.data, data_offset));
+        }
+        "bz2" => read_limited(bzip2::read::BzDecoder::new(chunk.data), size, buf),
+        "lz4" => read_limited(lz4_flex::frame::FrameDecoder::new(chunk.data), size, buf),
+        _ => {
+            return Err(BagError::UnknownCompression {
+                offset: chunk.offset,
+                compression,
+            })
+        }
+    };
+    match decoded {
+        Err(e) => Err(bad(e.to_string())),
+        Ok(()) if buf.len() != size => Err(bad(format!(
+            "decompresses to {}{} bytes but its header says {size}",
+            if buf.len() > size { "more than " } else { "" },
+            buf.len().min(size + 1)
+        ))),
+        Ok(()) => Ok((&buf[..], 0)),
+    }
+}
+
+/// Decompresses into `buf` (cleared), reading at most one byte more than `size` so that a chunk that
+/// is longer than announced is detected without decompressing all of it.
+fn read_limited(reader: impl Read, size: usize, buf: &mut Vec<u8>) -> std::io::Result<()> {
+    buf.clear();
+    buf.reserve(size.min(CHUNK_RESERVE));
+    reader.take(size as u64 + 1).read_to_end(buf).map(|_| ())
+}
+
+/// An error from a visitor step: the bag's own error (which gets chunk context) or the visitor's.
+enum StepError<E> {
+    Bag(BagError),
+    Visitor(E),
+}
+
+impl<E: From<BagError>> StepError<E> {
+    fn map(self, f: impl FnOnce(BagError) -> BagError) -> E {
+        match self {
+            Self::Bag(e) => f(e).into(),
+            Self::Visitor(e) => e,
+        }
+    }
+    fn into_error(self) -> E {
+        self.map(|e| e)
+    }
+}
+
+impl<E> From<BagError> for StepError<E> {
+    fn from(e: BagError) -> Self {
+        Self::Bag(e)
+    }
+}
+
+/// Connections seen so far (ids are small integers assigned in order by the recorder).
+#[derive(Default)]
+struct State {
+    known: Vec<bool>,
+}
+
+impl State {
+    fn connection<V: Visitor>(
+        &mut self,
+        record: &Record<'_>,
+        visitor: &mut V,
+    ) -> Result<(), StepError<V::Error>> {
+        let id = record.u32_field("conn")?;
+        if self.known.get(id as usize).copied().unwrap_or(false) {
+            return Ok(());
+        }
+        let topic = record.string_field("topic")?;
+        let detail = Record {
+            offset: record.offset + 4 + record.header.len() as u64 + 4,
+            header: record.data,
+            data: &[],
+        };
+        let connection = Connection {
+            id,
+            topic,
+            type_name: detail.string_field("type")?,
+            md5sum: detail.string_field("md5sum")?,
+            message_definition: detail.string_field("message_definition")?,
+        };
+        // Ids are dense in practice; a huge id is data corruption, not a reason to allocate.
+        if id as usize > self.known.len() + 1_000_000 {
+            return Err(BagError::BadRecord {
+                offset: record.offset,
+                detail: format!("connection id {id} is implausibly large"),
+            }
+            .into());
+        }
+        if self.known.len() <= id as usize {
+            self.known.resize(id as usize + 1, false);
+        }
+        self.known[id as usize] = true;
+        visitor.connection(&connection).map_err(StepError::Visitor)
+    }
+
+    fn message<V: Visitor>(
+        &mut self,
+        record: &Record<'_>,
+        visitor: &mut V,
+    ) -> Result<(), StepError<V::Error>> {
+        let (mut conn, mut time) = (None, None);
+        for field in record.fields() {
+            match field? {
+                (b"conn", v) => conn = Some(u32::from_le_bytes(fixed(v, "conn", record.offset)?)),
+                (b"time", v) => time = Some(time_ns(fixed(v, "time", record.offset)?)),
+                _ => {}
+            }
+        }
+        let missing = |name: &str| BagError::BadRecord {
+            offset: record.offset,
+            detail: format!("message header has no `{name}` field"),
+        };
+        let conn = conn.ok_or_else(|| missing("conn"))?;
+        let time = time.ok_or_else(|| missing("time"))?;
+        if !self.known.get(conn as usize).copied().unwrap_or(false) {
+            return Err(BagError::BadRecord {
+                offset: record.offset,
+                detail: format!("message on connection {conn}, which was never declared"),
+            }
+            .into());
+        }
+        visitor
+            .message(conn, time, record.data)
+            .map_err(StepError::Visitor)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[derive(Default)]
+    struct Count {
+        connections: Vec<Connection>,
+        messages: usize,
+    }
+
+    impl Visitor for Count {
+        type Error = BagError;
+        fn connection(&mut self, c: &Connection) -> Result<(), BagError> {
+            self.connections.push(c.clone());
+            Ok(())
+        }
+        fn message(&mut self, _: u32, _: u64, _: &[u8]) -> Result<(), BagError> {
+            self.messages += 1;
+            Ok(())
+        }
+    }
+
+    fn field(name: &str, value: &[u8]) -> Vec<u8> {
+        let mut f = ((name.len() + 1 + value.len()) as u32)
+            .to_le_bytes()
+            .to_vec();
+        f.extend_from_slice(name.as_bytes());
+        f.push(b'=');
+        f.extend_from_slice(value);
+        f
+    }
+
+    fn record(fields: &[Vec<u8>], data: &[u8]) -> Vec<u8> {
+        let header: Vec<u8> = fields.concat();
+        let mut r = (header.len() as u32).to_le_bytes().to_vec();
+        r.extend(header);
+        r.extend((data.len() as u32).to_le_bytes());
+        r.extend_from_slice(data);
+        r
+    }
+
+    /// A minimal bag: header, one uncompressed chunk with a connection and a message, then the index.
+    fn tiny_bag() -> Vec<u8> {
+        let conn_detail = [
+            field("topic", b"/tf"),
+            field("type", b"tf2_msgs/TFMessage"),
+            field("md5sum", b"x"),
+            field("message_definition", b""),
+        ]
+        .concat();
+        let conn = record(
+            &[
+                field("op", &[OP_CONNECTION]),
+                field("conn", &0u32.to_le_bytes()),
+                field("topic", b"/tf"),
+            ],
+            &conn_detail,
+        );
+        let msg = record(
+            &[
+                field("op", &[OP_MESSAGE]),
+                field("conn", &0u32.to_le_bytes()),
+                field("time", &[1, 0, 0, 0, 2, 0, 0, 0]),
+            ],
+            b"abc",
+        );
+        let inner = [conn.clone(), msg].concat();
+        let chunk = record(
+            &[
+                field("op", &[OP_CHUNK]),
+                field("compression", b"none"),
+                field("size", &(inner.len() as u32).to_le_bytes()),
+            ],
+            &inner,
+        );
+        let info = record(&[field("op", &[OP_CHUNK_INFO])], &[]);
+        let header_len = |index_pos: u64| {
+            record(
+                &[
+                    field("op", &[OP_BAG_HEADER]),
+                    field("index_pos", &index_pos.to_le_bytes()),
+                    field("conn_count", &1u32.to_le_bytes()),
+                    field("chunk_count", &1u32.to_le_bytes()),
+                ],
+                &[],
+            )
+        };
+        let index_pos = (MAGIC.len() + header_len(0).len() + chunk.len()) as u64;
+        [MAGIC.to_vec(), header_len(index_pos), chunk, conn, info].concat()
+    }
+
+    #[test]
+    fn reads_a_minimal_bag() {
+        let mut v = Count::default();
+        read(&tiny_bag(), &mut v).unwrap();
+        assert_eq!(v.messages, 1);
+        assert_eq!(v.connections.len(), 1);
+        assert_eq!(v.connections[0].type_name, "tf2_msgs/TFMessage");
+    }
+
+    #[test]
+    fn every_truncation_is_an_error() {
+        let bag = tiny_bag();
+        for cut in 0..bag.len() {
+            assert!(
+                read(&bag[..cut], &mut Count::default()).is_err(),
+                "cut at {cut}"
+            );
+        }
+    }
+
+    #[test]
+    fn huge_lengths_are_errors_not_allocations() {
+        let bag = tiny_bag();
+        // Overwrite every 4-byte window with u32::MAX in turn: never a panic, never a huge allocation.
+        for at in MAGIC.len()..bag.len() - 4 {
+            let mut b = bag.clone();
+            b[at..at + 4].copy_from_slice(&u32::MAX.to_le_bytes());
+            let _ = read(&b, &mut Count::default());
+        }
+    }
+}

@@ -1,0 +1,213 @@
+//! ROS 1 message serialization of the types cdsp reads: little endian, no alignment, string = `u32`
+//! length + bytes, array = `u32` count + items, time = `u32` sec + `u32` nsec, `Header` = seq, stamp,
+//! frame_id. Every count is checked against the bytes that remain; frame names are borrowed, not copied.
+
+use crate::sources::ros_topics::{StampedPoint, StampedTransform};
+use thiserror::Error;
+
+#[derive(Debug, Error, PartialEq, Eq)]
+pub enum WireError {
+    #[error("message ends early: {what} at byte {offset} needs {needed} bytes, {available} left")]
+    UnexpectedEnd {
+        what: &'static str,
+        offset: usize,
+        needed: usize,
+        available: usize,
+    },
+    #[error("string at byte {0} is not UTF-8")]
+    BadString(usize),
+    #[error("message has {0} bytes left over after the last field (is the type right?)")]
+    TrailingBytes(usize),
+}
+
+/// The smallest serialized `geometry_msgs/TransformStamped`: seq, stamp, two empty strings, 7 doubles.
+const MIN_TRANSFORM_LEN: usize = 4 + 8 + 4 + 4 + 7 * 8;
+
+struct Reader<'a> {
+    data: &'a [u8],
+    pos: usize,
+}
+
+impl<'a> Reader<'a> {
+    fn take(&mut self, n: usize, what: &'static str) -> Result<&'a [u8], WireError> {
+        let available = self.data.len() - self.pos;
+        if n > available {
+            return Err(WireError::UnexpectedEnd {
+                what,
+                offset: self.pos,
+                needed: n,
+                available,
+            });
+        }
+        let s = &self.data[self.pos..self.pos + n];
+        self.pos += n;
+        Ok(s)
+    }
+    fn u32(&mut self, what: &'static str) -> Result<u32, WireError> {
+        Ok(u32::from_le_bytes(
+            self.take(4, what)?.try_into().expect("4 bytes"),
+        ))
+    }
+    fn f64s<const N: usize>(&mut self, what: &'static str) -> Result<[f64; N], WireError> {
+        let bytes = self.take(8 * N, what)?;
+        Ok(std::array::from_fn(|i| {
+            f64::from_le_bytes(bytes[8 * i..8 * i + 8].try_into().expect("8 bytes"))
+        }))
+    }
+    fn string(&mut self, what: &'static str) -> Result<&'a str, WireError> {
+        let len = self.u32(what)? as usize;
+        let offset = self.pos;
+        std::str::from_utf8(self.take(len, what)?).map_err(|_| WireError::BadString(offset))
+    }
+    /// `std_msgs/Header`: (stamp in ns, frame_id).
+    fn header(&mut self) -> Result<(u64, &'a str), WireError> {
+        let _seq = self.u32("header.seq")?;
+        let sec = self.u32("header.stamp")? as u64;
+        let nsec = self.u32("header.stamp")? as u64;
+        Ok((sec * 1_000_000_000 + nsec, self.string("header.frame_id")?))
+    }
+    fn transform(&mut self) -> Result<StampedTransform<'a>, WireError> {
+        let (stamp_ns, parent) = self.header()?;
+        let child = self.string("child_frame_id")?;
+        let translation = self.f64s("transform.translation")?;
+        let rotation = self.f64s("transform.rotation")?;
+        Ok(StampedTransform {
+            stamp_ns,
+            parent,
+            child,
+            translation,
+            rotation,
+        })
+    }
+    fn finish(&self) -> Result<(), WireError> {
+        match self.data.len() - self.pos {
+            0 => Ok(()),
+            n => Err(WireError::TrailingBytes(n)),
+        }
+    }
+}
+
+/// Calls `f` for each transform of a `tf/tfMessage` or `tf2_msgs/TFMessage` (same layout).
+pub fn for_each_transform<'a>(
+    data: &'a [u8],
+    mut f: impl FnMut(&StampedTransform<'a>),
+) -> Result<(), WireError> {
+    let mut r = Reader { data, pos: 0 };
+    let count = r.u32("transforms count")? as usize;
+    let available = data.len() - r.pos;
+    if count.saturating_mul(MIN_TRANSFORM_LEN) > available {
+        return Err(WireError::UnexpectedEnd {
+            what: "transforms",
+            offset: r.pos,
+            needed: count.saturating_mul(MIN_TRANSFORM_LEN),
+            available,
+        });
+    }
+    for _ in 0..count {
+        f(&r.transform()?);
+    }
+    r.finish()
+}
+
+/// `geometry_msgs/TransformStamped`.
+pub fn transform_stamped(data: &[u8]) -> Result<StampedTransform<'_>, WireError> {
+    let mut r = Reader { data, pos: 0 };
+    let t = r.transform()?;
+    r.finish().map(|()| t)
+}
+
+/// `geometry_msgs/PointStamped`.
+pub fn point_stamped(data: &[u8]) -> Result<StampedPoint<'_>, WireError> {
+    let mut r = Reader { data, pos: 0 };
+    let (stamp_ns, frame) = r.header()?;
+    let position = r.f64s("point")?;
+    r.finish().map(|()| StampedPoint {
+        stamp_ns,
+        frame,
+        position,
+    })
+}
+
+/// `geometry_msgs/PoseStamped`, keeping the position.
+pub fn pose_stamped(data: &[u8]) -> Result<StampedPoint<'_>, WireError> {
+    let mut r = Reader { data, pos: 0 };
+    let (stamp_ns, frame) = r.header()?;
+    let position = r.f64s("pose.position")?;
+    let _orientation: [f64; 4] = r.f64s("pose.orientation")?;
+    r.finish().map(|()| StampedPoint {
+        stamp_ns,
+        frame,
+        position,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn tf_message(n: u32) -> Vec<u8> {
+        let mut b = n.to_le_bytes().to_vec();
+        for i in 0..n {
+            b.extend(7u32.to_le_bytes()); // seq
+            b.extend(3u32.to_le_bytes());
+            b.extend(500u32.to_le_bytes());
+            b.extend(18u32.to_le_bytes());
+            b.extend(b"openni_depth_frame");
+            b.extend(12u32.to_le_bytes());
+            b.extend(b"right_hand_1");
+            for x in [1.0 + i as f64, 2.0, 3.0, 0.0, 0.0, 0.0, 1.0f64] {
+                b.extend(x.to_le_bytes());
+            }
+        }
+        b
+    }
+
+    #[test]
+    fn decodes_transforms_and_rejects_every_truncation() {
+        let bytes = tf_message(2);
+        let mut seen = Vec::new();
+        for_each_transform(&bytes, |t| {
+            seen.push((
+                t.stamp_ns,
+                t.parent.to_owned(),
+                t.child.to_owned(),
+                t.translation,
+            ))
+        })
+        .unwrap();
+        assert_eq!(seen.len(), 2);
+        assert_eq!(
+            seen[1],
+            (
+                3_000_000_500,
+                "openni_depth_frame".into(),
+                "right_hand_1".into(),
+                [2.0, 2.0, 3.0]
+            )
+        );
+        for cut in 0..bytes.len() {
+            assert!(
+                for_each_transform(&bytes[..cut], |_| ()).is_err(),
+                "cut at {cut}"
+            );
+        }
+    }
+
+    #[test]
+    fn absurd_count_is_an_error_before_any_work() {
+        let mut bytes = tf_message(1);
+        bytes[..4].copy_from_slice(&u32::MAX.to_le_bytes());
+        let mut calls = 0;
+        assert!(matches!(
+            for_each_transform(&bytes, |_| calls += 1),
+            Err(WireError::UnexpectedEnd { .. })
+        ));
+        assert_eq!(calls, 0);
+    }
+
+    #[test]
+    fn wrong_type_shows_as_trailing_bytes() {
+        let bytes = tf_message(1);
+        assert!(point_stamped(&bytes[4..]).is_err());
+    }
+}

@@ -1,0 +1,266 @@
+//! What ROS 1 and ROS 2 bags have in common once their container and wire format are decoded: which
+//! topic is read, what its messages mean, and how they become a [`Recording`].
+//!
+//! Bag readers ([`super::ros1`], [`super::rosbag2`]) register every topic with [`TopicCollector::select`],
+//! decode only the messages of the selected one (as [`StampedTransform`]s or [`StampedPoint`]s) and hand
+//! them over with the bag time; the collector applies the stamp rule and builds the tracks.
+
+use super::tf::SkeletonBuilder;
+use super::{SourceError, SourceOptions};
+use crate::recording::{NaturalSegmentation, Recording, TopicInfo, Track, TrackSample};
+use nalgebra::Vector3;
+use std::collections::BTreeMap;
+use std::path::Path;
+
+/// The topic read when `--topic` is not given.
+pub const DEFAULT_TOPIC: &str = "/tf";
+
+/// The message types cdsp reads from bags.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum MessageKind {
+    /// `tf/tfMessage`, `tf2_msgs/TFMessage` (ROS 1) or `tf2_msgs/msg/TFMessage` (ROS 2): skeleton frames.
+    Tf,
+    /// `geometry_msgs/PointStamped`.
+    Point,
+    /// `geometry_msgs/PoseStamped` (the position is used).
+    Pose,
+    /// `geometry_msgs/TransformStamped` (the translation is used).
+    Transform,
+}
+
+impl MessageKind {
+    /// The kind of a type name in ROS 1 (`pkg/Type`) or ROS 2 (`pkg/msg/Type`) spelling.
+    pub fn of(type_name: &str) -> Option<Self> {
+        let short = type_name.replacen("/msg/", "/", 1);
+        Some(match short.as_str() {
+            "tf/tfMessage" | "tf2_msgs/TFMessage" => Self::Tf,
+            "geometry_msgs/PointStamped" => Self::Point,
+            "geometry_msgs/PoseStamped" => Self::Pose,
+            "geometry_msgs/TransformStamped" => Self::Transform,
+            _ => return None,
+        })
+    }
+}
+
+/// One transform as the wire gives it, borrowing its frame names from the message bytes.
+/// `stamp_ns` is the header stamp (0 when the publisher left it unset).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StampedTransform<'a> {
+    pub stamp_ns: u64,
+    pub parent: &'a str,
+    pub child: &'a str,
+    pub translation: [f64; 3],
+    /// x, y, z, w
+    pub rotation: [f64; 4],
+}
+
+/// A stamped position (PointStamped, the position of a PoseStamped, the translation of a TransformStamped).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StampedPoint<'a> {
+    pub stamp_ns: u64,
+    pub frame: &'a str,
+    pub position: [f64; 3],
+}
+
+/// The stamp cdsp uses for a sample: the header stamp, which says when the tracker saw the skeleton,
+/// or the bag's receive time when the publisher left the stamp at zero (it cannot be a real time).
+pub fn effective_stamp(header_ns: u64, bag_ns: u64) -> u64 {
+    if header_ns == 0 {
+        bag_ns
+    } else {
+        header_ns
+    }
+}
+
+/// ROS frame ids are often written with a leading `/` (tf before ROS Hydro); tf2 and cdsp drop it.
+pub fn strip_slash(frame: &str) -> &str {
+    frame.strip_prefix('/').unwrap_or(frame)
+}
+
+/// A position of exactly zero is what trackers report for a joint they lost.
+pub(crate) fn tracked(position: [f64; 3]) -> Option<Vector3<f64>> {
+    (position != [0.0; 3]).then(|| Vector3::from(position))
+}
+
+/// Collects the selected topic of one bag into a [`Recording`].
+pub struct TopicCollector {
+    wanted: String,
+    kind: Option<MessageKind>,
+    topics: BTreeMap<String, TopicInfo>,
+    skeleton: SkeletonBuilder,
+    /// Point-like topics: one track per header frame (normally exactly one).
+    points: BTreeMap<String, Vec<TrackSample>>,
+}
+
+impl TopicCollector {
+    pub fn new(options: &SourceOptions) -> Self {
+        Self {
+            wanted: options
+                .topic
+                .clone()
+                .unwrap_or_else(|| DEFAULT_TOPIC.to_owned()),
+            kind: None,
+            topics: BTreeMap::new(),
+            skeleton: SkeletonBuilder::default(),
+            points: BTreeMap::new(),
+        }
+    }
+
+    /// Registers a topic (once per topic, before its messages) and says whether and how to decode its
+    /// messages. The selected topic having a type cdsp cannot read is an error.
+    pub fn select(
+        &mut self,
+        path: &Path,
+        topic: &str,
+        type_name: &str,
+    ) -> Result<Option<MessageKind>, SourceError> {
+        self.topics
+            .entry(topic.to_owned())
+            .or_insert_with(|| TopicInfo {
+                type_name: type_name.to_owned(),
+                messages: 0,
+            });
+        if topic != self.wanted {
+            return Ok(None);
+        }
+        let kind = MessageKind::of(type_name).ok_or_else(|| SourceError::Unsupported {
+            path: path.into(),
+            detail: format!(
+                "topic {topic} has type {type_name}; cdsp reads tf/tfMessage, tf2_msgs/TFMessage, geometry_msgs/PointStamped, PoseStamped and TransformStamped"
+            ),
+        })?;
+        self.kind = Some(kind);
+        Ok(Some(kind))
+    }
+
+    /// Adds `n` to the message count of `topic` (readers count per connection and report at the end).
+    pub fn count(&mut self, topic: &str, n: u64) {
+        if let Some(info) = self.topics.get_mut(topic) {
+            info.messages += n;
+        }
+    }
+
+    pub fn transform(&mut self, bag_ns: u64, t: &StampedTransform<'_>) {
+        self.skeleton.push(effective_stamp(t.stamp_ns, bag_ns), t);
+    }
+
+    pub fn point(&mut self, bag_ns: u64, p: &StampedPoint<'_>) {
+        let frame = strip_slash(p.frame);
+        let sample = TrackSample {
+            stamp_ns: effective_stamp(p.stamp_ns, bag_ns),
+            position: tracked(p.position),
+        };
+        match self.points.get_mut(frame) {
+            Some(samples) => samples.push(sample),
+            None => {
+                self.points.insert(frame.to_owned(), vec![sample]);
+            }
+        }
+    }
+
+    /// The recording, or why there is none (the selected topic is missing, or holds no skeleton).
+    pub fn finish(self, path: &Path, format: &str) -> Result<Recording, SourceError> {
+        let Some(kind) = self.kind else {
+            return Err(SourceError::NoSuchTopic {
+                path: path.into(),
+                topic: self.wanted,
+                available: list_topics(&self.topics),
+            });
+        };
+        let (tracks, bones) = match kind {
+            MessageKind::Tf => {
+                let skeleton = self.skeleton.finish();
+                if skeleton.tracks.is_empty() {
+                    return Err(SourceError::Unsupported {
+                        path: path.into(),
+                        detail: format!(
+                            "{} holds no openni_tracker (`<joint>_<user>`) or kinect2_tracker (`<prefix>/user_<id>/<joint>`) skeleton frames; child frames seen: {}",
+                            self.wanted,
+                            if skeleton.other_frames.is_empty() { "none".to_owned() } else { skeleton.other_frames.join(", ") }
+                        ),
+                    });
+                }
+                (skeleton.tracks, skeleton.bones)
+            }
+            MessageKind::Point | MessageKind::Pose | MessageKind::Transform => {
+                let joint = strip_slash(&self.wanted).to_owned();
+                let tracks = self
+                    .points
+                    .into_iter()
+                    .map(|(frame_id, samples)| Track {
+                        joint: joint.clone(),
+                        user: None,
+                        frame_id,
+                        episode: 0,
+                        samples,
+                    })
+                    .collect();
+                (tracks, Vec::new())
+            }
+        };
+        Ok(Recording {
+            format: format.to_owned(),
+            dim: 3,
+            tracks,
+            segmentation: NaturalSegmentation::Continuous,
+            topics: self.topics,
+            bones,
+        })
+    }
+}
+
+/// `"/a (pkg/Type, 12 messages), /b (...)"`, for errors that must list what exists.
+fn list_topics(topics: &BTreeMap<String, TopicInfo>) -> String {
+    if topics.is_empty() {
+        return "none".to_owned();
+    }
+    topics
+        .iter()
+        .map(|(name, info)| format!("{name} ({}, {} messages)", info.type_name, info.messages))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn kinds_accept_ros1_and_ros2_spellings() {
+        assert_eq!(MessageKind::of("tf/tfMessage"), Some(MessageKind::Tf));
+        assert_eq!(MessageKind::of("tf2_msgs/TFMessage"), Some(MessageKind::Tf));
+        assert_eq!(
+            MessageKind::of("tf2_msgs/msg/TFMessage"),
+            Some(MessageKind::Tf)
+        );
+        assert_eq!(
+            MessageKind::of("geometry_msgs/msg/PoseStamped"),
+            Some(MessageKind::Pose)
+        );
+        assert_eq!(MessageKind::of("sensor_msgs/Image"), None);
+    }
+
+    #[test]
+    fn zero_stamp_falls_back_to_bag_time() {
+        assert_eq!(effective_stamp(0, 42), 42);
+        assert_eq!(effective_stamp(7, 42), 7);
+    }
+
+    #[test]
+    fn missing_topic_lists_what_exists() {
+        let mut c = TopicCollector::new(&SourceOptions::default());
+        let path = Path::new("x.bag");
+        assert_eq!(
+            c.select(path, "/hand", "geometry_msgs/PointStamped")
+                .unwrap(),
+            None
+        );
+        c.count("/hand", 3);
+        let err = c.finish(path, "ros1-bag").unwrap_err().to_string();
+        assert!(
+            err.contains("no topic /tf")
+                && err.contains("/hand (geometry_msgs/PointStamped, 3 messages)"),
+            "{err}"
+        );
+    }
+}

@@ -1,0 +1,238 @@
+//! rosbag2 bags: MCAP storage (profile `ros2`, `cdr` messages) and sqlite3 storage (`.db3` with tables
+//! `topics(id, name, type, serialization_format, ...)` and `messages(id, topic_id, timestamp, data)`).
+//! Either the storage file or the bag directory (with `metadata.yaml`) is accepted.
+//!
+//! Messages are CDR and decode with the ROS 2 types of [`contract::msgs`]; only the selected topic is
+//! decoded. Messages are taken in storage order (MCAP file order, sqlite3 row id order).
+
+use super::ros_topics::{MessageKind, StampedPoint, StampedTransform, TopicCollector};
+use super::{find_rosbag2_storage, SourceError, SourceOptions};
+use crate::recording::Recording;
+use contract::msgs::{PointStamped, PoseStamped, RosMessage, TfMessage, Time, TransformStamped};
+use contract::CdrError;
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+
+pub const FORMAT_MCAP: &str = "rosbag2-mcap";
+pub const FORMAT_SQLITE: &str = "rosbag2-sqlite3";
+
+/// The storage file of a bag given as a file or as its directory.
+fn storage(path: &Path) -> Result<PathBuf, SourceError> {
+    if path.is_dir() {
+        find_rosbag2_storage(path)
+    } else {
+        Ok(path.to_path_buf())
+    }
+}
+
+/// Reads the selected topic of a rosbag2 MCAP bag.
+pub fn open_mcap(path: &Path, options: &SourceOptions) -> Result<Recording, SourceError> {
+    let file_path = storage(path)?;
+    let io = |source| SourceError::Io {
+        path: file_path.clone(),
+        source,
+    };
+    let file = std::fs::File::open(&file_path).map_err(io)?;
+    // SAFETY: read-only map of an input cdsp never writes; see `ros1::open`.
+    let data = unsafe { memmap2::Mmap::map(&file) }.map_err(io)?;
+    let corrupt = |detail: String| SourceError::Corrupt {
+        path: file_path.clone(),
+        detail,
+    };
+    let mut collector = TopicCollector::new(options);
+    // Channel id → (topic, how to decode it, message count).
+    let mut channels: HashMap<u16, (String, Option<MessageKind>, u64)> = HashMap::new();
+    let register = |collector: &mut TopicCollector,
+                    channel: &mcap::Channel<'_>|
+     -> Result<Option<MessageKind>, SourceError> {
+        let type_name = channel
+            .schema
+            .as_ref()
+            .map(|s| s.name.as_str())
+            .unwrap_or_default();
+        let kind = collector.select(&file_path, &channel.topic, type_name)?;
+        if kind.is_some() && channel.message_encoding != "cdr" {
+            return Err(SourceError::Unsupported {
+                path: file_path.clone(),
+                detail: format!(
+                    "topic {} is encoded as {}; cdsp reads cdr",
+                    channel.topic, channel.message_encoding
+                ),
+            });
+        }
+        Ok(kind)
+    };
+    // Channels from the summary first, so that topics without messages are listed too.
+    if let Ok(Some(summary)) = mcap::Summary::read(&data) {
+        let mut listed: Vec<_> = summary.channels.values().collect();
+        listed.sort_by_key(|c| c.id);
+        for channel in listed {
+            let kind = register(&mut collector, channel)?;
+            channels.insert(channel.id, (channel.topic.clone(), kind, 0));
+        }
+    }
+    let stream = mcap::MessageStream::new(&data).map_err(|e| corrupt(format!("MCAP: {e}")))?;
+    for message in stream {
+        let message = message.map_err(|e| corrupt(format!("MCAP: {e}")))?;
+        let channel = &message.channel;
+        let entry = match channels.get_mut(&channel.id) {
+            Some(entry) => entry,
+            None => {
+                let kind = register(&mut collector, channel)?;
+                channels
+                    .entry(channel.id)
+                    .or_insert((channel.topic.clone(), kind, 0))
+            }
+        };
+        entry.2 += 1;
+        if let Some(kind) = entry.1 {
+            decode(&mut collector, kind, message.log_time, &message.data).map_err(|e| {
+                corrupt(format!(
+                    "message on {} at log time {} ns: {e}",
+                    channel.topic, message.log_time
+                ))
+            })?;
+        }
+    }
+    for (topic, _, count) in channels.values() {
+        collector.count(topic, *count);
+    }
+    collector.finish(path, FORMAT_MCAP)
+}
+
+/// Reads the selected topic of a rosbag2 sqlite3 bag.
+pub fn open_sqlite(path: &Path, options: &SourceOptions) -> Result<Recording, SourceError> {
+    use rusqlite::{Connection, OpenFlags};
+    let file_path = storage(path)?;
+    let db_error = |e: rusqlite::Error| SourceError::Corrupt {
+        path: file_path.clone(),
+        detail: format!("rosbag2 sqlite3 storage: {e}"),
+    };
+    let db = Connection::open_with_flags(
+        &file_path,
+        OpenFlags::SQLITE_OPEN_READ_ONLY | OpenFlags::SQLITE_OPEN_NO_MUTEX,
+    )
+    .map_err(db_error)?;
+    let mut collector = TopicCollector::new(options);
+
+    let topics: Vec<(i64, String, String, String)> = db
+        .prepare("SELECT id, name, type, serialization_format FROM topics ORDER BY id")
+        .and_then(|mut s| {
+            s.query_map([], |r| Ok((r.get(0)?, r.get(1)?, r.get(2)?, r.get(3)?)))?
+                .collect()
+        })
+        .map_err(db_error)?;
+    let counts: HashMap<i64, u64> = db
+        .prepare("SELECT topic_id, COUNT(*) FROM messages GROUP BY topic_id")
+        .and_then(|mut s| {
+            s.query_map([], |r| Ok((r.get(0)?, r.get::<_, i64>(1)? as u64)))?
+                .collect()
+        })
+        .map_err(db_error)?;
+    let mut selected = None;
+    for (id, name, type_name, serialization) in &topics {
+        if let Some(kind) = collector.select(&file_path, name, type_name)? {
+            if serialization != "cdr" {
+                return Err(SourceError::Unsupported {
+                    path: file_path.clone(),
+                    detail: format!(
+                        "topic {name} is serialized as {serialization}; cdsp reads cdr"
+                    ),
+                });
+            }
+            selected = Some((*id, name.clone(), kind));
+        }
+        collector.count(name, counts.get(id).copied().unwrap_or(0));
+    }
+    if let Some((id, topic, kind)) = selected {
+        let mut statement = db
+            .prepare("SELECT timestamp, data FROM messages WHERE topic_id = ?1 ORDER BY id")
+            .map_err(db_error)?;
+        let mut rows = statement.query([id]).map_err(db_error)?;
+        while let Some(row) = rows.next().map_err(db_error)? {
+            let timestamp: i64 = row.get(0).map_err(db_error)?;
+            let data = row
+                .get_ref(1)
+                .and_then(|v| v.as_blob().map_err(Into::into))
+                .map_err(db_error)?;
+            let bag_ns = u64::try_from(timestamp).map_err(|_| SourceError::Corrupt {
+                path: file_path.clone(),
+                detail: format!("message on {topic} has a negative timestamp {timestamp}"),
+            })?;
+            decode(&mut collector, kind, bag_ns, data).map_err(|e| SourceError::Corrupt {
+                path: file_path.clone(),
+                detail: format!("message on {topic} at timestamp {timestamp} ns: {e}"),
+            })?;
+        }
+    }
+    collector.finish(path, FORMAT_SQLITE)
+}
+
+/// Why a CDR message could not be used.
+#[derive(Debug, thiserror::Error)]
+enum DecodeError {
+    #[error(transparent)]
+    Cdr(#[from] CdrError),
+    #[error("negative header stamp ({0:?})")]
+    NegativeStamp(Time),
+}
+
+fn stamp(t: Time) -> Result<u64, DecodeError> {
+    t.nanos().ok_or(DecodeError::NegativeStamp(t))
+}
+
+fn decode(
+    collector: &mut TopicCollector,
+    kind: MessageKind,
+    bag_ns: u64,
+    data: &[u8],
+) -> Result<(), DecodeError> {
+    match kind {
+        MessageKind::Tf => {
+            for t in TfMessage::from_cdr(data)?.transforms {
+                let st = StampedTransform {
+                    stamp_ns: stamp(t.header.stamp)?,
+                    parent: &t.header.frame_id,
+                    child: &t.child_frame_id,
+                    translation: t.translation,
+                    rotation: t.rotation,
+                };
+                collector.transform(bag_ns, &st);
+            }
+        }
+        MessageKind::Point => {
+            let m = PointStamped::from_cdr(data)?;
+            collector.point(
+                bag_ns,
+                &StampedPoint {
+                    stamp_ns: stamp(m.header.stamp)?,
+                    frame: &m.header.frame_id,
+                    position: m.point,
+                },
+            );
+        }
+        MessageKind::Pose => {
+            let m = PoseStamped::from_cdr(data)?;
+            collector.point(
+                bag_ns,
+                &StampedPoint {
+                    stamp_ns: stamp(m.header.stamp)?,
+                    frame: &m.header.frame_id,
+                    position: m.pose.position,
+                },
+            );
+        }
+        MessageKind::Transform => {
+            let m = TransformStamped::from_cdr(data)?;
+            collector.point(
+                bag_ns,
+                &StampedPoint {
+                    stamp_ns: stamp(m.header.stamp)?,
+                    frame: &m.header.frame_id,
+                    position: m.translation,
+                },
+            );
+        }
+    }
+    Ok(())
+}

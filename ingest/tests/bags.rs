@@ -1,0 +1,343 @@
+//! ROS 1 and rosbag2 sources against bags written by Python `rosbags` (an independent implementation):
+//! `tests/py/make_bags.py` writes the bags and, beside them, the joint positions and stamps cdsp must read
+//! (kinect2 chains composed in Python). Bad-input tests damage copies of those bags.
+
+use ingest::sources::{self, SourceError, SourceOptions};
+use ingest::{NaturalSegmentation, Recording};
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+use std::sync::OnceLock;
+
+struct Fixtures {
+    dir: PathBuf,
+    expected: Value,
+}
+
+fn fixtures() -> &'static Fixtures {
+    static FIXTURES: OnceLock<Fixtures> = OnceLock::new();
+    FIXTURES.get_or_init(|| {
+        let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("cdsp-ingest-bags");
+        if dir.exists() {
+            std::fs::remove_dir_all(&dir).unwrap();
+        }
+        let script = testkit::workspace_root().join("ingest/tests/py/make_bags.py");
+        testkit::run_python(&script, &[dir.to_str().unwrap()]);
+        let expected =
+            serde_json::from_str(&std::fs::read_to_string(dir.join("expected.json")).unwrap())
+                .unwrap();
+        Fixtures { dir, expected }
+    })
+}
+
+fn open(path: &Path, topic: Option<&str>) -> Result<Recording, SourceError> {
+    sources::open(
+        path,
+        &SourceOptions {
+            topic: topic.map(str::to_owned),
+        },
+    )
+}
+
+/// Checks every expected topic of bag `name` (opened at `path`): tracks, stamps (exact), positions (1e-9).
+fn check_bag(name: &str, path: &Path, format: &str) {
+    let expected = &fixtures().expected[name];
+    let tracks = expected["tracks"].as_object().unwrap();
+    assert!(!tracks.is_empty());
+    for (topic, want) in tracks {
+        let rec = open(path, (topic != "/tf").then_some(topic.as_str()))
+            .unwrap_or_else(|e| panic!("{name} {topic}: {e}"));
+        assert_eq!(rec.format, format);
+        assert_eq!(rec.dim, 3);
+        assert_eq!(rec.segmentation, NaturalSegmentation::Continuous);
+        let want = want.as_array().unwrap();
+        assert_eq!(
+            rec.tracks.len(),
+            want.len(),
+            "{name} {topic}: number of tracks"
+        );
+        let mut compared = 0;
+        for (track, want) in rec.tracks.iter().zip(want) {
+            let what = format!("{name} {topic} {}/{:?}", track.joint, track.user);
+            assert_eq!(track.joint, want["joint"].as_str().unwrap(), "{what}");
+            assert_eq!(track.user.as_deref(), want["user"].as_str(), "{what}");
+            assert_eq!(track.frame_id, want["frame"].as_str().unwrap(), "{what}");
+            let stamps: Vec<u64> = want["stamps"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|s| s.as_u64().unwrap())
+                .collect();
+            let got: Vec<u64> = track.samples.iter().map(|s| s.stamp_ns).collect();
+            assert_eq!(got, stamps, "{what}: stamps");
+            for (sample, p) in track
+                .samples
+                .iter()
+                .zip(want["positions"].as_array().unwrap())
+            {
+                match (sample.position, p.as_array()) {
+                    (None, None) => {}
+                    (Some(got), Some(p)) => {
+                        for k in 0..3 {
+                            let d = (got[k] - p[k].as_f64().unwrap()).abs();
+                            assert!(d <= 1e-9, "{what} at {}: {got:?} vs {p:?}", sample.stamp_ns);
+                        }
+                        compared += 1;
+                    }
+                    (got, p) => {
+                        panic!("{what} at {}: got {got:?}, expected {p:?}", sample.stamp_ns)
+                    }
+                }
+            }
+        }
+        assert!(compared > 0);
+        for (topic, info) in expected["topics"].as_object().unwrap() {
+            let got = rec
+                .topics
+                .get(topic)
+                .unwrap_or_else(|| panic!("{name}: topic {topic} not listed"));
+            assert_eq!(
+                got.type_name,
+                info["type"].as_str().unwrap(),
+                "{name} {topic}"
+            );
+            assert_eq!(
+                got.messages,
+                info["messages"].as_u64().unwrap(),
+                "{name} {topic}"
+            );
+        }
+        assert_eq!(
+            rec.topics.len(),
+            expected["topics"].as_object().unwrap().len(),
+            "{name}: topics"
+        );
+    }
+}
+
+#[test]
+fn ros1_bags_with_every_chunk_compression_match_rosbags() {
+    for name in [
+        "openni_none.bag",
+        "openni_bz2.bag",
+        "openni_lz4.bag",
+        "kinect2_lz4.bag",
+    ] {
+        check_bag(name, &fixtures().dir.join(name), "ros1-bag");
+    }
+}
+
+#[test]
+fn rosbag2_mcap_and_sqlite3_match_rosbags_as_directory_and_as_file() {
+    for (name, ext, format) in [
+        ("openni_mcap", "mcap", "rosbag2-mcap"),
+        ("openni_sqlite3", "db3", "rosbag2-sqlite3"),
+        ("kinect2_mcap", "mcap", "rosbag2-mcap"),
+    ] {
+        let dir = fixtures().dir.join(name);
+        check_bag(name, &dir, format);
+        check_bag(name, &dir.join(format!("{name}.{ext}")), format);
+    }
+}
+
+#[test]
+fn skeletons_carry_their_bones_and_users() {
+    let openni = open(&fixtures().dir.join("openni_bz2.bag"), None).unwrap();
+    assert_eq!(openni.users(), vec!["1", "2"]);
+    assert_eq!(openni.joints().len(), 15);
+    assert!(openni
+        .bones
+        .contains(&("right_elbow".to_owned(), "right_hand".to_owned())));
+    assert_eq!(openni.bones.len(), 14);
+    let kinect2 = open(&fixtures().dir.join("kinect2_lz4.bag"), None).unwrap();
+    assert_eq!(kinect2.users(), vec!["1", "3"]);
+    // kinect2 bones come from the chain itself: every joint but the torso has one parent.
+    assert_eq!(kinect2.bones.len(), 14);
+    assert!(kinect2
+        .bones
+        .contains(&("right_elbow".to_owned(), "right_hand".to_owned())));
+    assert!(kinect2
+        .tracks
+        .iter()
+        .all(|t| t.frame_id == "camera_depth_frame"));
+}
+
+fn index_pos(bag: &[u8]) -> usize {
+    let at = bag.windows(10).position(|w| w == b"index_pos=").unwrap() + 10;
+    u64::from_le_bytes(bag[at..at + 8].try_into().unwrap()) as usize
+}
+
+fn write_case(name: &str, bytes: &[u8]) -> PathBuf {
+    let dir = fixtures().dir.join("damaged");
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join(name);
+    std::fs::write(&path, bytes).unwrap();
+    path
+}
+
+fn corrupt_detail(result: Result<Recording, SourceError>, what: &str) -> String {
+    match result {
+        Err(SourceError::Corrupt { detail, .. }) => detail,
+        Err(other) => panic!("{what}: expected a Corrupt error, got {other}"),
+        Ok(_) => panic!("{what}: a damaged bag was read without error"),
+    }
+}
+
+#[test]
+fn truncated_ros1_bags_are_errors() {
+    for name in ["openni_none.bag", "openni_bz2.bag", "openni_lz4.bag"] {
+        let bag = std::fs::read(fixtures().dir.join(name)).unwrap();
+        let index = index_pos(&bag);
+        for cut in [
+            0,
+            13,
+            40,
+            4096,
+            4200,
+            5000,
+            bag.len() / 3,
+            bag.len() / 2,
+            index - 1,
+            index,
+            index + 7,
+            bag.len() - 30,
+            bag.len() - 1,
+        ] {
+            let path = write_case(&format!("cut{cut}-{name}"), &bag[..cut]);
+            let what = format!("{name} cut at {cut} of {}", bag.len());
+            match open(&path, None) {
+                Err(SourceError::UnknownFormat { .. }) if cut < 13 => {}
+                result => {
+                    let detail = corrupt_detail(result, &what);
+                    assert!(
+                        detail.contains("truncated")
+                            || detail.contains("incomplete")
+                            || detail.contains("index position"),
+                        "{what}: {detail}"
+                    );
+                }
+            }
+        }
+    }
+}
+
+/// Offset of the first compressed stream (found by its magic) in the bag.
+fn stream_start(bag: &[u8], magic: &[u8]) -> usize {
+    bag.windows(magic.len()).position(|w| w == magic).unwrap()
+}
+
+#[test]
+fn corrupt_compressed_chunks_are_errors() {
+    // bz2 streams start with `BZh9`, LZ4 frames with the magic 0x184D2204.
+    for (name, magic) in [
+        ("openni_bz2.bag", &b"BZh9"[..]),
+        ("openni_lz4.bag", &[0x04, 0x22, 0x4d, 0x18][..]),
+    ] {
+        let bag = std::fs::read(fixtures().dir.join(name)).unwrap();
+        let start = stream_start(&bag, magic);
+        for (at, len) in [(start + 4, 1), (start + 60, 8), (start + 400, 32)] {
+            let mut damaged = bag.clone();
+            damaged[at..at + len].iter_mut().for_each(|b| *b = !*b);
+            let what = format!("{name} with bytes {at}..{} inverted", at + len);
+            let detail = corrupt_detail(
+                open(&write_case(&format!("flip{at}-{name}"), &damaged), None),
+                &what,
+            );
+            assert!(
+                detail.contains("corrupt") && detail.contains("chunk"),
+                "{what}: {detail}"
+            );
+        }
+    }
+}
+
+#[test]
+fn unknown_chunk_compression_is_named() {
+    let bag = std::fs::read(fixtures().dir.join("openni_lz4.bag")).unwrap();
+    let text = b"compression=lz4";
+    let mut damaged = bag.clone();
+    let at = stream_start(&bag, text);
+    damaged[at..at + text.len()].copy_from_slice(b"compression=zst");
+    match open(&write_case("zst.bag", &damaged), None) {
+        Err(e @ SourceError::Unsupported { .. }) => assert!(e.to_string().contains("`zst`"), "{e}"),
+        other => panic!("expected Unsupported, got {other:?}"),
+    }
+}
+
+#[test]
+fn files_that_are_not_bags_are_rejected() {
+    let text = write_case("notes.bag", b"these are not the bags you are looking for\n");
+    assert!(matches!(
+        open(&text, None),
+        Err(SourceError::UnknownFormat { .. })
+    ));
+    let fake = write_case(
+        "fake.bag",
+        b"#ROSBAG V2.0\n\x05\x00\x00\x00garbage and more garbage",
+    );
+    corrupt_detail(open(&fake, None), "garbage after the bag magic");
+    let mut mcap = std::fs::read(fixtures().dir.join("openni_mcap/openni_mcap.mcap")).unwrap();
+    mcap.truncate(mcap.len() / 2);
+    corrupt_detail(
+        open(&write_case("half.mcap", &mcap), None),
+        "truncated MCAP",
+    );
+    let db = fixtures().dir.join("damaged/other.db3");
+    let _ = std::fs::remove_file(&db);
+    let conn = rusqlite::Connection::open(&db).unwrap();
+    conn.execute_batch("CREATE TABLE people (name TEXT); INSERT INTO people VALUES ('ada');")
+        .unwrap();
+    drop(conn);
+    let detail = corrupt_detail(open(&db, None), "sqlite3 file that is not a rosbag2");
+    assert!(detail.contains("topics"), "{detail}");
+}
+
+#[test]
+fn missing_tf_or_topic_lists_the_topics_that_exist() {
+    for (path, topic) in [
+        (fixtures().dir.join("no_tf.bag"), None),
+        (fixtures().dir.join("openni_sqlite3"), Some("/right_hand")),
+        (fixtures().dir.join("openni_mcap"), Some("/right_hand")),
+    ] {
+        match open(&path, topic) {
+            Err(e @ SourceError::NoSuchTopic { .. }) => {
+                let msg = e.to_string();
+                assert!(
+                    msg.contains(&format!("no topic {}", topic.unwrap_or("/tf"))),
+                    "{msg}"
+                );
+                assert!(
+                    msg.contains("/hand_point (geometry_msgs/")
+                        && msg.contains("20 messages")
+                        && msg.contains("/hand_pose"),
+                    "{msg}"
+                );
+            }
+            other => panic!("{}: expected NoSuchTopic, got {other:?}", path.display()),
+        }
+    }
+}
+
+#[test]
+fn tf_without_skeleton_frames_names_the_frames_it_has() {
+    match open(&fixtures().dir.join("camera_tf.bag"), None) {
+        Err(e @ SourceError::Unsupported { .. }) => {
+            let msg = e.to_string();
+            assert!(
+                msg.contains("no openni_tracker")
+                    && msg.contains("camera_link, openni_depth_frame"),
+                "{msg}"
+            );
+        }
+        other => panic!("expected Unsupported, got {other:?}"),
+    }
+}
+
+#[test]
+fn transform_topic_reads_as_one_track_named_after_it() {
+    let rec = open(&fixtures().dir.join("openni_none.bag"), Some("/hand_tf")).unwrap();
+    assert_eq!(rec.tracks.len(), 1);
+    assert_eq!(rec.tracks[0].joint, "hand_tf");
+    assert_eq!(rec.tracks[0].user, None);
+    assert_eq!(rec.tracks[0].frame_id, "openni_depth_frame");
+    assert!(rec.bones.is_empty());
+}

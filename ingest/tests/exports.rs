@@ -235,3 +235,243 @@ fn mat_files_without_the_lasa_layout_say_what_they_hold() {
     let err = open(&savemat_dir().join("no_t.mat")).unwrap_err();
     assert!(err.contains("demos{1}: no field `t`"), "{err}");
 }
+
+/// Compares every track with `{"<joint>|<user>": [[stamp_ns, x, y, z] | [stamp_ns, null]]}`.
+fn assert_tracks_match(rec: &Recording, expected: &Value, what: &str) {
+    let expected = expected.as_object().unwrap();
+    assert_eq!(
+        rec.tracks.len(),
+        expected.len(),
+        "{what}: number of (joint, body) tracks"
+    );
+    for (key, samples) in expected {
+        let (joint, user) = key.split_once('|').unwrap();
+        let user = (!user.is_empty()).then_some(user);
+        let tracks: Vec<_> = rec
+            .tracks
+            .iter()
+            .filter(|t| t.joint == joint && t.user.as_deref() == user)
+            .collect();
+        assert_eq!(tracks.len(), 1, "{what}: track {key}");
+        let samples = samples.as_array().unwrap();
+        let got = &tracks[0].samples;
+        assert_eq!(got.len(), samples.len(), "{what}: samples of {key}");
+        for (i, (s, want)) in got.iter().zip(samples).enumerate() {
+            assert_eq!(
+                s.stamp_ns,
+                want[0].as_u64().unwrap(),
+                "{what}: {key} sample {i} stamp"
+            );
+            match (s.position, want[1].is_null()) {
+                (None, true) => {}
+                (Some(p), false) => {
+                    let w = [
+                        want[1].as_f64().unwrap(),
+                        want[2].as_f64().unwrap(),
+                        want[3].as_f64().unwrap(),
+                    ];
+                    assert!(
+                        (0..3).all(|k| (p[k] - w[k]).abs() <= 1e-9),
+                        "{what}: {key} sample {i}: {p:?} vs {w:?}"
+                    );
+                }
+                (got, _) => panic!("{what}: {key} sample {i}: got {got:?}, expected {want}"),
+            }
+        }
+    }
+}
+
+#[test]
+fn kinect_v2_csv_from_python_matches_in_any_column_order() {
+    let expected = json(&skeleton_dir().join("expected.json"));
+    for name in ["session.csv", "usec.csv"] {
+        let rec = open(&skeleton_dir().join(name)).unwrap_or_else(|e| panic!("{name}: {e}"));
+        assert_eq!((rec.format.as_str(), rec.dim), ("kinect-v2-csv", 3));
+        assert_eq!(rec.segmentation, NaturalSegmentation::Continuous);
+        assert!(rec
+            .tracks
+            .iter()
+            .all(|t| t.frame_id == "kinect_v2_camera" && t.episode == 0));
+        assert_tracks_match(&rec, &expected[name], name);
+    }
+    let session = open(&skeleton_dir().join("session.csv")).unwrap();
+    assert_eq!(
+        session.users(),
+        vec!["72057594037931101", "72057594037931102"]
+    );
+    assert!(
+        session
+            .bones
+            .contains(&("right_wrist".into(), "right_hand".into())),
+        "{:?}",
+        session.bones
+    );
+    assert_eq!(session.topics["rows"].messages, 80);
+}
+
+#[test]
+fn ntu_skeleton_from_python_matches() {
+    let expected = json(&skeleton_dir().join("expected.json"));
+    let name = "S001C001P001R001A001.skeleton";
+    let rec = open(&skeleton_dir().join(name)).unwrap();
+    assert_eq!((rec.format.as_str(), rec.dim), ("ntu-skeleton", 3));
+    assert_tracks_match(&rec, &expected[name], name);
+    assert_eq!(rec.bones.len(), 24);
+    assert_eq!(rec.topics["frames"].messages, 20);
+}
+
+#[test]
+fn hand_written_ntu_skeleton_reads_values_and_30_hz_stamps() {
+    let rec = open(&fixture("tiny.skeleton")).unwrap();
+    assert_eq!(rec.tracks.len(), 25);
+    assert_eq!(rec.users(), vec!["72057594037944738"]);
+    for (j, track) in rec.tracks.iter().enumerate() {
+        assert_eq!(
+            track.joint,
+            ingest::sources::joints::KINECT_V2.canonical(j).unwrap()
+        );
+        assert_eq!(
+            track.samples.iter().map(|s| s.stamp_ns).collect::<Vec<_>>(),
+            vec![0, 33_333_333]
+        );
+        for (f, s) in track.samples.iter().enumerate() {
+            if j == 11 && f == 1 {
+                assert_eq!(s.position, None, "tracking state 0 is untracked");
+                continue;
+            }
+            let p = s.position.unwrap();
+            let want = [
+                (10 + j) as f64 / 100.0 + f as f64 / 1000.0,
+                -((30 + j) as f64) / 100.0,
+                2.1 + j as f64 / 1000.0,
+            ];
+            assert!(
+                (0..3).all(|k| (p[k] - want[k]).abs() < 1e-12),
+                "joint {j} frame {f}: {p:?} vs {want:?}"
+            );
+        }
+    }
+}
+
+#[test]
+fn azure_kinect_json_from_python_matches_in_metres() {
+    let expected = json(&skeleton_dir().join("expected.json"));
+    let rec = open(&skeleton_dir().join("body.json")).unwrap();
+    assert_eq!((rec.format.as_str(), rec.dim), ("azure-kinect-json", 3));
+    assert!(rec
+        .tracks
+        .iter()
+        .all(|t| t.frame_id == "azure_kinect_depth"));
+    assert_tracks_match(&rec, &expected["body.json"], "body.json");
+    // SPINE_NAVAL in the file is the canonical spine_navel.
+    assert!(rec.joints().contains(&"spine_navel"));
+    assert_eq!(rec.users(), vec!["1", "2"]);
+    assert_eq!(rec.bones.len(), 31);
+}
+
+fn error_of(name: &str) -> String {
+    let e = open(&fixture(name)).expect_err(&format!("{name} must not read"));
+    eprintln!("{name}: {e}");
+    e
+}
+
+#[test]
+fn bad_csv_files_name_the_line_and_column() {
+    let e = error_of("missing_z.csv");
+    assert!(
+        e.contains("joint right_hand has no Z column") && e.contains("`HandRight_Y`"),
+        "{e}"
+    );
+    let e = error_of("not_a_number.csv");
+    assert!(
+        e.contains("line 3, column 3 (`HandRight_Y`): `abc` is not a number"),
+        "{e}"
+    );
+    let e = error_of("no_time.csv");
+    assert!(e.contains("no time column") && e.contains("`frame`"), "{e}");
+    let e = error_of("nan_time.csv");
+    assert!(
+        e.contains("line 3, column 1 (`timestamp`): `NaN` is not a time"),
+        "{e}"
+    );
+    let e = error_of("bad_state.csv");
+    assert!(
+        e.contains("line 3, column 5 (`HandRight_State`): `maybe` is not a tracking state"),
+        "{e}"
+    );
+    let e = error_of("short_row.csv");
+    assert!(e.contains("line: 3") || e.contains("line 3"), "{e}");
+}
+
+#[test]
+fn nan_positions_in_a_csv_are_untracked_samples() {
+    let expected = json(&skeleton_dir().join("expected.json"));
+    // session.csv has a NaN X for right_elbow in frame 9; the expected table marks it untracked.
+    let nan_samples = expected["session.csv"]
+        .as_object()
+        .unwrap()
+        .iter()
+        .filter(|(k, _)| k.starts_with("right_elbow|"))
+        .flat_map(|(_, v)| v.as_array().unwrap().clone())
+        .filter(|s| s[1].is_null())
+        .count();
+    assert!(
+        nan_samples >= 2,
+        "the fixture must exercise NaN (and state 0) for right_elbow"
+    );
+    let rec = open(&skeleton_dir().join("session.csv")).unwrap();
+    assert_tracks_match(&rec, &expected["session.csv"], "session.csv");
+}
+
+#[test]
+fn bad_skeleton_and_json_files_say_what_is_wrong() {
+    let e = error_of("truncated.skeleton");
+    assert!(
+        e.contains("file ends at line 5 where joint 1 of body 1 of frame 1 was expected"),
+        "{e}"
+    );
+    let e = error_of("twenty_joints.skeleton");
+    assert!(e.contains("line 4: body 1 of frame 1 has 20 joints"), "{e}");
+    let e = error_of("no_frames.json");
+    assert!(e.contains("no `frames` array"), "{e}");
+    let e = error_of("nan.json");
+    assert!(e.contains("line 3"), "{e}");
+    let e = error_of("too_few_joints.json");
+    assert!(
+        e.contains("frames[0].bodies[0]: 1 joint positions for 2 joint names"),
+        "{e}"
+    );
+    let e = error_of("unknown_joint.json");
+    assert!(
+        e.contains("unknown joint name `ELBOW`") && e.contains("ELBOW_LEFT"),
+        "{e}"
+    );
+}
+
+#[test]
+fn a_truncated_skeleton_export_is_an_error_at_every_cut() {
+    let dir = tempfile::tempdir().unwrap();
+    for name in ["S001C001P001R001A001.skeleton", "body.json"] {
+        let bytes = std::fs::read(skeleton_dir().join(name)).unwrap();
+        let path = dir.path().join(name);
+        // Any cut of JSON breaks it; a .skeleton cut before its last line starts lacks whole records
+        // (a cut inside the last number of the last line could still parse, so it is not tried).
+        let last_line = bytes[..bytes.len() - 1]
+            .iter()
+            .rposition(|&b| b == b'\n')
+            .unwrap();
+        let end = if name.ends_with(".json") {
+            bytes.len()
+        } else {
+            last_line + 1
+        };
+        for cut in (1..end).step_by(811) {
+            std::fs::write(&path, &bytes[..cut]).unwrap();
+            assert!(
+                open(&path).is_err(),
+                "{name} cut at {cut} of {} must not read",
+                bytes.len()
+            );
+        }
+    }
+}

@@ -49,7 +49,8 @@ pub enum MatValue {
     Char(String),
     /// Cell elements in column-major order.
     Cell(Vec<MatArray>),
-    /// Field names and, per struct element (column-major), one array per field in field order.
+    /// Field names and, per struct element (column-major), one array per field in field order
+    /// (no elements when there are no fields).
     Struct {
         fields: Vec<String>,
         elements: Vec<Vec<MatArray>>,
@@ -436,7 +437,15 @@ impl<'a> Reader<'a> {
                     .to_string()
             })
             .collect();
-        let values = numel.checked_mul(fields.len()).unwrap_or(usize::MAX);
+        // A struct without fields holds no data whatever its size, so its elements are not listed
+        // (a huge size with no bytes behind it must cost nothing).
+        if fields.is_empty() {
+            return Ok(MatValue::Struct {
+                fields,
+                elements: Vec::new(),
+            });
+        }
+        let values = numel.saturating_mul(fields.len());
         if values > self.remaining() / 8 {
             return Err(self.truncated_count(offset, "struct fields", values));
         }
@@ -451,7 +460,7 @@ impl<'a> Reader<'a> {
     }
 
     fn int32s(&self, el: &Element) -> Result<Vec<i32>, MatError> {
-        if el.data_type != MI_INT32 || el.data.len() % 4 != 0 {
+        if el.data_type != MI_INT32 || !el.data.len().is_multiple_of(4) {
             return Err(MatError::Malformed {
                 offset: el.offset,
                 detail: format!(
@@ -579,4 +588,123 @@ fn decompress(data: &[u8], offset: usize, big_endian: bool) -> Result<Vec<u8>, M
         .read_to_end(&mut out)
         .map_err(err)?;
     Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn header() -> Vec<u8> {
+        let mut h = b"MATLAB 5.0 MAT-file, written by a cdsp unit test".to_vec();
+        h.resize(124, b' ');
+        h.extend_from_slice(&[0x00, 0x01, b'I', b'M']);
+        h
+    }
+
+    fn element(data_type: u32, data: &[u8]) -> Vec<u8> {
+        let mut e = data_type.to_le_bytes().to_vec();
+        e.extend_from_slice(&(data.len() as u32).to_le_bytes());
+        e.extend_from_slice(data);
+        e.resize(e.len().div_ceil(8) * 8, 0);
+        e
+    }
+
+    fn matrix(class: u8, dims: &[i32], rest: &[u8]) -> Vec<u8> {
+        let mut body = element(MI_UINT32, &[class, 0, 0, 0, 0, 0, 0, 0]);
+        let dims: Vec<u8> = dims.iter().flat_map(|d| d.to_le_bytes()).collect();
+        body.extend(element(MI_INT32, &dims));
+        body.extend(element(MI_INT8, b"x"));
+        body.extend_from_slice(rest);
+        element(MI_MATRIX, &body)
+    }
+
+    #[test]
+    fn a_huge_cell_with_no_data_is_an_error_not_an_allocation() {
+        let mut file = header();
+        file.extend(matrix(MX_CELL, &[i32::MAX, i32::MAX], &[]));
+        let err = parse(&file).unwrap_err();
+        assert!(
+            matches!(
+                err,
+                MatError::Truncated {
+                    what: "cell elements",
+                    ..
+                }
+            ),
+            "{err}"
+        );
+    }
+
+    #[test]
+    fn a_huge_numeric_array_must_have_its_bytes() {
+        let mut file = header();
+        file.extend(matrix(
+            MX_DOUBLE,
+            &[1 << 20, 1 << 20],
+            &element(MI_DOUBLE, &1.5f64.to_le_bytes()),
+        ));
+        let err = parse(&file).unwrap_err();
+        assert!(err.to_string().contains("8 bytes of data for"), "{err}");
+    }
+
+    #[test]
+    fn a_huge_struct_without_fields_costs_nothing() {
+        let mut rest = element(MI_INT32, &32i32.to_le_bytes());
+        rest.extend(element(MI_INT8, &[]));
+        let mut file = header();
+        file.extend(matrix(MX_STRUCT, &[i32::MAX, i32::MAX], &rest));
+        let vars = parse(&file).unwrap();
+        assert_eq!(
+            vars[0].value,
+            MatValue::Struct {
+                fields: vec![],
+                elements: vec![]
+            }
+        );
+    }
+
+    #[test]
+    fn deep_nesting_is_refused_before_the_stack_runs_out() {
+        let mut inner = matrix(MX_DOUBLE, &[0, 0], &element(MI_DOUBLE, &[]));
+        for _ in 0..200 {
+            inner = matrix(MX_CELL, &[1, 1], &inner);
+        }
+        let mut file = header();
+        file.extend(inner);
+        let err = parse(&file).unwrap_err();
+        assert!(err.to_string().contains("nested deeper than 64"), "{err}");
+    }
+
+    #[test]
+    fn big_endian_files_read_too() {
+        // A 1x2 double [1.5, -2] written big-endian by hand.
+        let mut h = header();
+        h[124..128].copy_from_slice(&[0x01, 0x00, b'M', b'I']);
+        let be = |t: u32, d: &[u8]| {
+            let mut e = t.to_be_bytes().to_vec();
+            e.extend_from_slice(&(d.len() as u32).to_be_bytes());
+            e.extend_from_slice(d);
+            e.resize(e.len().div_ceil(8) * 8, 0);
+            e
+        };
+        let mut body = be(MI_UINT32, &[0, 0, 0, MX_DOUBLE, 0, 0, 0, 0]);
+        body.extend(be(MI_INT32, &[0, 0, 0, 1, 0, 0, 0, 2]));
+        body.extend(be(MI_INT8, b"v"));
+        let data: Vec<u8> = [1.5f64, -2.0]
+            .iter()
+            .flat_map(|v| v.to_be_bytes())
+            .collect();
+        body.extend(be(MI_DOUBLE, &data));
+        h.extend(be(MI_MATRIX, &body));
+        let vars = parse(&h).unwrap();
+        assert_eq!(vars[0].name, "v");
+        assert_eq!(vars[0].dims, vec![1, 2]);
+        assert_eq!(
+            vars[0].value,
+            MatValue::Numeric {
+                real: vec![1.5, -2.0],
+                imag: None
+            }
+        );
+    }
 }

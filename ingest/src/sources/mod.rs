@@ -1,9 +1,12 @@
 //! Source readers: each turns one kind of file into a [`Recording`]. The format is detected from the
 //! file's magic bytes first and its extension second.
 
+pub mod azure_json;
 pub mod joints;
+pub mod kinect_csv;
 pub mod lasa_mat;
 pub mod matfile;
+pub mod ntu_skeleton;
 pub mod ros1;
 pub mod ros_topics;
 pub mod rosbag2;
@@ -96,10 +99,12 @@ pub fn find_rosbag2_storage(dir: &Path) -> Result<PathBuf, SourceError> {
 pub fn open(path: &Path, options: &SourceOptions) -> Result<Recording, SourceError> {
     let _ = options;
     match detect(path)? {
+        Format::KinectCsv => kinect_csv::read(path),
+        Format::AzureKinectJson => azure_json::read(path),
+        Format::NtuSkeleton => ntu_skeleton::read(path),
         Format::LasaMat => lasa_mat::read(path),
         Format::Ros1Bag => ros1::open(path, options),
         Format::Rosbag2Mcap => rosbag2::open_mcap(path, options),
         Format::Rosbag2Sqlite => rosbag2::open_sqlite(path, options),
-        other => Err(SourceError::Unsupported { path: path.into(), detail: format!("{other:?} is not implemented yet") }),
     }
 }

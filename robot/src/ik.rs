@@ -15,6 +15,9 @@ use nalgebra::{Point3, SMatrix, SVector, Unit, Vector3};
 
 use crate::chain::{Chain, DofMismatch, JointKind, WorldAxis};
 
+/// Position error (m) below which the rest-posture pull starts fading out.
+const REST_FADE: f64 = 0.01;
+
 /// Keep a tool axis (in the tip frame) pointing along a direction of the base frame, e.g. the gripper's approach
 /// axis pointing down. Rotation about that axis stays free.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -264,8 +267,11 @@ impl ArmSolver {
                     self.cols6[i] = SVector::<f64, 6>::new(jp.x, jp.y, jp.z, ja.x, ja.y, ja.z);
                 }
             }
+            // The pull fades out as the target is approached: with damping, a null-space term leaks into the task
+            // by about λ²/σ² of its size, which would otherwise keep the last millimetre from converging.
+            let fade = (e_p.norm() / REST_FADE).min(1.0);
             for (zi, (qi, ri)) in self.z.iter_mut().zip(q.iter().zip(&self.rest)) {
-                *zi = -o.rest_gain * (qi - ri);
+                *zi = -o.rest_gain * fade * (qi - ri);
             }
             // First pass unweighted to see which way each joint wants to go; second pass with the limit weights.
             self.winv.fill(1.0);

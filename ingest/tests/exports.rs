@@ -5,6 +5,7 @@
 use ingest::sources::matfile::{self, MatValue};
 use ingest::sources::{self, SourceOptions};
 use ingest::{NaturalSegmentation, Recording};
+use nalgebra::Vector3;
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
@@ -473,5 +474,135 @@ fn a_truncated_skeleton_export_is_an_error_at_every_cut() {
                 bytes.len()
             );
         }
+    }
+}
+
+/// The committed sample recordings are what `sample_logs/make_sample.py` writes, byte for byte.
+#[test]
+fn sample_logs_are_reproducible_from_their_script() {
+    let root = testkit::workspace_root().join("sample_logs");
+    let dir = tempfile::tempdir().unwrap();
+    testkit::run_python(
+        &root.join("make_sample.py"),
+        &["--out", dir.path().to_str().unwrap()],
+    );
+    for file in [
+        "kinect_reach.bag",
+        "kinect_reach.truth.json",
+        "kinect_reach_ros2/kinect_reach_ros2.mcap",
+        "kinect_reach_ros2/metadata.yaml",
+    ] {
+        let committed = std::fs::read(root.join(file)).unwrap();
+        let fresh = std::fs::read(dir.path().join(file)).unwrap();
+        assert!(
+            committed == fresh,
+            "sample_logs/{file} differs from what make_sample.py writes now"
+        );
+    }
+    let total: u64 = walk(&root)
+        .iter()
+        .map(|p| p.metadata().unwrap().len())
+        .sum();
+    assert!(total < 5_000_000, "sample_logs/ holds {total} bytes");
+}
+
+fn walk(dir: &Path) -> Vec<PathBuf> {
+    std::fs::read_dir(dir)
+        .unwrap()
+        .flat_map(|e| {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                walk(&p)
+            } else {
+                vec![p]
+            }
+        })
+        .collect()
+}
+
+/// Both sample bags hold what the ground truth says: the person, the dropout, the zero frames and the
+/// reaches starting and ending where they should (within the simulated noise).
+#[test]
+fn sample_bags_agree_with_their_ground_truth() {
+    let root = testkit::workspace_root().join("sample_logs");
+    let truth = json(&root.join("kinect_reach.truth.json"));
+    let ros1 = open(&root.join("kinect_reach.bag")).unwrap();
+    let ros2 = open(&root.join("kinect_reach_ros2")).unwrap();
+    assert_eq!(
+        ros1.tracks, ros2.tracks,
+        "the ROS 1 and ROS 2 bags carry the same motions"
+    );
+    assert_eq!(ros1.tracks.len(), 15);
+    assert_eq!(ros1.users(), vec!["1"]);
+    let hand = ros1.tracks_of("right_hand", Some("1")).next().unwrap();
+    assert_eq!(hand.frame_id, "openni_depth_frame");
+    assert_eq!(hand.samples.len() as u64, truth["frames"].as_u64().unwrap());
+
+    let (d0, d1) = (
+        truth["dropout"]["start_stamp_ns"].as_u64().unwrap(),
+        truth["dropout"]["end_stamp_ns"].as_u64().unwrap(),
+    );
+    assert!(
+        !hand.samples.iter().any(|s| (d0..d1).contains(&s.stamp_ns)),
+        "no frames inside the dropout"
+    );
+    let zeros: Vec<u64> = truth["zero_position_stamps_ns"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_u64().unwrap())
+        .collect();
+    assert_eq!(zeros.len(), 3);
+    for z in &zeros {
+        let s = hand
+            .samples
+            .iter()
+            .find(|s| s.stamp_ns == *z)
+            .expect("a sample at each zero stamp");
+        assert_eq!(s.position, None, "the zero position at {z} is untracked");
+    }
+    assert_eq!(
+        hand.samples.iter().filter(|s| s.position.is_none()).count(),
+        3
+    );
+
+    // At each reach's start and end the hand is within noise (sigma 3 mm, 5 sigma per axis) of the truth.
+    let near = |stamp: u64| {
+        hand.samples
+            .iter()
+            .filter(|s| s.position.is_some())
+            .min_by_key(|s| s.stamp_ns.abs_diff(stamp))
+            .unwrap()
+    };
+    let goal = Vector3::from_iterator(floats(&truth["goal"]));
+    let reaches = truth["reaches"].as_array().unwrap();
+    assert_eq!(reaches.len(), 5);
+    for r in reaches {
+        for (stamp, pos) in [("start_stamp_ns", "start"), ("end_stamp_ns", "end")] {
+            let s = near(r[stamp].as_u64().unwrap());
+            let want = Vector3::from_iterator(floats(&r[pos]));
+            // The hand is at rest around the reach's ends, so the nearest frame is within noise.
+            let err = (s.position.unwrap() - want).abs().max();
+            assert!(
+                err < 0.015,
+                "{pos} of a reach: {:?} vs {want:?}",
+                s.position
+            );
+        }
+        assert!(
+            (Vector3::from_iterator(floats(&r["end"])) - goal).norm() < 0.02,
+            "reaches end at the goal"
+        );
+        let start = Vector3::from_iterator(floats(&r["start"]));
+        assert!(
+            (0.3..0.5).contains(&(start - goal).norm()),
+            "starts 0.3-0.5 m from the goal"
+        );
+    }
+    for r in truth["returns"].as_array().unwrap() {
+        assert!(
+            (Vector3::from_iterator(floats(&r["end"])) - goal).norm() > 0.3,
+            "returns end away from the goal"
+        );
     }
 }

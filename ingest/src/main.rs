@@ -102,6 +102,11 @@ struct Cli {
     #[arg(long, value_name = "DISTANCE", default_value_t = Settings::defaults_for(3).goal_radius)]
     goal_radius: f64,
 
+    /// Treat an exact (0, 0, 0) as a real position, not as a lost joint (Kinect trackers report lost
+    /// joints as zero, so 3-D data treats zero as lost by default; 2-D benchmarks never do).
+    #[arg(long)]
+    zeros_are_positions: bool,
+
     /// Print a machine-readable JSON summary on stdout instead of the report table.
     #[arg(long)]
     json: bool,
@@ -158,6 +163,7 @@ impl Cli {
             smoothing: self.smooth,
             max_speed: self.max_speed.map_or(defaults.max_speed, |l| l.0),
             max_gap_s: self.max_gap,
+            zero_is_untracked: defaults.zero_is_untracked && !self.zeros_are_positions,
             windows: self.segments.clone(),
             rest,
             goal_radius: self.goal_radius,
@@ -201,7 +207,7 @@ fn main() -> Result<()> {
     let recording = read(&cli.input, &options)?;
     let settings = cli.settings(recording.dim)?;
     let outcome = ingest::run_pipeline(&recording, &settings)
-        .with_context(|| format!("{}", cli.input.display()))?;
+        .map_err(|e| anyhow!("{}: {e}", cli.input.display()))?;
 
     let sha256 = contract::sha256_file(&content)
         .with_context(|| format!("hashing {}", content.display()))?;
@@ -294,6 +300,7 @@ fn print_listing(path: &Path, recording: &Recording, as_json: bool) -> Result<()
         .max()
         .unwrap_or(0);
     let secs = |ns: u64| ns.saturating_sub(origin) as f64 * 1e-9;
+    let zero_is_untracked = Settings::defaults_for(recording.dim).zero_is_untracked;
     let mut frames: Vec<&str> = recording
         .tracks
         .iter()
@@ -305,7 +312,7 @@ fn print_listing(path: &Path, recording: &Recording, as_json: bool) -> Result<()
         .tracks
         .iter()
         .map(|t| {
-            let tracked = t.samples.iter().filter(|s| tracking::tracked(s).is_some()).count();
+            let tracked = t.samples.iter().filter(|s| tracking::tracked(s, zero_is_untracked).is_some()).count();
             let (first, last) = (t.samples.first().map_or(0, |s| s.stamp_ns), t.samples.last().map_or(0, |s| s.stamp_ns));
             json!({"joint": t.joint, "user": t.user, "episode": t.episode, "frame": t.frame_id, "samples": t.samples.len(),
                    "tracked": tracked, "start_s": secs(first), "end_s": secs(last)})
@@ -360,9 +367,9 @@ fn print_listing(path: &Path, recording: &Recording, as_json: bool) -> Result<()
             "{:<16} {:>6} {:>4} {:>8} {:>8} {:>9.3} {:>9.3}  {}",
             t["joint"].as_str().unwrap_or(""),
             t["user"].as_str().unwrap_or("-"),
-            t["episode"],
-            t["samples"],
-            t["tracked"],
+            t["episode"].as_u64().unwrap_or(0),
+            t["samples"].as_u64().unwrap_or(0),
+            t["tracked"].as_u64().unwrap_or(0),
             t["start_s"].as_f64().unwrap_or(0.0),
             t["end_s"].as_f64().unwrap_or(0.0),
             t["frame"].as_str().unwrap_or("")

@@ -19,14 +19,14 @@ pub enum PipelineError {
     },
     #[error("{track}: tracks of the chosen joint are in different frames ({})", .frames.join(", "))]
     MixedFrames { track: String, frames: Vec<String> },
-    #[error("{track}: time stamp goes backwards at sample {index} ({stamp_ns} ns after {previous_ns} ns); the source is out of order")]
+    #[error("{track}: time stamps go backwards at sample {index}: {} s follows {} s; the source is out of order", secs(*.stamp_ns), secs(*.previous_ns))]
     BackwardsStamp {
         track: String,
         index: usize,
         stamp_ns: u64,
         previous_ns: u64,
     },
-    #[error("{track}: samples {index} and {} share the time stamp {stamp_ns} ns but differ in position", .index - 1)]
+    #[error("{track}: samples {} and {index} share the time stamp {} s but differ in position (duplicate stamps)", .index - 1, secs(*.stamp_ns))]
     ConflictingDuplicate {
         track: String,
         index: usize,
@@ -54,6 +54,11 @@ pub enum PipelineError {
     },
     #[error("no demonstration left after filtering: {}", list_or_none(.reasons))]
     NothingLeft { reasons: Vec<String> },
+}
+
+/// A stamp as seconds with all nine decimals, readable and exact.
+fn secs(ns: u64) -> String {
+    format!("{}.{:09}", ns / 1_000_000_000, ns % 1_000_000_000)
 }
 
 fn list_or_none(v: &[String]) -> String {

@@ -98,6 +98,8 @@ pub struct Settings {
     pub max_speed: Option<f64>,
     /// Longest hole without a tracked sample a demonstration may span, in seconds.
     pub max_gap_s: f64,
+    /// An exact `(0, 0, 0)` is a lost joint (Kinect trackers), not a position.
+    pub zero_is_untracked: bool,
     /// Explicit windows; empty means the recording's natural segmentation (rest to rest, or one
     /// demonstration per episode).
     pub windows: Vec<Window>,
@@ -109,8 +111,9 @@ pub struct Settings {
 }
 
 impl Settings {
-    /// Defaults for data of dimension `dim`. 3-D data is in metres and gets physical limits (5 m/s is
-    /// faster than any arm moves); 2-D benchmarks (LASA) are in their own units, so no speed limit.
+    /// Defaults for data of dimension `dim`. 3-D data is skeleton tracking in metres: physical limits
+    /// (5 m/s is faster than any arm moves) and zero means lost. 2-D benchmarks (LASA) are in their own
+    /// units and end exactly at the origin: no speed limit, zero is a position.
     pub fn defaults_for(dim: usize) -> Self {
         Self {
             joint: "right_hand".into(),
@@ -121,6 +124,7 @@ impl Settings {
             },
             max_speed: (dim == 3).then_some(5.0),
             max_gap_s: 0.1,
+            zero_is_untracked: dim == 3,
             windows: Vec::new(),
             rest: RestThresholds::default(),
             goal_radius: 0.1,
@@ -168,7 +172,12 @@ fn interval(times: &[f64]) -> String {
 
 /// Runs the whole pipeline on one recording.
 pub fn run(recording: &Recording, settings: &Settings) -> Result<Outcome, PipelineError> {
-    let chosen = select::select(recording, &settings.joint, settings.user.as_deref())?;
+    let chosen = select::select(
+        recording,
+        &settings.joint,
+        settings.user.as_deref(),
+        settings.zero_is_untracked,
+    )?;
     let episodes = chosen
         .tracks
         .iter()
@@ -193,6 +202,7 @@ pub fn run(recording: &Recording, settings: &Settings) -> Result<Outcome, Pipeli
     let limits = Limits {
         max_speed: settings.max_speed,
         max_gap_s: settings.max_gap_s,
+        zero_is_untracked: settings.zero_is_untracked,
     };
     let min_samples = settings.smoothing.min_samples();
     let window_text = settings.smoothing.to_string();
@@ -355,10 +365,16 @@ pub fn run(recording: &Recording, settings: &Settings) -> Result<Outcome, Pipeli
         }
     }
     if cuts.is_empty() {
-        let reasons = dropped
+        let mut reasons: Vec<String> = dropped
             .iter()
             .map(|d| format!("{:.3}-{:.3} s {}", d.start_s, d.end_s, d.reason))
             .collect();
+        if reasons.is_empty() {
+            reasons.push(format!(
+                "the joint never moved faster than the move speed {}",
+                settings.rest.move_speed
+            ));
+        }
         return Err(PipelineError::NothingLeft { reasons });
     }
 

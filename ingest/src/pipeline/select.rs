@@ -17,10 +17,12 @@ pub struct Selection<'a> {
     pub how: String,
 }
 
+/// `zero_is_untracked` as in [`super::tracking::Limits`], for counting tracked samples.
 pub fn select<'a>(
     recording: &'a Recording,
     joint: &str,
     user: Option<&str>,
+    zero_is_untracked: bool,
 ) -> Result<Selection<'a>, PipelineError> {
     if recording.tracks.is_empty() {
         return Err(PipelineError::NoTracks);
@@ -58,7 +60,12 @@ pub fn select<'a>(
                     of_joint
                         .iter()
                         .filter(|t| t.user.as_deref() == Some(u))
-                        .map(|t| t.samples.iter().filter(|s| tracked(s).is_some()).count())
+                        .map(|t| {
+                            t.samples
+                                .iter()
+                                .filter(|s| tracked(s, zero_is_untracked).is_some())
+                                .count()
+                        })
                         .sum()
                 };
                 let counts: Vec<(&str, usize)> =

@@ -1,8 +1,10 @@
 //! Tracking loss: splitting a track into [`Piece`]s of continuous, believable tracking.
 //!
 //! The exact rule, applied to samples in time order:
-//! - a sample is *untracked* when the source marked it so, or its position is not finite, or it is
-//!   exactly `(0, 0, 0)` (what Kinect trackers report for a lost joint); untracked samples are skipped;
+//! - a sample is *untracked* when the source marked it so, or its position is not finite, or — for
+//!   skeleton trackers ([`Limits::zero_is_untracked`]) — it is exactly `(0, 0, 0)`, what Kinect trackers
+//!   report for a lost joint (benchmarks such as LASA end exactly at the origin, so not for them);
+//!   untracked samples are skipped;
 //! - between two tracked samples more than `max_gap_s` apart the track is split (a gap); holes up to
 //!   `max_gap_s` stay inside the piece — nothing is interpolated, the smoothing fit and the differences
 //!   use the real, uneven stamps;
@@ -46,6 +48,8 @@ pub struct Limits {
     pub max_speed: Option<f64>,
     /// Longest hole without a tracked sample that a piece may span.
     pub max_gap_s: f64,
+    /// Treat an exact `(0, 0, 0)` as a lost joint.
+    pub zero_is_untracked: bool,
 }
 
 /// The pieces of one track plus what was lost between them.
@@ -58,9 +62,10 @@ pub struct Split {
 }
 
 /// The position of a sample if it is tracked (see the module rule), else `None`.
-pub fn tracked(s: &TrackSample) -> Option<Vector3<f64>> {
-    s.position
-        .filter(|p| p.iter().all(|c| c.is_finite()) && *p != Vector3::zeros())
+pub fn tracked(s: &TrackSample, zero_is_untracked: bool) -> Option<Vector3<f64>> {
+    s.position.filter(|p| {
+        p.iter().all(|c| c.is_finite()) && !(zero_is_untracked && *p == Vector3::zeros())
+    })
 }
 
 /// Splits samples with strictly increasing stamps (see [`super::stamps::validate`]).
@@ -69,7 +74,7 @@ pub fn split(samples: &[TrackSample], episode: usize, limits: &Limits, origin_ns
     let points: Vec<(usize, u64, Vector3<f64>)> = samples
         .iter()
         .enumerate()
-        .filter_map(|(i, s)| tracked(s).map(|p| (i, s.stamp_ns, p)))
+        .filter_map(|(i, s)| tracked(s, limits.zero_is_untracked).map(|p| (i, s.stamp_ns, p)))
         .collect();
     let mut out = Split {
         untracked: samples.len() - points.len(),
@@ -149,6 +154,7 @@ mod tests {
     const LIMITS: Limits = Limits {
         max_speed: Some(5.0),
         max_gap_s: 0.1,
+        zero_is_untracked: true,
     };
 
     fn walk(n: usize) -> Vec<TrackSample> {
@@ -211,6 +217,19 @@ mod tests {
             0,
         );
         assert_eq!((unlimited.pieces.len(), unlimited.outliers), (1, 0));
+    }
+
+    #[test]
+    fn zero_is_a_position_when_so_configured() {
+        let mut s = walk(10);
+        s[4].position = Some(Vector3::zeros());
+        assert_eq!(split(&s, 0, &LIMITS, 0).untracked, 1);
+        let planar = Limits {
+            max_speed: None,
+            zero_is_untracked: false,
+            ..LIMITS
+        };
+        assert_eq!(split(&s, 0, &planar, 0).untracked, 0);
     }
 
     #[test]

@@ -341,3 +341,57 @@ fn transform_topic_reads_as_one_track_named_after_it() {
     assert_eq!(rec.tracks[0].frame_id, "openni_depth_frame");
     assert!(rec.bones.is_empty());
 }
+
+#[test]
+fn damaged_bytes_anywhere_never_panic() {
+    // Deterministic positions (an LCG), one inverted byte each: reading may fail or, where the damage
+    // hits uncompressed payload, succeed with other numbers; it must never panic.
+    for name in [
+        "openni_none.bag",
+        "openni_bz2.bag",
+        "openni_lz4.bag",
+        "kinect2_lz4.bag",
+        "openni_mcap/openni_mcap.mcap",
+    ] {
+        let bag = std::fs::read(fixtures().dir.join(name)).unwrap();
+        let ext = Path::new(name).extension().unwrap().to_str().unwrap();
+        let mut state = 12345u64;
+        let mut failures = 0;
+        for i in 0..200 {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            let at = (state >> 33) as usize % bag.len();
+            let mut damaged = bag.clone();
+            damaged[at] = !damaged[at];
+            let path = write_case(&format!("random{i}.{ext}"), &damaged);
+            failures += open(&path, None).is_err() as usize;
+        }
+        assert!(failures > 0, "{name}: 200 damaged copies and not one error");
+    }
+}
+
+#[test]
+fn mcap_chunk_record_longer_than_its_chunk_is_an_error() {
+    // `mcap` 0.26 panics on this (an unchecked subtraction); cdsp checks the framing first.
+    let mut mcap = std::fs::read(fixtures().dir.join("openni_mcap/openni_mcap.mcap")).unwrap();
+    let u64_at =
+        |b: &[u8], at: usize| u64::from_le_bytes(b[at..at + 8].try_into().unwrap()) as usize;
+    let mut pos = 8;
+    while mcap[pos] != 0x06 {
+        pos += 9 + u64_at(&mcap, pos + 1);
+    }
+    let compression_len =
+        u32::from_le_bytes(mcap[pos + 9 + 28..pos + 9 + 32].try_into().unwrap()) as usize;
+    assert_eq!(
+        compression_len, 0,
+        "rosbags writes uncompressed MCAP chunks"
+    );
+    let first_inner = pos + 9 + 40;
+    mcap[first_inner + 1 + 3] = 0x7f; // the first inner record now claims about 2 GB
+    let detail = corrupt_detail(
+        open(&write_case("long_inner.mcap", &mcap), None),
+        "MCAP chunk record past its chunk",
+    );
+    assert!(detail.contains("more than the chunk holds"), "{detail}");
+}

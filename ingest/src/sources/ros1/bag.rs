@@ -50,7 +50,7 @@ pub enum BagError {
     },
     #[error("the bag was not closed (its header has no index position); `rosbag reindex` repairs such bags")]
     Unindexed,
-    #[error("truncated: the bag header puts the index at byte {index_pos} but the file has only {len} bytes")]
+    #[error("truncated: the bag header puts the index at byte {index_pos} but the file ends at byte {len}")]
     IndexPastEnd { index_pos: u64, len: u64 },
     #[error("incomplete: the bag header announces {expected} {what} but the file holds {found}")]
     Incomplete {
@@ -280,7 +280,10 @@ pub fn read<V: Visitor>(data: &[u8], visitor: &mut V) -> Result<(), V::Error> {
     if index_pos == 0 {
         return Err(BagError::Unindexed.into());
     }
-    if index_pos > len {
+    // A bag cut right after its last chunk ends exactly where the index should start; only a bag
+    // without connections and chunks has an empty index there.
+    let empty = conn_count == 0 && chunk_count == 0 && index_pos == len;
+    if index_pos >= len && !empty {
         return Err(BagError::IndexPastEnd { index_pos, len }.into());
     }
 
@@ -324,7 +327,7 @@ pub fn read<V: Visitor>(data: &[u8], visitor: &mut V) -> Result<(), V::Error> {
             op => return Err(unexpected(&record, op).into()),
         }
     }
-    if !index_found {
+    if !index_found && !empty {
         return Err(BagError::BadRecord {
             offset: index_pos,
             detail: "the bag header's index position is not the start of a record".into(),
@@ -619,6 +622,25 @@ mod tests {
         assert_eq!(v.messages, 1);
         assert_eq!(v.connections.len(), 1);
         assert_eq!(v.connections[0].type_name, "tf2_msgs/TFMessage");
+    }
+
+    #[test]
+    fn an_empty_closed_bag_is_read() {
+        let header = |index_pos: u64| {
+            record(
+                &[
+                    field("op", &[OP_BAG_HEADER]),
+                    field("index_pos", &index_pos.to_le_bytes()),
+                    field("conn_count", &0u32.to_le_bytes()),
+                    field("chunk_count", &0u32.to_le_bytes()),
+                ],
+                &[],
+            )
+        };
+        let len = (MAGIC.len() + header(0).len()) as u64;
+        let mut v = Count::default();
+        read(&[MAGIC.to_vec(), header(len)].concat(), &mut v).unwrap();
+        assert_eq!(v.messages, 0);
     }
 
     #[test]

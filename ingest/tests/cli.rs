@@ -1,0 +1,457 @@
+//! `cdsp-ingest` as a user runs it: the sample recording gives the true reaches, reruns are
+//! byte-identical, Python `mcap` reads every record, and every bad input of issue 2 is refused with a
+//! clear message, a non-zero exit and no output file. Bad inputs are written by Python `rosbags`
+//! (tests/py/make_cli_inputs.py) or derived from the sample bag by cutting or patching bytes.
+
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+use std::sync::OnceLock;
+
+fn root() -> PathBuf {
+    testkit::workspace_root()
+}
+
+fn sample_bag() -> PathBuf {
+    root().join("sample_logs/kinect_reach.bag")
+}
+
+fn run(args: &[&dyn AsRef<std::ffi::OsStr>]) -> Output {
+    let mut cmd = Command::new(env!("CARGO_BIN_EXE_cdsp-ingest"));
+    cmd.env("RUST_BACKTRACE", "0").env_remove("RUST_LOG");
+    for a in args {
+        cmd.arg(a);
+    }
+    cmd.output().expect("cdsp-ingest starts")
+}
+
+fn stdout(o: &Output) -> String {
+    assert!(
+        o.status.success(),
+        "cdsp-ingest failed:\n{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    String::from_utf8(o.stdout.clone()).unwrap()
+}
+
+/// The bags of make_cli_inputs.py, written once per test run.
+fn inputs() -> &'static Path {
+    static DIR: OnceLock<PathBuf> = OnceLock::new();
+    DIR.get_or_init(|| {
+        let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("cli_inputs");
+        testkit::run_python(
+            &root().join("ingest/tests/py/make_cli_inputs.py"),
+            &[dir.to_str().unwrap()],
+        );
+        dir
+    })
+}
+
+fn json_run(input: &Path, extra: &[&str]) -> (tempfile::TempDir, PathBuf, Value) {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("demos.mcap");
+    let mut args: Vec<&dyn AsRef<std::ffi::OsStr>> = vec![&input, &"-o", &out, &"--json"];
+    for e in extra {
+        args.push(e);
+    }
+    let summary: Value = serde_json::from_str(&stdout(&run(&args))).unwrap();
+    (dir, out, summary)
+}
+
+/// Runs a case that must fail: non-zero exit, every `needle` in the message, no file in the output directory.
+fn refused(input: &Path, extra: &[&str], needles: &[&str]) -> String {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("demos.mcap");
+    let mut args: Vec<&dyn AsRef<std::ffi::OsStr>> = vec![&input, &"-o", &out];
+    for e in extra {
+        args.push(e);
+    }
+    let o = run(&args);
+    let err = String::from_utf8_lossy(&o.stderr).into_owned();
+    assert!(
+        !o.status.success(),
+        "{} {extra:?} should fail; stdout:\n{}",
+        input.display(),
+        String::from_utf8_lossy(&o.stdout)
+    );
+    for n in needles {
+        assert!(
+            err.contains(n),
+            "message for {} lacks {n:?}:\n{err}",
+            input.display()
+        );
+    }
+    let left: Vec<_> = std::fs::read_dir(dir.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
+    assert!(left.is_empty(), "files left behind: {left:?}");
+    err
+}
+
+#[test]
+fn the_sample_recording_gives_exactly_the_true_reaches() {
+    let truth: Value = serde_json::from_slice(
+        &std::fs::read(root().join("sample_logs/kinect_reach.truth.json")).unwrap(),
+    )
+    .unwrap();
+    let (_dir, _out, summary) = json_run(&sample_bag(), &[]);
+    let report = &summary["report"];
+    let origin = report["recording_start_ns"].as_u64().unwrap();
+    let at = |v: &Value| (v.as_u64().unwrap() - origin) as f64 * 1e-9;
+    let reaches = truth["reaches"].as_array().unwrap();
+    let demos = report["demos"].as_array().unwrap();
+    assert_eq!(demos.len(), reaches.len(), "{report:#}");
+    for (d, r) in demos.iter().zip(reaches) {
+        let (start, end) = (d["start_s"].as_f64().unwrap(), d["end_s"].as_f64().unwrap());
+        assert!(
+            (start - at(&r["start_stamp_ns"])).abs() < 0.15,
+            "start {start} vs truth {}",
+            at(&r["start_stamp_ns"])
+        );
+        assert!(
+            (end - at(&r["end_stamp_ns"])).abs() < 0.15,
+            "end {end} vs truth {}",
+            at(&r["end_stamp_ns"])
+        );
+        let dist = |key: &str, p: &Value| {
+            (0..3)
+                .map(|i| (d[key][i].as_f64().unwrap() - p[i].as_f64().unwrap()).powi(2))
+                .sum::<f64>()
+                .sqrt()
+        };
+        assert!(
+            dist("start", &r["start"]) < 0.02 && dist("end", &r["end"]) < 0.02,
+            "{d}"
+        );
+    }
+    let goal_error = (0..3)
+        .map(|i| (report["goal"][i].as_f64().unwrap() - truth["goal"][i].as_f64().unwrap()).powi(2))
+        .sum::<f64>()
+        .sqrt();
+    assert!(
+        goal_error < 0.03,
+        "goal {} vs truth {}",
+        report["goal"],
+        truth["goal"]
+    );
+    // Every return stroke is among the dropped segments, with a reason.
+    let dropped = report["dropped"].as_array().unwrap();
+    for r in truth["returns"].as_array().unwrap() {
+        let (a, b) = (at(&r["start_stamp_ns"]), at(&r["end_stamp_ns"]));
+        assert!(
+            dropped.iter().any(|d| d["start_s"].as_f64().unwrap() < b
+                && d["end_s"].as_f64().unwrap() > a
+                && d["reason"]["kind"].is_string()),
+            "return {a}-{b} not reported as dropped: {dropped:#?}"
+        );
+    }
+    assert_eq!(report["user"], "1");
+    assert_eq!(report["frame_id"], truth["frame_id"]);
+    assert_eq!(report["samples"]["untracked"], 3, "the three zero frames");
+}
+
+#[test]
+fn the_ros2_copy_gives_the_same_demonstrations() {
+    let (_a, ros1, _) = json_run(&sample_bag(), &[]);
+    let (_b, ros2, _) = json_run(&root().join("sample_logs/kinect_reach_ros2"), &[]);
+    let (ros1, ros2) = (
+        ingest::read_demonstrations(&ros1).unwrap(),
+        ingest::read_demonstrations(&ros2).unwrap(),
+    );
+    assert_eq!(ros1.demos, ros2.demos);
+    assert_eq!(ros2.record.sources[0].format, "rosbag2-mcap");
+}
+
+#[test]
+fn reruns_are_byte_identical_and_python_mcap_reads_every_record() {
+    let dir = tempfile::tempdir().unwrap();
+    let (a, b) = (dir.path().join("a.mcap"), dir.path().join("b.mcap"));
+    stdout(&run(&[&sample_bag(), &"-o", &a]));
+    stdout(&run(&[&sample_bag(), &"-o", &b]));
+    assert_eq!(
+        std::fs::read(&a).unwrap(),
+        std::fs::read(&b).unwrap(),
+        "reruns differ"
+    );
+
+    let python: Value = serde_json::from_str(&testkit::run_python(
+        &root().join("ingest/tests/py/check_demos_mcap.py"),
+        &[a.to_str().unwrap()],
+    ))
+    .unwrap();
+    let ours = ingest::read_demonstrations(&a).unwrap();
+    let demos = python["demos"].as_array().unwrap();
+    assert_eq!(demos.len(), ours.demos.len());
+    assert_eq!(
+        python["messages"].as_u64().unwrap() as usize,
+        2 * ours.demos.iter().map(|d| d.len()).sum::<usize>()
+    );
+    for (py, demo) in demos.iter().zip(&ours.demos) {
+        let stamps: Vec<u64> = serde_json::from_value(py["stamps_ns"].clone()).unwrap();
+        assert_eq!(stamps, demo.stamps_ns);
+        let positions: Vec<[f64; 3]> = serde_json::from_value(py["positions"].clone()).unwrap();
+        let velocities: Vec<[f64; 3]> = serde_json::from_value(py["velocities"].clone()).unwrap();
+        for ((p, v), (q, w)) in positions
+            .iter()
+            .zip(&velocities)
+            .zip(demo.positions.iter().zip(&demo.velocities))
+        {
+            assert_eq!(p, &[q.x, q.y, q.z]);
+            assert_eq!(v, &[w.x, w.y, w.z]);
+        }
+    }
+    let record = &python["record"];
+    assert_eq!(
+        record["sources"][0]["sha256"],
+        contract::sha256_file(&sample_bag()).unwrap()
+    );
+    assert_eq!(record["sources"][0]["format"], "ros1-bag");
+    assert_eq!(
+        record["settings"]["smoothing"],
+        serde_json::json!({"kind": "savitzky_golay", "window": 9, "order": 3})
+    );
+    assert_eq!(serde_json::to_value(&ours.record).unwrap(), *record);
+}
+
+#[test]
+fn list_shows_topics_frames_users_joints_and_spans() {
+    let text = stdout(&run(&[&"--list", &sample_bag()]));
+    for needle in [
+        "ros1-bag",
+        "/tf",
+        "9345",
+        "frames: openni_depth_frame",
+        "users: 1",
+        "right_hand",
+        "left_foot",
+    ] {
+        assert!(text.contains(needle), "--list lacks {needle:?}:\n{text}");
+    }
+    let listing: Value =
+        serde_json::from_str(&stdout(&run(&[&"--list", &"--json", &sample_bag()]))).unwrap();
+    assert_eq!(listing["topics"]["/tf"]["messages"], 9345);
+    assert_eq!(listing["joints"].as_array().unwrap().len(), 15);
+    let hand = listing["tracks"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|t| t["joint"] == "right_hand")
+        .unwrap()
+        .clone();
+    assert_eq!(
+        (hand["samples"].as_u64(), hand["tracked"].as_u64()),
+        (Some(623), Some(620))
+    );
+    assert!(hand["end_s"].as_f64().unwrap() > 20.0);
+}
+
+#[test]
+fn help_explains_every_option() {
+    let help = stdout(&run(&[&"--help"]));
+    for option in [
+        "--output",
+        "--list",
+        "--joint",
+        "--user",
+        "--topic",
+        "--segment",
+        "--keep-all",
+        "--smooth",
+        "--rest-speed",
+        "--move-speed",
+        "--min-duration",
+        "--max-speed",
+        "--max-gap",
+        "--goal-radius",
+        "--zeros-are-positions",
+        "--json",
+        "--verbose",
+    ] {
+        let line = help
+            .lines()
+            .position(|l| l.trim_start().starts_with(option) || l.contains(&format!(", {option}")))
+            .unwrap_or_else(|| panic!("{option} missing:\n{help}"));
+        let explained = help
+            .lines()
+            .nth(line + 1)
+            .is_some_and(|l| l.trim().len() > 20);
+        assert!(explained, "{option} has no explanation:\n{help}");
+    }
+}
+
+#[test]
+fn windows_keep_all_and_the_default_user() {
+    let (_d, _o, windows) = json_run(
+        &sample_bag(),
+        &["--segment", "0.5:2.5", "--segment", "4.6:6.5"],
+    );
+    let demos = windows["report"]["demos"].as_array().unwrap();
+    assert_eq!(demos.len(), 2);
+    assert!(
+        demos[0]["start_s"].as_f64().unwrap() >= 0.5 && demos[0]["end_s"].as_f64().unwrap() <= 2.5
+    );
+    assert_eq!(windows["report"]["segmentation"], "windows");
+
+    let (_d, _o, all) = json_run(&sample_bag(), &["--keep-all"]);
+    // 5 reaches and the 4 returns that are tracked from rest to rest (the dropout cuts the fifth).
+    assert_eq!(
+        all["report"]["demos"].as_array().unwrap().len(),
+        9,
+        "{:#}",
+        all["report"]
+    );
+
+    let (_d, _o, two) = json_run(&inputs().join("two_users.bag"), &[]);
+    assert_eq!(two["report"]["user"], "2");
+    assert!(two["report"]["user_choice"]
+        .as_str()
+        .unwrap()
+        .contains("tracked longest"));
+    refused(
+        &inputs().join("two_users.bag"),
+        &["--user", "3"],
+        &["no user \"3\"", "1, 2"],
+    );
+}
+
+#[test]
+fn files_that_are_not_valid_bags_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let bag = std::fs::read(sample_bag()).unwrap();
+
+    let text = dir.path().join("notes.bag");
+    std::fs::write(&text, "this is not a bag\n").unwrap();
+    refused(&text, &[], &["notes.bag", "unrecognised file format"]);
+
+    let truncated = dir.path().join("truncated.bag");
+    std::fs::write(&truncated, &bag[..bag.len() * 3 / 5]).unwrap();
+    refused(&truncated, &[], &["truncated.bag", "truncated"]);
+
+    let unknown = dir.path().join("zstd.bag");
+    let patched = replace_all(&bag, b"compression=none", b"compression=zstd");
+    assert_ne!(patched, bag);
+    std::fs::write(&unknown, patched).unwrap();
+    refused(&unknown, &[], &["zstd.bag", "zstd"]);
+
+    // Overwrite bytes in the middle of a bz2 chunk: decompression must fail.
+    let bz2 = std::fs::read(inputs().join("bz2.bag")).unwrap();
+    let start = find(&bz2, b"BZh").expect("a bz2 stream");
+    let mut corrupt = bz2.clone();
+    for b in &mut corrupt[start + 40..start + 140] {
+        *b ^= 0x5a;
+    }
+    let corrupt_path = dir.path().join("corrupt.bag");
+    std::fs::write(&corrupt_path, corrupt).unwrap();
+    refused(&corrupt_path, &[], &["corrupt.bag", "bz2"]);
+}
+
+#[test]
+fn missing_topics_joints_and_users_list_what_exists() {
+    refused(
+        &inputs().join("not_tf.bag"),
+        &[],
+        &["no topic /tf", "/camera/points"],
+    );
+    refused(&sample_bag(), &["--topic", "/nope"], &["/nope", "/tf"]);
+    refused(
+        &sample_bag(),
+        &["--joint", "left_wrist"],
+        &["no joint \"left_wrist\"", "right_hand", "left_foot"],
+    );
+    refused(
+        &sample_bag(),
+        &["--user", "7"],
+        &["no user \"7\"", "users that exist: 1"],
+    );
+}
+
+#[test]
+fn unusable_samples_are_refused() {
+    refused(
+        &inputs().join("all_zero.bag"),
+        &[],
+        &["right_hand of user 1", "none of its 60 samples is tracked"],
+    );
+    refused(
+        &inputs().join("all_nan.bag"),
+        &[],
+        &["none of its 60 samples is tracked", "NaN"],
+    );
+    refused(
+        &inputs().join("backwards.bag"),
+        &[],
+        &["backwards at sample 12"],
+    );
+    refused(
+        &inputs().join("duplicate.bag"),
+        &[],
+        &["samples 11 and 12 share the time stamp", "duplicate"],
+    );
+    refused(
+        &inputs().join("short.bag"),
+        &[],
+        &["5 samples", "smoothing window 9,3"],
+    );
+    // Without smoothing 5 samples are enough to work with; the refusal is then for the next reason (rest only).
+    refused(
+        &inputs().join("short.bag"),
+        &["--smooth", "none"],
+        &["never moved"],
+    );
+    refused(&sample_bag(), &["--smooth", "8,3"], &["odd"]);
+}
+
+#[test]
+fn outputs_that_would_overwrite_the_input_or_cannot_be_written_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let input = dir.path().join("in.bag");
+    std::fs::copy(sample_bag(), &input).unwrap();
+    let before = contract::sha256_file(&input).unwrap();
+    let o = run(&[&input, &"-o", &dir.path().join("./in.bag")]);
+    assert!(!o.status.success());
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("same file as the input"),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert_eq!(
+        contract::sha256_file(&input).unwrap(),
+        before,
+        "input changed"
+    );
+    assert_eq!(
+        std::fs::read_dir(dir.path()).unwrap().count(),
+        1,
+        "only the input remains"
+    );
+
+    let o = run(&[&input, &"-o", &dir.path().join("no/such/dir/demos.mcap")]);
+    assert!(!o.status.success());
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("does not exist"),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let o = run(&[&input, &"-o", &input.join("demos.mcap")]);
+    assert!(!o.status.success(), "a file is not a directory");
+    assert_eq!(
+        std::fs::read_dir(dir.path()).unwrap().count(),
+        1,
+        "nothing written"
+    );
+}
+
+fn find(hay: &[u8], needle: &[u8]) -> Option<usize> {
+    hay.windows(needle.len()).position(|w| w == needle)
+}
+
+fn replace_all(hay: &[u8], from: &[u8], to: &[u8]) -> Vec<u8> {
+    let mut out = hay.to_vec();
+    let mut i = 0;
+    while let Some(k) = find(&out[i..], from) {
+        out[i + k..i + k + from.len()].copy_from_slice(to);
+        i += k + from.len();
+    }
+    out
+}

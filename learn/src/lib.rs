@@ -8,8 +8,20 @@
 extern crate openblas_src;
 
 pub mod certificate;
+pub mod fit;
+pub mod lm;
+pub mod metric;
+pub mod metrics;
+pub mod model;
 pub mod net;
+pub mod objective;
+pub mod pipeline;
+pub mod rollout;
+pub mod scp;
 pub mod sdp;
+pub mod training;
 
 pub use certificate::{Certificate, CertificateError, CertificateMethod, CertificateReport};
+pub use fit::{fit, FitSettings, MetricMode, StopReason};
+pub use model::{Model, ModelError};
 pub use net::ContractingNet;

@@ -1,1 +1,257 @@
-fn main() {}
+//! `cdsp-learn`: fit a certified contracting vector field to demonstrations, and check, inspect and
+//! evaluate model files.
+
+use anyhow::{bail, Context, Result};
+use clap::{Args, Parser, Subcommand, ValueEnum};
+use indicatif::{ProgressBar, ProgressStyle};
+use learn::certificate::{self, vertex_margin, MAX_VERTEX_HIDDEN};
+use learn::fit::{FitSettings, MetricMode};
+use learn::metrics::{evaluate, EvalOptions};
+use learn::pipeline::{learn_model, write_learned};
+use learn::training::DataOptions;
+use learn::Model;
+use std::path::{Path, PathBuf};
+
+#[derive(Parser)]
+#[command(
+    name = "cdsp-learn",
+    version,
+    about = "Learn a provably contracting vector field from demonstrations (demos.mcap -> model.mcap)",
+    long_about = "Fits x_dot = s*f((x-goal)/s) with f(z) = -Kz + W^T(sigma(U^T z + b) - sigma(b)) to the \
+demonstrations of a demos.mcap (from cdsp-ingest) and certifies that it is contracting: every trajectory \
+converges exponentially to the goal. Without a subcommand it fits: `cdsp-learn DEMOS -o MODEL`.",
+    args_conflicts_with_subcommands = true,
+    subcommand_negates_reqs = true
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Option<Command>,
+    #[command(flatten)]
+    fit: FitArgs,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Recompute the model's contraction certificate from its parameters; exit non-zero if it fails.
+    Certify {
+        /// The model file (model.mcap).
+        model: PathBuf,
+    },
+    /// Print the architecture, goal, rate, fit errors and provenance of a model.
+    Info {
+        /// The model file (model.mcap).
+        model: PathBuf,
+    },
+    /// Score a model on demonstrations: vRMSE, SEA (2-D), DTWD, final distance, grid convergence.
+    Eval {
+        /// The model file (model.mcap).
+        model: PathBuf,
+        /// The demonstrations to score against (a demos.mcap; a model file works too).
+        demos: PathBuf,
+        /// Also write the scores as JSON to this file.
+        #[arg(long, value_name = "OUT.json")]
+        json: Option<PathBuf>,
+        /// Grid points per axis for the convergence test (default 20 in 2-D, 8 in 3-D).
+        #[arg(long)]
+        grid: Option<usize>,
+    },
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum MetricArg {
+    /// M = I (the paper's choice).
+    Identity,
+    /// Learn M by alternating SDPs over the metric with the network steps.
+    Learn,
+}
+
+#[derive(Args)]
+struct FitArgs {
+    /// The demonstrations (demos.mcap from cdsp-ingest).
+    #[arg(value_name = "DEMOS", required = true)]
+    input: Option<PathBuf>,
+    /// Where to write the model (model.mcap); never the input file.
+    #[arg(short, long, value_name = "MODEL", required = true)]
+    output: Option<PathBuf>,
+    /// Indices of the demonstrations to fit on, comma-separated (default: all).
+    #[arg(long = "demos", value_name = "LIST", value_delimiter = ',')]
+    select: Option<Vec<usize>>,
+    /// Goal in world units, comma-separated (default: mean end point of the demonstrations).
+    #[arg(long, value_name = "X,Y[,Z]", value_delimiter = ',', allow_negative_numbers = true)]
+    goal: Option<Vec<f64>>,
+    /// Refuse the default goal if an end point lies farther than this fraction of the motion size from
+    /// the mean end point.
+    #[arg(long, default_value_t = DataOptions::default().max_goal_spread)]
+    max_goal_spread: f64,
+    /// Fit on at most this many samples (evenly strided per demonstration); evaluation uses all.
+    #[arg(long, default_value_t = DataOptions::default().max_train_samples)]
+    max_train_samples: usize,
+    /// Number of hidden sigmoid units h.
+    #[arg(long, default_value_t = FitSettings::default().hidden)]
+    hidden: usize,
+    /// Weight α of the (normalised) velocity error.
+    #[arg(long, default_value_t = FitSettings::default().alpha)]
+    alpha: f64,
+    /// Weight β of the regulariser |W|² + |U|² + |b|².
+    #[arg(long, default_value_t = FitSettings::default().beta)]
+    beta: f64,
+    /// Certified contraction rate λ in 1/s: |z(t)|_M <= exp(-λt)|z(0)|_M.
+    #[arg(long, alias = "lambda", default_value_t = FitSettings::default().rate)]
+    rate: f64,
+    /// Maximum number of certified (sequential convex) steps.
+    #[arg(long, default_value_t = FitSettings::default().iterations)]
+    iterations: usize,
+    /// Maximum Levenberg–Marquardt iterations per restart of the warm start.
+    #[arg(long, default_value_t = FitSettings::default().lm_iterations)]
+    lm_iterations: usize,
+    /// Number of seeded random restarts of the warm start.
+    #[arg(long, default_value_t = FitSettings::default().restarts)]
+    restarts: usize,
+    /// Seed of the restarts (same seed and data: byte-identical model file).
+    #[arg(long, default_value_t = FitSettings::default().seed)]
+    seed: u64,
+    /// Metric of the certificate.
+    #[arg(long, value_enum, default_value = "identity")]
+    metric: MetricArg,
+    /// Number of metric updates with --metric learn.
+    #[arg(long, default_value_t = FitSettings::default().metric_rounds)]
+    metric_rounds: usize,
+    /// Levenberg–Marquardt only: the paper's Experiment 2 baseline, with no certificate.
+    #[arg(long)]
+    unconstrained: bool,
+}
+
+fn main() {
+    tracing_subscriber::fmt()
+        .with_env_filter(tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "info".into()))
+        .with_writer(std::io::stderr)
+        .init();
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Some(Command::Certify { model }) => certify(&model),
+        Some(Command::Info { model }) => info(&model),
+        Some(Command::Eval { model, demos, json, grid }) => eval(&model, &demos, json.as_deref(), grid),
+        None => run_fit(cli.fit),
+    };
+    if let Err(e) = result {
+        eprintln!("error: {e:#}");
+        std::process::exit(1);
+    }
+}
+
+fn run_fit(args: FitArgs) -> Result<()> {
+    let (Some(input), Some(output)) = (args.input, args.output) else { bail!("usage: cdsp-learn DEMOS -o MODEL") };
+    let set = ingest::read_demonstrations(&input).with_context(|| format!("reading {}", input.display()))?;
+    let data = DataOptions { demos: args.select, goal: args.goal, max_goal_spread: args.max_goal_spread, max_train_samples: args.max_train_samples };
+    let settings = FitSettings {
+        hidden: args.hidden,
+        alpha: args.alpha,
+        beta: args.beta,
+        rate: args.rate,
+        iterations: args.iterations,
+        lm_iterations: args.lm_iterations,
+        restarts: args.restarts,
+        seed: args.seed,
+        metric: match args.metric {
+            MetricArg::Identity => MetricMode::Identity,
+            MetricArg::Learn => MetricMode::Learn,
+        },
+        unconstrained: args.unconstrained,
+        metric_rounds: args.metric_rounds,
+        ..FitSettings::default()
+    };
+    if !(settings.rate > 0.0 && settings.rate.is_finite()) {
+        bail!("--rate must be positive, got {}", settings.rate);
+    }
+    if !(settings.alpha > 0.0 && settings.beta >= 0.0) {
+        bail!("--alpha must be positive and --beta non-negative");
+    }
+    tracing::info!(demos = set.demos.len(), file = %input.display(), "fitting h = {} ({})", settings.hidden, if settings.unconstrained { "unconstrained" } else { "certified" });
+    let bar = ProgressBar::new((settings.iterations + 2) as u64);
+    bar.set_style(ProgressStyle::with_template("{spinner} [{bar:30}] {pos}/{len} {msg}").expect("valid template"));
+    let learned = learn_model(&set, &data, &settings, &mut |r| {
+        bar.inc(1);
+        bar.set_message(format!("{} objective {:.5} margin {}", r.phase, r.objective, r.constraint_margin.map_or("-".into(), |m| format!("{m:.2e}"))));
+    })?;
+    bar.finish_and_clear();
+    write_learned(&output, &learned, &set, &[&input])?;
+    let m = &learned.model;
+    println!("wrote {}: {} demonstrations, {} samples ({} trained on), vRMSE {:.5}", output.display(), m.provenance.demos_used.len(), m.fit.total_samples, m.fit.train_samples, m.fit.vrmse);
+    println!("stopped: {}", m.fit.stop);
+    match m.verify() {
+        Ok(r) => println!("contracting: {} certificate verified, rate {} 1/s, margin {:.3e}", r.method, r.rate, r.margin),
+        Err(e) => println!("not certified: {e}"),
+    }
+    Ok(())
+}
+
+fn load(path: &Path) -> Result<Model> {
+    Model::load(path).with_context(|| format!("loading {}", path.display()))
+}
+
+fn certify(path: &Path) -> Result<()> {
+    let model = load(path)?;
+    let report = model.verify().with_context(|| format!("{} is not certified as contracting", path.display()))?;
+    println!("contracting: {} certificate verified from the parameters", report.method);
+    println!("rate:   {} 1/s", report.rate);
+    println!("margin: {:.6e} (must be negative)", report.margin);
+    println!("metric: {:?}", report.metric);
+    if model.net.hidden() <= MAX_VERTEX_HIDDEN {
+        let m = nalgebra::DMatrix::from_row_slice(model.dim, model.dim, &report.metric);
+        let exact = vertex_margin(&model.net, &m, report.rate)?;
+        println!("vertex check over the 2^{} slope vertices (exact): margin {exact:.6e}", model.net.hidden());
+    }
+    let points = certificate::witness_points(model.dim, 500, 0);
+    let witness = certificate::sampled_witness(&model.net, &report.metric, report.rate, &points);
+    println!("sampled witness over {} points, |z| from 1e-3 to 1e3: {witness:.6e}", points.len());
+    Ok(())
+}
+
+fn info(path: &Path) -> Result<()> {
+    let m = load(path)?;
+    println!("model {} (format {})", path.display(), m.format_version);
+    println!("architecture: f(z) = -Kz + W^T(sigma(U^T z + b) - sigma(b)), n = {}, h = {}", m.dim, m.net.hidden());
+    println!("goal: {:?}, scale s = {}", m.goal, m.scale);
+    match m.verify() {
+        Ok(r) => println!("contracting: yes ({} certificate, rate {} 1/s, margin {:.3e})", r.method, r.rate, r.margin),
+        Err(e) => println!("contracting: not certified ({e})"),
+    }
+    println!("fit: stop = {}, objective {:.6} (unconstrained {:.6}), {} certified steps", m.fit.stop, m.fit.objective, m.fit.unconstrained_objective, m.fit.certified_steps);
+    println!("     vRMSE {:.6} over {} samples ({} trained on), end-point spread {:.4}", m.fit.vrmse, m.fit.total_samples, m.fit.train_samples, m.fit.goal_spread);
+    println!("settings: {}", serde_json::to_string(&m.settings)?);
+    println!("provenance: cdsp {}; demos sha256 {}; demonstrations {:?}", m.provenance.tool_version, m.provenance.demos_sha256.as_deref().unwrap_or("-"), m.provenance.demos_used);
+    for s in &m.provenance.sources {
+        println!("  source {} ({}) sha256 {}", s.path, s.format, s.sha256);
+    }
+    Ok(())
+}
+
+fn eval(model_path: &Path, demos_path: &Path, json: Option<&Path>, grid: Option<usize>) -> Result<()> {
+    let model = load(model_path)?;
+    let set = ingest::read_demonstrations(demos_path).with_context(|| format!("reading {}", demos_path.display()))?;
+    if set.record.dim != model.dim {
+        bail!("the model is {}-D but {} holds {}-D demonstrations", model.dim, demos_path.display(), set.record.dim);
+    }
+    let mut opts = EvalOptions::for_dim(model.dim);
+    if let Some(g) = grid {
+        opts.grid_per_axis = g;
+    }
+    let labels: Vec<usize> = (0..set.demos.len()).collect();
+    let e = evaluate(&model, &set.demos, &labels, &opts);
+    match model.verify() {
+        Ok(r) => println!("model: contracting ({} certificate, rate {} 1/s)", r.method, r.rate),
+        Err(_) => println!("model: not certified"),
+    }
+    println!("vRMSE {:.6}  DTWD {:.6}{}", e.vrmse, e.dtwd, e.sea.map_or(String::new(), |s| format!("  SEA {s:.6}")));
+    println!("converged from {}/{} grid starts ({:.1} %), tolerance {:.4}, time limit {:.1} s; worst final distance from demo starts {:.6}", e.converged_starts, e.grid_starts, 100.0 * e.convergence, e.tolerance, e.time_limit_s, e.max_final_distance);
+    for d in &e.per_demo {
+        println!("  demo {}: vRMSE {:.6} DTWD {:.6}{} final distance {:.6}", d.demo, d.vrmse, d.dtwd, d.sea.map_or(String::new(), |s| format!(" SEA {s:.6}")), d.final_distance);
+    }
+    if let Some(path) = json {
+        let mut out = contract::AtomicOutput::create(path, &[model_path, demos_path])?;
+        serde_json::to_writer_pretty(&mut out, &e)?;
+        std::io::Write::write_all(&mut out, b"\n")?;
+        out.commit()?;
+    }
+    Ok(())
+}

@@ -52,6 +52,9 @@ impl SymAffine {
             upper: vec![Affine::default(); n * (n + 1) / 2],
         }
     }
+    pub fn dim(&self) -> usize {
+        self.n
+    }
     fn index(&self, r: usize, c: usize) -> usize {
         let (r, c) = if r <= c { (r, c) } else { (c, r) };
         c * (c + 1) / 2 + r

@@ -1,0 +1,303 @@
+//! The fitting pipeline (DESIGN §4.4): unconstrained Levenberg–Marquardt warm start, the nearest certified
+//! K, then certified sequential convex steps with a trust region (and, with `--metric learn`, M-steps in
+//! between). Every accepted iterate passes the independent verifier; a model leaves this module either
+//! certified or explicitly unconstrained.
+
+use crate::certificate::{self, Certificate, CertificateError, CertificateMethod};
+use crate::lm::fit_unconstrained;
+use crate::metric::metric_step;
+use crate::net::ContractingNet;
+use crate::objective::{gauss_newton, value, Weights};
+use crate::scp::{certified_step, Step};
+use crate::sdp::SdpError;
+use crate::training::Samples;
+use serde::{Deserialize, Serialize};
+use thiserror::Error;
+
+/// Which metric the certificate uses.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum MetricMode {
+    /// M = I, as in the paper.
+    Identity,
+    /// Alternate network steps with an SDP over M (trace-normalised).
+    Learn,
+}
+
+/// Every setting of a fit (all are stored in the model file).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FitSettings {
+    pub hidden: usize,
+    pub alpha: f64,
+    pub beta: f64,
+    /// Certified contraction rate λ (1/s).
+    pub rate: f64,
+    /// Maximum number of certified steps (over all metric rounds).
+    pub iterations: usize,
+    pub lm_iterations: usize,
+    pub restarts: usize,
+    pub seed: u64,
+    pub metric: MetricMode,
+    /// Levenberg–Marquardt only: no certificate.
+    pub unconstrained: bool,
+    /// Strictness δ of the certificate inside the solver: `sym(−MK) + Σ P_i + λM ⪯ −δI`.
+    pub solver_margin: f64,
+    /// Number of M-steps with `--metric learn`.
+    pub metric_rounds: usize,
+    /// Initial trust radius for W, U, b (scaled units).
+    pub initial_trust: f64,
+}
+
+impl Default for FitSettings {
+    fn default() -> Self {
+        FitSettings {
+            hidden: 6,
+            alpha: 1.0,
+            beta: 1e-4,
+            rate: 0.1,
+            iterations: 40,
+            lm_iterations: 200,
+            restarts: 4,
+            seed: 0,
+            metric: MetricMode::Identity,
+            unconstrained: false,
+            solver_margin: 1e-6,
+            metric_rounds: 3,
+            initial_trust: 0.05,
+        }
+    }
+}
+
+/// Why the certified iterations stopped.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "reason", rename_all = "snake_case")]
+pub enum StopReason {
+    /// The relative decrease of the objective fell below 1e-5 (or the model predicted none).
+    Converged,
+    MaxIterations,
+    /// The trust region shrank below 1e-6 without an acceptable step.
+    NoProgress,
+    /// A step subproblem failed in the solver; the model is the last certified iterate.
+    SolverFailure { detail: String },
+    /// `--unconstrained`: Levenberg–Marquardt only.
+    Unconstrained,
+}
+
+impl std::fmt::Display for StopReason {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            StopReason::Converged => write!(f, "converged"),
+            StopReason::MaxIterations => write!(f, "maximum number of iterations reached"),
+            StopReason::NoProgress => write!(f, "no progress (trust region collapsed)"),
+            StopReason::SolverFailure { detail } => write!(f, "solver failure in a step subproblem: {detail}"),
+            StopReason::Unconstrained => write!(f, "unconstrained fit (no certificate)"),
+        }
+    }
+}
+
+/// One record of the training-progress channel.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ProgressRecord {
+    /// `lm`, `feasible`, `step` or `metric`.
+    pub phase: String,
+    pub iteration: usize,
+    pub objective: f64,
+    /// Training velocity RMSE in scaled units (1/s).
+    pub data_error: f64,
+    /// Verified certificate margin (negative = certified); absent for unconstrained iterates.
+    pub constraint_margin: Option<f64>,
+    /// Largest change of a network parameter in this step.
+    pub step_size: f64,
+    pub trust_radius: Option<f64>,
+    pub accepted: bool,
+}
+
+/// The JSON schema of [`ProgressRecord`] for the MCAP channel.
+pub const PROGRESS_SCHEMA: &str = r#"{"type":"object","properties":{"phase":{"type":"string"},"iteration":{"type":"integer"},"objective":{"type":"number"},"data_error":{"type":"number"},"constraint_margin":{"type":["number","null"]},"step_size":{"type":"number"},"trust_radius":{"type":["number","null"]},"accepted":{"type":"boolean"}},"required":["phase","iteration","objective","data_error","step_size","accepted"]}"#;
+
+#[derive(Debug, Error)]
+pub enum FitError {
+    #[error("{0}")]
+    Solver(#[from] SdpError),
+    #[error("the {phase} solution does not pass the independent certificate check: {source}")]
+    NotCertified { phase: String, source: CertificateError },
+    #[error("the network must have at most 64 hidden units for a practical fit; got {0}")]
+    TooManyHidden(usize),
+}
+
+/// A finished fit.
+#[derive(Debug, Clone)]
+pub struct FitOutcome {
+    pub net: ContractingNet,
+    pub certificate: Option<Certificate>,
+    pub stop: StopReason,
+    pub progress: Vec<ProgressRecord>,
+    /// Objective of the unconstrained warm start (a lower bound of what the certified fit can reach).
+    pub unconstrained_objective: f64,
+    pub objective: f64,
+    pub certified_steps: usize,
+}
+
+fn record(net: &ContractingNet, samples: &Samples, w: Weights, phase: &str, iteration: usize) -> ProgressRecord {
+    let v = value(net, samples, w);
+    ProgressRecord {
+        phase: phase.into(),
+        iteration,
+        objective: v.total,
+        data_error: v.data_mse.sqrt(),
+        constraint_margin: None,
+        step_size: 0.0,
+        trust_radius: None,
+        accepted: true,
+    }
+}
+
+fn check(net: &ContractingNet, metric: &[f64], rate: f64, p: Vec<Vec<f64>>) -> Result<(Certificate, f64), CertificateError> {
+    let cert = Certificate { metric: metric.to_vec(), rate, method: CertificateMethod::Polynomial { p } };
+    let report = certificate::verify(net, &cert)?;
+    Ok((cert, report.margin))
+}
+
+/// Fits a model to the training samples; `on_progress` sees every progress record as it is made.
+pub fn fit(samples: &Samples, s: &FitSettings, on_progress: &mut dyn FnMut(&ProgressRecord)) -> Result<FitOutcome, FitError> {
+    if s.hidden > 64 {
+        return Err(FitError::TooManyHidden(s.hidden));
+    }
+    let n = samples.n;
+    let w = Weights { alpha: s.alpha, beta: s.beta };
+    let mut progress = Vec::new();
+    let mut emit = |r: ProgressRecord, progress: &mut Vec<ProgressRecord>| {
+        on_progress(&r);
+        progress.push(r);
+    };
+
+    let lm = fit_unconstrained(n, s.hidden, samples, w, s.restarts, s.lm_iterations, s.seed);
+    emit(record(&lm.net, samples, w, "lm", lm.iterations), &mut progress);
+    if s.unconstrained {
+        return Ok(FitOutcome {
+            net: lm.net,
+            certificate: None,
+            stop: StopReason::Unconstrained,
+            progress,
+            unconstrained_objective: lm.objective,
+            objective: lm.objective,
+            certified_steps: 0,
+        });
+    }
+
+    let mut metric: Vec<f64> = (0..n * n).map(|k| if k / n == k % n { 1.0 } else { 0.0 }).collect();
+    if s.metric == MetricMode::Learn {
+        metric = metric_step(None, &lm.net, s.rate, s.solver_margin)?.metric;
+    }
+    let gn = gauss_newton(&lm.net, samples, w);
+    let feasible = certified_step(&lm.net, &gn, &metric, s.rate, s.solver_margin, None, "feasibility")?;
+    let (mut cert, margin) =
+        check(&feasible.net, &metric, s.rate, feasible.p).map_err(|source| FitError::NotCertified { phase: "feasibility".into(), source })?;
+    let mut net = feasible.net;
+    let mut current = value(&net, samples, w).total;
+    let mut r = record(&net, samples, w, "feasible", 0);
+    r.constraint_margin = Some(margin);
+    emit(r, &mut progress);
+
+    let mut steps = 0;
+    let mut stop;
+    let mut rounds_left = if s.metric == MetricMode::Learn { s.metric_rounds } else { 0 };
+    loop {
+        let round_start = current;
+        let mut rho = s.initial_trust;
+        stop = StopReason::MaxIterations;
+        while steps < s.iterations {
+            steps += 1;
+            let gn = gauss_newton(&net, samples, w);
+            tracing::debug!(gradient = gn.g.norm(), "certified step {steps}");
+            let step: Step = match certified_step(&net, &gn, &metric, s.rate, s.solver_margin, Some(rho), "step") {
+                Ok(step) => step,
+                Err(e) => {
+                    stop = StopReason::SolverFailure { detail: e.to_string() };
+                    break;
+                }
+            };
+            let candidate = value(&step.net, samples, w).total;
+            let actual = current - candidate;
+            let ratio = if step.predicted_decrease > 0.0 { actual / step.predicted_decrease } else { 0.0 };
+            let verified = check(&step.net, &metric, s.rate, step.p.clone());
+            let accepted = actual > 0.0 && ratio > 0.1 && verified.is_ok();
+            let mut r = record(&step.net, samples, w, "step", steps);
+            r.step_size = step.step_size;
+            r.trust_radius = Some(rho);
+            r.accepted = accepted;
+            r.constraint_margin = verified.as_ref().ok().map(|v| v.1);
+            emit(r, &mut progress);
+            if accepted {
+                let relative = actual / current.max(1e-300);
+                net = step.net;
+                cert = verified.expect("accepted steps are verified").0;
+                current = candidate;
+                if ratio > 0.75 && step.step_size > 0.9 * rho {
+                    rho = (rho * 2.0).min(10.0);
+                }
+                if relative < 1e-5 {
+                    stop = StopReason::Converged;
+                    break;
+                }
+            } else {
+                if step.predicted_decrease.abs() <= 1e-9 * current {
+                    stop = StopReason::Converged;
+                    break;
+                }
+                rho *= 0.25;
+                if rho < 1e-6 {
+                    stop = StopReason::NoProgress;
+                    break;
+                }
+            }
+        }
+        if rounds_left == 0 || steps >= s.iterations || matches!(stop, StopReason::SolverFailure { .. }) {
+            break;
+        }
+        rounds_left -= 1;
+        if rounds_left + 1 < s.metric_rounds && round_start - current < 1e-4 * round_start {
+            break;
+        }
+        let m = metric_step(Some(&net), &lm.net, s.rate, s.solver_margin)?;
+        let (new_cert, margin) =
+            check(&net, &m.metric, s.rate, m.p).map_err(|source| FitError::NotCertified { phase: "metric".into(), source })?;
+        metric = m.metric;
+        cert = new_cert;
+        let mut r = record(&net, samples, w, "metric", steps);
+        r.constraint_margin = Some(margin);
+        emit(r, &mut progress);
+    }
+    Ok(FitOutcome {
+        net,
+        certificate: Some(cert),
+        stop,
+        progress,
+        unconstrained_objective: lm.objective,
+        objective: current,
+        certified_steps: steps,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::training::{prepare, tests::curved_reaches, DataOptions};
+
+    #[test]
+    fn certified_fit_is_verified_and_close_to_the_unconstrained_one() {
+        let demos = curved_reaches(4, 300);
+        let set = prepare(&demos, &DataOptions::default()).unwrap();
+        let settings = FitSettings::default();
+        let t = std::time::Instant::now();
+        let out = fit(&set.train, &settings, &mut |_| {}).unwrap();
+        eprintln!("fit: {:?}, stop {}, steps {}, objective {} vs unconstrained {}", t.elapsed(), out.stop, out.certified_steps, out.objective, out.unconstrained_objective);
+        for r in &out.progress { eprintln!("{r:?}"); }
+        let cert = out.certificate.as_ref().unwrap();
+        let report = certificate::verify(&out.net, cert).unwrap();
+        assert!(report.margin < 0.0);
+        assert!(out.objective >= out.unconstrained_objective * 0.999);
+        let pts = certificate::witness_points(3, 100, 1);
+        assert!(certificate::sampled_witness(&out.net, &cert.metric, cert.rate, &pts) <= report.margin + 1e-9);
+    }
+}

@@ -1,0 +1,105 @@
+//! The unconstrained warm start: Levenberg–Marquardt on the objective from seeded random initialisations.
+//!
+//! Initialisation: `K = 0` (the paper's network has no linear term; the data decides it), input weights
+//! `U` and biases `b` uniform in `[−2, 2]` and `[−1, 1]` so that the sigmoids are neither flat nor saturated
+//! on the unit ball the data lives in, output weights `W` uniform in `[−0.1, 0.1]`.
+
+use crate::net::ContractingNet;
+use crate::objective::{gauss_newton, value, Weights};
+use crate::training::Samples;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+/// Result of one run.
+#[derive(Debug, Clone)]
+pub struct LmResult {
+    pub net: ContractingNet,
+    pub objective: f64,
+    pub iterations: usize,
+}
+
+fn initial(n: usize, h: usize, rng: &mut ChaCha8Rng) -> ContractingNet {
+    let k = vec![0.0; n * n];
+    let w = (0..h * n).map(|_| rng.random_range(-0.1..0.1)).collect();
+    let u = (0..h * n).map(|_| rng.random_range(-2.0..2.0)).collect();
+    let b = (0..h).map(|_| rng.random_range(-1.0..1.0)).collect();
+    ContractingNet::new(n, h, k, w, u, b).expect("shapes match by construction")
+}
+
+/// Minimises the objective from `start` by Levenberg–Marquardt (Marquardt's diagonal scaling).
+pub fn levenberg_marquardt(start: ContractingNet, samples: &Samples, w: Weights, max_iter: usize) -> LmResult {
+    let (n, h) = (start.dim(), start.hidden());
+    let mut net = start;
+    let mut current = value(&net, samples, w).total;
+    let mut mu = 1e-3;
+    let mut iterations = 0;
+    while iterations < max_iter {
+        iterations += 1;
+        let gn = gauss_newton(&net, samples, w);
+        let mut improved = false;
+        // Raise the damping until a step lowers the objective (or give up: a stationary point).
+        while mu < 1e10 {
+            // Marquardt scaling, floored so that parameters the data barely sees (a saturated unit, a
+            // unit with tiny output weights) are still damped.
+            let mean_diag = (0..gn.h.nrows()).map(|i| gn.h[(i, i)]).sum::<f64>() / gn.h.nrows().max(1) as f64;
+            let floor = 1e-6 * mean_diag + 1e-300;
+            let mut a = gn.h.clone();
+            for i in 0..a.nrows() {
+                a[(i, i)] += mu * gn.h[(i, i)].max(floor);
+            }
+            let Some(step) = a.cholesky().map(|c| c.solve(&gn.g)) else {
+                mu *= 4.0;
+                continue;
+            };
+            let theta: Vec<f64> = net.params().iter().zip(step.iter()).map(|(t, s)| t + s).collect();
+            let Ok(candidate) = ContractingNet::from_params(n, h, &theta) else {
+                mu *= 4.0;
+                continue;
+            };
+            let v = value(&candidate, samples, w).total;
+            if v < current {
+                let relative = (current - v) / current.max(1e-300);
+                net = candidate;
+                current = v;
+                mu = (mu / 3.0).max(1e-12);
+                improved = relative > 1e-10;
+                break;
+            }
+            mu *= 4.0;
+        }
+        if !improved {
+            break;
+        }
+    }
+    LmResult { net, objective: current, iterations }
+}
+
+/// Runs `restarts` seeded initialisations and keeps the best (ties: the earliest), deterministically.
+pub fn fit_unconstrained(n: usize, h: usize, samples: &Samples, w: Weights, restarts: usize, max_iter: usize, seed: u64) -> LmResult {
+    let mut best: Option<LmResult> = None;
+    for r in 0..restarts.max(1) {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed.wrapping_add(r as u64));
+        let result = levenberg_marquardt(initial(n, h, &mut rng), samples, w, max_iter);
+        if best.as_ref().is_none_or(|b| result.objective < b.objective) {
+            best = Some(result);
+        }
+    }
+    best.expect("at least one restart")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::training::{prepare, tests::curved_reaches, DataOptions};
+
+    #[test]
+    fn restarts_are_deterministic_and_beat_the_linear_fit() {
+        let set = prepare(&curved_reaches(4, 300), &DataOptions::default()).unwrap();
+        let w = Weights { alpha: 1.0, beta: 1e-4 };
+        let a = fit_unconstrained(3, 6, &set.train, w, 2, 200, 5);
+        let b = fit_unconstrained(3, 6, &set.train, w, 2, 200, 5);
+        assert_eq!(a.net, b.net);
+        let linear = fit_unconstrained(3, 0, &set.train, w, 1, 200, 5);
+        assert!(value(&a.net, &set.train, w).data_mse < 0.5 * value(&linear.net, &set.train, w).data_mse);
+    }
+}

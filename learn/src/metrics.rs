@@ -1,0 +1,207 @@
+//! Accuracy measures of the field (DESIGN §7), on every sample of the given demonstrations:
+//! - **vRMSE**: RMS of |v_j − f(x_j)| over all samples (world units per second);
+//! - **SEA** (2-D): the rollout from a demo's start sampled at the demo's own (mean) time step; the sum
+//!   over t of the area of the quadrilateral (x_t, x_t+1, x̂_t+1, x̂_t), computed as the two triangles
+//!   (x_t, x_t+1, x̂_t+1) and (x_t, x̂_t+1, x̂_t) so that twisted quadrilaterals do not cancel;
+//! - **DTWD**: dynamic time warping distance (Euclidean point cost) between that rollout and the demo,
+//!   divided by the number of demo points;
+//! - **final distance**: distance to the goal after integrating from the demo's start for the time limit;
+//! - **convergence**: share of starts on a grid over the demos' bounding box (with the goal) enlarged by
+//!   `enlarge` about its centre that end within `tolerance` of the goal within the time limit.
+
+use crate::model::Model;
+use crate::rollout::{distance_after, rk4};
+use ingest::Demonstration;
+use serde::{Deserialize, Serialize};
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct EvalOptions {
+    /// Grid points per axis (2-D: squared, 3-D: cubed).
+    pub grid_per_axis: usize,
+    /// Enlargement of the bounding box (2 = twice as wide in each axis).
+    pub enlarge: f64,
+    /// Goal tolerance as a fraction of the model's scale s.
+    pub tolerance_rel: f64,
+    /// Time limit as a multiple of the longest demonstration's duration.
+    pub time_factor: f64,
+}
+
+impl EvalOptions {
+    pub fn for_dim(dim: usize) -> Self {
+        EvalOptions { grid_per_axis: if dim == 2 { 20 } else { 8 }, enlarge: 2.0, tolerance_rel: 0.01, time_factor: 10.0 }
+    }
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct DemoScore {
+    pub demo: usize,
+    pub vrmse: f64,
+    pub sea: Option<f64>,
+    pub dtwd: f64,
+    pub final_distance: f64,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Evaluation {
+    pub vrmse: f64,
+    /// Mean over demonstrations (2-D only).
+    pub sea: Option<f64>,
+    pub dtwd: f64,
+    pub max_final_distance: f64,
+    pub grid_starts: usize,
+    pub converged_starts: usize,
+    pub convergence: f64,
+    pub tolerance: f64,
+    pub time_limit_s: f64,
+    pub per_demo: Vec<DemoScore>,
+    pub options: EvalOptions,
+}
+
+fn coords(v: &nalgebra::Vector3<f64>, dim: usize) -> Vec<f64> {
+    v.as_slice()[..dim].to_vec()
+}
+
+fn dist(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| (x - y) * (x - y)).sum::<f64>().sqrt()
+}
+
+fn triangle(a: &[f64], b: &[f64], c: &[f64]) -> f64 {
+    0.5 * ((b[0] - a[0]) * (c[1] - a[1]) - (c[0] - a[0]) * (b[1] - a[1])).abs()
+}
+
+/// Swept error area between a demonstration and a rollout of the same length (2-D).
+pub fn swept_error_area(demo: &[Vec<f64>], rollout: &[Vec<f64>]) -> f64 {
+    if rollout.len() < demo.len() {
+        return f64::INFINITY;
+    }
+    (0..demo.len().saturating_sub(1))
+        .map(|t| triangle(&demo[t], &demo[t + 1], &rollout[t + 1]) + triangle(&demo[t], &rollout[t + 1], &rollout[t]))
+        .sum()
+}
+
+/// Classic DTW with Euclidean point cost, divided by the number of points of `a`.
+pub fn dtw_distance(a: &[Vec<f64>], b: &[Vec<f64>]) -> f64 {
+    if a.is_empty() || b.is_empty() {
+        return f64::INFINITY;
+    }
+    let mut prev = vec![f64::INFINITY; b.len() + 1];
+    let mut cur = vec![f64::INFINITY; b.len() + 1];
+    prev[0] = 0.0;
+    for x in a {
+        cur[0] = f64::INFINITY;
+        for (j, y) in b.iter().enumerate() {
+            cur[j + 1] = dist(x, y) + prev[j].min(prev[j + 1]).min(cur[j]);
+        }
+        std::mem::swap(&mut prev, &mut cur);
+    }
+    prev[b.len()] / a.len() as f64
+}
+
+fn velocity_sse(model: &Model, demo: &Demonstration) -> f64 {
+    let n = model.dim();
+    let mut v = vec![0.0; n];
+    let mut sse = 0.0;
+    for (p, vel) in demo.positions.iter().zip(&demo.velocities) {
+        model.velocity(&coords(p, n), model.goal(), &mut v);
+        sse += coords(vel, n).iter().zip(&v).map(|(a, b)| (a - b) * (a - b)).sum::<f64>();
+    }
+    sse
+}
+
+/// Velocity RMSE over every sample of `demos`, world units per second.
+pub fn vrmse(model: &Model, demos: &[Demonstration]) -> f64 {
+    let sse: f64 = demos.iter().map(|d| velocity_sse(model, d)).sum();
+    let count: usize = demos.iter().map(|d| d.len()).sum();
+    (sse / count.max(1) as f64).sqrt()
+}
+
+/// Scores `model` on `demos` (their indices in `labels`).
+pub fn evaluate(model: &Model, demos: &[Demonstration], labels: &[usize], opts: &EvalOptions) -> Evaluation {
+    let n = model.dim();
+    let goal = model.goal().to_vec();
+    let tolerance = opts.tolerance_rel * model.scale;
+    let longest = demos.iter().map(|d| d.duration_s()).fold(0.0, f64::max);
+    let time_limit_s = opts.time_factor * longest.max(model.sample_period_s());
+    let (mut sse_all, mut count_all) = (0.0, 0usize);
+    let mut per_demo = Vec::new();
+    for (k, demo) in demos.iter().enumerate() {
+        let sse = velocity_sse(model, demo);
+        sse_all += sse;
+        count_all += demo.len();
+        let path: Vec<Vec<f64>> = demo.positions.iter().map(|p| coords(p, n)).collect();
+        let dt = demo.mean_period_s().max(1e-6);
+        let rollout = rk4(model, &path[0], dt, path.len() - 1);
+        per_demo.push(DemoScore {
+            demo: labels.get(k).copied().unwrap_or(k),
+            vrmse: (sse / demo.len().max(1) as f64).sqrt(),
+            sea: (n == 2).then(|| swept_error_area(&path, &rollout)),
+            dtwd: dtw_distance(&path, &rollout),
+            final_distance: distance_after(model, &path[0], model.sample_period_s().max(dt), time_limit_s, tolerance),
+        });
+    }
+
+    // The grid over the enlarged bounding box of the demonstrations and the goal.
+    let mut lo = goal.clone();
+    let mut hi = goal.clone();
+    for p in demos.iter().flat_map(|d| d.positions.iter()) {
+        for c in 0..n {
+            lo[c] = lo[c].min(p[c]);
+            hi[c] = hi[c].max(p[c]);
+        }
+    }
+    let g = opts.grid_per_axis.max(2);
+    let axis = |c: usize, i: usize| {
+        let centre = 0.5 * (lo[c] + hi[c]);
+        let half = (0.5 * (hi[c] - lo[c])).max(0.05 * model.scale) * opts.enlarge;
+        centre - half + 2.0 * half * i as f64 / (g - 1) as f64
+    };
+    let total = g.pow(n as u32);
+    let dt = model.sample_period_s().max(1e-6);
+    let mut converged = 0;
+    for idx in 0..total {
+        let mut rest = idx;
+        let start: Vec<f64> = (0..n)
+            .map(|c| {
+                let i = rest % g;
+                rest /= g;
+                axis(c, i)
+            })
+            .collect();
+        if distance_after(model, &start, dt, time_limit_s, tolerance) <= tolerance {
+            converged += 1;
+        }
+    }
+    let mean = |f: &dyn Fn(&DemoScore) -> f64| per_demo.iter().map(f).sum::<f64>() / per_demo.len().max(1) as f64;
+    Evaluation {
+        vrmse: (sse_all / count_all.max(1) as f64).sqrt(),
+        sea: (n == 2).then(|| mean(&|d| d.sea.unwrap_or(f64::INFINITY))),
+        dtwd: mean(&|d| d.dtwd),
+        max_final_distance: per_demo.iter().map(|d| d.final_distance).fold(0.0, f64::max),
+        grid_starts: total,
+        converged_starts: converged,
+        convergence: converged as f64 / total as f64,
+        tolerance,
+        time_limit_s,
+        per_demo,
+        options: opts.clone(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn dtw_and_sea_on_known_cases() {
+        let a: Vec<Vec<f64>> = (0..5).map(|i| vec![i as f64, 0.0]).collect();
+        assert_eq!(dtw_distance(&a, &a), 0.0);
+        let b: Vec<Vec<f64>> = (0..5).map(|i| vec![i as f64, 1.0]).collect();
+        // Each point is matched to the parallel one at distance 1.
+        assert!((dtw_distance(&a, &b) - 1.0).abs() < 1e-12);
+        // Two parallel lines 1 apart over a length 4: area 4.
+        assert!((swept_error_area(&a, &b) - 4.0).abs() < 1e-12);
+        // A time-shifted copy warps to (almost) zero distance.
+        let c: Vec<Vec<f64>> = [0, 0, 1, 2, 3, 4].iter().map(|&i| vec![i as f64, 0.0]).collect();
+        assert_eq!(dtw_distance(&a, &c), 0.0);
+    }
+}

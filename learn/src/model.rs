@@ -1,0 +1,232 @@
+//! [`Model`]: what `model.mcap` stores (attachment `cdsp-model.json`) and what `replay` evaluates.
+//!
+//! A model file is also a demos file: it carries the demonstrations it was fitted on, written with
+//! `ingest::write_demos` together with their original `cdsp.ingest` record, so `ingest::read_demonstrations`
+//! works on it and the lineage travels with the model. Beside them: the model attachment, the
+//! training-progress channel and the `cdsp.learn` metadata record.
+
+use crate::certificate::{self, Certificate, CertificateError, CertificateReport};
+use crate::fit::{FitSettings, ProgressRecord, StopReason, PROGRESS_SCHEMA};
+use crate::net::ContractingNet;
+use crate::training::DataOptions;
+use contract::{topics, AtomicOutput, McapFile, OutputError, ReadError, Ros2McapWriter, WriterError};
+use ingest::{Demonstration, IngestRecord, SourceRef};
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use thiserror::Error;
+
+/// The version of the `cdsp-model.json` layout this build writes and reads.
+pub const FORMAT_VERSION: u32 = 1;
+
+#[derive(Debug, Error)]
+pub enum ModelError {
+    #[error(transparent)]
+    Read(#[from] ReadError),
+    #[error("{path}: {name} is not valid JSON for a cdsp model: {detail}")]
+    Json { path: PathBuf, name: String, detail: String },
+    #[error("{path}: {name} has format_version {found}, newer than this cdsp-learn reads ({FORMAT_VERSION}); update cdsp")]
+    NewerFormat { path: PathBuf, name: String, found: u64 },
+    #[error("{path}: {name} has no format_version field; it was not written by cdsp-learn")]
+    NoVersion { path: PathBuf, name: String },
+    #[error("{path}: inconsistent model: {detail}")]
+    Inconsistent { path: PathBuf, detail: String },
+    #[error(transparent)]
+    Output(#[from] OutputError),
+    #[error(transparent)]
+    Write(#[from] WriterError),
+    #[error("cannot encode the model: {0}")]
+    Encode(#[from] serde_json::Error),
+}
+
+/// Summary numbers of the fit.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FitStats {
+    pub stop: StopReason,
+    pub objective: f64,
+    pub unconstrained_objective: f64,
+    pub certified_steps: usize,
+    pub train_samples: usize,
+    pub total_samples: usize,
+    /// Velocity RMSE over every sample of the used demonstrations, world units per second.
+    pub vrmse: f64,
+    /// Largest distance of a demonstration's end point from their mean, world units.
+    pub goal_spread: f64,
+    /// Training time in seconds is deliberately absent: outputs must be byte-identical across runs.
+    pub lm_restarts: usize,
+}
+
+/// Where the model came from.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Provenance {
+    pub tool_version: String,
+    /// SHA-256 of the demos file the fit read.
+    pub demos_sha256: Option<String>,
+    /// Indices of the used demonstrations in that file (in the model file they are renumbered 0..).
+    pub demos_used: Vec<usize>,
+    /// The recordings the demonstrations were made from (from the embedded `cdsp.ingest` record).
+    pub sources: Vec<SourceRef>,
+}
+
+/// A learned vector field `ẋ = s · f((x − goal)/s)` with its certificate.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Model {
+    pub format_version: u32,
+    pub dim: usize,
+    /// Training goal, world units.
+    pub goal: Vec<f64>,
+    /// Scale s: z = (x − goal)/s.
+    pub scale: f64,
+    pub net: ContractingNet,
+    /// The metric the fit used (row-major); only [`Model::verify`] says whether it certifies anything.
+    pub metric: Vec<f64>,
+    /// The requested contraction rate (1/s).
+    pub rate: f64,
+    /// Absent for `--unconstrained` models.
+    pub certificate: Option<Certificate>,
+    pub settings: FitSettings,
+    pub data: DataOptions,
+    pub fit: FitStats,
+    pub provenance: Provenance,
+    /// Mean sampling period of the demonstrations, seconds (replay's default RK4 step).
+    pub sample_period_s: f64,
+}
+
+/// Coordinates handled on the stack (the models are 2-D or 3-D).
+const MAX_DIM: usize = 3;
+
+impl Model {
+    /// Reads the model attachment of a `model.mcap`.
+    pub fn load(path: &Path) -> Result<Model, ModelError> {
+        let file = McapFile::open(path)?;
+        let bytes = file.attachment(topics::MODEL_ATTACHMENT)?;
+        Self::from_json(path, &bytes)
+    }
+
+    fn from_json(path: &Path, bytes: &[u8]) -> Result<Model, ModelError> {
+        let name = topics::MODEL_ATTACHMENT.to_string();
+        let json = |e: serde_json::Error| ModelError::Json { path: path.into(), name: name.clone(), detail: e.to_string() };
+        let value: serde_json::Value = serde_json::from_slice(bytes).map_err(json)?;
+        let version = value
+            .get("format_version")
+            .and_then(|v| v.as_u64())
+            .ok_or_else(|| ModelError::NoVersion { path: path.into(), name: name.clone() })?;
+        if version > FORMAT_VERSION as u64 {
+            return Err(ModelError::NewerFormat { path: path.into(), name, found: version });
+        }
+        let model: Model = serde_json::from_value(value).map_err(json)?;
+        model.check().map_err(|detail| ModelError::Inconsistent { path: path.into(), detail })?;
+        Ok(model)
+    }
+
+    fn check(&self) -> Result<(), String> {
+        if self.dim != 2 && self.dim != 3 {
+            return Err(format!("dim is {}, expected 2 or 3", self.dim));
+        }
+        if self.net.dim() != self.dim || self.goal.len() != self.dim || self.metric.len() != self.dim * self.dim {
+            return Err(format!("network, goal and metric do not all have dimension {}", self.dim));
+        }
+        if !(self.scale > 0.0 && self.scale.is_finite()) || self.goal.iter().any(|g| !g.is_finite()) {
+            return Err("scale must be positive and goal finite".into());
+        }
+        Ok(())
+    }
+
+    pub fn dim(&self) -> usize {
+        self.dim
+    }
+
+    pub fn goal(&self) -> &[f64] {
+        &self.goal
+    }
+
+    /// `out = s · f((x − goal)/s)`: the velocity at `x` for a reach to `goal` (world units, no allocation).
+    #[inline]
+    pub fn velocity(&self, x: &[f64], goal: &[f64], out: &mut [f64]) {
+        let n = self.dim;
+        let mut z = [0.0; MAX_DIM];
+        let mut f = [0.0; MAX_DIM];
+        for c in 0..n {
+            z[c] = (x[c] - goal[c]) / self.scale;
+        }
+        self.net.eval(&z[..n], &mut f[..n]);
+        for c in 0..n {
+            out[c] = self.scale * f[c];
+        }
+    }
+
+    /// `∂ẋ/∂x` at `x`, row-major dim×dim; scaling cancels (s · J(z) · 1/s), so it is `J(z)`.
+    pub fn jacobian(&self, x: &[f64], goal: &[f64], out: &mut [f64]) {
+        let n = self.dim;
+        let mut z = [0.0; MAX_DIM];
+        let mut f = [0.0; MAX_DIM];
+        for c in 0..n {
+            z[c] = (x[c] - goal[c]) / self.scale;
+        }
+        self.net.eval_with_jacobian(&z[..n], &mut f[..n], &mut out[..n * n]);
+    }
+
+    /// Recomputes the certificate from the parameters alone.
+    pub fn verify(&self) -> Result<CertificateReport, CertificateError> {
+        let cert = self.certificate.as_ref().ok_or(CertificateError::Missing)?;
+        certificate::verify(&self.net, cert)
+    }
+
+    pub fn sample_period_s(&self) -> f64 {
+        self.sample_period_s
+    }
+}
+
+/// What goes into a model file besides the model.
+pub struct ModelFile<'a> {
+    pub model: &'a Model,
+    /// The demonstrations used, with the `cdsp.ingest` record of the file they came from.
+    pub demos: &'a [Demonstration],
+    pub record: &'a IngestRecord,
+    pub progress: &'a [ProgressRecord],
+}
+
+fn json_string<T: Serialize>(v: &T) -> Result<String, serde_json::Error> {
+    serde_json::to_string(v)
+}
+
+/// Writes `model.mcap` atomically; `inputs` are paths it must not overwrite.
+pub fn write_model(path: &Path, file: &ModelFile<'_>, inputs: &[&Path]) -> Result<(), ModelError> {
+    let out = AtomicOutput::create(path, inputs)?;
+    let mut w = Ros2McapWriter::new(out)?;
+    ingest::write_demos(&mut w, file.demos, file.record)?;
+    for (k, record) in file.progress.iter().enumerate() {
+        // Progress has no wall-clock time; the record's position is its log time (deterministic bytes).
+        w.write_json(topics::TRAINING_PROGRESS, "cdsp/TrainingProgress", PROGRESS_SCHEMA, k as u64, record)?;
+    }
+    let model = file.model;
+    let bytes = serde_json::to_vec_pretty(model)?;
+    w.attach(topics::MODEL_ATTACHMENT, "application/json", &bytes)?;
+    let mut meta = BTreeMap::new();
+    meta.insert("tool_version".to_string(), contract::TOOL_VERSION.to_string());
+    meta.insert("format_version".to_string(), FORMAT_VERSION.to_string());
+    meta.insert("demos_sha256".to_string(), model.provenance.demos_sha256.clone().unwrap_or_default());
+    meta.insert("demos_used".to_string(), json_string(&model.provenance.demos_used)?);
+    meta.insert("settings".to_string(), json_string(&model.settings)?);
+    meta.insert("data".to_string(), json_string(&model.data)?);
+    meta.insert("stop".to_string(), json_string(&model.fit.stop)?);
+    meta.insert("certified".to_string(), model.verify().is_ok().to_string());
+    w.metadata(topics::METADATA_LEARN, meta)?;
+    w.finish()?.commit()?;
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn newer_and_unversioned_formats_are_refused() {
+        let p = Path::new("m.mcap");
+        let err = Model::from_json(p, br#"{"format_version": 2, "dim": 2}"#).unwrap_err();
+        assert!(matches!(err, ModelError::NewerFormat { found: 2, .. }), "{err}");
+        assert!(err.to_string().contains("newer"), "{err}");
+        assert!(matches!(Model::from_json(p, br#"{"dim": 2}"#).unwrap_err(), ModelError::NoVersion { .. }));
+        assert!(matches!(Model::from_json(p, b"not json").unwrap_err(), ModelError::Json { .. }));
+    }
+}

@@ -1,0 +1,81 @@
+//! From demonstrations to a [`Model`]: data preparation, the fit, the stats and the provenance.
+//! The CLI, the tests and the benchmarks all go through [`learn_model`].
+
+use crate::fit::{fit, FitError, FitOutcome, FitSettings, ProgressRecord};
+use crate::metrics;
+use crate::model::{write_model, FitStats, Model, ModelError, ModelFile, Provenance, FORMAT_VERSION};
+use crate::training::{prepare, DataError, DataOptions, TrainingSet};
+use ingest::DemoSet;
+use std::path::Path;
+use thiserror::Error;
+
+#[derive(Debug, Error)]
+pub enum LearnError {
+    #[error(transparent)]
+    Data(#[from] DataError),
+    #[error(transparent)]
+    Fit(#[from] FitError),
+    #[error(transparent)]
+    Model(#[from] ModelError),
+}
+
+/// A learned model with what is needed to write its file.
+pub struct Learned {
+    pub model: Model,
+    pub training: TrainingSet,
+    pub progress: Vec<ProgressRecord>,
+}
+
+/// Fits a model to the demonstrations of `set`.
+pub fn learn_model(
+    set: &DemoSet,
+    data: &DataOptions,
+    settings: &FitSettings,
+    on_progress: &mut dyn FnMut(&ProgressRecord),
+) -> Result<Learned, LearnError> {
+    let training = prepare(&set.demos, data)?;
+    let outcome: FitOutcome = fit(&training.train, settings, on_progress)?;
+    let n = training.dim;
+    let metric = match &outcome.certificate {
+        Some(c) => c.metric.clone(),
+        None => (0..n * n).map(|k| if k / n == k % n { 1.0 } else { 0.0 }).collect(),
+    };
+    let mut model = Model {
+        format_version: FORMAT_VERSION,
+        dim: n,
+        goal: training.goal.clone(),
+        scale: training.scale,
+        net: outcome.net,
+        metric,
+        rate: settings.rate,
+        certificate: outcome.certificate,
+        settings: settings.clone(),
+        data: data.clone(),
+        fit: FitStats {
+            stop: outcome.stop,
+            objective: outcome.objective,
+            unconstrained_objective: outcome.unconstrained_objective,
+            certified_steps: outcome.certified_steps,
+            train_samples: training.train.len(),
+            total_samples: training.all.len(),
+            vrmse: 0.0,
+            goal_spread: training.goal_spread,
+            lm_restarts: settings.restarts,
+        },
+        provenance: Provenance {
+            tool_version: contract::TOOL_VERSION.into(),
+            demos_sha256: set.file_sha256.clone(),
+            demos_used: training.used.clone(),
+            sources: set.record.sources.clone(),
+        },
+        sample_period_s: training.sample_period_s,
+    };
+    model.fit.vrmse = metrics::vrmse(&model, &training.demos);
+    Ok(Learned { model, training, progress: outcome.progress })
+}
+
+/// Writes the model file of a [`Learned`] model (the demonstrations used and their ingest record with it).
+pub fn write_learned(path: &Path, learned: &Learned, set: &DemoSet, inputs: &[&Path]) -> Result<(), ModelError> {
+    let file = ModelFile { model: &learned.model, demos: &learned.training.demos, record: &set.record, progress: &learned.progress };
+    write_model(path, &file, inputs)
+}

@@ -1,0 +1,302 @@
+//! Training data: the chosen demonstrations, the goal, the scale, and the samples in scaled coordinates
+//! `z = (x − goal)/s`, `ż = v/s` (time is not scaled, so rates stay in 1/s).
+//!
+//! The scale `s` is the largest distance of any used sample from the goal, so the data lies in the unit
+//! ball: the same initialisation, trust radii and regularisation work for metres (Kinect) and millimetres
+//! (LASA).
+
+use ingest::Demonstration;
+use serde::{Deserialize, Serialize};
+use thiserror::Error;
+
+/// Fewer samples than this cannot identify even the linear part of a 3-D model with any confidence.
+pub const MIN_SAMPLES: usize = 20;
+
+#[derive(Debug, Error, PartialEq)]
+pub enum DataError {
+    #[error("no demonstrations to learn from")]
+    NoDemos,
+    #[error("demonstration index {index} does not exist; the file holds demonstrations 0..{count}")]
+    BadIndex { index: usize, count: usize },
+    #[error("demonstrations mix dimensions {first} and {other}")]
+    MixedDims { first: usize, other: usize },
+    #[error("demonstration {demo} sample {sample} is not finite (NaN or infinity in position or velocity)")]
+    NonFinite { demo: usize, sample: usize },
+    #[error("only {count} samples in the chosen demonstrations; at least {min} are needed")]
+    TooFewSamples { count: usize, min: usize },
+    #[error("every velocity is zero: the demonstrations do not move, so there is no motion to learn")]
+    ZeroVelocities,
+    #[error("the demonstrations end at points up to {spread:.4} apart from their mean end point (more than {threshold:.4}, i.e. {relative} of the motion size); pass --goal X,Y[,Z] to choose the goal. End points: {ends}")]
+    GoalSpread { spread: f64, threshold: f64, relative: f64, ends: String },
+    #[error("the goal has {got} coordinates but the demonstrations are {dim}-D")]
+    GoalDim { got: usize, dim: usize },
+    #[error("the goal is not finite")]
+    GoalNonFinite,
+    #[error("every sample sits at the goal; the motion has no extent to learn")]
+    NoExtent,
+}
+
+/// How the training set is chosen.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct DataOptions {
+    /// Indices of the demonstrations to use (all when `None`).
+    pub demos: Option<Vec<usize>>,
+    /// The goal in world units; default: the mean of the demonstrations' end points.
+    pub goal: Option<Vec<f64>>,
+    /// Refuse the default goal when an end point is farther than this fraction of the motion size
+    /// (largest distance of a start from the goal) from the mean end point.
+    pub max_goal_spread: f64,
+    /// Fit on at most this many samples (evenly strided within each demonstration, ends kept); every
+    /// sample is still used for evaluation.
+    pub max_train_samples: usize,
+}
+
+impl Default for DataOptions {
+    fn default() -> Self {
+        DataOptions { demos: None, goal: None, max_goal_spread: 0.1, max_train_samples: 1200 }
+    }
+}
+
+/// Samples in scaled coordinates, flat: sample `j` is `z[j*n..(j+1)*n]`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Samples {
+    pub n: usize,
+    pub z: Vec<f64>,
+    pub v: Vec<f64>,
+}
+
+impl Samples {
+    pub fn len(&self) -> usize {
+        self.z.len() / self.n.max(1)
+    }
+    pub fn is_empty(&self) -> bool {
+        self.z.is_empty()
+    }
+    /// mean_j |v_j|², the normaliser of the data term (positive: training sets with no motion are refused).
+    pub fn mean_square_speed(&self) -> f64 {
+        let sum: f64 = self.v.iter().map(|x| x * x).sum();
+        (sum / self.len().max(1) as f64).max(f64::MIN_POSITIVE)
+    }
+    pub fn z(&self, j: usize) -> &[f64] {
+        &self.z[j * self.n..(j + 1) * self.n]
+    }
+    pub fn v(&self, j: usize) -> &[f64] {
+        &self.v[j * self.n..(j + 1) * self.n]
+    }
+}
+
+/// The prepared data set.
+#[derive(Debug, Clone)]
+pub struct TrainingSet {
+    pub dim: usize,
+    pub goal: Vec<f64>,
+    pub scale: f64,
+    /// Indices (in the demos file) of the demonstrations used.
+    pub used: Vec<usize>,
+    /// The demonstrations used, unchanged (they are written into the model file).
+    pub demos: Vec<Demonstration>,
+    /// Every sample of the used demonstrations.
+    pub all: Samples,
+    /// The (possibly subsampled) samples the fit minimises over.
+    pub train: Samples,
+    /// Largest distance of an end point from the mean end point (world units).
+    pub goal_spread: f64,
+    /// Mean sampling period over the used demonstrations, seconds.
+    pub sample_period_s: f64,
+}
+
+fn coords(v: &nalgebra::Vector3<f64>, dim: usize) -> [f64; 3] {
+    let mut out = [0.0; 3];
+    out[..dim].copy_from_slice(&v.as_slice()[..dim]);
+    out
+}
+
+fn dist(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| (x - y) * (x - y)).sum::<f64>().sqrt()
+}
+
+/// Checks the demonstrations and builds the training set.
+pub fn prepare(all_demos: &[Demonstration], opts: &DataOptions) -> Result<TrainingSet, DataError> {
+    let used: Vec<usize> = match &opts.demos {
+        Some(list) => list.clone(),
+        None => (0..all_demos.len()).collect(),
+    };
+    if used.is_empty() || all_demos.is_empty() {
+        return Err(DataError::NoDemos);
+    }
+    let mut demos = Vec::with_capacity(used.len());
+    for &index in &used {
+        let demo = all_demos.get(index).ok_or(DataError::BadIndex { index, count: all_demos.len() })?;
+        demos.push(demo.clone());
+    }
+    let dim = demos[0].dim;
+    for d in &demos {
+        if d.dim != dim {
+            return Err(DataError::MixedDims { first: dim, other: d.dim });
+        }
+    }
+    for (k, d) in demos.iter().enumerate() {
+        for (j, (p, v)) in d.positions.iter().zip(&d.velocities).enumerate() {
+            if !(p.iter().all(|x| x.is_finite()) && v.iter().all(|x| x.is_finite())) {
+                return Err(DataError::NonFinite { demo: used[k], sample: j });
+            }
+        }
+    }
+    let count: usize = demos.iter().map(|d| d.len()).sum();
+    if count < MIN_SAMPLES {
+        return Err(DataError::TooFewSamples { count, min: MIN_SAMPLES });
+    }
+    if demos.iter().all(|d| d.velocities.iter().all(|v| v.iter().all(|&x| x == 0.0))) {
+        return Err(DataError::ZeroVelocities);
+    }
+
+    let ends: Vec<[f64; 3]> = demos.iter().filter_map(|d| d.end()).map(|e| coords(&e, dim)).collect();
+    let mut mean_end = [0.0; 3];
+    for e in &ends {
+        for c in 0..dim {
+            mean_end[c] += e[c] / ends.len() as f64;
+        }
+    }
+    let goal_spread = ends.iter().map(|e| dist(&e[..dim], &mean_end[..dim])).fold(0.0, f64::max);
+    let goal = match &opts.goal {
+        Some(g) => {
+            if g.len() != dim {
+                return Err(DataError::GoalDim { got: g.len(), dim });
+            }
+            if !g.iter().all(|x| x.is_finite()) {
+                return Err(DataError::GoalNonFinite);
+            }
+            g.clone()
+        }
+        None => {
+            let size = demos
+                .iter()
+                .filter_map(|d| d.start())
+                .map(|s| dist(&coords(&s, dim)[..dim], &mean_end[..dim]))
+                .fold(0.0, f64::max);
+            let threshold = opts.max_goal_spread * size;
+            if goal_spread > threshold {
+                let ends = ends
+                    .iter()
+                    .enumerate()
+                    .map(|(k, e)| format!("#{}: {:?}", used[k], &e[..dim]))
+                    .collect::<Vec<_>>()
+                    .join(", ");
+                return Err(DataError::GoalSpread { spread: goal_spread, threshold, relative: opts.max_goal_spread, ends });
+            }
+            mean_end[..dim].to_vec()
+        }
+    };
+
+    let scale = demos
+        .iter()
+        .flat_map(|d| d.positions.iter())
+        .map(|p| dist(&coords(p, dim)[..dim], &goal))
+        .fold(0.0, f64::max);
+    if !(scale > 0.0 && scale.is_finite()) {
+        return Err(DataError::NoExtent);
+    }
+
+    let stride = count.div_ceil(opts.max_train_samples.max(1)).max(1);
+    let mut all = Samples { n: dim, z: Vec::with_capacity(count * dim), v: Vec::with_capacity(count * dim) };
+    let mut train = Samples { n: dim, z: Vec::new(), v: Vec::new() };
+    for d in &demos {
+        for (j, (p, v)) in d.positions.iter().zip(&d.velocities).enumerate() {
+            let (p, v) = (coords(p, dim), coords(v, dim));
+            let z: Vec<f64> = (0..dim).map(|c| (p[c] - goal[c]) / scale).collect();
+            let zv: Vec<f64> = (0..dim).map(|c| v[c] / scale).collect();
+            if j % stride == 0 || j + 1 == d.len() {
+                train.z.extend_from_slice(&z);
+                train.v.extend_from_slice(&zv);
+            }
+            all.z.extend_from_slice(&z);
+            all.v.extend_from_slice(&zv);
+        }
+    }
+    let periods: Vec<f64> = demos.iter().map(|d| d.mean_period_s()).filter(|p| *p > 0.0).collect();
+    let sample_period_s = if periods.is_empty() { 0.0 } else { periods.iter().sum::<f64>() / periods.len() as f64 };
+    Ok(TrainingSet { dim, goal, scale, used, demos, all, train, goal_spread, sample_period_s })
+}
+
+#[cfg(test)]
+pub(crate) mod tests {
+    use super::*;
+    use nalgebra::Vector3;
+
+    /// A straight reach from `start` to `end` with a smooth speed profile, 30 Hz.
+    pub(crate) fn reach(start: [f64; 3], end: [f64; 3], samples: usize) -> Demonstration {
+        let dt = 1.0 / 30.0;
+        let total = dt * (samples - 1) as f64;
+        let (s, e) = (Vector3::from(start), Vector3::from(end));
+        let mut positions = Vec::new();
+        let mut velocities = Vec::new();
+        for j in 0..samples {
+            let tau = j as f64 / (samples - 1) as f64;
+            let shape = 10.0 * tau.powi(3) - 15.0 * tau.powi(4) + 6.0 * tau.powi(5);
+            let rate = (30.0 * tau.powi(2) - 60.0 * tau.powi(3) + 30.0 * tau.powi(4)) / total;
+            positions.push(s + (e - s) * shape);
+            velocities.push((e - s) * rate);
+        }
+        Demonstration {
+            frame_id: "world".into(),
+            dim: 3,
+            stamps_ns: (0..samples as u64).map(|j| j * 33_333_333).collect(),
+            positions,
+            velocities,
+        }
+    }
+
+    /// Reaches from `count` starts to the origin with a sideways arc, like the paper's Experiment 2.
+    pub(crate) fn curved_reaches(count: usize, samples: usize) -> Vec<Demonstration> {
+        (0..count)
+            .map(|k| {
+                let angle = 0.4 * k as f64;
+                let start = [0.5 * angle.cos(), 0.5 * angle.sin(), 0.2 + 0.05 * k as f64];
+                let mut d = reach(start, [0.0; 3], samples);
+                let total = d.duration_s();
+                for (j, (p, v)) in d.positions.iter_mut().zip(d.velocities.iter_mut()).enumerate() {
+                    let tau = j as f64 / (samples - 1) as f64;
+                    let bump = (std::f64::consts::PI * tau).sin();
+                    let dbump = std::f64::consts::PI * (std::f64::consts::PI * tau).cos() / total;
+                    p.z += 0.15 * bump;
+                    v.z += 0.15 * dbump;
+                }
+                d
+            })
+            .collect()
+    }
+
+    #[test]
+    fn scaled_data_lies_in_the_unit_ball_and_subsampling_keeps_ends() {
+        let demos = vec![reach([0.5, 0.2, 0.1], [0.0, 0.0, 0.0], 100), reach([0.4, -0.3, 0.0], [0.001, 0.0, 0.0], 100)];
+        let opts = DataOptions { max_train_samples: 50, ..Default::default() };
+        let set = prepare(&demos, &opts).unwrap();
+        assert_eq!(set.all.len(), 200);
+        assert!(set.train.len() <= 52 && set.train.len() >= 50, "{}", set.train.len());
+        let max = (0..set.all.len()).map(|j| dist(set.all.z(j), &[0.0; 3])).fold(0.0, f64::max);
+        assert!((max - 1.0).abs() < 1e-12);
+        assert!((set.goal[0] - 0.0005).abs() < 1e-15);
+        assert!((set.sample_period_s - 1.0 / 30.0).abs() < 1e-6);
+    }
+
+    #[test]
+    fn bad_inputs_are_refused_with_reasons() {
+        let good = reach([0.5, 0.2, 0.1], [0.0, 0.0, 0.0], 100);
+        let opts = DataOptions::default();
+        assert_eq!(prepare(&[reach([0.5, 0.0, 0.0], [0.0; 3], 10)], &opts).unwrap_err(), DataError::TooFewSamples { count: 10, min: MIN_SAMPLES });
+        let mut still = good.clone();
+        still.velocities.iter_mut().for_each(|v| *v = Vector3::zeros());
+        assert_eq!(prepare(&[still], &opts).unwrap_err(), DataError::ZeroVelocities);
+        let mut nan = good.clone();
+        nan.positions[17].y = f64::NAN;
+        assert_eq!(prepare(&[nan], &opts).unwrap_err(), DataError::NonFinite { demo: 0, sample: 17 });
+        let far = reach([0.5, 0.2, 0.1], [0.3, 0.3, 0.0], 100);
+        let err = prepare(&[good.clone(), far.clone()], &opts).unwrap_err();
+        assert!(matches!(err, DataError::GoalSpread { .. }), "{err}");
+        assert!(err.to_string().contains("--goal"), "{err}");
+        let with_goal = DataOptions { goal: Some(vec![0.1, 0.1, 0.0]), ..Default::default() };
+        assert_eq!(prepare(&[good.clone(), far], &with_goal).unwrap().goal, vec![0.1, 0.1, 0.0]);
+        let pick = DataOptions { demos: Some(vec![3]), ..Default::default() };
+        assert_eq!(prepare(&[good], &pick).unwrap_err(), DataError::BadIndex { index: 3, count: 1 });
+    }
+}

@@ -1,0 +1,467 @@
+//! The one generation step every sink consumes: a [`Request`] (field, starts or task, goal,
+//! perturbations, obstacles, integrator) becomes a [`Replay`] (rollouts with stamps and events,
+//! per-rollout reports and the summary).
+
+use crate::field::{GoalField, Towards, VectorField, MAX_DIM};
+use crate::integrate::{integrate, Method, StepGuard, StopRule, Unguarded};
+use crate::obstacles::{Avoiding, Scene};
+use crate::perturb::{kicks_for, PerturbSpec};
+use crate::report::{assess, RolloutReport, Summary};
+use crate::starts::{self, Aabb, StartSpec, StartsError};
+use crate::task::{Arm, Task};
+use ingest::Demonstration;
+use rayon::prelude::*;
+use serde::Serialize;
+use thiserror::Error;
+
+#[derive(Debug, Error)]
+pub enum GenerateError {
+    #[error(transparent)]
+    Starts(#[from] StartsError),
+    #[error("{what} needs demonstrations, but the model carries none; give --starts as a CSV file or a box (--start-box)")]
+    NoDemos { what: String },
+    #[error("goal {goal:?} of {what} is outside the workspace {min:?} .. {max:?}")]
+    GoalOutsideWorkspace {
+        what: String,
+        goal: Vec<f64>,
+        min: Vec<f64>,
+        max: Vec<f64>,
+    },
+    #[error("start {index} {start:?} is inside obstacle {obstacle} (scene line {line}); move the start or the obstacle")]
+    StartInsideObstacle {
+        index: usize,
+        start: Vec<f64>,
+        obstacle: String,
+        line: usize,
+    },
+    #[error("goal {goal:?} of {what} is inside obstacle {obstacle} (scene line {line}); no motion can reach it")]
+    GoalInsideObstacle {
+        what: String,
+        goal: Vec<f64>,
+        obstacle: String,
+        line: usize,
+    },
+    #[error("{what} has {got} coordinates but the model is {dim}-D")]
+    Dimension {
+        what: String,
+        got: usize,
+        dim: usize,
+    },
+}
+
+/// What to generate: rollouts from a set of starts towards one goal, or a task's segments.
+#[derive(Debug, Clone, Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum Plan {
+    Starts {
+        starts: StartSpec,
+        goal: Option<Vec<f64>>,
+    },
+    Task {
+        task: Task,
+    },
+}
+
+/// Every setting of a run (recorded verbatim in the output metadata).
+#[derive(Debug, Clone, Serialize)]
+pub struct Settings {
+    pub plan: Plan,
+    pub method: Method,
+    pub stop: StopRule,
+    pub seed: u64,
+    pub perturbations: Vec<PerturbSpec>,
+    /// Goals must lie inside this box (from the task file or the command line).
+    pub workspace: Option<Aabb>,
+    /// The box for random and grid starts; by default the demonstrations' box grown by `start_margin`.
+    pub start_box: Option<Aabb>,
+    pub start_margin: f64,
+}
+
+/// Something that happened during a rollout, at a sample index.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum Event {
+    /// The state was translated by `delta`; `sample` is the first sample after the jump.
+    Perturbation {
+        sample: usize,
+        time_s: f64,
+        delta: Vec<f64>,
+    },
+    /// The arm held still at the goal from the sample before `sample` until `sample`.
+    Dwell {
+        sample: usize,
+        from_s: f64,
+        to_s: f64,
+    },
+}
+
+/// One generated motion.
+#[derive(Debug, Clone, Serialize)]
+pub struct Rollout {
+    /// `start 3`, or a task segment's name.
+    pub label: String,
+    pub arm: Option<Arm>,
+    pub start: [f64; MAX_DIM],
+    pub goal: [f64; MAX_DIM],
+    /// Start time on the run's clock (task segments follow each other).
+    pub t0_s: f64,
+    /// Sample times relative to `t0_s`.
+    pub times_s: Vec<f64>,
+    pub positions: Vec<[f64; MAX_DIM]>,
+    pub events: Vec<Event>,
+    pub report: RolloutReport,
+}
+
+impl Rollout {
+    /// Absolute stamp of sample `i` in nanoseconds (rounded).
+    pub fn stamp_ns(&self, i: usize) -> u64 {
+        ((self.t0_s + self.times_s[i]) * 1e9).round().max(0.0) as u64
+    }
+}
+
+/// Whether the model carries a valid contraction certificate.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[serde(tag = "status", rename_all = "snake_case")]
+pub enum Certification {
+    /// `verify()` recomputed the certificate from the parameters.
+    Certified { detail: serde_json::Value },
+    /// Used only with `--allow-uncertified`: convergence is not guaranteed.
+    Uncertified { reason: String },
+    /// An analytic field (tests, benchmarks), not a learned model.
+    Analytic { description: String },
+}
+
+impl Certification {
+    pub fn is_certified(&self) -> bool {
+        !matches!(self, Certification::Uncertified { .. })
+    }
+}
+
+/// Where the field came from.
+#[derive(Debug, Clone, Serialize)]
+pub struct Provenance {
+    pub model_path: Option<String>,
+    pub model_sha256: Option<String>,
+    pub certification: Certification,
+    /// The model's own records (`cdsp.learn`, and the `cdsp.ingest` record of its demonstrations).
+    pub lineage: serde_json::Value,
+}
+
+/// The generated result; sinks (MCAP, PNG, Rerun, robot joint states) only read it.
+#[derive(Debug, Clone, Serialize)]
+pub struct Replay {
+    pub dim: usize,
+    pub frame_id: String,
+    pub settings: Settings,
+    pub provenance: Provenance,
+    #[serde(skip)]
+    pub demos: Vec<Demonstration>,
+    pub scene: Option<Scene>,
+    pub rollouts: Vec<Rollout>,
+    pub summary: Summary,
+}
+
+impl Replay {
+    /// The distinct goals of the rollouts, in first-use order.
+    pub fn goals(&self) -> Vec<[f64; MAX_DIM]> {
+        let mut goals: Vec<[f64; MAX_DIM]> = Vec::new();
+        for r in &self.rollouts {
+            if !goals.contains(&r.goal) {
+                goals.push(r.goal);
+            }
+        }
+        goals
+    }
+}
+
+/// Everything needed to generate a [`Replay`].
+pub struct Request<'a> {
+    pub field: &'a dyn GoalField,
+    pub demos: Vec<Demonstration>,
+    pub frame_id: String,
+    pub scene: Option<Scene>,
+    pub settings: Settings,
+    pub provenance: Provenance,
+}
+
+fn to_point(v: &[f64], dim: usize, what: &str) -> Result<[f64; MAX_DIM], GenerateError> {
+    if v.len() != dim {
+        return Err(GenerateError::Dimension {
+            what: what.into(),
+            got: v.len(),
+            dim,
+        });
+    }
+    let mut p = [0.0; MAX_DIM];
+    p[..dim].copy_from_slice(v);
+    Ok(p)
+}
+
+struct Job {
+    label: String,
+    arm: Option<Arm>,
+    start: [f64; MAX_DIM],
+    goal: [f64; MAX_DIM],
+    time_limit_s: f64,
+}
+
+impl Request<'_> {
+    fn check_goal(
+        &self,
+        goal: &[f64; MAX_DIM],
+        what: &str,
+        workspace: Option<&Aabb>,
+    ) -> Result<(), GenerateError> {
+        let dim = self.field.dim();
+        if let Some(w) = workspace {
+            if !w.contains(&goal[..dim]) {
+                return Err(GenerateError::GoalOutsideWorkspace {
+                    what: what.into(),
+                    goal: goal[..dim].to_vec(),
+                    min: w.min[..dim].to_vec(),
+                    max: w.max[..dim].to_vec(),
+                });
+            }
+        }
+        if let Some(o) = self.scene.as_ref().and_then(|s| s.containing(&goal[..dim])) {
+            return Err(GenerateError::GoalInsideObstacle {
+                what: what.into(),
+                goal: goal[..dim].to_vec(),
+                obstacle: o.name.clone(),
+                line: o.line,
+            });
+        }
+        Ok(())
+    }
+
+    fn check_start(&self, index: usize, start: &[f64; MAX_DIM]) -> Result<(), GenerateError> {
+        let dim = self.field.dim();
+        starts::check_finite(std::slice::from_ref(start), dim).map_err(|e| match e {
+            StartsError::NotFinite { point, .. } => StartsError::NotFinite { index, point },
+            other => other,
+        })?;
+        if let Some(o) = self
+            .scene
+            .as_ref()
+            .and_then(|s| s.containing(&start[..dim]))
+        {
+            return Err(GenerateError::StartInsideObstacle {
+                index,
+                start: start[..dim].to_vec(),
+                obstacle: o.name.clone(),
+                line: o.line,
+            });
+        }
+        Ok(())
+    }
+
+    fn start_box(&self, goal: &[f64; MAX_DIM], what: &str) -> Result<Aabb, GenerateError> {
+        if let Some(b) = self.settings.start_box {
+            return Ok(b);
+        }
+        let mut points: Vec<[f64; MAX_DIM]> = self
+            .demos
+            .iter()
+            .flat_map(|d| d.positions.iter().map(|p| [p.x, p.y, p.z]))
+            .collect();
+        if points.is_empty() {
+            return Err(GenerateError::NoDemos { what: what.into() });
+        }
+        points.push(*goal);
+        Ok(
+            Aabb::around(&points, self.field.dim(), self.settings.start_margin)
+                .expect("points are not empty"),
+        )
+    }
+
+    fn run_one(&self, k: usize, job: &Job) -> Rollout {
+        let dim = self.field.dim();
+        let towards = Towards::new(self.field, &job.goal[..dim]);
+        let kicks = kicks_for(&self.settings.perturbations, dim, self.settings.seed, k);
+        let stop = StopRule {
+            time_limit_s: job.time_limit_s,
+            ..self.settings.stop
+        };
+        let path = match &self.scene {
+            Some(scene) => {
+                let avoiding = Avoiding::new(&towards, scene);
+                integrate(
+                    &avoiding,
+                    &avoiding as &dyn StepGuard,
+                    &self.settings.method,
+                    &stop,
+                    &job.start,
+                    &job.goal,
+                    &kicks,
+                )
+            }
+            None => integrate(
+                &towards as &dyn VectorField,
+                &Unguarded,
+                &self.settings.method,
+                &stop,
+                &job.start,
+                &job.goal,
+                &kicks,
+            ),
+        };
+        let obstacles = self
+            .scene
+            .as_ref()
+            .map(|s| s.obstacles.as_slice())
+            .unwrap_or(&[]);
+        let report = assess(
+            &path.times_s,
+            &path.positions,
+            path.end,
+            &job.goal,
+            stop.goal_tolerance,
+            obstacles,
+        );
+        let events = path
+            .kicks
+            .iter()
+            .map(|(sample, kick)| Event::Perturbation {
+                sample: *sample,
+                time_s: path.times_s[*sample],
+                delta: kick.delta[..dim].to_vec(),
+            })
+            .collect();
+        Rollout {
+            label: job.label.clone(),
+            arm: job.arm,
+            start: job.start,
+            goal: job.goal,
+            t0_s: 0.0,
+            times_s: path.times_s,
+            positions: path.positions,
+            events,
+            report,
+        }
+    }
+
+    /// Generates every rollout; `progress` is called once per finished rollout (from worker threads).
+    pub fn generate(self, progress: &(dyn Fn() + Sync)) -> Result<Replay, GenerateError> {
+        let dim = self.field.dim();
+        let default_time_limit = self.settings.stop.time_limit_s;
+        let rollouts = match &self.settings.plan {
+            Plan::Starts { starts: spec, goal } => {
+                let goal = match goal {
+                    Some(g) => to_point(g, dim, "--goal")?,
+                    None => to_point(self.field.training_goal(), dim, "the model's goal")?,
+                };
+                self.check_goal(&goal, "the run", self.settings.workspace.as_ref())?;
+                let points = match spec {
+                    StartSpec::Demos => {
+                        if self.demos.is_empty() {
+                            return Err(GenerateError::NoDemos {
+                                what: "--starts demos".into(),
+                            });
+                        }
+                        self.demos
+                            .iter()
+                            .filter_map(|d| d.start())
+                            .map(|p| [p.x, p.y, p.z])
+                            .collect()
+                    }
+                    StartSpec::Random { count } => starts::random(
+                        &self.start_box(&goal, "--starts random")?,
+                        dim,
+                        *count,
+                        self.settings.seed,
+                    ),
+                    StartSpec::Grid { counts } => {
+                        starts::grid(&self.start_box(&goal, "--starts grid")?, dim, counts)?
+                    }
+                    StartSpec::File { path } => starts::from_csv(path, dim)?,
+                };
+                for (k, p) in points.iter().enumerate() {
+                    self.check_start(k, p)?;
+                }
+                let jobs: Vec<Job> = points
+                    .iter()
+                    .enumerate()
+                    .map(|(k, p)| Job {
+                        label: format!("start {k}"),
+                        arm: None,
+                        start: *p,
+                        goal,
+                        time_limit_s: default_time_limit,
+                    })
+                    .collect();
+                jobs.par_iter()
+                    .enumerate()
+                    .map(|(k, job)| {
+                        let r = self.run_one(k, job);
+                        progress();
+                        r
+                    })
+                    .collect()
+            }
+            Plan::Task { task } => self.run_task(task, progress)?,
+        };
+        let summary = Summary::of(rollouts.iter().map(|r| &r.report));
+        Ok(Replay {
+            dim,
+            frame_id: self.frame_id,
+            summary,
+            rollouts,
+            demos: self.demos,
+            scene: self.scene,
+            settings: self.settings,
+            provenance: self.provenance,
+        })
+    }
+
+    /// Segments run one after another on one clock; each arm continues from where it stopped.
+    fn run_task(
+        &self,
+        task: &Task,
+        progress: &(dyn Fn() + Sync),
+    ) -> Result<Vec<Rollout>, GenerateError> {
+        let workspace = task.workspace.as_ref().or(self.settings.workspace.as_ref());
+        for s in &task.segments {
+            self.check_goal(
+                &s.goal,
+                &format!("segment {} (line {})", s.name, s.line),
+                workspace,
+            )?;
+        }
+        let mut last_end: [Option<[f64; MAX_DIM]>; 2] =
+            [task.home(Arm::Left), task.home(Arm::Right)];
+        let mut clock = 0.0;
+        let mut out = Vec::with_capacity(task.segments.len());
+        for (k, s) in task.segments.iter().enumerate() {
+            let start = s
+                .start
+                .or(last_end[s.arm as usize])
+                .expect("task parsing ensures every arm has a start");
+            self.check_start(k, &start)?;
+            let job = Job {
+                label: s.name.clone(),
+                arm: Some(s.arm),
+                start,
+                goal: s.goal,
+                time_limit_s: s.time_limit_s.unwrap_or(self.settings.stop.time_limit_s),
+            };
+            let mut r = self.run_one(k, &job);
+            r.t0_s = clock;
+            let end_t = *r.times_s.last().expect("a path has its start sample");
+            let end_x = *r.positions.last().expect("a path has its start sample");
+            if s.dwell_s > 0.0 {
+                r.times_s.push(end_t + s.dwell_s);
+                r.positions.push(end_x);
+                r.events.push(Event::Dwell {
+                    sample: r.positions.len() - 1,
+                    from_s: end_t,
+                    to_s: end_t + s.dwell_s,
+                });
+            }
+            clock += end_t + s.dwell_s;
+            last_end[s.arm as usize] = Some(end_x);
+            progress();
+            out.push(r);
+        }
+        Ok(out)
+    }
+}

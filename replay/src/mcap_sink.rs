@@ -1,0 +1,268 @@
+//! The MCAP sink (profile ros2, DESIGN §2): rollout positions per step, obstacles and goals as
+//! `visualization_msgs/msg/MarkerArray`, the demonstrations for comparison, an events channel and the
+//! `cdsp.replay` metadata record (model sha256, every setting, the summary table, the lineage).
+
+use crate::generate::Replay;
+use crate::obstacles::{Scene, Shape};
+use contract::msgs::visualization::{marker_type, ColorRgba, Marker, MarkerArray};
+use contract::msgs::{Header, PointStamped, Pose};
+use contract::{topics, AtomicOutput, Ros2McapWriter, WriterError};
+use nalgebra::UnitQuaternion;
+use serde::Serialize;
+use std::collections::BTreeMap;
+use std::io::{Seek, Write};
+use std::path::Path;
+use thiserror::Error;
+
+/// Goal markers (`visualization_msgs/msg/MarkerArray`).
+pub const GOALS: &str = "/cdsp/goals";
+/// Perturbations and dwell times of the rollouts (JSON).
+pub const EVENTS: &str = "/cdsp/replay/events";
+const EVENT_SCHEMA: &str = r#"{"type":"object","properties":{"rollout":{"type":"integer"},"label":{"type":"string"},"event":{"type":"object"}},"required":["rollout","label","event"]}"#;
+
+#[derive(Debug, Error)]
+pub enum SinkError {
+    #[error(transparent)]
+    Write(#[from] WriterError),
+    #[error(transparent)]
+    Output(#[from] contract::OutputError),
+    #[error("JSON encoding failed: {0}")]
+    Json(#[from] serde_json::Error),
+}
+
+const OBSTACLE_COLOR: ColorRgba = ColorRgba {
+    r: 0.85,
+    g: 0.25,
+    b: 0.2,
+    a: 0.6,
+};
+const INFLUENCE_COLOR: ColorRgba = ColorRgba {
+    r: 0.85,
+    g: 0.25,
+    b: 0.2,
+    a: 0.15,
+};
+const GOAL_COLOR: ColorRgba = ColorRgba {
+    r: 0.1,
+    g: 0.7,
+    b: 0.2,
+    a: 1.0,
+};
+
+/// Markers of a scene's obstacles (a point obstacle is drawn as its sphere of influence).
+pub fn obstacle_markers(scene: &Scene, frame_id: &str) -> MarkerArray {
+    let markers = scene
+        .obstacles
+        .iter()
+        .enumerate()
+        .map(|(k, o)| {
+            let base = Marker {
+                header: Header::new(0, frame_id),
+                ns: "obstacles".into(),
+                id: k as i32,
+                text: o.name.clone(),
+                ..Default::default()
+            };
+            match &o.shape {
+                Shape::Point { center } => Marker {
+                    marker_type: marker_type::SPHERE,
+                    pose: Pose {
+                        position: *center,
+                        ..Default::default()
+                    },
+                    scale: [2.0 * o.influence; 3],
+                    color: INFLUENCE_COLOR,
+                    ..base
+                },
+                Shape::Sphere { center, radius } => Marker {
+                    marker_type: marker_type::SPHERE,
+                    pose: Pose {
+                        position: *center,
+                        ..Default::default()
+                    },
+                    scale: [2.0 * radius; 3],
+                    color: OBSTACLE_COLOR,
+                    ..base
+                },
+                Shape::Box {
+                    center,
+                    half_size,
+                    rpy,
+                } => {
+                    let q = UnitQuaternion::from_euler_angles(rpy[0], rpy[1], rpy[2]);
+                    Marker {
+                        marker_type: marker_type::CUBE,
+                        pose: Pose {
+                            position: *center,
+                            orientation: [q.i, q.j, q.k, q.w],
+                        },
+                        scale: half_size.map(|h| 2.0 * h),
+                        color: OBSTACLE_COLOR,
+                        ..base
+                    }
+                }
+            }
+        })
+        .collect();
+    MarkerArray { markers }
+}
+
+#[derive(Serialize)]
+struct EventRecord<'a> {
+    rollout: usize,
+    label: &'a str,
+    event: &'a crate::generate::Event,
+}
+
+#[derive(Serialize)]
+struct TableRow<'a> {
+    rollout: usize,
+    label: &'a str,
+    arm: Option<&'static str>,
+    start: &'a [f64],
+    goal: &'a [f64],
+    #[serde(flatten)]
+    report: &'a crate::report::RolloutReport,
+}
+
+/// Writes the whole replay into `w` (channels in a fixed order, messages rollout by rollout).
+pub fn write_replay<W: Write + Seek>(
+    w: &mut Ros2McapWriter<W>,
+    replay: &Replay,
+) -> Result<(), SinkError> {
+    let frame = replay.frame_id.as_str();
+    if replay.scene.is_some() {
+        w.declare::<MarkerArray>(topics::OBSTACLES)?;
+    }
+    w.declare::<MarkerArray>(GOALS)?;
+    for k in 0..replay.demos.len() {
+        w.declare::<PointStamped>(&topics::demo_position(k))?;
+    }
+    for k in 0..replay.rollouts.len() {
+        w.declare::<PointStamped>(&topics::rollout_position(k))?;
+    }
+    if let Some(scene) = &replay.scene {
+        w.write(topics::OBSTACLES, 0, &obstacle_markers(scene, frame))?;
+    }
+    let goals = MarkerArray {
+        markers: replay
+            .goals()
+            .iter()
+            .enumerate()
+            .map(|(k, g)| Marker {
+                header: Header::new(0, frame),
+                ns: "goals".into(),
+                id: k as i32,
+                marker_type: marker_type::SPHERE,
+                pose: Pose {
+                    position: *g,
+                    ..Default::default()
+                },
+                scale: [replay.settings.stop.goal_tolerance.max(1e-3) * 2.0; 3],
+                color: GOAL_COLOR,
+                ..Default::default()
+            })
+            .collect(),
+    };
+    w.write(GOALS, 0, &goals)?;
+    for (k, demo) in replay.demos.iter().enumerate() {
+        let topic = topics::demo_position(k);
+        for (&t, p) in demo.stamps_ns.iter().zip(&demo.positions) {
+            w.write(
+                &topic,
+                t,
+                &PointStamped {
+                    header: Header::new(t, &demo.frame_id),
+                    point: [p.x, p.y, p.z],
+                },
+            )?;
+        }
+    }
+    for (k, r) in replay.rollouts.iter().enumerate() {
+        let topic = topics::rollout_position(k);
+        for (i, p) in r.positions.iter().enumerate() {
+            let t = r.stamp_ns(i);
+            w.write(
+                &topic,
+                t,
+                &PointStamped {
+                    header: Header::new(t, frame),
+                    point: *p,
+                },
+            )?;
+        }
+        for e in &r.events {
+            let sample = match e {
+                crate::generate::Event::Perturbation { sample, .. }
+                | crate::generate::Event::Dwell { sample, .. } => *sample,
+            };
+            w.write_json(
+                EVENTS,
+                "cdsp.replay.Event",
+                EVENT_SCHEMA,
+                r.stamp_ns(sample),
+                &EventRecord {
+                    rollout: k,
+                    label: &r.label,
+                    event: e,
+                },
+            )?;
+        }
+    }
+    w.metadata(topics::METADATA_REPLAY, metadata(replay)?)?;
+    Ok(())
+}
+
+/// The `cdsp.replay` record: each entry is JSON text.
+pub fn metadata(replay: &Replay) -> Result<BTreeMap<String, String>, serde_json::Error> {
+    let dim = replay.dim;
+    let table: Vec<TableRow> = replay
+        .rollouts
+        .iter()
+        .enumerate()
+        .map(|(k, r)| TableRow {
+            rollout: k,
+            label: &r.label,
+            arm: r.arm.map(|a| a.name()),
+            start: &r.start[..dim],
+            goal: &r.goal[..dim],
+            report: &r.report,
+        })
+        .collect();
+    let p = &replay.provenance;
+    let mut m = BTreeMap::new();
+    m.insert(
+        "tool_version".into(),
+        serde_json::to_string(contract::TOOL_VERSION)?,
+    );
+    m.insert("model_path".into(), serde_json::to_string(&p.model_path)?);
+    m.insert(
+        "model_sha256".into(),
+        serde_json::to_string(&p.model_sha256)?,
+    );
+    m.insert(
+        "certified".into(),
+        serde_json::to_string(&p.certification.is_certified())?,
+    );
+    m.insert(
+        "certification".into(),
+        serde_json::to_string(&p.certification)?,
+    );
+    m.insert("lineage".into(), serde_json::to_string(&p.lineage)?);
+    m.insert("dim".into(), dim.to_string());
+    m.insert("frame_id".into(), serde_json::to_string(&replay.frame_id)?);
+    m.insert("settings".into(), serde_json::to_string(&replay.settings)?);
+    m.insert("scene".into(), serde_json::to_string(&replay.scene)?);
+    m.insert("summary".into(), serde_json::to_string(&replay.summary)?);
+    m.insert("rollouts".into(), serde_json::to_string(&table)?);
+    Ok(m)
+}
+
+/// Writes `replay` to `path` atomically, refusing to overwrite any of `inputs`.
+pub fn save(replay: &Replay, path: &Path, inputs: &[&Path]) -> Result<(), SinkError> {
+    let out = AtomicOutput::create(path, inputs)?;
+    let mut w = Ros2McapWriter::new(out)?;
+    write_replay(&mut w, replay)?;
+    w.finish()?.commit()?;
+    Ok(())
+}

@@ -1,0 +1,342 @@
+//! Task files (TOML): a sequence of named reaching segments, each for the `left` or `right` arm,
+//! with a goal, an optional explicit start (otherwise the arm continues from where its last segment
+//! ended, or from the arm's home), and a dwell time at the goal. One goal-relative model drives every
+//! segment (the paper's Experiment 4).
+//!
+//! ```toml
+//! [workspace]                     # optional: every goal must lie inside
+//! min = [0.40, -0.70, -0.20]
+//! max = [0.80, 0.70, 0.30]
+//! [home]
+//! left = [0.55, 0.45, 0.20]
+//! right = [0.55, -0.45, 0.20]
+//! [[segment]]
+//! name = "pick"
+//! arm = "left"
+//! goal = [0.65, 0.35, -0.10]
+//! dwell_s = 0.5                   # optional, default 0
+//! # start = [..]                  # optional
+//! ```
+
+use crate::field::MAX_DIM;
+use crate::starts::Aabb;
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+use thiserror::Error;
+
+#[derive(Debug, Error)]
+pub enum TaskError {
+    #[error("cannot read task file {path}: {source}")]
+    Io {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("task file {path}: {message}")]
+    Syntax { path: PathBuf, message: String },
+    #[error("task file {path}, line {line}: {what}: field `{field}` {problem}")]
+    Invalid {
+        path: PathBuf,
+        line: usize,
+        what: String,
+        field: String,
+        problem: String,
+    },
+    #[error("task file {path} has no [[segment]] tables")]
+    Empty { path: PathBuf },
+}
+
+/// Which arm a segment moves.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Arm {
+    Left,
+    Right,
+}
+
+impl Arm {
+    pub fn name(self) -> &'static str {
+        match self {
+            Arm::Left => "left",
+            Arm::Right => "right",
+        }
+    }
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct TaskFile {
+    name: Option<String>,
+    workspace: Option<toml::Spanned<BoxEntry>>,
+    #[serde(default)]
+    home: HomeEntry,
+    #[serde(default)]
+    segment: Vec<toml::Spanned<SegmentEntry>>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct BoxEntry {
+    min: Vec<f64>,
+    max: Vec<f64>,
+}
+
+#[derive(Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+struct HomeEntry {
+    left: Option<Vec<f64>>,
+    right: Option<Vec<f64>>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SegmentEntry {
+    name: String,
+    arm: Arm,
+    goal: Vec<f64>,
+    start: Option<Vec<f64>>,
+    dwell_s: Option<f64>,
+    time_limit_s: Option<f64>,
+}
+
+/// One reaching motion of a task.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Segment {
+    pub name: String,
+    pub arm: Arm,
+    pub goal: [f64; MAX_DIM],
+    /// `None`: continue from where this arm's previous segment ended (or from its home).
+    pub start: Option<[f64; MAX_DIM]>,
+    pub dwell_s: f64,
+    /// Overrides the run's time limit for this segment.
+    pub time_limit_s: Option<f64>,
+    #[serde(skip)]
+    pub line: usize,
+}
+
+/// A parsed task.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Task {
+    pub name: String,
+    pub workspace: Option<Aabb>,
+    pub home_left: Option<[f64; MAX_DIM]>,
+    pub home_right: Option<[f64; MAX_DIM]>,
+    pub segments: Vec<Segment>,
+}
+
+fn line_of(text: &str, offset: usize) -> usize {
+    text[..offset.min(text.len())]
+        .bytes()
+        .filter(|&b| b == b'\n')
+        .count()
+        + 1
+}
+
+impl Task {
+    pub fn load(path: &Path, dim: usize) -> Result<Self, TaskError> {
+        let text = std::fs::read_to_string(path).map_err(|source| TaskError::Io {
+            path: path.into(),
+            source,
+        })?;
+        Self::parse(&text, path, dim)
+    }
+
+    /// Parses a task for a `dim`-D model; `path` is only used in messages.
+    pub fn parse(text: &str, path: &Path, dim: usize) -> Result<Self, TaskError> {
+        let file: TaskFile = toml::from_str(text).map_err(|e| TaskError::Syntax {
+            path: path.into(),
+            message: e.to_string(),
+        })?;
+        let invalid = |line: usize, what: &str, field: &str, problem: String| TaskError::Invalid {
+            path: path.into(),
+            line,
+            what: what.into(),
+            field: field.into(),
+            problem,
+        };
+        let point = |line: usize,
+                     what: &str,
+                     field: &str,
+                     v: &[f64]|
+         -> Result<[f64; MAX_DIM], TaskError> {
+            if v.len() != dim {
+                return Err(invalid(
+                    line,
+                    what,
+                    field,
+                    format!(
+                        "needs {dim} numbers (the model is {dim}-D), got {}",
+                        v.len()
+                    ),
+                ));
+            }
+            if v.iter().any(|x| !x.is_finite()) {
+                return Err(invalid(
+                    line,
+                    what,
+                    field,
+                    format!("needs finite numbers, got {v:?}"),
+                ));
+            }
+            let mut p = [0.0; MAX_DIM];
+            p[..dim].copy_from_slice(v);
+            Ok(p)
+        };
+        let workspace = match file.workspace {
+            None => None,
+            Some(spanned) => {
+                let line = line_of(text, spanned.span().start);
+                let b = spanned.into_inner();
+                let (min, max) = (
+                    point(line, "workspace", "min", &b.min)?,
+                    point(line, "workspace", "max", &b.max)?,
+                );
+                if (0..dim).any(|i| min[i] >= max[i]) {
+                    return Err(invalid(
+                        line,
+                        "workspace",
+                        "max",
+                        format!("must exceed min in every coordinate ({min:?} .. {max:?})"),
+                    ));
+                }
+                Some(Aabb { min, max })
+            }
+        };
+        let home_line = text
+            .lines()
+            .position(|l| l.trim() == "[home]")
+            .map(|i| i + 1)
+            .unwrap_or(1);
+        let home_left = file
+            .home
+            .left
+            .as_deref()
+            .map(|v| point(home_line, "home", "left", v))
+            .transpose()?;
+        let home_right = file
+            .home
+            .right
+            .as_deref()
+            .map(|v| point(home_line, "home", "right", v))
+            .transpose()?;
+        if file.segment.is_empty() {
+            return Err(TaskError::Empty { path: path.into() });
+        }
+        let mut segments = Vec::with_capacity(file.segment.len());
+        let mut has_start = [home_left.is_some(), home_right.is_some()];
+        for (k, spanned) in file.segment.into_iter().enumerate() {
+            let line = line_of(text, spanned.span().start);
+            let s = spanned.into_inner();
+            let what = format!("segment {k} ({})", s.name);
+            let goal = point(line, &what, "goal", &s.goal)?;
+            let start = s
+                .start
+                .as_deref()
+                .map(|v| point(line, &what, "start", v))
+                .transpose()?;
+            let slot = &mut has_start[s.arm as usize];
+            if start.is_none() && !*slot {
+                return Err(invalid(
+                    line,
+                    &what,
+                    "start",
+                    format!(
+                        "is needed: this is the {} arm's first segment and [home] has no {} entry",
+                        s.arm.name(),
+                        s.arm.name()
+                    ),
+                ));
+            }
+            *slot = true;
+            let dwell_s = s.dwell_s.unwrap_or(0.0);
+            if !(dwell_s.is_finite() && dwell_s >= 0.0) {
+                return Err(invalid(
+                    line,
+                    &what,
+                    "dwell_s",
+                    format!("must be a number >= 0, got {dwell_s}"),
+                ));
+            }
+            if let Some(t) = s.time_limit_s.filter(|t| !(t.is_finite() && *t > 0.0)) {
+                return Err(invalid(
+                    line,
+                    &what,
+                    "time_limit_s",
+                    format!("must be a positive number, got {t}"),
+                ));
+            }
+            segments.push(Segment {
+                name: s.name,
+                arm: s.arm,
+                goal,
+                start,
+                dwell_s,
+                time_limit_s: s.time_limit_s,
+                line,
+            });
+        }
+        let name = file.name.unwrap_or_else(|| {
+            path.file_stem()
+                .map(|s| s.to_string_lossy().into_owned())
+                .unwrap_or_default()
+        });
+        Ok(Task {
+            name,
+            workspace,
+            home_left,
+            home_right,
+            segments,
+        })
+    }
+
+    pub fn home(&self, arm: Arm) -> Option<[f64; MAX_DIM]> {
+        match arm {
+            Arm::Left => self.home_left,
+            Arm::Right => self.home_right,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const OK: &str = "[workspace]\nmin = [0, 0, 0]\nmax = [1, 1, 1]\n[home]\nleft = [0.5, 0.5, 0.5]\n\n[[segment]]\nname = \"pick\"\narm = \"left\"\ngoal = [0.2, 0.2, 0.2]\ndwell_s = 1\n[[segment]]\nname = \"r\"\narm = \"right\"\nstart = [0.1, 0.1, 0.1]\ngoal = [0.9, 0.9, 0.9]\n";
+
+    #[test]
+    fn a_task_parses() {
+        let t = Task::parse(OK, Path::new("t.toml"), 3).unwrap();
+        assert_eq!(t.segments.len(), 2);
+        assert_eq!(t.segments[0].line, 7);
+        assert_eq!(t.segments[0].start, None);
+        assert_eq!(t.segments[1].arm, Arm::Right);
+        assert_eq!(t.workspace.unwrap().max, [1.0, 1.0, 1.0]);
+    }
+
+    #[test]
+    fn errors_name_line_and_field() {
+        let e = Task::parse(
+            &OK.replace("goal = [0.2, 0.2, 0.2]", "goal = [0.2, 0.2]"),
+            Path::new("t.toml"),
+            3,
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("line 7") && e.contains("`goal`"), "{e}");
+        let e = Task::parse(
+            &OK.replace("arm = \"left\"", "arm = \"middle\""),
+            Path::new("t.toml"),
+            3,
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("line 9") && e.contains("middle"), "{e}");
+        let e = Task::parse(
+            &OK.replace("start = [0.1, 0.1, 0.1]\n", ""),
+            Path::new("t.toml"),
+            3,
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("line 12") && e.contains("`start`"), "{e}");
+    }
+}

@@ -1,0 +1,64 @@
+//! Shared set-up of the replay tests: requests over analytic fields.
+#![allow(dead_code)]
+
+use replay::generate::{Certification, Plan, Provenance, Request, Settings};
+use replay::integrate::{Method, StopRule};
+use replay::obstacles::Scene;
+use replay::perturb::PerturbSpec;
+use replay::starts::{Aabb, StartSpec};
+use replay::GoalField;
+use std::path::Path;
+
+pub fn settings(starts: StartSpec, goal: Option<Vec<f64>>, start_box: Aabb) -> Settings {
+    Settings {
+        plan: Plan::Starts { starts, goal },
+        method: Method::Rk4 { step_s: 0.01 },
+        stop: StopRule {
+            goal_tolerance: 1e-3,
+            time_limit_s: 60.0,
+        },
+        seed: 7,
+        perturbations: Vec::<PerturbSpec>::new(),
+        workspace: None,
+        start_box: Some(start_box),
+        start_margin: 0.25,
+    }
+}
+
+pub fn request<'a>(
+    field: &'a dyn GoalField,
+    settings: Settings,
+    scene: Option<Scene>,
+) -> Request<'a> {
+    Request {
+        field,
+        demos: Vec::new(),
+        frame_id: "world".into(),
+        scene,
+        settings,
+        provenance: Provenance {
+            model_path: None,
+            model_sha256: None,
+            certification: Certification::Analytic {
+                description: "linear test field".into(),
+            },
+            lineage: serde_json::Value::Null,
+        },
+    }
+}
+
+pub fn scene(text: &str) -> Scene {
+    Scene::parse(text, Path::new("scene.toml")).expect("test scene parses")
+}
+
+pub fn cube(min: f64, max: f64, dim: usize) -> Aabb {
+    let mut b = Aabb {
+        min: [0.0; 3],
+        max: [0.0; 3],
+    };
+    for i in 0..dim {
+        b.min[i] = min;
+        b.max[i] = max;
+    }
+    b
+}

@@ -44,8 +44,9 @@ struct Cli {
     list: bool,
 
     /// Joint to learn from, by its canonical name (openni_tracker style: right_hand, left_elbow, ...).
-    #[arg(long, default_value = "right_hand")]
-    joint: String,
+    /// Default: right_hand, or the only joint of a single-joint recording (LASA's pen).
+    #[arg(long)]
+    joint: Option<String>,
 
     /// Person to learn from (the tracker's user number or body id). Default: the only user, or the one
     /// whose joint is tracked in the most samples (the report says which).
@@ -221,7 +222,7 @@ fn main() -> Result<()> {
     let record = IngestRecord {
         tool_version: contract::TOOL_VERSION.into(),
         sources: vec![source.clone()],
-        joint: settings.joint.clone(),
+        joint: outcome.report.joint.clone(),
         user: outcome.report.user.clone(),
         frame_id: outcome.report.frame_id.clone(),
         dim: recording.dim,

@@ -455,3 +455,39 @@ fn replace_all(hay: &[u8], from: &[u8], to: &[u8]) -> Vec<u8> {
     }
     out
 }
+
+#[test]
+fn a_lasa_file_gives_its_seven_demonstrations_with_the_source_positions() {
+    let mat = testkit::lasa_dir().join("Angle.mat");
+    let (_d, out, summary) = json_run(&mat, &["--smooth", "none"]);
+    assert_eq!(summary["report"]["segmentation"], "one-per-episode");
+    assert_eq!(
+        summary["report"]["joint"], "pen",
+        "the only joint is the default"
+    );
+    let set = ingest::read_demonstrations(&out).unwrap();
+    assert_eq!((set.demos.len(), set.record.dim), (7, 2));
+    // scipy reads the same file independently; positions must equal the source's.
+    let script = "import json, sys\nfrom scipy.io import loadmat\nm = loadmat(sys.argv[1], simplify_cells=True)\nprint(json.dumps([d['pos'].T.tolist() for d in m['demos']]))";
+    let o = Command::new(testkit::python())
+        .arg("-c")
+        .arg(script)
+        .arg(&mat)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let scipy: Vec<Vec<[f64; 2]>> = serde_json::from_slice(&o.stdout).unwrap();
+    for (demo, pos) in set.demos.iter().zip(&scipy) {
+        assert_eq!(demo.len(), pos.len());
+        for (p, q) in demo.positions.iter().zip(pos) {
+            assert!(
+                (p.x - q[0]).abs() < 1e-9 && (p.y - q[1]).abs() < 1e-9 && p.z == 0.0,
+                "{p:?} vs {q:?}"
+            );
+        }
+    }
+    testkit::run_python(
+        &root().join("ingest/tests/py/check_demos_mcap.py"),
+        &[out.to_str().unwrap()],
+    );
+}

@@ -407,13 +407,11 @@ fn one_demonstration_per_episode_in_source_units() {
         })
         .collect();
     let rec = recording(episodes, 2, NaturalSegmentation::OnePerEpisode);
-    let settings = Settings {
-        joint: "hand".into(),
-        ..Settings::defaults_for(2)
-    };
+    let settings = Settings::defaults_for(2); // the only joint, "hand", is chosen by default
     assert_eq!(settings.max_speed, None);
     let out = pipeline::run(&rec, &settings).unwrap();
     assert_eq!(out.report.segmentation, Segmentation::OnePerEpisode);
+    assert_eq!(out.report.joint, "hand");
     assert_eq!(out.demos.len(), 3);
     for (e, demo) in out.demos.iter().enumerate() {
         assert_eq!(demo.len(), 200);
@@ -457,7 +455,7 @@ fn selection_errors_list_what_exists_and_the_default_user_is_the_longest_tracked
     let err = pipeline::run(
         &rec,
         &Settings {
-            joint: "left_wrist".into(),
+            joint: Some("left_wrist".into()),
             ..Settings::defaults_for(3)
         },
     )

@@ -90,7 +90,8 @@ impl FromStr for Smoothing {
 /// Every setting of the pipeline; stored verbatim in the `cdsp.ingest` record.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Settings {
-    pub joint: String,
+    /// `None`: `right_hand`, or the only joint of a single-joint recording.
+    pub joint: Option<String>,
     /// `None`: the only user, or the one tracked longest.
     pub user: Option<String>,
     pub smoothing: Smoothing,
@@ -116,7 +117,7 @@ impl Settings {
     /// units and end exactly at the origin: no speed limit, zero is a position.
     pub fn defaults_for(dim: usize) -> Self {
         Self {
-            joint: "right_hand".into(),
+            joint: None,
             user: None,
             smoothing: Smoothing::SavitzkyGolay {
                 window: 9,
@@ -174,7 +175,7 @@ fn interval(times: &[f64]) -> String {
 pub fn run(recording: &Recording, settings: &Settings) -> Result<Outcome, PipelineError> {
     let chosen = select::select(
         recording,
-        &settings.joint,
+        settings.joint.as_deref(),
         settings.user.as_deref(),
         settings.zero_is_untracked,
     )?;
@@ -441,7 +442,7 @@ pub fn run(recording: &Recording, settings: &Settings) -> Result<Outcome, Pipeli
     });
 
     let report = Report {
-        joint: settings.joint.clone(),
+        joint: chosen.joint,
         user: chosen.user,
         user_choice: chosen.how,
         frame_id: frames[0].clone(),

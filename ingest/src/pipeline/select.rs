@@ -1,5 +1,8 @@
 //! Choosing the tracks to learn from: one joint of one person.
 //!
+//! The joint defaults to [`DEFAULT_JOINT`], or to the only joint of a single-joint recording (LASA's
+//! `pen`); the default never guesses between several other joints.
+//!
 //! The user defaults to the only one in the recording; with several, to the one whose chosen joint has
 //! the most tracked samples (ties to the lowest user name), and the report says so — Kinect trackers
 //! assign new user numbers to passers-by, who are rarely the demonstrator.
@@ -10,6 +13,7 @@ use crate::{Recording, Track};
 
 #[derive(Debug)]
 pub struct Selection<'a> {
+    pub joint: String,
     /// The chosen joint's tracks (one per episode), in recording order.
     pub tracks: Vec<&'a Track>,
     pub user: Option<String>,
@@ -17,16 +21,25 @@ pub struct Selection<'a> {
     pub how: String,
 }
 
+/// The joint learnt from when none is named: reaching is demonstrated with the right hand.
+pub const DEFAULT_JOINT: &str = "right_hand";
+
 /// `zero_is_untracked` as in [`super::tracking::Limits`], for counting tracked samples.
 pub fn select<'a>(
     recording: &'a Recording,
-    joint: &str,
+    joint: Option<&str>,
     user: Option<&str>,
     zero_is_untracked: bool,
 ) -> Result<Selection<'a>, PipelineError> {
     if recording.tracks.is_empty() {
         return Err(PipelineError::NoTracks);
     }
+    let joints = recording.joints();
+    let joint = match (joint, joints.as_slice()) {
+        (Some(j), _) => j,
+        (None, [only]) => only,
+        (None, _) => DEFAULT_JOINT,
+    };
     let of_joint: Vec<&Track> = recording
         .tracks
         .iter()
@@ -96,7 +109,12 @@ pub fn select<'a>(
         .into_iter()
         .filter(|t| user.is_none() || t.user == user)
         .collect();
-    Ok(Selection { tracks, user, how })
+    Ok(Selection {
+        joint: joint.to_string(),
+        tracks,
+        user,
+        how,
+    })
 }
 
 /// A name for a track in messages: `right_hand of user 1, episode 2`.

@@ -103,12 +103,13 @@ pub fn mirror(q: &[f64; 7]) -> [f64; 7] {
 pub enum ArmError {
     #[error(transparent)]
     Urdf(#[from] UrdfError),
-    #[error("the chain `{base}` -> `{tip}` does not have Baxter's {side} arm joints {expected:?} in order; it has {found:?}")]
+    #[error(
+        "the chain `{BASE_LINK}` -> `{tip}` does not have Baxter's {side} arm joints {:?} in order; it has {found:?}",
+        side.joint_names()
+    )]
     WrongJoints {
         side: Side,
-        base: String,
         tip: String,
-        expected: [String; 7],
         found: Vec<String>,
     },
 }
@@ -121,13 +122,10 @@ pub fn bundled_urdf() -> Urdf {
 /// The chain `base` -> `<side>_<tip>` of `urdf`, checked to carry the arm's seven joints in SDK order.
 fn arm_chain_to(urdf: &Urdf, side: Side, tip: &str) -> Result<Chain, ArmError> {
     let chain = urdf.chain(BASE_LINK, tip)?;
-    let expected = side.joint_names();
-    if chain.joint_names() != expected {
+    if chain.joint_names() != side.joint_names() {
         return Err(ArmError::WrongJoints {
             side,
-            base: BASE_LINK.to_string(),
             tip: tip.to_string(),
-            expected,
             found: chain.joint_names(),
         });
     }

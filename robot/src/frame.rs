@@ -138,7 +138,7 @@ impl Frame {
             (None, Some([w, x, y, z]), None) => {
                 let q = Quaternion::new(w, x, y, z);
                 let norm = q.norm();
-                if !((norm - 1.0).abs() <= RIGID_TOLERANCE) {
+                if (norm - 1.0).abs() > RIGID_TOLERANCE || norm.is_nan() {
                     return Err(not_rigid(format!(
                         "quaternion [w, x, y, z] = [{w}, {x}, {y}, {z}] has norm {norm}, not 1"
                     )));
@@ -148,7 +148,7 @@ impl Frame {
             (None, None, Some(rows)) => {
                 let m = Matrix3::from_fn(|i, j| rows[i][j]);
                 let off = (m.transpose() * m - Matrix3::identity()).abs().max();
-                if !(off <= RIGID_TOLERANCE) {
+                if off > RIGID_TOLERANCE || off.is_nan() {
                     return Err(not_rigid(format!(
                         "rotation matrix is not orthonormal (|RᵀR − I| reaches {off:.3e})"
                     )));

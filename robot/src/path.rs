@@ -139,7 +139,7 @@ impl ArmSolver {
             });
         }
         for (index, w) in stamps.windows(2).enumerate() {
-            if !(w[1] > w[0]) || !w[0].is_finite() || !w[1].is_finite() {
+            if w[1] <= w[0] || !w[0].is_finite() || !w[1].is_finite() {
                 return Err(IkError::StampOrder {
                     index: index + 1,
                     before: w[0],

@@ -26,13 +26,13 @@ impl WorkBox {
 /// Points of a task that lie beyond the arm's reach.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[error(
-    "{} of {points} task points lie beyond the reach of chain `{base}` -> `{tip}` (no configuration gets within \
-     {:.3} m of the joint at ({:.3}, {:.3}, {:.3})); first: point {} at ({:.3}, {:.3}, {:.3}), {:.3} m away",
+    "{} of {points} task points lie beyond the reach of `{tip}` (it never gets further than {:.3} m from the \
+     first joint at ({:.3}, {:.3}, {:.3})); first: point {} at ({:.3}, {:.3}, {:.3}), {:.3} m away",
     beyond.len(), bound.radius, bound.center.x, bound.center.y, bound.center.z,
     beyond[0], first.x, first.y, first.z, (first - bound.center).norm()
 )]
 pub struct OutOfReach {
-    pub base: String,
+    /// The chain's tip link.
     pub tip: String,
     pub points: usize,
     pub bound: ReachBound,
@@ -61,11 +61,10 @@ pub fn check_reach(
     let bound = chain.reach_bound();
     let distance = |p: &Point3<f64>| (p - bound.center).norm();
     let beyond: Vec<usize> = (0..points.len())
-        .filter(|&i| !(distance(&points[i]) <= bound.radius))
+        .filter(|&i| distance(&points[i]) > bound.radius || distance(&points[i]).is_nan())
         .collect();
     if let Some(&i) = beyond.first() {
         return Err(OutOfReach {
-            base: chain.base().to_string(),
             tip: chain.tip().to_string(),
             points: points.len(),
             bound,

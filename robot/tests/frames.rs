@@ -143,9 +143,8 @@ fn reach_check_of_a_mapped_task() {
     let err = check_reach(&chain, &b, &far).unwrap_err();
     assert_eq!(err.beyond.len(), 11);
     assert!(
-        err.to_string().starts_with(
-            "11 of 11 task points lie beyond the reach of chain `base` -> `left_gripper`"
-        ),
+        err.to_string()
+            .starts_with("11 of 11 task points lie beyond the reach of `left_gripper`"),
         "{err}"
     );
     // The bound is sound: no random configuration puts the gripper beyond it.

@@ -216,8 +216,8 @@ fn unreachable_points_are_flagged_as_segments_not_jumped_over() {
     assert_eq!(segs.len(), 1, "{segs:?}");
     let s = &segs[0];
     // Exactly the points beyond reach are flagged, and they form the middle of the path.
-    for k in 0..targets.len() {
-        let err = (path.reached[k] - targets[k]).norm();
+    for (k, (reached, target)) in path.reached.iter().zip(&targets).enumerate() {
+        let err = (reached - target).norm();
         assert_eq!(
             (s.first..=s.last).contains(&k),
             err > 1e-3,

@@ -130,6 +130,7 @@ fn agrees_with_rethinks_urdf_on_hand_and_gripper_frames() {
 }
 
 #[test]
+#[allow(clippy::approx_constant)] // DESIGN's table prints -1.5708 for w1's lower limit
 fn joint_limits_and_names_follow_design() {
     let urdf = baxter::bundled_urdf();
     let chain = baxter::arm_chain(&urdf, Side::Right).unwrap();

@@ -16,6 +16,8 @@ pub const DH_ALPHA: [f64; 7] = [-PI_2, PI_2, -PI_2, PI_2, -PI_2, PI_2, 0.0];
 pub const DH_OFFSET: [f64; 7] = [0.0, PI_2, 0.0, 0.0, 0.0, 0.0, 0.0];
 
 /// Base -> arm mount -> s0 joint frame (the DH frame 0), from DESIGN §6.
+// The mount yaw is Rethink's 0.7854, not pi/4: the facts, not the constant.
+#[allow(clippy::approx_constant)]
 pub fn dh_base(side: Side) -> Matrix4<f64> {
     let (y, yaw) = match side {
         Side::Left => (0.219645, 0.7854),

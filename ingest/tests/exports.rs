@@ -606,3 +606,41 @@ fn sample_bags_agree_with_their_ground_truth() {
         );
     }
 }
+
+#[test]
+fn csv_with_a_byte_order_mark_and_crlf_line_ends_reads() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("excel.csv");
+    std::fs::write(
+        &path,
+        "\u{feff}Timestamp;x\r\n".replace(";x", ",HandRight_X,HandRight_Y,HandRight_Z")
+            + "0.5,1,2,3\r\n0.6,0,0,0\r\n",
+    )
+    .unwrap();
+    let rec = open(&path).unwrap();
+    let samples = &rec.tracks_of("right_hand", None).next().unwrap().samples;
+    assert_eq!(samples[0].stamp_ns, 500_000_000);
+    assert_eq!(samples[0].position, Some(Vector3::new(1.0, 2.0, 3.0)));
+    assert_eq!(
+        samples[1].position, None,
+        "an all-zero position is untracked"
+    );
+}
+
+#[test]
+fn corrupted_skeleton_exports_never_panic() {
+    let dir = tempfile::tempdir().unwrap();
+    for name in ["session.csv", "S001C001P001R001A001.skeleton", "body.json"] {
+        let bytes = std::fs::read(skeleton_dir().join(name)).unwrap();
+        let path = dir.path().join(name);
+        for at in (0..bytes.len()).step_by(bytes.len() / 60) {
+            for flip in [b'\n', b'-', b'9', b',', b'"', 0xff] {
+                let mut b = bytes.clone();
+                b[at] = flip;
+                std::fs::write(&path, &b).unwrap();
+                // An error or a recording; the point is that nothing panics.
+                let _ = open(&path);
+            }
+        }
+    }
+}

@@ -4,7 +4,7 @@
 //! certified or explicitly unconstrained.
 
 use crate::certificate::{self, Certificate, CertificateError, CertificateMethod};
-use crate::lm::fit_unconstrained;
+use crate::lm::{fit_unconstrained, linear_k};
 use crate::metric::metric_step;
 use crate::net::ContractingNet;
 use crate::objective::{gauss_newton, value, Weights};
@@ -78,7 +78,9 @@ pub enum StopReason {
     /// The trust region shrank below 1e-6 without an acceptable step.
     NoProgress,
     /// A step subproblem failed in the solver; the model is the last certified iterate.
-    SolverFailure { detail: String },
+    SolverFailure {
+        detail: String,
+    },
     /// `--unconstrained`: Levenberg–Marquardt only.
     Unconstrained,
 }
@@ -89,7 +91,9 @@ impl std::fmt::Display for StopReason {
             StopReason::Converged => write!(f, "converged"),
             StopReason::MaxIterations => write!(f, "maximum number of iterations reached"),
             StopReason::NoProgress => write!(f, "no progress (trust region collapsed)"),
-            StopReason::SolverFailure { detail } => write!(f, "solver failure in a step subproblem: {detail}"),
+            StopReason::SolverFailure { detail } => {
+                write!(f, "solver failure in a step subproblem: {detail}")
+            }
             StopReason::Unconstrained => write!(f, "unconstrained fit (no certificate)"),
         }
     }
@@ -120,7 +124,10 @@ pub enum FitError {
     #[error("{0}")]
     Solver(#[from] SdpError),
     #[error("the {phase} solution does not pass the independent certificate check: {source}")]
-    NotCertified { phase: String, source: CertificateError },
+    NotCertified {
+        phase: String,
+        source: CertificateError,
+    },
     #[error("the network must have at most 64 hidden units for a practical fit; got {0}")]
     TooManyHidden(usize),
 }
@@ -138,7 +145,13 @@ pub struct FitOutcome {
     pub certified_steps: usize,
 }
 
-fn record(net: &ContractingNet, samples: &Samples, w: Weights, phase: &str, iteration: usize) -> ProgressRecord {
+fn record(
+    net: &ContractingNet,
+    samples: &Samples,
+    w: Weights,
+    phase: &str,
+    iteration: usize,
+) -> ProgressRecord {
     let v = value(net, samples, w);
     ProgressRecord {
         phase: phase.into(),
@@ -152,19 +165,35 @@ fn record(net: &ContractingNet, samples: &Samples, w: Weights, phase: &str, iter
     }
 }
 
-fn check(net: &ContractingNet, metric: &[f64], rate: f64, p: Vec<Vec<f64>>) -> Result<(Certificate, f64), CertificateError> {
-    let cert = Certificate { metric: metric.to_vec(), rate, method: CertificateMethod::Polynomial { p } };
+fn check(
+    net: &ContractingNet,
+    metric: &[f64],
+    rate: f64,
+    p: Vec<Vec<f64>>,
+) -> Result<(Certificate, f64), CertificateError> {
+    let cert = Certificate {
+        metric: metric.to_vec(),
+        rate,
+        method: CertificateMethod::Polynomial { p },
+    };
     let report = certificate::verify(net, &cert)?;
     Ok((cert, report.margin))
 }
 
 /// Fits a model to the training samples; `on_progress` sees every progress record as it is made.
-pub fn fit(samples: &Samples, s: &FitSettings, on_progress: &mut dyn FnMut(&ProgressRecord)) -> Result<FitOutcome, FitError> {
+pub fn fit(
+    samples: &Samples,
+    s: &FitSettings,
+    on_progress: &mut dyn FnMut(&ProgressRecord),
+) -> Result<FitOutcome, FitError> {
     if s.hidden > 64 {
         return Err(FitError::TooManyHidden(s.hidden));
     }
     let n = samples.n;
-    let w = Weights { alpha: s.alpha, beta: s.beta };
+    let w = Weights {
+        alpha: s.alpha,
+        beta: s.beta,
+    };
     let mut progress = Vec::new();
     let mut emit = |r: ProgressRecord, progress: &mut Vec<ProgressRecord>| {
         on_progress(&r);
@@ -172,7 +201,10 @@ pub fn fit(samples: &Samples, s: &FitSettings, on_progress: &mut dyn FnMut(&Prog
     };
 
     let lm = fit_unconstrained(n, s.hidden, samples, w, s.restarts, s.lm_iterations, s.seed);
-    emit(record(&lm.net, samples, w, "lm", lm.iterations), &mut progress);
+    emit(
+        record(&lm.net, samples, w, "lm", lm.iterations),
+        &mut progress,
+    );
     if s.unconstrained {
         return Ok(FitOutcome {
             net: lm.net,
@@ -185,14 +217,48 @@ pub fn fit(samples: &Samples, s: &FitSettings, on_progress: &mut dyn FnMut(&Prog
         });
     }
 
-    let mut metric: Vec<f64> = (0..n * n).map(|k| if k / n == k % n { 1.0 } else { 0.0 }).collect();
+    let mut metric: Vec<f64> = (0..n * n)
+        .map(|k| if k / n == k % n { 1.0 } else { 0.0 })
+        .collect();
     if s.metric == MetricMode::Learn {
         metric = metric_step(None, &lm.net, s.rate, s.solver_margin)?.metric;
     }
-    let gn = gauss_newton(&lm.net, samples, w);
-    let feasible = certified_step(&lm.net, &gn, &metric, s.rate, s.solver_margin, None, "feasibility")?;
+    // Two feasible starts: the nearest certified K for the warm start, and for the warm start's hidden
+    // units with W = 0 (the linear field, from which the steps grow the network back inside the
+    // certificate). The warm start's units can be far from certifiable, so the second is often better.
+    let mut feasible: Option<(Step, f64)> = None;
+    for start in [
+        lm.net.clone(),
+        lm.net
+            .with_linear_part_only(linear_k(samples))
+            .map_err(|e| SdpError::Setup {
+                problem: "feasibility".into(),
+                detail: e.to_string(),
+            })?,
+    ] {
+        let gn = gauss_newton(&start, samples, w);
+        let step = certified_step(
+            &start,
+            &gn,
+            &metric,
+            s.rate,
+            s.solver_margin,
+            None,
+            "feasibility",
+        )?;
+        let v = value(&step.net, samples, w).total;
+        if feasible.as_ref().is_none_or(|(_, best)| v < *best) {
+            feasible = Some((step, v));
+        }
+    }
+    let feasible = feasible.expect("two candidates").0;
     let (mut cert, margin) =
-        check(&feasible.net, &metric, s.rate, feasible.p).map_err(|source| FitError::NotCertified { phase: "feasibility".into(), source })?;
+        check(&feasible.net, &metric, s.rate, feasible.p).map_err(|source| {
+            FitError::NotCertified {
+                phase: "feasibility".into(),
+                source,
+            }
+        })?;
     let mut net = feasible.net;
     let mut current = value(&net, samples, w).total;
     let mut r = record(&net, samples, w, "feasible", 0);
@@ -201,7 +267,11 @@ pub fn fit(samples: &Samples, s: &FitSettings, on_progress: &mut dyn FnMut(&Prog
 
     let mut steps = 0;
     let mut stop;
-    let mut rounds_left = if s.metric == MetricMode::Learn { s.metric_rounds } else { 0 };
+    let mut rounds_left = if s.metric == MetricMode::Learn {
+        s.metric_rounds
+    } else {
+        0
+    };
     loop {
         let round_start = current;
         let mut rho = s.initial_trust;
@@ -210,16 +280,30 @@ pub fn fit(samples: &Samples, s: &FitSettings, on_progress: &mut dyn FnMut(&Prog
             steps += 1;
             let gn = gauss_newton(&net, samples, w);
             tracing::debug!(gradient = gn.g.norm(), "certified step {steps}");
-            let step: Step = match certified_step(&net, &gn, &metric, s.rate, s.solver_margin, Some(rho), "step") {
+            let step: Step = match certified_step(
+                &net,
+                &gn,
+                &metric,
+                s.rate,
+                s.solver_margin,
+                Some(rho),
+                "step",
+            ) {
                 Ok(step) => step,
                 Err(e) => {
-                    stop = StopReason::SolverFailure { detail: e.to_string() };
+                    stop = StopReason::SolverFailure {
+                        detail: e.to_string(),
+                    };
                     break;
                 }
             };
             let candidate = value(&step.net, samples, w).total;
             let actual = current - candidate;
-            let ratio = if step.predicted_decrease > 0.0 { actual / step.predicted_decrease } else { 0.0 };
+            let ratio = if step.predicted_decrease > 0.0 {
+                actual / step.predicted_decrease
+            } else {
+                0.0
+            };
             let verified = check(&step.net, &metric, s.rate, step.p.clone());
             let accepted = actual > 0.0 && ratio > 0.1 && verified.is_ok();
             let mut r = record(&step.net, samples, w, "step", steps);
@@ -252,7 +336,10 @@ pub fn fit(samples: &Samples, s: &FitSettings, on_progress: &mut dyn FnMut(&Prog
                 }
             }
         }
-        if rounds_left == 0 || steps >= s.iterations || matches!(stop, StopReason::SolverFailure { .. }) {
+        if rounds_left == 0
+            || steps >= s.iterations
+            || matches!(stop, StopReason::SolverFailure { .. })
+        {
             break;
         }
         rounds_left -= 1;
@@ -261,7 +348,10 @@ pub fn fit(samples: &Samples, s: &FitSettings, on_progress: &mut dyn FnMut(&Prog
         }
         let m = metric_step(Some(&net), &lm.net, s.rate, s.solver_margin)?;
         let (new_cert, margin) =
-            check(&net, &m.metric, s.rate, m.p).map_err(|source| FitError::NotCertified { phase: "metric".into(), source })?;
+            check(&net, &m.metric, s.rate, m.p).map_err(|source| FitError::NotCertified {
+                phase: "metric".into(),
+                source,
+            })?;
         metric = m.metric;
         cert = new_cert;
         let mut r = record(&net, samples, w, "metric", steps);
@@ -285,19 +375,49 @@ mod tests {
     use crate::training::{prepare, tests::curved_reaches, DataOptions};
 
     #[test]
-    fn certified_fit_is_verified_and_close_to_the_unconstrained_one() {
+    fn certified_fits_are_verified_and_a_learned_metric_fits_better() {
         let demos = curved_reaches(4, 300);
         let set = prepare(&demos, &DataOptions::default()).unwrap();
-        let settings = FitSettings::default();
-        let t = std::time::Instant::now();
-        let out = fit(&set.train, &settings, &mut |_| {}).unwrap();
-        eprintln!("fit: {:?}, stop {}, steps {}, objective {} vs unconstrained {}", t.elapsed(), out.stop, out.certified_steps, out.objective, out.unconstrained_objective);
-        for r in &out.progress { eprintln!("{r:?}"); }
-        let cert = out.certificate.as_ref().unwrap();
-        let report = certificate::verify(&out.net, cert).unwrap();
-        assert!(report.margin < 0.0);
-        assert!(out.objective >= out.unconstrained_objective * 0.999);
+        let identity = fit(&set.train, &FitSettings::default(), &mut |_| {}).unwrap();
+        let learned = fit(
+            &set.train,
+            &FitSettings {
+                metric: MetricMode::Learn,
+                ..FitSettings::default()
+            },
+            &mut |_| {},
+        )
+        .unwrap();
+        eprintln!(
+            "identity {} ({}), learned {} ({}), unconstrained {}",
+            identity.objective,
+            identity.stop,
+            learned.objective,
+            learned.stop,
+            identity.unconstrained_objective
+        );
         let pts = certificate::witness_points(3, 100, 1);
-        assert!(certificate::sampled_witness(&out.net, &cert.metric, cert.rate, &pts) <= report.margin + 1e-9);
+        for out in [&identity, &learned] {
+            let cert = out.certificate.as_ref().unwrap();
+            let report = certificate::verify(&out.net, cert).unwrap();
+            assert!(report.margin < 0.0);
+            assert!(out.objective >= out.unconstrained_objective);
+            // The sampled witness can never be worse than the certified worst case.
+            assert!(
+                certificate::sampled_witness(&out.net, &cert.metric, cert.rate, &pts)
+                    <= report.margin + 1e-9
+            );
+            assert!(out
+                .progress
+                .iter()
+                .filter(|r| r.accepted && r.phase != "lm")
+                .all(|r| r.constraint_margin.unwrap() < 0.0));
+        }
+        assert!(
+            learned.objective < identity.objective,
+            "{} vs {}",
+            learned.objective,
+            identity.objective
+        );
     }
 }

@@ -1,8 +1,9 @@
 //! The unconstrained warm start: Levenberg–Marquardt on the objective from seeded random initialisations.
 //!
-//! Initialisation: `K = 0` (the paper's network has no linear term; the data decides it), input weights
-//! `U` and biases `b` uniform in `[−2, 2]` and `[−1, 1]` so that the sigmoids are neither flat nor saturated
-//! on the unit ball the data lives in, output weights `W` uniform in `[−0.1, 0.1]`.
+//! Initialisation: `K` = the least-squares linear field `v ≈ −K z` (the network then only has to model
+//! what a linear field cannot), input weights `U` and biases `b` uniform in `[−2, 2]` and `[−1, 1]` so that
+//! the sigmoids are neither flat nor saturated on the unit ball the data lives in, output weights `W`
+//! uniform in `[−0.1, 0.1]`.
 
 use crate::net::ContractingNet;
 use crate::objective::{gauss_newton, value, Weights};
@@ -18,8 +19,32 @@ pub struct LmResult {
     pub iterations: usize,
 }
 
-fn initial(n: usize, h: usize, rng: &mut ChaCha8Rng) -> ContractingNet {
-    let k = vec![0.0; n * n];
+/// The least-squares linear field: `K = −(Σ v zᵀ)(Σ z zᵀ + εI)⁻¹`.
+pub(crate) fn linear_k(samples: &Samples) -> Vec<f64> {
+    let n = samples.n;
+    let mut zz = nalgebra::DMatrix::<f64>::zeros(n, n);
+    let mut vz = nalgebra::DMatrix::<f64>::zeros(n, n);
+    for j in 0..samples.len() {
+        let (z, v) = (samples.z(j), samples.v(j));
+        for r in 0..n {
+            for c in 0..n {
+                zz[(r, c)] += z[r] * z[c];
+                vz[(r, c)] += v[r] * z[c];
+            }
+        }
+    }
+    let ridge = 1e-9 * (zz.trace() + 1e-300);
+    for d in 0..n {
+        zz[(d, d)] += ridge;
+    }
+    match zz.try_inverse() {
+        Some(inv) => (-(vz * inv)).transpose().as_slice().to_vec(),
+        None => vec![0.0; n * n],
+    }
+}
+
+fn initial(n: usize, h: usize, k: &[f64], rng: &mut ChaCha8Rng) -> ContractingNet {
+    let k = k.to_vec();
     let w = (0..h * n).map(|_| rng.random_range(-0.1..0.1)).collect();
     let u = (0..h * n).map(|_| rng.random_range(-2.0..2.0)).collect();
     let b = (0..h).map(|_| rng.random_range(-1.0..1.0)).collect();
@@ -27,7 +52,12 @@ fn initial(n: usize, h: usize, rng: &mut ChaCha8Rng) -> ContractingNet {
 }
 
 /// Minimises the objective from `start` by Levenberg–Marquardt (Marquardt's diagonal scaling).
-pub fn levenberg_marquardt(start: ContractingNet, samples: &Samples, w: Weights, max_iter: usize) -> LmResult {
+pub fn levenberg_marquardt(
+    start: ContractingNet,
+    samples: &Samples,
+    w: Weights,
+    max_iter: usize,
+) -> LmResult {
     let (n, h) = (start.dim(), start.hidden());
     let mut net = start;
     let mut current = value(&net, samples, w).total;
@@ -41,7 +71,8 @@ pub fn levenberg_marquardt(start: ContractingNet, samples: &Samples, w: Weights,
         while mu < 1e10 {
             // Marquardt scaling, floored so that parameters the data barely sees (a saturated unit, a
             // unit with tiny output weights) are still damped.
-            let mean_diag = (0..gn.h.nrows()).map(|i| gn.h[(i, i)]).sum::<f64>() / gn.h.nrows().max(1) as f64;
+            let mean_diag =
+                (0..gn.h.nrows()).map(|i| gn.h[(i, i)]).sum::<f64>() / gn.h.nrows().max(1) as f64;
             let floor = 1e-6 * mean_diag + 1e-300;
             let mut a = gn.h.clone();
             for i in 0..a.nrows() {
@@ -51,7 +82,12 @@ pub fn levenberg_marquardt(start: ContractingNet, samples: &Samples, w: Weights,
                 mu *= 4.0;
                 continue;
             };
-            let theta: Vec<f64> = net.params().iter().zip(step.iter()).map(|(t, s)| t + s).collect();
+            let theta: Vec<f64> = net
+                .params()
+                .iter()
+                .zip(step.iter())
+                .map(|(t, s)| t + s)
+                .collect();
             let Ok(candidate) = ContractingNet::from_params(n, h, &theta) else {
                 mu *= 4.0;
                 continue;
@@ -71,15 +107,28 @@ pub fn levenberg_marquardt(start: ContractingNet, samples: &Samples, w: Weights,
             break;
         }
     }
-    LmResult { net, objective: current, iterations }
+    LmResult {
+        net,
+        objective: current,
+        iterations,
+    }
 }
 
 /// Runs `restarts` seeded initialisations and keeps the best (ties: the earliest), deterministically.
-pub fn fit_unconstrained(n: usize, h: usize, samples: &Samples, w: Weights, restarts: usize, max_iter: usize, seed: u64) -> LmResult {
+pub fn fit_unconstrained(
+    n: usize,
+    h: usize,
+    samples: &Samples,
+    w: Weights,
+    restarts: usize,
+    max_iter: usize,
+    seed: u64,
+) -> LmResult {
     let mut best: Option<LmResult> = None;
+    let k = linear_k(samples);
     for r in 0..restarts.max(1) {
         let mut rng = ChaCha8Rng::seed_from_u64(seed.wrapping_add(r as u64));
-        let result = levenberg_marquardt(initial(n, h, &mut rng), samples, w, max_iter);
+        let result = levenberg_marquardt(initial(n, h, &k, &mut rng), samples, w, max_iter);
         if best.as_ref().is_none_or(|b| result.objective < b.objective) {
             best = Some(result);
         }
@@ -95,11 +144,17 @@ mod tests {
     #[test]
     fn restarts_are_deterministic_and_beat_the_linear_fit() {
         let set = prepare(&curved_reaches(4, 300), &DataOptions::default()).unwrap();
-        let w = Weights { alpha: 1.0, beta: 1e-4 };
+        let w = Weights {
+            alpha: 1.0,
+            beta: 1e-4,
+        };
         let a = fit_unconstrained(3, 6, &set.train, w, 2, 200, 5);
         let b = fit_unconstrained(3, 6, &set.train, w, 2, 200, 5);
         assert_eq!(a.net, b.net);
         let linear = fit_unconstrained(3, 0, &set.train, w, 1, 200, 5);
-        assert!(value(&a.net, &set.train, w).data_mse < 0.5 * value(&linear.net, &set.train, w).data_mse);
+        assert!(
+            value(&a.net, &set.train, w).data_mse
+                < 0.5 * value(&linear.net, &set.train, w).data_mse
+        );
     }
 }

@@ -77,7 +77,12 @@ struct FitArgs {
     #[arg(long = "demos", value_name = "LIST", value_delimiter = ',')]
     select: Option<Vec<usize>>,
     /// Goal in world units, comma-separated (default: mean end point of the demonstrations).
-    #[arg(long, value_name = "X,Y[,Z]", value_delimiter = ',', allow_negative_numbers = true)]
+    #[arg(
+        long,
+        value_name = "X,Y[,Z]",
+        value_delimiter = ',',
+        allow_negative_numbers = true
+    )]
     goal: Option<Vec<f64>>,
     /// Refuse the default goal if an end point lies farther than this fraction of the motion size from
     /// the mean end point.
@@ -123,14 +128,21 @@ struct FitArgs {
 
 fn main() {
     tracing_subscriber::fmt()
-        .with_env_filter(tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "info".into()))
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "info".into()),
+        )
         .with_writer(std::io::stderr)
         .init();
     let cli = Cli::parse();
     let result = match cli.command {
         Some(Command::Certify { model }) => certify(&model),
         Some(Command::Info { model }) => info(&model),
-        Some(Command::Eval { model, demos, json, grid }) => eval(&model, &demos, json.as_deref(), grid),
+        Some(Command::Eval {
+            model,
+            demos,
+            json,
+            grid,
+        }) => eval(&model, &demos, json.as_deref(), grid),
         None => run_fit(cli.fit),
     };
     if let Err(e) = result {
@@ -140,9 +152,17 @@ fn main() {
 }
 
 fn run_fit(args: FitArgs) -> Result<()> {
-    let (Some(input), Some(output)) = (args.input, args.output) else { bail!("usage: cdsp-learn DEMOS -o MODEL") };
-    let set = ingest::read_demonstrations(&input).with_context(|| format!("reading {}", input.display()))?;
-    let data = DataOptions { demos: args.select, goal: args.goal, max_goal_spread: args.max_goal_spread, max_train_samples: args.max_train_samples };
+    let (Some(input), Some(output)) = (args.input, args.output) else {
+        bail!("usage: cdsp-learn DEMOS -o MODEL")
+    };
+    let set = ingest::read_demonstrations(&input)
+        .with_context(|| format!("reading {}", input.display()))?;
+    let data = DataOptions {
+        demos: args.select,
+        goal: args.goal,
+        max_goal_spread: args.max_goal_spread,
+        max_train_samples: args.max_train_samples,
+    };
     let settings = FitSettings {
         hidden: args.hidden,
         alpha: args.alpha,
@@ -168,18 +188,37 @@ fn run_fit(args: FitArgs) -> Result<()> {
     }
     tracing::info!(demos = set.demos.len(), file = %input.display(), "fitting h = {} ({})", settings.hidden, if settings.unconstrained { "unconstrained" } else { "certified" });
     let bar = ProgressBar::new((settings.iterations + 2) as u64);
-    bar.set_style(ProgressStyle::with_template("{spinner} [{bar:30}] {pos}/{len} {msg}").expect("valid template"));
+    bar.set_style(
+        ProgressStyle::with_template("{spinner} [{bar:30}] {pos}/{len} {msg}")
+            .expect("valid template"),
+    );
     let learned = learn_model(&set, &data, &settings, &mut |r| {
         bar.inc(1);
-        bar.set_message(format!("{} objective {:.5} margin {}", r.phase, r.objective, r.constraint_margin.map_or("-".into(), |m| format!("{m:.2e}"))));
+        bar.set_message(format!(
+            "{} objective {:.5} margin {}",
+            r.phase,
+            r.objective,
+            r.constraint_margin
+                .map_or("-".into(), |m| format!("{m:.2e}"))
+        ));
     })?;
     bar.finish_and_clear();
     write_learned(&output, &learned, &set, &[&input])?;
     let m = &learned.model;
-    println!("wrote {}: {} demonstrations, {} samples ({} trained on), vRMSE {:.5}", output.display(), m.provenance.demos_used.len(), m.fit.total_samples, m.fit.train_samples, m.fit.vrmse);
+    println!(
+        "wrote {}: {} demonstrations, {} samples ({} trained on), vRMSE {:.5}",
+        output.display(),
+        m.provenance.demos_used.len(),
+        m.fit.total_samples,
+        m.fit.train_samples,
+        m.fit.vrmse
+    );
     println!("stopped: {}", m.fit.stop);
     match m.verify() {
-        Ok(r) => println!("contracting: {} certificate verified, rate {} 1/s, margin {:.3e}", r.method, r.rate, r.margin),
+        Ok(r) => println!(
+            "contracting: {} certificate verified, rate {} 1/s, margin {:.3e}",
+            r.method, r.rate, r.margin
+        ),
         Err(e) => println!("not certified: {e}"),
     }
     Ok(())
@@ -191,46 +230,86 @@ fn load(path: &Path) -> Result<Model> {
 
 fn certify(path: &Path) -> Result<()> {
     let model = load(path)?;
-    let report = model.verify().with_context(|| format!("{} is not certified as contracting", path.display()))?;
-    println!("contracting: {} certificate verified from the parameters", report.method);
+    let report = model
+        .verify()
+        .with_context(|| format!("{} is not certified as contracting", path.display()))?;
+    println!(
+        "contracting: {} certificate verified from the parameters",
+        report.method
+    );
     println!("rate:   {} 1/s", report.rate);
     println!("margin: {:.6e} (must be negative)", report.margin);
     println!("metric: {:?}", report.metric);
     if model.net.hidden() <= MAX_VERTEX_HIDDEN {
         let m = nalgebra::DMatrix::from_row_slice(model.dim, model.dim, &report.metric);
         let exact = vertex_margin(&model.net, &m, report.rate)?;
-        println!("vertex check over the 2^{} slope vertices (exact): margin {exact:.6e}", model.net.hidden());
+        println!(
+            "vertex check over the 2^{} slope vertices (exact): margin {exact:.6e}",
+            model.net.hidden()
+        );
     }
     let points = certificate::witness_points(model.dim, 500, 0);
     let witness = certificate::sampled_witness(&model.net, &report.metric, report.rate, &points);
-    println!("sampled witness over {} points, |z| from 1e-3 to 1e3: {witness:.6e}", points.len());
+    println!(
+        "sampled witness over {} points, |z| from 1e-3 to 1e3: {witness:.6e}",
+        points.len()
+    );
     Ok(())
 }
 
 fn info(path: &Path) -> Result<()> {
     let m = load(path)?;
     println!("model {} (format {})", path.display(), m.format_version);
-    println!("architecture: f(z) = -Kz + W^T(sigma(U^T z + b) - sigma(b)), n = {}, h = {}", m.dim, m.net.hidden());
+    println!(
+        "architecture: f(z) = -Kz + W^T(sigma(U^T z + b) - sigma(b)), n = {}, h = {}",
+        m.dim,
+        m.net.hidden()
+    );
     println!("goal: {:?}, scale s = {}", m.goal, m.scale);
     match m.verify() {
-        Ok(r) => println!("contracting: yes ({} certificate, rate {} 1/s, margin {:.3e})", r.method, r.rate, r.margin),
+        Ok(r) => println!(
+            "contracting: yes ({} certificate, rate {} 1/s, margin {:.3e})",
+            r.method, r.rate, r.margin
+        ),
         Err(e) => println!("contracting: not certified ({e})"),
     }
-    println!("fit: stop = {}, objective {:.6} (unconstrained {:.6}), {} certified steps", m.fit.stop, m.fit.objective, m.fit.unconstrained_objective, m.fit.certified_steps);
-    println!("     vRMSE {:.6} over {} samples ({} trained on), end-point spread {:.4}", m.fit.vrmse, m.fit.total_samples, m.fit.train_samples, m.fit.goal_spread);
+    println!(
+        "fit: stop = {}, objective {:.6} (unconstrained {:.6}), {} certified steps",
+        m.fit.stop, m.fit.objective, m.fit.unconstrained_objective, m.fit.certified_steps
+    );
+    println!(
+        "     vRMSE {:.6} over {} samples ({} trained on), end-point spread {:.4}",
+        m.fit.vrmse, m.fit.total_samples, m.fit.train_samples, m.fit.goal_spread
+    );
     println!("settings: {}", serde_json::to_string(&m.settings)?);
-    println!("provenance: cdsp {}; demos sha256 {}; demonstrations {:?}", m.provenance.tool_version, m.provenance.demos_sha256.as_deref().unwrap_or("-"), m.provenance.demos_used);
+    println!(
+        "provenance: cdsp {}; demos sha256 {}; demonstrations {:?}",
+        m.provenance.tool_version,
+        m.provenance.demos_sha256.as_deref().unwrap_or("-"),
+        m.provenance.demos_used
+    );
     for s in &m.provenance.sources {
         println!("  source {} ({}) sha256 {}", s.path, s.format, s.sha256);
     }
     Ok(())
 }
 
-fn eval(model_path: &Path, demos_path: &Path, json: Option<&Path>, grid: Option<usize>) -> Result<()> {
+fn eval(
+    model_path: &Path,
+    demos_path: &Path,
+    json: Option<&Path>,
+    grid: Option<usize>,
+) -> Result<()> {
     let model = load(model_path)?;
-    let set = ingest::read_demonstrations(demos_path).with_context(|| format!("reading {}", demos_path.display()))?;
+    let set = ingest::read_demonstrations(demos_path)
+        .with_context(|| format!("reading {}", demos_path.display()))?;
     if set.record.dim != model.dim {
-        bail!("the model is {}-D but {} holds {}-D demonstrations", model.dim, demos_path.display(), set.record.dim);
+        bail!(
+            "the model is {}-D but {} holds {}-D demonstrations",
+            model.dim,
+            demos_path.display(),
+            set.record.dim
+        );
     }
     let mut opts = EvalOptions::for_dim(model.dim);
     if let Some(g) = grid {
@@ -239,13 +318,28 @@ fn eval(model_path: &Path, demos_path: &Path, json: Option<&Path>, grid: Option<
     let labels: Vec<usize> = (0..set.demos.len()).collect();
     let e = evaluate(&model, &set.demos, &labels, &opts);
     match model.verify() {
-        Ok(r) => println!("model: contracting ({} certificate, rate {} 1/s)", r.method, r.rate),
+        Ok(r) => println!(
+            "model: contracting ({} certificate, rate {} 1/s)",
+            r.method, r.rate
+        ),
         Err(_) => println!("model: not certified"),
     }
-    println!("vRMSE {:.6}  DTWD {:.6}{}", e.vrmse, e.dtwd, e.sea.map_or(String::new(), |s| format!("  SEA {s:.6}")));
+    println!(
+        "vRMSE {:.6}  DTWD {:.6}{}",
+        e.vrmse,
+        e.dtwd,
+        e.sea.map_or(String::new(), |s| format!("  SEA {s:.6}"))
+    );
     println!("converged from {}/{} grid starts ({:.1} %), tolerance {:.4}, time limit {:.1} s; worst final distance from demo starts {:.6}", e.converged_starts, e.grid_starts, 100.0 * e.convergence, e.tolerance, e.time_limit_s, e.max_final_distance);
     for d in &e.per_demo {
-        println!("  demo {}: vRMSE {:.6} DTWD {:.6}{} final distance {:.6}", d.demo, d.vrmse, d.dtwd, d.sea.map_or(String::new(), |s| format!(" SEA {s:.6}")), d.final_distance);
+        println!(
+            "  demo {}: vRMSE {:.6} DTWD {:.6}{} final distance {:.6}",
+            d.demo,
+            d.vrmse,
+            d.dtwd,
+            d.sea.map_or(String::new(), |s| format!(" SEA {s:.6}")),
+            d.final_distance
+        );
     }
     if let Some(path) = json {
         let mut out = contract::AtomicOutput::create(path, &[model_path, demos_path])?;

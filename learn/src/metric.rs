@@ -30,12 +30,20 @@ fn basis_times(n: usize, a: usize, b: usize, x: &[f64]) -> Vec<f64> {
 
 /// Adds the certificate LMIs of `net` in the variable metric `m`, with `lhs` extra terms
 /// (`−δI` as a constant, or `−t I` with a variable).
-fn add_net(prob: &mut Problem, net: &ContractingNet, m: SymVar, rate: f64, mut lhs: SymAffine) -> Vec<SymVar> {
+fn add_net(
+    prob: &mut Problem,
+    net: &ContractingNet,
+    m: SymVar,
+    rate: f64,
+    mut lhs: SymAffine,
+) -> Vec<SymVar> {
     let n = net.dim();
     let mut units = Vec::with_capacity(net.hidden());
     for i in 0..net.hidden() {
         let (w, u) = (net.w_row(i), net.u_col(i));
-        let wu: Vec<f64> = (0..n * n).map(|k| MAX_SLOPE * w[k / n] * u[k % n]).collect();
+        let wu: Vec<f64> = (0..n * n)
+            .map(|k| MAX_SLOPE * w[k / n] * u[k % n])
+            .collect();
         let mut e = SymAffine::zeros(n);
         for c in 0..n {
             for r in 0..=c {
@@ -64,7 +72,12 @@ pub struct MetricStep {
 }
 
 /// Chooses M. `current` (if any) must stay certified with margin δ; `target` is what M should favour.
-pub fn metric_step(current: Option<&ContractingNet>, target: &ContractingNet, rate: f64, margin: f64) -> Result<MetricStep, SdpError> {
+pub fn metric_step(
+    current: Option<&ContractingNet>,
+    target: &ContractingNet,
+    rate: f64,
+    margin: f64,
+) -> Result<MetricStep, SdpError> {
     let n = target.dim();
     let mut prob = Problem::new("metric");
     let m = prob.add_sym_var(n);

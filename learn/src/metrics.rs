@@ -28,7 +28,12 @@ pub struct EvalOptions {
 
 impl EvalOptions {
     pub fn for_dim(dim: usize) -> Self {
-        EvalOptions { grid_per_axis: if dim == 2 { 20 } else { 8 }, enlarge: 2.0, tolerance_rel: 0.01, time_factor: 10.0 }
+        EvalOptions {
+            grid_per_axis: if dim == 2 { 20 } else { 8 },
+            enlarge: 2.0,
+            tolerance_rel: 0.01,
+            time_factor: 10.0,
+        }
     }
 }
 
@@ -62,7 +67,11 @@ fn coords(v: &nalgebra::Vector3<f64>, dim: usize) -> Vec<f64> {
 }
 
 fn dist(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| (x - y) * (x - y)).sum::<f64>().sqrt()
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y) * (x - y))
+        .sum::<f64>()
+        .sqrt()
 }
 
 fn triangle(a: &[f64], b: &[f64], c: &[f64]) -> f64 {
@@ -75,7 +84,10 @@ pub fn swept_error_area(demo: &[Vec<f64>], rollout: &[Vec<f64>]) -> f64 {
         return f64::INFINITY;
     }
     (0..demo.len().saturating_sub(1))
-        .map(|t| triangle(&demo[t], &demo[t + 1], &rollout[t + 1]) + triangle(&demo[t], &rollout[t + 1], &rollout[t]))
+        .map(|t| {
+            triangle(&demo[t], &demo[t + 1], &rollout[t + 1])
+                + triangle(&demo[t], &rollout[t + 1], &rollout[t])
+        })
         .sum()
 }
 
@@ -103,7 +115,11 @@ fn velocity_sse(model: &Model, demo: &Demonstration) -> f64 {
     let mut sse = 0.0;
     for (p, vel) in demo.positions.iter().zip(&demo.velocities) {
         model.velocity(&coords(p, n), model.goal(), &mut v);
-        sse += coords(vel, n).iter().zip(&v).map(|(a, b)| (a - b) * (a - b)).sum::<f64>();
+        sse += coords(vel, n)
+            .iter()
+            .zip(&v)
+            .map(|(a, b)| (a - b) * (a - b))
+            .sum::<f64>();
     }
     sse
 }
@@ -116,7 +132,12 @@ pub fn vrmse(model: &Model, demos: &[Demonstration]) -> f64 {
 }
 
 /// Scores `model` on `demos` (their indices in `labels`).
-pub fn evaluate(model: &Model, demos: &[Demonstration], labels: &[usize], opts: &EvalOptions) -> Evaluation {
+pub fn evaluate(
+    model: &Model,
+    demos: &[Demonstration],
+    labels: &[usize],
+    opts: &EvalOptions,
+) -> Evaluation {
     let n = model.dim();
     let goal = model.goal().to_vec();
     let tolerance = opts.tolerance_rel * model.scale;
@@ -136,7 +157,13 @@ pub fn evaluate(model: &Model, demos: &[Demonstration], labels: &[usize], opts: 
             vrmse: (sse / demo.len().max(1) as f64).sqrt(),
             sea: (n == 2).then(|| swept_error_area(&path, &rollout)),
             dtwd: dtw_distance(&path, &rollout),
-            final_distance: distance_after(model, &path[0], model.sample_period_s().max(dt), time_limit_s, tolerance),
+            final_distance: distance_after(
+                model,
+                &path[0],
+                model.sample_period_s().max(dt),
+                time_limit_s,
+                tolerance,
+            ),
         });
     }
 
@@ -171,12 +198,17 @@ pub fn evaluate(model: &Model, demos: &[Demonstration], labels: &[usize], opts: 
             converged += 1;
         }
     }
-    let mean = |f: &dyn Fn(&DemoScore) -> f64| per_demo.iter().map(f).sum::<f64>() / per_demo.len().max(1) as f64;
+    let mean = |f: &dyn Fn(&DemoScore) -> f64| {
+        per_demo.iter().map(f).sum::<f64>() / per_demo.len().max(1) as f64
+    };
     Evaluation {
         vrmse: (sse_all / count_all.max(1) as f64).sqrt(),
         sea: (n == 2).then(|| mean(&|d| d.sea.unwrap_or(f64::INFINITY))),
         dtwd: mean(&|d| d.dtwd),
-        max_final_distance: per_demo.iter().map(|d| d.final_distance).fold(0.0, f64::max),
+        max_final_distance: per_demo
+            .iter()
+            .map(|d| d.final_distance)
+            .fold(0.0, f64::max),
         grid_starts: total,
         converged_starts: converged,
         convergence: converged as f64 / total as f64,
@@ -201,7 +233,10 @@ mod tests {
         // Two parallel lines 1 apart over a length 4: area 4.
         assert!((swept_error_area(&a, &b) - 4.0).abs() < 1e-12);
         // A time-shifted copy warps to (almost) zero distance.
-        let c: Vec<Vec<f64>> = [0, 0, 1, 2, 3, 4].iter().map(|&i| vec![i as f64, 0.0]).collect();
+        let c: Vec<Vec<f64>> = [0, 0, 1, 2, 3, 4]
+            .iter()
+            .map(|&i| vec![i as f64, 0.0])
+            .collect();
         assert_eq!(dtw_distance(&a, &c), 0.0);
     }
 }

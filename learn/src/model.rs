@@ -9,7 +9,9 @@ use crate::certificate::{self, Certificate, CertificateError, CertificateReport}
 use crate::fit::{FitSettings, ProgressRecord, StopReason, PROGRESS_SCHEMA};
 use crate::net::ContractingNet;
 use crate::training::DataOptions;
-use contract::{topics, AtomicOutput, McapFile, OutputError, ReadError, Ros2McapWriter, WriterError};
+use contract::{
+    topics, AtomicOutput, McapFile, OutputError, ReadError, Ros2McapWriter, WriterError,
+};
 use ingest::{Demonstration, IngestRecord, SourceRef};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -24,9 +26,17 @@ pub enum ModelError {
     #[error(transparent)]
     Read(#[from] ReadError),
     #[error("{path}: {name} is not valid JSON for a cdsp model: {detail}")]
-    Json { path: PathBuf, name: String, detail: String },
+    Json {
+        path: PathBuf,
+        name: String,
+        detail: String,
+    },
     #[error("{path}: {name} has format_version {found}, newer than this cdsp-learn reads ({FORMAT_VERSION}); update cdsp")]
-    NewerFormat { path: PathBuf, name: String, found: u64 },
+    NewerFormat {
+        path: PathBuf,
+        name: String,
+        found: u64,
+    },
     #[error("{path}: {name} has no format_version field; it was not written by cdsp-learn")]
     NoVersion { path: PathBuf, name: String },
     #[error("{path}: inconsistent model: {detail}")]
@@ -105,17 +115,31 @@ impl Model {
 
     fn from_json(path: &Path, bytes: &[u8]) -> Result<Model, ModelError> {
         let name = topics::MODEL_ATTACHMENT.to_string();
-        let json = |e: serde_json::Error| ModelError::Json { path: path.into(), name: name.clone(), detail: e.to_string() };
+        let json = |e: serde_json::Error| ModelError::Json {
+            path: path.into(),
+            name: name.clone(),
+            detail: e.to_string(),
+        };
         let value: serde_json::Value = serde_json::from_slice(bytes).map_err(json)?;
         let version = value
             .get("format_version")
             .and_then(|v| v.as_u64())
-            .ok_or_else(|| ModelError::NoVersion { path: path.into(), name: name.clone() })?;
+            .ok_or_else(|| ModelError::NoVersion {
+                path: path.into(),
+                name: name.clone(),
+            })?;
         if version > FORMAT_VERSION as u64 {
-            return Err(ModelError::NewerFormat { path: path.into(), name, found: version });
+            return Err(ModelError::NewerFormat {
+                path: path.into(),
+                name,
+                found: version,
+            });
         }
         let model: Model = serde_json::from_value(value).map_err(json)?;
-        model.check().map_err(|detail| ModelError::Inconsistent { path: path.into(), detail })?;
+        model.check().map_err(|detail| ModelError::Inconsistent {
+            path: path.into(),
+            detail,
+        })?;
         Ok(model)
     }
 
@@ -123,10 +147,17 @@ impl Model {
         if self.dim != 2 && self.dim != 3 {
             return Err(format!("dim is {}, expected 2 or 3", self.dim));
         }
-        if self.net.dim() != self.dim || self.goal.len() != self.dim || self.metric.len() != self.dim * self.dim {
-            return Err(format!("network, goal and metric do not all have dimension {}", self.dim));
+        if self.net.dim() != self.dim
+            || self.goal.len() != self.dim
+            || self.metric.len() != self.dim * self.dim
+        {
+            return Err(format!(
+                "network, goal and metric do not all have dimension {}",
+                self.dim
+            ));
         }
-        if !(self.scale > 0.0 && self.scale.is_finite()) || self.goal.iter().any(|g| !g.is_finite()) {
+        if !(self.scale > 0.0 && self.scale.is_finite()) || self.goal.iter().any(|g| !g.is_finite())
+        {
             return Err("scale must be positive and goal finite".into());
         }
         Ok(())
@@ -163,7 +194,8 @@ impl Model {
         for c in 0..n {
             z[c] = (x[c] - goal[c]) / self.scale;
         }
-        self.net.eval_with_jacobian(&z[..n], &mut f[..n], &mut out[..n * n]);
+        self.net
+            .eval_with_jacobian(&z[..n], &mut f[..n], &mut out[..n * n]);
     }
 
     /// Recomputes the certificate from the parameters alone.
@@ -197,16 +229,31 @@ pub fn write_model(path: &Path, file: &ModelFile<'_>, inputs: &[&Path]) -> Resul
     ingest::write_demos(&mut w, file.demos, file.record)?;
     for (k, record) in file.progress.iter().enumerate() {
         // Progress has no wall-clock time; the record's position is its log time (deterministic bytes).
-        w.write_json(topics::TRAINING_PROGRESS, "cdsp/TrainingProgress", PROGRESS_SCHEMA, k as u64, record)?;
+        w.write_json(
+            topics::TRAINING_PROGRESS,
+            "cdsp/TrainingProgress",
+            PROGRESS_SCHEMA,
+            k as u64,
+            record,
+        )?;
     }
     let model = file.model;
     let bytes = serde_json::to_vec_pretty(model)?;
     w.attach(topics::MODEL_ATTACHMENT, "application/json", &bytes)?;
     let mut meta = BTreeMap::new();
-    meta.insert("tool_version".to_string(), contract::TOOL_VERSION.to_string());
+    meta.insert(
+        "tool_version".to_string(),
+        contract::TOOL_VERSION.to_string(),
+    );
     meta.insert("format_version".to_string(), FORMAT_VERSION.to_string());
-    meta.insert("demos_sha256".to_string(), model.provenance.demos_sha256.clone().unwrap_or_default());
-    meta.insert("demos_used".to_string(), json_string(&model.provenance.demos_used)?);
+    meta.insert(
+        "demos_sha256".to_string(),
+        model.provenance.demos_sha256.clone().unwrap_or_default(),
+    );
+    meta.insert(
+        "demos_used".to_string(),
+        json_string(&model.provenance.demos_used)?,
+    );
     meta.insert("settings".to_string(), json_string(&model.settings)?);
     meta.insert("data".to_string(), json_string(&model.data)?);
     meta.insert("stop".to_string(), json_string(&model.fit.stop)?);
@@ -224,9 +271,18 @@ mod tests {
     fn newer_and_unversioned_formats_are_refused() {
         let p = Path::new("m.mcap");
         let err = Model::from_json(p, br#"{"format_version": 2, "dim": 2}"#).unwrap_err();
-        assert!(matches!(err, ModelError::NewerFormat { found: 2, .. }), "{err}");
+        assert!(
+            matches!(err, ModelError::NewerFormat { found: 2, .. }),
+            "{err}"
+        );
         assert!(err.to_string().contains("newer"), "{err}");
-        assert!(matches!(Model::from_json(p, br#"{"dim": 2}"#).unwrap_err(), ModelError::NoVersion { .. }));
-        assert!(matches!(Model::from_json(p, b"not json").unwrap_err(), ModelError::Json { .. }));
+        assert!(matches!(
+            Model::from_json(p, br#"{"dim": 2}"#).unwrap_err(),
+            ModelError::NoVersion { .. }
+        ));
+        assert!(matches!(
+            Model::from_json(p, b"not json").unwrap_err(),
+            ModelError::Json { .. }
+        ));
     }
 }

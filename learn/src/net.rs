@@ -218,6 +218,19 @@ impl ContractingNet {
         }
     }
 
+    /// The same hidden units with output weights W = 0 and the given K: the linear field `−Kz`, from which
+    /// the network can grow back.
+    pub fn with_linear_part_only(&self, k: Vec<f64>) -> Result<Self, NetError> {
+        Self::new(
+            self.n,
+            self.h,
+            k,
+            vec![0.0; self.h * self.n],
+            self.u_t.clone(),
+            self.b.clone(),
+        )
+    }
+
     /// Number of parameters: n² (K) + 2hn (W, U) + h (b).
     pub fn param_count(&self) -> usize {
         Self::param_count_for(self.n, self.h)

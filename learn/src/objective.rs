@@ -32,12 +32,20 @@ pub fn value(net: &ContractingNet, samples: &Samples, w: Weights) -> Value {
     let mut sse = 0.0;
     for j in 0..samples.len() {
         net.eval(samples.z(j), &mut f);
-        sse += samples.v(j).iter().zip(&f).map(|(v, f)| (v - f) * (v - f)).sum::<f64>();
+        sse += samples
+            .v(j)
+            .iter()
+            .zip(&f)
+            .map(|(v, f)| (v - f) * (v - f))
+            .sum::<f64>();
     }
     let data_mse = sse / samples.len().max(1) as f64;
     let layout = ContractingNet::layout(net.dim(), net.hidden());
     let relative = data_mse / samples.mean_square_speed();
-    Value { total: w.alpha * relative + w.beta * regulariser(&net.params(), layout), data_mse }
+    Value {
+        total: w.alpha * relative + w.beta * regulariser(&net.params(), layout),
+        data_mse,
+    }
 }
 
 /// The Gauss–Newton model around θ: `Φ(θ + Δ) ≈ Φ(θ) − 2 gᵀΔ + ΔᵀHΔ` with
@@ -113,9 +121,24 @@ mod tests {
 
     #[test]
     fn gauss_newton_gradient_matches_finite_differences() {
-        let net = ContractingNet::new(2, 2, vec![1.0, 0.2, -0.1, 0.8], vec![0.5, -0.3, 0.2, 0.9], vec![1.5, -0.7, 0.4, 2.0], vec![0.3, -0.5]).unwrap();
-        let samples = Samples { n: 2, z: vec![0.3, 0.1, -0.5, 0.8, 0.9, -0.2], v: vec![-0.2, 0.1, 0.3, -0.6, -1.0, 0.4] };
-        let w = Weights { alpha: 1.3, beta: 0.01 };
+        let net = ContractingNet::new(
+            2,
+            2,
+            vec![1.0, 0.2, -0.1, 0.8],
+            vec![0.5, -0.3, 0.2, 0.9],
+            vec![1.5, -0.7, 0.4, 2.0],
+            vec![0.3, -0.5],
+        )
+        .unwrap();
+        let samples = Samples {
+            n: 2,
+            z: vec![0.3, 0.1, -0.5, 0.8, 0.9, -0.2],
+            v: vec![-0.2, 0.1, 0.3, -0.6, -1.0, 0.4],
+        };
+        let w = Weights {
+            alpha: 1.3,
+            beta: 0.01,
+        };
         let gn = gauss_newton(&net, &samples, w);
         let theta = net.params();
         for k in 0..theta.len() {
@@ -123,11 +146,25 @@ mod tests {
             let (mut tp, mut tm) = (theta.clone(), theta.clone());
             tp[k] += eps;
             tm[k] -= eps;
-            let vp = value(&ContractingNet::from_params(2, 2, &tp).unwrap(), &samples, w).total;
-            let vm = value(&ContractingNet::from_params(2, 2, &tm).unwrap(), &samples, w).total;
+            let vp = value(
+                &ContractingNet::from_params(2, 2, &tp).unwrap(),
+                &samples,
+                w,
+            )
+            .total;
+            let vm = value(
+                &ContractingNet::from_params(2, 2, &tm).unwrap(),
+                &samples,
+                w,
+            )
+            .total;
             // dΦ/dθ = −2g.
             let fd = (vp - vm) / (2.0 * eps);
-            assert!((fd + 2.0 * gn.g[k]).abs() < 1e-7, "parameter {k}: {fd} vs {}", -2.0 * gn.g[k]);
+            assert!(
+                (fd + 2.0 * gn.g[k]).abs() < 1e-7,
+                "parameter {k}: {fd} vs {}",
+                -2.0 * gn.g[k]
+            );
         }
     }
 }

@@ -3,7 +3,9 @@
 
 use crate::fit::{fit, FitError, FitOutcome, FitSettings, ProgressRecord};
 use crate::metrics;
-use crate::model::{write_model, FitStats, Model, ModelError, ModelFile, Provenance, FORMAT_VERSION};
+use crate::model::{
+    write_model, FitStats, Model, ModelError, ModelFile, Provenance, FORMAT_VERSION,
+};
 use crate::training::{prepare, DataError, DataOptions, TrainingSet};
 use ingest::DemoSet;
 use std::path::Path;
@@ -38,7 +40,9 @@ pub fn learn_model(
     let n = training.dim;
     let metric = match &outcome.certificate {
         Some(c) => c.metric.clone(),
-        None => (0..n * n).map(|k| if k / n == k % n { 1.0 } else { 0.0 }).collect(),
+        None => (0..n * n)
+            .map(|k| if k / n == k % n { 1.0 } else { 0.0 })
+            .collect(),
     };
     let mut model = Model {
         format_version: FORMAT_VERSION,
@@ -71,11 +75,25 @@ pub fn learn_model(
         sample_period_s: training.sample_period_s,
     };
     model.fit.vrmse = metrics::vrmse(&model, &training.demos);
-    Ok(Learned { model, training, progress: outcome.progress })
+    Ok(Learned {
+        model,
+        training,
+        progress: outcome.progress,
+    })
 }
 
 /// Writes the model file of a [`Learned`] model (the demonstrations used and their ingest record with it).
-pub fn write_learned(path: &Path, learned: &Learned, set: &DemoSet, inputs: &[&Path]) -> Result<(), ModelError> {
-    let file = ModelFile { model: &learned.model, demos: &learned.training.demos, record: &set.record, progress: &learned.progress };
+pub fn write_learned(
+    path: &Path,
+    learned: &Learned,
+    set: &DemoSet,
+    inputs: &[&Path],
+) -> Result<(), ModelError> {
+    let file = ModelFile {
+        model: &learned.model,
+        demos: &learned.training.demos,
+        record: &set.record,
+        progress: &learned.progress,
+    };
     write_model(path, &file, inputs)
 }

@@ -12,9 +12,22 @@ pub fn rk4(model: &Model, start: &[f64], dt: f64, steps: usize) -> Vec<Vec<f64>>
     let mut x = start.to_vec();
     let mut out = Vec::with_capacity(steps + 1);
     out.push(x.clone());
-    let (mut k1, mut k2, mut k3, mut k4, mut tmp) = (vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+    let (mut k1, mut k2, mut k3, mut k4, mut tmp) = (
+        vec![0.0; n],
+        vec![0.0; n],
+        vec![0.0; n],
+        vec![0.0; n],
+        vec![0.0; n],
+    );
     for _ in 0..steps {
-        step(model, &goal, &mut x, dt, [&mut k1, &mut k2, &mut k3, &mut k4], &mut tmp);
+        step(
+            model,
+            &goal,
+            &mut x,
+            dt,
+            [&mut k1, &mut k2, &mut k3, &mut k4],
+            &mut tmp,
+        );
         if x.iter().any(|v| !v.is_finite()) {
             break;
         }
@@ -23,7 +36,14 @@ pub fn rk4(model: &Model, start: &[f64], dt: f64, steps: usize) -> Vec<Vec<f64>>
     out
 }
 
-fn step(model: &Model, goal: &[f64], x: &mut [f64], dt: f64, k: [&mut Vec<f64>; 4], tmp: &mut [f64]) {
+fn step(
+    model: &Model,
+    goal: &[f64],
+    x: &mut [f64],
+    dt: f64,
+    k: [&mut Vec<f64>; 4],
+    tmp: &mut [f64],
+) {
     let [k1, k2, k3, k4] = k;
     let n = x.len();
     model.velocity(x, goal, k1);
@@ -49,15 +69,34 @@ pub fn distance_after(model: &Model, start: &[f64], dt: f64, max_time: f64, tole
     let n = model.dim();
     let goal = model.goal().to_vec();
     let mut x = start.to_vec();
-    let (mut k1, mut k2, mut k3, mut k4, mut tmp) = (vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n]);
-    let dist = |x: &[f64]| x.iter().zip(&goal).map(|(a, b)| (a - b) * (a - b)).sum::<f64>().sqrt();
+    let (mut k1, mut k2, mut k3, mut k4, mut tmp) = (
+        vec![0.0; n],
+        vec![0.0; n],
+        vec![0.0; n],
+        vec![0.0; n],
+        vec![0.0; n],
+    );
+    let dist = |x: &[f64]| {
+        x.iter()
+            .zip(&goal)
+            .map(|(a, b)| (a - b) * (a - b))
+            .sum::<f64>()
+            .sqrt()
+    };
     let steps = (max_time / dt).ceil() as usize;
     for _ in 0..steps {
         let d = dist(&x);
         if d <= tolerance || !d.is_finite() {
             return if d.is_finite() { d } else { f64::INFINITY };
         }
-        step(model, &goal, &mut x, dt, [&mut k1, &mut k2, &mut k3, &mut k4], &mut tmp);
+        step(
+            model,
+            &goal,
+            &mut x,
+            dt,
+            [&mut k1, &mut k2, &mut k3, &mut k4],
+            &mut tmp,
+        );
     }
     let d = dist(&x);
     if d.is_finite() {

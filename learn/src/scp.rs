@@ -25,7 +25,12 @@ use crate::sdp::{Affine, Problem, SdpError, SymAffine, SymVar};
 use nalgebra::DMatrix;
 
 /// Adds `P_i ⪰ 0`, `P_i ⪰ units[i]` and `lhs − Σ P_i ⪰ 0`; returns the P_i.
-pub(crate) fn add_certificate_lmis(prob: &mut Problem, n: usize, units: Vec<SymAffine>, mut lhs: SymAffine) -> Vec<SymVar> {
+pub(crate) fn add_certificate_lmis(
+    prob: &mut Problem,
+    n: usize,
+    units: Vec<SymAffine>,
+    mut lhs: SymAffine,
+) -> Vec<SymVar> {
     let mut ps = Vec::with_capacity(units.len());
     for mut unit in units {
         let p = prob.add_sym_var(n);
@@ -84,7 +89,9 @@ pub fn certified_step(
     };
     let mut prob = Problem::new(name);
     let first = prob.add_vars(free.len());
-    let var_of = |param: usize| -> Option<usize> { free.iter().position(|&f| f == param).map(|i| first + i) };
+    let var_of = |param: usize| -> Option<usize> {
+        free.iter().position(|&f| f == param).map(|i| first + i)
+    };
 
     // Objective: ½ΔᵀPΔ + qᵀΔ with P = 2H (+ a tiny ridge so that directions the data does not see stay
     // put instead of making the problem unbounded), q = −2g.
@@ -111,16 +118,28 @@ pub fn certified_step(
         let mut e = SymAffine::zeros(n);
         // ¼ sym(M w uᵀ)
         let mw = &m * DMatrix::from_column_slice(n, 1, w);
-        let outer: Vec<f64> = (0..n * n).map(|k| MAX_SLOPE * mw[k / n] * u[k % n]).collect();
+        let outer: Vec<f64> = (0..n * n)
+            .map(|k| MAX_SLOPE * mw[k / n] * u[k % n])
+            .collect();
         e.add_constant(&outer, 1.0);
         for d in 0..n {
             // ¼ sym(M e_d uᵀ) Δw_i[d] and ¼ sym(M w e_dᵀ) Δu_i[d]
             if let Some(var) = var_of(layout.w(i, d)) {
-                let a: Vec<f64> = (0..n * n).map(|k| MAX_SLOPE * m[(k / n, d)] * u[k % n]).collect();
+                let a: Vec<f64> = (0..n * n)
+                    .map(|k| MAX_SLOPE * m[(k / n, d)] * u[k % n])
+                    .collect();
                 e.add_var_matrix(var, &a, 1.0);
             }
             if let Some(var) = var_of(layout.u(i, d)) {
-                let a: Vec<f64> = (0..n * n).map(|k| if k % n == d { MAX_SLOPE * mw[k / n] } else { 0.0 }).collect();
+                let a: Vec<f64> = (0..n * n)
+                    .map(|k| {
+                        if k % n == d {
+                            MAX_SLOPE * mw[k / n]
+                        } else {
+                            0.0
+                        }
+                    })
+                    .collect();
                 e.add_var_matrix(var, &a, 1.0);
             }
         }
@@ -141,7 +160,9 @@ pub fn certified_step(
     for r in 0..n {
         for c in 0..n {
             if let Some(var) = var_of(layout.k(r, c)) {
-                let a: Vec<f64> = (0..n * n).map(|k| if k % n == c { m[(k / n, r)] } else { 0.0 }).collect();
+                let a: Vec<f64> = (0..n * n)
+                    .map(|k| if k % n == c { m[(k / n, r)] } else { 0.0 })
+                    .collect();
                 lhs.add_var_matrix(var, &a, 1.0);
             }
         }
@@ -171,11 +192,20 @@ pub fn certified_step(
     }
     let dv = nalgebra::DVector::from_vec(delta.clone());
     let predicted_decrease = 2.0 * gn.g.dot(&dv) - (dv.transpose() * &gn.h * &dv)[(0, 0)];
-    let step_size = delta[layout.network_start()..].iter().fold(0.0f64, |a, d| a.max(d.abs()));
-    let net = ContractingNet::from_params(n, h, &theta)
-        .map_err(|e| SdpError::Solver { problem: name.into(), status: format!("solution is unusable: {e}") })?;
+    let step_size = delta[layout.network_start()..]
+        .iter()
+        .fold(0.0f64, |a, d| a.max(d.abs()));
+    let net = ContractingNet::from_params(n, h, &theta).map_err(|e| SdpError::Solver {
+        problem: name.into(),
+        status: format!("solution is unusable: {e}"),
+    })?;
     let p = ps.iter().map(|p| symmetric(p.value(&x), n)).collect();
-    Ok(Step { net, p, predicted_decrease, step_size })
+    Ok(Step {
+        net,
+        p,
+        predicted_decrease,
+        step_size,
+    })
 }
 
 /// Makes a solver-returned matrix exactly symmetric (the verifier insists on exact symmetry).

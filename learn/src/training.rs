@@ -16,7 +16,9 @@ pub const MIN_SAMPLES: usize = 20;
 pub enum DataError {
     #[error("no demonstrations to learn from")]
     NoDemos,
-    #[error("demonstration index {index} does not exist; the file holds demonstrations 0..{count}")]
+    #[error(
+        "demonstration index {index} does not exist; the file holds demonstrations 0..{count}"
+    )]
     BadIndex { index: usize, count: usize },
     #[error("demonstrations mix dimensions {first} and {other}")]
     MixedDims { first: usize, other: usize },
@@ -24,10 +26,17 @@ pub enum DataError {
     NonFinite { demo: usize, sample: usize },
     #[error("only {count} samples in the chosen demonstrations; at least {min} are needed")]
     TooFewSamples { count: usize, min: usize },
-    #[error("every velocity is zero: the demonstrations do not move, so there is no motion to learn")]
+    #[error(
+        "every velocity is zero: the demonstrations do not move, so there is no motion to learn"
+    )]
     ZeroVelocities,
     #[error("the demonstrations end at points up to {spread:.4} apart from their mean end point (more than {threshold:.4}, i.e. {relative} of the motion size); pass --goal X,Y[,Z] to choose the goal. End points: {ends}")]
-    GoalSpread { spread: f64, threshold: f64, relative: f64, ends: String },
+    GoalSpread {
+        spread: f64,
+        threshold: f64,
+        relative: f64,
+        ends: String,
+    },
     #[error("the goal has {got} coordinates but the demonstrations are {dim}-D")]
     GoalDim { got: usize, dim: usize },
     #[error("the goal is not finite")]
@@ -53,7 +62,12 @@ pub struct DataOptions {
 
 impl Default for DataOptions {
     fn default() -> Self {
-        DataOptions { demos: None, goal: None, max_goal_spread: 0.1, max_train_samples: 1200 }
+        DataOptions {
+            demos: None,
+            goal: None,
+            max_goal_spread: 0.1,
+            max_train_samples: 1200,
+        }
     }
 }
 
@@ -112,7 +126,11 @@ fn coords(v: &nalgebra::Vector3<f64>, dim: usize) -> [f64; 3] {
 }
 
 fn dist(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| (x - y) * (x - y)).sum::<f64>().sqrt()
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y) * (x - y))
+        .sum::<f64>()
+        .sqrt()
 }
 
 /// Checks the demonstrations and builds the training set.
@@ -126,38 +144,60 @@ pub fn prepare(all_demos: &[Demonstration], opts: &DataOptions) -> Result<Traini
     }
     let mut demos = Vec::with_capacity(used.len());
     for &index in &used {
-        let demo = all_demos.get(index).ok_or(DataError::BadIndex { index, count: all_demos.len() })?;
+        let demo = all_demos.get(index).ok_or(DataError::BadIndex {
+            index,
+            count: all_demos.len(),
+        })?;
         demos.push(demo.clone());
     }
     let dim = demos[0].dim;
     for d in &demos {
         if d.dim != dim {
-            return Err(DataError::MixedDims { first: dim, other: d.dim });
+            return Err(DataError::MixedDims {
+                first: dim,
+                other: d.dim,
+            });
         }
     }
     for (k, d) in demos.iter().enumerate() {
         for (j, (p, v)) in d.positions.iter().zip(&d.velocities).enumerate() {
             if !(p.iter().all(|x| x.is_finite()) && v.iter().all(|x| x.is_finite())) {
-                return Err(DataError::NonFinite { demo: used[k], sample: j });
+                return Err(DataError::NonFinite {
+                    demo: used[k],
+                    sample: j,
+                });
             }
         }
     }
     let count: usize = demos.iter().map(|d| d.len()).sum();
     if count < MIN_SAMPLES {
-        return Err(DataError::TooFewSamples { count, min: MIN_SAMPLES });
+        return Err(DataError::TooFewSamples {
+            count,
+            min: MIN_SAMPLES,
+        });
     }
-    if demos.iter().all(|d| d.velocities.iter().all(|v| v.iter().all(|&x| x == 0.0))) {
+    if demos
+        .iter()
+        .all(|d| d.velocities.iter().all(|v| v.iter().all(|&x| x == 0.0)))
+    {
         return Err(DataError::ZeroVelocities);
     }
 
-    let ends: Vec<[f64; 3]> = demos.iter().filter_map(|d| d.end()).map(|e| coords(&e, dim)).collect();
+    let ends: Vec<[f64; 3]> = demos
+        .iter()
+        .filter_map(|d| d.end())
+        .map(|e| coords(&e, dim))
+        .collect();
     let mut mean_end = [0.0; 3];
     for e in &ends {
         for c in 0..dim {
             mean_end[c] += e[c] / ends.len() as f64;
         }
     }
-    let goal_spread = ends.iter().map(|e| dist(&e[..dim], &mean_end[..dim])).fold(0.0, f64::max);
+    let goal_spread = ends
+        .iter()
+        .map(|e| dist(&e[..dim], &mean_end[..dim]))
+        .fold(0.0, f64::max);
     let goal = match &opts.goal {
         Some(g) => {
             if g.len() != dim {
@@ -182,7 +222,12 @@ pub fn prepare(all_demos: &[Demonstration], opts: &DataOptions) -> Result<Traini
                     .map(|(k, e)| format!("#{}: {:?}", used[k], &e[..dim]))
                     .collect::<Vec<_>>()
                     .join(", ");
-                return Err(DataError::GoalSpread { spread: goal_spread, threshold, relative: opts.max_goal_spread, ends });
+                return Err(DataError::GoalSpread {
+                    spread: goal_spread,
+                    threshold,
+                    relative: opts.max_goal_spread,
+                    ends,
+                });
             }
             mean_end[..dim].to_vec()
         }
@@ -198,8 +243,16 @@ pub fn prepare(all_demos: &[Demonstration], opts: &DataOptions) -> Result<Traini
     }
 
     let stride = count.div_ceil(opts.max_train_samples.max(1)).max(1);
-    let mut all = Samples { n: dim, z: Vec::with_capacity(count * dim), v: Vec::with_capacity(count * dim) };
-    let mut train = Samples { n: dim, z: Vec::new(), v: Vec::new() };
+    let mut all = Samples {
+        n: dim,
+        z: Vec::with_capacity(count * dim),
+        v: Vec::with_capacity(count * dim),
+    };
+    let mut train = Samples {
+        n: dim,
+        z: Vec::new(),
+        v: Vec::new(),
+    };
     for d in &demos {
         for (j, (p, v)) in d.positions.iter().zip(&d.velocities).enumerate() {
             let (p, v) = (coords(p, dim), coords(v, dim));
@@ -213,9 +266,27 @@ pub fn prepare(all_demos: &[Demonstration], opts: &DataOptions) -> Result<Traini
             all.v.extend_from_slice(&zv);
         }
     }
-    let periods: Vec<f64> = demos.iter().map(|d| d.mean_period_s()).filter(|p| *p > 0.0).collect();
-    let sample_period_s = if periods.is_empty() { 0.0 } else { periods.iter().sum::<f64>() / periods.len() as f64 };
-    Ok(TrainingSet { dim, goal, scale, used, demos, all, train, goal_spread, sample_period_s })
+    let periods: Vec<f64> = demos
+        .iter()
+        .map(|d| d.mean_period_s())
+        .filter(|p| *p > 0.0)
+        .collect();
+    let sample_period_s = if periods.is_empty() {
+        0.0
+    } else {
+        periods.iter().sum::<f64>() / periods.len() as f64
+    };
+    Ok(TrainingSet {
+        dim,
+        goal,
+        scale,
+        used,
+        demos,
+        all,
+        train,
+        goal_spread,
+        sample_period_s,
+    })
 }
 
 #[cfg(test)]
@@ -254,7 +325,12 @@ pub(crate) mod tests {
                 let start = [0.5 * angle.cos(), 0.5 * angle.sin(), 0.2 + 0.05 * k as f64];
                 let mut d = reach(start, [0.0; 3], samples);
                 let total = d.duration_s();
-                for (j, (p, v)) in d.positions.iter_mut().zip(d.velocities.iter_mut()).enumerate() {
+                for (j, (p, v)) in d
+                    .positions
+                    .iter_mut()
+                    .zip(d.velocities.iter_mut())
+                    .enumerate()
+                {
                     let tau = j as f64 / (samples - 1) as f64;
                     let bump = (std::f64::consts::PI * tau).sin();
                     let dbump = std::f64::consts::PI * (std::f64::consts::PI * tau).cos() / total;
@@ -268,12 +344,24 @@ pub(crate) mod tests {
 
     #[test]
     fn scaled_data_lies_in_the_unit_ball_and_subsampling_keeps_ends() {
-        let demos = vec![reach([0.5, 0.2, 0.1], [0.0, 0.0, 0.0], 100), reach([0.4, -0.3, 0.0], [0.001, 0.0, 0.0], 100)];
-        let opts = DataOptions { max_train_samples: 50, ..Default::default() };
+        let demos = vec![
+            reach([0.5, 0.2, 0.1], [0.0, 0.0, 0.0], 100),
+            reach([0.4, -0.3, 0.0], [0.001, 0.0, 0.0], 100),
+        ];
+        let opts = DataOptions {
+            max_train_samples: 50,
+            ..Default::default()
+        };
         let set = prepare(&demos, &opts).unwrap();
         assert_eq!(set.all.len(), 200);
-        assert!(set.train.len() <= 52 && set.train.len() >= 50, "{}", set.train.len());
-        let max = (0..set.all.len()).map(|j| dist(set.all.z(j), &[0.0; 3])).fold(0.0, f64::max);
+        assert!(
+            set.train.len() <= 52 && set.train.len() >= 50,
+            "{}",
+            set.train.len()
+        );
+        let max = (0..set.all.len())
+            .map(|j| dist(set.all.z(j), &[0.0; 3]))
+            .fold(0.0, f64::max);
         assert!((max - 1.0).abs() < 1e-12);
         assert!((set.goal[0] - 0.0005).abs() < 1e-15);
         assert!((set.sample_period_s - 1.0 / 30.0).abs() < 1e-6);
@@ -283,20 +371,50 @@ pub(crate) mod tests {
     fn bad_inputs_are_refused_with_reasons() {
         let good = reach([0.5, 0.2, 0.1], [0.0, 0.0, 0.0], 100);
         let opts = DataOptions::default();
-        assert_eq!(prepare(&[reach([0.5, 0.0, 0.0], [0.0; 3], 10)], &opts).unwrap_err(), DataError::TooFewSamples { count: 10, min: MIN_SAMPLES });
+        assert_eq!(
+            prepare(&[reach([0.5, 0.0, 0.0], [0.0; 3], 10)], &opts).unwrap_err(),
+            DataError::TooFewSamples {
+                count: 10,
+                min: MIN_SAMPLES
+            }
+        );
         let mut still = good.clone();
-        still.velocities.iter_mut().for_each(|v| *v = Vector3::zeros());
-        assert_eq!(prepare(&[still], &opts).unwrap_err(), DataError::ZeroVelocities);
+        still
+            .velocities
+            .iter_mut()
+            .for_each(|v| *v = Vector3::zeros());
+        assert_eq!(
+            prepare(&[still], &opts).unwrap_err(),
+            DataError::ZeroVelocities
+        );
         let mut nan = good.clone();
         nan.positions[17].y = f64::NAN;
-        assert_eq!(prepare(&[nan], &opts).unwrap_err(), DataError::NonFinite { demo: 0, sample: 17 });
+        assert_eq!(
+            prepare(&[nan], &opts).unwrap_err(),
+            DataError::NonFinite {
+                demo: 0,
+                sample: 17
+            }
+        );
         let far = reach([0.5, 0.2, 0.1], [0.3, 0.3, 0.0], 100);
         let err = prepare(&[good.clone(), far.clone()], &opts).unwrap_err();
         assert!(matches!(err, DataError::GoalSpread { .. }), "{err}");
         assert!(err.to_string().contains("--goal"), "{err}");
-        let with_goal = DataOptions { goal: Some(vec![0.1, 0.1, 0.0]), ..Default::default() };
-        assert_eq!(prepare(&[good.clone(), far], &with_goal).unwrap().goal, vec![0.1, 0.1, 0.0]);
-        let pick = DataOptions { demos: Some(vec![3]), ..Default::default() };
-        assert_eq!(prepare(&[good], &pick).unwrap_err(), DataError::BadIndex { index: 3, count: 1 });
+        let with_goal = DataOptions {
+            goal: Some(vec![0.1, 0.1, 0.0]),
+            ..Default::default()
+        };
+        assert_eq!(
+            prepare(&[good.clone(), far], &with_goal).unwrap().goal,
+            vec![0.1, 0.1, 0.0]
+        );
+        let pick = DataOptions {
+            demos: Some(vec![3]),
+            ..Default::default()
+        };
+        assert_eq!(
+            prepare(&[good], &pick).unwrap_err(),
+            DataError::BadIndex { index: 3, count: 1 }
+        );
     }
 }

@@ -248,35 +248,35 @@ pub fn run(recording: &Recording, settings: &Settings) -> Result<Outcome, Pipeli
     };
     if segmentation == Segmentation::RestToRest {
         // Fragments between gaps cannot be smoothed; they are dropped, unless nothing else is left.
-        if pieces.iter().all(|p| p.len() < min_samples) {
-            let longest = pieces.iter().map(Piece::len).max().unwrap_or(0);
+        if pieces.iter().all(|p| p.samples() < min_samples) {
+            let longest = pieces.iter().map(Piece::samples).max().unwrap_or(0);
             return Err(too_short(
                 "the longest stretch of continuous tracking".into(),
                 longest,
             ));
         }
-        for p in pieces.iter().filter(|p| p.len() < min_samples) {
+        for p in pieces.iter().filter(|p| p.samples() < min_samples) {
             let times = p.times_s(origin_ns);
             dropped.push(DroppedSegment {
                 episode: p.episode,
                 start_s: times[0],
                 end_s: times[times.len() - 1],
-                samples: p.len(),
-                end: p.positions[p.len() - 1].into(),
+                samples: p.samples(),
+                end: p.positions[p.samples() - 1].into(),
                 reason: DropReason::Fragment {
                     needed: min_samples,
                 },
             });
         }
-        pieces.retain(|p| p.len() >= min_samples);
+        pieces.retain(|p| p.samples() >= min_samples);
     } else if segmentation == Segmentation::OnePerEpisode {
-        if let Some(p) = pieces.iter().find(|p| p.len() < min_samples) {
+        if let Some(p) = pieces.iter().find(|p| p.samples() < min_samples) {
             let what = format!(
                 "episode {} from {} s",
                 p.episode,
                 interval(&p.times_s(origin_ns))
             );
-            return Err(too_short(what, p.len()));
+            return Err(too_short(what, p.samples()));
         }
     }
 
@@ -284,7 +284,7 @@ pub fn run(recording: &Recording, settings: &Settings) -> Result<Outcome, Pipeli
         .into_iter()
         .map(|piece| {
             let times_s = piece.times_s(origin_ns);
-            let positions = if piece.len() >= min_samples {
+            let positions = if piece.samples() >= min_samples {
                 settings.smoothing.apply(&times_s, &piece.positions)
             } else {
                 piece.positions.clone()
@@ -342,7 +342,7 @@ pub fn run(recording: &Recording, settings: &Settings) -> Result<Outcome, Pipeli
         Segmentation::OnePerEpisode => {
             cuts.extend(smoothed.iter().enumerate().map(|(piece, s)| Cut {
                 piece,
-                range: 0..s.piece.len(),
+                range: 0..s.piece.samples(),
             }))
         }
         Segmentation::RestToRest => {

@@ -12,6 +12,9 @@ use serde::{Deserialize, Serialize};
 use std::fmt;
 use std::str::FromStr;
 
+/// Highest polynomial order accepted (powers of the scaled time stay well conditioned up to here).
+pub const MAX_ORDER: usize = 8;
+
 /// A Savitzky–Golay window: `window` samples (odd, at least 3), polynomial degree `order < window`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub struct SavitzkyGolay {
@@ -23,9 +26,14 @@ impl SavitzkyGolay {
     /// Checks the window: odd (so it centres on a sample), at least 3, and longer than the degree
     /// (otherwise the fit interpolates and smooths nothing).
     pub fn new(window: usize, order: usize) -> Result<Self, String> {
-        if window < 3 || window % 2 == 0 {
+        if window < 3 || window.is_multiple_of(2) {
             return Err(format!(
                 "smoothing window must be an odd number of samples >= 3, got {window}"
+            ));
+        }
+        if order > MAX_ORDER {
+            return Err(format!(
+                "smoothing order {order} is above {MAX_ORDER}: such polynomials follow the noise and are numerically ill-conditioned"
             ));
         }
         if order >= window {
@@ -145,10 +153,9 @@ mod tests {
     fn equals_the_classic_coefficients_on_uniform_stamps() {
         // Window 5, order 2: (-3, 12, 17, 12, -3) / 35 (Savitzky & Golay 1964, table I).
         let times: Vec<f64> = (0..5).map(|i| i as f64 * 0.1).collect();
-        let mut values = vec![Vector3::zeros(); 5];
-        values[0].x = 1.0; // impulse response at the centre picks the first coefficient
+        // The centre output for a unit impulse at k is the filter's coefficient k.
         let unit = |k: usize| {
-            let mut v = vec![Vector3::zeros(); 5];
+            let mut v = [Vector3::zeros(); 5];
             v[k].x = 1.0;
             SavitzkyGolay::new(5, 2).unwrap().apply(&times, &v)[2].x
         };
@@ -177,6 +184,10 @@ mod tests {
             .unwrap_err()
             .contains("less than"));
         assert!("9".parse::<SavitzkyGolay>().is_err());
+        assert!("31,9"
+            .parse::<SavitzkyGolay>()
+            .unwrap_err()
+            .contains("above 8"));
         assert!("9,x".parse::<SavitzkyGolay>().is_err());
     }
 }

@@ -28,7 +28,7 @@ pub struct Piece {
 }
 
 impl Piece {
-    pub fn len(&self) -> usize {
+    pub fn samples(&self) -> usize {
         self.stamps_ns.len()
     }
 
@@ -176,8 +176,8 @@ mod tests {
         }
         let split = split(&s, 0, &LIMITS, 0);
         assert_eq!(split.pieces.len(), 2);
-        assert_eq!(split.pieces[0].len(), 13);
-        assert_eq!(split.pieces[1].len(), 11);
+        assert_eq!(split.pieces[0].samples(), 13);
+        assert_eq!(split.pieces[1].samples(), 11);
         assert_eq!(split.untracked, 6);
         assert_eq!(split.gaps.len(), 1);
         assert_eq!(
@@ -195,7 +195,7 @@ mod tests {
         s[10].position = Some(Vector3::new(1.0, 1.0, 1.0)); // one-frame spike, comes back
         let spiked = split(&s, 0, &LIMITS, 0);
         assert_eq!((spiked.pieces.len(), spiked.outliers), (1, 1));
-        assert_eq!(spiked.pieces[0].len(), 29);
+        assert_eq!(spiked.pieces[0].samples(), 29);
         assert!(!spiked.pieces[0].stamps_ns.contains(&(10 * DT)));
 
         for x in &mut s[20..] {
@@ -204,7 +204,7 @@ mod tests {
         }
         let relocked = split(&s, 0, &LIMITS, 0);
         assert_eq!(relocked.pieces.len(), 2);
-        assert_eq!(relocked.pieces[1].len(), 10);
+        assert_eq!(relocked.pieces[1].samples(), 10);
         assert!(matches!(relocked.gaps[0].cause, GapCause::Jump { speed } if speed > 5.0));
 
         let unlimited = split(

@@ -204,6 +204,48 @@ impl ArmSolver {
         &self.options
     }
 
+    /// Like [`ArmSolver::solve`], but if the warm start `q` misses the target, retries from the rest posture and
+    /// then from up to `restarts` further configurations spread evenly over the joint ranges (a Halton sequence:
+    /// deterministic, so results are reproducible), keeping the first that reaches the target, else the closest.
+    ///
+    /// For a path's first point only: later points must follow their predecessor, or the arm would jump.
+    pub fn solve_global(
+        &mut self,
+        target: &Point3<f64>,
+        q: &mut [f64],
+        restarts: usize,
+    ) -> Result<IkSolution, IkError> {
+        let mut best = self.solve(target, q)?;
+        if best.reachable {
+            return Ok(best);
+        }
+        let mut best_q = q.to_vec();
+        let mut seed = vec![0.0; q.len()];
+        for k in 0..=restarts {
+            if k == 0 {
+                seed.copy_from_slice(&self.rest);
+            } else {
+                for (d, (s, joint)) in seed.iter_mut().zip(self.chain.joints()).enumerate() {
+                    let (lo, hi) = (
+                        joint.limits.lower.max(-std::f64::consts::PI),
+                        joint.limits.upper.min(std::f64::consts::PI),
+                    );
+                    *s = lo + (hi - lo) * halton(k, PRIMES[d % PRIMES.len()]);
+                }
+            }
+            let s = self.solve(target, &mut seed)?;
+            if s.position_error < best.position_error || (s.reachable && !best.reachable) {
+                best = s;
+                best_q.copy_from_slice(&seed);
+            }
+            if best.reachable {
+                break;
+            }
+        }
+        q.copy_from_slice(&best_q);
+        Ok(best)
+    }
+
     /// Moves `q` (the warm start, clamped into the limits first) to a configuration whose tip reaches `target`.
     /// Never allocates; an unreachable target is reported in the solution (closest approach), not as an error.
     pub fn solve(&mut self, target: &Point3<f64>, q: &mut [f64]) -> Result<IkSolution, IkError> {
@@ -328,6 +370,20 @@ impl ArmSolver {
             self.chain.clamp(q);
         }
     }
+}
+
+/// Bases of the Halton sequence, one per joint (chains longer than this reuse them, which only correlates seeds).
+const PRIMES: [usize; 10] = [2, 3, 5, 7, 11, 13, 17, 19, 23, 29];
+
+/// The `index`-th element of the van der Corput sequence in `base`, in [0, 1).
+fn halton(mut index: usize, base: usize) -> f64 {
+    let (mut result, mut f) = (0.0, 1.0);
+    while index > 0 {
+        f /= base as f64;
+        result += f * (index % base) as f64;
+        index /= base;
+    }
+    result
 }
 
 /// `∂H/∂q` of the limit potential `H = (u−l)² / (4 (u−q)(q−l))`: zero mid-range, infinite at a limit, NaN for a

@@ -2,12 +2,15 @@
 //! robot would have to do (position error, joint speeds against the URDF limits, unreachable stretches).
 //!
 //! Warm starting is what makes the joint trajectory smooth: each point starts from the previous solution, so the
-//! arm never switches to another IK branch between samples. There are deliberately no random restarts, which
-//! could reach a point by jumping; a point the warm start cannot reach is flagged (closest approach kept).
+//! arm never switches to another IK branch between samples. Restarts are tried for the first point only; later
+//! they could reach a point by jumping, so a point the warm start cannot reach is flagged (closest approach kept).
 
 use nalgebra::Point3;
 
 use crate::ik::{ArmSolver, IkError};
+
+/// Extra starting configurations tried for a path's first point when `start` does not reach it.
+const FIRST_POINT_RESTARTS: usize = 32;
 
 /// A run of consecutive path points the tip did not reach within the tolerance.
 #[derive(Debug, Clone, PartialEq)]
@@ -107,7 +110,8 @@ pub(crate) fn describe_unreachable(path: &JointPath) -> String {
 }
 
 impl ArmSolver {
-    /// Solves the targets in order from the configuration `start`, each warm-started from the previous solution.
+    /// Solves the targets in order from the configuration `start`, each warm-started from the previous solution
+    /// (the first with restarts, see [`ArmSolver::solve_global`], if `start` cannot reach it).
     ///
     /// Errors on malformed input, and with [`IkError::Unreachable`] (holding the complete path with its flagged
     /// segments, for inspection) if any target is missed by more than the `accept` tolerance.
@@ -153,7 +157,12 @@ impl ArmSolver {
         let mut unreachable: Vec<UnreachableSegment> = Vec::new();
         let (mut worst, mut worst_index, mut worst_axis, mut iterations) = (0.0_f64, 0, 0.0_f64, 0);
         for (k, target) in targets.iter().enumerate() {
-            let s = self.solve(target, &mut q)?;
+            // The first point may start anywhere (restarts cannot cause a jump yet); the rest follow it.
+            let s = if k == 0 {
+                self.solve_global(target, &mut q, FIRST_POINT_RESTARTS)?
+            } else {
+                self.solve(target, &mut q)?
+            };
             iterations += s.iterations;
             if s.position_error > worst {
                 (worst, worst_index) = (s.position_error, k);

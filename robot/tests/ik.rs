@@ -41,13 +41,23 @@ fn reaches_random_reachable_targets_within_1mm_and_within_limits() {
                 assert!(!s.reachable, "a missed target must be flagged");
             }
         }
-        println!("{side}: {failures}/300 cold solves missed; worst error of the rest {worst:.2e} m; mean {} iterations", iters / 300);
+        println!("{side}: {failures}/300 cold solves from neutral missed; worst error of the rest {worst:.2e} m; mean {} iterations", iters / 300);
         // Random configurations include awkward corners of the joint space (targets behind the robot, near the
-        // torso); from a single cold start DLS may settle in a local minimum at a limit. Require almost all.
+        // torso); from a single cold start DLS can settle in a local minimum at a limit ...
         assert!(
             failures <= 6,
             "{side}: {failures} of 300 random reachable targets missed from neutral"
         );
+        // ... which the restarts of solve_global (used for a path's first point) get out of: every target reached.
+        for target in &targets {
+            let mut q = baxter::NEUTRAL.to_vec();
+            let s = ik.solve_global(target, &mut q, 32).unwrap();
+            assert!(
+                s.reachable && s.position_error < 1e-5 && chain.within_limits(&q),
+                "{target} missed by {}",
+                s.position_error
+            );
+        }
         assert!(worst < 1e-5);
     }
 }

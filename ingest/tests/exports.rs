@@ -644,3 +644,17 @@ fn corrupted_skeleton_exports_never_panic() {
         }
     }
 }
+
+#[test]
+fn a_topic_for_a_file_without_topics_is_refused() {
+    let options = SourceOptions {
+        topic: Some("/tf".into()),
+    };
+    let err = sources::open(&fixture("tiny.skeleton"), &options)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("a topic (/tf) can only be chosen in ROS bags; this is a NtuSkeleton file"),
+        "{err}"
+    );
+}

@@ -97,8 +97,16 @@ pub fn find_rosbag2_storage(dir: &Path) -> Result<PathBuf, SourceError> {
 
 /// Reads a whole file into a [`Recording`].
 pub fn open(path: &Path, options: &SourceOptions) -> Result<Recording, SourceError> {
-    let _ = options;
-    match detect(path)? {
+    let format = detect(path)?;
+    // Skeleton exports and .mat files have no topics; a topic given for one is a mistake, not a no-op.
+    let is_bag = matches!(format, Format::Ros1Bag | Format::Rosbag2Mcap | Format::Rosbag2Sqlite);
+    if let (Some(topic), false) = (&options.topic, is_bag) {
+        return Err(SourceError::Unsupported {
+            path: path.into(),
+            detail: format!("a topic ({topic}) can only be chosen in ROS bags; this is a {format:?} file"),
+        });
+    }
+    match format {
         Format::KinectCsv => kinect_csv::read(path),
         Format::AzureKinectJson => azure_json::read(path),
         Format::NtuSkeleton => ntu_skeleton::read(path),

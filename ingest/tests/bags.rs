@@ -335,6 +335,9 @@ fn tf_without_skeleton_frames_names_the_frames_it_has() {
 #[test]
 fn transform_topic_reads_as_one_track_named_after_it() {
     let rec = open(&fixtures().dir.join("openni_none.bag"), Some("/hand_tf")).unwrap();
+    // Topic names are global; `--topic hand_tf` means the same topic.
+    let unslashed = open(&fixtures().dir.join("openni_none.bag"), Some("hand_tf")).unwrap();
+    assert_eq!(rec.tracks, unslashed.tracks);
     assert_eq!(rec.tracks.len(), 1);
     assert_eq!(rec.tracks[0].joint, "hand_tf");
     assert_eq!(rec.tracks[0].user, None);

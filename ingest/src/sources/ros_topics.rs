@@ -120,7 +120,8 @@ impl TopicCollector {
                 type_name: type_name.to_owned(),
                 messages: 0,
             });
-        if topic != self.wanted {
+        // `--topic tf` means `/tf`: topic names are global, the leading `/` is often left out.
+        if strip_slash(topic) != strip_slash(&self.wanted) {
             return Ok(None);
         }
         let kind = MessageKind::of(type_name).ok_or_else(|| SourceError::Unsupported {

@@ -102,7 +102,7 @@ fn role_of(frame: &str) -> Role {
     if let (Some(joint), Some(user_part), Some(prefix)) = (parts.next(), parts.next(), parts.next())
     {
         if let (Some(id), Some(joint)) = (user_part.strip_prefix("user_"), canonical_joint(joint)) {
-            if !id.is_empty() && id.bytes().all(|b| b.is_ascii_digit()) {
+            if is_number(id) {
                 return Role::Kinect2 {
                     joint,
                     user: id.to_owned(),
@@ -110,19 +110,25 @@ fn role_of(frame: &str) -> Role {
                 };
             }
         }
-        return Role::Other;
     }
-    if let Some((joint, user)) = frame.rsplit_once('_') {
-        if !user.is_empty() && user.bytes().all(|b| b.is_ascii_digit()) {
-            if let Some(joint) = OPENNI_JOINTS.iter().copied().find(|j| *j == joint) {
-                return Role::Openni {
-                    joint,
-                    user: user.to_owned(),
-                };
-            }
+    // openni_tracker run with a tf_prefix publishes `<prefix>/<joint>_<user>`.
+    let name = frame.rsplit('/').next().unwrap_or(frame);
+    if let Some((joint, user)) = name.rsplit_once('_') {
+        if let (true, Some(joint)) = (
+            is_number(user),
+            OPENNI_JOINTS.iter().copied().find(|j| *j == joint),
+        ) {
+            return Role::Openni {
+                joint,
+                user: user.to_owned(),
+            };
         }
     }
     Role::Other
+}
+
+fn is_number(s: &str) -> bool {
+    !s.is_empty() && s.bytes().all(|b| b.is_ascii_digit())
 }
 
 /// The latest transform of a frame relative to its parent.
@@ -359,6 +365,13 @@ mod tests {
             }
         );
         assert_eq!(role_of("right_wrist_1"), Role::Other);
+        assert_eq!(
+            role_of("tracker/left_foot_2"),
+            Role::Openni {
+                joint: "left_foot",
+                user: "2".into()
+            }
+        );
         assert_eq!(role_of("camera_link"), Role::Other);
         assert_eq!(
             role_of("kinect/user_3/right_hand"),

@@ -1,0 +1,24 @@
+#!/usr/bin/env bash
+# The README's main job: set up, build, and run ingest → learn → replay on the bundled sample recording.
+# Everything lands in out/sample/: demos.mcap, model.mcap, rollouts.mcap, replay.png and the .rrd recordings.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+scripts/setup.sh
+cargo build --release --locked --bins
+bin=target/release
+out=out/sample
+mkdir -p "$out"
+
+echo "== ingest: the right hand's reaches from the Kinect bag"
+"$bin/cdsp-ingest" sample_logs/kinect_reach.bag -o "$out/demos.mcap" --rrd "$out/demos.rrd"
+echo "== learn: a certified contracting model (h = 6, as in the paper)"
+"$bin/cdsp-learn" "$out/demos.mcap" -o "$out/model.mcap" --rrd "$out/train.rrd"
+"$bin/cdsp-learn" certify "$out/model.mcap"
+echo "== replay: rollouts from the demonstrations' starts and 50 random starts"
+"$bin/cdsp-replay" "$out/model.mcap" --starts random:50 --seed 7 -o "$out/rollouts.mcap" \
+  --rrd "$out/replay.rrd" --plot "$out/replay.png"
+echo
+echo "Done. Look at the results with:"
+echo "  .venv/bin/rerun $out/replay.rrd            # Rerun viewer (rerun-sdk 0.36.3)"
+echo "  $out/rollouts.mcap                         # open in Foxglove, or: .venv/bin/rerun $out/rollouts.mcap"
+echo "  $out/replay.png                            # a picture, no viewer needed"

@@ -92,6 +92,11 @@ impl Side {
     }
 }
 
+/// Both arms' joint names, left then right: the layout of cdsp's `/robot/joint_states`.
+pub fn all_joint_names() -> Vec<String> {
+    Side::BOTH.iter().flat_map(|s| s.joint_names()).collect()
+}
+
 /// Maps a configuration of one arm to the mirrored configuration of the other (the arms are mirror images in the
 /// base's x-z plane): the twist joints s0, e0, w0, w2 change sign, the bend joints s1, e1, w1 do not.
 pub fn mirror(q: &[f64; 7]) -> [f64; 7] {

@@ -197,6 +197,21 @@ impl Chain {
         Ok(out)
     }
 
+    /// Every link's pose relative to the link it hangs from (the first link's relative to the base), written into
+    /// `out`: one `TransformStamped` per URDF joint, parent -> child, as `/tf` carries them.
+    pub fn joint_transforms_into(
+        &self,
+        q: &[f64],
+        out: &mut [Isometry3<f64>],
+    ) -> Result<(), DofMismatch> {
+        self.link_poses_into(q, out)?;
+        // Links are in path order, so each link's parent is the entry before it; walk backwards to reuse `out`.
+        for k in (1..out.len().min(self.links.len())).rev() {
+            out[k] = out[k - 1].inv_mul(&out[k]);
+        }
+        Ok(())
+    }
+
     /// Forward kinematics for the Jacobian: every joint axis in the base frame, and the tip pose. `q` must have
     /// `dof()` entries and `axes` room for them (callers inside the crate guarantee both).
     pub(crate) fn axes_and_tip(&self, q: &[f64], axes: &mut [WorldAxis]) -> Isometry3<f64> {

@@ -23,3 +23,5 @@ pub use model::{RobotModel, UnknownRobot};
 pub use path::{JointPath, JointSpeed, PathReport, UnreachableSegment};
 pub use reach::{check_reach, OutOfReach, ReachReport, WorkBox};
 pub use urdf::{Urdf, UrdfError};
+/// The parser behind [`Urdf::robot`], re-exported so renderers use the same version of its types.
+pub use urdf_rs;

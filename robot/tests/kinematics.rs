@@ -200,6 +200,31 @@ fn link_poses_cover_every_link_and_end_at_the_tip() {
         assert!((poses2[2].translation.vector - poses[2].translation.vector).norm() < 1e-15);
         assert!((poses2[3].translation.vector - poses[3].translation.vector).norm() < 1e-15);
     }
+    // Parent -> child transforms, as /tf carries them: the s0 joint is its origin times Rz(q0), the hand is 0.11355
+    // above the wrist, and composing them all gives back the tip.
+    let q = random_configs(&chain, 1, 4).remove(0);
+    let mut local = vec![nalgebra::Isometry3::identity(); chain.links().len()];
+    chain.joint_transforms_into(&q, &mut local).unwrap();
+    let s0 = nalgebra::Isometry3::translation(0.055695, 0.0, 0.011038)
+        * nalgebra::UnitQuaternion::from_axis_angle(&nalgebra::Vector3::z_axis(), q[0]);
+    assert!(
+        (local[2].to_homogeneous() - s0.to_homogeneous())
+            .abs()
+            .max()
+            < 1e-15
+    );
+    assert!(
+        (local[9].translation.vector - nalgebra::Vector3::new(0.0, 0.0, 0.11355)).norm() < 1e-15
+    );
+    let composed = local
+        .iter()
+        .fold(nalgebra::Isometry3::identity(), |acc, t| acc * t);
+    assert!(
+        (composed.translation.vector - chain.tip_pose(&q).unwrap().translation.vector).norm()
+            < 1e-14
+    );
+    assert_eq!(baxter::all_joint_names()[..7], Side::Left.joint_names());
+    assert_eq!(baxter::all_joint_names()[7..], Side::Right.joint_names());
     let wrong = chain.tip_pose(&[0.0; 6]).unwrap_err();
     assert_eq!(
         wrong.to_string(),
@@ -330,4 +355,39 @@ fn prismatic_and_continuous_joints() {
     assert!((p.translation.vector - nalgebra::Vector3::new(1.0, 0.0, 0.25)).norm() < 1e-15);
     let spin = nalgebra::UnitQuaternion::from_axis_angle(&nalgebra::Vector3::z_axis(), 10.0);
     assert!(p.rotation.angle_to(&spin) < 1e-12);
+}
+
+#[test]
+fn the_bundled_urdf_renders_without_meshes() {
+    let urdf = baxter::bundled_urdf();
+    let robot = urdf.robot();
+    let mut with_geometry = 0;
+    for link in &robot.links {
+        for visual in &link.visual {
+            assert!(
+                !matches!(visual.geometry, urdf_rs::Geometry::Mesh { .. }),
+                "{} uses a mesh",
+                link.name
+            );
+            with_geometry += 1;
+        }
+    }
+    // Every moving link of both arms carries geometry (housing and segment).
+    for side in Side::BOTH {
+        for link in [
+            "upper_shoulder",
+            "lower_shoulder",
+            "upper_elbow",
+            "lower_elbow",
+            "upper_forearm",
+            "lower_forearm",
+            "wrist",
+        ] {
+            let name = format!("{side}_{link}");
+            let l = robot.links.iter().find(|l| l.name == name).unwrap();
+            assert_eq!(l.visual.len(), 2, "{name}");
+        }
+    }
+    assert!(with_geometry > 30);
+    assert_eq!(urdf.text(), baxter::URDF);
 }

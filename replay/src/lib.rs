@@ -8,6 +8,7 @@ pub mod field;
 pub mod generate;
 pub mod integrate;
 pub mod mcap_sink;
+pub mod model;
 pub mod obstacles;
 pub mod perturb;
 pub mod plot;

@@ -1,0 +1,301 @@
+//! `cdsp-replay`: generate motions from a learned model into MCAP (and a PNG).
+
+use anyhow::{bail, Context, Result};
+use clap::{Parser, ValueEnum};
+use indicatif::{ProgressBar, ProgressStyle};
+use replay::generate::{Plan, Provenance, Request, Settings};
+use replay::integrate::{Method, StopRule};
+use replay::obstacles::Scene;
+use replay::perturb::PerturbSpec;
+use replay::starts::{Aabb, StartSpec};
+use replay::task::Task;
+use replay::{mcap_sink, model, plot};
+use std::path::{Path, PathBuf};
+use tracing::info;
+
+#[derive(Clone, Copy, ValueEnum)]
+enum Integrator {
+    /// Classic fixed-step Runge-Kutta 4 (step: --step).
+    Rk4,
+    /// Adaptive Dormand-Prince 5(4) (tolerances: --rtol, --atol; largest step: --step).
+    Dopri,
+}
+
+/// Replays a learned contracting model: rollouts from chosen starts (optionally towards a new goal,
+/// perturbed, around obstacles) or a task of reaching segments, written as a ROS 2 MCAP file with the
+/// demonstrations for comparison, and optionally drawn as a PNG.
+#[derive(Parser)]
+#[command(name = "cdsp-replay", version, about, long_about = None)]
+struct Args {
+    /// The model.mcap written by cdsp-learn (it also carries the training demonstrations).
+    #[arg(value_name = "MODEL")]
+    model: PathBuf,
+
+    /// Output MCAP file (profile ros2): /cdsp/rollouts/<k>/position, /cdsp/obstacles, /cdsp/goals,
+    /// /cdsp/demos/<k>/position, /cdsp/replay/events and the cdsp.replay metadata record.
+    #[arg(short, long, value_name = "OUT.mcap")]
+    output: Option<PathBuf>,
+
+    /// Also draw the result into this PNG (2-D: with the field's streamlines; 3-D: three views).
+    #[arg(long, value_name = "OUT.png")]
+    plot: Option<PathBuf>,
+
+    /// Where rollouts start: `demos` (each demonstration's start), `random:N` (uniform in the
+    /// demonstrations' box grown by --start-margin, seeded by --seed), `grid:NxN[xN]` (over that box),
+    /// or a CSV file with one `x,y[,z]` start per line.
+    #[arg(long, default_value = "demos", value_name = "SPEC")]
+    starts: String,
+
+    /// Seed of random starts and perturbations (the same seed gives byte-identical output).
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+
+    /// Reach this goal instead of the model's training goal (comma-separated, e.g. 0.6,0.3,0.1).
+    #[arg(long, value_name = "X,Y[,Z]", allow_hyphen_values = true)]
+    goal: Option<String>,
+
+    /// A task file (TOML) of reaching segments per arm; replaces --starts and --goal.
+    #[arg(long, value_name = "TASK.toml", conflicts_with_all = ["starts", "goal"])]
+    task: Option<PathBuf>,
+
+    /// Perturb every rollout after a step: `step=50,max=1.0` translates the state by a random vector
+    /// of length uniform in [0, max]; repeat the option for several perturbations.
+    #[arg(long, value_name = "step=N,max=M")]
+    perturb: Vec<String>,
+
+    /// A scene file (TOML) of obstacles (points, spheres, boxes) and the method avoiding them
+    /// (`potential` or `modulation`).
+    #[arg(long, value_name = "SCENE.toml")]
+    obstacles: Option<PathBuf>,
+
+    /// Integrator.
+    #[arg(long, value_enum, default_value = "rk4")]
+    integrator: Integrator,
+
+    /// RK4 step, or Dormand-Prince's largest step, in seconds [default: the model's sample period].
+    #[arg(long, value_name = "SECONDS")]
+    step: Option<f64>,
+
+    /// Dormand-Prince relative tolerance.
+    #[arg(long, default_value_t = 1e-6)]
+    rtol: f64,
+
+    /// Dormand-Prince absolute tolerance (world units).
+    #[arg(long, default_value_t = 1e-8)]
+    atol: f64,
+
+    /// A rollout has converged within this distance of its goal (world units)
+    /// [default: 1 % of the largest distance of a demonstration start from the goal].
+    #[arg(long, value_name = "DISTANCE")]
+    tol: Option<f64>,
+
+    /// Longest simulated time per rollout, seconds [default: 5 x the longest demonstration, at least 10 s].
+    #[arg(long, value_name = "SECONDS")]
+    time_limit: Option<f64>,
+
+    /// Goals must lie in this box: xmin,ymin[,zmin],xmax,ymax[,zmax] (a task file's [workspace] wins).
+    #[arg(long, value_name = "MIN..,MAX..", allow_hyphen_values = true)]
+    workspace: Option<String>,
+
+    /// Box for random and grid starts (same format as --workspace) instead of the demonstrations' box.
+    #[arg(long, value_name = "MIN..,MAX..", allow_hyphen_values = true)]
+    start_box: Option<String>,
+
+    /// How far the demonstrations' box is grown on every side for random and grid starts, as a
+    /// fraction of its largest side.
+    #[arg(long, default_value_t = 0.25)]
+    start_margin: f64,
+
+    /// Replay a model whose contraction certificate is missing or does not verify (e.g. one fitted
+    /// with --unconstrained); the output is marked uncertified.
+    #[arg(long)]
+    allow_uncertified: bool,
+}
+
+fn numbers(s: &str, what: &str) -> Result<Vec<f64>> {
+    let v: Vec<f64> = s
+        .split(',')
+        .map(|x| {
+            x.trim()
+                .parse::<f64>()
+                .with_context(|| format!("{what}: {x:?} is not a number"))
+        })
+        .collect::<Result<_>>()?;
+    if let Some(x) = v.iter().find(|x| !x.is_finite()) {
+        bail!("{what}: {x} is not a finite number");
+    }
+    Ok(v)
+}
+
+fn parse_box(s: &str, dim: usize, what: &str) -> Result<Aabb> {
+    let v = numbers(s, what)?;
+    if v.len() != 2 * dim {
+        bail!(
+            "{what} needs {} numbers for a {dim}-D model (min then max), got {}",
+            2 * dim,
+            v.len()
+        );
+    }
+    let mut b = Aabb {
+        min: [0.0; 3],
+        max: [0.0; 3],
+    };
+    b.min[..dim].copy_from_slice(&v[..dim]);
+    b.max[..dim].copy_from_slice(&v[dim..]);
+    if (0..dim).any(|i| b.min[i] >= b.max[i]) {
+        bail!(
+            "{what}: every max must exceed its min ({:?} .. {:?})",
+            &b.min[..dim],
+            &b.max[..dim]
+        );
+    }
+    Ok(b)
+}
+
+fn main() -> std::process::ExitCode {
+    tracing_subscriber::fmt()
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "info".into()),
+        )
+        .with_writer(std::io::stderr)
+        .init();
+    match run(Args::parse()) {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            std::process::ExitCode::FAILURE
+        }
+    }
+}
+
+fn run(args: Args) -> Result<()> {
+    if args.output.is_none() && args.plot.is_none() {
+        bail!("nothing to write: give -o OUT.mcap and/or --plot OUT.png");
+    }
+    let loaded = model::load(&args.model, args.allow_uncertified)?;
+    let dim = loaded.model.dim();
+    if !loaded.certification.is_certified() {
+        tracing::warn!(
+            "model is not certified; rollouts may not converge (output marked uncertified)"
+        );
+    }
+    let demos = loaded.demos.demos.clone();
+    let goal = loaded.model.goal().to_vec();
+    let start_extent = demos
+        .iter()
+        .filter_map(|d| d.start())
+        .map(|s| {
+            (0..dim)
+                .map(|i| (s[i] - goal[i]).powi(2))
+                .sum::<f64>()
+                .sqrt()
+        })
+        .fold(0.0, f64::max);
+    let tol = args.tol.unwrap_or(if start_extent > 0.0 {
+        0.01 * start_extent
+    } else {
+        1e-3
+    });
+    let longest = demos.iter().map(|d| d.duration_s()).fold(0.0, f64::max);
+    let time_limit_s = args.time_limit.unwrap_or((5.0 * longest).max(10.0));
+    let step_s = args.step.unwrap_or_else(|| loaded.model.sample_period_s());
+    for (v, what) in [
+        (tol, "--tol"),
+        (time_limit_s, "--time-limit"),
+        (step_s, "--step (or the model's sample period)"),
+    ] {
+        if !(v.is_finite() && v > 0.0) {
+            bail!("{what} must be a positive number, got {v}");
+        }
+    }
+    let method = match args.integrator {
+        Integrator::Rk4 => Method::Rk4 { step_s },
+        Integrator::Dopri => Method::DormandPrince {
+            rtol: args.rtol,
+            atol: args.atol,
+            max_step_s: step_s,
+        },
+    };
+    let plan = match &args.task {
+        Some(path) => Plan::Task {
+            task: Task::load(path, dim)?,
+        },
+        None => Plan::Starts {
+            starts: args.starts.parse::<StartSpec>()?,
+            goal: args
+                .goal
+                .as_deref()
+                .map(|g| numbers(g, "--goal"))
+                .transpose()?,
+        },
+    };
+    let perturbations = args
+        .perturb
+        .iter()
+        .map(|p| p.parse::<PerturbSpec>())
+        .collect::<Result<Vec<_>, _>>()?;
+    let scene = args.obstacles.as_deref().map(Scene::load).transpose()?;
+    let settings = Settings {
+        plan,
+        method,
+        stop: StopRule {
+            goal_tolerance: tol,
+            time_limit_s,
+        },
+        seed: args.seed,
+        perturbations,
+        workspace: args
+            .workspace
+            .as_deref()
+            .map(|w| parse_box(w, dim, "--workspace"))
+            .transpose()?,
+        start_box: args
+            .start_box
+            .as_deref()
+            .map(|w| parse_box(w, dim, "--start-box"))
+            .transpose()?,
+        start_margin: args.start_margin,
+    };
+    let frame_id = demos
+        .first()
+        .map(|d| d.frame_id.clone())
+        .unwrap_or_else(|| loaded.demos.record.frame_id.clone());
+    let request = Request {
+        field: &loaded.model,
+        demos,
+        frame_id,
+        scene,
+        settings,
+        provenance: Provenance {
+            model_path: Some(args.model.display().to_string()),
+            model_sha256: Some(loaded.sha256.clone()),
+            certification: loaded.certification.clone(),
+            lineage: loaded.lineage.clone(),
+        },
+    };
+    let bar = ProgressBar::new_spinner();
+    bar.set_style(
+        ProgressStyle::with_template("{spinner} {pos} rollouts ({per_sec})")
+            .expect("valid template"),
+    );
+    let replay = request.generate(&|| bar.inc(1))?;
+    bar.finish_and_clear();
+    info!("{}", replay.summary.line());
+    let inputs: Vec<&Path> = [
+        Some(args.model.as_path()),
+        args.task.as_deref(),
+        args.obstacles.as_deref(),
+    ]
+    .into_iter()
+    .flatten()
+    .collect();
+    if let Some(out) = &args.output {
+        mcap_sink::save(&replay, out, &inputs)?;
+        info!("wrote {}", out.display());
+    }
+    if let Some(png) = &args.plot {
+        plot::save(&replay, Some(&loaded.model), png, &inputs)?;
+        info!("wrote {}", png.display());
+    }
+    Ok(())
+}

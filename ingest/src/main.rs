@@ -108,6 +108,11 @@ struct Cli {
     #[arg(long)]
     zeros_are_positions: bool,
 
+    /// Also write the chosen person's raw skeleton (every tracked joint, unsmoothed) on /tf
+    /// (tf2_msgs/msg/TFMessage), so that viewers show the person beside the demonstrations.
+    #[arg(long)]
+    skeleton: bool,
+
     /// Print a machine-readable JSON summary on stdout instead of the report table.
     #[arg(long)]
     json: bool,
@@ -219,6 +224,7 @@ fn main() -> Result<()> {
     };
     let mut settings_json = serde_json::to_value(&settings)?;
     settings_json["topic"] = json!(cli.topic);
+    settings_json["skeleton"] = json!(cli.skeleton);
     let record = IngestRecord {
         tool_version: contract::TOOL_VERSION.into(),
         sources: vec![source.clone()],
@@ -231,6 +237,14 @@ fn main() -> Result<()> {
     };
     let mut writer = Ros2McapWriter::new(output)?;
     ingest::write_demos(&mut writer, &outcome.demos, &record)?;
+    if cli.skeleton {
+        let person: Vec<&ingest::Track> = recording
+            .tracks
+            .iter()
+            .filter(|t| t.user == outcome.report.user)
+            .collect();
+        ingest::write_skeleton(&mut writer, &person)?;
+    }
     writer.finish()?.commit()?;
     tracing::info!(
         "wrote {} demonstrations to {}",

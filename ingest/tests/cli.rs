@@ -215,6 +215,25 @@ fn reruns_are_byte_identical_and_python_mcap_reads_every_record() {
 }
 
 #[test]
+fn the_raw_skeleton_rides_along_on_tf_when_asked() {
+    let (_a, plain, _) = json_run(&sample_bag(), &[]);
+    let (_b, with, _) = json_run(&sample_bag(), &["--skeleton"]);
+    let python: Value = serde_json::from_str(&testkit::run_python(
+        &root().join("ingest/tests/py/check_demos_mcap.py"),
+        &[with.to_str().unwrap()],
+    ))
+    .unwrap();
+    // 623 frames of 15 joints, less the three frames where the hand was reported at zero (untracked).
+    assert_eq!(python["skeleton_transforms"], 623 * 15 - 3);
+    assert_eq!(python["record"]["settings"]["skeleton"], true);
+    let (a, b) = (
+        ingest::read_demonstrations(&plain).unwrap(),
+        ingest::read_demonstrations(&with).unwrap(),
+    );
+    assert_eq!(a.demos, b.demos);
+}
+
+#[test]
 fn list_shows_topics_frames_users_joints_and_spans() {
     let text = stdout(&run(&[&"--list", &sample_bag()]));
     for needle in [

@@ -4,9 +4,10 @@ decoder (implementations independent of cdsp), checks every record against the c
 
 Usage: check_demos_mcap.py DEMOS.MCAP
 
-Checks: profile ros2; every channel is /cdsp/demos/<k>/position (geometry_msgs/msg/PointStamped) or
-/cdsp/demos/<k>/velocity (geometry_msgs/msg/Vector3Stamped) with schema encoding ros2msg and message
-encoding cdr; every message decodes, its log and publish time equal its header stamp, stamps strictly
+Checks: profile ros2; every channel is /cdsp/demos/<k>/position (geometry_msgs/msg/PointStamped),
+/cdsp/demos/<k>/velocity (geometry_msgs/msg/Vector3Stamped) or the optional raw skeleton /tf
+(tf2_msgs/msg/TFMessage, every transform stamped at its message's log time), with schema encoding ros2msg
+and message encoding cdr; every message decodes, its log and publish time equal its header stamp, stamps strictly
 increase per channel, position and velocity stamps and frames agree; velocities equal numpy's second-order
 finite differences on the uneven stamps (np.gradient, edge_order=2) of the positions; the cdsp.ingest
 metadata record holds JSON values for every field, the source SHA-256, and a summary with one entry per
@@ -39,15 +40,26 @@ def main():
             fail(f"profile is {header.profile!r}, expected ros2")
         summary = reader.get_summary()
         for ch in summary.channels.values():
+            schema = summary.schemas[ch.schema_id]
+            if ch.topic == "/tf":
+                if (schema.name, schema.encoding, ch.message_encoding) != ("tf2_msgs/msg/TFMessage", "ros2msg", "cdr"):
+                    fail(f"/tf: schema {schema.name}/{schema.encoding}, message encoding {ch.message_encoding}")
+                continue
             m = re.fullmatch(r"/cdsp/demos/(\d+)/(position|velocity)", ch.topic)
             if not m:
                 fail(f"unexpected channel {ch.topic}")
-            schema = summary.schemas[ch.schema_id]
             if (schema.name, schema.encoding, ch.message_encoding) != (TYPES[m[2]], "ros2msg", "cdr"):
                 fail(f"{ch.topic}: schema {schema.name}/{schema.encoding}, message encoding {ch.message_encoding}")
         series = defaultdict(lambda: {"stamps": [], "values": [], "frames": set()})
         count = 0
+        skeleton = 0
         for schema, channel, message, decoded in reader.iter_decoded_messages():
+            if channel.topic == "/tf":
+                for tf in decoded.transforms:
+                    if tf.header.stamp.sec * 10**9 + tf.header.stamp.nanosec != message.log_time:
+                        fail(f"/tf: transform of {tf.child_frame_id} stamped away from its log time")
+                    skeleton += 1
+                continue
             k, what = re.fullmatch(r"/cdsp/demos/(\d+)/(\w+)", channel.topic).groups()
             stamp = decoded.header.stamp.sec * 10**9 + decoded.header.stamp.nanosec
             if message.log_time != stamp or message.publish_time != stamp:
@@ -96,7 +108,7 @@ def main():
         if record["dim"] == 2 and np.any(x[:, 2] != 0):
             fail(f"demo {k}: 2-D data with non-zero z")
         demos.append({"frame_id": record["frame_id"], "stamps_ns": p["stamps"], "positions": p["values"], "velocities": v["values"]})
-    print(json.dumps({"messages": count, "record": record, "demos": demos}))
+    print(json.dumps({"messages": count, "skeleton_transforms": skeleton, "record": record, "demos": demos}))
 
 
 if __name__ == "__main__":

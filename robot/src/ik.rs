@@ -100,6 +100,12 @@ pub enum IkError {
     StampCount { targets: usize, stamps: usize },
     #[error("time stamps must increase strictly: stamp {index} is {at} s after {before} s")]
     StampOrder { index: usize, before: f64, at: f64 },
+    #[error("start configuration: joint `{joint}` = {value} {why}")]
+    BadStart {
+        joint: String,
+        value: f64,
+        why: String,
+    },
     #[error("the path has no targets")]
     EmptyPath,
     #[error("{}", crate::path::describe_unreachable(path))]
@@ -264,6 +270,19 @@ impl ArmSolver {
                 x: target.x,
                 y: target.y,
                 z: target.z,
+            });
+        }
+        if let Some((joint, &value)) = self
+            .chain
+            .joints()
+            .iter()
+            .zip(q.iter())
+            .find(|(_, v)| !v.is_finite())
+        {
+            return Err(IkError::BadStart {
+                joint: joint.name.clone(),
+                value,
+                why: "is not a finite number".into(),
             });
         }
         self.chain.clamp(q);

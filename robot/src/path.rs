@@ -151,6 +151,17 @@ impl ArmSolver {
                 });
             }
         }
+        // A start outside the limits is a configuration the robot cannot be in: refuse it rather than clamp it.
+        for (joint, &value) in self.chain().joints().iter().zip(start) {
+            if !joint.limits.contains(value) {
+                let (lower, upper) = (joint.limits.lower, joint.limits.upper);
+                return Err(IkError::BadStart {
+                    joint: joint.name.clone(),
+                    value,
+                    why: format!("is outside its limits [{lower}, {upper}]"),
+                });
+            }
+        }
         let mut q = start.to_vec();
         let mut positions = Vec::with_capacity(targets.len());
         let mut reached = Vec::with_capacity(targets.len());

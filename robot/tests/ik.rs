@@ -314,6 +314,20 @@ fn malformed_input_is_an_error() {
         e.to_string().contains("has 7 actuated joints, got 6"),
         "{e}"
     );
+    let e = ik
+        .solve_path(&t, &[0.0, 0.1], &[0.0, 0.0, 0.0, 3.0, 0.0, 0.0, 0.0])
+        .unwrap_err();
+    assert_eq!(
+        e.to_string(),
+        "start configuration: joint `left_e1` = 3 is outside its limits [-0.05, 2.618]"
+    );
+    let e = ik
+        .solve(&t[0], &mut [0.0, f64::NAN, 0.0, 0.0, 0.0, 0.0, 0.0])
+        .unwrap_err();
+    assert_eq!(
+        e.to_string(),
+        "start configuration: joint `left_s1` = NaN is not a finite number"
+    );
     let urdf = baxter::bundled_urdf();
     let chain = baxter::arm_chain(&urdf, Side::Left).unwrap();
     let e = ArmSolver::new(

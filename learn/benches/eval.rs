@@ -1,1 +1,33 @@
-fn main() {}
+//! Evaluation speed of the vector field: f and f + Jacobian for h = 6, n = 3, single thread.
+//! Target: at least 10 million evaluations of f per second (release build).
+
+use learn::ContractingNet;
+use std::hint::black_box;
+use std::time::Instant;
+
+fn main() {
+    let (n, h) = (3, 6);
+    let p: Vec<f64> = (0..ContractingNet::param_count_for(n, h)).map(|i| ((i * 37 % 17) as f64 - 8.0) / 8.0).collect();
+    let net = ContractingNet::from_params(n, h, &p).expect("valid parameters");
+    let count = 20_000_000u64;
+    let mut z = [0.3, -0.2, 0.5];
+    let mut f = [0.0; 3];
+    let mut jac = [0.0; 9];
+    for (label, with_jacobian) in [("f", false), ("f + Jacobian", true)] {
+        let mut best = f64::INFINITY;
+        for _ in 0..3 {
+            let t = Instant::now();
+            for i in 0..count {
+                z[0] = (i & 1023) as f64 * 1e-3 - 0.5;
+                if with_jacobian {
+                    net.eval_with_jacobian(black_box(&z), &mut f, &mut jac);
+                } else {
+                    net.eval(black_box(&z), &mut f);
+                }
+                black_box(&f);
+            }
+            best = best.min(t.elapsed().as_secs_f64());
+        }
+        println!("{label}: {:.1} M evaluations/s (h = {h}, n = {n}, best of 3 runs of {count})", count as f64 / best / 1e6);
+    }
+}

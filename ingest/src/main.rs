@@ -272,11 +272,13 @@ fn read(path: &Path, options: &SourceOptions) -> Result<Recording> {
             std::thread::sleep(Duration::from_millis(20));
             if spinner.is_none() && started.elapsed() > Duration::from_secs(1) {
                 let size = std::fs::metadata(path).map(|m| m.len()).unwrap_or(0);
-                let bar = ProgressBar::new_spinner().with_message(format!(
-                    "reading {} ({:.1} MB)",
-                    path.display(),
-                    size as f64 / 1e6
-                ));
+                let bar = ProgressBar::new_spinner()
+                    .with_elapsed(started.elapsed())
+                    .with_message(format!(
+                        "reading {} ({:.1} MB)",
+                        path.display(),
+                        size as f64 / 1e6
+                    ));
                 if let Ok(style) = ProgressStyle::with_template("{spinner} {msg} [{elapsed}]") {
                     bar.set_style(style);
                 }

@@ -365,3 +365,62 @@ fn limits_hold_even_when_the_target_pulls_beyond_them() {
         assert!(chain.within_limits(&sol), "{sol:?}");
     }
 }
+
+#[test]
+fn a_reach_sequence_works_from_five_initial_configurations() {
+    // The paper repeated its Baxter task five times; replay will do the same from five initial arm configurations.
+    // Here: the neutral pose and four seeded random configurations, each arm, a sequence of straight reaches
+    // between points of the working box (100 Hz, 2 s each).
+    for side in Side::BOTH {
+        let mut ik = solver(side, IkOptions::default());
+        let b = side.working_box();
+        let at = |fx: f64, fy: f64, fz: f64| {
+            Point3::new(
+                b.min.x + fx * (b.max.x - b.min.x),
+                b.min.y + fy * (b.max.y - b.min.y),
+                b.min.z + fz * (b.max.z - b.min.z),
+            )
+        };
+        let waypoints = [
+            at(0.2, 0.8, 0.8),
+            at(0.8, 0.5, 0.1),
+            at(0.5, 0.2, 0.9),
+            at(0.3, 0.9, 0.2),
+        ];
+        let (mut targets, mut stamps) = (Vec::new(), Vec::new());
+        for w in waypoints.windows(2) {
+            for k in 0..200 {
+                let s = k as f64 / 200.0;
+                targets.push(w[0] + (w[1] - w[0]) * (3.0 * s * s - 2.0 * s * s * s));
+                stamps.push(stamps.len() as f64 * 0.01);
+            }
+        }
+        let mut starts = vec![baxter::NEUTRAL.to_vec()];
+        starts.extend(random_configs(ik.chain(), 4, 2015));
+        for start in &starts {
+            let path = ik
+                .solve_path(&targets, &stamps, start)
+                .unwrap_or_else(|e| panic!("{side} from {start:?}: {e}"));
+            assert!(path.report.worst_position_error < 1e-3);
+            assert!(path.positions.iter().all(|q| ik.chain().within_limits(q)));
+            let fastest = path.report.fastest().unwrap();
+            println!(
+                "{side} from {:?}: worst error {:.1e} m, fastest {} {:.2} rad/s of {}",
+                start
+                    .iter()
+                    .map(|v| (v * 100.0).round() / 100.0)
+                    .collect::<Vec<_>>(),
+                path.report.worst_position_error,
+                fastest.joint,
+                fastest.peak,
+                fastest.limit
+            );
+            assert!(
+                path.report.too_fast().count() == 0,
+                "{side}: {} at {} rad/s",
+                fastest.joint,
+                fastest.peak
+            );
+        }
+    }
+}

@@ -143,7 +143,10 @@ struct Link {
 struct Frame {
     name: String,
     role: Role,
+    /// The latest transform to this frame's parent (kept for kinect2 joints, which form chains).
     link: Option<Link>,
+    /// Whether the frame appeared as a child (for listing the non-joint frames of a `/tf` topic).
+    is_child: bool,
 }
 
 /// Track key: (user, joint, frame) — also the order of [`Skeleton::tracks`].
@@ -185,6 +188,7 @@ impl SkeletonBuilder {
             name: name.to_owned(),
             role: role_of(name),
             link: None,
+            is_child: false,
         });
         self.by_name.insert(name.to_owned(), id);
         id
@@ -194,16 +198,20 @@ impl SkeletonBuilder {
     pub fn push(&mut self, stamp_ns: u64, t: &StampedTransform<'_>) {
         let child = self.frame(t.child);
         let parent = self.frame(t.parent);
-        let [x, y, z, w] = t.rotation;
-        let pose = Isometry3::from_parts(
-            Translation3::from(Vector3::from(t.translation)),
-            UnitQuaternion::from_quaternion(Quaternion::new(w, x, y, z)),
-        );
-        self.frames[child].link = Some(Link {
-            parent,
-            stamp_ns,
-            pose,
-        });
+        self.frames[child].is_child = true;
+        // Only chains need the full transform; openni positions are the translation itself.
+        if matches!(self.frames[child].role, Role::Kinect2 { .. }) {
+            let [x, y, z, w] = t.rotation;
+            let pose = Isometry3::from_parts(
+                Translation3::from(Vector3::from(t.translation)),
+                UnitQuaternion::from_quaternion(Quaternion::new(w, x, y, z)),
+            );
+            self.frames[child].link = Some(Link {
+                parent,
+                stamp_ns,
+                pose,
+            });
+        }
         let (track, position) = match &self.frames[child].role {
             Role::Other => return,
             Role::Openni { joint, user } => {
@@ -293,7 +301,7 @@ impl SkeletonBuilder {
         let other_frames: BTreeSet<&str> = self
             .frames
             .iter()
-            .filter(|f| f.role == Role::Other && f.link.is_some())
+            .filter(|f| f.role == Role::Other && f.is_child)
             .map(|f| f.name.as_str())
             .collect();
         let mut bones: Vec<(String, String)> = self

@@ -147,7 +147,7 @@ impl Chain {
                 .all(|(v, j)| j.limits.contains(*v))
     }
 
-    fn check(&self, q: &[f64]) -> Result<(), DofMismatch> {
+    pub(crate) fn check(&self, q: &[f64]) -> Result<(), DofMismatch> {
         if q.len() == self.dof() {
             Ok(())
         } else {

@@ -255,15 +255,7 @@ impl ArmSolver {
     /// Moves `q` (the warm start, clamped into the limits first) to a configuration whose tip reaches `target`.
     /// Never allocates; an unreachable target is reported in the solution (closest approach), not as an error.
     pub fn solve(&mut self, target: &Point3<f64>, q: &mut [f64]) -> Result<IkSolution, IkError> {
-        if q.len() != self.chain.dof() {
-            return Err(DofMismatch {
-                base: self.chain.base().to_string(),
-                tip: self.chain.tip().to_string(),
-                expected: self.chain.dof(),
-                got: q.len(),
-            }
-            .into());
-        }
+        self.chain.check(q)?;
         if !target.iter().all(|c| c.is_finite()) {
             return Err(IkError::NonFiniteTarget {
                 index: 0,

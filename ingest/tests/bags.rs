@@ -6,27 +6,30 @@ use ingest::sources::{self, SourceError, SourceOptions};
 use ingest::{NaturalSegmentation, Recording};
 use serde_json::Value;
 use std::path::{Path, PathBuf};
-use std::sync::OnceLock;
 
+/// The bags of one test, in a directory of its own (tests run in parallel, and other test processes may
+/// run this file at the same time), removed when the test ends.
 struct Fixtures {
+    _tmp: tempfile::TempDir,
     dir: PathBuf,
     expected: Value,
 }
 
-fn fixtures() -> &'static Fixtures {
-    static FIXTURES: OnceLock<Fixtures> = OnceLock::new();
-    FIXTURES.get_or_init(|| {
-        let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("cdsp-ingest-bags");
-        if dir.exists() {
-            std::fs::remove_dir_all(&dir).unwrap();
-        }
-        let script = testkit::workspace_root().join("ingest/tests/py/make_bags.py");
-        testkit::run_python(&script, &[dir.to_str().unwrap()]);
-        let expected =
-            serde_json::from_str(&std::fs::read_to_string(dir.join("expected.json")).unwrap())
-                .unwrap();
-        Fixtures { dir, expected }
-    })
+fn fixtures() -> Fixtures {
+    let tmp = tempfile::Builder::new()
+        .prefix("cdsp-bags-")
+        .tempdir()
+        .unwrap();
+    let dir = tmp.path().join("bags");
+    let script = testkit::workspace_root().join("ingest/tests/py/make_bags.py");
+    testkit::run_python(&script, &[dir.to_str().unwrap()]);
+    let expected =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("expected.json")).unwrap()).unwrap();
+    Fixtures {
+        _tmp: tmp,
+        dir,
+        expected,
+    }
 }
 
 fn open(path: &Path, topic: Option<&str>) -> Result<Recording, SourceError> {
@@ -39,8 +42,8 @@ fn open(path: &Path, topic: Option<&str>) -> Result<Recording, SourceError> {
 }
 
 /// Checks every expected topic of bag `name` (opened at `path`): tracks, stamps (exact), positions (1e-9).
-fn check_bag(name: &str, path: &Path, format: &str) {
-    let expected = &fixtures().expected[name];
+fn check_bag(fx: &Fixtures, name: &str, path: &Path, format: &str) {
+    let expected = &fx.expected[name];
     let tracks = expected["tracks"].as_object().unwrap();
     assert!(!tracks.is_empty());
     for (topic, want) in tracks {
@@ -116,39 +119,42 @@ fn check_bag(name: &str, path: &Path, format: &str) {
 
 #[test]
 fn ros1_bags_with_every_chunk_compression_match_rosbags() {
+    let fx = fixtures();
     for name in [
         "openni_none.bag",
         "openni_bz2.bag",
         "openni_lz4.bag",
         "kinect2_lz4.bag",
     ] {
-        check_bag(name, &fixtures().dir.join(name), "ros1-bag");
+        check_bag(&fx, name, &fx.dir.join(name), "ros1-bag");
     }
 }
 
 #[test]
 fn rosbag2_mcap_and_sqlite3_match_rosbags_as_directory_and_as_file() {
+    let fx = fixtures();
     for (name, ext, format) in [
         ("openni_mcap", "mcap", "rosbag2-mcap"),
         ("openni_sqlite3", "db3", "rosbag2-sqlite3"),
         ("kinect2_mcap", "mcap", "rosbag2-mcap"),
     ] {
-        let dir = fixtures().dir.join(name);
-        check_bag(name, &dir, format);
-        check_bag(name, &dir.join(format!("{name}.{ext}")), format);
+        let dir = fx.dir.join(name);
+        check_bag(&fx, name, &dir, format);
+        check_bag(&fx, name, &dir.join(format!("{name}.{ext}")), format);
     }
 }
 
 #[test]
 fn skeletons_carry_their_bones_and_users() {
-    let openni = open(&fixtures().dir.join("openni_bz2.bag"), None).unwrap();
+    let fx = fixtures();
+    let openni = open(&fx.dir.join("openni_bz2.bag"), None).unwrap();
     assert_eq!(openni.users(), vec!["1", "2"]);
     assert_eq!(openni.joints().len(), 15);
     assert!(openni
         .bones
         .contains(&("right_elbow".to_owned(), "right_hand".to_owned())));
     assert_eq!(openni.bones.len(), 14);
-    let kinect2 = open(&fixtures().dir.join("kinect2_lz4.bag"), None).unwrap();
+    let kinect2 = open(&fx.dir.join("kinect2_lz4.bag"), None).unwrap();
     assert_eq!(kinect2.users(), vec!["1", "3"]);
     // kinect2 bones come from the chain itself: every joint but the torso has one parent.
     assert_eq!(kinect2.bones.len(), 14);
@@ -166,8 +172,8 @@ fn index_pos(bag: &[u8]) -> usize {
     u64::from_le_bytes(bag[at..at + 8].try_into().unwrap()) as usize
 }
 
-fn write_case(name: &str, bytes: &[u8]) -> PathBuf {
-    let dir = fixtures().dir.join("damaged");
+fn write_case(fx: &Fixtures, name: &str, bytes: &[u8]) -> PathBuf {
+    let dir = fx.dir.join("damaged");
     std::fs::create_dir_all(&dir).unwrap();
     let path = dir.join(name);
     std::fs::write(&path, bytes).unwrap();
@@ -184,8 +190,9 @@ fn corrupt_detail(result: Result<Recording, SourceError>, what: &str) -> String 
 
 #[test]
 fn truncated_ros1_bags_are_errors() {
+    let fx = fixtures();
     for name in ["openni_none.bag", "openni_bz2.bag", "openni_lz4.bag"] {
-        let bag = std::fs::read(fixtures().dir.join(name)).unwrap();
+        let bag = std::fs::read(fx.dir.join(name)).unwrap();
         let index = index_pos(&bag);
         for cut in [
             0,
@@ -202,7 +209,7 @@ fn truncated_ros1_bags_are_errors() {
             bag.len() - 30,
             bag.len() - 1,
         ] {
-            let path = write_case(&format!("cut{cut}-{name}"), &bag[..cut]);
+            let path = write_case(&fx, &format!("cut{cut}-{name}"), &bag[..cut]);
             let what = format!("{name} cut at {cut} of {}", bag.len());
             match open(&path, None) {
                 Err(SourceError::UnknownFormat { .. }) if cut < 13 => {}
@@ -227,19 +234,23 @@ fn stream_start(bag: &[u8], magic: &[u8]) -> usize {
 
 #[test]
 fn corrupt_compressed_chunks_are_errors() {
+    let fx = fixtures();
     // bz2 streams start with `BZh9`, LZ4 frames with the magic 0x184D2204.
     for (name, magic) in [
         ("openni_bz2.bag", &b"BZh9"[..]),
         ("openni_lz4.bag", &[0x04, 0x22, 0x4d, 0x18][..]),
     ] {
-        let bag = std::fs::read(fixtures().dir.join(name)).unwrap();
+        let bag = std::fs::read(fx.dir.join(name)).unwrap();
         let start = stream_start(&bag, magic);
         for (at, len) in [(start + 4, 1), (start + 60, 8), (start + 400, 32)] {
             let mut damaged = bag.clone();
             damaged[at..at + len].iter_mut().for_each(|b| *b = !*b);
             let what = format!("{name} with bytes {at}..{} inverted", at + len);
             let detail = corrupt_detail(
-                open(&write_case(&format!("flip{at}-{name}"), &damaged), None),
+                open(
+                    &write_case(&fx, &format!("flip{at}-{name}"), &damaged),
+                    None,
+                ),
                 &what,
             );
             assert!(
@@ -252,12 +263,13 @@ fn corrupt_compressed_chunks_are_errors() {
 
 #[test]
 fn unknown_chunk_compression_is_named() {
-    let bag = std::fs::read(fixtures().dir.join("openni_lz4.bag")).unwrap();
+    let fx = fixtures();
+    let bag = std::fs::read(fx.dir.join("openni_lz4.bag")).unwrap();
     let text = b"compression=lz4";
     let mut damaged = bag.clone();
     let at = stream_start(&bag, text);
     damaged[at..at + text.len()].copy_from_slice(b"compression=zst");
-    match open(&write_case("zst.bag", &damaged), None) {
+    match open(&write_case(&fx, "zst.bag", &damaged), None) {
         Err(e @ SourceError::Unsupported { .. }) => assert!(e.to_string().contains("`zst`"), "{e}"),
         other => panic!("expected Unsupported, got {other:?}"),
     }
@@ -265,23 +277,29 @@ fn unknown_chunk_compression_is_named() {
 
 #[test]
 fn files_that_are_not_bags_are_rejected() {
-    let text = write_case("notes.bag", b"these are not the bags you are looking for\n");
+    let fx = fixtures();
+    let text = write_case(
+        &fx,
+        "notes.bag",
+        b"these are not the bags you are looking for\n",
+    );
     assert!(matches!(
         open(&text, None),
         Err(SourceError::UnknownFormat { .. })
     ));
     let fake = write_case(
+        &fx,
         "fake.bag",
         b"#ROSBAG V2.0\n\x05\x00\x00\x00garbage and more garbage",
     );
     corrupt_detail(open(&fake, None), "garbage after the bag magic");
-    let mut mcap = std::fs::read(fixtures().dir.join("openni_mcap/openni_mcap.mcap")).unwrap();
+    let mut mcap = std::fs::read(fx.dir.join("openni_mcap/openni_mcap.mcap")).unwrap();
     mcap.truncate(mcap.len() / 2);
     corrupt_detail(
-        open(&write_case("half.mcap", &mcap), None),
+        open(&write_case(&fx, "half.mcap", &mcap), None),
         "truncated MCAP",
     );
-    let db = fixtures().dir.join("damaged/other.db3");
+    let db = fx.dir.join("damaged/other.db3");
     let _ = std::fs::remove_file(&db);
     let conn = rusqlite::Connection::open(&db).unwrap();
     conn.execute_batch("CREATE TABLE people (name TEXT); INSERT INTO people VALUES ('ada');")
@@ -293,10 +311,11 @@ fn files_that_are_not_bags_are_rejected() {
 
 #[test]
 fn missing_tf_or_topic_lists_the_topics_that_exist() {
+    let fx = fixtures();
     for (path, topic) in [
-        (fixtures().dir.join("no_tf.bag"), None),
-        (fixtures().dir.join("openni_sqlite3"), Some("/right_hand")),
-        (fixtures().dir.join("openni_mcap"), Some("/right_hand")),
+        (fx.dir.join("no_tf.bag"), None),
+        (fx.dir.join("openni_sqlite3"), Some("/right_hand")),
+        (fx.dir.join("openni_mcap"), Some("/right_hand")),
     ] {
         match open(&path, topic) {
             Err(e @ SourceError::NoSuchTopic { .. }) => {
@@ -319,7 +338,8 @@ fn missing_tf_or_topic_lists_the_topics_that_exist() {
 
 #[test]
 fn tf_without_skeleton_frames_names_the_frames_it_has() {
-    match open(&fixtures().dir.join("camera_tf.bag"), None) {
+    let fx = fixtures();
+    match open(&fx.dir.join("camera_tf.bag"), None) {
         Err(e @ SourceError::Unsupported { .. }) => {
             let msg = e.to_string();
             assert!(
@@ -334,9 +354,10 @@ fn tf_without_skeleton_frames_names_the_frames_it_has() {
 
 #[test]
 fn transform_topic_reads_as_one_track_named_after_it() {
-    let rec = open(&fixtures().dir.join("openni_none.bag"), Some("/hand_tf")).unwrap();
+    let fx = fixtures();
+    let rec = open(&fx.dir.join("openni_none.bag"), Some("/hand_tf")).unwrap();
     // Topic names are global; `--topic hand_tf` means the same topic.
-    let unslashed = open(&fixtures().dir.join("openni_none.bag"), Some("hand_tf")).unwrap();
+    let unslashed = open(&fx.dir.join("openni_none.bag"), Some("hand_tf")).unwrap();
     assert_eq!(rec.tracks, unslashed.tracks);
     assert_eq!(rec.tracks.len(), 1);
     assert_eq!(rec.tracks[0].joint, "hand_tf");
@@ -347,6 +368,7 @@ fn transform_topic_reads_as_one_track_named_after_it() {
 
 #[test]
 fn damaged_bytes_anywhere_never_panic() {
+    let fx = fixtures();
     // Deterministic positions (an LCG), one inverted byte each: reading may fail or, where the damage
     // hits uncompressed payload, succeed with other numbers; it must never panic.
     for name in [
@@ -356,7 +378,7 @@ fn damaged_bytes_anywhere_never_panic() {
         "kinect2_lz4.bag",
         "openni_mcap/openni_mcap.mcap",
     ] {
-        let bag = std::fs::read(fixtures().dir.join(name)).unwrap();
+        let bag = std::fs::read(fx.dir.join(name)).unwrap();
         let ext = Path::new(name).extension().unwrap().to_str().unwrap();
         let mut state = 12345u64;
         let mut failures = 0;
@@ -367,7 +389,7 @@ fn damaged_bytes_anywhere_never_panic() {
             let at = (state >> 33) as usize % bag.len();
             let mut damaged = bag.clone();
             damaged[at] = !damaged[at];
-            let path = write_case(&format!("random{i}.{ext}"), &damaged);
+            let path = write_case(&fx, &format!("random{i}.{ext}"), &damaged);
             failures += open(&path, None).is_err() as usize;
         }
         assert!(failures > 0, "{name}: 200 damaged copies and not one error");
@@ -376,8 +398,9 @@ fn damaged_bytes_anywhere_never_panic() {
 
 #[test]
 fn mcap_chunk_record_longer_than_its_chunk_is_an_error() {
+    let fx = fixtures();
     // `mcap` 0.26 panics on this (an unchecked subtraction); cdsp checks the framing first.
-    let mut mcap = std::fs::read(fixtures().dir.join("openni_mcap/openni_mcap.mcap")).unwrap();
+    let mut mcap = std::fs::read(fx.dir.join("openni_mcap/openni_mcap.mcap")).unwrap();
     let u64_at =
         |b: &[u8], at: usize| u64::from_le_bytes(b[at..at + 8].try_into().unwrap()) as usize;
     let mut pos = 8;
@@ -393,7 +416,7 @@ fn mcap_chunk_record_longer_than_its_chunk_is_an_error() {
     let first_inner = pos + 9 + 40;
     mcap[first_inner + 1 + 3] = 0x7f; // the first inner record now claims about 2 GB
     let detail = corrupt_detail(
-        open(&write_case("long_inner.mcap", &mcap), None),
+        open(&write_case(&fx, "long_inner.mcap", &mcap), None),
         "MCAP chunk record past its chunk",
     );
     assert!(detail.contains("more than the chunk holds"), "{detail}");

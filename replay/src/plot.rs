@@ -295,12 +295,6 @@ fn draw_view(
         }
     }
     let pick = |p: &[f64; MAX_DIM]| (p[axes.0], p[axes.1]);
-    for d in &replay.demos {
-        let pts: Vec<(f64, f64)> = d.positions.iter().map(|p| pick(&[p.x, p.y, p.z])).collect();
-        chart
-            .draw_series(LineSeries::new(pts, BLACK.mix(0.8).stroke_width(3)))
-            .map_err(draw_err)?;
-    }
     let many = replay.rollouts.len() > 200;
     for (k, r) in replay.rollouts.iter().enumerate() {
         let color: RGBColor = if !r.report.converged {
@@ -346,6 +340,13 @@ fn draw_view(
                 )))
                 .map_err(draw_err)?;
         }
+    }
+    // Demonstrations on top of the rollouts, so they stay visible among many.
+    for d in &replay.demos {
+        let pts: Vec<(f64, f64)> = d.positions.iter().map(|p| pick(&[p.x, p.y, p.z])).collect();
+        chart
+            .draw_series(LineSeries::new(pts, BLACK.mix(0.8).stroke_width(3)))
+            .map_err(draw_err)?;
     }
     for g in replay.goals() {
         chart

@@ -63,27 +63,26 @@ struct SceneFile {
     obstacle: Vec<toml::Spanned<ObstacleEntry>>,
 }
 
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+enum Kind {
+    Point,
+    Sphere,
+    Box,
+}
+
+// A flat table rather than an enum tagged by `kind`: toml then reports type errors at the value's
+// own line (a tagged enum is buffered first and loses the inner positions).
 #[derive(Deserialize)]
-#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
-enum ObstacleEntry {
-    Point {
-        name: Option<String>,
-        center: Vec<f64>,
-        influence: Option<f64>,
-    },
-    Sphere {
-        name: Option<String>,
-        center: Vec<f64>,
-        radius: f64,
-        influence: Option<f64>,
-    },
-    Box {
-        name: Option<String>,
-        center: Vec<f64>,
-        half_size: Vec<f64>,
-        rpy: Option<Vec<f64>>,
-        influence: Option<f64>,
-    },
+#[serde(deny_unknown_fields)]
+struct ObstacleEntry {
+    kind: Kind,
+    name: Option<String>,
+    center: Vec<f64>,
+    radius: Option<f64>,
+    half_size: Option<Vec<f64>>,
+    rpy: Option<Vec<f64>>,
+    influence: Option<f64>,
 }
 
 /// The obstacles and the method that avoids them.
@@ -157,11 +156,12 @@ impl Scene {
         for (k, spanned) in file.obstacle.into_iter().enumerate() {
             let line = line_of(text, spanned.span().start);
             let entry = spanned.into_inner();
-            let (kind, name) = match &entry {
-                ObstacleEntry::Point { name, .. } => ("point", name),
-                ObstacleEntry::Sphere { name, .. } => ("sphere", name),
-                ObstacleEntry::Box { name, .. } => ("box", name),
+            let kind = match entry.kind {
+                Kind::Point => "point",
+                Kind::Sphere => "sphere",
+                Kind::Box => "box",
             };
+            let name = &entry.name;
             let name = name.clone().unwrap_or_else(|| format!("{kind}{k}"));
             let what = format!("obstacle {k} ({name}, {kind})");
             let bad = |field: &str, problem: String| SceneError::Invalid {
@@ -207,10 +207,17 @@ impl Scene {
                     ))
                 }
             };
-            let (shape, influence) = match &entry {
-                ObstacleEntry::Point {
-                    center, influence, ..
-                } => {
+            let unused = |field: &str, present: bool| -> Result<(), SceneError> {
+                if present {
+                    Err(bad(field, format!("does not apply to a {kind}")))
+                } else {
+                    Ok(())
+                }
+            };
+            let center = xyz("center", &entry.center, false)?;
+            let influence = influence_of(entry.influence)?;
+            let shape = match entry.kind {
+                Kind::Point => {
                     if matches!(method, AvoidanceMethod::Modulation { .. }) {
                         return Err(SceneError::PointForModulation {
                             path: path.into(),
@@ -218,41 +225,31 @@ impl Scene {
                             what,
                         });
                     }
-                    (
-                        Shape::Point {
-                            center: xyz("center", center, false)?,
-                        },
-                        influence_of(*influence)?,
-                    )
+                    unused("radius", entry.radius.is_some())?;
+                    unused("half_size", entry.half_size.is_some())?;
+                    unused("rpy", entry.rpy.is_some())?;
+                    Shape::Point { center }
                 }
-                ObstacleEntry::Sphere {
-                    center,
-                    radius,
-                    influence,
-                    ..
-                } => {
-                    if !positive(*radius) {
+                Kind::Sphere => {
+                    let radius = entry.radius.ok_or_else(|| {
+                        bad("radius", "is missing (a sphere needs a radius)".into())
+                    })?;
+                    if !positive(radius) {
                         return Err(bad(
                             "radius",
                             format!("must be a positive number, got {radius}"),
                         ));
                     }
-                    (
-                        Shape::Sphere {
-                            center: xyz("center", center, false)?,
-                            radius: *radius,
-                        },
-                        influence_of(*influence)?,
-                    )
+                    unused("half_size", entry.half_size.is_some())?;
+                    unused("rpy", entry.rpy.is_some())?;
+                    Shape::Sphere { center, radius }
                 }
-                ObstacleEntry::Box {
-                    center,
-                    half_size,
-                    rpy,
-                    influence,
-                    ..
-                } => {
-                    let rpy = match rpy {
+                Kind::Box => {
+                    unused("radius", entry.radius.is_some())?;
+                    let half = entry.half_size.as_deref().ok_or_else(|| {
+                        bad("half_size", "is missing (a box needs half_size)".into())
+                    })?;
+                    let rpy = match &entry.rpy {
                         None => [0.0; 3],
                         Some(v) if v.len() == 3 && v.iter().all(|x| x.is_finite()) => {
                             [v[0], v[1], v[2]]
@@ -264,12 +261,11 @@ impl Scene {
                             ))
                         }
                     };
-                    let shape = Shape::Box {
-                        center: xyz("center", center, false)?,
-                        half_size: xyz("half_size", half_size, true)?,
+                    Shape::Box {
+                        center,
+                        half_size: xyz("half_size", half, true)?,
                         rpy,
-                    };
-                    (shape, influence_of(*influence)?)
+                    }
                 }
             };
             obstacles.push(Obstacle {
@@ -316,7 +312,17 @@ mod tests {
             parse("method = \"modulation\"\n[[obstacle]]\nkind = \"sphere\"\ncenter = [0, 0, 0]\n")
                 .unwrap_err()
                 .to_string();
-        assert!(e.contains("line 2") && e.contains("radius"), "{e}");
+        assert!(
+            e.contains("line 2") && e.contains("`radius` is missing"),
+            "{e}"
+        );
+        let e = parse("method = \"modulation\"\n[[obstacle]]\nkind = \"sphere\"\ncenter = [0, 0, 0]\nradius = \"big\"\n")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("line 5") && e.contains("radius = \"big\""),
+            "{e}"
+        );
         let e = parse("method = \"modulation\"\n\n[[obstacle]]\nkind = \"sphere\"\ncenter = [0, 0, 0]\nradius = -1\n")
             .unwrap_err()
             .to_string();
@@ -324,7 +330,7 @@ mod tests {
         let e = parse("method = \"modulation\"\n[[obstacle]]\nkind = \"sphere\"\ncenter = [0, 0, 0]\nradius = 1\nradus = 2\n")
             .unwrap_err()
             .to_string();
-        assert!(e.contains("line 2") && e.contains("radus"), "{e}");
+        assert!(e.contains("line 6") && e.contains("radus"), "{e}");
         let e = parse("method = \"magic\"\n").unwrap_err().to_string();
         assert!(e.contains("line 1") && e.contains("magic"), "{e}");
         let e =

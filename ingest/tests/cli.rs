@@ -6,7 +6,6 @@
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
-use std::sync::OnceLock;
 
 fn root() -> PathBuf {
     testkit::workspace_root()
@@ -34,17 +33,14 @@ fn stdout(o: &Output) -> String {
     String::from_utf8(o.stdout.clone()).unwrap()
 }
 
-/// The bags of make_cli_inputs.py, written once per test run.
-fn inputs() -> &'static Path {
-    static DIR: OnceLock<PathBuf> = OnceLock::new();
-    DIR.get_or_init(|| {
-        let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("cli_inputs");
-        testkit::run_python(
-            &root().join("ingest/tests/py/make_cli_inputs.py"),
-            &[dir.to_str().unwrap()],
-        );
-        dir
-    })
+/// The bags of make_cli_inputs.py, in a directory of the calling test (removed when it ends).
+fn inputs() -> tempfile::TempDir {
+    let dir = tempfile::tempdir().unwrap();
+    testkit::run_python(
+        &root().join("ingest/tests/py/make_cli_inputs.py"),
+        &[dir.path().to_str().unwrap()],
+    );
+    dir
 }
 
 fn json_run(input: &Path, extra: &[&str]) -> (tempfile::TempDir, PathBuf, Value) {
@@ -301,6 +297,7 @@ fn help_explains_every_option() {
 
 #[test]
 fn windows_keep_all_and_the_default_user() {
+    let inputs = inputs();
     let (_d, _o, windows) = json_run(
         &sample_bag(),
         &["--segment", "0.5:2.5", "--segment", "4.6:6.5"],
@@ -321,14 +318,14 @@ fn windows_keep_all_and_the_default_user() {
         all["report"]
     );
 
-    let (_d, _o, two) = json_run(&inputs().join("two_users.bag"), &[]);
+    let (_d, _o, two) = json_run(&inputs.path().join("two_users.bag"), &[]);
     assert_eq!(two["report"]["user"], "2");
     assert!(two["report"]["user_choice"]
         .as_str()
         .unwrap()
         .contains("tracked longest"));
     refused(
-        &inputs().join("two_users.bag"),
+        &inputs.path().join("two_users.bag"),
         &["--user", "3"],
         &["no user \"3\"", "1, 2"],
     );
@@ -336,6 +333,7 @@ fn windows_keep_all_and_the_default_user() {
 
 #[test]
 fn files_that_are_not_valid_bags_are_refused() {
+    let inputs = inputs();
     let dir = tempfile::tempdir().unwrap();
     let bag = std::fs::read(sample_bag()).unwrap();
 
@@ -354,7 +352,7 @@ fn files_that_are_not_valid_bags_are_refused() {
     refused(&unknown, &[], &["zstd.bag", "zstd"]);
 
     // Overwrite bytes in the middle of a bz2 chunk: decompression must fail.
-    let bz2 = std::fs::read(inputs().join("bz2.bag")).unwrap();
+    let bz2 = std::fs::read(inputs.path().join("bz2.bag")).unwrap();
     let start = find(&bz2, b"BZh").expect("a bz2 stream");
     let mut corrupt = bz2.clone();
     for b in &mut corrupt[start + 40..start + 140] {
@@ -367,8 +365,9 @@ fn files_that_are_not_valid_bags_are_refused() {
 
 #[test]
 fn missing_topics_joints_and_users_list_what_exists() {
+    let inputs = inputs();
     refused(
-        &inputs().join("not_tf.bag"),
+        &inputs.path().join("not_tf.bag"),
         &[],
         &["no topic /tf", "/camera/points"],
     );
@@ -387,34 +386,35 @@ fn missing_topics_joints_and_users_list_what_exists() {
 
 #[test]
 fn unusable_samples_are_refused() {
+    let inputs = inputs();
     refused(
-        &inputs().join("all_zero.bag"),
+        &inputs.path().join("all_zero.bag"),
         &[],
         &["right_hand of user 1", "none of its 60 samples is tracked"],
     );
     refused(
-        &inputs().join("all_nan.bag"),
+        &inputs.path().join("all_nan.bag"),
         &[],
         &["none of its 60 samples is tracked", "NaN"],
     );
     refused(
-        &inputs().join("backwards.bag"),
+        &inputs.path().join("backwards.bag"),
         &[],
         &["backwards at sample 12"],
     );
     refused(
-        &inputs().join("duplicate.bag"),
+        &inputs.path().join("duplicate.bag"),
         &[],
         &["samples 11 and 12 share the time stamp", "duplicate"],
     );
     refused(
-        &inputs().join("short.bag"),
+        &inputs.path().join("short.bag"),
         &[],
         &["5 samples", "smoothing window 9,3"],
     );
     // Without smoothing 5 samples are enough to work with; the refusal is then for the next reason (rest only).
     refused(
-        &inputs().join("short.bag"),
+        &inputs.path().join("short.bag"),
         &["--smooth", "none"],
         &["never moved"],
     );

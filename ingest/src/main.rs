@@ -103,11 +103,6 @@ struct Cli {
     #[arg(long, value_name = "DISTANCE", default_value_t = Settings::defaults_for(3).goal_radius)]
     goal_radius: f64,
 
-    /// Treat an exact (0, 0, 0) as a real position, not as a lost joint (Kinect trackers report lost
-    /// joints as zero, so 3-D data treats zero as lost by default; 2-D benchmarks never do).
-    #[arg(long)]
-    zeros_are_positions: bool,
-
     /// Also write the chosen person's raw skeleton (every tracked joint, unsmoothed) on /tf
     /// (tf2_msgs/msg/TFMessage), so that viewers show the person beside the demonstrations.
     #[arg(long)]
@@ -169,7 +164,9 @@ impl Cli {
             smoothing: self.smooth,
             max_speed: self.max_speed.map_or(defaults.max_speed, |l| l.0),
             max_gap_s: self.max_gap,
-            zero_is_untracked: defaults.zero_is_untracked && !self.zeros_are_positions,
+            // Fixed by the kind of data: skeleton trackers report lost joints as zero (most sources already
+            // mark those untracked themselves), benchmarks end exactly at the origin.
+            zero_is_untracked: defaults.zero_is_untracked,
             windows: self.segments.clone(),
             rest,
             goal_radius: self.goal_radius,

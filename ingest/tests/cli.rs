@@ -279,7 +279,6 @@ fn help_explains_every_option() {
         "--max-speed",
         "--max-gap",
         "--goal-radius",
-        "--zeros-are-positions",
         "--json",
         "--verbose",
     ] {

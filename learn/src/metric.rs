@@ -128,3 +128,35 @@ pub fn metric_step(
 pub fn certify_fixed(net: &ContractingNet, rate: f64, margin: f64) -> Result<MetricStep, SdpError> {
     metric_step(Some(net), net, rate, margin)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::certificate::{verify, Certificate, CertificateMethod};
+
+    #[test]
+    fn fixed_networks_get_a_certificate_or_an_infeasibility_report() {
+        // Contracting only in a stretched metric: J = [[-1, 4], [0, -1]] is not contracting in M = I
+        // (sym(J) has eigenvalue +1) but is in M = diag(1, 16)·c.
+        let shear = ContractingNet::linear(2, vec![1.0, -4.0, 0.0, 1.0]).unwrap();
+        let step = certify_fixed(&shear, 0.1, 1e-6).unwrap();
+        let cert = Certificate {
+            metric: step.metric.clone(),
+            rate: 0.1,
+            method: CertificateMethod::Polynomial { p: step.p },
+        };
+        assert!(verify(&shear, &cert).is_ok());
+        let identity = Certificate {
+            metric: vec![1.0, 0.0, 0.0, 1.0],
+            rate: 0.1,
+            method: CertificateMethod::Vertex,
+        };
+        assert!(verify(&shear, &identity).is_err());
+        // An unstable linear field has no metric at all: the SDP is infeasible, and says so.
+        let unstable = ContractingNet::linear(2, vec![-0.5, 0.0, 0.0, 1.0]).unwrap();
+        assert!(matches!(
+            certify_fixed(&unstable, 0.1, 1e-6),
+            Err(SdpError::Infeasible { .. })
+        ));
+    }
+}

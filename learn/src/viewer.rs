@@ -3,9 +3,10 @@
 //! demonstrations, the demonstrations themselves, the goal, and the certificate as a text document.
 //! Entity paths come from `viewer_blueprints::entities`.
 
-use super::certificate::{self, Certificate};
+use super::certificate::{CertificateError, CertificateReport};
 use super::fit::ProgressRecord;
 use super::net::ContractingNet;
+use super::Model;
 use ingest::Demonstration;
 use rerun::{Arrows3D, Points3D, Radius, RecordingStream, RecordingStreamResult, Scalars, SeriesLines, TextDocument, TimeColumn};
 use std::fmt::Write as _;
@@ -16,41 +17,17 @@ use viewer_blueprints::logging::{f32x3, log_world_frame};
 pub const FIELD_GRID_2D: usize = 25;
 pub const FIELD_GRID_3D: usize = 9;
 
-/// A learned field in world coordinates: `x_dot = scale * f((x - goal) / scale)`.
-pub struct WorldField<'a> {
-    pub net: &'a ContractingNet,
-    pub goal: &'a [f64],
-    pub scale: f64,
-}
+/// A velocity field in world coordinates: `velocity(x, out)` writes `x_dot` at `x` (`dim` entries).
+pub type Velocity<'a> = &'a dyn Fn(&[f64], &mut [f64]);
 
-impl WorldField<'_> {
-    fn velocity(&self, x: &[f64; 3]) -> [f64; 3] {
-        let n = self.net.dim();
-        let z: Vec<f64> = (0..n).map(|i| (x[i] - self.goal[i]) / self.scale).collect();
-        let mut f = vec![0.0; n];
-        self.net.eval(&z, &mut f);
-        let mut v = [0.0; 3];
-        for i in 0..n {
-            v[i] = self.scale * f[i];
-        }
-        v
-    }
-}
-
-/// Everything about one fit.
-pub fn log_learn(
-    rec: &RecordingStream,
-    field: &WorldField<'_>,
-    demos: &[Demonstration],
-    certificate: Option<&Certificate>,
-    progress: &[ProgressRecord],
-) -> RecordingStreamResult<()> {
+/// Everything about one fit: training curves, demonstrations, the field and its certificate.
+pub fn log_model(rec: &RecordingStream, model: &Model, demos: &[Demonstration], progress: &[ProgressRecord]) -> RecordingStreamResult<()> {
     log_world_frame(rec)?;
     log_progress(rec, progress)?;
     let origin = demos.iter().filter_map(|d| d.stamps_ns.first()).copied().min().unwrap_or(0);
     ingest::viewer::log_demonstrations(rec, demos, origin)?;
-    log_field(rec, field, demos)?;
-    log_certificate(rec, field.net, certificate)
+    log_field(rec, model.dim(), model.goal(), &|x, out| model.velocity(x, model.goal(), out), demos)?;
+    log_certificate(rec, &model.net, model.certificate.as_ref().map(|_| model.verify()))
 }
 
 /// One row per progress record; the `iteration` timeline counts records (phases restart their own
@@ -84,12 +61,11 @@ pub fn log_progress(rec: &RecordingStream, progress: &[ProgressRecord]) -> Recor
 
 /// Arrows of the field on a grid over the demonstrations' bounding box (grown by 20 %) and the
 /// goal. Arrows are scaled so that the longest spans 0.9 grid cells; the factor is in the label.
-pub fn log_field(rec: &RecordingStream, field: &WorldField<'_>, demos: &[Demonstration]) -> RecordingStreamResult<()> {
-    let n = field.net.dim();
+pub fn log_field(rec: &RecordingStream, n: usize, goal: &[f64], velocity: Velocity<'_>, demos: &[Demonstration]) -> RecordingStreamResult<()> {
     let mut lo = [0.0f64; 3];
     let mut hi = [0.0f64; 3];
     for i in 0..n {
-        let coords = demos.iter().flat_map(|d| d.positions.iter().map(move |p| p[i])).chain([field.goal[i]]);
+        let coords = demos.iter().flat_map(|d| d.positions.iter().map(move |p| p[i])).chain([goal[i]]);
         let (a, b) = coords.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| (a.min(x), b.max(x)));
         let pad = 0.2 * (b - a).max(1e-9);
         lo[i] = a - pad;
@@ -104,7 +80,9 @@ pub fn log_field(rec: &RecordingStream, field: &WorldField<'_>, demos: &[Demonst
         for b in 0..counts[1] {
             for c in 0..counts[2] {
                 let x = [axis(0, a), axis(1, b), axis(2, c)];
-                vectors.push(field.velocity(&x));
+                let mut v = [0.0; 3];
+                velocity(&x[..n], &mut v[..n]);
+                vectors.push(v);
                 origins.push(x);
             }
         }
@@ -119,7 +97,7 @@ pub fn log_field(rec: &RecordingStream, field: &WorldField<'_>, demos: &[Demonst
             .with_colors([rerun::Color::from_rgb(120, 160, 220)]),
     )?;
     let mut g = [0.0; 3];
-    g[..n].copy_from_slice(&field.goal[..n]);
+    g[..n].copy_from_slice(&goal[..n]);
     rec.log_static(
         entities::GOAL,
         &Points3D::new([f32x3(&g)])
@@ -136,23 +114,25 @@ fn matrix(m: &[f64], n: usize) -> String {
         .join(" ")
 }
 
-/// The certificate, re-verified from the parameters (the same check `cdsp-replay` makes).
-pub fn log_certificate(rec: &RecordingStream, net: &ContractingNet, cert: Option<&Certificate>) -> RecordingStreamResult<()> {
+/// The certificate as `Model::verify` found it (`None`: fitted without constraints).
+pub fn log_certificate(
+    rec: &RecordingStream,
+    net: &ContractingNet,
+    verdict: Option<Result<CertificateReport, CertificateError>>,
+) -> RecordingStreamResult<()> {
     let n = net.dim();
     let mut md = String::from("# Contraction certificate\n\n");
-    match cert {
+    match verdict {
         None => md.push_str("**None.** This model was fitted without constraints: no convergence guarantee.\n"),
-        Some(cert) => match certificate::verify(net, cert) {
-            Ok(report) => {
-                let _ = writeln!(md, "**Verified** from the parameters alone ({} method).\n", report.method);
-                let _ = writeln!(md, "- rate λ = {:.4} 1/s: `|z(t)|_M <= exp(-λ t) |z(0)|_M` from every start", report.rate);
-                let _ = writeln!(md, "- margin (largest eigenvalue that must be negative) = {:.3e}", report.margin);
-                let _ = writeln!(md, "- metric M = {}", matrix(&report.metric, n));
-            }
-            Err(e) => {
-                let _ = writeln!(md, "**Does not verify:** {e}");
-            }
-        },
+        Some(Ok(report)) => {
+            let _ = writeln!(md, "**Verified** from the parameters alone ({} method).\n", report.method);
+            let _ = writeln!(md, "- rate λ = {:.4} 1/s: `|z(t)|_M <= exp(-λ t) |z(0)|_M` from every start", report.rate);
+            let _ = writeln!(md, "- margin (largest eigenvalue that must be negative) = {:.3e}", report.margin);
+            let _ = writeln!(md, "- metric M = {}", matrix(&report.metric, n));
+        }
+        Some(Err(e)) => {
+            let _ = writeln!(md, "**Does not verify:** {e}");
+        }
     }
     let _ = writeln!(md, "\nNetwork: {n} inputs, {} hidden units; K = {}", net.hidden(), matrix(net.k(), n));
     rec.log_static(entities::CERTIFICATE, &TextDocument::from_markdown(md))

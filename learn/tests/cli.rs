@@ -14,7 +14,8 @@ fn arcs(count: usize, samples: usize, goal: [f64; 3]) -> Vec<Demonstration> {
     (0..count)
         .map(|k| {
             let angle = 0.5 + 0.3 * k as f64;
-            let start = Vector3::new(0.45 * angle.cos(), 0.45 * angle.sin(), 0.25) + Vector3::from(goal);
+            let start =
+                Vector3::new(0.45 * angle.cos(), 0.45 * angle.sin(), 0.25) + Vector3::from(goal);
             let g = Vector3::from(goal);
             let side = Vector3::new(0.0, 0.0, 0.12);
             let total = (samples - 1) as f64 / 30.0;
@@ -32,7 +33,9 @@ fn arcs(count: usize, samples: usize, goal: [f64; 3]) -> Vec<Demonstration> {
             Demonstration {
                 frame_id: "openni_depth_frame".into(),
                 dim: 3,
-                stamps_ns: (0..samples as u64).map(|j| 1_000_000_000 + j * 33_333_333).collect(),
+                stamps_ns: (0..samples as u64)
+                    .map(|j| 1_000_000_000 + j * 33_333_333)
+                    .collect(),
                 positions,
                 velocities,
             }
@@ -43,7 +46,11 @@ fn arcs(count: usize, samples: usize, goal: [f64; 3]) -> Vec<Demonstration> {
 fn record() -> IngestRecord {
     IngestRecord {
         tool_version: contract::TOOL_VERSION.into(),
-        sources: vec![SourceRef { path: "synthetic.bag".into(), sha256: "ab".repeat(32), format: "ros1-bag".into() }],
+        sources: vec![SourceRef {
+            path: "synthetic.bag".into(),
+            sha256: "ab".repeat(32),
+            format: "ros1-bag".into(),
+        }],
         joint: "right_hand".into(),
         user: Some("1".into()),
         frame_id: "openni_depth_frame".into(),
@@ -61,16 +68,29 @@ fn write_demos_file(path: &Path, demos: &[Demonstration]) {
 }
 
 fn cdsp_learn(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_cdsp-learn")).args(args).env("RUST_LOG", "warn").output().expect("binary runs")
+    Command::new(env!("CARGO_BIN_EXE_cdsp-learn"))
+        .args(args)
+        .env("RUST_LOG", "warn")
+        .output()
+        .expect("binary runs")
 }
 
 fn ok(out: &Output) -> String {
-    assert!(out.status.success(), "failed:\nstdout:\n{}\nstderr:\n{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "failed:\nstdout:\n{}\nstderr:\n{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
     String::from_utf8_lossy(&out.stdout).into_owned()
 }
 
 fn fails(out: &Output) -> String {
-    assert!(!out.status.success(), "unexpected success:\n{}", String::from_utf8_lossy(&out.stdout));
+    assert!(
+        !out.status.success(),
+        "unexpected success:\n{}",
+        String::from_utf8_lossy(&out.stdout)
+    );
     String::from_utf8_lossy(&out.stderr).into_owned()
 }
 
@@ -103,11 +123,18 @@ fn fit_is_certified_deterministic_and_readable_by_python_mcap() {
     args.extend(FAST.iter().map(|s| s.to_string()));
     let args_a: Vec<&str> = args.iter().map(String::as_str).collect();
     let stdout = ok(&cdsp_learn(&args_a));
-    assert!(stdout.contains("contracting: polynomial certificate verified"), "{stdout}");
+    assert!(
+        stdout.contains("contracting: polynomial certificate verified"),
+        "{stdout}"
+    );
     args[2] = f.s("b.mcap");
     let args_b: Vec<&str> = args.iter().map(String::as_str).collect();
     ok(&cdsp_learn(&args_b));
-    assert_eq!(std::fs::read(f.path("a.mcap")).unwrap(), std::fs::read(f.path("b.mcap")).unwrap(), "same seed, same bytes");
+    assert_eq!(
+        std::fs::read(f.path("a.mcap")).unwrap(),
+        std::fs::read(f.path("b.mcap")).unwrap(),
+        "same seed, same bytes"
+    );
 
     let model = Model::load(&f.path("a.mcap")).unwrap();
     let report = model.verify().unwrap();
@@ -121,7 +148,10 @@ fn fit_is_certified_deterministic_and_readable_by_python_mcap() {
     assert_eq!(back.demos.len(), 4);
     assert_eq!(back.record, record());
 
-    let json = testkit::run_python(&testkit::workspace_root().join("learn/tests/py/check_model.py"), &[&f.s("a.mcap")]);
+    let json = testkit::run_python(
+        &testkit::workspace_root().join("learn/tests/py/check_model.py"),
+        &[&f.s("a.mcap")],
+    );
     let summary: serde_json::Value = serde_json::from_str(&json).unwrap();
     assert_eq!(summary["profile"], "ros2");
     let attachment = &summary["attachments"]["cdsp-model.json"];
@@ -129,22 +159,42 @@ fn fit_is_certified_deterministic_and_readable_by_python_mcap() {
     assert_eq!(attachment["model"]["format_version"], 1);
     assert_eq!(attachment["model"]["certificate"]["method"], "polynomial");
     let meta = &summary["metadata"]["cdsp.learn"];
-    assert_eq!(meta["demos_sha256"], contract::sha256_file(&f.path("demos.mcap")).unwrap());
+    assert_eq!(
+        meta["demos_sha256"],
+        contract::sha256_file(&f.path("demos.mcap")).unwrap()
+    );
     assert_eq!(meta["certified"], "true");
     assert!(meta["settings"].as_str().unwrap().contains("\"hidden\":6"));
     let progress = summary["progress"].as_array().unwrap();
     assert!(progress.len() >= 3, "{progress:?}");
     assert_eq!(progress[0]["phase"], "lm");
-    assert!(progress.iter().any(|p| p["phase"] == "step" && p["accepted"] == true));
-    for key in ["iteration", "objective", "data_error", "constraint_margin", "step_size"] {
-        assert!(progress[1].get(key).is_some(), "progress record lacks {key}");
+    assert!(progress
+        .iter()
+        .any(|p| p["phase"] == "step" && p["accepted"] == true));
+    for key in [
+        "iteration",
+        "objective",
+        "data_error",
+        "constraint_margin",
+        "step_size",
+    ] {
+        assert!(
+            progress[1].get(key).is_some(),
+            "progress record lacks {key}"
+        );
     }
     assert_eq!(summary["topics"]["/cdsp/demos/0/position"], 120);
 
     let certify = ok(&cdsp_learn(&["certify", &f.s("a.mcap")]));
-    assert!(certify.contains("margin") && certify.contains("vertex check"), "{certify}");
+    assert!(
+        certify.contains("margin") && certify.contains("vertex check"),
+        "{certify}"
+    );
     let info = ok(&cdsp_learn(&["info", &f.s("a.mcap")]));
-    assert!(info.contains("h = 6") && info.contains("synthetic.bag") && info.contains(&"ab".repeat(32)), "{info}");
+    assert!(
+        info.contains("h = 6") && info.contains("synthetic.bag") && info.contains(&"ab".repeat(32)),
+        "{info}"
+    );
 }
 
 #[test]
@@ -165,20 +215,35 @@ fn experiment_2_unconstrained_fails_somewhere_certified_converges_everywhere() {
     run("single.mcap", &["--demos", "2"]);
     let eval = |model: &str| -> serde_json::Value {
         let json = f.s(&format!("{model}.json"));
-        ok(&cdsp_learn(&["eval", &f.s(model), &f.s("demos.mcap"), "--json", &json]));
+        ok(&cdsp_learn(&[
+            "eval",
+            &f.s(model),
+            &f.s("demos.mcap"),
+            "--json",
+            &json,
+        ]));
         serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap()
     };
     let certified = eval("certified.mcap");
     let free = eval("free.mcap");
     let single = eval("single.mcap");
-    eprintln!("certified {} free {} single {}", certified["convergence"], free["convergence"], single["convergence"]);
+    eprintln!(
+        "certified {} free {} single {}",
+        certified["convergence"], free["convergence"], single["convergence"]
+    );
     assert_eq!(certified["convergence"], 1.0, "{certified}");
     assert_eq!(single["convergence"], 1.0, "{single}");
     assert!(free["convergence"].as_f64().unwrap() < 1.0, "{free}");
     assert!(Model::load(&f.path("free.mcap")).unwrap().verify().is_err());
     let certify_free = fails(&cdsp_learn(&["certify", &f.s("free.mcap")]));
-    assert!(certify_free.contains("no contraction certificate"), "{certify_free}");
-    assert!(Model::load(&f.path("single.mcap")).unwrap().verify().is_ok());
+    assert!(
+        certify_free.contains("no contraction certificate"),
+        "{certify_free}"
+    );
+    assert!(Model::load(&f.path("single.mcap"))
+        .unwrap()
+        .verify()
+        .is_ok());
 }
 
 #[test]
@@ -188,7 +253,10 @@ fn bad_input_is_refused_without_output() {
     far.extend(arcs(1, 60, [0.4, 0.4, 1.0]));
     write_demos_file(&f.path("far.mcap"), &far);
     let err = fails(&cdsp_learn(&[&f.s("far.mcap"), "-o", &f.s("out.mcap")]));
-    assert!(err.contains("--goal") && err.contains("End points"), "{err}");
+    assert!(
+        err.contains("--goal") && err.contains("End points"),
+        "{err}"
+    );
     assert!(!f.path("out.mcap").exists());
 
     let mut nan = arcs(1, 60, [0.0, 0.0, 1.0]);
@@ -198,8 +266,17 @@ fn bad_input_is_refused_without_output() {
     assert!(err.contains("not finite"), "{err}");
 
     let err = fails(&cdsp_learn(&[&f.s("nan.mcap"), "-o", &f.s("nan.mcap")]));
-    assert!(err.contains("not finite") || err.contains("same file"), "{err}");
-    let err = fails(&cdsp_learn(&[&f.s("far.mcap"), "--demos", "7", "-o", &f.s("out.mcap")]));
+    assert!(
+        err.contains("not finite") || err.contains("same file"),
+        "{err}"
+    );
+    let err = fails(&cdsp_learn(&[
+        &f.s("far.mcap"),
+        "--demos",
+        "7",
+        "-o",
+        &f.s("out.mcap"),
+    ]));
     assert!(err.contains("index 7") && err.contains("0..3"), "{err}");
     assert!(!f.path("out.mcap").exists());
 

@@ -42,3 +42,22 @@ pub fn lasa_dir() -> PathBuf {
     );
     PathBuf::from(out.trim())
 }
+
+/// The `rerun` CLI of the test environment (from `rerun-sdk==0.36.3`, matching the Rust crate).
+pub fn rerun_cli() -> PathBuf {
+    let p = python().parent().expect("python lives in a bin directory").join("rerun");
+    assert!(p.exists(), "{} is missing: run scripts/setup.sh (it installs rerun-sdk==0.36.3)", p.display());
+    p
+}
+
+/// Runs `rerun rrd verify` on `files`, panicking with its output if it rejects any.
+pub fn rerun_rrd_verify(files: &[&Path]) {
+    let out = Command::new(rerun_cli()).args(["rrd", "verify"]).args(files).output().expect("rerun starts");
+    assert!(
+        out.status.success(),
+        "rerun rrd verify {files:?} failed ({}):\nstdout:\n{}\nstderr:\n{}",
+        out.status,
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+}

@@ -1,0 +1,37 @@
+//! Blueprint files (`.rbl`): a layout's blueprint store on its own, which the viewer applies to
+//! recordings of the same application (`rerun run.rrd viewer_blueprints/replay.rbl`).
+
+use crate::layouts::Layout;
+use crate::viewer::{RrdFileSink, ViewerError};
+use rerun::blueprint::BlueprintActivation;
+use rerun::{RecordingStreamBuilder, StoreKind};
+use std::path::Path;
+
+/// Writes `layout` as an `.rbl` file at `path` (atomically).
+///
+/// The bytes differ between runs even though the application id is fixed: Rerun's blueprint API
+/// draws random view, container and blueprint-store ids, and row ids carry the time they were made.
+/// What a layout *means* is compared instead (see the `blueprint_files` test).
+pub fn write_rbl(layout: Layout, path: &Path) -> Result<(), ViewerError> {
+    // Log into memory under a throw-away recording, then keep only the blueprint store's messages
+    // and its activation command.
+    let (stream, storage) = RecordingStreamBuilder::new(layout.application_id())
+        .recording_id("cdsp-blueprint-writer")
+        .memory()?;
+    layout.blueprint().send(
+        &stream,
+        BlueprintActivation {
+            make_active: true,
+            make_default: true,
+        },
+    )?;
+    let messages = storage.take();
+    let sink = RrdFileSink::create(path, &[])?;
+    for msg in messages
+        .iter()
+        .filter(|m| m.store_id().kind() == StoreKind::Blueprint)
+    {
+        sink.append(msg);
+    }
+    sink.finish()
+}

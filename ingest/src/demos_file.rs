@@ -60,6 +60,9 @@ pub enum DemosFileError {
     StampMismatch { path: PathBuf, k: usize, position_ns: u64, velocity_ns: u64 },
     #[error("{path} holds no demonstrations (no /cdsp/demos/<k>/position topics)")]
     Empty { path: PathBuf },
+    /// ingest never writes a demonstration without samples; learning and scoring need at least one.
+    #[error("{path}: demonstration {k} has no samples (its topics exist but carry no messages)")]
+    EmptyDemo { path: PathBuf, k: usize },
     #[error("cannot read {path}: {source}")]
     Io { path: PathBuf, source: std::io::Error },
 }
@@ -167,6 +170,9 @@ pub fn read_demonstrations(path: &Path) -> Result<DemoSet, DemosFileError> {
         let mut vel = velocities.remove(&k).unwrap_or_default();
         if pos.len() != vel.len() {
             return Err(DemosFileError::Mismatch { path: path.into(), k, positions: pos.len(), velocities: vel.len() });
+        }
+        if pos.is_empty() {
+            return Err(DemosFileError::EmptyDemo { path: path.into(), k });
         }
         // Readers may deliver messages in log-time order across chunks; order by stamp to be safe.
         pos.sort_by_key(|m| m.header.stamp);

@@ -29,7 +29,6 @@ pub use segment::{RestThresholds, Window};
 
 use crate::{Demonstration, NaturalSegmentation, Recording};
 use nalgebra::Vector3;
-use report::seconds_since;
 use serde::{Deserialize, Serialize};
 use std::fmt;
 use std::ops::Range;
@@ -141,7 +140,7 @@ pub struct Outcome {
     pub report: Report,
 }
 
-/// A smoothed piece and its speeds' source, the piece-level velocities.
+/// A piece of tracking with its sample times (seconds since the recording start) and smoothed positions.
 struct Smoothed {
     piece: Piece,
     times_s: Vec<f64>,
@@ -167,6 +166,7 @@ struct Cut {
     range: Range<usize>,
 }
 
+/// `first-last` of non-empty sample times, for messages.
 fn interval(times: &[f64]) -> String {
     format!("{:.3}-{:.3}", times[0], times[times.len() - 1])
 }
@@ -457,8 +457,9 @@ pub fn run(recording: &Recording, settings: &Settings) -> Result<Outcome, Pipeli
         spread,
     };
     tracing::debug!(
-        origin_s = seconds_since(0, origin_ns),
         demos = demos.len(),
+        dropped = report.dropped.len(),
+        gaps = report.gaps.len(),
         "pipeline done"
     );
     Ok(Outcome { demos, report })

@@ -36,6 +36,11 @@ pub enum StartsError {
     Empty(String),
 }
 
+/// The most rollouts one run generates from `random:N` or a grid. Every rollout is kept in memory until
+/// it is written (about 10 kB each at the default step and time limit), so this bounds a run to about
+/// a gigabyte; a typo such as `grid:100000x100000` is refused instead of aborting on allocation.
+pub const MAX_STARTS: usize = 100_000;
+
 /// How the starts are chosen (also recorded in the output's settings).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
@@ -63,6 +68,11 @@ impl std::str::FromStr for StartSpec {
             if count == 0 {
                 return Err(bad("N must be at least 1"));
             }
+            if count > MAX_STARTS {
+                return Err(bad(&format!(
+                    "N is {count}, more than the {MAX_STARTS} rollouts one run generates"
+                )));
+            }
             return Ok(StartSpec::Random { count });
         }
         if let Some(n) = s.strip_prefix("grid:") {
@@ -77,6 +87,12 @@ impl std::str::FromStr for StartSpec {
                 return Err(bad(
                     "a grid has 2 or 3 counts, e.g. grid:10x10 or grid:5x5x5",
                 ));
+            }
+            let total = counts.iter().try_fold(1usize, |n, &c| n.checked_mul(c));
+            if total.is_none_or(|n| n > MAX_STARTS) {
+                return Err(bad(&format!(
+                    "the grid has more than the {MAX_STARTS} rollouts one run generates"
+                )));
             }
             return Ok(StartSpec::Grid { counts });
         }

@@ -377,6 +377,7 @@ fn damaged_bytes_anywhere_never_panic() {
         "openni_lz4.bag",
         "kinect2_lz4.bag",
         "openni_mcap/openni_mcap.mcap",
+        "openni_sqlite3/openni_sqlite3.db3",
     ] {
         let bag = std::fs::read(fx.dir.join(name)).unwrap();
         let ext = Path::new(name).extension().unwrap().to_str().unwrap();

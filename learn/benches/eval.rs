@@ -7,7 +7,9 @@ use std::time::Instant;
 
 fn main() {
     let (n, h) = (3, 6);
-    let p: Vec<f64> = (0..ContractingNet::param_count_for(n, h)).map(|i| ((i * 37 % 17) as f64 - 8.0) / 8.0).collect();
+    let p: Vec<f64> = (0..ContractingNet::param_count_for(n, h))
+        .map(|i| ((i * 37 % 17) as f64 - 8.0) / 8.0)
+        .collect();
     let net = ContractingNet::from_params(n, h, &p).expect("valid parameters");
     let count = 20_000_000u64;
     let mut z = [0.3, -0.2, 0.5];
@@ -28,6 +30,9 @@ fn main() {
             }
             best = best.min(t.elapsed().as_secs_f64());
         }
-        println!("{label}: {:.1} M evaluations/s (h = {h}, n = {n}, best of 3 runs of {count})", count as f64 / best / 1e6);
+        println!(
+            "{label}: {:.1} M evaluations/s (h = {h}, n = {n}, best of 3 runs of {count})",
+            count as f64 / best / 1e6
+        );
     }
 }

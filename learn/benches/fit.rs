@@ -25,7 +25,13 @@ fn arcs() -> Vec<Demonstration> {
                 positions.push(start * (1.0 - phi) + side * (pi * phi).sin());
                 velocities.push(-start * dphi + side * (pi * (pi * phi).cos() * dphi));
             }
-            Demonstration { frame_id: "world".into(), dim: 3, stamps_ns: (0..samples as u64).map(|j| j * 33_333_333).collect(), positions, velocities }
+            Demonstration {
+                frame_id: "world".into(),
+                dim: 3,
+                stamps_ns: (0..samples as u64).map(|j| j * 33_333_333).collect(),
+                positions,
+                velocities,
+            }
         })
         .collect()
 }
@@ -34,8 +40,20 @@ fn main() {
     let set = prepare(&arcs(), &DataOptions::default()).expect("valid data");
     for (label, settings) in [
         ("certified, M = I", FitSettings::default()),
-        ("certified, learned M", FitSettings { metric: MetricMode::Learn, ..FitSettings::default() }),
-        ("unconstrained", FitSettings { unconstrained: true, ..FitSettings::default() }),
+        (
+            "certified, learned M",
+            FitSettings {
+                metric: MetricMode::Learn,
+                ..FitSettings::default()
+            },
+        ),
+        (
+            "unconstrained",
+            FitSettings {
+                unconstrained: true,
+                ..FitSettings::default()
+            },
+        ),
     ] {
         let mut times = Vec::new();
         let mut last = None;

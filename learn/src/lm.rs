@@ -98,7 +98,8 @@ pub fn levenberg_marquardt(
                 net = candidate;
                 current = v;
                 mu = (mu / 3.0).max(1e-12);
-                improved = relative > 1e-10;
+                // Relative decreases below 1e-6 change the fit in the sixth digit: stop there.
+                improved = relative > 1e-6;
                 break;
             }
             mu *= 4.0;

@@ -260,7 +260,12 @@ impl Problem {
         solver.solve();
         let status = solver.solution.status;
         match status {
-            SolverStatus::Solved | SolverStatus::AlmostSolved => Ok(solver.solution.x.clone()),
+            // InsufficientProgress returns Clarabel's best iterate. Every caller runs the independent
+            // certificate check on whatever it builds from a solution, so a usable iterate is kept and
+            // an unusable one is rejected there, never trusted.
+            SolverStatus::Solved
+            | SolverStatus::AlmostSolved
+            | SolverStatus::InsufficientProgress => Ok(solver.solution.x.clone()),
             SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => {
                 Err(SdpError::Infeasible {
                     problem: self.name.clone(),

@@ -66,7 +66,7 @@ impl Default for DataOptions {
             demos: None,
             goal: None,
             max_goal_spread: 0.1,
-            max_train_samples: 1200,
+            max_train_samples: 600,
         }
     }
 }

@@ -13,6 +13,7 @@ pub mod obstacles;
 pub mod perturb;
 pub mod plot;
 pub mod report;
+pub mod robot_sink;
 pub mod starts;
 pub mod task;
 

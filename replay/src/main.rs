@@ -7,6 +7,7 @@ use replay::generate::{Plan, Provenance, Request, Settings};
 use replay::integrate::{Method, StopRule};
 use replay::obstacles::Scene;
 use replay::perturb::PerturbSpec;
+use replay::robot_sink::{self, RobotSetup};
 use replay::starts::{Aabb, StartSpec};
 use replay::task::Task;
 use replay::{mcap_sink, model, plot};
@@ -110,6 +111,46 @@ struct Args {
     /// with --unconstrained); the output is marked uncertified.
     #[arg(long)]
     allow_uncertified: bool,
+
+    /// Drive this robot (known: baxter) with the generated motions: each task segment moves its arm, mapped
+    /// into the robot base frame (--frame) and solved by IK; the MCAP output gains /robot/joint_states (all
+    /// 14 joints), /tf, /robot_description and /robot/<arm>/{target,gripper}, the cdsp.replay metadata a
+    /// per-segment report (worst IK error, peak joint speeds against the URDF limits).
+    #[arg(long, value_name = "ROBOT")]
+    robot: Option<String>,
+
+    /// Move only this arm (left or right): the other arm's task segments are left out, and rollouts that
+    /// name no arm move this one [default: each segment's own arm; armless rollouts move the left arm].
+    #[arg(long, value_name = "ARM", requires = "robot")]
+    arm: Option<String>,
+
+    /// The robot's URDF (e.g. Rethink's baxter.urdf; meshes are not needed) [default: the bundled Baxter].
+    #[arg(long, value_name = "ROBOT.urdf", requires = "robot")]
+    urdf: Option<PathBuf>,
+
+    /// Person -> robot transform (TOML: translation, optional scale and [rotation] rpy/quaternion/matrix)
+    /// [default: the bundled sample's, sample_logs/robot_from_person.toml].
+    #[arg(long, value_name = "FRAME.toml", requires = "robot")]
+    frame: Option<PathBuf>,
+
+    /// Arm configurations before the first motion: `neutral`, 7 joint values for the left arm (s0,s1,e0,
+    /// e1,w0,w1,w2, rad; the right arm mirrors them) or 14 (left then right).
+    #[arg(
+        long,
+        value_name = "neutral|Q,..",
+        default_value = "neutral",
+        allow_hyphen_values = true,
+        requires = "robot"
+    )]
+    initial: String,
+
+    /// Also keep the gripper pointing down (IK with an axis task), not only on the path.
+    #[arg(long, requires = "robot")]
+    pointing_down: bool,
+
+    /// Draw the robot's joint trajectories (with their limits) into this PNG.
+    #[arg(long, value_name = "OUT.png", requires = "robot")]
+    joints_plot: Option<PathBuf>,
 }
 
 fn numbers(s: &str, what: &str) -> Result<Vec<f64>> {
@@ -169,9 +210,23 @@ fn main() -> std::process::ExitCode {
 }
 
 fn run(args: Args) -> Result<()> {
-    if args.output.is_none() && args.plot.is_none() {
-        bail!("nothing to write: give -o OUT.mcap and/or --plot OUT.png");
+    if args.output.is_none() && args.plot.is_none() && args.joints_plot.is_none() {
+        bail!("nothing to write: give -o OUT.mcap, --plot OUT.png and/or --joints-plot OUT.png");
     }
+    let robot_setup = args
+        .robot
+        .as_deref()
+        .map(|name| {
+            RobotSetup::load(
+                name,
+                args.arm.as_deref(),
+                args.urdf.as_deref(),
+                args.frame.as_deref(),
+                &args.initial,
+                args.pointing_down,
+            )
+        })
+        .transpose()?;
     let loaded = model::load(&args.model, args.allow_uncertified)?;
     let dim = loaded.model.dim();
     if !loaded.certification.is_certified() {
@@ -285,13 +340,46 @@ fn run(args: Args) -> Result<()> {
         Some(args.model.as_path()),
         args.task.as_deref(),
         args.obstacles.as_deref(),
+        args.urdf.as_deref(),
+        args.frame.as_deref(),
     ]
     .into_iter()
     .flatten()
     .collect();
+    let robot_run = robot_setup
+        .map(|setup| robot_sink::solve(&replay, &setup))
+        .transpose()?;
+    for m in robot_run.iter().flat_map(|r| &r.motions) {
+        info!("{}", m.line());
+        for s in m.path.report.too_fast() {
+            tracing::warn!(
+                "{}: joint {} peaks at {:.2} rad/s, beyond its {:.2} rad/s limit",
+                m.label,
+                s.joint,
+                s.peak,
+                s.limit
+            );
+        }
+        if !m.reach.outside_box.is_empty() {
+            tracing::warn!(
+                "{}: {} of {} points lie outside the {} arm's comfortable working box",
+                m.label,
+                m.reach.outside_box.len(),
+                m.reach.points,
+                m.side
+            );
+        }
+    }
     if let Some(out) = &args.output {
-        mcap_sink::save(&replay, out, &inputs)?;
+        match &robot_run {
+            Some(run) => robot_sink::save(&replay, run, out, &inputs)?,
+            None => mcap_sink::save(&replay, out, &inputs)?,
+        }
         info!("wrote {}", out.display());
+    }
+    if let (Some(png), Some(run)) = (&args.joints_plot, &robot_run) {
+        robot_sink::plot::save(run, png, &inputs)?;
+        info!("wrote {}", png.display());
     }
     if let Some(png) = &args.plot {
         plot::save(&replay, Some(&loaded.model), png, &inputs)?;

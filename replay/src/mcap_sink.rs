@@ -130,6 +130,16 @@ pub fn write_replay<W: Write + Seek>(
     w: &mut Ros2McapWriter<W>,
     replay: &Replay,
 ) -> Result<(), SinkError> {
+    write_channels(w, replay)?;
+    w.metadata(topics::METADATA_REPLAY, metadata(replay)?)?;
+    Ok(())
+}
+
+/// Every channel of the replay, without the metadata record (the robot sink adds its entry to that).
+pub fn write_channels<W: Write + Seek>(
+    w: &mut Ros2McapWriter<W>,
+    replay: &Replay,
+) -> Result<(), SinkError> {
     let frame = replay.frame_id.as_str();
     if replay.scene.is_some() {
         w.declare::<MarkerArray>(topics::OBSTACLES)?;
@@ -209,7 +219,6 @@ pub fn write_replay<W: Write + Seek>(
             )?;
         }
     }
-    w.metadata(topics::METADATA_REPLAY, metadata(replay)?)?;
     Ok(())
 }
 

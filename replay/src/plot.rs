@@ -26,13 +26,13 @@ pub enum PlotError {
     Encode(#[from] image::ImageError),
 }
 
-fn draw_err<E: std::fmt::Debug>(e: E) -> PlotError {
+pub(crate) fn draw_err<E: std::fmt::Debug>(e: E) -> PlotError {
     PlotError::Draw(format!("{e:?}"))
 }
 
-const FONT: &str = "sans-serif";
+pub(crate) const FONT: &str = "sans-serif";
 
-fn register_font() -> Result<(), PlotError> {
+pub(crate) fn register_font() -> Result<(), PlotError> {
     static DONE: OnceLock<Result<(), String>> = OnceLock::new();
     DONE.get_or_init(|| {
         plotters::style::register_font(FONT, FontStyle::Normal, epaint_default_fonts::UBUNTU_LIGHT)
@@ -80,9 +80,19 @@ pub fn save(
         }
         root.present().map_err(draw_err)?;
     }
+    write_png(&pixels, size, path, inputs)
+}
+
+/// Encodes an RGB buffer of `size` pixels as a PNG at `path` (atomically, never over an input).
+pub(crate) fn write_png(
+    pixels: &[u8],
+    size: (u32, u32),
+    path: &Path,
+    inputs: &[&Path],
+) -> Result<(), PlotError> {
     let mut out = AtomicOutput::create(path, inputs)?;
     image::codecs::png::PngEncoder::new(&mut out).write_image(
-        &pixels,
+        pixels,
         size.0,
         size.1,
         image::ExtendedColorType::Rgb8,

@@ -1,0 +1,602 @@
+//! The robot sink (DESIGN §6, Experiment 4): Baxter joint trajectories from the generated motions.
+//!
+//! Every rollout is a path in the model's (person) frame. A [`Frame`] maps it into the robot base frame,
+//! [`check_reach`] refuses points no arm configuration can reach, and [`ArmSolver::solve_path`] turns it into
+//! joint positions, warm-started along the path and from one segment to the next of the same arm, so the
+//! joint trajectory is continuous across the whole task. The arm that is not moving holds its last
+//! configuration. The result ([`RobotRun`]) is written into the replay's MCAP as `/robot/joint_states` (all 14
+//! joints at the rollout rate), `/tf` (parent→child link transforms), `/robot_description` (the URDF), and per
+//! arm the generated path and the gripper path in the base frame; the per-segment report goes into the
+//! `cdsp.replay` metadata under `robot`.
+
+pub mod plot;
+
+use crate::generate::Replay;
+use crate::mcap_sink::{self, SinkError};
+use contract::msgs::{Header, JointState, PointStamped, StringMsg, TfMessage, TransformStamped};
+use contract::{topics, AtomicOutput, Ros2McapWriter};
+use nalgebra::{Isometry3, Point3};
+use robot::baxter::{self, ArmError, Side, UnknownArm};
+use robot::{
+    check_reach, ArmSolver, AxisTask, Chain, Frame, FrameError, IkError, IkOptions, JointPath,
+    OutOfReach, ReachReport, RobotModel, UnknownRobot, Urdf, UrdfError,
+};
+use serde::Serialize;
+use std::io::{Seek, Write};
+use std::path::Path;
+use std::str::FromStr;
+use thiserror::Error;
+
+/// The generated path of an arm mapped into the base frame (the IK targets).
+pub fn target_topic(side: Side) -> String {
+    format!("/robot/{side}/target")
+}
+
+/// Where the arm's gripper actually is (forward kinematics of the published joint states).
+pub fn gripper_topic(side: Side) -> String {
+    format!("/robot/{side}/gripper")
+}
+
+#[derive(Debug, Error)]
+pub enum RobotError {
+    #[error(transparent)]
+    Arm(#[from] ArmError),
+    #[error("IK settings: {0}")]
+    Options(IkError),
+    #[error("the robot follows 3-D paths, but the model is {dim}-D")]
+    NotThreeD { dim: usize },
+    #[error("nothing for the robot to do: the replay has no motion for the {arms} arm")]
+    NoMotion { arms: String },
+    #[error(
+        "rollouts {earlier} ({earlier_label}) and {later} ({later_label}) both move the {side} arm over the same \
+         time; one arm follows one motion at a time: give a --task, or a single start"
+    )]
+    Overlap {
+        side: Side,
+        earlier: usize,
+        earlier_label: String,
+        later: usize,
+        later_label: String,
+    },
+    #[error("segment {label} ({side} arm), mapped into the robot base frame: {source}")]
+    Reach {
+        label: String,
+        side: Side,
+        source: OutOfReach,
+    },
+    #[error("segment {label} ({side} arm): {source}")]
+    Ik {
+        label: String,
+        side: Side,
+        source: IkError,
+    },
+}
+
+/// Both arms' configurations before the first motion.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Initial {
+    pub left: [f64; 7],
+    pub right: [f64; 7],
+}
+
+/// An `--initial` value that is neither a known name nor 7 or 14 numbers.
+#[derive(Debug, Clone, PartialEq, Eq, Error)]
+#[error("initial configuration `{given}`: {why}; give `neutral`, 7 numbers (left arm, in SDK order s0,s1,e0,e1,w0,w1,w2; the right arm mirrors it) or 14 (left then right)")]
+pub struct BadInitial {
+    pub given: String,
+    pub why: String,
+}
+
+impl Initial {
+    /// The SDK's neutral pose on both arms.
+    pub fn neutral() -> Self {
+        Self::mirrored(baxter::NEUTRAL)
+    }
+    /// `left` on the left arm and its mirror image on the right.
+    pub fn mirrored(left: [f64; 7]) -> Self {
+        Self {
+            left,
+            right: baxter::mirror(&left),
+        }
+    }
+    pub fn of(&self, side: Side) -> [f64; 7] {
+        match side {
+            Side::Left => self.left,
+            Side::Right => self.right,
+        }
+    }
+}
+
+impl FromStr for Initial {
+    type Err = BadInitial;
+    fn from_str(s: &str) -> Result<Self, BadInitial> {
+        let bad = |why: String| BadInitial {
+            given: s.to_string(),
+            why,
+        };
+        if s.trim() == "neutral" {
+            return Ok(Self::neutral());
+        }
+        let values = s
+            .split(',')
+            .map(|x| {
+                x.trim()
+                    .parse::<f64>()
+                    .ok()
+                    .filter(|v| v.is_finite())
+                    .ok_or_else(|| bad(format!("{:?} is not a finite number", x.trim())))
+            })
+            .collect::<Result<Vec<f64>, _>>()?;
+        let arm = |v: &[f64]| -> [f64; 7] { v.try_into().expect("slice of 7") };
+        match values.len() {
+            7 => Ok(Self::mirrored(arm(&values))),
+            14 => Ok(Self {
+                left: arm(&values[..7]),
+                right: arm(&values[7..]),
+            }),
+            n => Err(bad(format!("{n} numbers"))),
+        }
+    }
+}
+
+/// How the robot follows the replay.
+#[derive(Debug, Clone)]
+pub struct RobotSetup {
+    pub urdf: Urdf,
+    /// Person (model) frame → robot base frame.
+    pub frame: Frame,
+    /// Only this arm moves (task segments of the other arm are left out); rollouts that name no arm move it.
+    /// `None`: each task segment moves its own arm, and rollouts without an arm move the left one.
+    pub arm: Option<Side>,
+    pub initial: Initial,
+    pub ik: IkOptions,
+}
+
+/// The person → robot transform used when no `--frame` is given: the one for the bundled sample.
+pub const SAMPLE_FRAME: &str = include_str!("../../sample_logs/robot_from_person.toml");
+
+/// Why the robot could not be set up from the command line's choices.
+#[derive(Debug, Error)]
+pub enum SetupError {
+    #[error(transparent)]
+    Robot(#[from] UnknownRobot),
+    #[error(transparent)]
+    Arm(#[from] UnknownArm),
+    #[error("URDF {path}: {source}")]
+    Urdf { path: String, source: UrdfError },
+    #[error(transparent)]
+    Frame(#[from] FrameError),
+    #[error(transparent)]
+    Initial(#[from] BadInitial),
+    #[error("URDF {path}: {source}")]
+    Chain { path: String, source: ArmError },
+}
+
+impl RobotSetup {
+    /// A setup from names and files: `robot` (only `baxter`), `arm` (`left`/`right`, or both), a URDF (the
+    /// bundled one if `None`), a frame file (the sample's if `None`), an `--initial` value, and whether the
+    /// gripper must also point down.
+    pub fn load(
+        robot: &str,
+        arm: Option<&str>,
+        urdf: Option<&Path>,
+        frame: Option<&Path>,
+        initial: &str,
+        pointing_down: bool,
+    ) -> Result<Self, SetupError> {
+        match robot.parse::<RobotModel>()? {
+            RobotModel::Baxter => {}
+        }
+        let arm = arm.map(str::parse::<Side>).transpose()?;
+        let (urdf, urdf_name) = match urdf {
+            Some(path) => (
+                Urdf::from_file(path).map_err(|source| SetupError::Urdf {
+                    path: path.display().to_string(),
+                    source,
+                })?,
+                path.display().to_string(),
+            ),
+            None => (baxter::bundled_urdf(), "(bundled Baxter)".to_string()),
+        };
+        // Fail before any motion is generated if the URDF lacks an arm.
+        for side in Side::BOTH {
+            baxter::arm_chain(&urdf, side).map_err(|source| SetupError::Chain {
+                path: urdf_name.clone(),
+                source,
+            })?;
+        }
+        let frame = match frame {
+            Some(path) => Frame::load(path)?,
+            None => Frame::from_toml(
+                SAMPLE_FRAME,
+                Path::new("sample_logs/robot_from_person.toml"),
+            )?,
+        };
+        let initial: Initial = initial.parse()?;
+        let ik = IkOptions {
+            orientation: pointing_down.then(AxisTask::pointing_down),
+            ..IkOptions::default()
+        };
+        Ok(Self {
+            urdf,
+            frame,
+            arm,
+            initial,
+            ik,
+        })
+    }
+}
+
+/// One rollout followed by one arm.
+#[derive(Debug, Clone)]
+pub struct ArmMotion {
+    /// Index into `Replay::rollouts`.
+    pub rollout: usize,
+    pub label: String,
+    pub side: Side,
+    /// Absolute stamps of the samples (ns), as the rollout MCAP channels carry them.
+    pub stamps_ns: Vec<u64>,
+    pub path: JointPath,
+    pub reach: ReachReport,
+}
+
+impl ArmMotion {
+    /// A one-line report: samples, worst IK error, the fastest joint against its limit.
+    pub fn line(&self) -> String {
+        let r = &self.path.report;
+        let speed = r.fastest().map_or(String::new(), |s| {
+            format!(
+                ", fastest joint {} at {:.2} rad/s ({:.0} % of its {:.1} rad/s limit)",
+                s.joint,
+                s.peak,
+                100.0 * s.ratio(),
+                s.limit
+            )
+        });
+        format!(
+            "{} ({} arm): {} samples, worst IK position error {:.2e} m{speed}",
+            self.label,
+            self.side,
+            self.stamps_ns.len(),
+            r.worst_position_error
+        )
+    }
+}
+
+/// Joint trajectories of both arms over a replay.
+#[derive(Debug, Clone)]
+pub struct RobotRun {
+    pub urdf: Urdf,
+    pub frame: Frame,
+    pub initial: Initial,
+    /// The base → gripper chain of the left and the right arm.
+    pub chains: [Chain; 2],
+    /// In time order.
+    pub motions: Vec<ArmMotion>,
+}
+
+fn index(side: Side) -> usize {
+    match side {
+        Side::Left => 0,
+        Side::Right => 1,
+    }
+}
+
+fn side_of(arm: crate::task::Arm) -> Side {
+    match arm {
+        crate::task::Arm::Left => Side::Left,
+        crate::task::Arm::Right => Side::Right,
+    }
+}
+
+/// Solves every rollout of `replay` for the arm that performs it.
+pub fn solve(replay: &Replay, setup: &RobotSetup) -> Result<RobotRun, RobotError> {
+    if replay.dim != 3 {
+        return Err(RobotError::NotThreeD { dim: replay.dim });
+    }
+    let chains = [
+        baxter::arm_chain(&setup.urdf, Side::Left)?,
+        baxter::arm_chain(&setup.urdf, Side::Right)?,
+    ];
+    let mut solvers = [
+        ArmSolver::new(chains[0].clone(), setup.ik.clone()).map_err(RobotError::Options)?,
+        ArmSolver::new(chains[1].clone(), setup.ik.clone()).map_err(RobotError::Options)?,
+    ];
+    let mut current: [Vec<f64>; 2] = [setup.initial.left.to_vec(), setup.initial.right.to_vec()];
+    // The last sample time of each arm's previous motion, to refuse two motions of one arm at once.
+    let mut busy_until: [Option<(u64, usize)>; 2] = [None, None];
+    let mut motions: Vec<ArmMotion> = Vec::new();
+    for (k, r) in replay.rollouts.iter().enumerate() {
+        let side = match (r.arm.map(side_of), setup.arm) {
+            (Some(own), Some(only)) if own != only => continue,
+            (Some(own), _) => own,
+            (None, only) => only.unwrap_or(Side::Left),
+        };
+        let i = index(side);
+        let stamps_ns: Vec<u64> = (0..r.positions.len()).map(|s| r.stamp_ns(s)).collect();
+        if let Some((until, earlier)) = busy_until[i] {
+            if stamps_ns[0] < until {
+                return Err(RobotError::Overlap {
+                    side,
+                    earlier,
+                    earlier_label: replay.rollouts[earlier].label.clone(),
+                    later: k,
+                    later_label: r.label.clone(),
+                });
+            }
+        }
+        busy_until[i] = Some((*stamps_ns.last().expect("a rollout has samples"), k));
+        let targets: Vec<Point3<f64>> = r
+            .positions
+            .iter()
+            .map(|p| setup.frame.apply(&Point3::new(p[0], p[1], p[2])))
+            .collect();
+        let reach = check_reach(&chains[i], &side.working_box(), &targets).map_err(|source| {
+            RobotError::Reach {
+                label: r.label.clone(),
+                side,
+                source,
+            }
+        })?;
+        let stamps: Vec<f64> = r.times_s.iter().map(|t| r.t0_s + t).collect();
+        let path = solvers[i]
+            .solve_path(&targets, &stamps, &current[i])
+            .map_err(|source| RobotError::Ik {
+                label: r.label.clone(),
+                side,
+                source,
+            })?;
+        current[i] = path.positions.last().expect("non-empty path").clone();
+        motions.push(ArmMotion {
+            rollout: k,
+            label: r.label.clone(),
+            side,
+            stamps_ns,
+            path,
+            reach,
+        });
+    }
+    if motions.is_empty() {
+        return Err(RobotError::NoMotion {
+            arms: setup.arm.map_or("left or right".into(), |s| s.to_string()),
+        });
+    }
+    Ok(RobotRun {
+        urdf: setup.urdf.clone(),
+        frame: setup.frame,
+        initial: setup.initial,
+        chains,
+        motions,
+    })
+}
+
+/// One published robot state: both arms' joints at a stamp, and which motion sample moved an arm there.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RobotState {
+    pub stamp_ns: u64,
+    /// Left arm then right arm, SDK order ([`baxter::all_joint_names`]).
+    pub positions: [f64; 14],
+    pub velocities: [f64; 14],
+    /// `(motion, sample)` of the arm that moves at this stamp.
+    pub sample: (usize, usize),
+}
+
+impl RobotRun {
+    /// The joint-state timeline: every sample of every motion, in time order, with the arm that is not moving
+    /// holding its configuration. Where a motion starts at the stamp the previous one ended (task segments
+    /// share their boundary sample) the boundary is published once, by the earlier motion.
+    pub fn states(&self) -> Vec<RobotState> {
+        let mut held = [self.initial.left, self.initial.right];
+        let mut out: Vec<RobotState> = Vec::new();
+        for (m, motion) in self.motions.iter().enumerate() {
+            let i = index(motion.side);
+            for (s, &stamp_ns) in motion.stamps_ns.iter().enumerate() {
+                held[i].copy_from_slice(&motion.path.positions[s]);
+                if out.last().is_some_and(|last| last.stamp_ns >= stamp_ns) {
+                    continue;
+                }
+                let mut positions = [0.0; 14];
+                positions[..7].copy_from_slice(&held[0]);
+                positions[7..].copy_from_slice(&held[1]);
+                let mut velocities = [0.0; 14];
+                velocities[7 * i..7 * i + 7].copy_from_slice(&motion.path.velocities[s]);
+                out.push(RobotState {
+                    stamp_ns,
+                    positions,
+                    velocities,
+                    sample: (m, s),
+                });
+            }
+        }
+        out
+    }
+}
+
+#[derive(Serialize)]
+struct SpeedRow<'a> {
+    joint: &'a str,
+    peak_rad_s: f64,
+    limit_rad_s: f64,
+    ratio: f64,
+}
+
+#[derive(Serialize)]
+struct MotionRow<'a> {
+    rollout: usize,
+    label: &'a str,
+    arm: String,
+    samples: usize,
+    worst_position_error_m: f64,
+    worst_position_index: usize,
+    worst_axis_error: Option<f64>,
+    peak_speeds: Vec<SpeedRow<'a>>,
+    too_fast: Vec<&'a str>,
+    outside_working_box: usize,
+    farthest_from_shoulder_m: f64,
+    reach_bound_m: f64,
+    ik_iterations: usize,
+}
+
+#[derive(Serialize)]
+struct RobotRecord<'a> {
+    robot: &'static str,
+    urdf_sha256: String,
+    /// `p_base = scale · R · p_person + translation`, R as a quaternion [w, x, y, z].
+    frame_rotation_wxyz: [f64; 4],
+    frame_translation: [f64; 3],
+    frame_scale: f64,
+    initial: Initial,
+    joint_names: Vec<String>,
+    motions: Vec<MotionRow<'a>>,
+}
+
+impl RobotRun {
+    /// The `robot` entry of `cdsp.replay` (JSON).
+    pub fn record(&self) -> Result<String, serde_json::Error> {
+        let q = self.frame.rotation;
+        let motions = self
+            .motions
+            .iter()
+            .map(|m| {
+                let r = &m.path.report;
+                MotionRow {
+                    rollout: m.rollout,
+                    label: &m.label,
+                    arm: m.side.to_string(),
+                    samples: m.stamps_ns.len(),
+                    worst_position_error_m: r.worst_position_error,
+                    worst_position_index: r.worst_position_index,
+                    worst_axis_error: r.worst_axis_error,
+                    peak_speeds: r
+                        .speeds
+                        .iter()
+                        .map(|s| SpeedRow {
+                            joint: &s.joint,
+                            peak_rad_s: s.peak,
+                            limit_rad_s: s.limit,
+                            ratio: s.ratio(),
+                        })
+                        .collect(),
+                    too_fast: r.too_fast().map(|s| s.joint.as_str()).collect(),
+                    outside_working_box: m.reach.outside_box.len(),
+                    farthest_from_shoulder_m: m.reach.farthest,
+                    reach_bound_m: m.reach.radius,
+                    ik_iterations: r.iterations,
+                }
+            })
+            .collect();
+        serde_json::to_string(&RobotRecord {
+            robot: "baxter",
+            urdf_sha256: contract::sha256_hex(self.urdf.text().as_bytes()),
+            frame_rotation_wxyz: [q.w, q.i, q.j, q.k],
+            frame_translation: self.frame.translation.into(),
+            frame_scale: self.frame.scale,
+            initial: self.initial,
+            joint_names: baxter::all_joint_names(),
+            motions,
+        })
+    }
+}
+
+fn transform(header: &Header, child: &str, iso: &Isometry3<f64>) -> TransformStamped {
+    let q = iso.rotation;
+    TransformStamped {
+        header: header.clone(),
+        child_frame_id: child.to_string(),
+        translation: iso.translation.vector.into(),
+        rotation: [q.i, q.j, q.k, q.w],
+    }
+}
+
+fn point(stamp_ns: u64, frame: &str, p: &Point3<f64>) -> PointStamped {
+    PointStamped {
+        header: Header::new(stamp_ns, frame),
+        point: [p.x, p.y, p.z],
+    }
+}
+
+/// Writes the robot channels of `run` into `w`: the description at the first stamp, then per state its joint
+/// state, its link transforms and the moving arm's target and gripper positions.
+pub fn write_robot<W: Write + Seek>(
+    w: &mut Ros2McapWriter<W>,
+    run: &RobotRun,
+) -> Result<(), SinkError> {
+    let states = run.states();
+    w.declare::<StringMsg>(topics::ROBOT_DESCRIPTION)?;
+    w.declare::<JointState>(topics::JOINT_STATES)?;
+    w.declare::<TfMessage>(topics::TF)?;
+    for side in Side::BOTH {
+        w.declare::<PointStamped>(&target_topic(side))?;
+        w.declare::<PointStamped>(&gripper_topic(side))?;
+    }
+    let first = states.first().map_or(0, |s| s.stamp_ns);
+    w.write(
+        topics::ROBOT_DESCRIPTION,
+        first,
+        &StringMsg {
+            data: run.urdf.text().to_string(),
+        },
+    )?;
+    let names = baxter::all_joint_names();
+    let mut poses: Vec<Vec<Isometry3<f64>>> = run
+        .chains
+        .iter()
+        .map(|c| vec![Isometry3::identity(); c.links().len()])
+        .collect();
+    for state in &states {
+        let t = state.stamp_ns;
+        let header = Header::new(t, baxter::BASE_LINK);
+        w.write(
+            topics::JOINT_STATES,
+            t,
+            &JointState {
+                header: header.clone(),
+                name: names.clone(),
+                position: state.positions.to_vec(),
+                velocity: state.velocities.to_vec(),
+                effort: Vec::new(),
+            },
+        )?;
+        let mut transforms = Vec::new();
+        for (i, chain) in run.chains.iter().enumerate() {
+            chain
+                .joint_transforms_into(&state.positions[7 * i..7 * i + 7], &mut poses[i])
+                .expect("a Baxter arm chain has 7 joints (checked when it was built)");
+            for (link, iso) in chain.links().iter().zip(&poses[i]) {
+                transforms.push(transform(&Header::new(t, &link.parent), &link.name, iso));
+            }
+        }
+        w.write(topics::TF, t, &TfMessage { transforms })?;
+        let (m, s) = state.sample;
+        let motion = &run.motions[m];
+        w.write(
+            &target_topic(motion.side),
+            t,
+            &point(t, baxter::BASE_LINK, &motion.path.targets[s]),
+        )?;
+        w.write(
+            &gripper_topic(motion.side),
+            t,
+            &point(t, baxter::BASE_LINK, &motion.path.reached[s]),
+        )?;
+    }
+    Ok(())
+}
+
+/// Writes the replay with the robot channels to `path` atomically, refusing to overwrite any of `inputs`.
+pub fn save(
+    replay: &Replay,
+    run: &RobotRun,
+    path: &Path,
+    inputs: &[&Path],
+) -> Result<(), SinkError> {
+    let out = AtomicOutput::create(path, inputs)?;
+    let mut w = Ros2McapWriter::new(out)?;
+    mcap_sink::write_channels(&mut w, replay)?;
+    write_robot(&mut w, run)?;
+    let mut meta = mcap_sink::metadata(replay)?;
+    meta.insert("robot".into(), run.record()?);
+    w.metadata(topics::METADATA_REPLAY, meta)?;
+    w.finish()?.commit()?;
+    Ok(())
+}

@@ -234,7 +234,7 @@ pub struct ArmMotion {
     pub rollout: usize,
     pub label: String,
     pub side: Side,
-    /// Absolute stamps of the samples (ns), as the rollout MCAP channels carry them.
+    /// Stamps of the samples on the robot's clock (ns): the rollout's stamps shifted by the approach.
     pub stamps_ns: Vec<u64>,
     pub path: JointPath,
     pub reach: ReachReport,
@@ -271,8 +271,86 @@ pub struct RobotRun {
     pub initial: Initial,
     /// The base → gripper chain of the left and the right arm.
     pub chains: [Chain; 2],
+    pub approach: Approach,
     /// In time order.
     pub motions: Vec<ArmMotion>,
+}
+
+/// The move of both arms from their initial configurations to the configurations that put the grippers on
+/// their paths' first points, before the task starts: in joint space, along a quintic (rest to rest), slow
+/// enough that no joint exceeds [`APPROACH_SPEED_SHARE`] of its limit. Without it the first published state
+/// would jump from the initial configuration to the path. The task's clock starts when it ends.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Approach {
+    pub from: Initial,
+    pub to: Initial,
+    pub duration_s: f64,
+    /// Sample period of the approach states (the first motion's first step, i.e. the rollout rate).
+    pub period_s: f64,
+}
+
+/// Share of each joint's speed limit the approach may use at its fastest.
+pub const APPROACH_SPEED_SHARE: f64 = 0.5;
+/// The shortest approach (s): even a tiny correction is not made instantly.
+pub const MIN_APPROACH_S: f64 = 1.0;
+/// Peak of d/du of the quintic 10u³ − 15u⁴ + 6u⁵ (at u = 1/2).
+const QUINTIC_PEAK_SLOPE: f64 = 1.875;
+
+fn quintic(u: f64) -> (f64, f64) {
+    let u2 = u * u;
+    (
+        u2 * u * (10.0 - 15.0 * u + 6.0 * u2),
+        30.0 * u2 * (1.0 - 2.0 * u + u2),
+    )
+}
+
+impl Approach {
+    fn plan(from: Initial, to: Initial, chains: &[Chain; 2], period_s: f64) -> Self {
+        let mut duration_s = MIN_APPROACH_S;
+        for (i, side) in Side::BOTH.iter().enumerate() {
+            let (a, b) = (from.of(*side), to.of(*side));
+            for (j, joint) in chains[i].joints().iter().enumerate() {
+                let speed = APPROACH_SPEED_SHARE * joint.limits.velocity;
+                duration_s = duration_s.max(QUINTIC_PEAK_SLOPE * (b[j] - a[j]).abs() / speed);
+            }
+        }
+        // Whole samples, so the task's first sample lands on the approach's grid.
+        let duration_s = (duration_s / period_s).ceil() * period_s;
+        Self {
+            from,
+            to,
+            duration_s,
+            period_s,
+        }
+    }
+    pub fn offset_ns(&self) -> u64 {
+        (self.duration_s * 1e9).round() as u64
+    }
+    /// Samples at 0, period, … before `duration_s` (the task's first sample ends the move).
+    fn states(&self) -> Vec<RobotState> {
+        let n = (self.duration_s / self.period_s).round() as usize;
+        (0..n)
+            .map(|k| {
+                let u = k as f64 / n as f64;
+                let (s, ds) = quintic(u);
+                let mut positions = [0.0; 14];
+                let mut velocities = [0.0; 14];
+                for (i, side) in Side::BOTH.iter().enumerate() {
+                    let (a, b) = (self.from.of(*side), self.to.of(*side));
+                    for j in 0..7 {
+                        positions[7 * i + j] = a[j] + s * (b[j] - a[j]);
+                        velocities[7 * i + j] = ds * (b[j] - a[j]) / self.duration_s;
+                    }
+                }
+                RobotState {
+                    stamp_ns: (k as f64 * self.period_s * 1e9).round() as u64,
+                    positions,
+                    velocities,
+                    sample: None,
+                }
+            })
+            .collect()
+    }
 }
 
 fn index(side: Side) -> usize {
@@ -288,6 +366,9 @@ fn side_of(arm: crate::task::Arm) -> Side {
         crate::task::Arm::Right => Side::Right,
     }
 }
+
+/// Rate of the approach when the first motion has a single sample.
+const DEFAULT_PERIOD_S: f64 = 1.0 / 30.0;
 
 /// Solves every rollout of `replay` for the arm that performs it.
 pub fn solve(replay: &Replay, setup: &RobotSetup) -> Result<RobotRun, RobotError> {
@@ -361,11 +442,34 @@ pub fn solve(replay: &Replay, setup: &RobotSetup) -> Result<RobotRun, RobotError
             arms: setup.arm.map_or("left or right".into(), |s| s.to_string()),
         });
     }
+    let first = |side: Side| -> [f64; 7] {
+        motions
+            .iter()
+            .find(|m| m.side == side)
+            .map_or(setup.initial.of(side), |m| {
+                m.path.positions[0].as_slice().try_into().expect("7 joints")
+            })
+    };
+    let to = Initial {
+        left: first(Side::Left),
+        right: first(Side::Right),
+    };
+    let period_s = motions[0]
+        .path
+        .stamps
+        .get(1)
+        .map_or(DEFAULT_PERIOD_S, |t1| t1 - motions[0].path.stamps[0]);
+    let approach = Approach::plan(setup.initial, to, &chains, period_s);
+    let offset = approach.offset_ns();
+    for m in &mut motions {
+        m.stamps_ns.iter_mut().for_each(|t| *t += offset);
+    }
     Ok(RobotRun {
         urdf: setup.urdf.clone(),
         frame: setup.frame,
         initial: setup.initial,
         chains,
+        approach,
         motions,
     })
 }
@@ -377,17 +481,17 @@ pub struct RobotState {
     /// Left arm then right arm, SDK order ([`baxter::all_joint_names`]).
     pub positions: [f64; 14],
     pub velocities: [f64; 14],
-    /// `(motion, sample)` of the arm that moves at this stamp.
-    pub sample: (usize, usize),
+    /// `(motion, sample)` of the arm that moves at this stamp (`None` during the approach).
+    pub sample: Option<(usize, usize)>,
 }
 
 impl RobotRun {
-    /// The joint-state timeline: every sample of every motion, in time order, with the arm that is not moving
-    /// holding its configuration. Where a motion starts at the stamp the previous one ended (task segments
-    /// share their boundary sample) the boundary is published once, by the earlier motion.
+    /// The joint-state timeline: the approach, then every sample of every motion, in time order, with the arm
+    /// that is not moving holding its configuration. Where a motion starts at the stamp the previous one ended
+    /// (task segments share their boundary sample) the boundary is published once, by the earlier motion.
     pub fn states(&self) -> Vec<RobotState> {
-        let mut held = [self.initial.left, self.initial.right];
-        let mut out: Vec<RobotState> = Vec::new();
+        let mut held = [self.approach.to.left, self.approach.to.right];
+        let mut out = self.approach.states();
         for (m, motion) in self.motions.iter().enumerate() {
             let i = index(motion.side);
             for (s, &stamp_ns) in motion.stamps_ns.iter().enumerate() {
@@ -404,7 +508,7 @@ impl RobotRun {
                     stamp_ns,
                     positions,
                     velocities,
-                    sample: (m, s),
+                    sample: Some((m, s)),
                 });
             }
         }
@@ -445,7 +549,8 @@ struct RobotRecord<'a> {
     frame_rotation_wxyz: [f64; 4],
     frame_translation: [f64; 3],
     frame_scale: f64,
-    initial: Initial,
+    /// Initial and first-path configurations and the move between them (the task starts after it).
+    approach: &'a Approach,
     joint_names: Vec<String>,
     motions: Vec<MotionRow<'a>>,
 }
@@ -491,7 +596,7 @@ impl RobotRun {
             frame_rotation_wxyz: [q.w, q.i, q.j, q.k],
             frame_translation: self.frame.translation.into(),
             frame_scale: self.frame.scale,
-            initial: self.initial,
+            approach: &self.approach,
             joint_names: baxter::all_joint_names(),
             motions,
         })
@@ -567,7 +672,9 @@ pub fn write_robot<W: Write + Seek>(
             }
         }
         w.write(topics::TF, t, &TfMessage { transforms })?;
-        let (m, s) = state.sample;
+        let Some((m, s)) = state.sample else {
+            continue;
+        };
         let motion = &run.motions[m];
         w.write(
             &target_topic(motion.side),

@@ -178,7 +178,8 @@ def mcap_cases(out, work):
         w.start(profile="ros2", library="tests/corpus/make_corpus.py")
         schema = w.register_schema("tf2_msgs/msg/TFMessage", "ros2msg", TF_SCHEMA)
         channel = w.register_channel("/tf", "cdr", schema)
-        w.add_message(channel, 1, b"\x00\x01\x00\x00" + struct.pack("<IiII", 1, 1, 0, 0xFFFFFFFF) + b"base", 1)
+        # One transform (the sequence length fits the bytes that follow), whose frame_id claims 4 GB.
+        w.add_message(channel, 1, b"\x00\x01\x00\x00" + struct.pack("<IiII", 1, 1, 0, 0xFFFFFFFF) + b"\0" * 120, 1)
         w.finish()
     data = SAMPLE_MCAP.read_bytes()
     (out / "truncated_half.mcap").write_bytes(data[: len(data) // 2])
@@ -195,7 +196,6 @@ def mcap_cases(out, work):
     demos, model, umodel = work / "demos.mcap", work / "model.mcap", work / "umodel.mcap"
     dd = demos.read_bytes()
     (out / "demos_truncated.mcap").write_bytes(dd[: len(dd) * 2 // 3])
-    (out / "demos_empty_demo.mcap").write_bytes(b"")
     copy_mcap(demos, out / "demos_empty_demo.mcap", drop_topics={"/cdsp/demos/1/position", "/cdsp/demos/1/velocity"})
     copy_mcap(demos, out / "demos_no_record.mcap", drop_metadata={"cdsp.ingest"})
     copy_mcap(demos, out / "demos_no_velocity.mcap", drop_topics={"/cdsp/demos/2/velocity"})

@@ -349,6 +349,12 @@ fn run(args: Args) -> Result<()> {
     let robot_run = robot_setup
         .map(|setup| robot_sink::solve(&replay, &setup))
         .transpose()?;
+    if let Some(run) = &robot_run {
+        info!(
+            "robot: {:.2} s approach from the initial configuration to the paths' first points, then the task",
+            run.approach.duration_s
+        );
+    }
     for m in robot_run.iter().flat_map(|r| &r.motions) {
         info!("{}", m.line());
         for s in m.path.report.too_fast() {

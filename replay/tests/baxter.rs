@@ -275,11 +275,30 @@ fn python_reads_the_joint_states_back_and_its_own_fk_reaches_the_targets() {
 fn reruns_are_byte_identical_and_rethinks_urdf_and_one_arm_work() {
     let dir = tempfile::tempdir().unwrap();
     let (a, b) = (dir.path().join("a.mcap"), dir.path().join("b.mcap"));
-    for out in [&a, &b] {
-        let o = replay(&["--robot", "baxter", "--task", &task(), "-o", s(out)]);
+    let png = |k: usize| dir.path().join(format!("joints{k}.png"));
+    for (k, out) in [&a, &b].into_iter().enumerate() {
+        let o = replay(&[
+            "--robot",
+            "baxter",
+            "--task",
+            &task(),
+            "-o",
+            s(out),
+            "--joints-plot",
+            s(&png(k)),
+        ]);
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     }
     assert_eq!(std::fs::read(&a).unwrap(), std::fs::read(&b).unwrap());
+    assert_eq!(
+        std::fs::read(png(0)).unwrap(),
+        std::fs::read(png(1)).unwrap()
+    );
+    let picture = image::open(png(0)).unwrap();
+    assert_eq!(
+        (picture.width(), picture.height()),
+        replay::robot_sink::plot::SIZE
+    );
 
     let rethink = "/work/shared/fixtures/baxter_common/baxter.urdf";
     let r = dir.path().join("rethink.mcap");

@@ -59,7 +59,8 @@ pub fn save(run: &RobotRun, path: &Path, inputs: &[&Path]) -> Result<(), PlotErr
         });
         head.draw(&Text::new(
             format!(
-                "{}; worst IK position error {:.2e} m{speed}",
+                "approach {:.2} s, then {}; worst IK position error {:.2e} m{speed}",
+                run.approach.duration_s,
                 segments.join(", "),
                 worst
             ),

@@ -55,6 +55,21 @@ fn model() -> learn::Model {
     }
 }
 
+/// On-CPU time of the calling thread (Linux `/proc/thread-self/schedstat`), so that numbers stay
+/// meaningful when other work shares the cores; `None` elsewhere.
+fn thread_cpu_s() -> Option<f64> {
+    let text = std::fs::read_to_string("/proc/thread-self/schedstat").ok()?;
+    Some(text.split_whitespace().next()?.parse::<f64>().ok()? * 1e-9)
+}
+
+/// User + system CPU time of the whole process (`/proc/self/stat`, clock ticks of 10 ms).
+fn process_cpu_s() -> Option<f64> {
+    let text = std::fs::read_to_string("/proc/self/stat").ok()?;
+    let fields: Vec<&str> = text.rsplit_once(')')?.1.split_whitespace().collect();
+    let ticks: f64 = fields.get(11)?.parse::<f64>().ok()? + fields.get(12)?.parse::<f64>().ok()?;
+    Some(ticks / 100.0)
+}
+
 fn evaluations(c: &mut Criterion) {
     let m = model();
     let goal = m.goal().to_vec();
@@ -71,29 +86,46 @@ fn evaluations(c: &mut Criterion) {
     let field = Towards::new(&m, &goal);
     let n = 20_000_000u64;
     let start = Instant::now();
+    let cpu0 = thread_cpu_s();
     let mut x = [0.1, 0.2, 0.3];
     for i in 0..n {
         field.eval(&x, &mut out);
         x[(i % 3) as usize] += 1e-12 * out[0];
     }
     let rate = n as f64 / start.elapsed().as_secs_f64();
+    let cpu_rate = cpu0.zip(thread_cpu_s()).map(|(a, b)| n as f64 / (b - a));
     black_box(x);
-    println!("model evaluations: {:.1} M/s (single thread)", rate / 1e6);
+    println!(
+        "model evaluations: {:.1} M/s wall, {} (single thread)",
+        rate / 1e6,
+        cpu_rate
+            .map(|r| format!("{:.1} M per CPU-second", r / 1e6))
+            .unwrap_or_default()
+    );
 }
 
 fn rollouts(_c: &mut Criterion) {
     let m = model();
     let goal = m.goal().to_vec();
-    let mut b = Aabb { min: [0.0; 3], max: [0.0; 3] };
+    let mut b = Aabb {
+        min: [0.0; 3],
+        max: [0.0; 3],
+    };
     for i in 0..3 {
         b.min[i] = goal[i] - 0.5;
         b.max[i] = goal[i] + 0.5;
     }
     let settings = Settings {
-        plan: Plan::Starts { starts: StartSpec::Random { count: 10_000 }, goal: None },
+        plan: Plan::Starts {
+            starts: StartSpec::Random { count: 10_000 },
+            goal: None,
+        },
         method: Method::Rk4 { step_s: 0.01 },
         // No goal stop: every rollout takes exactly 1 000 steps.
-        stop: StopRule { goal_tolerance: 0.0, time_limit_s: 10.0 },
+        stop: StopRule {
+            goal_tolerance: 0.0,
+            time_limit_s: 10.0,
+        },
         seed: 1,
         perturbations: Vec::new(),
         workspace: None,
@@ -109,13 +141,17 @@ fn rollouts(_c: &mut Criterion) {
         provenance: Provenance {
             model_path: None,
             model_sha256: None,
-            certification: Certification::Analytic { description: "benchmark model".into() },
+            certification: Certification::Analytic {
+                description: "benchmark model".into(),
+            },
             lineage: serde_json::Value::Null,
         },
     };
     let start = Instant::now();
+    let cpu0 = process_cpu_s();
     let replay = request.generate(&|| {}).unwrap();
     let secs = start.elapsed().as_secs_f64();
+    let cpu = cpu0.zip(process_cpu_s()).map(|(a, b)| b - a);
     let steps: usize = replay.rollouts.iter().map(|r| r.positions.len() - 1).sum();
     println!(
         "10 000 rollouts x {} RK4 steps: {secs:.2} s on {} threads ({:.0} rollouts/s, {:.1} M steps/s)",
@@ -124,6 +160,12 @@ fn rollouts(_c: &mut Criterion) {
         replay.rollouts.len() as f64 / secs,
         steps as f64 / secs / 1e6
     );
+    if let Some(cpu) = cpu {
+        println!(
+            "  CPU time {cpu:.2} s in all threads (= {:.2} s on 2 otherwise idle cores)",
+            cpu / 2.0
+        );
+    }
 }
 
 criterion_group!(benches, evaluations, rollouts);

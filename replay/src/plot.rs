@@ -157,7 +157,13 @@ fn bounds(replay: &Replay, axes: (usize, usize)) -> ((f64, f64), (f64, f64)) {
         d.positions.iter().for_each(|p| add(&[p.x, p.y, p.z], 0.0));
     }
     for r in &replay.rollouts {
-        r.positions.iter().for_each(|p| add(p, 0.0));
+        // A diverging rollout would shrink everything else to a dot: frame only its start
+        // (the part of it inside the view is still drawn).
+        if r.report.end == crate::integrate::EndReason::Diverged {
+            add(&r.start, 0.0);
+        } else {
+            r.positions.iter().for_each(|p| add(p, 0.0));
+        }
         add(&r.goal, 0.0);
     }
     if let Some(scene) = &replay.scene {

@@ -62,7 +62,7 @@ pub enum RobotError {
     Reach {
         label: String,
         side: Side,
-        source: OutOfReach,
+        source: Box<OutOfReach>,
     },
     #[error("segment {label} ({side} arm): {source}")]
     Ik {
@@ -416,7 +416,7 @@ pub fn solve(replay: &Replay, setup: &RobotSetup) -> Result<RobotRun, RobotError
             RobotError::Reach {
                 label: r.label.clone(),
                 side,
-                source,
+                source: Box::new(source),
             }
         })?;
         let stamps: Vec<f64> = r.times_s.iter().map(|t| r.t0_s + t).collect();

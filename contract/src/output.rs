@@ -4,7 +4,42 @@
 use std::fs::File;
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
+use std::sync::{Mutex, MutexGuard, Once};
 use thiserror::Error;
+
+/// Exit status after an interrupt (128 + SIGINT), what shells report for a process killed by Ctrl-C.
+pub const INTERRUPTED_EXIT_CODE: i32 = 130;
+
+/// Temporary files of the outputs being written in this process. Ctrl-C (SIGINT) or SIGTERM would kill
+/// the process without running destructors, leaving `.partial` files behind; the handler installed by
+/// the first [`AtomicOutput::create`] removes every file listed here and exits with
+/// [`INTERRUPTED_EXIT_CODE`]. Commit renames while holding the lock, so an interrupt either removes the
+/// temporary file or finds the output complete in place, never half of each.
+static LIVE_TEMPS: Mutex<Vec<PathBuf>> = Mutex::new(Vec::new());
+static INSTALL_HANDLER: Once = Once::new();
+
+fn live_temps() -> MutexGuard<'static, Vec<PathBuf>> {
+    // A panic while holding the lock leaves the list itself intact.
+    LIVE_TEMPS.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+fn install_interrupt_handler() {
+    INSTALL_HANDLER.call_once(|| {
+        // Fails only if the program installed its own handler; then that handler is in charge.
+        let _ = ctrlc::set_handler(|| {
+            let temps = live_temps();
+            for path in temps.iter() {
+                let _ = std::fs::remove_file(path);
+            }
+            eprintln!("interrupted: no output was written");
+            std::process::exit(INTERRUPTED_EXIT_CODE);
+        });
+    });
+}
+
+fn forget_temp(path: &Path) {
+    live_temps().retain(|p| p != path);
+}
 
 #[derive(Debug, Error)]
 pub enum OutputError {
@@ -20,6 +55,7 @@ pub enum OutputError {
 pub struct AtomicOutput {
     target: PathBuf,
     file: BufWriter<tempfile::NamedTempFile>,
+    _live: LiveTemp,
 }
 
 fn same_file(a: &Path, b: &Path) -> bool {
@@ -50,7 +86,10 @@ impl AtomicOutput {
             .suffix(".partial")
             .tempfile_in(&dir)
             .map_err(|source| OutputError::Io { path: target.into(), source })?;
-        Ok(Self { target: target.into(), file: BufWriter::with_capacity(1 << 20, tmp) })
+        install_interrupt_handler();
+        live_temps().push(tmp.path().to_path_buf());
+        let live = LiveTemp(tmp.path().to_path_buf());
+        Ok(Self { target: target.into(), file: BufWriter::with_capacity(1 << 20, tmp), _live: live })
     }
 
     pub fn path(&self) -> &Path {
@@ -65,8 +104,23 @@ impl AtomicOutput {
         tmp.as_file().sync_all().map_err(io)?;
         // Temp files are created 0600; outputs are ordinary files.
         set_default_permissions(tmp.as_file()).map_err(io)?;
-        tmp.persist(&target).map_err(|e| io(e.error))?;
+        let temp_path = tmp.path().to_path_buf();
+        let mut temps = live_temps();
+        let persisted = tmp.persist(&target);
+        temps.retain(|p| p != &temp_path);
+        drop(temps);
+        persisted.map_err(|e| io(e.error))?;
         Ok(())
+    }
+}
+
+/// A temporary file's entry in [`LIVE_TEMPS`], removed when the output is committed or dropped (a
+/// dropped `NamedTempFile` deletes its file itself).
+struct LiveTemp(PathBuf);
+
+impl Drop for LiveTemp {
+    fn drop(&mut self) {
+        forget_temp(&self.0);
     }
 }
 

@@ -8,7 +8,10 @@ use super::fit::ProgressRecord;
 use super::net::ContractingNet;
 use super::Model;
 use ingest::Demonstration;
-use rerun::{Arrows3D, Points3D, Radius, RecordingStream, RecordingStreamResult, Scalars, SeriesLines, TextDocument, TimeColumn};
+use rerun::{
+    Arrows3D, Points3D, Radius, RecordingStream, RecordingStreamResult, Scalars, SeriesLines,
+    TextDocument, TimeColumn,
+};
 use std::fmt::Write as _;
 use viewer_blueprints::entities::{self, timelines};
 use viewer_blueprints::logging::{f32x3, log_world_frame};
@@ -21,31 +24,68 @@ pub const FIELD_GRID_3D: usize = 9;
 pub type Velocity<'a> = &'a dyn Fn(&[f64], &mut [f64]);
 
 /// Everything about one fit: training curves, demonstrations, the field and its certificate.
-pub fn log_model(rec: &RecordingStream, model: &Model, demos: &[Demonstration], progress: &[ProgressRecord]) -> RecordingStreamResult<()> {
+pub fn log_model(
+    rec: &RecordingStream,
+    model: &Model,
+    demos: &[Demonstration],
+    progress: &[ProgressRecord],
+) -> RecordingStreamResult<()> {
     log_world_frame(rec)?;
     log_progress(rec, progress)?;
-    let origin = demos.iter().filter_map(|d| d.stamps_ns.first()).copied().min().unwrap_or(0);
+    let origin = demos
+        .iter()
+        .filter_map(|d| d.stamps_ns.first())
+        .copied()
+        .min()
+        .unwrap_or(0);
     ingest::viewer::log_demonstrations(rec, demos, origin)?;
-    log_field(rec, model.dim(), model.goal(), &|x, out| model.velocity(x, model.goal(), out), demos)?;
-    log_certificate(rec, &model.net, model.certificate.as_ref().map(|_| model.verify()))
+    log_field(
+        rec,
+        model.dim(),
+        model.goal(),
+        &|x, out| model.velocity(x, model.goal(), out),
+        demos,
+    )?;
+    log_certificate(
+        rec,
+        &model.net,
+        model.certificate.as_ref().map(|_| model.verify()),
+    )
 }
 
 /// One row per progress record; the `iteration` timeline counts records (phases restart their own
 /// iteration numbers, the record says which phase it belongs to). Margins exist only for
 /// certified iterates, so that series has gaps.
-pub fn log_progress(rec: &RecordingStream, progress: &[ProgressRecord]) -> RecordingStreamResult<()> {
+pub fn log_progress(
+    rec: &RecordingStream,
+    progress: &[ProgressRecord],
+) -> RecordingStreamResult<()> {
     if progress.is_empty() {
         return Ok(());
     }
     let all = TimeColumn::new_sequence(timelines::ITERATION, 0..progress.len() as i64);
-    rec.send_columns(entities::OBJECTIVE, [all.clone()], Scalars::new(progress.iter().map(|p| p.objective)).columns_of_unit_batches()?)?;
-    rec.send_columns(entities::DATA_ERROR, [all], Scalars::new(progress.iter().map(|p| p.data_error)).columns_of_unit_batches()?)?;
-    let margins: Vec<(i64, f64)> =
-        progress.iter().enumerate().filter_map(|(i, p)| p.constraint_margin.map(|m| (i as i64, m))).collect();
+    rec.send_columns(
+        entities::OBJECTIVE,
+        [all.clone()],
+        Scalars::new(progress.iter().map(|p| p.objective)).columns_of_unit_batches()?,
+    )?;
+    rec.send_columns(
+        entities::DATA_ERROR,
+        [all],
+        Scalars::new(progress.iter().map(|p| p.data_error)).columns_of_unit_batches()?,
+    )?;
+    let margins: Vec<(i64, f64)> = progress
+        .iter()
+        .enumerate()
+        .filter_map(|(i, p)| p.constraint_margin.map(|m| (i as i64, m)))
+        .collect();
     if !margins.is_empty() {
         rec.send_columns(
             entities::MARGIN,
-            [TimeColumn::new_sequence(timelines::ITERATION, margins.iter().map(|m| m.0))],
+            [TimeColumn::new_sequence(
+                timelines::ITERATION,
+                margins.iter().map(|m| m.0),
+            )],
             Scalars::new(margins.iter().map(|m| m.1)).columns_of_unit_batches()?,
         )?;
     }
@@ -61,19 +101,40 @@ pub fn log_progress(rec: &RecordingStream, progress: &[ProgressRecord]) -> Recor
 
 /// Arrows of the field on a grid over the demonstrations' bounding box (grown by 20 %) and the
 /// goal. Arrows are scaled so that the longest spans 0.9 grid cells; the factor is in the label.
-pub fn log_field(rec: &RecordingStream, n: usize, goal: &[f64], velocity: Velocity<'_>, demos: &[Demonstration]) -> RecordingStreamResult<()> {
+pub fn log_field(
+    rec: &RecordingStream,
+    n: usize,
+    goal: &[f64],
+    velocity: Velocity<'_>,
+    demos: &[Demonstration],
+) -> RecordingStreamResult<()> {
     let mut lo = [0.0f64; 3];
     let mut hi = [0.0f64; 3];
     for i in 0..n {
-        let coords = demos.iter().flat_map(|d| d.positions.iter().map(move |p| p[i])).chain([goal[i]]);
-        let (a, b) = coords.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| (a.min(x), b.max(x)));
+        let coords = demos
+            .iter()
+            .flat_map(|d| d.positions.iter().map(move |p| p[i]))
+            .chain([goal[i]]);
+        let (a, b) = coords.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
+            (a.min(x), b.max(x))
+        });
         let pad = 0.2 * (b - a).max(1e-9);
         lo[i] = a - pad;
         hi[i] = b + pad;
     }
     let per_axis = if n == 2 { FIELD_GRID_2D } else { FIELD_GRID_3D };
-    let axis = |i: usize, k: usize| if i < n { lo[i] + (hi[i] - lo[i]) * k as f64 / (per_axis - 1) as f64 } else { 0.0 };
-    let counts = [per_axis, if n >= 2 { per_axis } else { 1 }, if n == 3 { per_axis } else { 1 }];
+    let axis = |i: usize, k: usize| {
+        if i < n {
+            lo[i] + (hi[i] - lo[i]) * k as f64 / (per_axis - 1) as f64
+        } else {
+            0.0
+        }
+    };
+    let counts = [
+        per_axis,
+        if n >= 2 { per_axis } else { 1 },
+        if n == 3 { per_axis } else { 1 },
+    ];
     let mut origins = Vec::new();
     let mut vectors = Vec::new();
     for a in 0..counts[0] {
@@ -87,9 +148,18 @@ pub fn log_field(rec: &RecordingStream, n: usize, goal: &[f64], velocity: Veloci
             }
         }
     }
-    let cell = (0..n).map(|i| (hi[i] - lo[i]) / (per_axis - 1) as f64).fold(f64::INFINITY, f64::min);
-    let longest = vectors.iter().map(|v| v.iter().map(|c| c * c).sum::<f64>().sqrt()).fold(0.0, f64::max);
-    let k = if longest > 0.0 { 0.9 * cell / longest } else { 1.0 };
+    let cell = (0..n)
+        .map(|i| (hi[i] - lo[i]) / (per_axis - 1) as f64)
+        .fold(f64::INFINITY, f64::min);
+    let longest = vectors
+        .iter()
+        .map(|v| v.iter().map(|c| c * c).sum::<f64>().sqrt())
+        .fold(0.0, f64::max);
+    let k = if longest > 0.0 {
+        0.9 * cell / longest
+    } else {
+        1.0
+    };
     rec.log_static(
         entities::VECTOR_FIELD,
         &Arrows3D::from_vectors(vectors.iter().map(|v| f32x3(&v.map(|c| c * k))))
@@ -109,7 +179,15 @@ pub fn log_field(rec: &RecordingStream, n: usize, goal: &[f64], velocity: Veloci
 
 fn matrix(m: &[f64], n: usize) -> String {
     (0..n)
-        .map(|r| format!("[{}]", (0..n).map(|c| format!("{:.4}", m[r * n + c])).collect::<Vec<_>>().join(", ")))
+        .map(|r| {
+            format!(
+                "[{}]",
+                (0..n)
+                    .map(|c| format!("{:.4}", m[r * n + c]))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            )
+        })
         .collect::<Vec<_>>()
         .join(" ")
 }
@@ -123,17 +201,36 @@ pub fn log_certificate(
     let n = net.dim();
     let mut md = String::from("# Contraction certificate\n\n");
     match verdict {
-        None => md.push_str("**None.** This model was fitted without constraints: no convergence guarantee.\n"),
+        None => md.push_str(
+            "**None.** This model was fitted without constraints: no convergence guarantee.\n",
+        ),
         Some(Ok(report)) => {
-            let _ = writeln!(md, "**Verified** from the parameters alone ({} method).\n", report.method);
-            let _ = writeln!(md, "- rate λ = {:.4} 1/s: `|z(t)|_M <= exp(-λ t) |z(0)|_M` from every start", report.rate);
-            let _ = writeln!(md, "- margin (largest eigenvalue that must be negative) = {:.3e}", report.margin);
+            let _ = writeln!(
+                md,
+                "**Verified** from the parameters alone ({} method).\n",
+                report.method
+            );
+            let _ = writeln!(
+                md,
+                "- rate λ = {:.4} 1/s: `|z(t)|_M <= exp(-λ t) |z(0)|_M` from every start",
+                report.rate
+            );
+            let _ = writeln!(
+                md,
+                "- margin (largest eigenvalue that must be negative) = {:.3e}",
+                report.margin
+            );
             let _ = writeln!(md, "- metric M = {}", matrix(&report.metric, n));
         }
         Some(Err(e)) => {
             let _ = writeln!(md, "**Does not verify:** {e}");
         }
     }
-    let _ = writeln!(md, "\nNetwork: {n} inputs, {} hidden units; K = {}", net.hidden(), matrix(net.k(), n));
+    let _ = writeln!(
+        md,
+        "\nNetwork: {n} inputs, {} hidden units; K = {}",
+        net.hidden(),
+        matrix(net.k(), n)
+    );
     rec.log_static(entities::CERTIFICATE, &TextDocument::from_markdown(md))
 }

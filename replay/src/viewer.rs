@@ -1,0 +1,281 @@
+//! Replay in Rerun: the goal, obstacles with their range of influence, rollouts as line strips that
+//! grow with the `step` timeline and a moving point per rollout, perturbations as arrows and log
+//! lines, and a per-rollout summary table. Entity paths come from `viewer_blueprints::entities`.
+//!
+//! Everything large goes out column by column (`send_columns`): 10 000 rollouts of 1 000 steps are
+//! a few hundred chunks, not ten million log calls.
+
+use super::field::MAX_DIM;
+use super::generate::{Event, Replay, Rollout};
+use super::obstacles::{Obstacle, Shape};
+use rerun::{
+    Arrows3D, Boxes3D, Ellipsoids3D, FillMode, LineStrips3D, Points3D, Radius, RecordingStream,
+    RecordingStreamResult, TextDocument, TextLog, TimeColumn,
+};
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+use viewer_blueprints::entities::{self, timelines};
+use viewer_blueprints::logging::{color, f32x3, log_world_frame};
+
+/// Steps per trail piece: the trail lags the moving point by less than this, and a rollout costs
+/// `1 + 1/TRAIL_STRIDE` times its points.
+pub const TRAIL_STRIDE: usize = 10;
+
+/// The summary table lists at most this many rollouts (all of them are in rollouts.mcap).
+pub const SUMMARY_ROWS: usize = 200;
+
+/// Logs a whole replay: scene, demonstrations, rollouts, perturbations and the summary.
+pub fn log_replay(rec: &RecordingStream, replay: &Replay) -> RecordingStreamResult<()> {
+    let obstacles = replay.scene.as_ref().map_or(&[][..], |s| &s.obstacles[..]);
+    log_scene(rec, &replay.goals(), obstacles)?;
+    let origin = replay
+        .demos
+        .iter()
+        .filter_map(|d| d.stamps_ns.first())
+        .copied()
+        .min()
+        .unwrap_or(0);
+    ingest::viewer::log_demonstrations(rec, &replay.demos, origin)?;
+    log_rollouts(rec, &replay.rollouts)?;
+    log_summary(rec, replay)
+}
+
+/// The world frame, the goals and the obstacles (static: they do not move during a replay).
+pub fn log_scene(
+    rec: &RecordingStream,
+    goals: &[[f64; MAX_DIM]],
+    obstacles: &[Obstacle],
+) -> RecordingStreamResult<()> {
+    log_world_frame(rec)?;
+    rec.log_static(
+        entities::GOAL,
+        &Points3D::new(goals.iter().map(f32x3))
+            .with_labels(goals.iter().map(|_| "goal"))
+            .with_colors([rerun::Color::from_rgb(255, 215, 0)])
+            .with_radii([Radius::new_ui_points(9.0)]),
+    )?;
+    for (i, o) in obstacles.iter().enumerate() {
+        log_obstacle(rec, i, o)?;
+    }
+    Ok(())
+}
+
+fn log_obstacle(rec: &RecordingStream, i: usize, o: &Obstacle) -> RecordingStreamResult<()> {
+    let body_color = rerun::Color::from_unmultiplied_rgba(200, 60, 60, 160);
+    let reach_color = rerun::Color::from_unmultiplied_rgba(200, 60, 60, 90);
+    let label = [o.name.as_str()];
+    match &o.shape {
+        Shape::Point { center } => {
+            rec.log_static(
+                entities::obstacle(i),
+                &Points3D::new([f32x3(center)])
+                    .with_labels(label)
+                    .with_colors([body_color])
+                    .with_radii([Radius::new_ui_points(6.0)]),
+            )?;
+            log_influence_sphere(rec, i, center, o.influence, reach_color)
+        }
+        Shape::Sphere { center, radius } => {
+            rec.log_static(
+                entities::obstacle(i),
+                &Ellipsoids3D::from_centers_and_radii([f32x3(center)], [*radius as f32])
+                    .with_labels(label)
+                    .with_colors([body_color])
+                    .with_fill_mode(FillMode::Solid),
+            )?;
+            log_influence_sphere(rec, i, center, radius + o.influence, reach_color)
+        }
+        Shape::Box {
+            center,
+            half_size,
+            rpy,
+        } => {
+            let q = nalgebra::UnitQuaternion::from_euler_angles(rpy[0], rpy[1], rpy[2]);
+            let quat =
+                rerun::Quaternion::from_xyzw([q.i as f32, q.j as f32, q.k as f32, q.w as f32]);
+            rec.log_static(
+                entities::obstacle(i),
+                &Boxes3D::from_centers_and_half_sizes([f32x3(center)], [f32x3(half_size)])
+                    .with_quaternions([quat])
+                    .with_labels(label)
+                    .with_colors([body_color])
+                    .with_fill_mode(FillMode::Solid),
+            )?;
+            // The potential acts where the distance to the surface is below the influence: a rounded
+            // box; its bounding box (half sizes grown by the influence) is drawn as a wireframe.
+            let reach = half_size.map(|h| h + o.influence);
+            rec.log_static(
+                entities::obstacle_influence(i),
+                &Boxes3D::from_centers_and_half_sizes([f32x3(center)], [f32x3(&reach)])
+                    .with_quaternions([quat])
+                    .with_colors([reach_color])
+                    .with_fill_mode(FillMode::MajorWireframe),
+            )
+        }
+    }
+}
+
+fn log_influence_sphere(
+    rec: &RecordingStream,
+    i: usize,
+    center: &[f64; 3],
+    radius: f64,
+    c: rerun::Color,
+) -> RecordingStreamResult<()> {
+    rec.log_static(
+        entities::obstacle_influence(i),
+        &Ellipsoids3D::from_centers_and_radii([f32x3(center)], [radius as f32])
+            .with_colors([c])
+            .with_fill_mode(FillMode::MajorWireframe),
+    )
+}
+
+/// The rollouts on the `step` timeline: a trail that grows with the cursor (pieces of
+/// [`TRAIL_STRIDE`] steps, see [`entities::rollout_trail`]), the current point of every rollout
+/// (a finished rollout stays at its last point), and perturbations.
+pub fn log_rollouts(rec: &RecordingStream, paths: &[Rollout]) -> RecordingStreamResult<()> {
+    let longest = paths.iter().map(|p| p.positions.len()).max().unwrap_or(0);
+    if longest == 0 {
+        return Ok(());
+    }
+    let colors: Vec<rerun::Color> = (0..paths.len()).map(color).collect();
+
+    // Heads: one row per step holding one point per rollout.
+    let mut heads = Vec::with_capacity(longest * paths.len());
+    for s in 0..longest {
+        for p in paths {
+            if let Some(x) = p.positions.get(s).or(p.positions.last()) {
+                heads.push(f32x3(x));
+            }
+        }
+    }
+    let rows = vec![paths.iter().filter(|p| !p.positions.is_empty()).count(); longest];
+    rec.send_columns(
+        entities::ROLLOUT_HEADS,
+        [TimeColumn::new_sequence(timelines::STEP, 0..longest as i64)],
+        Points3D::update_fields()
+            .with_positions(heads)
+            .columns(rows)?,
+    )?;
+    rec.log_static(
+        entities::ROLLOUT_HEADS,
+        &Points3D::update_fields()
+            .with_colors(colors.iter().copied())
+            .with_radii([Radius::new_ui_points(4.0)]),
+    )?;
+
+    // Trail pieces: piece j spans steps [j*S, (j+1)*S] of every rollout and appears at its last step.
+    // Consecutive pieces share their joint point so the strip has no holes. Every piece holds one
+    // strip per rollout, empty where the rollout has already ended, so strip k is always rollout k.
+    for j in 0..(longest - 1).div_ceil(TRAIL_STRIDE).max(1) {
+        let first = j * TRAIL_STRIDE;
+        let last = (first + TRAIL_STRIDE).min(longest - 1);
+        let strips: Vec<Vec<[f32; 3]>> = paths
+            .iter()
+            .map(|p| {
+                let end = (last + 1).min(p.positions.len());
+                let covers = end > first + 1 || (first == 0 && end == 1);
+                if covers {
+                    p.positions[first..end].iter().map(f32x3).collect()
+                } else {
+                    Vec::new()
+                }
+            })
+            .collect();
+        rec.send_columns(
+            entities::rollout_trail(j),
+            [TimeColumn::new_sequence(timelines::STEP, [last as i64])],
+            LineStrips3D::new(strips)
+                .with_colors(colors.iter().copied())
+                .columns([paths.len()])?,
+        )?;
+    }
+    log_perturbations(rec, paths)
+}
+
+/// Each kick as an arrow from the state before it to the state after, at the step it happened, and
+/// one log line per step that had kicks.
+fn log_perturbations(rec: &RecordingStream, paths: &[Rollout]) -> RecordingStreamResult<()> {
+    let mut by_step: BTreeMap<usize, Vec<([f32; 3], [f32; 3], usize)>> = BTreeMap::new();
+    for (k, p) in paths.iter().enumerate() {
+        for event in &p.events {
+            let Event::Perturbation { sample, delta, .. } = event else {
+                continue;
+            };
+            if let Some(after) = p.positions.get(*sample) {
+                let mut d = [0.0; 3];
+                d[..delta.len().min(3)].copy_from_slice(&delta[..delta.len().min(3)]);
+                let before = [after[0] - d[0], after[1] - d[1], after[2] - d[2]];
+                by_step
+                    .entry(*sample)
+                    .or_default()
+                    .push((f32x3(&before), f32x3(&d), k));
+            }
+        }
+    }
+    if by_step.is_empty() {
+        return Ok(());
+    }
+    let steps = TimeColumn::new_sequence(timelines::STEP, by_step.keys().map(|&s| s as i64));
+    let lengths: Vec<usize> = by_step.values().map(Vec::len).collect();
+    let all = || by_step.values().flatten();
+    rec.send_columns(
+        entities::PERTURBATIONS,
+        [steps.clone()],
+        Arrows3D::update_fields()
+            .with_origins(all().map(|a| a.0))
+            .with_vectors(all().map(|a| a.1))
+            .with_colors(all().map(|a| color(a.2)))
+            .columns(lengths)?,
+    )?;
+    let lines: Vec<String> = by_step
+        .iter()
+        .map(|(s, kicks)| {
+            let size =
+                |a: &([f32; 3], [f32; 3], usize)| a.1.iter().map(|v| v * v).sum::<f32>().sqrt();
+            let lo = kicks.iter().map(size).fold(f32::INFINITY, f32::min);
+            let hi = kicks.iter().map(size).fold(0.0, f32::max);
+            format!(
+                "step {s}: {} rollout(s) perturbed, |delta| {lo:.3}..{hi:.3}",
+                kicks.len()
+            )
+        })
+        .collect();
+    rec.send_columns(
+        entities::EVENTS,
+        [steps],
+        TextLog::update_fields()
+            .with_many_text(lines)
+            .columns_of_unit_batches()?,
+    )
+}
+
+/// The per-rollout summary as a markdown table (the first [`SUMMARY_ROWS`] rollouts), and the totals.
+pub fn log_summary(rec: &RecordingStream, replay: &Replay) -> RecordingStreamResult<()> {
+    let mut md = String::from(
+        "| # | rollout | end | converged | final error | time to goal (s) | min clearance |\n|---:|---|---|---|---:|---:|---:|\n",
+    );
+    let opt = |v: Option<f64>| v.map_or("-".to_string(), |c| format!("{c:.4}"));
+    for (k, r) in replay.rollouts.iter().enumerate().take(SUMMARY_ROWS) {
+        let rep = &r.report;
+        let _ = writeln!(
+            md,
+            "| {k} | {} | {:?} | {} | {:.4} | {} | {} |",
+            r.label,
+            rep.end,
+            if rep.converged { "yes" } else { "**no**" },
+            rep.final_error,
+            opt(rep.time_to_goal_s),
+            opt(rep.min_clearance)
+        );
+    }
+    if replay.rollouts.len() > SUMMARY_ROWS {
+        let _ = writeln!(
+            md,
+            "\n… and {} more rollouts (every one is in rollouts.mcap).",
+            replay.rollouts.len() - SUMMARY_ROWS
+        );
+    }
+    let _ = writeln!(md, "\n**{}**", replay.summary.line());
+    rec.log_static(entities::REPLAY_SUMMARY, &TextDocument::from_markdown(md))
+}

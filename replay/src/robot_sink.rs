@@ -707,3 +707,52 @@ pub fn save(
     w.finish()?.commit()?;
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn initial_configurations_parse_and_mirror() {
+        assert_eq!("neutral".parse::<Initial>().unwrap(), Initial::neutral());
+        let q = "0.1,-0.2,0.3,1.0,-0.5,0.6,0.7".parse::<Initial>().unwrap();
+        assert_eq!(q.left, [0.1, -0.2, 0.3, 1.0, -0.5, 0.6, 0.7]);
+        assert_eq!(q.right, [-0.1, -0.2, -0.3, 1.0, 0.5, 0.6, -0.7]);
+        let both: Vec<String> = (0..14).map(|k| (k as f64 / 10.0).to_string()).collect();
+        let q = both.join(",").parse::<Initial>().unwrap();
+        assert_eq!(q.right[0], 0.7);
+        for bad in ["", "1,2", "a,b,c,d,e,f,g", "0,0,0,0,0,0,NaN", "home"] {
+            assert!(bad.parse::<Initial>().is_err(), "{bad:?} accepted");
+        }
+    }
+
+    #[test]
+    fn the_approach_ends_on_the_path_and_keeps_to_half_the_speed_limits() {
+        let urdf = baxter::bundled_urdf();
+        let chains = Side::BOTH.map(|s| baxter::arm_chain(&urdf, s).unwrap());
+        let from = Initial::neutral();
+        let to = Initial::mirrored([0.9, -1.2, 1.5, 2.2, -1.0, 0.2, 2.5]);
+        let period = 1.0 / 30.0;
+        let a = Approach::plan(from, to, &chains, period);
+        let states = a.states();
+        assert_eq!(states[0].positions[..7], from.left);
+        // n samples, the last one period before the task's first sample (which is `to`).
+        let n = states.len();
+        assert!((a.duration_s - n as f64 * period).abs() < 1e-9);
+        let (end, _) = quintic(1.0);
+        assert_eq!(end, 1.0);
+        let mut peak: f64 = 0.0;
+        for pair in states.windows(2) {
+            let dt = (pair[1].stamp_ns - pair[0].stamp_ns) as f64 * 1e-9;
+            for j in 0..14 {
+                let limit = chains[j / 7].joints()[j % 7].limits.velocity;
+                let v = (pair[1].positions[j] - pair[0].positions[j]).abs() / dt;
+                peak = peak.max(v / limit);
+                assert!(pair[0].velocities[j].abs() <= APPROACH_SPEED_SHARE * limit + 1e-9);
+            }
+        }
+        assert!(peak <= APPROACH_SPEED_SHARE + 1e-9, "{peak}");
+        // Sampled speeds come close to the bound: the duration is not padded beyond need (this move needs more than the 1 s minimum).
+        assert!(peak > 0.4, "{peak}");
+    }
+}

@@ -2,7 +2,7 @@
 //!
 //! Everything is generated into one [`Replay`] value (rollouts with stamps, events, obstacles, the
 //! summary) by [`Request::generate`], and written out by sinks that only read it: MCAP
-//! ([`mcap_sink`]) and PNG ([`plot`]) here, Rerun and the Baxter joint-state sink elsewhere.
+//! ([`mcap_sink`]), PNG ([`plot`]) and Baxter joint states ([`robot_sink`]) here, Rerun elsewhere.
 
 pub mod field;
 pub mod generate;

@@ -58,17 +58,17 @@ pub enum RobotError {
         later: usize,
         later_label: String,
     },
-    #[error("segment {label} ({side} arm), mapped into the robot base frame: {source}")]
+    #[error("segment {label} ({side} arm), mapped into the robot base frame: {error}")]
     Reach {
         label: String,
         side: Side,
-        source: Box<OutOfReach>,
+        error: Box<OutOfReach>,
     },
-    #[error("segment {label} ({side} arm): {source}")]
+    #[error("segment {label} ({side} arm): {error}")]
     Ik {
         label: String,
         side: Side,
-        source: IkError,
+        error: IkError,
     },
 }
 
@@ -162,14 +162,14 @@ pub enum SetupError {
     Robot(#[from] UnknownRobot),
     #[error(transparent)]
     Arm(#[from] UnknownArm),
-    #[error("URDF {path}: {source}")]
-    Urdf { path: String, source: UrdfError },
+    #[error("URDF {path}: {error}")]
+    Urdf { path: String, error: UrdfError },
     #[error(transparent)]
     Frame(#[from] FrameError),
     #[error(transparent)]
     Initial(#[from] BadInitial),
-    #[error("URDF {path}: {source}")]
-    Chain { path: String, source: ArmError },
+    #[error("URDF {path}: {error}")]
+    Chain { path: String, error: ArmError },
 }
 
 impl RobotSetup {
@@ -190,9 +190,9 @@ impl RobotSetup {
         let arm = arm.map(str::parse::<Side>).transpose()?;
         let (urdf, urdf_name) = match urdf {
             Some(path) => (
-                Urdf::from_file(path).map_err(|source| SetupError::Urdf {
+                Urdf::from_file(path).map_err(|error| SetupError::Urdf {
                     path: path.display().to_string(),
-                    source,
+                    error,
                 })?,
                 path.display().to_string(),
             ),
@@ -200,9 +200,9 @@ impl RobotSetup {
         };
         // Fail before any motion is generated if the URDF lacks an arm.
         for side in Side::BOTH {
-            baxter::arm_chain(&urdf, side).map_err(|source| SetupError::Chain {
+            baxter::arm_chain(&urdf, side).map_err(|error| SetupError::Chain {
                 path: urdf_name.clone(),
-                source,
+                error,
             })?;
         }
         let frame = match frame {
@@ -412,20 +412,20 @@ pub fn solve(replay: &Replay, setup: &RobotSetup) -> Result<RobotRun, RobotError
             .iter()
             .map(|p| setup.frame.apply(&Point3::new(p[0], p[1], p[2])))
             .collect();
-        let reach = check_reach(&chains[i], &side.working_box(), &targets).map_err(|source| {
+        let reach = check_reach(&chains[i], &side.working_box(), &targets).map_err(|error| {
             RobotError::Reach {
                 label: r.label.clone(),
                 side,
-                source: Box::new(source),
+                error: Box::new(error),
             }
         })?;
         let stamps: Vec<f64> = r.times_s.iter().map(|t| r.t0_s + t).collect();
         let path = solvers[i]
             .solve_path(&targets, &stamps, &current[i])
-            .map_err(|source| RobotError::Ik {
+            .map_err(|error| RobotError::Ik {
                 label: r.label.clone(),
                 side,
-                source,
+                error,
             })?;
         current[i] = path.positions.last().expect("non-empty path").clone();
         motions.push(ArmMotion {

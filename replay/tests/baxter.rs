@@ -430,6 +430,13 @@ fn bad_robot_input_is_refused_with_a_clear_message_and_no_output() {
         "lie beyond the reach of `left_gripper`",
         &out,
     );
+    // Inside the reach bound but not reachable along the path (close to the torso): the IK names the points.
+    let near = frame("near.toml", "translation = [-1.8, 0.16, -0.5]\n");
+    fails_with(
+        &["--robot", "baxter", "--frame", &near, "--task", &t, "-o", o],
+        "path points are out of reach of the arm from its warm start",
+        &out,
+    );
     fails_with(
         &[
             "--robot",

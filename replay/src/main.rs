@@ -134,7 +134,8 @@ struct Args {
     frame: Option<PathBuf>,
 
     /// Arm configurations before the first motion: `neutral`, 7 joint values for the left arm (s0,s1,e0,
-    /// e1,w0,w1,w2, rad; the right arm mirrors them) or 14 (left then right).
+    /// e1,w0,w1,w2, rad; the right arm mirrors them) or 14 (left then right). Before the task both arms
+    /// move from it to their paths' first points (the approach, at most half the joint speed limits).
     #[arg(
         long,
         value_name = "neutral|Q,..",

@@ -6,12 +6,18 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use thiserror::Error;
 
+/// The largest uncompressed chunk cdsp reads (256 MiB). MCAP writers chunk at about a megabyte
+/// (`ros2 bag record` and cdsp's writer alike), so only a damaged file claims more.
+pub const MAX_CHUNK_UNCOMPRESSED: u64 = 256 << 20;
+
 #[derive(Debug, Error)]
 pub enum ReadError {
     #[error("cannot read {path}: {source}")]
     Io { path: PathBuf, source: std::io::Error },
     #[error("{path} is not a readable MCAP file: {source}")]
     Mcap { path: PathBuf, source: mcap::McapError },
+    #[error("{path} is a damaged MCAP file: {detail}")]
+    Damaged { path: PathBuf, detail: String },
     #[error("{path} has no summary section (was it written completely?)")]
     NoSummary { path: PathBuf },
     #[error("{path} has no metadata record named {name}; is it a file written by {writer}?")]
@@ -34,6 +40,7 @@ pub struct McapFile {
 impl McapFile {
     pub fn open(path: &Path) -> Result<Self, ReadError> {
         let data = std::fs::read(path).map_err(|source| ReadError::Io { path: path.into(), source })?;
+        check_chunks(&data).map_err(|detail| ReadError::Damaged { path: path.into(), detail })?;
         let summary = mcap::Summary::read(&data)
             .map_err(|source| ReadError::Mcap { path: path.into(), source })?
             .ok_or_else(|| ReadError::NoSummary { path: path.into() })?;
@@ -106,4 +113,101 @@ impl McapFile {
     pub fn decode<M: RosMessage>(&self, topic: &str, data: &[u8]) -> Result<M, ReadError> {
         M::from_cdr(data).map_err(|source| ReadError::Decode { path: self.path.clone(), topic: topic.into(), source })
     }
+}
+
+/// Checks an MCAP file's chunk framing before the `mcap` crate reads it: every record inside an
+/// uncompressed chunk fits in its chunk, and no chunk claims to decompress to more than
+/// [`MAX_CHUNK_UNCOMPRESSED`] bytes.
+///
+/// `mcap` 0.26 subtracts an inner record's length from the chunk's remaining bytes without checking,
+/// which panics (debug) or wraps (release) on a damaged length. Compressed chunks are checked by the
+/// crate itself, except for their claimed uncompressed size, which `mcap` 0.26 allocates before
+/// decompressing (a damaged size aborted the process on an 8 EB allocation). Only the record framing is
+/// walked here, nothing is decoded twice.
+pub fn check_chunks(data: &[u8]) -> Result<(), String> {
+    const MAGIC_LEN: usize = 8;
+    const OP_CHUNK: u8 = 0x06;
+    const OP_FOOTER: u8 = 0x02;
+    let u64_at = |b: &[u8], at: usize| {
+        b.get(at..at + 8)
+            .map(|s| u64::from_le_bytes(s.try_into().expect("8 bytes")))
+    };
+    let u32_at = |b: &[u8], at: usize| {
+        b.get(at..at + 4)
+            .map(|s| u32::from_le_bytes(s.try_into().expect("4 bytes")))
+    };
+    let mut pos = MAGIC_LEN;
+    while pos < data.len() {
+        let Some(&op) = data.get(pos) else { break };
+        let len =
+            u64_at(data, pos + 1).ok_or_else(|| format!("record at byte {pos} is cut off"))?;
+        let body_start = pos + 9;
+        let body = usize::try_from(len)
+            .ok()
+            .and_then(|len| data.get(body_start..body_start.checked_add(len)?))
+            .ok_or_else(|| {
+                format!("record at byte {pos} claims {len} bytes, past the end of the file")
+            })?;
+        if op == OP_FOOTER {
+            break;
+        }
+        if op == OP_CHUNK {
+            // start time, end time, uncompressed size (u64 each), crc (u32), compression (string), records (u64 + bytes)
+            let uncompressed = u64_at(body, 16).ok_or("chunk header is cut off")?;
+            if uncompressed > MAX_CHUNK_UNCOMPRESSED {
+                return Err(format!(
+                    "chunk at byte {pos} claims to decompress to {uncompressed} bytes, more than the {MAX_CHUNK_UNCOMPRESSED} cdsp accepts"
+                ));
+            }
+            let clen = u32_at(body, 28).ok_or("chunk header is cut off")? as usize;
+            let compression = body
+                .get(32..32 + clen)
+                .ok_or("chunk compression name is cut off")?;
+            let records_len = u64_at(body, 32 + clen).ok_or("chunk header is cut off")?;
+            let records = usize::try_from(records_len)
+                .ok()
+                .and_then(|n| body.get(40 + clen..(40 + clen).checked_add(n)?))
+                .ok_or_else(|| {
+                    format!(
+                        "chunk at byte {pos} claims {records_len} record bytes, more than it holds"
+                    )
+                })?;
+            let decompressed;
+            let records: &[u8] = match compression {
+                b"" => records,
+                b"zstd" => {
+                    decompressed = zstd::bulk::decompress(records, uncompressed as usize)
+                        .map_err(|e| format!("zstd chunk at byte {pos}: {e}"))?;
+                    &decompressed
+                }
+                b"lz4" => {
+                    let mut out = Vec::new();
+                    let decoder = lz4::Decoder::new(records)
+                        .map_err(|e| format!("lz4 chunk at byte {pos}: {e}"))?;
+                    // One byte more than claimed tells a chunk that decompresses to too much.
+                    std::io::Read::read_to_end(&mut std::io::Read::take(decoder, uncompressed + 1), &mut out)
+                        .map_err(|e| format!("lz4 chunk at byte {pos}: {e}"))?;
+                    decompressed = out;
+                    &decompressed
+                }
+                // mcap reports unsupported compressions itself.
+                _ => &[],
+            };
+            {
+                let mut at = 0usize;
+                while at < records.len() {
+                    let inner = u64_at(records, at + 1).ok_or_else(|| {
+                        format!("chunk at byte {pos}: record at offset {at} is cut off")
+                    })?;
+                    at = usize::try_from(inner)
+                        .ok()
+                        .and_then(|n| (at + 9).checked_add(n))
+                        .filter(|&end| end <= records.len())
+                        .ok_or_else(|| format!("chunk at byte {pos}: record at offset {at} claims {inner} bytes, more than the chunk holds"))?;
+                }
+            }
+        }
+        pos = body_start + body.len();
+    }
+    Ok(())
 }

@@ -42,7 +42,7 @@ pub fn open_mcap(path: &Path, options: &SourceOptions) -> Result<Recording, Sour
         path: file_path.clone(),
         detail,
     };
-    check_uncompressed_chunks(&data).map_err(|e| corrupt(format!("MCAP: {e}")))?;
+    contract::reader::check_chunks(&data).map_err(|e| corrupt(format!("MCAP: {e}")))?;
     let mut collector = TopicCollector::new(options);
     // Channel id → (topic, how to decode it, message count).
     let mut channels: HashMap<u16, (String, Option<MessageKind>, u64)> = HashMap::new();
@@ -93,72 +93,6 @@ pub fn open_mcap(path: &Path, options: &SourceOptions) -> Result<Recording, Sour
         collector.count(topic, *count);
     }
     collector.finish(path, FORMAT_MCAP)
-}
-
-/// Checks that every record inside an uncompressed MCAP chunk fits in its chunk.
-///
-/// `mcap` 0.26 subtracts an inner record's length from the chunk's remaining bytes without checking,
-/// which panics (debug) or wraps (release) on a damaged length. Compressed chunks are checked by the
-/// crate itself; only the record framing is walked here, nothing is decoded twice.
-fn check_uncompressed_chunks(data: &[u8]) -> Result<(), String> {
-    const MAGIC_LEN: usize = 8;
-    const OP_CHUNK: u8 = 0x06;
-    const OP_FOOTER: u8 = 0x02;
-    let u64_at = |b: &[u8], at: usize| {
-        b.get(at..at + 8)
-            .map(|s| u64::from_le_bytes(s.try_into().expect("8 bytes")))
-    };
-    let u32_at = |b: &[u8], at: usize| {
-        b.get(at..at + 4)
-            .map(|s| u32::from_le_bytes(s.try_into().expect("4 bytes")))
-    };
-    let mut pos = MAGIC_LEN;
-    while pos < data.len() {
-        let Some(&op) = data.get(pos) else { break };
-        let len =
-            u64_at(data, pos + 1).ok_or_else(|| format!("record at byte {pos} is cut off"))?;
-        let body_start = pos + 9;
-        let body = usize::try_from(len)
-            .ok()
-            .and_then(|len| data.get(body_start..body_start.checked_add(len)?))
-            .ok_or_else(|| {
-                format!("record at byte {pos} claims {len} bytes, past the end of the file")
-            })?;
-        if op == OP_FOOTER {
-            break;
-        }
-        if op == OP_CHUNK {
-            // start time, end time, uncompressed size (u64 each), crc (u32), compression (string), records (u64 + bytes)
-            let clen = u32_at(body, 28).ok_or("chunk header is cut off")? as usize;
-            let compression = body
-                .get(32..32 + clen)
-                .ok_or("chunk compression name is cut off")?;
-            let records_len = u64_at(body, 32 + clen).ok_or("chunk header is cut off")?;
-            let records = usize::try_from(records_len)
-                .ok()
-                .and_then(|n| body.get(40 + clen..(40 + clen).checked_add(n)?))
-                .ok_or_else(|| {
-                    format!(
-                        "chunk at byte {pos} claims {records_len} record bytes, more than it holds"
-                    )
-                })?;
-            if compression.is_empty() {
-                let mut at = 0usize;
-                while at < records.len() {
-                    let inner = u64_at(records, at + 1).ok_or_else(|| {
-                        format!("chunk at byte {pos}: record at offset {at} is cut off")
-                    })?;
-                    at = usize::try_from(inner)
-                        .ok()
-                        .and_then(|n| (at + 9).checked_add(n))
-                        .filter(|&end| end <= records.len())
-                        .ok_or_else(|| format!("chunk at byte {pos}: record at offset {at} claims {inner} bytes, more than the chunk holds"))?;
-                }
-            }
-        }
-        pos = body_start + body.len();
-    }
-    Ok(())
 }
 
 /// Reads the selected topic of a rosbag2 sqlite3 bag.

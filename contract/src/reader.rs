@@ -10,6 +10,8 @@ use thiserror::Error;
 /// (`ros2 bag record` and cdsp's writer alike), so only a damaged file claims more.
 pub const MAX_CHUNK_UNCOMPRESSED: u64 = 256 << 20;
 
+const MAGIC: &[u8] = b"\x89MCAP0\r\n";
+
 #[derive(Debug, Error)]
 pub enum ReadError {
     #[error("cannot read {path}: {source}")]
@@ -40,7 +42,10 @@ pub struct McapFile {
 impl McapFile {
     pub fn open(path: &Path) -> Result<Self, ReadError> {
         let data = std::fs::read(path).map_err(|source| ReadError::Io { path: path.into(), source })?;
-        check_chunks(&data).map_err(|detail| ReadError::Damaged { path: path.into(), detail })?;
+        // Not an MCAP file at all (a bag, an image): the mcap crate's "bad magic" says so better.
+        if data.starts_with(MAGIC) {
+            check_chunks(&data).map_err(|detail| ReadError::Damaged { path: path.into(), detail })?;
+        }
         let summary = mcap::Summary::read(&data)
             .map_err(|source| ReadError::Mcap { path: path.into(), source })?
             .ok_or_else(|| ReadError::NoSummary { path: path.into() })?;

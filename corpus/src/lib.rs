@@ -8,9 +8,12 @@
 
 pub mod targets;
 
+/// A fuzz target's entry point: takes the raw input, fails only by panicking.
+pub type Target = fn(&[u8]);
+
 /// Every target: its name (the directory under `fuzz/corpus-seeds/` and the `cargo fuzz` target name)
 /// and its entry point.
-pub const TARGETS: &[(&str, fn(&[u8]))] = &[
+pub const TARGETS: &[(&str, Target)] = &[
     ("ros1_bag", targets::ros1_bag),
     ("ros1_messages", targets::ros1_messages),
     ("cdr_messages", targets::cdr_messages),

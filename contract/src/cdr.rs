@@ -16,11 +16,21 @@ pub enum CdrError {
     #[error("unsupported CDR encapsulation {0:02x?} (only little-endian plain CDR 00 01 is read)")]
     UnsupportedEncapsulation([u8; 2]),
     #[error("CDR message ends early: needed {needed} bytes at offset {offset}, {available} left")]
-    UnexpectedEnd { offset: usize, needed: usize, available: usize },
+    UnexpectedEnd {
+        offset: usize,
+        needed: usize,
+        available: usize,
+    },
     #[error("CDR string at offset {0} is not NUL-terminated UTF-8")]
     BadString(usize),
-    #[error("CDR sequence at offset {offset} claims {count} elements but only {available} bytes remain")]
-    SequenceTooLong { offset: usize, count: u64, available: usize },
+    #[error(
+        "CDR sequence at offset {offset} claims {count} elements but only {available} bytes remain"
+    )]
+    SequenceTooLong {
+        offset: usize,
+        count: u64,
+        available: usize,
+    },
 }
 
 /// Serializes a message body into a buffer that already holds the encapsulation header.
@@ -36,7 +46,9 @@ impl Default for CdrWriter {
 
 impl CdrWriter {
     pub fn new() -> Self {
-        Self { buf: HEADER_LE.to_vec() }
+        Self {
+            buf: HEADER_LE.to_vec(),
+        }
     }
 
     fn align(&mut self, n: usize) {
@@ -101,13 +113,20 @@ impl<'a> CdrReader<'a> {
         if data[0..2] != HEADER_LE[0..2] {
             return Err(CdrError::UnsupportedEncapsulation([data[0], data[1]]));
         }
-        Ok(Self { body: &data[4..], pos: 0 })
+        Ok(Self {
+            body: &data[4..],
+            pos: 0,
+        })
     }
 
     fn take(&mut self, n: usize) -> Result<&'a [u8], CdrError> {
         let available = self.body.len() - self.pos;
         if n > available {
-            return Err(CdrError::UnexpectedEnd { offset: self.pos + 4, needed: n, available });
+            return Err(CdrError::UnexpectedEnd {
+                offset: self.pos + 4,
+                needed: n,
+                available,
+            });
         }
         let s = &self.body[self.pos..self.pos + n];
         self.pos += n;
@@ -131,19 +150,27 @@ impl<'a> CdrReader<'a> {
     }
     pub fn i32(&mut self) -> Result<i32, CdrError> {
         self.align(4)?;
-        Ok(i32::from_le_bytes(self.take(4)?.try_into().expect("4 bytes")))
+        Ok(i32::from_le_bytes(
+            self.take(4)?.try_into().expect("4 bytes"),
+        ))
     }
     pub fn u32(&mut self) -> Result<u32, CdrError> {
         self.align(4)?;
-        Ok(u32::from_le_bytes(self.take(4)?.try_into().expect("4 bytes")))
+        Ok(u32::from_le_bytes(
+            self.take(4)?.try_into().expect("4 bytes"),
+        ))
     }
     pub fn f32(&mut self) -> Result<f32, CdrError> {
         self.align(4)?;
-        Ok(f32::from_le_bytes(self.take(4)?.try_into().expect("4 bytes")))
+        Ok(f32::from_le_bytes(
+            self.take(4)?.try_into().expect("4 bytes"),
+        ))
     }
     pub fn f64(&mut self) -> Result<f64, CdrError> {
         self.align(8)?;
-        Ok(f64::from_le_bytes(self.take(8)?.try_into().expect("8 bytes")))
+        Ok(f64::from_le_bytes(
+            self.take(8)?.try_into().expect("8 bytes"),
+        ))
     }
     pub fn string(&mut self) -> Result<String, CdrError> {
         let len = self.u32()? as usize;
@@ -163,7 +190,11 @@ impl<'a> CdrReader<'a> {
         let count = self.u32()? as u64;
         let available = self.remaining();
         if count.saturating_mul(min_elem_size.max(1) as u64) > available as u64 {
-            return Err(CdrError::SequenceTooLong { offset: self.pos + 4, count, available });
+            return Err(CdrError::SequenceTooLong {
+                offset: self.pos + 4,
+                count,
+                available,
+            });
         }
         Ok(count as usize)
     }

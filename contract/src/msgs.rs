@@ -34,7 +34,6 @@ macro_rules! msg_sep {
     };
 }
 
-
 /// ROS time: nanoseconds since the epoch (or since the start of a recording without wall time).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Default)]
 pub struct Time {
@@ -44,7 +43,10 @@ pub struct Time {
 
 impl Time {
     pub fn from_nanos(ns: u64) -> Self {
-        Self { sec: (ns / 1_000_000_000) as i32, nanosec: (ns % 1_000_000_000) as u32 }
+        Self {
+            sec: (ns / 1_000_000_000) as i32,
+            nanosec: (ns % 1_000_000_000) as u32,
+        }
     }
     /// Nanoseconds, or `None` for a negative time.
     pub fn nanos(&self) -> Option<u64> {
@@ -57,7 +59,10 @@ impl Time {
         w.u32(self.nanosec);
     }
     fn read(r: &mut CdrReader<'_>) -> Result<Self, CdrError> {
-        Ok(Self { sec: r.i32()?, nanosec: r.u32()? })
+        Ok(Self {
+            sec: r.i32()?,
+            nanosec: r.u32()?,
+        })
     }
 }
 
@@ -69,14 +74,20 @@ pub struct Header {
 
 impl Header {
     pub fn new(stamp_ns: u64, frame_id: &str) -> Self {
-        Self { stamp: Time::from_nanos(stamp_ns), frame_id: frame_id.to_owned() }
+        Self {
+            stamp: Time::from_nanos(stamp_ns),
+            frame_id: frame_id.to_owned(),
+        }
     }
     fn write(&self, w: &mut CdrWriter) {
         self.stamp.write(w);
         w.string(&self.frame_id);
     }
     fn read(r: &mut CdrReader<'_>) -> Result<Self, CdrError> {
-        Ok(Self { stamp: Time::read(r)?, frame_id: r.string()? })
+        Ok(Self {
+            stamp: Time::read(r)?,
+            frame_id: r.string()?,
+        })
     }
 }
 
@@ -98,16 +109,25 @@ impl RosMessage for PointStamped {
     const TYPE_NAME: &'static str = "geometry_msgs/msg/PointStamped";
     const DEFINITION: &'static str = concat!(
         "std_msgs/Header header\ngeometry_msgs/Point point\n",
-        msg_sep!(), "MSG: std_msgs/Header\n", "builtin_interfaces/Time stamp\nstring frame_id\n",
-        msg_sep!(), "MSG: builtin_interfaces/Time\n", "int32 sec\nuint32 nanosec\n",
-        msg_sep!(), "MSG: geometry_msgs/Point\n", "float64 x\nfloat64 y\nfloat64 z\n",
+        msg_sep!(),
+        "MSG: std_msgs/Header\n",
+        "builtin_interfaces/Time stamp\nstring frame_id\n",
+        msg_sep!(),
+        "MSG: builtin_interfaces/Time\n",
+        "int32 sec\nuint32 nanosec\n",
+        msg_sep!(),
+        "MSG: geometry_msgs/Point\n",
+        "float64 x\nfloat64 y\nfloat64 z\n",
     );
     fn write_cdr(&self, w: &mut CdrWriter) {
         self.header.write(w);
         write_xyz(w, &self.point);
     }
     fn read_cdr(r: &mut CdrReader<'_>) -> Result<Self, CdrError> {
-        Ok(Self { header: Header::read(r)?, point: read_xyz(r)? })
+        Ok(Self {
+            header: Header::read(r)?,
+            point: read_xyz(r)?,
+        })
     }
 }
 
@@ -122,16 +142,25 @@ impl RosMessage for Vector3Stamped {
     const TYPE_NAME: &'static str = "geometry_msgs/msg/Vector3Stamped";
     const DEFINITION: &'static str = concat!(
         "std_msgs/Header header\ngeometry_msgs/Vector3 vector\n",
-        msg_sep!(), "MSG: std_msgs/Header\n", "builtin_interfaces/Time stamp\nstring frame_id\n",
-        msg_sep!(), "MSG: builtin_interfaces/Time\n", "int32 sec\nuint32 nanosec\n",
-        msg_sep!(), "MSG: geometry_msgs/Vector3\n", "float64 x\nfloat64 y\nfloat64 z\n",
+        msg_sep!(),
+        "MSG: std_msgs/Header\n",
+        "builtin_interfaces/Time stamp\nstring frame_id\n",
+        msg_sep!(),
+        "MSG: builtin_interfaces/Time\n",
+        "int32 sec\nuint32 nanosec\n",
+        msg_sep!(),
+        "MSG: geometry_msgs/Vector3\n",
+        "float64 x\nfloat64 y\nfloat64 z\n",
     );
     fn write_cdr(&self, w: &mut CdrWriter) {
         self.header.write(w);
         write_xyz(w, &self.vector);
     }
     fn read_cdr(r: &mut CdrReader<'_>) -> Result<Self, CdrError> {
-        Ok(Self { header: Header::read(r)?, vector: read_xyz(r)? })
+        Ok(Self {
+            header: Header::read(r)?,
+            vector: read_xyz(r)?,
+        })
     }
 }
 
@@ -144,7 +173,10 @@ pub struct Pose {
 
 impl Default for Pose {
     fn default() -> Self {
-        Self { position: [0.0; 3], orientation: [0.0, 0.0, 0.0, 1.0] }
+        Self {
+            position: [0.0; 3],
+            orientation: [0.0, 0.0, 0.0, 1.0],
+        }
     }
 }
 
@@ -154,7 +186,10 @@ impl Pose {
         self.orientation.iter().for_each(|&x| w.f64(x));
     }
     pub(crate) fn read(r: &mut CdrReader<'_>) -> Result<Self, CdrError> {
-        Ok(Self { position: read_xyz(r)?, orientation: [r.f64()?, r.f64()?, r.f64()?, r.f64()?] })
+        Ok(Self {
+            position: read_xyz(r)?,
+            orientation: [r.f64()?, r.f64()?, r.f64()?, r.f64()?],
+        })
     }
 }
 
@@ -169,18 +204,31 @@ impl RosMessage for PoseStamped {
     const TYPE_NAME: &'static str = "geometry_msgs/msg/PoseStamped";
     const DEFINITION: &'static str = concat!(
         "std_msgs/Header header\ngeometry_msgs/Pose pose\n",
-        msg_sep!(), "MSG: std_msgs/Header\n", "builtin_interfaces/Time stamp\nstring frame_id\n",
-        msg_sep!(), "MSG: builtin_interfaces/Time\n", "int32 sec\nuint32 nanosec\n",
-        msg_sep!(), "MSG: geometry_msgs/Pose\n", "Point position\nQuaternion orientation\n",
-        msg_sep!(), "MSG: geometry_msgs/Point\n", "float64 x\nfloat64 y\nfloat64 z\n",
-        msg_sep!(), "MSG: geometry_msgs/Quaternion\n", "float64 x 0\nfloat64 y 0\nfloat64 z 0\nfloat64 w 1\n",
+        msg_sep!(),
+        "MSG: std_msgs/Header\n",
+        "builtin_interfaces/Time stamp\nstring frame_id\n",
+        msg_sep!(),
+        "MSG: builtin_interfaces/Time\n",
+        "int32 sec\nuint32 nanosec\n",
+        msg_sep!(),
+        "MSG: geometry_msgs/Pose\n",
+        "Point position\nQuaternion orientation\n",
+        msg_sep!(),
+        "MSG: geometry_msgs/Point\n",
+        "float64 x\nfloat64 y\nfloat64 z\n",
+        msg_sep!(),
+        "MSG: geometry_msgs/Quaternion\n",
+        "float64 x 0\nfloat64 y 0\nfloat64 z 0\nfloat64 w 1\n",
     );
     fn write_cdr(&self, w: &mut CdrWriter) {
         self.header.write(w);
         self.pose.write(w);
     }
     fn read_cdr(r: &mut CdrReader<'_>) -> Result<Self, CdrError> {
-        Ok(Self { header: Header::read(r)?, pose: Pose::read(r)? })
+        Ok(Self {
+            header: Header::read(r)?,
+            pose: Pose::read(r)?,
+        })
     }
 }
 
@@ -215,11 +263,21 @@ impl RosMessage for TransformStamped {
     const TYPE_NAME: &'static str = "geometry_msgs/msg/TransformStamped";
     const DEFINITION: &'static str = concat!(
         "std_msgs/Header header\nstring child_frame_id\nTransform transform\n",
-        msg_sep!(), "MSG: std_msgs/Header\n", "builtin_interfaces/Time stamp\nstring frame_id\n",
-        msg_sep!(), "MSG: builtin_interfaces/Time\n", "int32 sec\nuint32 nanosec\n",
-        msg_sep!(), "MSG: geometry_msgs/Transform\n", "Vector3 translation\nQuaternion rotation\n",
-        msg_sep!(), "MSG: geometry_msgs/Vector3\n", "float64 x\nfloat64 y\nfloat64 z\n",
-        msg_sep!(), "MSG: geometry_msgs/Quaternion\n", "float64 x 0\nfloat64 y 0\nfloat64 z 0\nfloat64 w 1\n",
+        msg_sep!(),
+        "MSG: std_msgs/Header\n",
+        "builtin_interfaces/Time stamp\nstring frame_id\n",
+        msg_sep!(),
+        "MSG: builtin_interfaces/Time\n",
+        "int32 sec\nuint32 nanosec\n",
+        msg_sep!(),
+        "MSG: geometry_msgs/Transform\n",
+        "Vector3 translation\nQuaternion rotation\n",
+        msg_sep!(),
+        "MSG: geometry_msgs/Vector3\n",
+        "float64 x\nfloat64 y\nfloat64 z\n",
+        msg_sep!(),
+        "MSG: geometry_msgs/Quaternion\n",
+        "float64 x 0\nfloat64 y 0\nfloat64 z 0\nfloat64 w 1\n",
     );
     fn write_cdr(&self, w: &mut CdrWriter) {
         self.write(w);
@@ -239,12 +297,24 @@ impl RosMessage for TfMessage {
     const TYPE_NAME: &'static str = "tf2_msgs/msg/TFMessage";
     const DEFINITION: &'static str = concat!(
         "geometry_msgs/TransformStamped[] transforms\n",
-        msg_sep!(), "MSG: geometry_msgs/TransformStamped\n", "std_msgs/Header header\nstring child_frame_id\nTransform transform\n",
-        msg_sep!(), "MSG: std_msgs/Header\n", "builtin_interfaces/Time stamp\nstring frame_id\n",
-        msg_sep!(), "MSG: builtin_interfaces/Time\n", "int32 sec\nuint32 nanosec\n",
-        msg_sep!(), "MSG: geometry_msgs/Transform\n", "Vector3 translation\nQuaternion rotation\n",
-        msg_sep!(), "MSG: geometry_msgs/Vector3\n", "float64 x\nfloat64 y\nfloat64 z\n",
-        msg_sep!(), "MSG: geometry_msgs/Quaternion\n", "float64 x 0\nfloat64 y 0\nfloat64 z 0\nfloat64 w 1\n",
+        msg_sep!(),
+        "MSG: geometry_msgs/TransformStamped\n",
+        "std_msgs/Header header\nstring child_frame_id\nTransform transform\n",
+        msg_sep!(),
+        "MSG: std_msgs/Header\n",
+        "builtin_interfaces/Time stamp\nstring frame_id\n",
+        msg_sep!(),
+        "MSG: builtin_interfaces/Time\n",
+        "int32 sec\nuint32 nanosec\n",
+        msg_sep!(),
+        "MSG: geometry_msgs/Transform\n",
+        "Vector3 translation\nQuaternion rotation\n",
+        msg_sep!(),
+        "MSG: geometry_msgs/Vector3\n",
+        "float64 x\nfloat64 y\nfloat64 z\n",
+        msg_sep!(),
+        "MSG: geometry_msgs/Quaternion\n",
+        "float64 x 0\nfloat64 y 0\nfloat64 z 0\nfloat64 w 1\n",
     );
     fn write_cdr(&self, w: &mut CdrWriter) {
         w.seq_len(self.transforms.len());
@@ -253,7 +323,11 @@ impl RosMessage for TfMessage {
     fn read_cdr(r: &mut CdrReader<'_>) -> Result<Self, CdrError> {
         // A transform is at least 8 (stamp) + 4 + 4 (strings) + 56 (7 doubles) bytes.
         let n = r.seq_len(72)?;
-        Ok(Self { transforms: (0..n).map(|_| TransformStamped::read(r)).collect::<Result<_, _>>()? })
+        Ok(Self {
+            transforms: (0..n)
+                .map(|_| TransformStamped::read(r))
+                .collect::<Result<_, _>>()?,
+        })
     }
 }
 
@@ -286,7 +360,13 @@ impl RosMessage for JointState {
         let header = Header::read(r)?;
         let n = r.seq_len(4)?;
         let name = (0..n).map(|_| r.string()).collect::<Result<_, _>>()?;
-        Ok(Self { header, name, position: r.f64_seq()?, velocity: r.f64_seq()?, effort: r.f64_seq()? })
+        Ok(Self {
+            header,
+            name,
+            position: r.f64_seq()?,
+            velocity: r.f64_seq()?,
+            effort: r.f64_seq()?,
+        })
     }
 }
 
@@ -313,7 +393,10 @@ mod tests {
 
     #[test]
     fn point_stamped_round_trips() {
-        let m = PointStamped { header: Header::new(1_700_000_000_123_456_789, "openni_depth_frame"), point: [0.1, -0.2, 1.3] };
+        let m = PointStamped {
+            header: Header::new(1_700_000_000_123_456_789, "openni_depth_frame"),
+            point: [0.1, -0.2, 1.3],
+        };
         assert_eq!(PointStamped::from_cdr(&m.to_cdr()).unwrap(), m);
     }
 
@@ -325,7 +408,9 @@ mod tests {
             translation: [1.0, 2.0, 3.0],
             rotation: [0.0, 0.0, 0.0, 1.0],
         };
-        let m = TfMessage { transforms: vec![t.clone(), t] };
+        let m = TfMessage {
+            transforms: vec![t.clone(), t],
+        };
         let bytes = m.to_cdr();
         assert_eq!(TfMessage::from_cdr(&bytes).unwrap(), m);
         for cut in 0..bytes.len() {
@@ -335,7 +420,12 @@ mod tests {
 
     #[test]
     fn definitions_name_every_dependency_once() {
-        for def in [PointStamped::DEFINITION, TfMessage::DEFINITION, PoseStamped::DEFINITION, JointState::DEFINITION] {
+        for def in [
+            PointStamped::DEFINITION,
+            TfMessage::DEFINITION,
+            PoseStamped::DEFINITION,
+            JointState::DEFINITION,
+        ] {
             let deps: Vec<&str> = def.lines().filter(|l| l.starts_with("MSG: ")).collect();
             let mut unique = deps.clone();
             unique.sort();

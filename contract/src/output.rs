@@ -48,7 +48,10 @@ pub enum OutputError {
     #[error("cannot write {path}: the directory {dir} does not exist")]
     NoDirectory { path: PathBuf, dir: PathBuf },
     #[error("cannot write {path}: {source}")]
-    Io { path: PathBuf, source: std::io::Error },
+    Io {
+        path: PathBuf,
+        source: std::io::Error,
+    },
 }
 
 /// A file being written; it appears at its path only when [`AtomicOutput::commit`] succeeds.
@@ -70,7 +73,10 @@ impl AtomicOutput {
     pub fn create(target: &Path, inputs: &[&Path]) -> Result<Self, OutputError> {
         for input in inputs {
             if same_file(target, input) {
-                return Err(OutputError::SameAsInput { output: target.into(), input: input.to_path_buf() });
+                return Err(OutputError::SameAsInput {
+                    output: target.into(),
+                    input: input.to_path_buf(),
+                });
             }
         }
         let dir = match target.parent() {
@@ -78,18 +84,31 @@ impl AtomicOutput {
             _ => PathBuf::from("."),
         };
         if !dir.is_dir() {
-            return Err(OutputError::NoDirectory { path: target.into(), dir });
+            return Err(OutputError::NoDirectory {
+                path: target.into(),
+                dir,
+            });
         }
-        let name = target.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+        let name = target
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_default();
         let tmp = tempfile::Builder::new()
             .prefix(&format!(".{name}."))
             .suffix(".partial")
             .tempfile_in(&dir)
-            .map_err(|source| OutputError::Io { path: target.into(), source })?;
+            .map_err(|source| OutputError::Io {
+                path: target.into(),
+                source,
+            })?;
         install_interrupt_handler();
         live_temps().push(tmp.path().to_path_buf());
         let live = LiveTemp(tmp.path().to_path_buf());
-        Ok(Self { target: target.into(), file: BufWriter::with_capacity(1 << 20, tmp), _live: live })
+        Ok(Self {
+            target: target.into(),
+            file: BufWriter::with_capacity(1 << 20, tmp),
+            _live: live,
+        })
     }
 
     pub fn path(&self) -> &Path {
@@ -99,7 +118,10 @@ impl AtomicOutput {
     /// Flushes, syncs and renames the file into place.
     pub fn commit(self) -> Result<(), OutputError> {
         let target = self.target;
-        let io = |source| OutputError::Io { path: target.clone(), source };
+        let io = |source| OutputError::Io {
+            path: target.clone(),
+            source,
+        };
         let tmp = self.file.into_inner().map_err(|e| io(e.into_error()))?;
         tmp.as_file().sync_all().map_err(io)?;
         // Temp files are created 0600; outputs are ordinary files.
@@ -179,7 +201,9 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let input = dir.path().join("in.bag");
         std::fs::write(&input, b"bag").unwrap();
-        let err = AtomicOutput::create(&dir.path().join("./in.bag"), &[&input]).err().unwrap();
+        let err = AtomicOutput::create(&dir.path().join("./in.bag"), &[&input])
+            .err()
+            .unwrap();
         assert!(matches!(err, OutputError::SameAsInput { .. }));
         assert!(AtomicOutput::create(Path::new("/nonexistent/dir/out.mcap"), &[]).is_err());
     }

@@ -34,7 +34,10 @@ pub const MODEL_ATTACHMENT: &str = "cdsp-model.json";
 mod tests {
     #[test]
     fn demo_topics_parse_back() {
-        assert_eq!(super::parse_demo_topic(&super::demo_velocity(12)), Some((12, "velocity")));
+        assert_eq!(
+            super::parse_demo_topic(&super::demo_velocity(12)),
+            Some((12, "velocity"))
+        );
         assert_eq!(super::parse_demo_topic("/cdsp/demos/x/position"), None);
         assert_eq!(super::parse_demo_topic("/tf"), None);
     }

@@ -17,7 +17,11 @@ pub enum WriterError {
     #[error("JSON encoding failed: {0}")]
     Json(#[from] serde_json::Error),
     #[error("topic {topic} was opened with type {existing}, not {requested}")]
-    TypeMismatch { topic: String, existing: String, requested: String },
+    TypeMismatch {
+        topic: String,
+        existing: String,
+        requested: String,
+    },
 }
 
 struct ChannelInfo {
@@ -40,7 +44,11 @@ impl<W: Write + Seek> Ros2McapWriter<W> {
             .library(format!("cdsp {}", crate::TOOL_VERSION))
             .compression(Some(mcap::Compression::Zstd))
             .create(w)?;
-        Ok(Self { inner, schemas: HashMap::new(), channels: HashMap::new() })
+        Ok(Self {
+            inner,
+            schemas: HashMap::new(),
+            channels: HashMap::new(),
+        })
     }
 
     fn channel(
@@ -69,26 +77,55 @@ impl<W: Write + Seek> Ros2McapWriter<W> {
                 id
             }
         };
-        let id = self.inner.add_channel(schema_id, topic, message_encoding, &BTreeMap::new())?;
-        self.channels.insert(topic.into(), ChannelInfo { id, type_name: type_name.into(), sequence: 0 });
+        let id = self
+            .inner
+            .add_channel(schema_id, topic, message_encoding, &BTreeMap::new())?;
+        self.channels.insert(
+            topic.into(),
+            ChannelInfo {
+                id,
+                type_name: type_name.into(),
+                sequence: 0,
+            },
+        );
         Ok(id)
     }
 
     /// Declares a topic without writing to it, so channels appear in a fixed order.
     pub fn declare<M: RosMessage>(&mut self, topic: &str) -> Result<(), WriterError> {
-        self.channel(topic, M::TYPE_NAME, "ros2msg", M::DEFINITION.as_bytes(), "cdr").map(|_| ())
+        self.channel(
+            topic,
+            M::TYPE_NAME,
+            "ros2msg",
+            M::DEFINITION.as_bytes(),
+            "cdr",
+        )
+        .map(|_| ())
     }
 
     fn write_raw(&mut self, topic: &str, log_time_ns: u64, data: &[u8]) -> Result<(), WriterError> {
-        let c = self.channels.get_mut(topic).expect("channel declared before write");
-        let header = MessageHeader { channel_id: c.id, sequence: c.sequence, log_time: log_time_ns, publish_time: log_time_ns };
+        let c = self
+            .channels
+            .get_mut(topic)
+            .expect("channel declared before write");
+        let header = MessageHeader {
+            channel_id: c.id,
+            sequence: c.sequence,
+            log_time: log_time_ns,
+            publish_time: log_time_ns,
+        };
         c.sequence += 1;
         self.inner.write_to_known_channel(&header, data)?;
         Ok(())
     }
 
     /// Writes a ROS 2 message; `log_time_ns` is the message's own time (its header stamp).
-    pub fn write<M: RosMessage>(&mut self, topic: &str, log_time_ns: u64, msg: &M) -> Result<(), WriterError> {
+    pub fn write<M: RosMessage>(
+        &mut self,
+        topic: &str,
+        log_time_ns: u64,
+        msg: &M,
+    ) -> Result<(), WriterError> {
         self.declare::<M>(topic)?;
         self.write_raw(topic, log_time_ns, &msg.to_cdr())
     }
@@ -102,14 +139,27 @@ impl<W: Write + Seek> Ros2McapWriter<W> {
         log_time_ns: u64,
         value: &T,
     ) -> Result<(), WriterError> {
-        self.channel(topic, schema_name, "jsonschema", json_schema.as_bytes(), "json")?;
+        self.channel(
+            topic,
+            schema_name,
+            "jsonschema",
+            json_schema.as_bytes(),
+            "json",
+        )?;
         let data = serde_json::to_vec(value)?;
         self.write_raw(topic, log_time_ns, &data)
     }
 
     /// Writes a metadata record (a string map).
-    pub fn metadata(&mut self, name: &str, entries: BTreeMap<String, String>) -> Result<(), WriterError> {
-        self.inner.write_metadata(&Metadata { name: name.into(), metadata: entries })?;
+    pub fn metadata(
+        &mut self,
+        name: &str,
+        entries: BTreeMap<String, String>,
+    ) -> Result<(), WriterError> {
+        self.inner.write_metadata(&Metadata {
+            name: name.into(),
+            metadata: entries,
+        })?;
         Ok(())
     }
 

@@ -31,7 +31,10 @@ impl Demonstration {
     /// Sample times in seconds since this demonstration's first sample.
     pub fn times_s(&self) -> Vec<f64> {
         let t0 = self.stamps_ns.first().copied().unwrap_or(0);
-        self.stamps_ns.iter().map(|&t| (t - t0) as f64 * 1e-9).collect()
+        self.stamps_ns
+            .iter()
+            .map(|&t| (t - t0) as f64 * 1e-9)
+            .collect()
     }
 
     pub fn duration_s(&self) -> f64 {

@@ -53,24 +53,46 @@ pub enum DemosFileError {
     #[error(transparent)]
     Write(#[from] WriterError),
     #[error("{path}: metadata record {record} is malformed: {detail}")]
-    BadRecord { path: PathBuf, record: String, detail: String },
+    BadRecord {
+        path: PathBuf,
+        record: String,
+        detail: String,
+    },
     #[error("{path}: demonstration {k} has {positions} positions but {velocities} velocities")]
-    Mismatch { path: PathBuf, k: usize, positions: usize, velocities: usize },
+    Mismatch {
+        path: PathBuf,
+        k: usize,
+        positions: usize,
+        velocities: usize,
+    },
     #[error("{path}: demonstration {k}: velocity stamp {velocity_ns} does not match position stamp {position_ns}")]
-    StampMismatch { path: PathBuf, k: usize, position_ns: u64, velocity_ns: u64 },
+    StampMismatch {
+        path: PathBuf,
+        k: usize,
+        position_ns: u64,
+        velocity_ns: u64,
+    },
     #[error("{path} holds no demonstrations (no /cdsp/demos/<k>/position topics)")]
     Empty { path: PathBuf },
     /// ingest never writes a demonstration without samples; learning and scoring need at least one.
     #[error("{path}: demonstration {k} has no samples (its topics exist but carry no messages)")]
     EmptyDemo { path: PathBuf, k: usize },
     #[error("cannot read {path}: {source}")]
-    Io { path: PathBuf, source: std::io::Error },
+    Io {
+        path: PathBuf,
+        source: std::io::Error,
+    },
 }
 
 fn to_map(record: &IngestRecord) -> Result<BTreeMap<String, String>, serde_json::Error> {
     let value = serde_json::to_value(record)?;
-    let object = value.as_object().expect("IngestRecord serializes to an object");
-    Ok(object.iter().map(|(k, v)| (k.clone(), v.to_string())).collect())
+    let object = value
+        .as_object()
+        .expect("IngestRecord serializes to an object");
+    Ok(object
+        .iter()
+        .map(|(k, v)| (k.clone(), v.to_string()))
+        .collect())
 }
 
 fn from_map(map: &BTreeMap<String, String>) -> Result<IngestRecord, serde_json::Error> {
@@ -85,17 +107,40 @@ fn from_map(map: &BTreeMap<String, String>) -> Result<IngestRecord, serde_json::
 ///
 /// Channels are declared in demonstration order and messages written demonstration by demonstration,
 /// so the same input always gives the same bytes.
-pub fn write_demos<W: Write + Seek>(writer: &mut Ros2McapWriter<W>, demos: &[Demonstration], record: &IngestRecord) -> Result<(), WriterError> {
+pub fn write_demos<W: Write + Seek>(
+    writer: &mut Ros2McapWriter<W>,
+    demos: &[Demonstration],
+    record: &IngestRecord,
+) -> Result<(), WriterError> {
     for k in 0..demos.len() {
         writer.declare::<PointStamped>(&topics::demo_position(k))?;
         writer.declare::<Vector3Stamped>(&topics::demo_velocity(k))?;
     }
     for (k, demo) in demos.iter().enumerate() {
         let (pos_topic, vel_topic) = (topics::demo_position(k), topics::demo_velocity(k));
-        for ((&t, p), v) in demo.stamps_ns.iter().zip(&demo.positions).zip(&demo.velocities) {
+        for ((&t, p), v) in demo
+            .stamps_ns
+            .iter()
+            .zip(&demo.positions)
+            .zip(&demo.velocities)
+        {
             let header = Header::new(t, &demo.frame_id);
-            writer.write(&pos_topic, t, &PointStamped { header: header.clone(), point: [p.x, p.y, p.z] })?;
-            writer.write(&vel_topic, t, &Vector3Stamped { header, vector: [v.x, v.y, v.z] })?;
+            writer.write(
+                &pos_topic,
+                t,
+                &PointStamped {
+                    header: header.clone(),
+                    point: [p.x, p.y, p.z],
+                },
+            )?;
+            writer.write(
+                &vel_topic,
+                t,
+                &Vector3Stamped {
+                    header,
+                    vector: [v.x, v.y, v.z],
+                },
+            )?;
         }
     }
     writer.metadata(topics::METADATA_INGEST, to_map(record)?)
@@ -105,7 +150,10 @@ pub fn write_demos<W: Write + Seek>(writer: &mut Ros2McapWriter<W>, demos: &[Dem
 /// the person beside them: one `TFMessage` per source stamp with every joint tracked at that stamp, parent
 /// the track's frame, child `<joint>_<user>` (or `<joint>` without users), identity rotation (sources give
 /// positions only). Untracked samples are left out, as a tracker would not publish them.
-pub fn write_skeleton<W: Write + Seek>(writer: &mut Ros2McapWriter<W>, tracks: &[&Track]) -> Result<(), WriterError> {
+pub fn write_skeleton<W: Write + Seek>(
+    writer: &mut Ros2McapWriter<W>,
+    tracks: &[&Track],
+) -> Result<(), WriterError> {
     let mut by_stamp: BTreeMap<u64, Vec<TransformStamped>> = BTreeMap::new();
     for track in tracks {
         let child = match &track.user {
@@ -114,12 +162,15 @@ pub fn write_skeleton<W: Write + Seek>(writer: &mut Ros2McapWriter<W>, tracks: &
         };
         for s in &track.samples {
             if let Some(p) = s.position.filter(|p| p.iter().all(|c| c.is_finite())) {
-                by_stamp.entry(s.stamp_ns).or_default().push(TransformStamped {
-                    header: Header::new(s.stamp_ns, &track.frame_id),
-                    child_frame_id: child.clone(),
-                    translation: [p.x, p.y, p.z],
-                    rotation: [0.0, 0.0, 0.0, 1.0],
-                });
+                by_stamp
+                    .entry(s.stamp_ns)
+                    .or_default()
+                    .push(TransformStamped {
+                        header: Header::new(s.stamp_ns, &track.frame_id),
+                        child_frame_id: child.clone(),
+                        translation: [p.x, p.y, p.z],
+                        rotation: [0.0, 0.0, 0.0, 1.0],
+                    });
             }
         }
     }
@@ -134,7 +185,11 @@ pub fn write_skeleton<W: Write + Seek>(writer: &mut Ros2McapWriter<W>, tracks: &
 pub fn read_demonstrations(path: &Path) -> Result<DemoSet, DemosFileError> {
     let file = McapFile::open(path)?;
     let map = file.metadata(topics::METADATA_INGEST, "cdsp-ingest")?;
-    let bad = |detail: String| DemosFileError::BadRecord { path: path.into(), record: topics::METADATA_INGEST.into(), detail };
+    let bad = |detail: String| DemosFileError::BadRecord {
+        path: path.into(),
+        record: topics::METADATA_INGEST.into(),
+        detail,
+    };
     let record = from_map(&map).map_err(|e| bad(e.to_string()))?;
     if record.dim != 2 && record.dim != 3 {
         return Err(bad(format!("dim is {}, expected 2 or 3", record.dim)));
@@ -155,8 +210,14 @@ pub fn read_demonstrations(path: &Path) -> Result<DemoSet, DemosFileError> {
     }
     file.for_each_message(|topic, _, data| {
         match topics::parse_demo_topic(topic) {
-            Some((k, "position")) => positions.entry(k).or_default().push(file.decode(topic, data)?),
-            Some((k, "velocity")) => velocities.entry(k).or_default().push(file.decode(topic, data)?),
+            Some((k, "position")) => positions
+                .entry(k)
+                .or_default()
+                .push(file.decode(topic, data)?),
+            Some((k, "velocity")) => velocities
+                .entry(k)
+                .or_default()
+                .push(file.decode(topic, data)?),
             _ => {}
         }
         Ok(())
@@ -169,25 +230,44 @@ pub fn read_demonstrations(path: &Path) -> Result<DemoSet, DemosFileError> {
     for (k, mut pos) in positions {
         let mut vel = velocities.remove(&k).unwrap_or_default();
         if pos.len() != vel.len() {
-            return Err(DemosFileError::Mismatch { path: path.into(), k, positions: pos.len(), velocities: vel.len() });
+            return Err(DemosFileError::Mismatch {
+                path: path.into(),
+                k,
+                positions: pos.len(),
+                velocities: vel.len(),
+            });
         }
         if pos.is_empty() {
-            return Err(DemosFileError::EmptyDemo { path: path.into(), k });
+            return Err(DemosFileError::EmptyDemo {
+                path: path.into(),
+                k,
+            });
         }
         // Readers may deliver messages in log-time order across chunks; order by stamp to be safe.
         pos.sort_by_key(|m| m.header.stamp);
         vel.sort_by_key(|m| m.header.stamp);
         let mut demo = Demonstration {
-            frame_id: pos.first().map(|m| m.header.frame_id.clone()).unwrap_or_default(),
+            frame_id: pos
+                .first()
+                .map(|m| m.header.frame_id.clone())
+                .unwrap_or_default(),
             dim: record.dim,
             stamps_ns: Vec::with_capacity(pos.len()),
             positions: Vec::with_capacity(pos.len()),
             velocities: Vec::with_capacity(pos.len()),
         };
         for (p, v) in pos.iter().zip(&vel) {
-            let (position_ns, velocity_ns) = (p.header.stamp.nanos().unwrap_or(0), v.header.stamp.nanos().unwrap_or(0));
+            let (position_ns, velocity_ns) = (
+                p.header.stamp.nanos().unwrap_or(0),
+                v.header.stamp.nanos().unwrap_or(0),
+            );
             if position_ns != velocity_ns {
-                return Err(DemosFileError::StampMismatch { path: path.into(), k, position_ns, velocity_ns });
+                return Err(DemosFileError::StampMismatch {
+                    path: path.into(),
+                    k,
+                    position_ns,
+                    velocity_ns,
+                });
             }
             demo.stamps_ns.push(position_ns);
             demo.positions.push(Vector3::from(p.point));
@@ -195,8 +275,17 @@ pub fn read_demonstrations(path: &Path) -> Result<DemoSet, DemosFileError> {
         }
         demos.push(demo);
     }
-    let file_sha256 = Some(contract::sha256_file(path).map_err(|source| DemosFileError::Io { path: path.into(), source })?);
-    Ok(DemoSet { demos, record, file_sha256 })
+    let file_sha256 = Some(
+        contract::sha256_file(path).map_err(|source| DemosFileError::Io {
+            path: path.into(),
+            source,
+        })?,
+    );
+    Ok(DemoSet {
+        demos,
+        record,
+        file_sha256,
+    })
 }
 
 #[cfg(test)]
@@ -209,12 +298,18 @@ mod tests {
             frame_id: "openni_depth_frame".into(),
             dim: 3,
             stamps_ns: (0..5).map(|i| 1_000_000_000 + i * 33_333_333).collect(),
-            positions: (0..5).map(|i| Vector3::new(offset + i as f64, 0.5, -0.25)).collect(),
+            positions: (0..5)
+                .map(|i| Vector3::new(offset + i as f64, 0.5, -0.25))
+                .collect(),
             velocities: (0..5).map(|_| Vector3::new(30.0, 0.0, 0.0)).collect(),
         };
         let record = IngestRecord {
             tool_version: contract::TOOL_VERSION.into(),
-            sources: vec![SourceRef { path: "kinect.bag".into(), sha256: "00".repeat(32), format: "ros1-bag".into() }],
+            sources: vec![SourceRef {
+                path: "kinect.bag".into(),
+                sha256: "00".repeat(32),
+                format: "ros1-bag".into(),
+            }],
             joint: "right_hand".into(),
             user: Some("1".into()),
             frame_id: "openni_depth_frame".into(),
@@ -252,7 +347,8 @@ mod tests {
         let path = dir.path().join("plain.mcap");
         let out = AtomicOutput::create(&path, &[]).unwrap();
         let mut w = Ros2McapWriter::new(out).unwrap();
-        w.write("/cdsp/demos/0/position", 1, &PointStamped::default()).unwrap();
+        w.write("/cdsp/demos/0/position", 1, &PointStamped::default())
+            .unwrap();
         w.finish().unwrap().commit().unwrap();
         let err = read_demonstrations(&path).unwrap_err().to_string();
         assert!(err.contains("cdsp.ingest"), "{err}");

@@ -11,6 +11,9 @@ pub mod recording;
 pub mod sources;
 
 pub use demonstration::Demonstration;
-pub use demos_file::{read_demonstrations, write_demos, write_skeleton, DemoSet, DemosFileError, IngestRecord, SourceRef};
+pub use demos_file::{
+    read_demonstrations, write_demos, write_skeleton, DemoSet, DemosFileError, IngestRecord,
+    SourceRef,
+};
 pub use pipeline::{run as run_pipeline, Outcome, PipelineError, Report, Settings, Smoothing};
 pub use recording::{NaturalSegmentation, Recording, Track, TrackSample};

@@ -61,7 +61,11 @@ pub struct TopicInfo {
 
 impl Recording {
     /// Tracks of `joint` for `user` (any user when `None`).
-    pub fn tracks_of<'a>(&'a self, joint: &'a str, user: Option<&'a str>) -> impl Iterator<Item = &'a Track> + 'a {
+    pub fn tracks_of<'a>(
+        &'a self,
+        joint: &'a str,
+        user: Option<&'a str>,
+    ) -> impl Iterator<Item = &'a Track> + 'a {
         self.tracks
             .iter()
             .filter(move |t| t.joint == joint && (user.is_none() || t.user.as_deref() == user))
@@ -77,7 +81,11 @@ impl Recording {
 
     /// Distinct users, sorted.
     pub fn users(&self) -> Vec<&str> {
-        let mut v: Vec<&str> = self.tracks.iter().filter_map(|t| t.user.as_deref()).collect();
+        let mut v: Vec<&str> = self
+            .tracks
+            .iter()
+            .filter_map(|t| t.user.as_deref())
+            .collect();
         v.sort();
         v.dedup();
         v

@@ -26,13 +26,20 @@ pub struct SourceOptions {
 #[derive(Debug, Error)]
 pub enum SourceError {
     #[error("cannot read {path}: {source}")]
-    Io { path: PathBuf, source: std::io::Error },
+    Io {
+        path: PathBuf,
+        source: std::io::Error,
+    },
     #[error("{path}: unrecognised file format (expected a ROS 1 bag, a rosbag2 MCAP or .db3, a Kinect CSV/JSON/.skeleton export or a LASA .mat)")]
     UnknownFormat { path: PathBuf },
     #[error("{path}: {detail}")]
     Corrupt { path: PathBuf, detail: String },
     #[error("{path}: no topic {topic}; topics in the file: {available}")]
-    NoSuchTopic { path: PathBuf, topic: String, available: String },
+    NoSuchTopic {
+        path: PathBuf,
+        topic: String,
+        available: String,
+    },
     #[error("{path}: {detail}")]
     Unsupported { path: PathBuf, detail: String },
 }
@@ -52,13 +59,24 @@ pub enum Format {
 /// Detects the format from the first bytes and the extension.
 pub fn detect(path: &Path) -> Result<Format, SourceError> {
     use std::io::Read;
-    let io = |source| SourceError::Io { path: path.into(), source };
-    let target = if path.is_dir() { find_rosbag2_storage(path)? } else { path.to_path_buf() };
+    let io = |source| SourceError::Io {
+        path: path.into(),
+        source,
+    };
+    let target = if path.is_dir() {
+        find_rosbag2_storage(path)?
+    } else {
+        path.to_path_buf()
+    };
     let mut head = [0u8; 128];
     let mut file = std::fs::File::open(&target).map_err(io)?;
     let n = file.read(&mut head).map_err(io)?;
     let head = &head[..n];
-    let ext = target.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase).unwrap_or_default();
+    let ext = target
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase)
+        .unwrap_or_default();
     let format = if head.starts_with(b"#ROSBAG V2.0\n") {
         Format::Ros1Bag
     } else if head.starts_with(b"\x89MCAP0\r\n") {
@@ -82,7 +100,10 @@ pub fn detect(path: &Path) -> Result<Format, SourceError> {
 
 /// A rosbag2 bag is a directory with `metadata.yaml` and one storage file; accept the directory.
 pub fn find_rosbag2_storage(dir: &Path) -> Result<PathBuf, SourceError> {
-    let entries = std::fs::read_dir(dir).map_err(|source| SourceError::Io { path: dir.into(), source })?;
+    let entries = std::fs::read_dir(dir).map_err(|source| SourceError::Io {
+        path: dir.into(),
+        source,
+    })?;
     let mut files: Vec<PathBuf> = entries
         .filter_map(|e| e.ok().map(|e| e.path()))
         .filter(|p| matches!(p.extension().and_then(|e| e.to_str()), Some("mcap" | "db3")))
@@ -99,11 +120,16 @@ pub fn find_rosbag2_storage(dir: &Path) -> Result<PathBuf, SourceError> {
 pub fn open(path: &Path, options: &SourceOptions) -> Result<Recording, SourceError> {
     let format = detect(path)?;
     // Skeleton exports and .mat files have no topics; a topic given for one is a mistake, not a no-op.
-    let is_bag = matches!(format, Format::Ros1Bag | Format::Rosbag2Mcap | Format::Rosbag2Sqlite);
+    let is_bag = matches!(
+        format,
+        Format::Ros1Bag | Format::Rosbag2Mcap | Format::Rosbag2Sqlite
+    );
     if let (Some(topic), false) = (&options.topic, is_bag) {
         return Err(SourceError::Unsupported {
             path: path.into(),
-            detail: format!("a topic ({topic}) can only be chosen in ROS bags; this is a {format:?} file"),
+            detail: format!(
+                "a topic ({topic}) can only be chosen in ROS bags; this is a {format:?} file"
+            ),
         });
     }
     match format {

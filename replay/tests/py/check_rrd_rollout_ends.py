@@ -14,8 +14,13 @@ from rerun.experimental import RrdReader
 
 
 def mcap_ends(path):
+    from mcap.reader import make_reader
+
+    with open(path, "rb") as f:
+        channels = make_reader(f).get_summary().channels.values()
+    topics = [c.topic for c in channels if re.fullmatch(r"/cdsp/rollouts/(\d+)/position", c.topic)]
     ends = {}
-    for m in read_ros2_messages(path):
+    for m in read_ros2_messages(path, topics=topics):
         match = re.fullmatch(r"/cdsp/rollouts/(\d+)/position", m.channel.topic)
         if match:
             p = m.ros_msg.point

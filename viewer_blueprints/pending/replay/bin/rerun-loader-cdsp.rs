@@ -1,0 +1,155 @@
+//! `rerun-loader-cdsp`: a Rerun external data loader (importer) for the files cdsp reads.
+//!
+//! The Rerun viewer runs every executable on PATH named `rerun-loader-*` (or `rerun-importer-*`)
+//! with the path of a file it is asked to open, and reads an `.rrd` stream from its stdout. A loader
+//! that does not handle the file exits with code 66 (`rerun::EXTERNAL_IMPORTER_INCOMPATIBLE_EXIT_CODE`)
+//! and the viewer tries the others. With this on PATH, `rerun kinect.bag` shows the skeleton and the
+//! demonstrations cdsp would cut from it, and `rerun model.mcap` also shows the learned model.
+
+use anyhow::Context;
+use clap::Parser;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use viewer_blueprints::{Layout, Target, Viewer};
+
+/// Rerun data loader for cdsp: streams Kinect recordings (ROS bags, rosbag2, CSV/JSON/.skeleton
+/// exports, LASA .mat) and cdsp model files to stdout as a Rerun recording.
+///
+/// Called by the Rerun viewer, not by hand (its stdout is binary). Files it does not handle make it
+/// exit with code 66, Rerun's "not mine" code.
+#[derive(Parser)]
+#[command(version, about)]
+struct Args {
+    /// The file the viewer was asked to open.
+    path: PathBuf,
+    /// Application id the viewer suggests. Ignored: cdsp recordings use their stage's application
+    /// id (`cdsp-ingest`, `cdsp-learn`) so that the stage's blueprint applies.
+    #[arg(long)]
+    application_id: Option<String>,
+    /// Application id of the recording currently open in the viewer (ignored, see above).
+    #[arg(long)]
+    opened_application_id: Option<String>,
+    /// Recording id to log into, shared with other loaders of the same file.
+    #[arg(long)]
+    recording_id: Option<String>,
+    /// Recording id currently open in the viewer (ignored).
+    #[arg(long)]
+    opened_recording_id: Option<String>,
+    /// Prefix for entity paths. Not supported: cdsp's blueprints name fixed paths; a prefix is
+    /// reported on stderr and ignored.
+    #[arg(long)]
+    entity_path_prefix: Option<String>,
+    /// Log everything as static (ignored: cdsp data is inherently temporal).
+    #[arg(long = "static")]
+    static_: bool,
+    /// Timeline values the viewer wants data logged at (`name=value`, ignored: cdsp logs on its own
+    /// `sample_time`, `iteration` and `step` timelines).
+    #[arg(long = "time_sequence")]
+    time_sequence: Vec<String>,
+    /// See `--time_sequence`.
+    #[arg(long = "time_duration_nanos")]
+    time_duration_nanos: Vec<String>,
+    /// See `--time_sequence`.
+    #[arg(long = "time_timestamp_nanos")]
+    time_timestamp_nanos: Vec<String>,
+}
+
+/// What the file is, as far as this loader is concerned.
+enum Kind {
+    /// A recording of a person that ingest reads.
+    Recording,
+    /// A cdsp model file (an MCAP with the model attachment).
+    Model,
+}
+
+fn classify(path: &Path) -> Option<Kind> {
+    match ingest::sources::detect(path) {
+        Ok(ingest::sources::Format::Rosbag2Mcap) => classify_mcap(path),
+        Ok(_) => Some(Kind::Recording),
+        Err(_) => None,
+    }
+}
+
+/// Model files get the learn view. cdsp's other outputs (demos, rollouts: a `cdsp.*` metadata
+/// record) are left to Rerun's built-in MCAP importer; other MCAP files are rosbag2 recordings.
+fn classify_mcap(path: &Path) -> Option<Kind> {
+    let file = contract::McapFile::open(path).ok()?;
+    let summary = file.summary();
+    if summary.attachment_indexes.iter().any(|a| a.name == contract::topics::MODEL_ATTACHMENT) {
+        Some(Kind::Model)
+    } else if summary.metadata_indexes.iter().any(|m| m.name.starts_with("cdsp.")) {
+        None
+    } else {
+        Some(Kind::Recording)
+    }
+}
+
+fn load_model(args: &Args, recording_id: &str) -> anyhow::Result<()> {
+    let path = &args.path;
+    let model = learn::Model::load(path).with_context(|| format!("reading the model in {}", path.display()))?;
+    let demos = ingest::read_demonstrations(path).with_context(|| format!("reading the demonstrations in {}", path.display()))?;
+    let file = contract::McapFile::open(path)?;
+    let mut progress = Vec::new();
+    file.for_each_message(|topic, _, data| {
+        if topic == contract::topics::TRAINING_PROGRESS {
+            if let Ok(record) = serde_json::from_slice::<learn::fit::ProgressRecord>(data) {
+                progress.push(record);
+            }
+        }
+        Ok(())
+    })?;
+    let viewer = Viewer::open(&Target::Stdout, Layout::Learn, recording_id, &[])?;
+    learn::viewer::log_model(viewer.stream(), &model, &demos.demos, &progress)?;
+    viewer.finish()?;
+    Ok(())
+}
+
+/// The joint to show: the pipeline's default if the file has it, else the only joint there is.
+fn joint_of(recording: &ingest::Recording) -> Option<String> {
+    let default = ingest::Settings::defaults_for(recording.dim).joint;
+    let joints = recording.joints();
+    if let Some(d) = default.filter(|d| joints.contains(&d.as_str())) {
+        Some(d)
+    } else if let [only] = joints.as_slice() {
+        Some(only.to_string())
+    } else {
+        None
+    }
+}
+
+fn load_recording(args: &Args, recording_id: &str) -> anyhow::Result<()> {
+    let recording = ingest::sources::open(&args.path, &Default::default()).with_context(|| format!("reading {}", args.path.display()))?;
+    let mut settings = ingest::Settings::defaults_for(recording.dim);
+    settings.joint = Some(joint_of(&recording).with_context(|| {
+        format!("{}: no default joint to show; joints in the file: {}", args.path.display(), recording.joints().join(", "))
+    })?);
+    let outcome = ingest::run_pipeline(&recording, &settings).with_context(|| format!("ingesting {}", args.path.display()))?;
+    let viewer = Viewer::open(&Target::Stdout, Layout::Ingest, recording_id, &[])?;
+    ingest::viewer::log_ingest(viewer.stream(), &recording, &outcome)?;
+    viewer.finish()?;
+    Ok(())
+}
+
+fn main() -> ExitCode {
+    tracing_subscriber::fmt().with_writer(std::io::stderr).with_env_filter(tracing_subscriber::EnvFilter::from_default_env()).init();
+    let args = Args::parse();
+    let Some(kind) = classify(&args.path) else {
+        return ExitCode::from(rerun::EXTERNAL_IMPORTER_INCOMPATIBLE_EXIT_CODE as u8);
+    };
+    if let Some(prefix) = &args.entity_path_prefix {
+        tracing::warn!("--entity-path-prefix {prefix} is ignored: cdsp's blueprints use fixed entity paths");
+    }
+    let name = args.path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    let recording_id = args.recording_id.clone().unwrap_or_else(|| format!("cdsp-{name}"));
+    let result = match kind {
+        Kind::Recording => load_recording(&args, &recording_id),
+        Kind::Model => load_model(&args, &recording_id),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("rerun-loader-cdsp: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}

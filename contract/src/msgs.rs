@@ -34,6 +34,68 @@ macro_rules! msg_sep {
     };
 }
 
+/// One dependency block of a `ros2msg` schema (separator, `MSG:` line, fields), written once here and
+/// reused by every definition that needs it.
+#[macro_export]
+macro_rules! msg_dep {
+    (header) => {
+        concat!(
+            $crate::msg_sep!(),
+            "MSG: std_msgs/Header\n",
+            "builtin_interfaces/Time stamp\nstring frame_id\n"
+        )
+    };
+    (time) => {
+        concat!(
+            $crate::msg_sep!(),
+            "MSG: builtin_interfaces/Time\n",
+            "int32 sec\nuint32 nanosec\n"
+        )
+    };
+    (point) => {
+        concat!(
+            $crate::msg_sep!(),
+            "MSG: geometry_msgs/Point\n",
+            "float64 x\nfloat64 y\nfloat64 z\n"
+        )
+    };
+    (vector3) => {
+        concat!(
+            $crate::msg_sep!(),
+            "MSG: geometry_msgs/Vector3\n",
+            "float64 x\nfloat64 y\nfloat64 z\n"
+        )
+    };
+    (quaternion) => {
+        concat!(
+            $crate::msg_sep!(),
+            "MSG: geometry_msgs/Quaternion\n",
+            "float64 x 0\nfloat64 y 0\nfloat64 z 0\nfloat64 w 1\n"
+        )
+    };
+    (pose) => {
+        concat!(
+            $crate::msg_sep!(),
+            "MSG: geometry_msgs/Pose\n",
+            "Point position\nQuaternion orientation\n"
+        )
+    };
+    (transform) => {
+        concat!(
+            $crate::msg_sep!(),
+            "MSG: geometry_msgs/Transform\n",
+            "Vector3 translation\nQuaternion rotation\n"
+        )
+    };
+    (transform_stamped) => {
+        concat!(
+            $crate::msg_sep!(),
+            "MSG: geometry_msgs/TransformStamped\n",
+            "std_msgs/Header header\nstring child_frame_id\nTransform transform\n"
+        )
+    };
+}
+
 /// ROS time: nanoseconds since the epoch (or since the start of a recording without wall time).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Default)]
 pub struct Time {
@@ -109,15 +171,9 @@ impl RosMessage for PointStamped {
     const TYPE_NAME: &'static str = "geometry_msgs/msg/PointStamped";
     const DEFINITION: &'static str = concat!(
         "std_msgs/Header header\ngeometry_msgs/Point point\n",
-        msg_sep!(),
-        "MSG: std_msgs/Header\n",
-        "builtin_interfaces/Time stamp\nstring frame_id\n",
-        msg_sep!(),
-        "MSG: builtin_interfaces/Time\n",
-        "int32 sec\nuint32 nanosec\n",
-        msg_sep!(),
-        "MSG: geometry_msgs/Point\n",
-        "float64 x\nfloat64 y\nfloat64 z\n",
+        msg_dep!(header),
+        msg_dep!(time),
+        msg_dep!(point),
     );
     fn write_cdr(&self, w: &mut CdrWriter) {
         self.header.write(w);
@@ -142,15 +198,9 @@ impl RosMessage for Vector3Stamped {
     const TYPE_NAME: &'static str = "geometry_msgs/msg/Vector3Stamped";
     const DEFINITION: &'static str = concat!(
         "std_msgs/Header header\ngeometry_msgs/Vector3 vector\n",
-        msg_sep!(),
-        "MSG: std_msgs/Header\n",
-        "builtin_interfaces/Time stamp\nstring frame_id\n",
-        msg_sep!(),
-        "MSG: builtin_interfaces/Time\n",
-        "int32 sec\nuint32 nanosec\n",
-        msg_sep!(),
-        "MSG: geometry_msgs/Vector3\n",
-        "float64 x\nfloat64 y\nfloat64 z\n",
+        msg_dep!(header),
+        msg_dep!(time),
+        msg_dep!(vector3),
     );
     fn write_cdr(&self, w: &mut CdrWriter) {
         self.header.write(w);
@@ -204,21 +254,11 @@ impl RosMessage for PoseStamped {
     const TYPE_NAME: &'static str = "geometry_msgs/msg/PoseStamped";
     const DEFINITION: &'static str = concat!(
         "std_msgs/Header header\ngeometry_msgs/Pose pose\n",
-        msg_sep!(),
-        "MSG: std_msgs/Header\n",
-        "builtin_interfaces/Time stamp\nstring frame_id\n",
-        msg_sep!(),
-        "MSG: builtin_interfaces/Time\n",
-        "int32 sec\nuint32 nanosec\n",
-        msg_sep!(),
-        "MSG: geometry_msgs/Pose\n",
-        "Point position\nQuaternion orientation\n",
-        msg_sep!(),
-        "MSG: geometry_msgs/Point\n",
-        "float64 x\nfloat64 y\nfloat64 z\n",
-        msg_sep!(),
-        "MSG: geometry_msgs/Quaternion\n",
-        "float64 x 0\nfloat64 y 0\nfloat64 z 0\nfloat64 w 1\n",
+        msg_dep!(header),
+        msg_dep!(time),
+        msg_dep!(pose),
+        msg_dep!(point),
+        msg_dep!(quaternion),
     );
     fn write_cdr(&self, w: &mut CdrWriter) {
         self.header.write(w);
@@ -263,21 +303,11 @@ impl RosMessage for TransformStamped {
     const TYPE_NAME: &'static str = "geometry_msgs/msg/TransformStamped";
     const DEFINITION: &'static str = concat!(
         "std_msgs/Header header\nstring child_frame_id\nTransform transform\n",
-        msg_sep!(),
-        "MSG: std_msgs/Header\n",
-        "builtin_interfaces/Time stamp\nstring frame_id\n",
-        msg_sep!(),
-        "MSG: builtin_interfaces/Time\n",
-        "int32 sec\nuint32 nanosec\n",
-        msg_sep!(),
-        "MSG: geometry_msgs/Transform\n",
-        "Vector3 translation\nQuaternion rotation\n",
-        msg_sep!(),
-        "MSG: geometry_msgs/Vector3\n",
-        "float64 x\nfloat64 y\nfloat64 z\n",
-        msg_sep!(),
-        "MSG: geometry_msgs/Quaternion\n",
-        "float64 x 0\nfloat64 y 0\nfloat64 z 0\nfloat64 w 1\n",
+        msg_dep!(header),
+        msg_dep!(time),
+        msg_dep!(transform),
+        msg_dep!(vector3),
+        msg_dep!(quaternion),
     );
     fn write_cdr(&self, w: &mut CdrWriter) {
         self.write(w);
@@ -297,24 +327,12 @@ impl RosMessage for TfMessage {
     const TYPE_NAME: &'static str = "tf2_msgs/msg/TFMessage";
     const DEFINITION: &'static str = concat!(
         "geometry_msgs/TransformStamped[] transforms\n",
-        msg_sep!(),
-        "MSG: geometry_msgs/TransformStamped\n",
-        "std_msgs/Header header\nstring child_frame_id\nTransform transform\n",
-        msg_sep!(),
-        "MSG: std_msgs/Header\n",
-        "builtin_interfaces/Time stamp\nstring frame_id\n",
-        msg_sep!(),
-        "MSG: builtin_interfaces/Time\n",
-        "int32 sec\nuint32 nanosec\n",
-        msg_sep!(),
-        "MSG: geometry_msgs/Transform\n",
-        "Vector3 translation\nQuaternion rotation\n",
-        msg_sep!(),
-        "MSG: geometry_msgs/Vector3\n",
-        "float64 x\nfloat64 y\nfloat64 z\n",
-        msg_sep!(),
-        "MSG: geometry_msgs/Quaternion\n",
-        "float64 x 0\nfloat64 y 0\nfloat64 z 0\nfloat64 w 1\n",
+        msg_dep!(transform_stamped),
+        msg_dep!(header),
+        msg_dep!(time),
+        msg_dep!(transform),
+        msg_dep!(vector3),
+        msg_dep!(quaternion),
     );
     fn write_cdr(&self, w: &mut CdrWriter) {
         w.seq_len(self.transforms.len());
@@ -345,8 +363,8 @@ impl RosMessage for JointState {
     const TYPE_NAME: &'static str = "sensor_msgs/msg/JointState";
     const DEFINITION: &'static str = concat!(
         "std_msgs/Header header\nstring[] name\nfloat64[] position\nfloat64[] velocity\nfloat64[] effort\n",
-        msg_sep!(), "MSG: std_msgs/Header\n", "builtin_interfaces/Time stamp\nstring frame_id\n",
-        msg_sep!(), "MSG: builtin_interfaces/Time\n", "int32 sec\nuint32 nanosec\n",
+        msg_dep!(header),
+        msg_dep!(time),
     );
     fn write_cdr(&self, w: &mut CdrWriter) {
         self.header.write(w);

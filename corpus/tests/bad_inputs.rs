@@ -37,52 +37,6 @@ fn root() -> PathBuf {
     testkit::workspace_root()
 }
 
-/// Builds the three tools with this test's cargo and profile and returns the directory holding them.
-fn build_tools() -> PathBuf {
-    // This test runs as target/<profile>/deps/bad_inputs-<hash>: the tools land in target/<profile>.
-    let exe = std::env::current_exe().unwrap();
-    let profile_dir = exe.parent().and_then(Path::parent).unwrap().to_path_buf();
-    let profile = profile_dir
-        .file_name()
-        .unwrap()
-        .to_str()
-        .unwrap()
-        .to_string();
-    let mut cmd = Command::new(env!("CARGO"));
-    cmd.current_dir(root()).args([
-        "build",
-        "--bins",
-        "-p",
-        "cdsp-ingest",
-        "-p",
-        "cdsp-learn",
-        "-p",
-        "cdsp-replay",
-    ]);
-    match profile.as_str() {
-        "debug" => {}
-        "release" => {
-            cmd.arg("--release");
-        }
-        other => {
-            cmd.args(["--profile", other]);
-        }
-    }
-    if let Some(target_dir) = profile_dir.parent() {
-        cmd.env("CARGO_TARGET_DIR", target_dir);
-    }
-    let status = cmd.status().expect("cargo starts");
-    assert!(status.success(), "building the tools failed");
-    for tool in ["cdsp-ingest", "cdsp-learn", "cdsp-replay"] {
-        assert!(
-            profile_dir.join(tool).is_file(),
-            "{} was not built",
-            profile_dir.join(tool).display()
-        );
-    }
-    profile_dir
-}
-
 fn substitute(arg: &str, dirs: &BTreeMap<&str, PathBuf>) -> String {
     let mut s = arg.to_string();
     for (key, dir) in dirs {
@@ -195,7 +149,7 @@ fn every_bad_input_fails_cleanly() {
         "the corpus needs at least 40 cases, has {}",
         manifest.case.len()
     );
-    let bin_dir = build_tools();
+    let bin_dir = testkit::build_tools();
     let gen = tempfile::tempdir().unwrap();
     testkit::run_python(
         &root().join("tests/corpus/make_corpus.py"),

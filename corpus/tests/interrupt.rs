@@ -1,39 +1,12 @@
 //! Ctrl-C in the middle of writing an output leaves neither the output nor its `.partial` temporary
 //! (contract::output's interrupt handler), and the tool exits with status 130.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
 fn tool(name: &str) -> PathBuf {
-    // This test runs as target/<profile>/deps/interrupt-<hash>; bad_inputs.rs builds the tools there,
-    // and so does this test (the same command; cargo does nothing the second time).
-    let exe = std::env::current_exe().unwrap();
-    let dir = exe.parent().and_then(Path::parent).unwrap().to_path_buf();
-    let profile = dir.file_name().unwrap().to_str().unwrap().to_string();
-    let mut cmd = Command::new(env!("CARGO"));
-    cmd.current_dir(testkit::workspace_root()).args([
-        "build",
-        "--bins",
-        "-p",
-        "cdsp-ingest",
-        "-p",
-        "cdsp-learn",
-        "-p",
-        "cdsp-replay",
-    ]);
-    match profile.as_str() {
-        "debug" => {}
-        "release" => {
-            cmd.arg("--release");
-        }
-        other => {
-            cmd.args(["--profile", other]);
-        }
-    }
-    cmd.env("CARGO_TARGET_DIR", dir.parent().unwrap());
-    assert!(cmd.status().unwrap().success(), "building the tools failed");
-    dir.join(name)
+    testkit::build_tools().join(name)
 }
 
 fn sigint(pid: u32) {

@@ -80,3 +80,57 @@ pub fn rerun_rrd_verify(files: &[&Path]) {
         String::from_utf8_lossy(&out.stderr)
     );
 }
+
+/// Builds `cdsp-ingest`, `cdsp-learn` and `cdsp-replay` with the cargo and profile of the running test and
+/// returns the directory holding them. A test cannot name another package's binaries (`CARGO_BIN_EXE_*` covers
+/// only its own), so cross-tool tests build them here; cargo does nothing when they are up to date.
+pub fn build_tools() -> PathBuf {
+    // A test runs as target/<profile>/deps/<name>-<hash>: the tools land in target/<profile>.
+    let exe = std::env::current_exe().expect("the test knows its own path");
+    let profile_dir = exe
+        .parent()
+        .and_then(Path::parent)
+        .expect("test binaries live in target/<profile>/deps")
+        .to_path_buf();
+    let profile = profile_dir
+        .file_name()
+        .and_then(|n| n.to_str())
+        .unwrap_or("debug")
+        .to_string();
+    let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
+    let mut cmd = Command::new(cargo);
+    cmd.current_dir(workspace_root()).args([
+        "build",
+        "--bins",
+        "-p",
+        "cdsp-ingest",
+        "-p",
+        "cdsp-learn",
+        "-p",
+        "cdsp-replay",
+    ]);
+    match profile.as_str() {
+        "debug" => {}
+        "release" => {
+            cmd.arg("--release");
+        }
+        other => {
+            cmd.args(["--profile", other]);
+        }
+    }
+    if let Some(target_dir) = profile_dir.parent() {
+        cmd.env("CARGO_TARGET_DIR", target_dir);
+    }
+    assert!(
+        cmd.status().expect("cargo starts").success(),
+        "building the tools failed"
+    );
+    for tool in ["cdsp-ingest", "cdsp-learn", "cdsp-replay"] {
+        assert!(
+            profile_dir.join(tool).is_file(),
+            "{} was not built",
+            profile_dir.join(tool).display()
+        );
+    }
+    profile_dir
+}

@@ -115,6 +115,9 @@ struct Cli {
     /// More log output on stderr (-v debug, -vv trace); RUST_LOG overrides.
     #[arg(short, long, action = clap::ArgAction::Count)]
     verbose: u8,
+
+    #[command(flatten)]
+    viewer: viewer_blueprints::ViewerArgs,
 }
 
 /// `--max-speed`: a number, or `none`.
@@ -206,6 +209,20 @@ fn main() -> Result<()> {
     };
     let content = storage.clone().unwrap_or_else(|| cli.input.clone());
     let output = AtomicOutput::create(output_path, &[cli.input.as_path(), content.as_path()])?;
+    // Opened before the work so that a missing viewer or a bad --rrd path fails fast.
+    let viewer = cli
+        .viewer
+        .target()
+        .map(|t| {
+            let id = format!("cdsp-ingest:{}", cli.input.display());
+            viewer_blueprints::Viewer::open(
+                &t,
+                viewer_blueprints::Layout::Ingest,
+                &id,
+                &[cli.input.as_path(), content.as_path(), output_path],
+            )
+        })
+        .transpose()?;
 
     let recording = read(&cli.input, &options)?;
     let settings = cli.settings(recording.dim)?;
@@ -248,6 +265,11 @@ fn main() -> Result<()> {
         outcome.demos.len(),
         output_path.display()
     );
+    if let Some(viewer) = viewer {
+        ingest::viewer::log_ingest(viewer.stream(), &recording, &outcome)?;
+        viewer.finish()?;
+        tracing::info!("sent the Rerun recording");
+    }
 
     if cli.json {
         let summary = json!({ "output": output_path.display().to_string(), "source": source, "report": outcome.report });

@@ -20,6 +20,7 @@ pub mod rollout;
 pub mod scp;
 pub mod sdp;
 pub mod training;
+pub mod viewer;
 
 pub use certificate::{Certificate, CertificateError, CertificateMethod, CertificateReport};
 pub use fit::{fit, FitSettings, MetricMode, StopReason};

@@ -73,6 +73,8 @@ struct FitArgs {
     /// Where to write the model (model.mcap); never the input file.
     #[arg(short, long, value_name = "MODEL", required = true)]
     output: Option<PathBuf>,
+    #[command(flatten)]
+    viewer: viewer_blueprints::ViewerArgs,
     /// Indices of the demonstrations to fit on, comma-separated (default: all).
     #[arg(long = "demos", value_name = "LIST", value_delimiter = ',')]
     select: Option<Vec<usize>>,
@@ -155,6 +157,20 @@ fn run_fit(args: FitArgs) -> Result<()> {
     let (Some(input), Some(output)) = (args.input, args.output) else {
         bail!("usage: cdsp-learn DEMOS -o MODEL")
     };
+    // Opened before the work so that a missing viewer or a bad --rrd path fails fast.
+    let viewer = args
+        .viewer
+        .target()
+        .map(|t| {
+            let id = format!("cdsp-learn:{}", input.display());
+            viewer_blueprints::Viewer::open(
+                &t,
+                viewer_blueprints::Layout::Learn,
+                &id,
+                &[input.as_path(), output.as_path()],
+            )
+        })
+        .transpose()?;
     let set = ingest::read_demonstrations(&input)
         .with_context(|| format!("reading {}", input.display()))?;
     let data = DataOptions {
@@ -204,6 +220,16 @@ fn run_fit(args: FitArgs) -> Result<()> {
     })?;
     bar.finish_and_clear();
     write_learned(&output, &learned, &set, &[&input])?;
+    if let Some(viewer) = viewer {
+        learn::viewer::log_model(
+            viewer.stream(),
+            &learned.model,
+            &learned.training.demos,
+            &learned.progress,
+        )?;
+        viewer.finish()?;
+        tracing::info!("sent the Rerun recording");
+    }
     let m = &learned.model;
     println!(
         "wrote {}: {} demonstrations, {} samples ({} trained on), vRMSE {:.5}",

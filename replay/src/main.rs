@@ -152,6 +152,9 @@ struct Args {
     /// Draw the robot's joint trajectories (with their limits) into this PNG.
     #[arg(long, value_name = "OUT.png", requires = "robot")]
     joints_plot: Option<PathBuf>,
+
+    #[command(flatten)]
+    viewer: viewer_blueprints::ViewerArgs,
 }
 
 fn numbers(s: &str, what: &str) -> Result<Vec<f64>> {
@@ -211,8 +214,13 @@ fn main() -> std::process::ExitCode {
 }
 
 fn run(args: Args) -> Result<()> {
-    if args.output.is_none() && args.plot.is_none() && args.joints_plot.is_none() {
-        bail!("nothing to write: give -o OUT.mcap, --plot OUT.png and/or --joints-plot OUT.png");
+    let viewer_target = args.viewer.target();
+    if args.output.is_none()
+        && args.plot.is_none()
+        && args.joints_plot.is_none()
+        && viewer_target.is_none()
+    {
+        bail!("nothing to write: give -o OUT.mcap, --plot OUT.png, --joints-plot OUT.png and/or --rrd/--spawn/--connect");
     }
     let robot_setup = args
         .robot
@@ -229,6 +237,31 @@ fn run(args: Args) -> Result<()> {
         })
         .transpose()?;
     let loaded = model::load(&args.model, args.allow_uncertified)?;
+    // Opened before the work so that a missing viewer or a bad --rrd path fails fast.
+    let viewer = viewer_target
+        .map(|t| {
+            let inputs: Vec<&Path> = [
+                Some(args.model.as_path()),
+                args.task.as_deref(),
+                args.obstacles.as_deref(),
+                args.urdf.as_deref(),
+                args.frame.as_deref(),
+                args.output.as_deref(),
+                args.plot.as_deref(),
+                args.joints_plot.as_deref(),
+            ]
+            .into_iter()
+            .flatten()
+            .collect();
+            let layout = if robot_setup.is_some() {
+                viewer_blueprints::Layout::Baxter
+            } else {
+                viewer_blueprints::Layout::Replay
+            };
+            let id = format!("cdsp-replay:{}", args.model.display());
+            viewer_blueprints::Viewer::open(&t, layout, &id, &inputs)
+        })
+        .transpose()?;
     let dim = loaded.model.dim();
     if !loaded.certification.is_certified() {
         tracing::warn!(
@@ -391,6 +424,11 @@ fn run(args: Args) -> Result<()> {
     if let Some(png) = &args.plot {
         plot::save(&replay, Some(&loaded.model), png, &inputs)?;
         info!("wrote {}", png.display());
+    }
+    if let Some(viewer) = viewer {
+        replay::viewer::log_replay(viewer.stream(), &replay)?;
+        viewer.finish()?;
+        info!("sent the Rerun recording");
     }
     Ok(())
 }

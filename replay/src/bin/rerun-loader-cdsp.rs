@@ -75,9 +75,17 @@ fn classify(path: &Path) -> Option<Kind> {
 fn classify_mcap(path: &Path) -> Option<Kind> {
     let file = contract::McapFile::open(path).ok()?;
     let summary = file.summary();
-    if summary.attachment_indexes.iter().any(|a| a.name == contract::topics::MODEL_ATTACHMENT) {
+    if summary
+        .attachment_indexes
+        .iter()
+        .any(|a| a.name == contract::topics::MODEL_ATTACHMENT)
+    {
         Some(Kind::Model)
-    } else if summary.metadata_indexes.iter().any(|m| m.name.starts_with("cdsp.")) {
+    } else if summary
+        .metadata_indexes
+        .iter()
+        .any(|m| m.name.starts_with("cdsp."))
+    {
         None
     } else {
         Some(Kind::Recording)
@@ -86,8 +94,10 @@ fn classify_mcap(path: &Path) -> Option<Kind> {
 
 fn load_model(args: &Args, recording_id: &str) -> anyhow::Result<()> {
     let path = &args.path;
-    let model = learn::Model::load(path).with_context(|| format!("reading the model in {}", path.display()))?;
-    let demos = ingest::read_demonstrations(path).with_context(|| format!("reading the demonstrations in {}", path.display()))?;
+    let model = learn::Model::load(path)
+        .with_context(|| format!("reading the model in {}", path.display()))?;
+    let demos = ingest::read_demonstrations(path)
+        .with_context(|| format!("reading the demonstrations in {}", path.display()))?;
     let file = contract::McapFile::open(path)?;
     let mut progress = Vec::new();
     file.for_each_message(|topic, _, data| {
@@ -118,12 +128,18 @@ fn joint_of(recording: &ingest::Recording) -> Option<String> {
 }
 
 fn load_recording(args: &Args, recording_id: &str) -> anyhow::Result<()> {
-    let recording = ingest::sources::open(&args.path, &Default::default()).with_context(|| format!("reading {}", args.path.display()))?;
+    let recording = ingest::sources::open(&args.path, &Default::default())
+        .with_context(|| format!("reading {}", args.path.display()))?;
     let mut settings = ingest::Settings::defaults_for(recording.dim);
     settings.joint = Some(joint_of(&recording).with_context(|| {
-        format!("{}: no default joint to show; joints in the file: {}", args.path.display(), recording.joints().join(", "))
+        format!(
+            "{}: no default joint to show; joints in the file: {}",
+            args.path.display(),
+            recording.joints().join(", ")
+        )
     })?);
-    let outcome = ingest::run_pipeline(&recording, &settings).with_context(|| format!("ingesting {}", args.path.display()))?;
+    let outcome = ingest::run_pipeline(&recording, &settings)
+        .with_context(|| format!("ingesting {}", args.path.display()))?;
     let viewer = Viewer::open(&Target::Stdout, Layout::Ingest, recording_id, &[])?;
     ingest::viewer::log_ingest(viewer.stream(), &recording, &outcome)?;
     viewer.finish()?;
@@ -131,16 +147,28 @@ fn load_recording(args: &Args, recording_id: &str) -> anyhow::Result<()> {
 }
 
 fn main() -> ExitCode {
-    tracing_subscriber::fmt().with_writer(std::io::stderr).with_env_filter(tracing_subscriber::EnvFilter::from_default_env()).init();
+    tracing_subscriber::fmt()
+        .with_writer(std::io::stderr)
+        .with_env_filter(tracing_subscriber::EnvFilter::from_default_env())
+        .init();
     let args = Args::parse();
     let Some(kind) = classify(&args.path) else {
         return ExitCode::from(rerun::EXTERNAL_IMPORTER_INCOMPATIBLE_EXIT_CODE as u8);
     };
     if let Some(prefix) = &args.entity_path_prefix {
-        tracing::warn!("--entity-path-prefix {prefix} is ignored: cdsp's blueprints use fixed entity paths");
+        tracing::warn!(
+            "--entity-path-prefix {prefix} is ignored: cdsp's blueprints use fixed entity paths"
+        );
     }
-    let name = args.path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
-    let recording_id = args.recording_id.clone().unwrap_or_else(|| format!("cdsp-{name}"));
+    let name = args
+        .path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let recording_id = args
+        .recording_id
+        .clone()
+        .unwrap_or_else(|| format!("cdsp-{name}"));
     let result = match kind {
         Kind::Recording => load_recording(&args, &recording_id),
         Kind::Model => load_model(&args, &recording_id),

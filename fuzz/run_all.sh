@@ -20,12 +20,16 @@ if [ ${#targets[@]} -eq 0 ]; then
   mapfile -t targets < <(cargo fuzz list)
 fi
 cargo fuzz build "${flags[@]}" || exit 2
+bin=target/x86_64-unknown-linux-gnu/release
 mkdir -p logs
 failed=0
 for t in "${targets[@]}"; do
   mkdir -p "corpus/$t"
   log="logs/$t.log"
-  cargo fuzz run "${flags[@]}" "$t" "corpus/$t" "corpus-seeds/$t" -- \
+  # The binaries built above run directly: `cargo fuzz run` would rebuild a target whenever the workspace
+  # sources change during a long run, so the run would no longer test the code that was built.
+  mkdir -p "artifacts/$t"
+  "$bin/$t" -artifact_prefix="artifacts/$t/" "corpus/$t" "corpus-seeds/$t" \
     -max_total_time="$seconds" -timeout=20 -rss_limit_mb=2048 -max_len=65536 -print_final_stats=1 >"$log" 2>&1
   rc=$?
   runs=$(grep -a -o 'stat::number_of_executed_units: *[0-9]*' "$log" | grep -o '[0-9]*$' | tail -1)

@@ -108,12 +108,28 @@ impl McapFile {
                 name: name.into(),
                 writer: writer.into(),
             })?;
+        self.check_index(name, index.offset, index.length)?;
         mcap::read::metadata(&self.data, index)
             .map(|m| m.metadata)
             .map_err(|source| ReadError::Mcap {
                 path: self.path.clone(),
                 source,
             })
+    }
+
+    /// mcap 0.26 adds an index's offset and length unchecked, so a hostile index wraps around and
+    /// panics on the slice; it must lie inside the file.
+    fn check_index(&self, name: &str, offset: u64, length: u64) -> Result<(), ReadError> {
+        match offset.checked_add(length) {
+            Some(end) if end <= self.data.len() as u64 => Ok(()),
+            _ => Err(ReadError::Damaged {
+                path: self.path.clone(),
+                detail: format!(
+                    "the summary's index of {name} points at bytes {offset}+{length}, past the end of the {}-byte file",
+                    self.data.len()
+                ),
+            }),
+        }
     }
 
     /// The bytes of the attachment `name`.
@@ -127,6 +143,7 @@ impl McapFile {
                 path: self.path.clone(),
                 name: name.into(),
             })?;
+        self.check_index(name, index.offset, index.length)?;
         mcap::read::attachment(&self.data, index)
             .map(|a| a.data.into_owned())
             .map_err(|source| ReadError::Mcap {

@@ -57,23 +57,52 @@ fn person<'a>(
         .filter(move |t| t.user == report.user && t.frame_id == report.frame_id)
 }
 
+/// The chosen person's joints grouped into skeleton frames. Trackers stamp every joint separately
+/// (openni_tracker's transforms of one frame differ by a millisecond), so frames are the stamps of
+/// the person's longest track and every other joint's sample joins the nearest frame within half
+/// the typical frame spacing (a joint without a sample that close is absent from the frame).
+fn skeleton_frames<'a>(
+    recording: &'a Recording,
+    report: &'a Report,
+) -> BTreeMap<u64, BTreeMap<&'a str, [f32; 3]>> {
+    let tracks: Vec<&Track> = person(recording, report).collect();
+    let mut frames: BTreeMap<u64, BTreeMap<&str, [f32; 3]>> = BTreeMap::new();
+    let Some(reference) = tracks.iter().max_by_key(|t| t.samples.len()) else {
+        return frames;
+    };
+    let stamps: Vec<u64> = reference.samples.iter().map(|s| s.stamp_ns).collect();
+    let mut gaps: Vec<u64> = stamps
+        .windows(2)
+        .map(|w| w[1].saturating_sub(w[0]))
+        .collect();
+    gaps.sort_unstable();
+    let tolerance = gaps.get(gaps.len() / 2).map_or(u64::MAX, |g| g / 2);
+    for track in &tracks {
+        for s in &track.samples {
+            let Some(p) = s.position else { continue };
+            let i = stamps.partition_point(|&t| t < s.stamp_ns);
+            let nearest = [i.checked_sub(1), (i < stamps.len()).then_some(i)]
+                .into_iter()
+                .flatten()
+                .min_by_key(|&j| stamps[j].abs_diff(s.stamp_ns));
+            if let Some(j) = nearest.filter(|&j| stamps[j].abs_diff(s.stamp_ns) <= tolerance) {
+                frames
+                    .entry(stamps[j])
+                    .or_default()
+                    .insert(track.joint.as_str(), f32v(&p));
+            }
+        }
+    }
+    frames
+}
+
 /// All joints of the chosen person, one batch per stamp, and the bones between joints present at it.
 fn log_skeleton(
     rec: &RecordingStream,
     recording: &Recording,
     report: &Report,
 ) -> RecordingStreamResult<()> {
-    let mut frames: BTreeMap<u64, BTreeMap<&str, [f32; 3]>> = BTreeMap::new();
-    for track in person(recording, report) {
-        for s in &track.samples {
-            if let Some(p) = s.position {
-                frames
-                    .entry(s.stamp_ns)
-                    .or_default()
-                    .insert(track.joint.as_str(), f32v(&p));
-            }
-        }
-    }
+    let frames = skeleton_frames(recording, report);
     let joints: usize = frames.values().map(|f| f.len()).max().unwrap_or(0);
     // A single tracked joint (LASA, a hand-only export) is not a skeleton; the selected joint shows it.
     if joints < 2 {

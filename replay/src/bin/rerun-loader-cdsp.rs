@@ -114,30 +114,11 @@ fn load_model(args: &Args, recording_id: &str) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// The joint to show: the pipeline's default if the file has it, else the only joint there is.
-fn joint_of(recording: &ingest::Recording) -> Option<String> {
-    let default = ingest::Settings::defaults_for(recording.dim).joint;
-    let joints = recording.joints();
-    if let Some(d) = default.filter(|d| joints.contains(&d.as_str())) {
-        Some(d)
-    } else if let [only] = joints.as_slice() {
-        Some(only.to_string())
-    } else {
-        None
-    }
-}
-
 fn load_recording(args: &Args, recording_id: &str) -> anyhow::Result<()> {
     let recording = ingest::sources::open(&args.path, &Default::default())
         .with_context(|| format!("reading {}", args.path.display()))?;
-    let mut settings = ingest::Settings::defaults_for(recording.dim);
-    settings.joint = Some(joint_of(&recording).with_context(|| {
-        format!(
-            "{}: no default joint to show; joints in the file: {}",
-            args.path.display(),
-            recording.joints().join(", ")
-        )
-    })?);
+    // The pipeline's own defaults choose the joint (right_hand, or the only one) and say what exists.
+    let settings = ingest::Settings::defaults_for(recording.dim);
     let outcome = ingest::run_pipeline(&recording, &settings)
         .with_context(|| format!("ingesting {}", args.path.display()))?;
     let viewer = Viewer::open(&Target::Stdout, Layout::Ingest, recording_id, &[])?;

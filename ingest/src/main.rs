@@ -1,15 +1,18 @@
 //! `cdsp-ingest`: a recording (ROS bag, skeleton export, LASA .mat) in, `demos.mcap` out.
 //! A thin CLI over the library: `sources::open` → `pipeline::run` → `write_demos`.
 
-use anyhow::{anyhow, Context, Result};
+use anyhow::{anyhow, bail, Context, Result};
 use clap::Parser;
 use contract::{AtomicOutput, Ros2McapWriter};
 use indicatif::{ProgressBar, ProgressStyle};
 use ingest::pipeline::{tracking, RestThresholds, Settings, Smoothing, Window};
 use ingest::sources::{self, SourceOptions};
-use ingest::{IngestRecord, Recording, SourceRef};
+use ingest::{IngestRecord, Outcome, Recording, SourceRef};
+use rayon::prelude::*;
 use serde_json::json;
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
+use std::process::ExitCode;
 use std::str::FromStr;
 use std::time::{Duration, Instant};
 
@@ -23,20 +26,55 @@ use std::time::{Duration, Instant};
 /// common goal, and writes positions and central-difference velocities per demonstration, with a
 /// `cdsp.ingest` record of the source's SHA-256 and every setting. It prints a report of what it kept,
 /// dropped and why. The format of each channel is described in docs/contract.md.
+///
+/// Batch use (docs/pipeline.md): give several recordings or directories (searched recursively for
+/// recordings of the known formats, skipping *.demos.mcap outputs; a directory holding metadata.yaml is one
+/// rosbag2 bag) and either
+/// `-o DIR/` for one demos file per recording, named <stem>.demos.mcap, or `-o merged.mcap --merge` for one
+/// file with the demonstrations of every recording. Recordings are read in parallel; the output does not
+/// depend on the number of threads.
 #[derive(Debug, Parser)]
-#[command(name = "cdsp-ingest", version, verbatim_doc_comment)]
+#[command(
+    name = "cdsp-ingest",
+    version,
+    verbatim_doc_comment,
+    after_help = "Exit status: 0 when every recording was ingested; 1 when any failed (bad input, no \
+demonstration, unwritable output; with several recordings each failure is reported with its file name, the \
+others' outputs are written, and --merge writes nothing); 2 for invalid options; 130 when interrupted \
+(no output is left behind)."
+)]
 struct Cli {
-    /// The recording to read. Its format is detected from its first bytes and extension.
-    input: PathBuf,
+    /// The recording(s) to read: files (format detected from their first bytes and extension), rosbag2
+    /// bag directories, or directories to search recursively for recordings.
+    #[arg(value_name = "RECORDING", required = true)]
+    inputs: Vec<PathBuf>,
 
-    /// Where to write demos.mcap (written to a temporary file and renamed, never over the input).
+    /// Where to write demos.mcap (written to a temporary file and renamed, never over the input). With
+    /// several recordings: a directory (an existing one, or a path ending in /) for one file per
+    /// recording, or the merged file with --merge.
     #[arg(
         short,
         long,
-        value_name = "DEMOS.MCAP",
-        required_unless_present = "list"
+        value_name = "DEMOS.MCAP|DIR/",
+        required_unless_present_any = ["list", "output_dir"]
     )]
     output: Option<PathBuf>,
+
+    /// Write one demos file per recording into DIR (created if missing), named after the recording:
+    /// a.bag -> DIR/a.demos.mcap, a rosbag2 directory d/ -> DIR/d.demos.mcap. Two recordings that would
+    /// get the same name are an error before anything is read.
+    #[arg(long, value_name = "DIR", conflicts_with_all = ["output", "merge", "list"])]
+    output_dir: Option<PathBuf>,
+
+    /// Write the demonstrations of every recording into the one file given by -o, in the order the
+    /// recordings are found (arguments in order, directories sorted by name); its cdsp.ingest record lists
+    /// every recording with its sha256. The recordings must agree on joint, frame and dimension.
+    #[arg(long, requires = "output")]
+    merge: bool,
+
+    /// Recordings read at the same time in batch use (default: one per CPU core).
+    #[arg(short, long, value_name = "N")]
+    jobs: Option<usize>,
 
     /// Print what the recording holds (topics with type and message count, frames, users, joints,
     /// each track's time span and tracked samples) and exit without writing anything.
@@ -178,7 +216,7 @@ impl Cli {
     }
 }
 
-fn main() -> Result<()> {
+fn main() -> Result<ExitCode> {
     let cli = Cli::parse();
     let level = ["info", "debug", "trace"][usize::from(cli.verbose.min(2))];
     tracing_subscriber::fmt()
@@ -188,96 +226,554 @@ fn main() -> Result<()> {
         )
         .init();
 
-    let options = SourceOptions {
-        topic: cli.topic.clone(),
-    };
     if cli.list {
-        let recording = read(&cli.input, &options)?;
-        print_listing(&cli.input, &recording, cli.json)?;
-        return Ok(());
+        let [input] = cli.inputs.as_slice() else {
+            bail!("--list shows one recording; give just one");
+        };
+        let recording = read(input, &cli.source_options())?;
+        print_listing(input, &recording, cli.json)?;
+        return Ok(ExitCode::SUCCESS);
     }
-    let output_path = cli
-        .output
-        .as_deref()
-        .ok_or_else(|| anyhow!("--output is required"))?;
+    match cli.mode()? {
+        Mode::Single { input, output } => single(&cli, &input, &output).map(|()| ExitCode::SUCCESS),
+        Mode::PerInput { dir } => per_input(&cli, &dir),
+        Mode::Merge { output } => merge(&cli, &output).map(|()| ExitCode::SUCCESS),
+    }
+}
 
-    // Refuse a bad output before the (possibly long) read; a rosbag2 directory's storage file is an input too.
-    let storage = if cli.input.is_dir() {
-        Some(sources::find_rosbag2_storage(&cli.input)?)
+/// What the command line asks for.
+enum Mode {
+    /// One recording into one file: the original behaviour, with the report table (or --json) on stdout.
+    Single { input: PathBuf, output: PathBuf },
+    /// One demos file per recording in `dir`.
+    PerInput { dir: PathBuf },
+    /// Every recording's demonstrations in one file.
+    Merge { output: PathBuf },
+}
+
+/// One recording read and cut into demonstrations.
+struct Ingested {
+    source: SourceRef,
+    dim: usize,
+    settings: Settings,
+    outcome: Outcome,
+    /// Kept only when the skeleton is written or a viewer shown; recordings can be large.
+    recording: Option<Recording>,
+}
+
+impl Cli {
+    fn source_options(&self) -> SourceOptions {
+        SourceOptions {
+            topic: self.topic.clone(),
+        }
+    }
+
+    fn mode(&self) -> Result<Mode> {
+        if let Some(dir) = &self.output_dir {
+            return Ok(Mode::PerInput { dir: dir.clone() });
+        }
+        let output = self
+            .output
+            .clone()
+            .ok_or_else(|| anyhow!("--output is required"))?;
+        if self.merge {
+            return Ok(Mode::Merge { output });
+        }
+        // `-o out/` or an existing directory: one file per recording.
+        if output.is_dir() || output.as_os_str().to_string_lossy().ends_with('/') {
+            return Ok(Mode::PerInput { dir: output });
+        }
+        match self.inputs.as_slice() {
+            [input] => Ok(Mode::Single {
+                input: input.clone(),
+                output,
+            }),
+            _ => bail!(
+                "{} recordings but one output file {}: give -o DIR/ for one demos file per recording, or --merge \
+                 to write all their demonstrations into {}",
+                self.inputs.len(),
+                output.display(),
+                output.display()
+            ),
+        }
+    }
+
+    /// Options that apply to one recording at a time cannot be combined with several.
+    fn check_batch(&self, recordings: usize) -> Result<()> {
+        if recordings > 1 && !self.segments.is_empty() {
+            bail!("--segment windows are times in one recording; give one recording with them");
+        }
+        if self.viewer.target().is_some() {
+            bail!("--rrd/--spawn/--connect show one recording; run cdsp-ingest per recording to view it");
+        }
+        Ok(())
+    }
+}
+
+/// The file whose bytes a recording is: itself, or a rosbag2 directory's storage file.
+fn content_of(input: &Path) -> Result<PathBuf> {
+    Ok(if input.is_dir() {
+        sources::find_rosbag2_storage(input)?
     } else {
-        None
+        input.to_path_buf()
+    })
+}
+
+/// Reads `input`, cuts it into demonstrations and hashes it.
+fn ingest_one(
+    cli: &Cli,
+    input: &Path,
+    content: &Path,
+    keep_recording: bool,
+    spinner: bool,
+) -> Result<Ingested> {
+    let options = cli.source_options();
+    let recording = if spinner {
+        read(input, &options)?
+    } else {
+        sources::open(input, &options)?
     };
-    let content = storage.clone().unwrap_or_else(|| cli.input.clone());
-    let output = AtomicOutput::create(output_path, &[cli.input.as_path(), content.as_path()])?;
+    let settings = cli.settings(recording.dim)?;
+    let outcome = ingest::run_pipeline(&recording, &settings)
+        .map_err(|e| anyhow!("{}: {e}", input.display()))?;
+    let sha256 =
+        contract::sha256_file(content).with_context(|| format!("hashing {}", content.display()))?;
+    Ok(Ingested {
+        source: SourceRef {
+            path: input.display().to_string(),
+            sha256,
+            format: recording.format.clone(),
+        },
+        dim: recording.dim,
+        settings,
+        outcome,
+        recording: keep_recording.then_some(recording),
+    })
+}
+
+impl Ingested {
+    fn settings_json(&self, cli: &Cli) -> Result<serde_json::Value> {
+        let mut settings = serde_json::to_value(&self.settings)?;
+        settings["topic"] = json!(cli.topic);
+        settings["skeleton"] = json!(cli.skeleton);
+        Ok(settings)
+    }
+
+    /// The `cdsp.ingest` record of a file holding this recording's demonstrations alone.
+    fn record(&self, cli: &Cli) -> Result<IngestRecord> {
+        let report = &self.outcome.report;
+        Ok(IngestRecord {
+            tool_version: contract::TOOL_VERSION.into(),
+            sources: vec![self.source.clone()],
+            joint: report.joint.clone(),
+            user: report.user.clone(),
+            frame_id: report.frame_id.clone(),
+            dim: self.dim,
+            settings: self.settings_json(cli)?,
+            summary: serde_json::to_value(report)?,
+        })
+    }
+
+    /// Writes the demonstrations (and with --skeleton the chosen person's raw skeleton) to `output`.
+    fn write(&self, cli: &Cli, output: AtomicOutput) -> Result<()> {
+        let mut writer = Ros2McapWriter::new(output)?;
+        ingest::write_demos(&mut writer, &self.outcome.demos, &self.record(cli)?)?;
+        if let (true, Some(recording)) = (cli.skeleton, &self.recording) {
+            let person: Vec<&ingest::Track> = recording
+                .tracks
+                .iter()
+                .filter(|t| t.user == self.outcome.report.user)
+                .collect();
+            ingest::write_skeleton(&mut writer, &person)?;
+        }
+        writer.finish()?.commit()?;
+        Ok(())
+    }
+}
+
+fn single(cli: &Cli, input: &Path, output_path: &Path) -> Result<()> {
+    // Refuse a bad output before the (possibly long) read; a rosbag2 directory's storage file is an input too.
+    let content = content_of(input)?;
+    let output = AtomicOutput::create(output_path, &[input, content.as_path()])?;
     // Opened before the work so that a missing viewer or a bad --rrd path fails fast.
     let viewer = cli
         .viewer
         .target()
         .map(|t| {
-            let id = format!("cdsp-ingest:{}", cli.input.display());
+            let id = format!("cdsp-ingest:{}", input.display());
             viewer_blueprints::Viewer::open(
                 &t,
                 viewer_blueprints::Layout::Ingest,
                 &id,
-                &[cli.input.as_path(), content.as_path(), output_path],
+                &[input, content.as_path(), output_path],
             )
         })
         .transpose()?;
 
-    let recording = read(&cli.input, &options)?;
-    let settings = cli.settings(recording.dim)?;
-    let outcome = ingest::run_pipeline(&recording, &settings)
-        .map_err(|e| anyhow!("{}: {e}", cli.input.display()))?;
-
-    let sha256 = contract::sha256_file(&content)
-        .with_context(|| format!("hashing {}", content.display()))?;
-    let source = SourceRef {
-        path: cli.input.display().to_string(),
-        sha256,
-        format: recording.format.clone(),
-    };
-    let mut settings_json = serde_json::to_value(&settings)?;
-    settings_json["topic"] = json!(cli.topic);
-    settings_json["skeleton"] = json!(cli.skeleton);
-    let record = IngestRecord {
-        tool_version: contract::TOOL_VERSION.into(),
-        sources: vec![source.clone()],
-        joint: outcome.report.joint.clone(),
-        user: outcome.report.user.clone(),
-        frame_id: outcome.report.frame_id.clone(),
-        dim: recording.dim,
-        settings: settings_json,
-        summary: serde_json::to_value(&outcome.report)?,
-    };
-    let mut writer = Ros2McapWriter::new(output)?;
-    ingest::write_demos(&mut writer, &outcome.demos, &record)?;
-    if cli.skeleton {
-        let person: Vec<&ingest::Track> = recording
-            .tracks
-            .iter()
-            .filter(|t| t.user == outcome.report.user)
-            .collect();
-        ingest::write_skeleton(&mut writer, &person)?;
-    }
-    writer.finish()?.commit()?;
+    let item = ingest_one(cli, input, &content, cli.skeleton || viewer.is_some(), true)?;
+    item.write(cli, output)?;
+    let outcome = &item.outcome;
     tracing::info!(
         "wrote {} demonstrations to {}",
         outcome.demos.len(),
         output_path.display()
     );
     if let Some(viewer) = viewer {
-        ingest::viewer::log_ingest(viewer.stream(), &recording, &outcome)?;
+        let recording = item.recording.as_ref().expect("kept for the viewer");
+        ingest::viewer::log_ingest(viewer.stream(), recording, outcome)?;
         viewer.finish()?;
         tracing::info!("sent the Rerun recording");
     }
 
     if cli.json {
-        let summary = json!({ "output": output_path.display().to_string(), "source": source, "report": outcome.report });
+        let summary = json!({ "output": output_path.display().to_string(), "source": item.source, "report": outcome.report });
         println!("{}", serde_json::to_string_pretty(&summary)?);
     } else {
         print!("{}", outcome.report);
     }
     Ok(())
+}
+
+/// The recordings the arguments name: files and rosbag2 bags as given, directories searched recursively
+/// (entries sorted by name) for files whose format is detected and for rosbag2 bags. `skip` (the output
+/// directory) and files named like batch outputs (`*.demos.mcap`) are left out, so that a rerun does not
+/// read earlier outputs as recordings.
+fn discover(inputs: &[PathBuf], skip: Option<&Path>) -> Result<Vec<PathBuf>> {
+    fn is_bag_dir(dir: &Path) -> bool {
+        dir.join("metadata.yaml").is_file()
+    }
+    fn walk(dir: &Path, skip: Option<&Path>, found: &mut Vec<PathBuf>) -> Result<()> {
+        let mut entries: Vec<PathBuf> = std::fs::read_dir(dir)
+            .with_context(|| format!("cannot read directory {}", dir.display()))?
+            .map(|e| e.map(|e| e.path()))
+            .collect::<std::io::Result<_>>()
+            .with_context(|| format!("cannot read directory {}", dir.display()))?;
+        entries.sort();
+        for path in entries {
+            if skip.is_some_and(|s| path.canonicalize().is_ok_and(|p| p == s)) {
+                continue;
+            }
+            if path.is_dir() {
+                if is_bag_dir(&path) {
+                    found.push(path);
+                } else {
+                    walk(&path, skip, found)?;
+                }
+            } else if sources::detect(&path).is_ok() && !is_batch_output(&path) {
+                found.push(path);
+            }
+        }
+        Ok(())
+    }
+    let skip = skip.and_then(|s| s.canonicalize().ok());
+    let mut found = Vec::new();
+    for input in inputs {
+        if input.is_dir() && !is_bag_dir(input) {
+            let before = found.len();
+            walk(input, skip.as_deref(), &mut found)?;
+            if found.len() == before {
+                bail!("{} holds no recording of a known format (ROS 1 bag, rosbag2 bag, Kinect CSV/JSON/.skeleton export, LASA .mat)", input.display());
+            }
+        } else if input.exists() {
+            found.push(input.clone());
+        } else {
+            bail!("{} does not exist", input.display());
+        }
+    }
+    // The same file named twice (directly and through a directory, say) would be ingested twice.
+    let mut seen = BTreeMap::new();
+    for path in &found {
+        let key = path.canonicalize().unwrap_or_else(|_| path.clone());
+        if let Some(first) = seen.insert(key, path) {
+            bail!(
+                "{} and {} are the same recording; name it once",
+                first.display(),
+                path.display()
+            );
+        }
+    }
+    Ok(found)
+}
+
+/// What batch ingest names its outputs, so that searching a directory skips earlier runs' outputs.
+const OUTPUT_SUFFIX: &str = ".demos.mcap";
+
+fn is_batch_output(path: &Path) -> bool {
+    path.file_name()
+        .and_then(|n| n.to_str())
+        .is_some_and(|n| n.ends_with(OUTPUT_SUFFIX))
+}
+
+/// `a.bag` -> `a.demos.mcap`, a rosbag2 directory `run_1/` -> `run_1.demos.mcap`.
+fn output_name(input: &Path) -> Result<String> {
+    let stem = if input.is_dir() {
+        input.file_name()
+    } else {
+        input.file_stem()
+    };
+    let stem = stem
+        .and_then(|s| s.to_str())
+        .ok_or_else(|| anyhow!("cannot name an output after {}", input.display()))?;
+    Ok(format!("{stem}{OUTPUT_SUFFIX}"))
+}
+
+fn thread_pool(cli: &Cli) -> Result<rayon::ThreadPool> {
+    if cli.jobs == Some(0) {
+        bail!("--jobs must be at least 1");
+    }
+    Ok(rayon::ThreadPoolBuilder::new()
+        .num_threads(cli.jobs.unwrap_or(0))
+        .build()?)
+}
+
+fn batch_bar(len: usize) -> ProgressBar {
+    let bar = ProgressBar::new(len as u64);
+    if let Ok(style) = ProgressStyle::with_template(
+        "{spinner} [{bar:30}] {pos}/{len} recordings [{elapsed}] {msg}",
+    ) {
+        bar.set_style(style);
+    }
+    bar
+}
+
+/// One demos file per recording. Every recording is attempted; each failure is reported with its file
+/// name, and the exit status is 1 if any failed.
+fn per_input(cli: &Cli, dir: &Path) -> Result<ExitCode> {
+    let recordings = discover(&cli.inputs, Some(dir))?;
+    cli.check_batch(recordings.len())?;
+    let mut by_name: BTreeMap<String, &PathBuf> = BTreeMap::new();
+    let mut jobs = Vec::new();
+    for input in &recordings {
+        let name = output_name(input)?;
+        if let Some(other) = by_name.insert(name.clone(), input) {
+            bail!(
+                "{} and {} would both be written to {}; ingest them into different directories or rename one",
+                other.display(),
+                input.display(),
+                dir.join(&name).display()
+            );
+        }
+        jobs.push((input, dir.join(name)));
+    }
+    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+
+    let bar = batch_bar(jobs.len());
+    let results: Vec<Result<Ingested>> = thread_pool(cli)?.install(|| {
+        jobs.par_iter()
+            .map(|(input, output)| {
+                let result = (|| {
+                    let content = content_of(input)?;
+                    let out = AtomicOutput::create(output, &[input.as_path(), content.as_path()])?;
+                    let item = ingest_one(cli, input, &content, cli.skeleton, false)?;
+                    item.write(cli, out)?;
+                    Ok(item)
+                })();
+                bar.inc(1);
+                result
+            })
+            .collect()
+    });
+    bar.finish_and_clear();
+
+    let mut files = Vec::new();
+    let mut failed = 0;
+    for ((input, output), result) in jobs.iter().zip(&results) {
+        match result {
+            Ok(item) => {
+                tracing::info!(
+                    "{} -> {}: {} demonstrations",
+                    input.display(),
+                    output.display(),
+                    item.outcome.demos.len()
+                );
+                files.push(json!({ "input": input.display().to_string(), "output": output.display().to_string(),
+                    "ok": true, "source": item.source, "demos": item.outcome.demos.len() }));
+            }
+            Err(e) => {
+                failed += 1;
+                tracing::error!("{}: {e:#}", input.display());
+                files.push(json!({ "input": input.display().to_string(), "output": output.display().to_string(),
+                    "ok": false, "error": format!("{e:#}") }));
+            }
+        }
+    }
+    if cli.json {
+        let summary = json!({ "mode": "per-input", "files": files, "succeeded": jobs.len() - failed, "failed": failed });
+        println!("{}", serde_json::to_string_pretty(&summary)?);
+    } else {
+        for ((input, output), result) in jobs.iter().zip(&results) {
+            match result {
+                Ok(item) => println!(
+                    "ok      {} -> {} ({} demonstrations)",
+                    input.display(),
+                    output.display(),
+                    item.outcome.demos.len()
+                ),
+                Err(e) => println!("FAILED  {}: {e:#}", input.display()),
+            }
+        }
+        println!(
+            "{} of {} recordings ingested",
+            jobs.len() - failed,
+            jobs.len()
+        );
+    }
+    Ok(if failed == 0 {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::FAILURE
+    })
+}
+
+/// Every recording's demonstrations in one file; any failure writes nothing.
+fn merge(cli: &Cli, output_path: &Path) -> Result<()> {
+    if cli.skeleton {
+        bail!("--skeleton cannot be combined with --merge: the recordings' skeletons would overlap in time on one /tf");
+    }
+    let recordings = discover(&cli.inputs, None)?;
+    cli.check_batch(recordings.len())?;
+    let contents = recordings
+        .iter()
+        .map(|r| content_of(r))
+        .collect::<Result<Vec<_>>>()?;
+    let inputs: Vec<&Path> = recordings
+        .iter()
+        .chain(&contents)
+        .map(PathBuf::as_path)
+        .collect();
+    let output = AtomicOutput::create(output_path, &inputs)?;
+
+    let bar = batch_bar(recordings.len());
+    let results: Vec<Result<Ingested>> = thread_pool(cli)?.install(|| {
+        recordings
+            .par_iter()
+            .zip(&contents)
+            .map(|(input, content)| {
+                let r = ingest_one(cli, input, content, false, false);
+                bar.inc(1);
+                r
+            })
+            .collect()
+    });
+    bar.finish_and_clear();
+    let mut items = Vec::new();
+    let mut errors = Vec::new();
+    for (input, result) in recordings.iter().zip(results) {
+        match result {
+            Ok(item) => items.push(item),
+            Err(e) => {
+                tracing::error!("{}: {e:#}", input.display());
+                errors.push(format!("{}: {e:#}", input.display()));
+            }
+        }
+    }
+    if !errors.is_empty() {
+        bail!(
+            "{} of {} recordings failed, so {} was not written:\n  {}",
+            errors.len(),
+            recordings.len(),
+            output_path.display(),
+            errors.join("\n  ")
+        );
+    }
+
+    let record = merged_record(cli, &items)?;
+    let demos: Vec<ingest::Demonstration> = items
+        .iter()
+        .flat_map(|i| i.outcome.demos.iter().cloned())
+        .collect();
+    let mut writer = Ros2McapWriter::new(output)?;
+    ingest::write_demos(&mut writer, &demos, &record)?;
+    writer.finish()?.commit()?;
+    tracing::info!(
+        "wrote {} demonstrations from {} recordings to {}",
+        demos.len(),
+        items.len(),
+        output_path.display()
+    );
+    if cli.json {
+        let summary = json!({ "mode": "merged", "output": output_path.display().to_string(), "sources": record.sources,
+            "demos": demos.len(), "inputs": record.summary["merged"] });
+        println!("{}", serde_json::to_string_pretty(&summary)?);
+    } else {
+        let mut first = 0;
+        for item in &items {
+            let n = item.outcome.demos.len();
+            println!(
+                "{:>4}..{:<4} {} ({} demonstrations)",
+                first,
+                first + n,
+                item.source.path,
+                n
+            );
+            first += n;
+        }
+        println!(
+            "{} demonstrations from {} recordings in {}",
+            demos.len(),
+            items.len(),
+            output_path.display()
+        );
+    }
+    Ok(())
+}
+
+/// The `cdsp.ingest` record of a merged file: every recording in `sources`, and in `summary.merged` each
+/// one's report with the range of demonstration indices it gave.
+fn merged_record(cli: &Cli, items: &[Ingested]) -> Result<IngestRecord> {
+    let first = items
+        .first()
+        .ok_or_else(|| anyhow!("no recordings to merge"))?;
+    let r0 = &first.outcome.report;
+    for item in &items[1..] {
+        let r = &item.outcome.report;
+        for (what, a, b) in [
+            ("joint", &r0.joint, &r.joint),
+            ("frame", &r0.frame_id, &r.frame_id),
+        ] {
+            if a != b {
+                bail!(
+                    "cannot merge: {} gives {what} {a:?} but {} gives {b:?}",
+                    first.source.path,
+                    item.source.path
+                );
+            }
+        }
+        if item.dim != first.dim {
+            bail!(
+                "cannot merge: {} is {}-D but {} is {}-D",
+                first.source.path,
+                first.dim,
+                item.source.path,
+                item.dim
+            );
+        }
+    }
+    let mut first_demo = 0;
+    let merged: Vec<serde_json::Value> = items
+        .iter()
+        .map(|i| {
+            let entry = json!({ "source": i.source, "first_demo": first_demo, "demos": i.outcome.demos.len(),
+                "report": i.outcome.report });
+            first_demo += i.outcome.demos.len();
+            entry
+        })
+        .collect();
+    let user = items
+        .iter()
+        .all(|i| i.outcome.report.user == r0.user)
+        .then(|| r0.user.clone())
+        .flatten();
+    Ok(IngestRecord {
+        tool_version: contract::TOOL_VERSION.into(),
+        sources: items.iter().map(|i| i.source.clone()).collect(),
+        joint: r0.joint.clone(),
+        user,
+        frame_id: r0.frame_id.clone(),
+        dim: first.dim,
+        settings: first.settings_json(cli)?,
+        summary: json!({ "merged": merged }),
+    })
 }
 
 /// Reads the recording on a worker thread, showing a spinner (on a terminal) if it takes over a second.

@@ -509,3 +509,318 @@ fn a_lasa_file_gives_its_seven_demonstrations_with_the_source_positions() {
         &[out.to_str().unwrap()],
     );
 }
+
+/// Copies `from` (a file or a rosbag2 directory) to `to`, creating parent directories.
+fn copy(from: &Path, to: &Path) {
+    std::fs::create_dir_all(to.parent().unwrap()).unwrap();
+    if from.is_dir() {
+        std::fs::create_dir_all(to).unwrap();
+        for e in std::fs::read_dir(from).unwrap() {
+            let e = e.unwrap();
+            std::fs::copy(e.path(), to.join(e.file_name())).unwrap();
+        }
+    } else {
+        std::fs::copy(from, to).unwrap();
+    }
+}
+
+/// A directory of recordings: `a.bag`, `nested/b.bag` and the rosbag2 bag `nested/run_ros2/` (copies of the
+/// sample), and a README that is not a recording.
+fn recordings_dir() -> tempfile::TempDir {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    copy(&sample_bag(), &d.join("in/a.bag"));
+    copy(&sample_bag(), &d.join("in/nested/b.bag"));
+    copy(
+        &root().join("sample_logs/kinect_reach_ros2"),
+        &d.join("in/nested/run_ros2"),
+    );
+    std::fs::write(d.join("in/README.txt"), "not a recording\n").unwrap();
+    dir
+}
+
+fn files_in(dir: &Path) -> Vec<String> {
+    let mut names: Vec<String> = std::fs::read_dir(dir)
+        .map(|r| {
+            r.map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+                .collect()
+        })
+        .unwrap_or_default();
+    names.sort();
+    names
+}
+
+#[test]
+fn batch_ingest_writes_one_file_per_recording_exactly_as_single_runs_do() {
+    let dir = recordings_dir();
+    let d = dir.path();
+    let input = d.join("in");
+    let out = d.join("out/");
+    let o = run(&[&input, &"-o", &out, &"--json"]);
+    let summary: Value = serde_json::from_str(&stdout(&o)).unwrap();
+    assert_eq!(summary["mode"], "per-input");
+    assert_eq!(summary["succeeded"], 3);
+    assert_eq!(summary["failed"], 0);
+    assert_eq!(
+        files_in(&out),
+        ["a.demos.mcap", "b.demos.mcap", "run_ros2.demos.mcap"]
+    );
+    let files = summary["files"].as_array().unwrap();
+    // Directory entries sorted by name: a.bag, nested/b.bag, nested/run_ros2.
+    let inputs: Vec<&str> = files.iter().map(|f| f["input"].as_str().unwrap()).collect();
+    let expected = [
+        input.join("a.bag"),
+        input.join("nested/b.bag"),
+        input.join("nested/run_ros2"),
+    ];
+    assert_eq!(
+        inputs,
+        expected
+            .iter()
+            .map(|p| p.to_str().unwrap())
+            .collect::<Vec<_>>()
+    );
+    for (file, recording) in files.iter().zip(&expected) {
+        assert_eq!(file["ok"], true);
+        assert_eq!(file["demos"], 5, "{file}");
+        // Each output is byte for byte what a single-file run on that recording writes.
+        let single = d.join("single.mcap");
+        stdout(&run(&[recording, &"-o", &single]));
+        let batch = PathBuf::from(file["output"].as_str().unwrap());
+        assert_eq!(
+            std::fs::read(&batch).unwrap(),
+            std::fs::read(&single).unwrap(),
+            "{}",
+            batch.display()
+        );
+        std::fs::remove_file(&single).unwrap();
+    }
+    assert_eq!(
+        files[0]["source"]["sha256"],
+        contract::sha256_file(&sample_bag()).unwrap()
+    );
+
+    // One thread or two: the same bytes and the same summary.
+    let out1 = d.join("one");
+    let o1 = run(&[&input, &"--output-dir", &out1, &"--jobs", &"1", &"--json"]);
+    let s1: Value = serde_json::from_str(&stdout(&o1)).unwrap();
+    for name in files_in(&out) {
+        assert_eq!(
+            std::fs::read(out.join(&name)).unwrap(),
+            std::fs::read(out1.join(&name)).unwrap(),
+            "{name}"
+        );
+    }
+    let strip = |s: &Value| -> Vec<Value> {
+        s["files"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|f| json_without(f, "output"))
+            .collect()
+    };
+    assert_eq!(strip(&s1), strip(&summary));
+    // A recording named twice (directly and inside a directory) is refused.
+    let twice = run(&[&input, &d.join("in/nested/b.bag"), &"-o", &out]);
+    let err = String::from_utf8_lossy(&twice.stderr);
+    assert!(
+        !twice.status.success() && err.contains("same recording"),
+        "{err}"
+    );
+    // Outputs inside the searched directory are not read back as recordings on a rerun.
+    let inside = input.join("demos/");
+    for _ in 0..2 {
+        let s: Value =
+            serde_json::from_str(&stdout(&run(&[&input, &"-o", &inside, &"--json"]))).unwrap();
+        assert_eq!(
+            (s["succeeded"].as_u64(), s["failed"].as_u64()),
+            (Some(3), Some(0)),
+            "{s}"
+        );
+    }
+
+    // Text mode: one line per recording and a total.
+    let text = stdout(&run(&[&input, &"-o", &d.join("out3/")]));
+    assert!(
+        text.contains("3 of 3 recordings ingested")
+            && text.contains("b.demos.mcap (5 demonstrations)"),
+        "{text}"
+    );
+}
+
+fn json_without(v: &Value, key: &str) -> Value {
+    let mut v = v.clone();
+    v.as_object_mut().unwrap().remove(key);
+    v
+}
+
+#[test]
+fn batch_ingest_reports_each_failure_by_name_and_exits_1() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    copy(&sample_bag(), &d.join("in/good.bag"));
+    let bytes = std::fs::read(sample_bag()).unwrap();
+    std::fs::write(d.join("in/broken.bag"), &bytes[..bytes.len() / 3]).unwrap();
+    let out = d.join("out");
+    let o = run(&[&d.join("in"), &"--output-dir", &out, &"--json"]);
+    assert_eq!(o.status.code(), Some(1), "some recordings failed");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("broken.bag"), "{err}");
+    let summary: Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(
+        (summary["succeeded"].as_u64(), summary["failed"].as_u64()),
+        (Some(1), Some(1))
+    );
+    let failed = &summary["files"][0];
+    assert_eq!(failed["ok"], false);
+    assert!(failed["input"].as_str().unwrap().ends_with("broken.bag"));
+    assert!(
+        failed["error"].as_str().unwrap().contains("broken.bag"),
+        "{failed}"
+    );
+    assert_eq!(
+        files_in(&out),
+        ["good.demos.mcap"],
+        "the good recording is written, the broken one is not"
+    );
+
+    // Two recordings that would get the same output name: refused before anything is read or written.
+    copy(&sample_bag(), &d.join("x/a.bag"));
+    copy(&sample_bag(), &d.join("y/a.bag"));
+    let clash = d.join("clash");
+    let o = run(&[
+        &d.join("x/a.bag"),
+        &d.join("y/a.bag"),
+        &"-o",
+        &d.join("clash/"),
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && err.contains("a.demos.mcap"), "{err}");
+    assert!(err.contains("x/a.bag") && err.contains("y/a.bag"), "{err}");
+    assert!(!clash.exists(), "nothing created");
+
+    // Several recordings but one output file and no --merge: say what to do instead.
+    let o = run(&[
+        &d.join("x/a.bag"),
+        &d.join("in/good.bag"),
+        &"-o",
+        &d.join("one.mcap"),
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        !o.status.success() && err.contains("--merge") && err.contains("-o DIR/"),
+        "{err}"
+    );
+    assert!(!d.join("one.mcap").exists());
+    // A directory without recordings, and a missing path.
+    std::fs::create_dir_all(d.join("empty")).unwrap();
+    for (input, needle) in [
+        (d.join("empty"), "holds no recording"),
+        (d.join("nope.bag"), "does not exist"),
+    ] {
+        let o = run(&[&input, &d.join("x/a.bag"), &"-o", &d.join("o/")]);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success() && err.contains(needle), "{err}");
+    }
+    assert!(!d.join("o").exists());
+}
+
+#[test]
+fn merged_ingest_holds_every_recordings_demonstrations_and_names_every_input() {
+    let dir = recordings_dir();
+    let d = dir.path();
+    let (a, b) = (d.join("in/a.bag"), d.join("in/nested/b.bag"));
+    let merged = d.join("merged.mcap");
+    let summary: Value = serde_json::from_str(&stdout(&run(&[
+        &a, &b, &"-o", &merged, &"--merge", &"--json",
+    ])))
+    .unwrap();
+    let set = ingest::read_demonstrations(&merged).unwrap();
+    let single = d.join("single.mcap");
+    stdout(&run(&[&a, &"-o", &single]));
+    let one = ingest::read_demonstrations(&single).unwrap();
+    assert_eq!(set.demos.len(), 10);
+    assert_eq!(set.demos[..5], one.demos[..]);
+    assert_eq!(set.demos[5..], one.demos[..]);
+    let bag_sha = contract::sha256_file(&sample_bag()).unwrap();
+    let sources: Vec<(&str, &str)> = set
+        .record
+        .sources
+        .iter()
+        .map(|s| (s.path.as_str(), s.sha256.as_str()))
+        .collect();
+    assert_eq!(
+        sources,
+        [
+            (a.to_str().unwrap(), bag_sha.as_str()),
+            (b.to_str().unwrap(), bag_sha.as_str())
+        ]
+    );
+    assert_eq!(set.record.joint, "right_hand");
+    assert_eq!(set.record.user.as_deref(), Some("1"));
+    let parts = set.record.summary["merged"].as_array().unwrap();
+    assert_eq!(parts[1]["first_demo"], 5);
+    assert_eq!(parts[1]["demos"], 5);
+    assert_eq!(parts[1]["source"]["path"], b.to_str().unwrap());
+    assert_eq!(
+        parts[0]["report"],
+        serde_json::to_value(&one.record.summary).unwrap()
+    );
+    assert_eq!(summary["mode"], "merged");
+    assert_eq!(summary["demos"], 10);
+    assert_eq!(summary["sources"][1]["sha256"], bag_sha);
+    // Python mcap reads the merged file and its record too.
+    let python: Value = serde_json::from_str(&testkit::run_python(
+        &root().join("ingest/tests/py/check_demos_mcap.py"),
+        &[merged.to_str().unwrap()],
+    ))
+    .unwrap();
+    assert_eq!(python["demos"].as_array().unwrap().len(), 10);
+    assert_eq!(python["record"]["sources"][1]["path"], b.to_str().unwrap());
+
+    // Rerun with two threads or one: the same bytes.
+    let again = d.join("again.mcap");
+    stdout(&run(&[&a, &b, &"-o", &again, &"--merge", &"--jobs", &"1"]));
+    assert_eq!(
+        std::fs::read(&merged).unwrap(),
+        std::fs::read(&again).unwrap()
+    );
+
+    // One broken recording: nothing is written, and the message names it.
+    let bytes = std::fs::read(sample_bag()).unwrap();
+    std::fs::write(d.join("broken.bag"), &bytes[..bytes.len() / 3]).unwrap();
+    let out = d.join("never.mcap");
+    let o = run(&[&a, &d.join("broken.bag"), &"-o", &out, &"--merge"]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(
+        err.contains("broken.bag") && err.contains("1 of 2 recordings failed"),
+        "{err}"
+    );
+    assert!(!out.exists());
+
+    // Recordings of different joints cannot be merged.
+    let lasa = testkit::lasa_dir().join("Angle.mat");
+    let o = run(&[&a, &lasa, &"-o", &out, &"--merge"]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        !o.status.success() && err.contains("cannot merge") && err.contains("Angle.mat"),
+        "{err}"
+    );
+    assert!(!out.exists());
+}
+
+#[test]
+fn help_documents_batch_use_and_exit_codes() {
+    let help = stdout(&run(&[&"--help"]));
+    for needle in [
+        "--merge",
+        "--output-dir",
+        "--jobs",
+        "Exit status: 0",
+        "1 when any failed",
+        "130",
+    ] {
+        assert!(help.contains(needle), "--help lacks {needle:?}:\n{help}");
+    }
+}

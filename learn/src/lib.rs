@@ -9,6 +9,8 @@ extern crate openblas_src;
 
 pub mod certificate;
 pub mod fit;
+pub mod inputs;
+pub mod lineage;
 pub mod lm;
 pub mod metric;
 pub mod metrics;

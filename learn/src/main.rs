@@ -6,10 +6,13 @@ use clap::{Args, Parser, Subcommand, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
 use learn::certificate::{self, vertex_margin, MAX_VERTEX_HIDDEN};
 use learn::fit::{FitSettings, MetricMode};
+use learn::inputs::combine;
+use learn::lineage::Lineage;
 use learn::metrics::{evaluate, EvalOptions};
 use learn::pipeline::{learn_model, write_learned};
 use learn::training::DataOptions;
 use learn::Model;
+use serde_json::json;
 use std::path::{Path, PathBuf};
 
 #[derive(Parser)]
@@ -19,7 +22,11 @@ use std::path::{Path, PathBuf};
     about = "Learn a provably contracting vector field from demonstrations (demos.mcap -> model.mcap)",
     long_about = "Fits x_dot = s*f((x-goal)/s) with f(z) = -Kz + W^T(sigma(U^T z + b) - sigma(b)) to the \
 demonstrations of a demos.mcap (from cdsp-ingest) and certifies that it is contracting: every trajectory \
-converges exponentially to the goal. Without a subcommand it fits: `cdsp-learn DEMOS -o MODEL`.",
+converges exponentially to the goal. Without a subcommand it fits: `cdsp-learn DEMOS... -o MODEL`; several demos \
+files are learned together (same frame, dimension and goal), and the model names each with its sha256.",
+    after_help = "Exit status: 0 on success; 1 when the input is refused or the fit fails, or `certify` finds no \
+valid certificate; 2 for invalid options. With --json every subcommand prints one JSON object on stdout \
+(keys in docs/pipeline.md); messages and progress go to stderr.",
     args_conflicts_with_subcommands = true,
     subcommand_negates_reqs = true
 )]
@@ -36,11 +43,18 @@ enum Command {
     Certify {
         /// The model file (model.mcap).
         model: PathBuf,
+        /// Print the result as JSON on stdout (also when the certificate fails; the exit status is 1 then).
+        #[arg(long)]
+        json: bool,
     },
-    /// Print the architecture, goal, rate, fit errors and provenance of a model.
+    /// Print the architecture, goal, rate, fit errors, provenance and lineage of a model: recording(s)
+    /// with sha256 -> demos file(s) -> the model.
     Info {
         /// The model file (model.mcap).
         model: PathBuf,
+        /// Print everything as JSON on stdout.
+        #[arg(long)]
+        json: bool,
     },
     /// Score a model on demonstrations: vRMSE, SEA (2-D), DTWD, final distance, grid convergence.
     Eval {
@@ -48,8 +62,9 @@ enum Command {
         model: PathBuf,
         /// The demonstrations to score against (a demos.mcap; a model file works too).
         demos: PathBuf,
-        /// Also write the scores as JSON to this file.
-        #[arg(long, value_name = "OUT.json")]
+        /// Print the scores as JSON on stdout, or with a value write them to that file (`--json=-` is stdout).
+        /// Put it after the two files, or use `--json=OUT.json`, so that it does not take one of them.
+        #[arg(long, value_name = "OUT.json", num_args = 0..=1, default_missing_value = "-")]
         json: Option<PathBuf>,
         /// Grid points per axis for the convergence test (default 20 in 2-D, 8 in 3-D).
         #[arg(long)]
@@ -67,9 +82,10 @@ enum MetricArg {
 
 #[derive(Args)]
 struct FitArgs {
-    /// The demonstrations (demos.mcap from cdsp-ingest).
+    /// The demonstrations (demos.mcap from cdsp-ingest); several files are learned together, their
+    /// demonstrations numbered through the files in the order given (as --demos counts them).
     #[arg(value_name = "DEMOS", required = true)]
-    input: Option<PathBuf>,
+    inputs: Vec<PathBuf>,
     /// Where to write the model (model.mcap); never the input file.
     #[arg(short, long, value_name = "MODEL", required = true)]
     output: Option<PathBuf>,
@@ -126,6 +142,9 @@ struct FitArgs {
     /// Levenberg–Marquardt only: the paper's Experiment 2 baseline, with no certificate.
     #[arg(long)]
     unconstrained: bool,
+    /// Print a JSON summary of the fit on stdout instead of the text lines.
+    #[arg(long)]
+    json: bool,
 }
 
 fn main() {
@@ -137,8 +156,8 @@ fn main() {
         .init();
     let cli = Cli::parse();
     let result = match cli.command {
-        Some(Command::Certify { model }) => certify(&model),
-        Some(Command::Info { model }) => info(&model),
+        Some(Command::Certify { model, json }) => certify(&model, json),
+        Some(Command::Info { model, json }) => info(&model, json),
         Some(Command::Eval {
             model,
             demos,
@@ -154,8 +173,11 @@ fn main() {
 }
 
 fn run_fit(args: FitArgs) -> Result<()> {
-    let (Some(input), Some(output)) = (args.input, args.output) else {
-        bail!("usage: cdsp-learn DEMOS -o MODEL")
+    let (inputs, Some(output)) = (args.inputs, args.output) else {
+        bail!("usage: cdsp-learn DEMOS... -o MODEL")
+    };
+    let Some(input) = inputs.first().cloned() else {
+        bail!("usage: cdsp-learn DEMOS... -o MODEL")
     };
     // Opened before the work so that a missing viewer or a bad --rrd path fails fast.
     let viewer = args
@@ -171,8 +193,15 @@ fn run_fit(args: FitArgs) -> Result<()> {
             )
         })
         .transpose()?;
-    let set = ingest::read_demonstrations(&input)
-        .with_context(|| format!("reading {}", input.display()))?;
+    let files = inputs
+        .iter()
+        .map(|p| {
+            ingest::read_demonstrations(p)
+                .with_context(|| format!("reading {}", p.display()))
+                .map(|set| (p.clone(), set))
+        })
+        .collect::<Result<Vec<_>>>()?;
+    let (set, demos_inputs) = combine(files, args.max_goal_spread)?;
     let data = DataOptions {
         demos: args.select,
         goal: args.goal,
@@ -202,13 +231,23 @@ fn run_fit(args: FitArgs) -> Result<()> {
     if !(settings.alpha > 0.0 && settings.beta >= 0.0) {
         bail!("--alpha must be positive and --beta non-negative");
     }
-    tracing::info!(demos = set.demos.len(), file = %input.display(), "fitting h = {} ({})", settings.hidden, if settings.unconstrained { "unconstrained" } else { "certified" });
+    tracing::info!(
+        demos = set.demos.len(),
+        files = inputs.len(),
+        "fitting h = {} ({})",
+        settings.hidden,
+        if settings.unconstrained {
+            "unconstrained"
+        } else {
+            "certified"
+        }
+    );
     let bar = ProgressBar::new((settings.iterations + 2) as u64);
     bar.set_style(
         ProgressStyle::with_template("{spinner} [{bar:30}] {pos}/{len} {msg}")
             .expect("valid template"),
     );
-    let learned = learn_model(&set, &data, &settings, &mut |r| {
+    let mut learned = learn_model(&set, &data, &settings, &mut |r| {
         bar.inc(1);
         bar.set_message(format!(
             "{} objective {:.5} margin {}",
@@ -219,7 +258,9 @@ fn run_fit(args: FitArgs) -> Result<()> {
         ));
     })?;
     bar.finish_and_clear();
-    write_learned(&output, &learned, &set, &[&input])?;
+    learned.model.provenance.inputs = demos_inputs;
+    let input_paths: Vec<&Path> = inputs.iter().map(PathBuf::as_path).collect();
+    write_learned(&output, &learned, &set, &input_paths)?;
     if let Some(viewer) = viewer {
         learn::viewer::log_model(
             viewer.stream(),
@@ -231,6 +272,25 @@ fn run_fit(args: FitArgs) -> Result<()> {
         tracing::info!("sent the Rerun recording");
     }
     let m = &learned.model;
+    if args.json {
+        let sha256 = contract::sha256_file(&output)
+            .with_context(|| format!("hashing {}", output.display()))?;
+        let certificate = m.verify().ok();
+        let summary = json!({
+            "output": output.display().to_string(),
+            "sha256": sha256,
+            "inputs": m.provenance.inputs,
+            "demos_used": m.provenance.demos_used,
+            "samples": m.fit.total_samples,
+            "train_samples": m.fit.train_samples,
+            "vrmse": m.fit.vrmse,
+            "stop": m.fit.stop,
+            "certified": certificate.is_some(),
+            "certificate": certificate.map(|r| json!({ "method": r.method, "rate": r.rate, "margin": r.margin })),
+        });
+        println!("{}", serde_json::to_string_pretty(&summary)?);
+        return Ok(());
+    }
     println!(
         "wrote {}: {} demonstrations, {} samples ({} trained on), vRMSE {:.5}",
         output.display(),
@@ -254,11 +314,44 @@ fn load(path: &Path) -> Result<Model> {
     Model::load(path).with_context(|| format!("loading {}", path.display()))
 }
 
-fn certify(path: &Path) -> Result<()> {
+fn certify(path: &Path, as_json: bool) -> Result<()> {
     let model = load(path)?;
-    let report = model
-        .verify()
-        .with_context(|| format!("{} is not certified as contracting", path.display()))?;
+    let report = match model.verify() {
+        Ok(r) => r,
+        Err(e) if as_json => {
+            let failed = json!({ "model": path.display().to_string(), "certified": false, "error": e.to_string() });
+            println!("{}", serde_json::to_string_pretty(&failed)?);
+            return Err(e)
+                .with_context(|| format!("{} is not certified as contracting", path.display()));
+        }
+        Err(e) => {
+            return Err(e)
+                .with_context(|| format!("{} is not certified as contracting", path.display()))
+        }
+    };
+    let vertex = if model.net.hidden() <= MAX_VERTEX_HIDDEN {
+        let m = nalgebra::DMatrix::from_row_slice(model.dim, model.dim, &report.metric);
+        Some(vertex_margin(&model.net, &m, report.rate)?)
+    } else {
+        None
+    };
+    let points = certificate::witness_points(model.dim, 500, 0);
+    let witness = certificate::sampled_witness(&model.net, &report.metric, report.rate, &points);
+    if as_json {
+        let summary = json!({
+            "model": path.display().to_string(),
+            "certified": true,
+            "method": report.method,
+            "rate": report.rate,
+            "margin": report.margin,
+            "metric": report.metric,
+            "vertex_margin": vertex,
+            "witness_margin": witness,
+            "witness_points": points.len(),
+        });
+        println!("{}", serde_json::to_string_pretty(&summary)?);
+        return Ok(());
+    }
     println!(
         "contracting: {} certificate verified from the parameters",
         report.method
@@ -266,16 +359,12 @@ fn certify(path: &Path) -> Result<()> {
     println!("rate:   {} 1/s", report.rate);
     println!("margin: {:.6e} (must be negative)", report.margin);
     println!("metric: {:?}", report.metric);
-    if model.net.hidden() <= MAX_VERTEX_HIDDEN {
-        let m = nalgebra::DMatrix::from_row_slice(model.dim, model.dim, &report.metric);
-        let exact = vertex_margin(&model.net, &m, report.rate)?;
+    if let Some(exact) = vertex {
         println!(
             "vertex check over the 2^{} slope vertices (exact): margin {exact:.6e}",
             model.net.hidden()
         );
     }
-    let points = certificate::witness_points(model.dim, 500, 0);
-    let witness = certificate::sampled_witness(&model.net, &report.metric, report.rate, &points);
     println!(
         "sampled witness over {} points, |z| from 1e-3 to 1e3: {witness:.6e}",
         points.len()
@@ -283,8 +372,35 @@ fn certify(path: &Path) -> Result<()> {
     Ok(())
 }
 
-fn info(path: &Path) -> Result<()> {
+fn info(path: &Path, as_json: bool) -> Result<()> {
     let m = load(path)?;
+    let sha256 =
+        contract::sha256_file(path).with_context(|| format!("hashing {}", path.display()))?;
+    let lineage = Lineage::of_model(&m.provenance, &path.display().to_string(), &sha256);
+    let certificate = m.verify();
+    if as_json {
+        let summary = json!({
+            "model": path.display().to_string(),
+            "sha256": sha256,
+            "format_version": m.format_version,
+            "dim": m.dim,
+            "hidden": m.net.hidden(),
+            "goal": m.goal,
+            "scale": m.scale,
+            "certified": certificate.is_ok(),
+            "certificate": match &certificate {
+                Ok(r) => json!({ "method": r.method, "rate": r.rate, "margin": r.margin }),
+                Err(e) => json!({ "error": e.to_string() }),
+            },
+            "fit": m.fit,
+            "settings": m.settings,
+            "data": m.data,
+            "provenance": m.provenance,
+            "lineage": lineage,
+        });
+        println!("{}", serde_json::to_string_pretty(&summary)?);
+        return Ok(());
+    }
     println!("model {} (format {})", path.display(), m.format_version);
     println!(
         "architecture: f(z) = -Kz + W^T(sigma(U^T z + b) - sigma(b)), n = {}, h = {}",
@@ -292,7 +408,7 @@ fn info(path: &Path) -> Result<()> {
         m.net.hidden()
     );
     println!("goal: {:?}, scale s = {}", m.goal, m.scale);
-    match m.verify() {
+    match certificate {
         Ok(r) => println!(
             "contracting: yes ({} certificate, rate {} 1/s, margin {:.3e})",
             r.method, r.rate, r.margin
@@ -309,14 +425,10 @@ fn info(path: &Path) -> Result<()> {
     );
     println!("settings: {}", serde_json::to_string(&m.settings)?);
     println!(
-        "provenance: cdsp {}; demos sha256 {}; demonstrations {:?}",
-        m.provenance.tool_version,
-        m.provenance.demos_sha256.as_deref().unwrap_or("-"),
-        m.provenance.demos_used
+        "provenance: cdsp {}; demonstrations {:?}",
+        m.provenance.tool_version, m.provenance.demos_used
     );
-    for s in &m.provenance.sources {
-        println!("  source {} ({}) sha256 {}", s.path, s.format, s.sha256);
-    }
+    println!("lineage:\n{lineage}");
     Ok(())
 }
 
@@ -343,6 +455,11 @@ fn eval(
     }
     let labels: Vec<usize> = (0..set.demos.len()).collect();
     let e = evaluate(&model, &set.demos, &labels, &opts);
+    if json == Some(Path::new("-")) {
+        // The same object as `--json FILE` writes, and nothing else on stdout.
+        println!("{}", serde_json::to_string_pretty(&e)?);
+        return Ok(());
+    }
     match model.verify() {
         Ok(r) => println!(
             "model: contracting ({} certificate, rate {} 1/s)",

@@ -70,14 +70,18 @@ pub struct FitStats {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Provenance {
     pub tool_version: String,
-    /// SHA-256 of the demos file the fit read.
+    /// SHA-256 of the demos file the fit read (none when it read several: see `inputs`).
     pub demos_sha256: Option<String>,
-    /// Indices of the used demonstrations in that file (in the model file they are renumbered 0..).
+    /// Indices of the used demonstrations in that file, or in the files of `inputs` concatenated in
+    /// order (in the model file they are renumbered 0..).
     pub demos_used: Vec<usize>,
     /// The recordings the demonstrations were made from (from the embedded `cdsp.ingest` record).
     pub sources: Vec<SourceRef>,
 }
 
+    /// Every demos file the fit read, in order, with its sha256 (empty in models written before it).
+    #[serde(default)]
+    pub inputs: Vec<crate::inputs::DemosInput>,
 /// A learned vector field `ẋ = s · f((x − goal)/s)` with its certificate.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Model {
@@ -286,3 +290,4 @@ mod tests {
         ));
     }
 }
+    meta.insert("inputs".to_string(), json_string(&model.provenance.inputs)?);

@@ -73,6 +73,8 @@ pub fn learn_model(
             sources: set.record.sources.clone(),
         },
         sample_period_s: training.sample_period_s,
+            // The caller names the files (`inputs::combine`); a set has no path of its own.
+            inputs: Vec::new(),
     };
     model.fit.vrmse = metrics::vrmse(&model, &training.demos);
     Ok(Learned {

@@ -283,3 +283,230 @@ fn bad_input_is_refused_without_output() {
     let err = fails(&cdsp_learn(&["certify", &f.s("far.mcap")]));
     assert!(err.contains("cdsp-model.json"), "{err}");
 }
+
+/// A demos file like `write_demos_file`'s, but made from the recording `source` (path and sha256).
+fn write_demos_from(path: &Path, demos: &[Demonstration], source: &str) {
+    let mut r = record();
+    r.sources[0].path = format!("{source}.bag");
+    r.sources[0].sha256 = contract::sha256_hex(source.as_bytes());
+    let out = AtomicOutput::create(path, &[]).unwrap();
+    let mut w = Ros2McapWriter::new(out).unwrap();
+    ingest::write_demos(&mut w, demos, &r).unwrap();
+    w.finish().unwrap().commit().unwrap();
+}
+
+fn json_of(out: &Output) -> serde_json::Value {
+    serde_json::from_str(&ok(out)).expect("--json prints one JSON object")
+}
+
+#[test]
+fn several_demos_files_are_learned_together_and_each_is_named() {
+    let f = Files::new();
+    let goal = [0.1, -0.2, 1.5];
+    let all = arcs(4, 120, goal);
+    write_demos_from(&f.path("a.mcap"), &all[..2], "first");
+    write_demos_from(&f.path("b.mcap"), &all[2..], "second");
+    write_demos_file(&f.path("all.mcap"), &all);
+    let fit = |inputs: &[String], out: &str| {
+        let mut args: Vec<String> = inputs.to_vec();
+        args.extend(["-o".into(), f.s(out), "--json".into()]);
+        args.extend(FAST.iter().map(|s| s.to_string()));
+        json_of(&cdsp_learn(
+            &args.iter().map(String::as_str).collect::<Vec<_>>(),
+        ))
+    };
+    let summary = fit(&[f.s("a.mcap"), f.s("b.mcap")], "ab.model.mcap");
+    fit(&[f.s("all.mcap")], "all.model.mcap");
+
+    // The same demonstrations in two files or in one give the same field.
+    let ab = Model::load(&f.path("ab.model.mcap")).unwrap();
+    let one = Model::load(&f.path("all.model.mcap")).unwrap();
+    assert_eq!(ab.net, one.net);
+    assert_eq!(ab.goal, one.goal);
+    assert_eq!(ab.provenance.demos_used, [0, 1, 2, 3]);
+
+    let sha = |name: &str| contract::sha256_file(&f.path(name)).unwrap();
+    let inputs: Vec<(String, String, usize)> = ab
+        .provenance
+        .inputs
+        .iter()
+        .map(|i| (i.path.clone(), i.sha256.clone(), i.demos))
+        .collect();
+    assert_eq!(
+        inputs,
+        [
+            (f.s("a.mcap"), sha("a.mcap"), 2),
+            (f.s("b.mcap"), sha("b.mcap"), 2)
+        ]
+    );
+    assert_eq!(
+        ab.provenance.demos_sha256, None,
+        "several files: no single demos sha256"
+    );
+    let recordings: Vec<&str> = ab
+        .provenance
+        .sources
+        .iter()
+        .map(|s| s.path.as_str())
+        .collect();
+    assert_eq!(recordings, ["first.bag", "second.bag"]);
+    assert_eq!(one.provenance.demos_sha256, Some(sha("all.mcap")));
+
+    // The --json summary and the cdsp.learn record name the same files.
+    assert_eq!(summary["output"], f.s("ab.model.mcap"));
+    assert_eq!(summary["sha256"], sha("ab.model.mcap"));
+    assert_eq!(summary["inputs"][1]["sha256"], sha("b.mcap"));
+    assert_eq!(summary["inputs"][1]["demos"], 2);
+    assert_eq!(summary["certified"], true);
+    assert!(summary["certificate"]["margin"].as_f64().unwrap() < 0.0);
+    assert_eq!(summary["vrmse"].as_f64().unwrap(), ab.fit.vrmse);
+    let meta = contract::McapFile::open(&f.path("ab.model.mcap"))
+        .unwrap()
+        .metadata("cdsp.learn", "cdsp-learn")
+        .unwrap();
+    let listed: serde_json::Value = serde_json::from_str(&meta["inputs"]).unwrap();
+    assert_eq!(listed, summary["inputs"]);
+    // The model carries all four demonstrations and a record naming both recordings and both files.
+    let carried = ingest::read_demonstrations(&f.path("ab.model.mcap")).unwrap();
+    assert_eq!(carried.demos, all);
+    assert_eq!(
+        carried.record.summary["merged"][1]["demos_file"]["sha256"],
+        sha("b.mcap")
+    );
+    assert_eq!(carried.record.summary["merged"][1]["first_demo"], 2);
+
+    // info: the lineage from both recordings through both files to the model.
+    let info = json_of(&cdsp_learn(&["info", &f.s("ab.model.mcap"), "--json"]));
+    let lineage = &info["lineage"];
+    assert_eq!(lineage["recordings"][1]["path"], "second.bag");
+    assert_eq!(lineage["demos"][0]["path"], f.s("a.mcap"));
+    assert_eq!(lineage["demos"][1]["sha256"], sha("b.mcap"));
+    assert_eq!(lineage["model"]["sha256"], sha("ab.model.mcap"));
+    assert_eq!(info["sha256"], sha("ab.model.mcap"));
+    assert_eq!(info["hidden"], 6);
+    assert_eq!(info["certified"], true);
+    let text = ok(&cdsp_learn(&["info", &f.s("ab.model.mcap")]));
+    let at = |needle: &str| {
+        text.find(needle)
+            .unwrap_or_else(|| panic!("{needle:?} missing:\n{text}"))
+    };
+    assert!(
+        at("recording first.bag") < at("-> demos") && at("-> demos") < at("-> model"),
+        "{text}"
+    );
+    assert!(
+        text.contains(&sha("a.mcap")) && text.contains(&sha("b.mcap")),
+        "{text}"
+    );
+}
+
+#[test]
+fn demos_files_with_different_goals_or_frames_are_not_learned_together() {
+    let f = Files::new();
+    write_demos_from(&f.path("a.mcap"), &arcs(2, 120, [0.1, -0.2, 1.5]), "a");
+    write_demos_from(&f.path("far.mcap"), &arcs(2, 120, [0.4, 0.1, 1.5]), "far");
+    let mut other_frame = arcs(2, 120, [0.1, -0.2, 1.5]);
+    other_frame
+        .iter_mut()
+        .for_each(|d| d.frame_id = "camera".into());
+    let out = AtomicOutput::create(&f.path("frame.mcap"), &[]).unwrap();
+    let mut w = Ros2McapWriter::new(out).unwrap();
+    let mut r = record();
+    r.frame_id = "camera".into();
+    ingest::write_demos(&mut w, &other_frame, &r).unwrap();
+    w.finish().unwrap().commit().unwrap();
+
+    let err = fails(&cdsp_learn(&[
+        &f.s("a.mcap"),
+        &f.s("far.mcap"),
+        "-o",
+        &f.s("m.mcap"),
+    ]));
+    assert!(
+        err.contains("different goals") && err.contains("a.mcap") && err.contains("far.mcap"),
+        "{err}"
+    );
+    let err = fails(&cdsp_learn(&[
+        &f.s("a.mcap"),
+        &f.s("frame.mcap"),
+        "-o",
+        &f.s("m.mcap"),
+    ]));
+    assert!(err.contains("frame") && err.contains("\"camera\""), "{err}");
+    let err = fails(&cdsp_learn(&[
+        &f.s("a.mcap"),
+        &f.s("missing.mcap"),
+        "-o",
+        &f.s("m.mcap"),
+    ]));
+    assert!(err.contains("missing.mcap"), "{err}");
+    assert!(!f.path("m.mcap").exists(), "no model after a refused input");
+}
+
+#[test]
+fn certify_and_eval_print_json_summaries() {
+    let f = Files::new();
+    write_demos_file(&f.path("demos.mcap"), &arcs(3, 120, [0.1, -0.2, 1.5]));
+    let mut args = vec![f.s("demos.mcap"), "-o".into(), f.s("m.mcap")];
+    args.extend(FAST.iter().map(|s| s.to_string()));
+    ok(&cdsp_learn(
+        &args.iter().map(String::as_str).collect::<Vec<_>>(),
+    ));
+
+    let c = json_of(&cdsp_learn(&["certify", &f.s("m.mcap"), "--json"]));
+    let report = Model::load(&f.path("m.mcap")).unwrap().verify().unwrap();
+    assert_eq!(c["certified"], true);
+    assert_eq!(c["method"], report.method.as_str());
+    assert_eq!(c["margin"].as_f64().unwrap(), report.margin);
+    assert!(c["vertex_margin"].as_f64().unwrap() < 0.0, "{c}");
+    assert!(c["witness_margin"].as_f64().unwrap() < 0.0, "{c}");
+    assert_eq!(c["witness_points"], learn::certificate::witness_points(3, 500, 0).len());
+
+    // eval: the stdout object equals the file `--json FILE` writes.
+    let e = json_of(&cdsp_learn(&[
+        "eval",
+        &f.s("m.mcap"),
+        &f.s("demos.mcap"),
+        "--grid",
+        "3",
+        "--json",
+    ]));
+    ok(&cdsp_learn(&[
+        "eval",
+        &f.s("m.mcap"),
+        &f.s("demos.mcap"),
+        "--grid",
+        "3",
+        &format!("--json={}", f.s("eval.json")),
+    ]));
+    let file: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(f.path("eval.json")).unwrap()).unwrap();
+    assert_eq!(e, file);
+    assert!(
+        e["vrmse"].as_f64().unwrap() > 0.0 && e["per_demo"].as_array().unwrap().len() == 3,
+        "{e}"
+    );
+
+    // An unconstrained model: certify --json says so, and still exits non-zero.
+    let mut args = vec![
+        f.s("demos.mcap"),
+        "-o".into(),
+        f.s("u.mcap"),
+        "--unconstrained".into(),
+    ];
+    args.extend(FAST.iter().map(|s| s.to_string()));
+    ok(&cdsp_learn(
+        &args.iter().map(String::as_str).collect::<Vec<_>>(),
+    ));
+    let out = cdsp_learn(&["certify", &f.s("u.mcap"), "--json"]);
+    assert!(!out.status.success());
+    let c: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(c["certified"], false);
+    assert!(
+        c["error"]
+            .as_str()
+            .unwrap()
+            .contains("no contraction certificate"),
+        "{c}"
+    );
+}

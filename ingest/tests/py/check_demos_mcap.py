@@ -85,8 +85,17 @@ def main():
         fail(f"demonstration indices {ks}")
     demos = []
     report = record["summary"]
-    if len(report["demos"]) != len(ks):
-        fail(f"summary lists {len(report['demos'])} demos, file has {len(ks)}")
+    if "merged" in report:
+        # Merged from several recordings: each one's report lists its demonstrations, numbered on from first_demo.
+        summaries = []
+        for part in report["merged"]:
+            if part["first_demo"] != len(summaries) or part["demos"] != len(part["report"]["demos"]):
+                fail(f"merged summary of {part['source']['path']}: first_demo {part['first_demo']}, {part['demos']} demos")
+            summaries.extend(part["report"]["demos"])
+    else:
+        summaries = report["demos"]
+    if len(summaries) != len(ks):
+        fail(f"summary lists {len(summaries)} demos, file has {len(ks)}")
     for k in ks:
         p, v = series[(k, "position")], series[(k, "velocity")]
         if p["stamps"] != v["stamps"]:
@@ -102,7 +111,7 @@ def main():
         err = np.max(np.abs(expected - vel)) / max(1.0, np.max(np.abs(expected)))
         if err > 1e-9:
             fail(f"demo {k}: velocities differ from np.gradient by {err:.3g} (relative)")
-        s = report["demos"][k]
+        s = summaries[k]
         if s["samples"] != len(t) or np.max(np.abs(np.array(s["end"]) - x[-1])) > 1e-12:
             fail(f"demo {k}: summary {s['samples']} samples ending at {s['end']} vs file {len(t)}, {x[-1]}")
         if record["dim"] == 2 and np.any(x[:, 2] != 0):

@@ -1,0 +1,312 @@
+//! Several demos files as one training set: `cdsp-learn a.mcap b.mcap -o model.mcap`.
+//!
+//! The demonstrations are concatenated in the order the files are given (so `--demos` indices and the
+//! model's `demos_used` count through the files in that order), after checking that the files can be
+//! learned together: the same dimension, the same frame, and end points at the same goal, since a model is
+//! one vector field towards one goal. The model's provenance lists every file with its sha256.
+
+use ingest::{DemoSet, IngestRecord, SourceRef};
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+use thiserror::Error;
+
+/// One demos file a model was fitted on.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct DemosInput {
+    /// The path as given on the command line.
+    pub path: String,
+    pub sha256: String,
+    /// How many demonstrations the file holds; file `i`'s come after those of files `0..i`.
+    pub demos: usize,
+}
+
+#[derive(Debug, Error)]
+pub enum CombineError {
+    #[error("no demos file given")]
+    NoInput,
+    #[error("{path} was read without its sha256; it cannot be named in the model's provenance")]
+    NoSha { path: PathBuf },
+    #[error("{first} holds {first_dim}-D demonstrations but {other} holds {other_dim}-D ones; they cannot be learned together")]
+    MixedDims {
+        first: PathBuf,
+        first_dim: usize,
+        other: PathBuf,
+        other_dim: usize,
+    },
+    #[error("{first} is in frame {first_frame:?} but {other} in frame {other_frame:?}; positions in different frames cannot be learned together")]
+    MixedFrames {
+        first: PathBuf,
+        first_frame: String,
+        other: PathBuf,
+        other_frame: String,
+    },
+    #[error("the files' demonstrations end at different goals: mean end points {ends} lie up to {spread:.4} from their common mean, more than {threshold:.4} ({relative} of the motion size); a model reaches one goal, so learn each file on its own")]
+    Goals {
+        ends: String,
+        spread: f64,
+        threshold: f64,
+        relative: f64,
+    },
+}
+
+/// The demonstrations of every file as one set, and the files for the provenance.
+///
+/// A single file is returned as it was read (its record and sha256 unchanged). For several, the record is
+/// the first file's with the sources of every file (each recording once, in order), the summary
+/// `{"merged": [{"demos_file": {"path", "sha256"}, "first_demo", "demos", "summary"}, …]}` with each file's
+/// own summary, and no single file sha256 (the [`DemosInput`] list names them all).
+/// `max_goal_spread` is the fraction of the motion size (largest distance of a start from the mean end
+/// point) by which the files' mean end points may differ, as `DataOptions::max_goal_spread` for single end
+/// points.
+pub fn combine(
+    files: Vec<(PathBuf, DemoSet)>,
+    max_goal_spread: f64,
+) -> Result<(DemoSet, Vec<DemosInput>), CombineError> {
+    let inputs = files
+        .iter()
+        .map(|(path, set)| {
+            Ok(DemosInput {
+                path: path.display().to_string(),
+                sha256: set
+                    .file_sha256
+                    .clone()
+                    .ok_or_else(|| CombineError::NoSha { path: path.clone() })?,
+                demos: set.demos.len(),
+            })
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    let mut files = files.into_iter();
+    let (first_path, first) = files.next().ok_or(CombineError::NoInput)?;
+    let rest: Vec<(PathBuf, DemoSet)> = files.collect();
+    if rest.is_empty() {
+        return Ok((first, inputs));
+    }
+    for (path, set) in &rest {
+        check_compatible(&first_path, &first.record, path, &set.record)?;
+    }
+    let all: Vec<(&Path, &DemoSet)> = std::iter::once((first_path.as_path(), &first))
+        .chain(rest.iter().map(|(p, s)| (p.as_path(), s)))
+        .collect();
+    check_goals(&all, first.record.dim, max_goal_spread)?;
+
+    let mut sources: Vec<SourceRef> = Vec::new();
+    for (_, set) in &all {
+        for s in &set.record.sources {
+            if !sources.contains(s) {
+                sources.push(s.clone());
+            }
+        }
+    }
+    let mut first_demo = 0;
+    let merged: Vec<serde_json::Value> = all
+        .iter()
+        .zip(&inputs)
+        .map(|((_, set), input)| {
+            let entry = serde_json::json!({
+                "demos_file": { "path": input.path, "sha256": input.sha256 },
+                "first_demo": first_demo,
+                "demos": input.demos,
+                "summary": set.record.summary,
+            });
+            first_demo += input.demos;
+            entry
+        })
+        .collect();
+    let record = IngestRecord {
+        sources,
+        summary: serde_json::json!({ "merged": merged }),
+        ..first.record.clone()
+    };
+    let demos = all
+        .iter()
+        .flat_map(|(_, s)| s.demos.iter().cloned())
+        .collect();
+    Ok((
+        DemoSet {
+            demos,
+            record,
+            file_sha256: None,
+        },
+        inputs,
+    ))
+}
+
+fn check_compatible(
+    first_path: &Path,
+    first: &IngestRecord,
+    path: &Path,
+    record: &IngestRecord,
+) -> Result<(), CombineError> {
+    if record.dim != first.dim {
+        return Err(CombineError::MixedDims {
+            first: first_path.into(),
+            first_dim: first.dim,
+            other: path.into(),
+            other_dim: record.dim,
+        });
+    }
+    if record.frame_id != first.frame_id {
+        return Err(CombineError::MixedFrames {
+            first: first_path.into(),
+            first_frame: first.frame_id.clone(),
+            other: path.into(),
+            other_frame: record.frame_id.clone(),
+        });
+    }
+    Ok(())
+}
+
+/// Each file's mean end point must lie near the mean over all files.
+fn check_goals(
+    files: &[(&Path, &DemoSet)],
+    dim: usize,
+    max_goal_spread: f64,
+) -> Result<(), CombineError> {
+    let mean = |points: &mut dyn Iterator<Item = nalgebra::Vector3<f64>>| {
+        let (sum, n) = points.fold((nalgebra::Vector3::zeros(), 0usize), |(s, n), p| {
+            (s + p, n + 1)
+        });
+        (n > 0).then(|| sum / n as f64)
+    };
+    let ends: Vec<(&Path, nalgebra::Vector3<f64>)> = files
+        .iter()
+        .filter_map(|(p, s)| Some((*p, mean(&mut s.demos.iter().filter_map(|d| d.end()))?)))
+        .collect();
+    let Some(overall) = mean(
+        &mut files
+            .iter()
+            .flat_map(|(_, s)| s.demos.iter().filter_map(|d| d.end())),
+    ) else {
+        return Ok(()); // no demonstrations at all: the training step says so
+    };
+    let size = files
+        .iter()
+        .flat_map(|(_, s)| s.demos.iter().filter_map(|d| d.start()))
+        .map(|s| (s - overall).rows(0, dim).norm())
+        .fold(0.0, f64::max);
+    let spread = ends
+        .iter()
+        .map(|(_, e)| (e - overall).rows(0, dim).norm())
+        .fold(0.0, f64::max);
+    let threshold = max_goal_spread * size;
+    if spread > threshold {
+        let ends = ends
+            .iter()
+            .map(|(p, e)| format!("{}: {:?}", p.display(), &e.as_slice()[..dim]))
+            .collect::<Vec<_>>()
+            .join(", ");
+        return Err(CombineError::Goals {
+            ends,
+            spread,
+            threshold,
+            relative: max_goal_spread,
+        });
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use ingest::Demonstration;
+    use nalgebra::Vector3;
+
+    /// A straight 3-D motion from `start` to `end` in `frame`.
+    fn set(start: [f64; 3], end: [f64; 3], frame: &str, sha: &str) -> DemoSet {
+        let (a, b) = (Vector3::from(start), Vector3::from(end));
+        let positions: Vec<Vector3<f64>> =
+            (0..=10).map(|i| a + (b - a) * (i as f64 / 10.0)).collect();
+        let demo = Demonstration {
+            frame_id: frame.into(),
+            dim: 3,
+            stamps_ns: (0..=10).map(|i| i * 100_000_000).collect(),
+            velocities: vec![b - a; positions.len()],
+            positions,
+        };
+        DemoSet {
+            demos: vec![demo.clone(), demo],
+            record: IngestRecord {
+                tool_version: "test".into(),
+                sources: vec![SourceRef {
+                    path: format!("{sha}.bag"),
+                    sha256: format!("bag-{sha}"),
+                    format: "ros1-bag".into(),
+                }],
+                joint: "right_hand".into(),
+                user: Some("1".into()),
+                frame_id: frame.into(),
+                dim: 3,
+                settings: serde_json::json!({}),
+                summary: serde_json::json!({ "file": sha }),
+            },
+            file_sha256: Some(sha.into()),
+        }
+    }
+
+    #[test]
+    fn one_file_is_passed_through_unchanged() {
+        let a = set([1.0, 0.0, 0.0], [0.0; 3], "f", "a");
+        let (combined, inputs) = combine(vec![("a.mcap".into(), a.clone())], 0.1).unwrap();
+        assert_eq!(combined, a);
+        assert_eq!(
+            inputs,
+            [DemosInput {
+                path: "a.mcap".into(),
+                sha256: "a".into(),
+                demos: 2
+            }]
+        );
+    }
+
+    #[test]
+    fn several_files_are_concatenated_in_order_with_every_source() {
+        let a = set([1.0, 0.0, 0.0], [0.0; 3], "f", "a");
+        let b = set([0.0, 1.0, 0.0], [0.01, 0.0, 0.0], "f", "b");
+        let (combined, inputs) = combine(
+            vec![("a.mcap".into(), a.clone()), ("b.mcap".into(), b.clone())],
+            0.1,
+        )
+        .unwrap();
+        assert_eq!(combined.demos.len(), 4);
+        assert_eq!(combined.demos[2], b.demos[0]);
+        assert_eq!(combined.file_sha256, None);
+        let shas: Vec<&str> = combined
+            .record
+            .sources
+            .iter()
+            .map(|s| s.sha256.as_str())
+            .collect();
+        assert_eq!(shas, ["bag-a", "bag-b"]);
+        let merged = &combined.record.summary["merged"];
+        assert_eq!(merged[1]["first_demo"], 2);
+        assert_eq!(merged[1]["demos_file"]["sha256"], "b");
+        assert_eq!(merged[0]["summary"], serde_json::json!({ "file": "a" }));
+        let names: Vec<(&str, &str, usize)> = inputs
+            .iter()
+            .map(|i| (i.path.as_str(), i.sha256.as_str(), i.demos))
+            .collect();
+        assert_eq!(names, [("a.mcap", "a", 2), ("b.mcap", "b", 2)]);
+    }
+
+    #[test]
+    fn files_that_cannot_be_learned_together_are_refused() {
+        let a = set([1.0, 0.0, 0.0], [0.0; 3], "f", "a");
+        let other_frame = set([1.0, 0.0, 0.0], [0.0; 3], "g", "b");
+        let err = combine(
+            vec![("a.mcap".into(), a.clone()), ("b.mcap".into(), other_frame)],
+            0.1,
+        )
+        .unwrap_err();
+        assert!(matches!(err, CombineError::MixedFrames { .. }), "{err}");
+        assert!(err.to_string().contains("b.mcap"), "{err}");
+
+        let far_goal = set([1.0, 0.0, 0.0], [0.5, 0.5, 0.0], "f", "c");
+        let err =
+            combine(vec![("a.mcap".into(), a), ("c.mcap".into(), far_goal)], 0.1).unwrap_err();
+        assert!(matches!(err, CombineError::Goals { .. }), "{err}");
+        assert!(
+            err.to_string().contains("a.mcap") && err.to_string().contains("c.mcap"),
+            "{err}"
+        );
+    }
+}

@@ -149,6 +149,12 @@ struct Args {
     #[arg(long, requires = "robot")]
     pointing_down: bool,
 
+    /// Publish the robot's motions at the rollouts' own pace even where a joint would exceed its URDF speed
+    /// limit (reported as a warning) [default: such a motion is slowed down, as a whole, until its fastest
+    /// joint stays within its limit, and everything after it moves later; the report says "slowed xK"].
+    #[arg(long, requires = "robot")]
+    keep_rollout_timing: bool,
+
     /// Draw the robot's joint trajectories (with their limits) into this PNG.
     #[arg(long, value_name = "OUT.png", requires = "robot")]
     joints_plot: Option<PathBuf>,
@@ -233,6 +239,11 @@ fn run(args: Args) -> Result<()> {
                 args.frame.as_deref(),
                 &args.initial,
                 args.pointing_down,
+                if args.keep_rollout_timing {
+                    robot_sink::Timing::AsGenerated
+                } else {
+                    robot_sink::Timing::WithinLimits
+                },
             )
         })
         .transpose()?;
@@ -427,6 +438,9 @@ fn run(args: Args) -> Result<()> {
     }
     if let Some(viewer) = viewer {
         replay::viewer::log_replay(viewer.stream(), &replay)?;
+        if let Some(run) = &robot_run {
+            robot_sink::viewer::log_robot(viewer.stream(), run)?;
+        }
         viewer.finish()?;
         info!("sent the Rerun recording");
     }

@@ -7,9 +7,12 @@
 //! configuration. The result ([`RobotRun`]) is written into the replay's MCAP as `/robot/joint_states` (all 14
 //! joints at the rollout rate), `/tf` (parent→child link transforms), `/robot_description` (the URDF), and per
 //! arm the generated path and the gripper path in the base frame; the per-segment report goes into the
-//! `cdsp.replay` metadata under `robot`.
+//! `cdsp.replay` metadata under `robot`. Motions that would drive a joint beyond its speed limit are slowed
+//! down ([`timing`]) unless the user asks for the rollouts' own pace. [`viewer`] logs the run to Rerun.
 
 pub mod plot;
+pub mod timing;
+pub mod viewer;
 
 use crate::generate::Replay;
 use crate::mcap_sink::{self, SinkError};
@@ -26,6 +29,8 @@ use std::io::{Seek, Write};
 use std::path::Path;
 use std::str::FromStr;
 use thiserror::Error;
+pub use timing::Timing;
+use timing::{TimeWarp, SLOWED_PEAK_SHARE};
 
 /// The generated path of an arm mapped into the base frame (the IK targets).
 pub fn target_topic(side: Side) -> String {
@@ -150,6 +155,7 @@ pub struct RobotSetup {
     pub arm: Option<Side>,
     pub initial: Initial,
     pub ik: IkOptions,
+    pub timing: Timing,
 }
 
 /// The person → robot transform used when no `--frame` is given: the one for the bundled sample.
@@ -174,8 +180,9 @@ pub enum SetupError {
 
 impl RobotSetup {
     /// A setup from names and files: `robot` (only `baxter`), `arm` (`left`/`right`, or both), a URDF (the
-    /// bundled one if `None`), a frame file (the sample's if `None`), an `--initial` value, and whether the
-    /// gripper must also point down.
+    /// bundled one if `None`), a frame file (the sample's if `None`), an `--initial` value, whether the
+    /// gripper must also point down, and whether too fast motions are slowed down.
+    #[allow(clippy::too_many_arguments)]
     pub fn load(
         robot: &str,
         arm: Option<&str>,
@@ -183,6 +190,7 @@ impl RobotSetup {
         frame: Option<&Path>,
         initial: &str,
         pointing_down: bool,
+        timing: Timing,
     ) -> Result<Self, SetupError> {
         match robot.parse::<RobotModel>()? {
             RobotModel::Baxter => {}
@@ -223,6 +231,7 @@ impl RobotSetup {
             arm,
             initial,
             ik,
+            timing,
         })
     }
 }
@@ -238,6 +247,10 @@ pub struct ArmMotion {
     pub stamps_ns: Vec<u64>,
     pub path: JointPath,
     pub reach: ReachReport,
+    /// How much longer the motion takes than the rollout (1: at the rollout's own pace; see [`timing`]).
+    pub slowed_by: f64,
+    /// The fastest joint's peak speed over its limit at the rollout's own pace (before any slowing).
+    pub rollout_pace_peak_ratio: f64,
 }
 
 impl ArmMotion {
@@ -253,8 +266,17 @@ impl ArmMotion {
                 s.limit
             )
         });
+        let slowed = if self.slowed_by > 1.0 {
+            format!(
+                ", slowed x{:.2} (at the rollout's pace a joint would reach {:.0} % of its limit)",
+                self.slowed_by,
+                100.0 * self.rollout_pace_peak_ratio
+            )
+        } else {
+            String::new()
+        };
         format!(
-            "{} ({} arm): {} samples, worst IK position error {:.2e} m{speed}",
+            "{} ({} arm): {} samples, worst IK position error {:.2e} m{speed}{slowed}",
             self.label,
             self.side,
             self.stamps_ns.len(),
@@ -274,6 +296,7 @@ pub struct RobotRun {
     pub approach: Approach,
     /// In time order.
     pub motions: Vec<ArmMotion>,
+    pub timing: Timing,
 }
 
 /// The move of both arms from their initial configurations to the configurations that put the grippers on
@@ -433,14 +456,19 @@ pub fn solve(replay: &Replay, setup: &RobotSetup) -> Result<RobotRun, RobotError
             label: r.label.clone(),
             side,
             stamps_ns,
+            rollout_pace_peak_ratio: path.report.fastest().map_or(0.0, |s| s.ratio()),
             path,
             reach,
+            slowed_by: 1.0,
         });
     }
     if motions.is_empty() {
         return Err(RobotError::NoMotion {
             arms: setup.arm.map_or("left or right".into(), |s| s.to_string()),
         });
+    }
+    if setup.timing == Timing::WithinLimits {
+        slow_down(&mut motions)?;
     }
     let first = |side: Side| -> [f64; 7] {
         motions
@@ -471,7 +499,45 @@ pub fn solve(replay: &Replay, setup: &RobotSetup) -> Result<RobotRun, RobotError
         chains,
         approach,
         motions,
+        timing: setup.timing,
     })
+}
+
+/// Stretches the robot's clock over every motion that would exceed a joint speed limit (see [`timing`]).
+fn slow_down(motions: &mut [ArmMotion]) -> Result<(), RobotError> {
+    let intervals: Vec<(f64, f64, f64)> = motions
+        .iter()
+        .map(|m| {
+            let needed = m.path.slowdown_needed();
+            let factor = if needed > 1.0 {
+                needed / SLOWED_PEAK_SHARE
+            } else {
+                1.0
+            };
+            let (first, last) = (m.stamps_ns[0], *m.stamps_ns.last().expect("non-empty"));
+            (first as f64, last as f64, factor)
+        })
+        .collect();
+    let warp = TimeWarp::stretching(&intervals);
+    if warp.is_identity() {
+        return Ok(());
+    }
+    for m in motions {
+        let before = m.stamps_ns.last().expect("non-empty") - m.stamps_ns[0];
+        m.stamps_ns.iter_mut().for_each(|t| *t = warp.apply_ns(*t));
+        let after = m.stamps_ns.last().expect("non-empty") - m.stamps_ns[0];
+        if before > 0 && after > before {
+            m.slowed_by = after as f64 / before as f64;
+        }
+        // The published stamps are whole nanoseconds; the velocities are computed from exactly those.
+        let stamps = m.stamps_ns.iter().map(|&t| t as f64 * 1e-9).collect();
+        m.path.retime(stamps).map_err(|error| RobotError::Ik {
+            label: m.label.clone(),
+            side: m.side,
+            error,
+        })?;
+    }
+    Ok(())
 }
 
 /// One published robot state: both arms' joints at a stamp, and which motion sample moved an arm there.
@@ -535,6 +601,8 @@ struct MotionRow<'a> {
     worst_axis_error: Option<f64>,
     peak_speeds: Vec<SpeedRow<'a>>,
     too_fast: Vec<&'a str>,
+    slowed_by: f64,
+    rollout_pace_peak_ratio: f64,
     outside_working_box: usize,
     farthest_from_shoulder_m: f64,
     reach_bound_m: f64,
@@ -551,6 +619,8 @@ struct RobotRecord<'a> {
     frame_scale: f64,
     /// Initial and first-path configurations and the move between them (the task starts after it).
     approach: &'a Approach,
+    /// `within_limits` (motions slowed where needed) or `as_generated`.
+    timing: Timing,
     joint_names: Vec<String>,
     motions: Vec<MotionRow<'a>>,
 }
@@ -583,6 +653,8 @@ impl RobotRun {
                         })
                         .collect(),
                     too_fast: r.too_fast().map(|s| s.joint.as_str()).collect(),
+                    slowed_by: m.slowed_by,
+                    rollout_pace_peak_ratio: m.rollout_pace_peak_ratio,
                     outside_working_box: m.reach.outside_box.len(),
                     farthest_from_shoulder_m: m.reach.farthest,
                     reach_bound_m: m.reach.radius,
@@ -597,6 +669,7 @@ impl RobotRun {
             frame_translation: self.frame.translation.into(),
             frame_scale: self.frame.scale,
             approach: &self.approach,
+            timing: self.timing,
             joint_names: baxter::all_joint_names(),
             motions,
         })

@@ -142,15 +142,7 @@ impl ArmSolver {
                 z: t.z,
             });
         }
-        for (index, w) in stamps.windows(2).enumerate() {
-            if w[1] <= w[0] || !w[0].is_finite() || !w[1].is_finite() {
-                return Err(IkError::StampOrder {
-                    index: index + 1,
-                    before: w[0],
-                    at: w[1],
-                });
-            }
-        }
+        check_increasing(stamps)?;
         // A start outside the limits is a configuration the robot cannot be in: refuse it rather than clamp it.
         for (joint, &value) in self.chain().joints().iter().zip(start) {
             if !joint.limits.contains(value) {
@@ -202,10 +194,7 @@ impl ArmSolver {
             .iter()
             .enumerate()
             .map(|(j, joint)| {
-                let (at, peak) = velocities.iter().map(|v| v[j].abs()).enumerate().fold(
-                    (0, 0.0),
-                    |best, (k, v)| if v > best.1 { (k, v) } else { best },
-                );
+                let (at, peak) = peak_speed(&velocities, j);
                 JointSpeed {
                     joint: joint.name.clone(),
                     peak,
@@ -240,6 +229,62 @@ impl ArmSolver {
     }
 }
 
+impl JointPath {
+    /// The smallest factor by which the path's time must be stretched so that no joint exceeds its speed limit:
+    /// the largest peak/limit ratio, or 1 if every joint is already within its limit.
+    pub fn slowdown_needed(&self) -> f64 {
+        self.report
+            .speeds
+            .iter()
+            .map(JointSpeed::ratio)
+            .filter(|r| r.is_finite())
+            .fold(1.0, f64::max)
+    }
+
+    /// Moves the samples to new time stamps (the same configurations executed at another pace, e.g. slower):
+    /// the step velocities and the speed report follow; positions, targets and IK errors do not change.
+    pub fn retime(&mut self, stamps: Vec<f64>) -> Result<(), IkError> {
+        if stamps.len() != self.positions.len() {
+            return Err(IkError::StampCount {
+                targets: self.positions.len(),
+                stamps: stamps.len(),
+            });
+        }
+        check_increasing(&stamps)?;
+        self.velocities = step_velocities(&self.positions, &stamps);
+        self.stamps = stamps;
+        for (j, speed) in self.report.speeds.iter_mut().enumerate() {
+            (speed.at, speed.peak) = peak_speed(&self.velocities, j);
+        }
+        Ok(())
+    }
+}
+
+fn check_increasing(stamps: &[f64]) -> Result<(), IkError> {
+    for (index, w) in stamps.windows(2).enumerate() {
+        if w[1] <= w[0] || !w[0].is_finite() || !w[1].is_finite() {
+            return Err(IkError::StampOrder {
+                index: index + 1,
+                before: w[0],
+                at: w[1],
+            });
+        }
+    }
+    Ok(())
+}
+
+/// The sample starting joint `j`'s fastest step, and that speed.
+fn peak_speed(velocities: &[Vec<f64>], j: usize) -> (usize, f64) {
+    velocities
+        .iter()
+        .map(|v| v[j].abs())
+        .enumerate()
+        .fold(
+            (0, 0.0),
+            |best, (k, v)| if v > best.1 { (k, v) } else { best },
+        )
+}
+
 fn step_velocities(positions: &[Vec<f64>], stamps: &[f64]) -> Vec<Vec<f64>> {
     let n = positions.len();
     (0..n)
@@ -256,4 +301,52 @@ fn step_velocities(positions: &[Vec<f64>], stamps: &[f64]) -> Vec<Vec<f64>> {
             }
         })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::baxter::{self, Side};
+    use crate::IkOptions;
+
+    #[test]
+    fn retiming_a_too_fast_path_by_its_slowdown_brings_every_joint_within_its_limit() {
+        let urdf = baxter::bundled_urdf();
+        let chain = baxter::arm_chain(&urdf, Side::Left).unwrap();
+        let start = baxter::NEUTRAL.to_vec();
+        let p0 = chain.tip_pose(&start).unwrap().translation.vector;
+        // 20 cm in 0.1 s: far beyond the shoulder joints' 1.5 rad/s.
+        let targets: Vec<Point3<f64>> = (0..11)
+            .map(|k| Point3::from(p0 + nalgebra::Vector3::new(0.0, 0.02 * k as f64, 0.0)))
+            .collect();
+        let stamps: Vec<f64> = (0..11).map(|k| 0.01 * k as f64).collect();
+        let mut solver = ArmSolver::new(chain, IkOptions::default()).unwrap();
+        let mut path = solver.solve_path(&targets, &stamps, &start).unwrap();
+        let k = path.slowdown_needed();
+        assert!(k > 1.0, "{k}");
+        let before = path.clone();
+        let slower: Vec<f64> = stamps.iter().map(|t| t * k).collect();
+        path.retime(slower).unwrap();
+        assert_eq!(path.positions, before.positions);
+        for s in &path.report.speeds {
+            assert!(
+                s.peak <= s.limit * (1.0 + 1e-12),
+                "{} {} > {}",
+                s.joint,
+                s.peak,
+                s.limit
+            );
+        }
+        assert!((path.slowdown_needed() - 1.0).abs() < 1e-9);
+        for (a, b) in path
+            .velocities
+            .iter()
+            .flatten()
+            .zip(before.velocities.iter().flatten())
+        {
+            assert!((a * k - b).abs() < 1e-9);
+        }
+        assert!(path.retime(vec![0.0; 11]).is_err());
+        assert!(path.retime(vec![0.0, 1.0]).is_err());
+    }
 }

@@ -14,6 +14,9 @@ pub mod timelines {
     pub const STEP: &str = "step";
     /// Training iteration (a sequence timeline).
     pub const ITERATION: &str = "iteration";
+    /// The robot's clock (a duration timeline, seconds): the stamps of its published joint states, from the
+    /// start of the approach; task segments follow one another on it, slowed ones stretched.
+    pub const ROBOT_TIME: &str = "robot_time";
 }
 
 // --- ingest -------------------------------------------------------------------------------------
@@ -104,8 +107,14 @@ pub fn obstacle_influence(i: usize) -> String {
 pub const ROBOT: &str = "world/robot";
 /// Joint-angle plots (one series per joint).
 pub const JOINT_PLOTS: &str = "robot/joints";
+/// Markdown report of the robot run (per motion: IK error, joint speeds, reach, slowing).
+pub const ROBOT_REPORT: &str = "robot/report";
 
 /// Joint angle series of `joint` (e.g. `left_s0`).
 pub fn joint_angle(joint: &str) -> String {
     format!("{JOINT_PLOTS}/{joint}")
+}
+/// The lower and upper limit of `joint`, drawn as two constant lines next to its series.
+pub fn joint_limits(joint: &str) -> String {
+    format!("{JOINT_PLOTS}/{joint}/limits")
 }

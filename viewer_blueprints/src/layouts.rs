@@ -2,9 +2,10 @@
 //! The tools embed them in what they log; `write-blueprints` saves them as `.rbl` files.
 
 use crate::entities::{self, timelines};
+use rerun::blueprint::components::{PanelState, PlayState};
 use rerun::blueprint::{
-    Blueprint, Horizontal, Spatial3DView, TextDocumentView, TextLogView, TimePanel, TimeSeriesView,
-    Vertical,
+    Blueprint, BlueprintPanel, Horizontal, SelectionPanel, Spatial3DView, TextDocumentView,
+    TextLogView, TimePanel, TimeSeriesView, Vertical,
 };
 
 /// One layout per stage, plus the robot view of a replay.
@@ -54,7 +55,10 @@ impl Layout {
         match self {
             Layout::Ingest => timelines::SAMPLE_TIME,
             Layout::Learn => timelines::ITERATION,
-            Layout::Replay | Layout::Baxter => timelines::STEP,
+            Layout::Replay => timelines::STEP,
+            // The robot moves on its own clock (approach, task segments one after another, slowed ones
+            // stretched); the rollouts stay on `step`.
+            Layout::Baxter => timelines::ROBOT_TIME,
         }
     }
 
@@ -120,14 +124,31 @@ impl Layout {
                     .with_contents([
                         format!("{}/**", entities::ROBOT),
                         format!("{}/**", entities::ROLLOUTS),
+                        entities::GOAL.to_string(),
                     ])
                     .into(),
-                TimeSeriesView::new("Joint angles")
-                    .with_origin(entities::JOINT_PLOTS)
-                    .into(),
+                Vertical::new([
+                    TimeSeriesView::new("Joint angles")
+                        .with_origin(entities::JOINT_PLOTS)
+                        .into(),
+                    TextDocumentView::new("Robot report")
+                        .with_origin(entities::ROBOT_REPORT)
+                        .into(),
+                ])
+                .with_row_shares([3.0, 1.0])
+                .into(),
             ])
             .with_column_shares([3.0, 2.0]),
         };
-        Blueprint::new(root).with_time_panel(TimePanel::new().with_timeline(self.timeline()))
+        let time_panel = TimePanel::new().with_timeline(self.timeline());
+        match self {
+            // A robot run opens at its end (final pose, whole joint series) with the side panels folded
+            // away, so the arm and the plots get the room.
+            Layout::Baxter => Blueprint::new(root)
+                .with_time_panel(time_panel.with_play_state(PlayState::Following))
+                .with_blueprint_panel(BlueprintPanel::new().with_state(PanelState::Collapsed))
+                .with_selection_panel(SelectionPanel::new().with_state(PanelState::Collapsed)),
+            _ => Blueprint::new(root).with_time_panel(time_panel),
+        }
     }
 }

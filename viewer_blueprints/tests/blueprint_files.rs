@@ -118,7 +118,8 @@ fn layouts_have_the_views_the_issue_asks_for() {
         views_of(Layout::Baxter),
         owned(&[
             ("3D", "Robot", "/world"),
-            ("TimeSeries", "Joint angles", "/robot/joints")
+            ("TimeSeries", "Joint angles", "/robot/joints"),
+            ("TextDocument", "Robot report", "/robot/report")
         ])
     );
 }

@@ -1,6 +1,7 @@
 //! Evaluation speed of the vector field: f and f + Jacobian for h = 6, n = 3, single thread.
 //! Target: at least 10 million evaluations of f per second (release build).
 
+use learn::warp::{Warp, WarpLayer};
 use learn::ContractingNet;
 use std::hint::black_box;
 use std::time::Instant;
@@ -35,4 +36,41 @@ fn main() {
             count as f64 / best / 1e6
         );
     }
+
+    // The warped field f(z) = Jφ(z)⁻¹ g(φ(z) − φ(0)) with the warp size docs/learning.md recommends
+    // (4 layers of 8 units).
+    let (layers, hidden) = (4, 8);
+    let warp = Warp::new(
+        n,
+        (0..layers)
+            .map(|k| WarpLayer {
+                hidden,
+                a: (0..hidden * n)
+                    .map(|i| ((i * 13 + k * 7) % 11) as f64 / 5.0 - 1.0)
+                    .collect(),
+                c: (0..hidden)
+                    .map(|i| ((i + k) % 5) as f64 / 4.0 - 0.5)
+                    .collect(),
+                v: (0..hidden * n)
+                    .map(|i| ((i * 5 + k) % 9) as f64 / 80.0 - 0.05)
+                    .collect(),
+            })
+            .collect(),
+    )
+    .expect("valid warp");
+    let count = count / 4;
+    let mut best = f64::INFINITY;
+    for _ in 0..3 {
+        let t = Instant::now();
+        for i in 0..count {
+            z[0] = (i & 1023) as f64 * 1e-3 - 0.5;
+            warp.field(&net, black_box(&z), &mut f);
+            black_box(&f);
+        }
+        best = best.min(t.elapsed().as_secs_f64());
+    }
+    println!(
+        "f warped ({layers} layers x {hidden} units): {:.1} M evaluations/s (h = {h}, n = {n}, best of 3 runs of {count})",
+        count as f64 / best / 1e6
+    );
 }

@@ -38,20 +38,32 @@ fn arcs() -> Vec<Demonstration> {
 
 fn main() {
     let set = prepare(&arcs(), &DataOptions::default()).expect("valid data");
+    let plain = FitSettings {
+        warp_layers: 0,
+        ..FitSettings::default()
+    };
     for (label, settings) in [
-        ("certified, M = I", FitSettings::default()),
+        ("certified, M = I", plain.clone()),
+        (
+            "certified, warped (4 x 8), M = I",
+            FitSettings {
+                warp_layers: 4,
+                warp_hidden: 8,
+                ..FitSettings::default()
+            },
+        ),
         (
             "certified, learned M",
             FitSettings {
                 metric: MetricMode::Learn,
-                ..FitSettings::default()
+                ..plain.clone()
             },
         ),
         (
             "unconstrained",
             FitSettings {
                 unconstrained: true,
-                ..FitSettings::default()
+                ..plain.clone()
             },
         ),
     ] {

@@ -14,6 +14,7 @@
 //! at most that many roundings per entry; the factor 1024 leaves two orders of magnitude beyond that.
 
 use crate::net::ContractingNet;
+use crate::warp::Warp;
 use nalgebra::{DMatrix, SymmetricEigen};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -26,6 +27,10 @@ pub const ROUND_OFF_FACTOR: f64 = 1024.0;
 pub const MAX_VERTEX_HIDDEN: usize = 16;
 /// Upper end of the slope box: σ'(x) = σ(x)(1 − σ(x)) ≤ 1/4.
 pub const MAX_SLOPE: f64 = 0.25;
+/// A warp layer `z + Vᵀtanh(Az + c)` is certified only if `‖V‖₂‖A‖₂` (with round-off charged) is at most
+/// this: below 1 the layer is a diffeomorphism; the gap keeps the bounds on `Jφ` and `M_z` finite and
+/// meaningful (the fit keeps layers at ≤ 0.9 by construction).
+pub const MAX_LAYER_LIPSCHITZ: f64 = 0.999;
 
 /// How the certificate covers the slope box.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -67,6 +72,25 @@ pub struct CertificateReport {
     pub method: String,
     /// M, row-major.
     pub metric: Vec<f64>,
+    /// The recomputed bounds of the warp, for a warped model.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub warp: Option<WarpBounds>,
+}
+
+/// What the certificate of a warp states, recomputed by [`warp_bounds`]: with `L_k` the Lipschitz bound of
+/// layer `k`'s residual, the singular values of `Jφ(z)` lie in `[Π(1 − L_k), Π(1 + L_k)]` for every z,
+/// so the state-dependent metric `M_z = Jφ(z)ᵀ M Jφ(z)` has eigenvalues in
+/// `[λ_min(M) Π(1 − L_k)², λ_max(M) Π(1 + L_k)²]` everywhere: uniformly bounded and positive.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct WarpBounds {
+    /// Per layer: an upper bound of `‖V_k‖₂ ‖A_k‖₂` that includes the round-off of the SVD.
+    pub layer_lipschitz: Vec<f64>,
+    /// `[Π(1 − L_k), Π(1 + L_k)]`: bounds of the singular values of `Jφ` over Rⁿ.
+    pub jacobian_singular_values: [f64; 2],
+    /// Bounds of the eigenvalues of `M_z` over Rⁿ.
+    pub metric_eigenvalues: [f64; 2],
+    /// Their ratio: a bound of the condition number of `M_z` over Rⁿ.
+    pub metric_condition: f64,
 }
 
 #[derive(Debug, Error, PartialEq)]
@@ -83,6 +107,16 @@ pub enum CertificateError {
         margin: f64,
         tolerance: f64,
         rate: f64,
+    },
+    #[error("warp layer {layer} is not certified invertible: ‖V‖₂‖A‖₂ ≤ {lipschitz} is not at most {MAX_LAYER_LIPSCHITZ}")]
+    WarpNotInvertible { layer: usize, lipschitz: f64 },
+    #[error("the model has a warp but no stored warp bounds (or bounds but no warp)")]
+    WarpBoundsMissing,
+    #[error("stored warp bound {name} = {stored} is better than the recomputed {recomputed}")]
+    WarpBoundsMismatch {
+        name: String,
+        stored: f64,
+        recomputed: f64,
     },
     #[error("the vertex check enumerates 2^h vertices and is limited to h ≤ {MAX_VERTEX_HIDDEN}; this network has h = {hidden}")]
     TooManyVertices { hidden: usize },
@@ -189,6 +223,7 @@ pub fn verify(
             margin,
             method: cert.method.name().into(),
             metric: cert.metric.clone(),
+            warp: None,
         })
     } else {
         Err(CertificateError::NotContracting {
@@ -198,6 +233,137 @@ pub fn verify(
             rate: cert.rate,
         })
     }
+}
+
+/// `‖X‖₂` of a rows×n matrix plus the round-off bound of its SVD (module documentation).
+fn spectral_norm_bound(rows: usize, n: usize, data: &[f64]) -> f64 {
+    if rows == 0 {
+        return 0.0;
+    }
+    let sigma = DMatrix::from_row_slice(rows, n, data)
+        .singular_values()
+        .max();
+    sigma + ROUND_OFF_FACTOR * f64::EPSILON * (rows + n) as f64 * frob(data)
+}
+
+/// Recomputes the warp's bounds from its parameters and the metric `M` of `g`'s certificate; an error if
+/// a layer is not certified invertible.
+pub fn warp_bounds(warp: &Warp, metric: &[f64]) -> Result<WarpBounds, CertificateError> {
+    let n = warp.dim();
+    check_matrix("metric M", metric, n)?;
+    let mut layer_lipschitz = Vec::with_capacity(warp.layers().len());
+    let (mut lo, mut hi) = (1.0f64, 1.0f64);
+    for (k, l) in warp.layers().iter().enumerate() {
+        let lip = spectral_norm_bound(l.hidden, n, &l.v) * spectral_norm_bound(l.hidden, n, &l.a);
+        // `!(lip <= limit)` also refuses NaN.
+        if !(lip <= MAX_LAYER_LIPSCHITZ) {
+            return Err(CertificateError::WarpNotInvertible {
+                layer: k,
+                lipschitz: lip,
+            });
+        }
+        lo *= 1.0 - lip;
+        hi *= 1.0 + lip;
+        layer_lipschitz.push(lip);
+    }
+    let eig = SymmetricEigen::new(mat(n, metric)).eigenvalues;
+    let (m_lo, m_hi) = (eig.min(), eig.max());
+    let metric_eigenvalues = [m_lo * lo * lo, m_hi * hi * hi];
+    Ok(WarpBounds {
+        layer_lipschitz,
+        jacobian_singular_values: [lo, hi],
+        metric_condition: metric_eigenvalues[1] / metric_eigenvalues[0],
+        metric_eigenvalues,
+    })
+}
+
+/// Recomputes the certificate of a (possibly warped) model: `g`'s certificate by [`verify`] and, with a
+/// warp, its bounds by [`warp_bounds`], which the stored bounds must not improve on.
+pub fn verify_model(
+    net: &ContractingNet,
+    warp: Option<&Warp>,
+    stored: Option<&WarpBounds>,
+    cert: &Certificate,
+) -> Result<CertificateReport, CertificateError> {
+    let mut report = verify(net, cert)?;
+    match (warp, stored) {
+        (None, None) => {}
+        (Some(warp), Some(stored)) => {
+            let bounds = warp_bounds(warp, &cert.metric)?;
+            if stored.layer_lipschitz.len() != bounds.layer_lipschitz.len() {
+                return Err(CertificateError::Malformed(format!(
+                    "{} stored layer bounds for {} warp layers",
+                    stored.layer_lipschitz.len(),
+                    bounds.layer_lipschitz.len()
+                )));
+            }
+            // A stored bound may be looser than the recomputed one, never tighter (beyond the last
+            // digits an SVD on another machine may differ in).
+            let slack = 1e-9;
+            let mut claims: Vec<(String, f64, f64, bool)> = Vec::new();
+            for (k, (&s, &r)) in stored
+                .layer_lipschitz
+                .iter()
+                .zip(&bounds.layer_lipschitz)
+                .enumerate()
+            {
+                claims.push((format!("layer_lipschitz[{k}]"), s, r, true));
+            }
+            let [s_lo, s_hi] = stored.jacobian_singular_values;
+            let [r_lo, r_hi] = bounds.jacobian_singular_values;
+            claims.push(("jacobian_singular_values[0]".into(), s_lo, r_lo, false));
+            claims.push(("jacobian_singular_values[1]".into(), s_hi, r_hi, true));
+            let [s_lo, s_hi] = stored.metric_eigenvalues;
+            let [r_lo, r_hi] = bounds.metric_eigenvalues;
+            claims.push(("metric_eigenvalues[0]".into(), s_lo, r_lo, false));
+            claims.push(("metric_eigenvalues[1]".into(), s_hi, r_hi, true));
+            claims.push((
+                "metric_condition".into(),
+                stored.metric_condition,
+                bounds.metric_condition,
+                true,
+            ));
+            for (name, stored, recomputed, upper) in claims {
+                let ok = if upper {
+                    stored >= recomputed * (1.0 - slack)
+                } else {
+                    stored <= recomputed * (1.0 + slack)
+                };
+                if !ok {
+                    return Err(CertificateError::WarpBoundsMismatch {
+                        name,
+                        stored,
+                        recomputed,
+                    });
+                }
+            }
+            report.warp = Some(bounds);
+        }
+        _ => return Err(CertificateError::WarpBoundsMissing),
+    }
+    Ok(report)
+}
+
+/// The sampled witness of a warped model: [`sampled_witness`] of `g` at the images `φ(z) − φ(0)` of the
+/// points. Contraction of `f` in `M_z` at rate λ is equivalent to that of `g` in `M`, so this is the same
+/// test, at the points where `g` is actually evaluated.
+pub fn sampled_witness_warped(
+    net: &ContractingNet,
+    warp: &Warp,
+    metric: &[f64],
+    rate: f64,
+    points: &[Vec<f64>],
+) -> f64 {
+    let n = warp.dim();
+    let images: Vec<Vec<f64>> = points
+        .iter()
+        .map(|z| {
+            let mut y = vec![0.0; n];
+            warp.map(z, &mut y);
+            y
+        })
+        .collect();
+    sampled_witness(net, metric, rate, &images)
 }
 
 /// `max over d ∈ {0, 1/4}^h of λ_max(sym(M J(d)) + λM)`.

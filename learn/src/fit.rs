@@ -3,7 +3,7 @@
 //! between). Every accepted iterate passes the independent verifier; a model leaves this module either
 //! certified or explicitly unconstrained.
 
-use crate::certificate::{self, Certificate, CertificateError, CertificateMethod};
+use crate::certificate::{self, Certificate, CertificateError, CertificateMethod, WarpBounds};
 use crate::lm::{fit_unconstrained, linear_k};
 use crate::metric::metric_step;
 use crate::net::ContractingNet;
@@ -11,6 +11,8 @@ use crate::objective::{gauss_newton, value, Weights};
 use crate::scp::{certified_step, Step};
 use crate::sdp::SdpError;
 use crate::training::Samples;
+use crate::warp::Warp;
+use crate::warp_fit::{fit_warp, map_samples, WarpSettings};
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
@@ -46,6 +48,29 @@ pub struct FitSettings {
     pub metric_rounds: usize,
     /// Initial trust radius for W, U, b (scaled units).
     pub initial_trust: f64,
+    /// Number of residual layers of the warp φ in front of the network (0: no warp, the paper's model).
+    #[serde(default)]
+    pub warp_layers: usize,
+    /// Hidden tanh units per warp layer.
+    #[serde(default = "default_warp_hidden")]
+    pub warp_hidden: usize,
+    /// Bound ρ < 1 on each warp layer's Lipschitz constant, kept by construction during the fit.
+    #[serde(default = "default_warp_lipschitz")]
+    pub warp_lipschitz: f64,
+    /// Maximum Levenberg–Marquardt iterations of the warp fit.
+    #[serde(default = "default_warp_iterations")]
+    pub warp_iterations: usize,
+}
+
+// Defaults of the warp settings, also used when reading a version 1 model file (which has none).
+fn default_warp_hidden() -> usize {
+    8
+}
+fn default_warp_lipschitz() -> f64 {
+    0.9
+}
+fn default_warp_iterations() -> usize {
+    100
 }
 
 impl Default for FitSettings {
@@ -64,6 +89,10 @@ impl Default for FitSettings {
             solver_margin: 1e-6,
             metric_rounds: 3,
             initial_trust: 0.05,
+            warp_layers: 0,
+            warp_hidden: default_warp_hidden(),
+            warp_lipschitz: default_warp_lipschitz(),
+            warp_iterations: default_warp_iterations(),
         }
     }
 }
@@ -130,12 +159,23 @@ pub enum FitError {
     },
     #[error("the network must have at most 64 hidden units for a practical fit; got {0}")]
     TooManyHidden(usize),
+    #[error("the warp's Lipschitz bound per layer must be in (0, {max}]; got {got}")]
+    WarpLipschitz { got: f64, max: f64 },
+    #[error("a warp needs at least one hidden unit per layer and at most {max} in all; got {layers} layers of {hidden}")]
+    WarpSize {
+        layers: usize,
+        hidden: usize,
+        max: usize,
+    },
 }
 
 /// A finished fit.
 #[derive(Debug, Clone)]
 pub struct FitOutcome {
     pub net: ContractingNet,
+    /// The warp φ (with `warp_layers > 0`) and its bounds in the certificate's metric.
+    pub warp: Option<Warp>,
+    pub warp_bounds: Option<WarpBounds>,
     pub certificate: Option<Certificate>,
     pub stop: StopReason,
     pub progress: Vec<ProgressRecord>,
@@ -180,6 +220,10 @@ fn check(
     Ok((cert, report.margin))
 }
 
+/// Upper limit of the warp's total hidden units (layers × units): the warp fit's Gauss–Newton matrix grows
+/// with the square of the parameter count.
+pub const MAX_WARP_UNITS: usize = 256;
+
 /// Fits a model to the training samples; `on_progress` sees every progress record as it is made.
 pub fn fit(
     samples: &Samples,
@@ -200,14 +244,78 @@ pub fn fit(
         progress.push(r);
     };
 
+    // Step A (with a warp): fit φ with a linear field, then fit g to the data mapped through φ.
+    let mut warp = None;
+    let mapped;
+    let samples = if s.warp_layers > 0 {
+        let max = certificate::MAX_LAYER_LIPSCHITZ - 0.009;
+        if !(s.warp_lipschitz > 0.0 && s.warp_lipschitz <= max) {
+            return Err(FitError::WarpLipschitz {
+                got: s.warp_lipschitz,
+                max,
+            });
+        }
+        if s.warp_hidden == 0 || s.warp_layers * s.warp_hidden > MAX_WARP_UNITS {
+            return Err(FitError::WarpSize {
+                layers: s.warp_layers,
+                hidden: s.warp_hidden,
+                max: MAX_WARP_UNITS,
+            });
+        }
+        let a = fit_warp(
+            samples,
+            WarpSettings {
+                layers: s.warp_layers,
+                hidden: s.warp_hidden,
+                lipschitz: s.warp_lipschitz,
+                iterations: s.warp_iterations,
+                seed: s.seed,
+                weights: w,
+            },
+        );
+        emit(
+            ProgressRecord {
+                phase: "warp".into(),
+                iteration: a.iterations,
+                objective: a.objective,
+                data_error: a.data_mse.sqrt(),
+                constraint_margin: None,
+                step_size: 0.0,
+                trust_radius: None,
+                accepted: true,
+            },
+            &mut progress,
+        );
+        mapped = map_samples(&a.warp, samples);
+        warp = Some(a.warp);
+        &mapped
+    } else {
+        samples
+    };
+    // The warp's bounds in the metric of g's certificate (identity when there is none).
+    let bounds = |warp: &Option<Warp>, metric: &[f64]| -> Result<Option<WarpBounds>, FitError> {
+        warp.as_ref()
+            .map(|wp| certificate::warp_bounds(wp, metric))
+            .transpose()
+            .map_err(|source| FitError::NotCertified {
+                phase: "warp".into(),
+                source,
+            })
+    };
+
     let lm = fit_unconstrained(n, s.hidden, samples, w, s.restarts, s.lm_iterations, s.seed);
     emit(
         record(&lm.net, samples, w, "lm", lm.iterations),
         &mut progress,
     );
     if s.unconstrained {
+        let identity: Vec<f64> = (0..n * n)
+            .map(|k| if k / n == k % n { 1.0 } else { 0.0 })
+            .collect();
         return Ok(FitOutcome {
             net: lm.net,
+            warp_bounds: bounds(&warp, &identity)?,
+            warp,
             certificate: None,
             stop: StopReason::Unconstrained,
             progress,
@@ -360,6 +468,8 @@ pub fn fit(
     }
     Ok(FitOutcome {
         net,
+        warp_bounds: bounds(&warp, &cert.metric)?,
+        warp,
         certificate: Some(cert),
         stop,
         progress,

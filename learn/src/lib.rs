@@ -23,8 +23,11 @@ pub mod scp;
 pub mod sdp;
 pub mod training;
 pub mod viewer;
+pub mod warp;
+pub mod warp_fit;
 
 pub use certificate::{Certificate, CertificateError, CertificateMethod, CertificateReport};
 pub use fit::{fit, FitSettings, MetricMode, StopReason};
 pub use model::{Model, ModelError};
 pub use net::ContractingNet;
+pub use warp::Warp;

@@ -6,7 +6,7 @@
 //! uniform in `[−0.1, 0.1]`.
 
 use crate::net::ContractingNet;
-use crate::objective::{gauss_newton, value, Weights};
+use crate::objective::{gauss_newton, value, GaussNewton, Weights};
 use crate::training::Samples;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -51,21 +51,31 @@ fn initial(n: usize, h: usize, k: &[f64], rng: &mut ChaCha8Rng) -> ContractingNe
     ContractingNet::new(n, h, k, w, u, b).expect("shapes match by construction")
 }
 
-/// Minimises the objective from `start` by Levenberg–Marquardt (Marquardt's diagonal scaling).
-pub fn levenberg_marquardt(
-    start: ContractingNet,
-    samples: &Samples,
-    w: Weights,
-    max_iter: usize,
-) -> LmResult {
-    let (n, h) = (start.dim(), start.hidden());
-    let mut net = start;
-    let mut current = value(&net, samples, w).total;
+/// A nonlinear least-squares problem over a parameter vector, as Levenberg–Marquardt sees it.
+pub trait LeastSquares {
+    /// The objective at θ, or `None` if θ does not describe a valid model.
+    fn objective(&self, theta: &[f64]) -> Option<f64>;
+    /// The Gauss–Newton model at θ (see [`GaussNewton`]).
+    fn gauss_newton(&self, theta: &[f64]) -> GaussNewton;
+}
+
+/// Where [`minimise`] stopped.
+#[derive(Debug, Clone)]
+pub struct Minimum {
+    pub theta: Vec<f64>,
+    pub objective: f64,
+    pub iterations: usize,
+}
+
+/// Minimises `problem` from `theta` by Levenberg–Marquardt with Marquardt's diagonal scaling.
+pub fn minimise(problem: &dyn LeastSquares, theta: Vec<f64>, max_iter: usize) -> Minimum {
+    let mut theta = theta;
+    let mut current = problem.objective(&theta).unwrap_or(f64::INFINITY);
     let mut mu = 1e-3;
     let mut iterations = 0;
     while iterations < max_iter {
         iterations += 1;
-        let gn = gauss_newton(&net, samples, w);
+        let gn = problem.gauss_newton(&theta);
         let mut improved = false;
         // Raise the damping until a step lowers the objective (or give up: a stationary point).
         while mu < 1e10 {
@@ -82,20 +92,14 @@ pub fn levenberg_marquardt(
                 mu *= 4.0;
                 continue;
             };
-            let theta: Vec<f64> = net
-                .params()
-                .iter()
-                .zip(step.iter())
-                .map(|(t, s)| t + s)
-                .collect();
-            let Ok(candidate) = ContractingNet::from_params(n, h, &theta) else {
+            let candidate: Vec<f64> = theta.iter().zip(step.iter()).map(|(t, s)| t + s).collect();
+            let Some(v) = problem.objective(&candidate) else {
                 mu *= 4.0;
                 continue;
             };
-            let v = value(&candidate, samples, w).total;
             if v < current {
                 let relative = (current - v) / current.max(1e-300);
-                net = candidate;
+                theta = candidate;
                 current = v;
                 mu = (mu / 3.0).max(1e-12);
                 // Relative decreases below 1e-6 change the fit in the sixth digit: stop there.
@@ -108,10 +112,52 @@ pub fn levenberg_marquardt(
             break;
         }
     }
-    LmResult {
-        net,
+    Minimum {
+        theta,
         objective: current,
         iterations,
+    }
+}
+
+/// The network objective as a [`LeastSquares`] problem.
+struct NetProblem<'a> {
+    n: usize,
+    h: usize,
+    samples: &'a Samples,
+    w: Weights,
+}
+
+impl NetProblem<'_> {
+    fn net(&self, theta: &[f64]) -> Option<ContractingNet> {
+        ContractingNet::from_params(self.n, self.h, theta).ok()
+    }
+}
+
+impl LeastSquares for NetProblem<'_> {
+    fn objective(&self, theta: &[f64]) -> Option<f64> {
+        self.net(theta)
+            .map(|net| value(&net, self.samples, self.w).total)
+    }
+    fn gauss_newton(&self, theta: &[f64]) -> GaussNewton {
+        let net = self.net(theta).expect("iterates are valid networks");
+        gauss_newton(&net, self.samples, self.w)
+    }
+}
+
+/// Minimises the objective from `start` by Levenberg–Marquardt (Marquardt's diagonal scaling).
+pub fn levenberg_marquardt(
+    start: ContractingNet,
+    samples: &Samples,
+    w: Weights,
+    max_iter: usize,
+) -> LmResult {
+    let (n, h) = (start.dim(), start.hidden());
+    let problem = NetProblem { n, h, samples, w };
+    let m = minimise(&problem, start.params(), max_iter);
+    LmResult {
+        net: ContractingNet::from_params(n, h, &m.theta).expect("accepted iterates are valid"),
+        objective: m.objective,
+        iterations: m.iterations,
     }
 }
 

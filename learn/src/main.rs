@@ -145,6 +145,15 @@ struct FitArgs {
     /// Print a JSON summary of the fit on stdout instead of the text lines.
     #[arg(long)]
     json: bool,
+    /// Residual layers of a certified diffeomorphism φ in front of the network: the model becomes
+    /// y = φ(z) − φ(0), y_dot = g(y), still certified contracting, and can follow paths that curl or
+    /// first move away from the goal (LASA-like shapes: use 4 with --warp-hidden 8, about 10x the fit
+    /// time). 0 = the paper's plain model.
+    #[arg(long, default_value_t = FitSettings::default().warp_layers)]
+    warp_layers: usize,
+    /// Hidden tanh units per warp layer.
+    #[arg(long, default_value_t = FitSettings::default().warp_hidden)]
+    warp_hidden: usize,
 }
 
 fn main() {
@@ -223,6 +232,8 @@ fn run_fit(args: FitArgs) -> Result<()> {
         },
         unconstrained: args.unconstrained,
         metric_rounds: args.metric_rounds,
+        warp_layers: args.warp_layers,
+        warp_hidden: args.warp_hidden,
         ..FitSettings::default()
     };
     if !(settings.rate > 0.0 && settings.rate.is_finite()) {
@@ -336,7 +347,12 @@ fn certify(path: &Path, as_json: bool) -> Result<()> {
         None
     };
     let points = certificate::witness_points(model.dim, 500, 0);
-    let witness = certificate::sampled_witness(&model.net, &report.metric, report.rate, &points);
+    let witness = match &model.warp {
+        Some(w) => {
+            certificate::sampled_witness_warped(&model.net, w, &report.metric, report.rate, &points)
+        }
+        None => certificate::sampled_witness(&model.net, &report.metric, report.rate, &points),
+    };
     if as_json {
         let summary = json!({
             "model": path.display().to_string(),
@@ -348,6 +364,7 @@ fn certify(path: &Path, as_json: bool) -> Result<()> {
             "vertex_margin": vertex,
             "witness_margin": witness,
             "witness_points": points.len(),
+            "warp": report.warp,
         });
         println!("{}", serde_json::to_string_pretty(&summary)?);
         return Ok(());
@@ -365,11 +382,28 @@ fn certify(path: &Path, as_json: bool) -> Result<()> {
             model.net.hidden()
         );
     }
+    if let Some(b) = &report.warp {
+        print_warp_bounds(b);
+    }
     println!(
         "sampled witness over {} points, |z| from 1e-3 to 1e3: {witness:.6e}",
         points.len()
     );
     Ok(())
+}
+
+fn print_warp_bounds(b: &learn::certificate::WarpBounds) {
+    println!(
+        "warp: {} layers, Lipschitz bounds {:?} (each must be <= {})",
+        b.layer_lipschitz.len(),
+        b.layer_lipschitz,
+        certificate::MAX_LAYER_LIPSCHITZ
+    );
+    println!(
+        "      singular values of the warp's Jacobian in [{:.4e}, {:.4e}] everywhere; metric M_z eigenvalues in [{:.4e}, {:.4e}], condition <= {:.4e}",
+        b.jacobian_singular_values[0], b.jacobian_singular_values[1],
+        b.metric_eigenvalues[0], b.metric_eigenvalues[1], b.metric_condition
+    );
 }
 
 fn info(path: &Path, as_json: bool) -> Result<()> {
@@ -385,6 +419,7 @@ fn info(path: &Path, as_json: bool) -> Result<()> {
             "format_version": m.format_version,
             "dim": m.dim,
             "hidden": m.net.hidden(),
+            "warp": m.warp_bounds,
             "goal": m.goal,
             "scale": m.scale,
             "certified": certificate.is_ok(),
@@ -407,6 +442,17 @@ fn info(path: &Path, as_json: bool) -> Result<()> {
         m.dim,
         m.net.hidden()
     );
+    match &m.warp {
+        Some(w) => println!(
+            "warp: f(z) = J_phi(z)^-1 g(phi(z) - phi(0)), phi = {} residual layers z + V^T tanh(A z + c) of {:?} units",
+            w.layers().len(),
+            w.layers().iter().map(|l| l.hidden).collect::<Vec<_>>()
+        ),
+        None => println!("warp: none (phi = identity)"),
+    }
+    if let Some(b) = &m.warp_bounds {
+        print_warp_bounds(b);
+    }
     println!("goal: {:?}, scale s = {}", m.goal, m.scale);
     match certificate {
         Ok(r) => println!(

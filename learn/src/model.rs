@@ -5,10 +5,11 @@
 //! works on it and the lineage travels with the model. Beside them: the model attachment, the
 //! training-progress channel and the `cdsp.learn` metadata record.
 
-use crate::certificate::{self, Certificate, CertificateError, CertificateReport};
+use crate::certificate::{self, Certificate, CertificateError, CertificateReport, WarpBounds};
 use crate::fit::{FitSettings, ProgressRecord, StopReason, PROGRESS_SCHEMA};
 use crate::net::ContractingNet;
 use crate::training::DataOptions;
+use crate::warp::Warp;
 use contract::{
     topics, AtomicOutput, McapFile, OutputError, ReadError, Ros2McapWriter, WriterError,
 };
@@ -18,8 +19,9 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use thiserror::Error;
 
-/// The version of the `cdsp-model.json` layout this build writes and reads.
-pub const FORMAT_VERSION: u32 = 1;
+/// The version of the `cdsp-model.json` layout this build writes and reads. Version 2 added the optional
+/// warp (`warp`, `warp_bounds`); a version 1 file reads as a model without a warp.
+pub const FORMAT_VERSION: u32 = 2;
 
 #[derive(Debug, Error)]
 pub enum ModelError {
@@ -77,12 +79,13 @@ pub struct Provenance {
     pub demos_used: Vec<usize>,
     /// The recordings the demonstrations were made from (from the embedded `cdsp.ingest` record).
     pub sources: Vec<SourceRef>,
-}
-
     /// Every demos file the fit read, in order, with its sha256 (empty in models written before it).
     #[serde(default)]
     pub inputs: Vec<crate::inputs::DemosInput>,
-/// A learned vector field `ẋ = s · f((x − goal)/s)` with its certificate.
+}
+
+/// A learned vector field `ẋ = s · f((x − goal)/s)` with its certificate; `f = g` (the network) without a
+/// warp, `f(z) = Jφ(z)⁻¹ g(φ(z) − φ(0))` with one.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Model {
     pub format_version: u32,
@@ -91,7 +94,14 @@ pub struct Model {
     pub goal: Vec<f64>,
     /// Scale s: z = (x − goal)/s.
     pub scale: f64,
+    /// The contracting network g (the whole field when there is no warp).
     pub net: ContractingNet,
+    /// The diffeomorphism φ in front of g (absent: φ = identity, as in every version 1 file).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub warp: Option<Warp>,
+    /// The warp's certified bounds as computed when the model was made; `verify` recomputes them.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub warp_bounds: Option<WarpBounds>,
     /// The metric the fit used (row-major); only [`Model::verify`] says whether it certifies anything.
     pub metric: Vec<f64>,
     /// The requested contraction rate (1/s).
@@ -160,6 +170,15 @@ impl Model {
                 self.dim
             ));
         }
+        if let Some(w) = &self.warp {
+            if w.dim() != self.dim {
+                return Err(format!(
+                    "the warp is {}-D, the model {}-D",
+                    w.dim(),
+                    self.dim
+                ));
+            }
+        }
         if !(self.scale > 0.0 && self.scale.is_finite()) || self.goal.iter().any(|g| !g.is_finite())
         {
             return Err("scale must be positive and goal finite".into());
@@ -184,7 +203,10 @@ impl Model {
         for c in 0..n {
             z[c] = (x[c] - goal[c]) / self.scale;
         }
-        self.net.eval(&z[..n], &mut f[..n]);
+        match &self.warp {
+            Some(warp) => warp.field(&self.net, &z[..n], &mut f[..n]),
+            None => self.net.eval(&z[..n], &mut f[..n]),
+        }
         for c in 0..n {
             out[c] = self.scale * f[c];
         }
@@ -198,14 +220,25 @@ impl Model {
         for c in 0..n {
             z[c] = (x[c] - goal[c]) / self.scale;
         }
-        self.net
-            .eval_with_jacobian(&z[..n], &mut f[..n], &mut out[..n * n]);
+        match &self.warp {
+            Some(warp) => {
+                warp.field_with_jacobian(&self.net, &z[..n], &mut f[..n], &mut out[..n * n])
+            }
+            None => self
+                .net
+                .eval_with_jacobian(&z[..n], &mut f[..n], &mut out[..n * n]),
+        }
     }
 
     /// Recomputes the certificate from the parameters alone.
     pub fn verify(&self) -> Result<CertificateReport, CertificateError> {
         let cert = self.certificate.as_ref().ok_or(CertificateError::Missing)?;
-        certificate::verify(&self.net, cert)
+        certificate::verify_model(
+            &self.net,
+            self.warp.as_ref(),
+            self.warp_bounds.as_ref(),
+            cert,
+        )
     }
 
     pub fn sample_period_s(&self) -> f64 {
@@ -258,6 +291,7 @@ pub fn write_model(path: &Path, file: &ModelFile<'_>, inputs: &[&Path]) -> Resul
         "demos_used".to_string(),
         json_string(&model.provenance.demos_used)?,
     );
+    meta.insert("inputs".to_string(), json_string(&model.provenance.inputs)?);
     meta.insert("settings".to_string(), json_string(&model.settings)?);
     meta.insert("data".to_string(), json_string(&model.data)?);
     meta.insert("stop".to_string(), json_string(&model.fit.stop)?);
@@ -274,9 +308,9 @@ mod tests {
     #[test]
     fn newer_and_unversioned_formats_are_refused() {
         let p = Path::new("m.mcap");
-        let err = Model::from_json(p, br#"{"format_version": 2, "dim": 2}"#).unwrap_err();
+        let err = Model::from_json(p, br#"{"format_version": 3, "dim": 2}"#).unwrap_err();
         assert!(
-            matches!(err, ModelError::NewerFormat { found: 2, .. }),
+            matches!(err, ModelError::NewerFormat { found: 3, .. }),
             "{err}"
         );
         assert!(err.to_string().contains("newer"), "{err}");
@@ -290,4 +324,3 @@ mod tests {
         ));
     }
 }
-    meta.insert("inputs".to_string(), json_string(&model.provenance.inputs)?);

@@ -103,16 +103,43 @@ pub fn gauss_newton(net: &ContractingNet, samples: &Samples, w: Weights) -> Gaus
             }
         }
     }
-    let scale = w.alpha / (count.max(1) as f64 * samples.mean_square_speed());
-    let mut h = g_mat.tr_mul(&g_mat) * scale;
-    let mut g = g_mat.tr_mul(&r) * scale;
-    let theta = net.params();
     let start = ContractingNet::layout(n, net.hidden()).network_start();
-    for i in start..p {
-        h[(i, i)] += w.beta;
-        g[i] -= w.beta * theta[i];
+    GaussNewton::assemble(&g_mat, &r, samples, w, &net.params(), start..p)
+}
+
+impl GaussNewton {
+    /// `H = (α/N v̄²) GᵀG + β D`, `g = (α/N v̄²) Gᵀr − β D θ` from the stacked model Jacobian `G = ∂f/∂θ`
+    /// and residuals `r = v − f`; `D` is the identity on the `regularised` parameters, zero elsewhere.
+    pub fn assemble(
+        g_mat: &DMatrix<f64>,
+        r: &DVector<f64>,
+        samples: &Samples,
+        w: Weights,
+        theta: &[f64],
+        regularised: std::ops::Range<usize>,
+    ) -> GaussNewton {
+        let scale = w.alpha / (samples.len().max(1) as f64 * samples.mean_square_speed());
+        let mut h = g_mat.tr_mul(g_mat) * scale;
+        let mut g = g_mat.tr_mul(r) * scale;
+        for i in regularised {
+            h[(i, i)] += w.beta;
+            g[i] -= w.beta * theta[i];
+        }
+        GaussNewton { h, g }
     }
-    GaussNewton { h, g }
+
+    /// The relative data error `mean_j |v_j − f_j|² / mean_j |v_j|²` of predictions `f` (flat, like
+    /// `samples.v`) and their mean squared error.
+    pub fn data_error(samples: &Samples, f: &[f64]) -> (f64, f64) {
+        let sse: f64 = samples
+            .v
+            .iter()
+            .zip(f)
+            .map(|(v, f)| (v - f) * (v - f))
+            .sum();
+        let mse = sse / samples.len().max(1) as f64;
+        (mse / samples.mean_square_speed(), mse)
+    }
 }
 
 #[cfg(test)]

@@ -50,6 +50,8 @@ pub fn learn_model(
         goal: training.goal.clone(),
         scale: training.scale,
         net: outcome.net,
+        warp: outcome.warp,
+        warp_bounds: outcome.warp_bounds,
         metric,
         rate: settings.rate,
         certificate: outcome.certificate,
@@ -71,10 +73,10 @@ pub fn learn_model(
             demos_sha256: set.file_sha256.clone(),
             demos_used: training.used.clone(),
             sources: set.record.sources.clone(),
-        },
-        sample_period_s: training.sample_period_s,
             // The caller names the files (`inputs::combine`); a set has no path of its own.
             inputs: Vec::new(),
+        },
+        sample_period_s: training.sample_period_s,
     };
     model.fit.vrmse = metrics::vrmse(&model, &training.demos);
     Ok(Learned {

@@ -156,7 +156,10 @@ fn fit_is_certified_deterministic_and_readable_by_python_mcap() {
     assert_eq!(summary["profile"], "ros2");
     let attachment = &summary["attachments"]["cdsp-model.json"];
     assert_eq!(attachment["media_type"], "application/json");
-    assert_eq!(attachment["model"]["format_version"], 1);
+    assert_eq!(
+        attachment["model"]["format_version"],
+        learn::model::FORMAT_VERSION
+    );
     assert_eq!(attachment["model"]["certificate"]["method"], "polynomial");
     let meta = &summary["metadata"]["cdsp.learn"];
     assert_eq!(

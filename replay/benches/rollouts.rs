@@ -29,6 +29,8 @@ fn model() -> learn::Model {
         goal: vec![1.6, -0.2, 0.9],
         scale: 0.5,
         net,
+        warp: None,
+        warp_bounds: None,
         metric: vec![1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0],
         rate: 0.1,
         certificate: None,

@@ -1,0 +1,313 @@
+//! The warped model `f(z) = Jφ(z)⁻¹ g(φ(z) − φ(0))` end to end: fitted from 2-D demonstrations that curl
+//! around the goal (which no field contracting in a constant metric can follow), certified, written and
+//! read back; the verifier refuses a non-invertible warp layer, a non-contracting g and bounds it cannot
+//! reproduce; the sampled witness and two simulated trajectories agree with the certificate; a version 1
+//! model file still loads.
+
+use ingest::{DemoSet, Demonstration, IngestRecord};
+use learn::certificate::{self, CertificateError};
+use learn::fit::FitSettings;
+use learn::metrics::{evaluate, EvalOptions};
+use learn::pipeline::{learn_model, write_learned, Learned};
+use learn::training::DataOptions;
+use learn::warp::{Warp, WarpLayer};
+use learn::{ContractingNet, Model};
+use nalgebra::{DMatrix, Vector3};
+use std::path::Path;
+
+const GOAL: [f64; 2] = [3.0, -1.0];
+
+/// Reaches that first move away from the goal and then spiral into it, turning by about 2.5 rad, like many
+/// LASA shapes: no field contracting in a constant metric can follow them, because (x − g)ᵀM(x − g) would
+/// have to grow first. 100 Hz, analytic velocities.
+fn spirals(count: usize, samples: usize) -> Vec<Demonstration> {
+    (0..count)
+        .map(|k| {
+            let start_angle = 0.2 * k as f64;
+            let duration = 4.0;
+            let (mut positions, mut velocities) = (Vec::new(), Vec::new());
+            for j in 0..samples {
+                let t = duration * j as f64 / (samples - 1) as f64;
+                // r = 0.6 (1 + 3t) e^{−1.5t} grows until t = 1/3 (to 0.73), then decays to 0.
+                let r = 0.6 * (1.0 + 3.0 * t) * (-1.5 * t).exp();
+                let dr = 0.6 * (1.5 - 4.5 * t) * (-1.5 * t).exp();
+                let a = start_angle + 2.5 * (1.0 - (-1.5 * t).exp());
+                let da = 2.5 * 1.5 * (-1.5 * t).exp();
+                positions.push(Vector3::new(
+                    GOAL[0] + r * a.cos(),
+                    GOAL[1] + r * a.sin(),
+                    0.0,
+                ));
+                velocities.push(Vector3::new(
+                    dr * a.cos() - r * a.sin() * da,
+                    dr * a.sin() + r * a.cos() * da,
+                    0.0,
+                ));
+            }
+            Demonstration {
+                frame_id: "world".into(),
+                dim: 2,
+                stamps_ns: (0..samples as u64).map(|j| j * 10_000_000).collect(),
+                positions,
+                velocities,
+            }
+        })
+        .collect()
+}
+
+fn demo_set() -> DemoSet {
+    DemoSet {
+        demos: spirals(3, 300),
+        record: IngestRecord {
+            tool_version: contract::TOOL_VERSION.into(),
+            sources: vec![],
+            joint: String::new(),
+            user: None,
+            frame_id: "world".into(),
+            dim: 2,
+            settings: serde_json::Value::Null,
+            summary: serde_json::Value::Null,
+        },
+        file_sha256: None,
+    }
+}
+
+fn warped_settings() -> FitSettings {
+    FitSettings {
+        warp_layers: 3,
+        warp_hidden: 6,
+        ..FitSettings::default()
+    }
+}
+
+fn fit(settings: &FitSettings) -> Learned {
+    learn_model(&demo_set(), &DataOptions::default(), settings, &mut |_| {}).unwrap()
+}
+
+#[test]
+fn warped_fit_is_certified_deterministic_exact_at_the_goal_and_beats_the_plain_model() {
+    let warped = fit(&warped_settings());
+    let again = fit(&warped_settings());
+    assert_eq!(warped.model, again.model, "same seed, same model");
+    let model = &warped.model;
+    assert!(model.warp.is_some());
+    let report = model.verify().unwrap();
+    let bounds = report.warp.as_ref().expect("warp bounds are reported");
+    assert_eq!(bounds.layer_lipschitz.len(), 3);
+    assert!(bounds
+        .layer_lipschitz
+        .iter()
+        .all(|&l| l < model.settings.warp_lipschitz + 1e-9));
+    assert!(bounds.metric_condition.is_finite() && bounds.metric_condition >= 1.0);
+
+    // f(goal) = 0 exactly, for the training goal and for another one.
+    let mut v = [1.0; 2];
+    model.velocity(&GOAL, &GOAL, &mut v);
+    assert_eq!(v, [0.0, 0.0]);
+    model.velocity(&[-7.0, 2.5], &[-7.0, 2.5], &mut v);
+    assert_eq!(v, [0.0, 0.0]);
+
+    let plain = fit(&FitSettings::default());
+    assert!(plain.model.warp.is_none());
+    let set = demo_set();
+    let labels: Vec<usize> = (0..set.demos.len()).collect();
+    let opts = EvalOptions::for_dim(2);
+    let ew = evaluate(model, &set.demos, &labels, &opts);
+    let ep = evaluate(&plain.model, &set.demos, &labels, &opts);
+    eprintln!(
+        "warped: vRMSE {} DTWD {} conv {}; plain: vRMSE {} DTWD {} conv {}",
+        ew.vrmse, ew.dtwd, ew.convergence, ep.vrmse, ep.dtwd, ep.convergence
+    );
+    assert_eq!(
+        ew.convergence, 1.0,
+        "a certified model converges from every grid start"
+    );
+    assert!(ew.dtwd < 0.7 * ep.dtwd, "{} vs {}", ew.dtwd, ep.dtwd);
+}
+
+#[test]
+fn the_model_file_round_trips_and_a_version_1_file_still_loads() {
+    let learned = fit(&warped_settings());
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("model.mcap");
+    write_learned(&path, &learned, &demo_set(), &[]).unwrap();
+    let back = Model::load(&path).unwrap();
+    assert_eq!(back, learned.model);
+    assert_eq!(back.format_version, learn::model::FORMAT_VERSION);
+    back.verify().unwrap();
+
+    // Written by the version 1 code (the bundled sample's model): no warp, still certified.
+    let v1 = Model::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/model_v1.mcap"))
+        .unwrap();
+    assert_eq!(v1.format_version, 1);
+    assert!(v1.warp.is_none() && v1.warp_bounds.is_none());
+    assert_eq!(v1.settings.warp_layers, 0);
+    let report = v1.verify().unwrap();
+    assert!(report.warp.is_none() && report.margin < 0.0);
+    let (x, mut v, mut f) = ([1.2, 0.1, 0.7], [0.0; 3], [0.0; 3]);
+    v1.velocity(&x, v1.goal(), &mut v);
+    let z: Vec<f64> = (0..3).map(|c| (x[c] - v1.goal()[c]) / v1.scale).collect();
+    v1.net.eval(&z, &mut f);
+    for c in 0..3 {
+        assert_eq!(v[c], v1.scale * f[c]);
+    }
+}
+
+fn with_warp(model: &Model, warp: Warp) -> Model {
+    Model {
+        warp: Some(warp),
+        ..model.clone()
+    }
+}
+
+#[test]
+fn the_verifier_refuses_non_invertible_layers_non_contracting_networks_and_optimistic_bounds() {
+    let model = fit(&warped_settings()).model;
+    let warp = model.warp.clone().unwrap();
+
+    // Scale the first layer's V so that ‖V‖₂‖A‖₂ = 1.01: no longer certified invertible.
+    let n = 2;
+    let mut layers: Vec<WarpLayer> = warp.layers().to_vec();
+    let l = &layers[0];
+    let norm = |d: &[f64]| {
+        DMatrix::from_row_slice(l.hidden, n, d)
+            .singular_values()
+            .max()
+    };
+    let factor = 1.01 / (norm(&l.v) * norm(&l.a));
+    layers[0].v.iter_mut().for_each(|x| *x *= factor);
+    let bad = with_warp(&model, Warp::new(n, layers.clone()).unwrap());
+    let err = bad.verify().unwrap_err();
+    assert!(
+        matches!(err, CertificateError::WarpNotInvertible { layer: 0, lipschitz } if lipschitz >= 1.0),
+        "{err}"
+    );
+    // Exactly 1 is refused too.
+    layers[0].v.iter_mut().for_each(|x| *x /= 1.01);
+    let err = with_warp(&model, Warp::new(n, layers).unwrap())
+        .verify()
+        .unwrap_err();
+    assert!(
+        matches!(err, CertificateError::WarpNotInvertible { .. }),
+        "{err}"
+    );
+
+    // A network that expands (K negated) with the stored certificate and the valid warp.
+    let g = &model.net;
+    let h = g.hidden();
+    let flip = |x: &[f64]| x.iter().map(|v| -v).collect::<Vec<f64>>();
+    let expanding = ContractingNet::new(
+        n,
+        h,
+        flip(g.k()),
+        (0..h).flat_map(|i| g.w_row(i).to_vec()).collect(),
+        (0..h).flat_map(|i| g.u_col(i).to_vec()).collect(),
+        g.bias().to_vec(),
+    )
+    .unwrap();
+    let err = Model {
+        net: expanding,
+        ..model.clone()
+    }
+    .verify()
+    .unwrap_err();
+    assert!(
+        matches!(err, CertificateError::NotContracting { .. }),
+        "{err}"
+    );
+
+    // Stored bounds must not be better than what the parameters give, and must be there at all.
+    let mut optimistic = model.clone();
+    optimistic.warp_bounds.as_mut().unwrap().metric_condition *= 0.5;
+    assert!(matches!(
+        optimistic.verify().unwrap_err(),
+        CertificateError::WarpBoundsMismatch { .. }
+    ));
+    let missing = Model {
+        warp_bounds: None,
+        ..model.clone()
+    };
+    assert_eq!(
+        missing.verify().unwrap_err(),
+        CertificateError::WarpBoundsMissing
+    );
+}
+
+#[test]
+fn the_sampled_witness_agrees_and_nearby_trajectories_contract_at_the_certified_rate() {
+    let model = fit(&warped_settings()).model;
+    let report = model.verify().unwrap();
+    let warp = model.warp.as_ref().unwrap();
+    let points = certificate::witness_points(2, 300, 11);
+    let witness =
+        certificate::sampled_witness_warped(&model.net, warp, &report.metric, report.rate, &points);
+    assert!(
+        witness <= report.margin + 1e-9,
+        "{witness} vs {}",
+        report.margin
+    );
+
+    // Two starts close together (world units), integrated with RK4; their distance in the metric
+    // M_z = JφᵀMJφ along the way is the M-distance of their images in y (M constant there), which the
+    // certificate bounds by e^{−λt} times its start value.
+    let m = DMatrix::from_row_slice(2, 2, &report.metric);
+    let image = |x: &[f64]| {
+        let z = [
+            (x[0] - model.goal[0]) / model.scale,
+            (x[1] - model.goal[1]) / model.scale,
+        ];
+        let mut y = [0.0; 2];
+        warp.map(&z, &mut y);
+        nalgebra::Vector2::new(y[0], y[1])
+    };
+    let distance = |a: &[f64], b: &[f64]| {
+        let d = image(a) - image(b);
+        (d.transpose() * &m * d)[(0, 0)].sqrt()
+    };
+    let dt = 0.01;
+    for (a, b) in [
+        (
+            [GOAL[0] + 0.6, GOAL[1] + 0.3],
+            [GOAL[0] + 0.61, GOAL[1] + 0.295],
+        ),
+        (
+            [GOAL[0] - 2.0, GOAL[1] + 1.5],
+            [GOAL[0] - 2.0, GOAL[1] + 1.52],
+        ),
+    ] {
+        let ta = learn::rollout::rk4(&model, &a, dt, 800);
+        let tb = learn::rollout::rk4(&model, &b, dt, 800);
+        let d0 = distance(&ta[0], &tb[0]);
+        for (k, (xa, xb)) in ta.iter().zip(&tb).enumerate() {
+            let bound = (-report.rate * dt * k as f64).exp() * d0;
+            let d = distance(xa, xb);
+            assert!(d <= bound * (1.0 + 1e-6), "step {k}: {d} > {bound}");
+        }
+    }
+}
+
+#[test]
+fn the_jacobian_of_the_warped_field_matches_finite_differences() {
+    let model = fit(&warped_settings()).model;
+    let eps = 1e-6;
+    for x in [[3.5, -0.6], [2.1, -1.9], [0.0, 4.0]] {
+        let mut jac = [0.0; 4];
+        model.jacobian(&x, &GOAL, &mut jac);
+        for c in 0..2 {
+            let (mut xp, mut xm) = (x, x);
+            xp[c] += eps;
+            xm[c] -= eps;
+            let (mut fp, mut fm) = ([0.0; 2], [0.0; 2]);
+            model.velocity(&xp, &GOAL, &mut fp);
+            model.velocity(&xm, &GOAL, &mut fm);
+            for r in 0..2 {
+                let fd = (fp[r] - fm[r]) / (2.0 * eps);
+                assert!(
+                    (fd - jac[r * 2 + c]).abs() < 1e-6 * (1.0 + fd.abs()),
+                    "J[{r}][{c}] at {x:?}: {} vs {fd}",
+                    jac[r * 2 + c]
+                );
+            }
+        }
+    }
+}

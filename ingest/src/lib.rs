@@ -9,6 +9,7 @@ pub mod demos_file;
 pub mod pipeline;
 pub mod recording;
 pub mod sources;
+#[cfg(feature = "viewer")]
 pub mod viewer;
 
 pub use demonstration::Demonstration;

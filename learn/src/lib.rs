@@ -22,6 +22,7 @@ pub mod rollout;
 pub mod scp;
 pub mod sdp;
 pub mod training;
+#[cfg(feature = "viewer")]
 pub mod viewer;
 pub mod warp;
 pub mod warp_fit;

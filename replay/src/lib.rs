@@ -16,6 +16,7 @@ pub mod report;
 pub mod robot_sink;
 pub mod starts;
 pub mod task;
+#[cfg(feature = "viewer")]
 pub mod viewer;
 
 pub use field::{GoalField, LinearField, Towards, VectorField};

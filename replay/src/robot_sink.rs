@@ -12,6 +12,7 @@
 
 pub mod plot;
 pub mod timing;
+#[cfg(feature = "viewer")]
 pub mod viewer;
 
 use crate::generate::Replay;

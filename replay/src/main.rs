@@ -1,8 +1,10 @@
 //! `cdsp-replay`: generate motions from a learned model into MCAP (and a PNG).
 
-use anyhow::{bail, Context, Result};
-use clap::{Parser, ValueEnum};
+use anyhow::{anyhow, bail, Context, Result};
+use clap::{Parser, Subcommand, ValueEnum};
+use contract::{topics, McapFile};
 use indicatif::{ProgressBar, ProgressStyle};
+use learn::lineage::{FileRef, Lineage};
 use replay::generate::{Plan, Provenance, Request, Settings};
 use replay::integrate::{Method, StopRule};
 use replay::obstacles::Scene;
@@ -11,6 +13,8 @@ use replay::robot_sink::{self, RobotSetup};
 use replay::starts::{Aabb, StartSpec};
 use replay::task::Task;
 use replay::{mcap_sink, model, plot};
+use serde::Serialize;
+use serde_json::json;
 use std::path::{Path, PathBuf};
 use tracing::info;
 
@@ -26,11 +30,28 @@ enum Integrator {
 /// perturbed, around obstacles) or a task of reaching segments, written as a ROS 2 MCAP file with the
 /// demonstrations for comparison, and optionally drawn as a PNG.
 #[derive(Parser)]
-#[command(name = "cdsp-replay", version, about, long_about = None)]
+#[command(
+    name = "cdsp-replay",
+    version,
+    about,
+    long_about = None,
+    args_conflicts_with_subcommands = true,
+    subcommand_negates_reqs = true,
+    after_help = "`cdsp-replay info ROLLOUTS.mcap` shows what a rollouts file was made from. Exit status: 0 on \
+success; 1 when an input is refused (including an uncertified model without --allow-uncertified) or an output \
+cannot be written; 2 for invalid options; 130 when interrupted (no output is left behind)."
+)]
 struct Args {
+    #[command(subcommand)]
+    command: Option<Command>,
+
     /// The model.mcap written by cdsp-learn (it also carries the training demonstrations).
-    #[arg(value_name = "MODEL")]
-    model: PathBuf,
+    #[arg(value_name = "MODEL", required = true)]
+    model: Option<PathBuf>,
+
+    /// Print a JSON summary on stdout (outputs, model, rollout counts, lineage) instead of the text lines.
+    #[arg(long)]
+    json: bool,
 
     /// Output MCAP file (profile ros2): /cdsp/rollouts/<k>/position, /cdsp/obstacles, /cdsp/goals,
     /// /cdsp/demos/<k>/position, /cdsp/replay/events and the cdsp.replay metadata record.
@@ -163,6 +184,104 @@ struct Args {
     viewer: viewer_blueprints::ViewerArgs,
 }
 
+#[derive(Subcommand)]
+enum Command {
+    /// Show what a rollouts file was made from: its model, and the chain back to the recording
+    /// (recording path + sha256 -> demos sha256 -> model sha256 -> the rollouts' sha256).
+    Info {
+        /// A rollouts.mcap written by cdsp-replay.
+        rollouts: PathBuf,
+        /// Print it as JSON on stdout.
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+/// A model's lineage followed by the rollouts made from it (`lineage` keys plus `rollouts`).
+#[derive(Serialize)]
+struct RolloutLineage {
+    #[serde(flatten)]
+    model: Lineage,
+    rollouts: Option<FileRef>,
+}
+
+impl std::fmt::Display for RolloutLineage {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}", self.model)?;
+        match &self.rollouts {
+            Some(r) => write!(f, "\n-> rollouts  {r}"),
+            None => Ok(()),
+        }
+    }
+}
+
+/// `cdsp-replay info`: the `cdsp.replay` record of a rollouts file, with the model's provenance it carries.
+fn info(path: &Path, as_json: bool) -> Result<()> {
+    let file = McapFile::open(path)?;
+    let record = file.metadata(topics::METADATA_REPLAY, "cdsp-replay")?;
+    let field = |key: &str| -> Result<serde_json::Value> {
+        let text = record
+            .get(key)
+            .ok_or_else(|| anyhow!("{}: the cdsp.replay record has no {key:?}", path.display()))?;
+        serde_json::from_str(text)
+            .with_context(|| format!("{}: cdsp.replay {key:?} is not JSON", path.display()))
+    };
+    let model_path: Option<String> = serde_json::from_value(field("model_path")?)?;
+    let model_sha256: Option<String> = serde_json::from_value(field("model_sha256")?)?;
+    let provenance: learn::model::Provenance = serde_json::from_value(
+        field("lineage")?["model_provenance"].clone(),
+    )
+    .with_context(|| {
+        format!(
+            "{}: cdsp.replay lineage has no readable model provenance",
+            path.display()
+        )
+    })?;
+    let sha256 =
+        contract::sha256_file(path).with_context(|| format!("hashing {}", path.display()))?;
+    let lineage = RolloutLineage {
+        model: Lineage::of_model(
+            &provenance,
+            model_path.as_deref().unwrap_or("-"),
+            model_sha256.as_deref().unwrap_or("-"),
+        ),
+        rollouts: Some(FileRef {
+            path: Some(path.display().to_string()),
+            sha256,
+        }),
+    };
+    let summary = field("summary")?;
+    let certified: bool = serde_json::from_value(field("certified")?)?;
+    if as_json {
+        let out = json!({
+            "rollouts": path.display().to_string(),
+            "certified": certified,
+            "summary": summary,
+            "settings": field("settings")?,
+            "lineage": lineage,
+        });
+        println!("{}", serde_json::to_string_pretty(&out)?);
+    } else {
+        let count = |key: &str| summary[key].as_u64().unwrap_or(0);
+        println!(
+            "rollouts {}: {}/{} converged, {} stuck, {} diverged, {} penetrating{}",
+            path.display(),
+            count("converged"),
+            count("rollouts"),
+            count("stuck"),
+            count("diverged"),
+            count("penetrating"),
+            if certified {
+                ""
+            } else {
+                " (model not certified)"
+            }
+        );
+        println!("lineage:\n{lineage}");
+    }
+    Ok(())
+}
+
 fn numbers(s: &str, what: &str) -> Result<Vec<f64>> {
     let v: Vec<f64> = s
         .split(',')
@@ -220,6 +339,13 @@ fn main() -> std::process::ExitCode {
 }
 
 fn run(args: Args) -> Result<()> {
+    if let Some(Command::Info { rollouts, json }) = &args.command {
+        return info(rollouts, *json);
+    }
+    let model_path = args
+        .model
+        .clone()
+        .ok_or_else(|| anyhow!("usage: cdsp-replay MODEL -o OUT.mcap (see --help)"))?;
     let viewer_target = args.viewer.target();
     if args.output.is_none()
         && args.plot.is_none()
@@ -247,12 +373,12 @@ fn run(args: Args) -> Result<()> {
             )
         })
         .transpose()?;
-    let loaded = model::load(&args.model, args.allow_uncertified)?;
+    let loaded = model::load(&model_path, args.allow_uncertified)?;
     // Opened before the work so that a missing viewer or a bad --rrd path fails fast.
     let viewer = viewer_target
         .map(|t| {
             let inputs: Vec<&Path> = [
-                Some(args.model.as_path()),
+                Some(model_path.as_path()),
                 args.task.as_deref(),
                 args.obstacles.as_deref(),
                 args.urdf.as_deref(),
@@ -269,7 +395,7 @@ fn run(args: Args) -> Result<()> {
             } else {
                 viewer_blueprints::Layout::Replay
             };
-            let id = format!("cdsp-replay:{}", args.model.display());
+            let id = format!("cdsp-replay:{}", model_path.display());
             viewer_blueprints::Viewer::open(&t, layout, &id, &inputs)
         })
         .transpose()?;
@@ -367,7 +493,7 @@ fn run(args: Args) -> Result<()> {
         scene,
         settings,
         provenance: Provenance {
-            model_path: Some(args.model.display().to_string()),
+            model_path: Some(model_path.display().to_string()),
             model_sha256: Some(loaded.sha256.clone()),
             certification: loaded.certification.clone(),
             lineage: loaded.lineage.clone(),
@@ -382,7 +508,7 @@ fn run(args: Args) -> Result<()> {
     bar.finish_and_clear();
     info!("{}", replay.summary.line());
     let inputs: Vec<&Path> = [
-        Some(args.model.as_path()),
+        Some(model_path.as_path()),
         args.task.as_deref(),
         args.obstacles.as_deref(),
         args.urdf.as_deref(),
@@ -443,6 +569,43 @@ fn run(args: Args) -> Result<()> {
         }
         viewer.finish()?;
         info!("sent the Rerun recording");
+    }
+
+    let lineage = RolloutLineage {
+        model: Lineage::of_model(
+            &loaded.model.provenance,
+            &model_path.display().to_string(),
+            &loaded.sha256,
+        ),
+        rollouts: args
+            .output
+            .as_ref()
+            .map(|out| {
+                contract::sha256_file(out)
+                    .with_context(|| format!("hashing {}", out.display()))
+                    .map(|sha256| FileRef {
+                        path: Some(out.display().to_string()),
+                        sha256,
+                    })
+            })
+            .transpose()?,
+    };
+    if args.json {
+        let path = |p: &Option<PathBuf>| p.as_ref().map(|p| p.display().to_string());
+        let summary = json!({
+            "outputs": { "mcap": path(&args.output), "plot": path(&args.plot), "joints_plot": path(&args.joints_plot) },
+            "model": {
+                "path": model_path.display().to_string(),
+                "sha256": loaded.sha256,
+                "certified": loaded.certification.is_certified(),
+            },
+            "summary": replay.summary,
+            "lineage": lineage,
+        });
+        println!("{}", serde_json::to_string_pretty(&summary)?);
+    } else {
+        println!("{}", replay.summary.line());
+        println!("lineage:\n{lineage}");
     }
     Ok(())
 }

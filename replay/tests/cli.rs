@@ -309,3 +309,83 @@ fn bad_input_is_refused_with_a_clear_message_and_no_output() {
         &m.dir.join("nonexistent"),
     );
 }
+
+/// The lineage `cdsp-replay --json` prints and `cdsp-replay info` reads back: every link's sha256 is that of
+/// the real file (recording → demos → model → rollouts).
+#[test]
+fn json_summary_and_info_show_the_lineage_back_to_the_recording() {
+    let m = models();
+    let out = m.dir.join("lineage.mcap");
+    let o = run_ok(Command::new(bin("cdsp-replay")).args([
+        s(&m.certified),
+        "-o",
+        s(&out),
+        "--starts",
+        "random:5",
+        "--json",
+    ]));
+    let summary: serde_json::Value = serde_json::from_slice(&o.stdout).expect("--json prints JSON");
+    let sha = |p: &Path| contract::sha256_file(p).unwrap();
+    let bag = testkit::workspace_root().join("sample_logs/kinect_reach.bag");
+    assert_eq!(summary["outputs"]["mcap"], s(&out));
+    assert_eq!(summary["outputs"]["plot"], serde_json::Value::Null);
+    assert_eq!(summary["model"]["sha256"], sha(&m.certified));
+    assert_eq!(summary["model"]["certified"], true);
+    assert_eq!(summary["summary"]["rollouts"], 5);
+    let lineage = &summary["lineage"];
+    assert_eq!(lineage["recordings"][0]["sha256"], sha(&bag), "{lineage}");
+    assert_eq!(lineage["recordings"][0]["path"], s(&bag));
+    assert_eq!(
+        lineage["demos"][0]["sha256"],
+        sha(&m.dir.join("demos.mcap"))
+    );
+    assert_eq!(lineage["demos"][0]["path"], s(&m.dir.join("demos.mcap")));
+    assert_eq!(lineage["model"]["path"], s(&m.certified));
+    assert_eq!(lineage["model"]["sha256"], sha(&m.certified));
+    assert_eq!(lineage["rollouts"]["sha256"], sha(&out));
+
+    // Read back from the file alone: the same chain.
+    let o = run_ok(Command::new(bin("cdsp-replay")).args(["info", s(&out), "--json"]));
+    let info: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(&info["lineage"], lineage);
+    assert_eq!(info["summary"]["rollouts"], 5);
+    assert_eq!(info["certified"], true);
+
+    // Text: the summary line and the chain, oldest first.
+    let o = run_ok(Command::new(bin("cdsp-replay")).args(["info", s(&out)]));
+    let text = String::from_utf8(o.stdout).unwrap();
+    let at = |needle: &str| {
+        text.find(needle)
+            .unwrap_or_else(|| panic!("{needle:?} missing:\n{text}"))
+    };
+    assert!(
+        at("recording") < at("-> demos")
+            && at("-> demos") < at("-> model")
+            && at("-> model") < at("-> rollouts")
+    );
+    assert!(
+        text.contains(&sha(&bag)) && text.contains("5/5 converged"),
+        "{text}"
+    );
+    let o = run_ok(Command::new(bin("cdsp-replay")).args([
+        s(&m.certified),
+        "--starts",
+        "random:3",
+        "-o",
+        s(&out),
+    ]));
+    let text = String::from_utf8(o.stdout).unwrap();
+    assert!(
+        text.contains("3/3 converged") && text.contains("lineage:") && text.contains(&sha(&bag)),
+        "{text}"
+    );
+
+    // Not a rollouts file: a clear error naming the missing record.
+    let o = replay(&["info", s(&m.certified)]);
+    assert!(!o.status.success());
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("cdsp.replay"),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+}

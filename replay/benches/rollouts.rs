@@ -52,6 +52,7 @@ fn model() -> learn::Model {
             demos_sha256: None,
             demos_used: Vec::new(),
             sources: Vec::new(),
+            inputs: Vec::new(),
         },
         sample_period_s: 0.01,
     }

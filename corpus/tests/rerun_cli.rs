@@ -1,0 +1,259 @@
+//! The three tools' `--rrd`, `--connect` and `--spawn` options end to end, against the real `rerun`
+//! binary of rerun-sdk 0.36.3 (a headless `rerun --save` server stands in for a live viewer), and
+//! `rerun-loader-cdsp` as the viewer itself calls it (`rerun FILE` with the loader on PATH).
+
+use serde_json::Value;
+use std::net::{TcpListener, TcpStream};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Output};
+use std::time::{Duration, Instant};
+
+fn bag() -> PathBuf {
+    testkit::workspace_root().join("sample_logs/kinect_reach.bag")
+}
+
+fn run(tools: &Path, tool: &str, args: &[&str]) -> Output {
+    Command::new(tools.join(tool))
+        .args(args)
+        .output()
+        .expect("tool starts")
+}
+
+fn ok(out: Output) -> Output {
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out
+}
+
+/// Every recording in an `.rrd`, read with rerun-sdk's `RrdReader`.
+fn dump(rrd: &Path) -> Value {
+    let script = testkit::workspace_root().join("viewer_blueprints/tests/py/check_rrd_dump.py");
+    serde_json::from_str(&testkit::run_python(&script, &[rrd.to_str().unwrap()])).unwrap()
+}
+
+fn entities(d: &Value) -> Vec<String> {
+    d["recordings"][0]["entities"]
+        .as_object()
+        .unwrap()
+        .keys()
+        .cloned()
+        .collect()
+}
+
+fn free_port() -> u16 {
+    TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port()
+}
+
+/// `rerun --save OUT --port P`: a headless gRPC server that writes what it receives to OUT (until it
+/// is interrupted: it keeps listening after a sender disconnects).
+fn save_server(port: u16, out: &Path) -> Child {
+    let child = Command::new(testkit::rerun_cli())
+        .args(["--port", &port.to_string(), "--save", out.to_str().unwrap()])
+        .spawn()
+        .expect("rerun starts");
+    let deadline = Instant::now() + Duration::from_secs(60);
+    while TcpStream::connect(("127.0.0.1", port)).is_err() {
+        assert!(Instant::now() < deadline, "rerun never listened on {port}");
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    child
+}
+
+/// Ctrl-C for the server, which then closes its file.
+fn interrupt(mut child: Child) {
+    let status = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(status.success());
+    child.wait().unwrap();
+}
+
+/// Ingest → learn → replay, each with `--rrd`; every recording verifies, carries its stage's
+/// application id and blueprint, and has the stage's entities.
+#[test]
+fn every_tool_writes_a_recording_with_its_blueprint() {
+    let tools = testkit::build_tools();
+    let dir = tempfile::tempdir().unwrap();
+    let p = |name: &str| dir.path().join(name).to_str().unwrap().to_string();
+    let bag = bag();
+    ok(run(
+        &tools,
+        "cdsp-ingest",
+        &[
+            bag.to_str().unwrap(),
+            "-o",
+            &p("demos.mcap"),
+            "--rrd",
+            &p("demos.rrd"),
+        ],
+    ));
+    ok(run(
+        &tools,
+        "cdsp-learn",
+        &[
+            &p("demos.mcap"),
+            "-o",
+            &p("model.mcap"),
+            "--rrd",
+            &p("train.rrd"),
+        ],
+    ));
+    ok(run(
+        &tools,
+        "cdsp-replay",
+        &[
+            &p("model.mcap"),
+            "--starts",
+            "random:20",
+            "-o",
+            &p("rollouts.mcap"),
+            "--rrd",
+            &p("run.rrd"),
+        ],
+    ));
+    let rrds = [p("demos.rrd"), p("train.rrd"), p("run.rrd")];
+    let paths: Vec<&Path> = rrds.iter().map(Path::new).collect();
+    testkit::rerun_rrd_verify(&paths);
+    for (rrd, app, entity) in [
+        (&rrds[0], "cdsp-ingest", "/world/skeleton/joints"),
+        (&rrds[1], "cdsp-learn", "/training/objective"),
+        (&rrds[2], "cdsp-replay", "/world/rollouts/heads"),
+    ] {
+        let d = dump(Path::new(rrd));
+        assert_eq!(d["recordings"][0]["application_id"], app, "{rrd}");
+        assert_eq!(d["blueprints"], serde_json::json!([app]), "{rrd}");
+        assert!(
+            entities(&d).iter().any(|e| e == entity),
+            "{rrd}: {:?}",
+            entities(&d)
+        );
+    }
+}
+
+/// `--connect` streams to a running Rerun server; what it saved is the replay recording.
+#[test]
+fn connect_streams_to_a_running_viewer() {
+    let tools = testkit::build_tools();
+    let dir = tempfile::tempdir().unwrap();
+    let p = |name: &str| dir.path().join(name).to_str().unwrap().to_string();
+    ok(run(
+        &tools,
+        "cdsp-ingest",
+        &[bag().to_str().unwrap(), "-o", &p("demos.mcap")],
+    ));
+    ok(run(
+        &tools,
+        "cdsp-learn",
+        &[&p("demos.mcap"), "-o", &p("model.mcap")],
+    ));
+    let port = free_port();
+    let server = save_server(port, Path::new(&p("live.rrd")));
+    let url = format!("rerun+http://127.0.0.1:{port}/proxy");
+    let out = run(
+        &tools,
+        "cdsp-replay",
+        &[&p("model.mcap"), "--starts", "random:5", "--connect", &url],
+    );
+    // cdsp-replay returns once the server has acknowledged everything; give its file writer a moment.
+    std::thread::sleep(Duration::from_secs(2));
+    interrupt(server);
+    ok(out);
+    // An interrupted `--save` file has no footer (so `rrd verify` rejects it); the reader scans it.
+    let d = dump(Path::new(&p("live.rrd")));
+    assert_eq!(d["recordings"][0]["application_id"], "cdsp-replay");
+    assert!(entities(&d).iter().any(|e| e == "/world/rollouts/heads"));
+}
+
+/// No viewer at the address, or no `rerun` to spawn: a clear error before any work, and none of the
+/// run's outputs appear.
+#[test]
+fn missing_viewer_is_a_clear_error_without_outputs() {
+    let tools = testkit::build_tools();
+    let dir = tempfile::tempdir().unwrap();
+    let p = |name: &str| dir.path().join(name).to_str().unwrap().to_string();
+    let url = format!("rerun+http://127.0.0.1:{}/proxy", free_port());
+    let out = run(
+        &tools,
+        "cdsp-ingest",
+        &[
+            bag().to_str().unwrap(),
+            "-o",
+            &p("demos.mcap"),
+            "--connect",
+            &url,
+        ],
+    );
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("no Rerun viewer is listening"), "{err}");
+    assert!(!Path::new(&p("demos.mcap")).exists());
+
+    let out = Command::new(tools.join("cdsp-ingest"))
+        .args([bag().to_str().unwrap(), "-o", &p("demos.mcap"), "--spawn"])
+        .env("PATH", dir.path())
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("pip install rerun-sdk==0.36.3"), "{err}");
+    assert!(!Path::new(&p("demos.mcap")).exists());
+
+    // A run that fails on its input leaves no recording behind.
+    std::fs::write(p("empty.bag"), b"").unwrap();
+    let out = run(
+        &tools,
+        "cdsp-ingest",
+        &[
+            &p("empty.bag"),
+            "-o",
+            &p("demos.mcap"),
+            "--rrd",
+            &p("demos.rrd"),
+        ],
+    );
+    assert!(!out.status.success());
+    assert!(!Path::new(&p("demos.rrd")).exists());
+    assert!(!Path::new(&p("demos.mcap")).exists());
+}
+
+/// `rerun kinect.bag` with `rerun-loader-cdsp` on PATH: the viewer runs the loader and gets the
+/// skeleton and the demonstrations.
+#[test]
+fn the_viewer_opens_a_kinect_bag_through_the_loader() {
+    let tools = testkit::build_tools();
+    assert!(tools.join("rerun-loader-cdsp").is_file());
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("bag.rrd");
+    let path = std::env::join_paths([tools.clone()].into_iter().chain(std::env::split_paths(
+        &std::env::var_os("PATH").unwrap_or_default(),
+    )))
+    .unwrap();
+    let status = Command::new(testkit::rerun_cli())
+        .args([
+            "--port",
+            &free_port().to_string(),
+            "--save",
+            out.to_str().unwrap(),
+        ])
+        .arg(bag())
+        .env("PATH", path)
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let d = dump(&out);
+    assert_eq!(d["recordings"][0]["application_id"], "cdsp-ingest");
+    let e = entities(&d);
+    assert!(e.iter().any(|e| e == "/world/skeleton/bones"), "{e:?}");
+    assert!(
+        e.iter().filter(|e| e.ends_with("/path")).count() >= 5,
+        "{e:?}"
+    );
+}

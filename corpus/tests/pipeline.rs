@@ -133,16 +133,28 @@ fn pipeline_reruns_byte_identically_and_names_the_recording() {
     );
     // The tools' --json summaries (captured by the Makefile) carry the same chain.
     let replayed = json(std::str::from_utf8(&fa["replay.json"]).unwrap());
-    assert_eq!(replayed["lineage"]["recordings"][0]["sha256"], serde_json::json!(bag_sha));
-    assert_eq!(replayed["lineage"]["model"]["sha256"], serde_json::json!(model_sha));
+    assert_eq!(
+        replayed["lineage"]["recordings"][0]["sha256"],
+        serde_json::json!(bag_sha)
+    );
+    assert_eq!(
+        replayed["lineage"]["model"]["sha256"],
+        serde_json::json!(model_sha)
+    );
     let rollouts_sha = contract::sha256_file(&a.join("rollouts.mcap")).unwrap();
-    assert_eq!(replayed["lineage"]["rollouts"]["sha256"], serde_json::json!(rollouts_sha));
+    assert_eq!(
+        replayed["lineage"]["rollouts"]["sha256"],
+        serde_json::json!(rollouts_sha)
+    );
     let learned = json(std::str::from_utf8(&fa["learn.json"]).unwrap());
     assert_eq!(learned["sha256"], serde_json::json!(model_sha));
     assert_eq!(learned["inputs"][0]["sha256"], serde_json::json!(demos_sha));
     let chain = String::from_utf8(fa["lineage.txt"].clone()).unwrap();
     for sha in [&bag_sha, &demos_sha, &model_sha, &rollouts_sha] {
-        assert!(chain.contains(sha.as_str()), "lineage.txt lacks {sha}:\n{chain}");
+        assert!(
+            chain.contains(sha.as_str()),
+            "lineage.txt lacks {sha}:\n{chain}"
+        );
     }
 
     // Up to date: nothing to do. A changed recording reruns everything, changed replay flags only replay.

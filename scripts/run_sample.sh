@@ -5,8 +5,10 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/setup.sh
-cargo build --release --locked -p cdsp-ingest -p cdsp-learn -p cdsp-replay
-bin=target/release
+# The test profile (dependencies at opt-level 2, see Cargo.toml): the sample is small, and scripts/test.sh then
+# reuses this build instead of compiling the Rerun SDK a second time in release.
+cargo build --locked -p cdsp-ingest -p cdsp-learn -p cdsp-replay
+bin=target/debug
 out=out/sample
 mkdir -p "$out"
 

@@ -374,29 +374,34 @@ fn run(args: Args) -> Result<()> {
         })
         .transpose()?;
     let loaded = model::load(&model_path, args.allow_uncertified)?;
+    let inputs: Vec<&Path> = [
+        Some(model_path.as_path()),
+        args.task.as_deref(),
+        args.obstacles.as_deref(),
+        args.urdf.as_deref(),
+        args.frame.as_deref(),
+    ]
+    .into_iter()
+    .flatten()
+    .collect();
     // Opened before the work so that a missing viewer or a bad --rrd path fails fast.
     let viewer = viewer_target
         .map(|t| {
-            let inputs: Vec<&Path> = [
-                Some(model_path.as_path()),
-                args.task.as_deref(),
-                args.obstacles.as_deref(),
-                args.urdf.as_deref(),
-                args.frame.as_deref(),
-                args.output.as_deref(),
-                args.plot.as_deref(),
-                args.joints_plot.as_deref(),
-            ]
-            .into_iter()
-            .flatten()
-            .collect();
+            // The recording must not replace an input nor another output of this run.
+            let not_these: Vec<&Path> = inputs
+                .iter()
+                .copied()
+                .chain(args.output.as_deref())
+                .chain(args.plot.as_deref())
+                .chain(args.joints_plot.as_deref())
+                .collect();
             let layout = if robot_setup.is_some() {
                 viewer_blueprints::Layout::Baxter
             } else {
                 viewer_blueprints::Layout::Replay
             };
             let id = format!("cdsp-replay:{}", model_path.display());
-            viewer_blueprints::Viewer::open(&t, layout, &id, &inputs)
+            viewer_blueprints::Viewer::open(&t, layout, &id, &not_these)
         })
         .transpose()?;
     let dim = loaded.model.dim();
@@ -507,16 +512,6 @@ fn run(args: Args) -> Result<()> {
     let replay = request.generate(&|| bar.inc(1))?;
     bar.finish_and_clear();
     info!("{}", replay.summary.line());
-    let inputs: Vec<&Path> = [
-        Some(model_path.as_path()),
-        args.task.as_deref(),
-        args.obstacles.as_deref(),
-        args.urdf.as_deref(),
-        args.frame.as_deref(),
-    ]
-    .into_iter()
-    .flatten()
-    .collect();
     let robot_run = robot_setup
         .map(|setup| robot_sink::solve(&replay, &setup))
         .transpose()?;

@@ -7,17 +7,19 @@
 use contract::msgs::JointState;
 use contract::McapFile;
 use nalgebra::{Point3, UnitQuaternion, Vector3};
-use replay::generate::{Plan, Provenance, Request, Settings};
+use replay::generate::{Plan, Settings};
 use replay::integrate::{Method, StopRule};
 use replay::robot_sink::{self, RobotRun, RobotSetup, Timing};
 use replay::task::Task;
-use replay::{Certification, LinearField, Replay};
+use replay::{LinearField, Replay};
 use robot::baxter;
 use serde_json::{json, Value};
 use std::collections::HashMap;
 use std::path::Path;
 use std::process::Command;
 use viewer_blueprints::{Layout, Target, Viewer};
+
+mod common;
 
 /// The bundled pick-and-place task, driven by a linear field of the given gain (1/s): the larger, the faster
 /// the arm must move.
@@ -39,23 +41,9 @@ fn replay(gain: f64) -> Replay {
         start_box: None,
         start_margin: 0.0,
     };
-    Request {
-        field: &field,
-        demos: vec![],
-        frame_id: "openni_depth_frame".into(),
-        scene: None,
-        settings,
-        provenance: Provenance {
-            model_path: None,
-            model_sha256: None,
-            certification: Certification::Analytic {
-                description: "linear test field".into(),
-            },
-            lineage: json!({}),
-        },
-    }
-    .generate(&|| {})
-    .unwrap()
+    common::request(&field, settings, None)
+        .generate(&|| {})
+        .unwrap()
 }
 
 fn run(replay: &Replay, timing: Timing) -> RobotRun {

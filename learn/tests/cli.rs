@@ -463,7 +463,10 @@ fn certify_and_eval_print_json_summaries() {
     assert_eq!(c["margin"].as_f64().unwrap(), report.margin);
     assert!(c["vertex_margin"].as_f64().unwrap() < 0.0, "{c}");
     assert!(c["witness_margin"].as_f64().unwrap() < 0.0, "{c}");
-    assert_eq!(c["witness_points"], learn::certificate::witness_points(3, 500, 0).len());
+    assert_eq!(
+        c["witness_points"],
+        learn::certificate::witness_points(3, 500, 0).len()
+    );
 
     // eval: the stdout object equals the file `--json FILE` writes.
     let e = json_of(&cdsp_learn(&[

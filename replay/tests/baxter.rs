@@ -11,6 +11,9 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 use std::sync::OnceLock;
 
+mod common;
+use common::run_ok;
+
 /// A binary of another workspace package, built on demand into this test's profile directory.
 fn stage(name: &str) -> PathBuf {
     let status = Command::new(env!("CARGO"))
@@ -50,16 +53,6 @@ fn model() -> &'static Path {
         Sample { _dir: dir, model }
     })
     .model
-}
-
-fn run_ok(cmd: &mut Command) -> Output {
-    let out = cmd.output().expect("command starts");
-    assert!(
-        out.status.success(),
-        "{cmd:?} failed:\n{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    out
 }
 
 fn task() -> String {

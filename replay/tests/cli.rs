@@ -5,6 +5,9 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 use std::sync::OnceLock;
 
+mod common;
+use common::run_ok;
+
 fn bin(name: &str) -> PathBuf {
     // Cargo builds this package's binary for its tests; the other stages' binaries are built on demand.
     if name == "cdsp-replay" {
@@ -74,16 +77,6 @@ fn models() -> &'static Models {
             dir: d,
         }
     })
-}
-
-fn run_ok(cmd: &mut Command) -> Output {
-    let out = cmd.output().expect("command starts");
-    assert!(
-        out.status.success(),
-        "{cmd:?} failed:\n{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    out
 }
 
 fn replay(args: &[&str]) -> Output {

@@ -8,6 +8,7 @@ use replay::perturb::PerturbSpec;
 use replay::starts::{Aabb, StartSpec};
 use replay::GoalField;
 use std::path::Path;
+use std::process::{Command, Output};
 
 pub fn settings(starts: StartSpec, goal: Option<Vec<f64>>, start_box: Aabb) -> Settings {
     Settings {
@@ -61,4 +62,15 @@ pub fn cube(min: f64, max: f64, dim: usize) -> Aabb {
         b.max[i] = max;
     }
     b
+}
+
+/// Runs a command and returns its output, failing the test with its stderr if it did not succeed.
+pub fn run_ok(cmd: &mut Command) -> Output {
+    let out = cmd.output().expect("command starts");
+    assert!(
+        out.status.success(),
+        "{cmd:?} failed:\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out
 }

@@ -51,12 +51,26 @@ pub fn lasa_dir() -> PathBuf {
     PathBuf::from(out.trim())
 }
 
-/// The `rerun` CLI of the test environment (from `rerun-sdk==0.36.3`, matching the Rust crate).
+/// The `rerun` CLI of the test environment (from `rerun-sdk==0.36.3`, matching the Rust crate). This is the
+/// wheel's binary itself, not the `.venv/bin/rerun` Python launcher: a test that stops a server it started must
+/// reach the server, and killing the launcher would leave the binary running.
 pub fn rerun_cli() -> PathBuf {
-    let p = python()
+    let venv = python()
         .parent()
-        .expect("python lives in a bin directory")
-        .join("rerun");
+        .and_then(Path::parent)
+        .expect("python lives in <venv>/bin")
+        .to_path_buf();
+    let binary = std::fs::read_dir(venv.join("lib"))
+        .into_iter()
+        .flatten()
+        .flatten()
+        .map(|python_dir| {
+            python_dir
+                .path()
+                .join("site-packages/rerun_sdk/rerun_cli/rerun")
+        })
+        .find(|p| p.is_file());
+    let p = binary.unwrap_or_else(|| venv.join("bin/rerun"));
     assert!(
         p.exists(),
         "{} is missing: run scripts/setup.sh (it installs rerun-sdk==0.36.3)",

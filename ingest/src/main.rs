@@ -395,20 +395,11 @@ fn single(cli: &Cli, input: &Path, output_path: &Path) -> Result<()> {
     // Refuse a bad output before the (possibly long) read; a rosbag2 directory's storage file is an input too.
     let content = content_of(input)?;
     let output = AtomicOutput::create(output_path, &[input, content.as_path()])?;
-    // Opened before the work so that a missing viewer or a bad --rrd path fails fast.
-    let viewer = cli
-        .viewer
-        .target()
-        .map(|t| {
-            let id = format!("cdsp-ingest:{}", input.display());
-            viewer_blueprints::Viewer::open(
-                &t,
-                viewer_blueprints::Layout::Ingest,
-                &id,
-                &[input, content.as_path(), output_path],
-            )
-        })
-        .transpose()?;
+    let viewer = cli.viewer.open(
+        viewer_blueprints::Layout::Ingest,
+        &format!("cdsp-ingest:{}", input.display()),
+        &[input, content.as_path(), output_path],
+    )?;
 
     let item = ingest_one(cli, input, &content, cli.skeleton || viewer.is_some(), true)?;
     item.write(cli, output)?;

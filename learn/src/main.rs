@@ -188,20 +188,17 @@ fn run_fit(args: FitArgs) -> Result<()> {
     let Some(input) = inputs.first().cloned() else {
         bail!("usage: cdsp-learn DEMOS... -o MODEL")
     };
-    // Opened before the work so that a missing viewer or a bad --rrd path fails fast.
-    let viewer = args
-        .viewer
-        .target()
-        .map(|t| {
-            let id = format!("cdsp-learn:{}", input.display());
-            viewer_blueprints::Viewer::open(
-                &t,
-                viewer_blueprints::Layout::Learn,
-                &id,
-                &[input.as_path(), output.as_path()],
-            )
-        })
-        .transpose()?;
+    // The recording must not replace any of the demos files nor the model.
+    let not_these: Vec<&Path> = inputs
+        .iter()
+        .map(PathBuf::as_path)
+        .chain([output.as_path()])
+        .collect();
+    let viewer = args.viewer.open(
+        viewer_blueprints::Layout::Learn,
+        &format!("cdsp-learn:{}", input.display()),
+        &not_these,
+    )?;
     let files = inputs
         .iter()
         .map(|p| {

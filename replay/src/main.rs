@@ -346,11 +346,10 @@ fn run(args: Args) -> Result<()> {
         .model
         .clone()
         .ok_or_else(|| anyhow!("usage: cdsp-replay MODEL -o OUT.mcap (see --help)"))?;
-    let viewer_target = args.viewer.target();
     if args.output.is_none()
         && args.plot.is_none()
         && args.joints_plot.is_none()
-        && viewer_target.is_none()
+        && args.viewer.target().is_none()
     {
         bail!("nothing to write: give -o OUT.mcap, --plot OUT.png, --joints-plot OUT.png and/or --rrd/--spawn/--connect");
     }
@@ -384,26 +383,24 @@ fn run(args: Args) -> Result<()> {
     .into_iter()
     .flatten()
     .collect();
-    // Opened before the work so that a missing viewer or a bad --rrd path fails fast.
-    let viewer = viewer_target
-        .map(|t| {
-            // The recording must not replace an input nor another output of this run.
-            let not_these: Vec<&Path> = inputs
-                .iter()
-                .copied()
-                .chain(args.output.as_deref())
-                .chain(args.plot.as_deref())
-                .chain(args.joints_plot.as_deref())
-                .collect();
-            let layout = if robot_setup.is_some() {
-                viewer_blueprints::Layout::Baxter
-            } else {
-                viewer_blueprints::Layout::Replay
-            };
-            let id = format!("cdsp-replay:{}", model_path.display());
-            viewer_blueprints::Viewer::open(&t, layout, &id, &not_these)
-        })
-        .transpose()?;
+    // The recording must not replace an input nor another output of this run.
+    let not_these: Vec<&Path> = inputs
+        .iter()
+        .copied()
+        .chain(args.output.as_deref())
+        .chain(args.plot.as_deref())
+        .chain(args.joints_plot.as_deref())
+        .collect();
+    let layout = if robot_setup.is_some() {
+        viewer_blueprints::Layout::Baxter
+    } else {
+        viewer_blueprints::Layout::Replay
+    };
+    let viewer = args.viewer.open(
+        layout,
+        &format!("cdsp-replay:{}", model_path.display()),
+        &not_these,
+    )?;
     let dim = loaded.model.dim();
     if !loaded.certification.is_certified() {
         tracing::warn!(

@@ -1,7 +1,8 @@
 //! The `--rrd` / `--spawn` / `--connect` options every cdsp tool shares (flatten into a clap parser).
 
-use crate::viewer::Target;
-use std::path::PathBuf;
+use crate::layouts::Layout;
+use crate::viewer::{Target, Viewer, ViewerError};
+use std::path::{Path, PathBuf};
 
 #[derive(Debug, Clone, Default, clap::Args)]
 #[group(multiple = false)]
@@ -28,5 +29,18 @@ impl ViewerArgs {
             (_, _, Some(url)) => Some(Target::Connect(url.clone())),
             _ => None,
         }
+    }
+
+    /// Opens the recording the options ask for, if any (see [`Viewer::open`]). Tools call this before
+    /// their work, so that a missing viewer or a bad `--rrd` path fails fast.
+    pub fn open(
+        &self,
+        layout: Layout,
+        recording_id: &str,
+        not_these: &[&Path],
+    ) -> Result<Option<Viewer>, ViewerError> {
+        self.target()
+            .map(|t| Viewer::open(&t, layout, recording_id, not_these))
+            .transpose()
     }
 }

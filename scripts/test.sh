@@ -1,8 +1,11 @@
 #!/usr/bin/env bash
 # The test command of the README: sets the machine up, then runs every test of the workspace.
-# Tests that compare against Python implementations use .venv (CDSP_PYTHON overrides it).
+# Tests that compare against Python implementations use .venv (CDSP_PYTHON overrides it). Every test binary runs
+# even when an earlier one fails (--no-fail-fast), so one failure does not hide the rest. Tests that compare with
+# a fixture outside the repository (../shared/fixtures, beside the project's clones and in CI) print a SKIPPED
+# line when it is absent; CDSP_REQUIRE_SHARED_FIXTURES=1 (set by .ci/run) makes that a failure instead.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/setup.sh
 export PATH="$PWD/.venv/bin:$PATH"
-cargo test --workspace --locked "$@"
+cargo test --workspace --locked --no-fail-fast "$@"

@@ -14,15 +14,9 @@ use std::sync::OnceLock;
 mod common;
 use common::run_ok;
 
-/// A binary of another workspace package, built on demand into this test's profile directory.
+/// A binary of another workspace package, from the tools' build (`testkit::build_tools`).
 fn stage(name: &str) -> PathBuf {
-    let status = Command::new(env!("CARGO"))
-        .args(["build", "-q", "-p", name, "--bin", name])
-        .current_dir(testkit::workspace_root())
-        .status()
-        .expect("cargo runs");
-    assert!(status.success(), "building {name}");
-    Path::new(env!("CARGO_BIN_EXE_cdsp-replay")).with_file_name(name)
+    testkit::build_tools().join(name)
 }
 
 struct Sample {
@@ -265,7 +259,7 @@ fn python_reads_the_joint_states_back_and_its_own_fk_reaches_the_targets() {
 }
 
 #[test]
-fn reruns_are_byte_identical_and_rethinks_urdf_and_one_arm_work() {
+fn reruns_are_byte_identical_and_one_arm_works() {
     let dir = tempfile::tempdir().unwrap();
     let (a, b) = (dir.path().join("a.mcap"), dir.path().join("b.mcap"));
     let png = |k: usize| dir.path().join(format!("joints{k}.png"));
@@ -291,38 +285,6 @@ fn reruns_are_byte_identical_and_rethinks_urdf_and_one_arm_work() {
     assert_eq!(
         (picture.width(), picture.height()),
         replay::robot_sink::plot::SIZE
-    );
-
-    let rethink = "/work/shared/fixtures/baxter_common/baxter.urdf";
-    let r = dir.path().join("rethink.mcap");
-    let o = replay(&[
-        "--robot",
-        "baxter",
-        "--task",
-        &task(),
-        "--urdf",
-        rethink,
-        "-o",
-        s(&r),
-    ]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let (ours, theirs) = (decode(&a), decode(&r));
-    check_motion(&theirs);
-    assert_eq!(ours.stamps, theirs.stamps);
-    let worst = ours
-        .states
-        .iter()
-        .zip(&theirs.states)
-        .flat_map(|(x, y)| {
-            x.position
-                .iter()
-                .zip(&y.position)
-                .map(|(p, q)| (p - q).abs())
-        })
-        .fold(0.0, f64::max);
-    assert!(
-        worst < 1e-3,
-        "Rethink's URDF gives joints {worst} rad apart"
     );
 
     let left = dir.path().join("left.mcap");
@@ -493,4 +455,44 @@ fn urdf_without_right_arm(text: &str) -> String {
         "the right arm was not removed"
     );
     out
+}
+
+/// Rethink's own URDF (meshes not needed) drives the arms like the bundled one.
+#[test]
+fn rethinks_urdf_gives_the_same_joint_motion() {
+    let Some(rethink) = testkit::shared_fixture(
+        "rethinks_urdf_gives_the_same_joint_motion",
+        "baxter_common/baxter.urdf",
+    ) else {
+        return;
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let (a, r) = (dir.path().join("a.mcap"), dir.path().join("rethink.mcap"));
+    let task = task();
+    for (out, urdf) in [(&a, None), (&r, Some(&rethink))] {
+        let mut args = vec!["--robot", "baxter", "--task", &task, "-o", s(out)];
+        if let Some(urdf) = urdf {
+            args.extend(["--urdf", s(urdf)]);
+        }
+        let o = replay(&args);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    }
+    let (ours, theirs) = (decode(&a), decode(&r));
+    check_motion(&theirs);
+    assert_eq!(ours.stamps, theirs.stamps);
+    let worst = ours
+        .states
+        .iter()
+        .zip(&theirs.states)
+        .flat_map(|(x, y)| {
+            x.position
+                .iter()
+                .zip(&y.position)
+                .map(|(p, q)| (p - q).abs())
+        })
+        .fold(0.0, f64::max);
+    assert!(
+        worst < 1e-3,
+        "Rethink's URDF gives joints {worst} rad apart"
+    );
 }

@@ -9,29 +9,11 @@ mod common;
 use common::run_ok;
 
 fn bin(name: &str) -> PathBuf {
-    // Cargo builds this package's binary for its tests; the other stages' binaries are built on demand.
+    // Cargo builds this package's binary for its tests; the other stages' come from the tools' build.
     if name == "cdsp-replay" {
         return PathBuf::from(env!("CARGO_BIN_EXE_cdsp-replay"));
     }
-    let root = testkit::workspace_root();
-    let status = Command::new(env!("CARGO"))
-        .args([
-            "build",
-            "-q",
-            "-p",
-            &format!("cdsp-{}", name.trim_start_matches("cdsp-")),
-            "--bin",
-            name,
-        ])
-        .current_dir(&root)
-        .status()
-        .expect("cargo runs");
-    assert!(status.success(), "building {name}");
-    let profile_dir = Path::new(env!("CARGO_BIN_EXE_cdsp-replay"))
-        .parent()
-        .unwrap()
-        .to_path_buf();
-    profile_dir.join(name)
+    testkit::build_tools().join(name)
 }
 
 /// Certified and unconstrained models of the sample, made once per test process.

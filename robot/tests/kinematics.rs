@@ -8,8 +8,9 @@ use nalgebra::{Isometry3, Point3};
 use robot::baxter::{self, Side};
 use robot::{Urdf, UrdfError};
 
-fn rethink() -> Urdf {
-    Urdf::from_file(&rethink_urdf_path()).expect("Rethink's URDF (with package:// meshes) parses")
+fn rethink(test: &str) -> Option<Urdf> {
+    let path = rethink_urdf_path(test)?;
+    Some(Urdf::from_file(&path).expect("Rethink's URDF (with package:// meshes) parses"))
 }
 
 #[test]
@@ -97,7 +98,9 @@ fn mirroring_a_left_configuration_mirrors_the_right_hand() {
 #[test]
 fn agrees_with_rethinks_urdf_on_hand_and_gripper_frames() {
     let ours = baxter::bundled_urdf();
-    let theirs = rethink();
+    let Some(theirs) = rethink("agrees_with_rethinks_urdf_on_hand_and_gripper_frames") else {
+        return;
+    };
     for side in Side::BOTH {
         for tip in [side.hand_link(), side.gripper_link()] {
             let a = ours.chain("base", &tip).unwrap();

@@ -2,8 +2,10 @@
 //! `rerun-sdk`). The virtual environment is created by `scripts/setup.sh`; a missing environment is a
 //! test failure with instructions, never a silent skip.
 
+use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::Command;
+use std::sync::OnceLock;
 
 /// The workspace root (the directory holding the top-level `Cargo.toml`).
 pub fn workspace_root() -> PathBuf {
@@ -11,6 +13,32 @@ pub fn workspace_root() -> PathBuf {
         .parent()
         .expect("testkit lives in the workspace")
         .to_path_buf()
+}
+
+/// Set (to anything) where the fixtures outside the repository must exist, as in CI: a missing one then fails
+/// the test instead of skipping it.
+pub const REQUIRE_SHARED_FIXTURES: &str = "CDSP_REQUIRE_SHARED_FIXTURES";
+
+/// A fixture from `../shared/fixtures/` (beside the project's own clones and in CI, not in the repository:
+/// third-party files such as Rethink's Baxter URDF). `None` when it is absent, after writing a `SKIPPED`
+/// line that names the test and the file straight to stderr, where cargo's output capture does not hide
+/// it. With [`REQUIRE_SHARED_FIXTURES`] set, an absent fixture is a failure.
+pub fn shared_fixture(test: &str, relative: &str) -> Option<PathBuf> {
+    let path = workspace_root().join("../shared/fixtures").join(relative);
+    if path.is_file() {
+        return Some(path);
+    }
+    assert!(
+        std::env::var_os(REQUIRE_SHARED_FIXTURES).is_none(),
+        "{test}: {} is missing and {REQUIRE_SHARED_FIXTURES} is set",
+        path.display()
+    );
+    // `eprintln!` would be captured with the test's output and shown only on failure.
+    let _ = writeln!(
+        std::io::stderr().lock(),
+        "SKIPPED {test}: needs ../shared/fixtures/{relative}, which is not beside this clone"
+    );
+    None
 }
 
 /// The Python interpreter of the test environment: `$CDSP_PYTHON`, else `<root>/.venv/bin/python`.
@@ -97,8 +125,16 @@ pub fn rerun_rrd_verify(files: &[&Path]) {
 
 /// Builds `cdsp-ingest`, `cdsp-learn` and `cdsp-replay` with the cargo and profile of the running test and
 /// returns the directory holding them. A test cannot name another package's binaries (`CARGO_BIN_EXE_*` covers
-/// only its own), so cross-tool tests build them here; cargo does nothing when they are up to date.
+/// only its own), so cross-tool tests build them here; cargo does nothing when they are up to date. It is the
+/// same set of packages as `scripts/run_sample.sh` builds: building one of them alone resolves other
+/// features (e.g. `regex/default` comes from the robot crate) and would compile the Rerun SDK again.
+/// Built once per test process.
 pub fn build_tools() -> PathBuf {
+    static TOOLS: OnceLock<PathBuf> = OnceLock::new();
+    TOOLS.get_or_init(build_tools_now).clone()
+}
+
+fn build_tools_now() -> PathBuf {
     // A test runs as target/<profile>/deps/<name>-<hash>: the tools land in target/<profile>.
     let exe = std::env::current_exe().expect("the test knows its own path");
     let profile_dir = exe

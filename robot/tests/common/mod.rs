@@ -75,8 +75,10 @@ pub fn workspace_root() -> std::path::PathBuf {
     testkit::workspace_root()
 }
 
-pub fn rethink_urdf_path() -> std::path::PathBuf {
-    workspace_root().join("../shared/fixtures/baxter_common/baxter.urdf")
+/// Rethink's published Baxter URDF, a fixture outside the repository (`None`, with a visible SKIPPED line,
+/// on a clone without `../shared`).
+pub fn rethink_urdf_path(test: &str) -> Option<std::path::PathBuf> {
+    testkit::shared_fixture(test, "baxter_common/baxter.urdf")
 }
 
 pub fn unit_z() -> Vector3<f64> {

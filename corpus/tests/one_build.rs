@@ -1,0 +1,76 @@
+//! The README's two commands share one build. `scripts/run_sample.sh` builds the three tools and
+//! `scripts/test.sh` builds every test of the workspace; cargo reuses a compiled dependency only when it
+//! has the same features in both. A dev-dependency that turns on one more feature of a crate the tools
+//! use (criterion turned on `serde/alloc`) recompiles everything above that crate, most of the
+//! Rerun/Arrow stack, a second time. This test compares the feature sets cargo resolves for the two
+//! commands, so such a dependency fails here instead of costing every fresh clone ten minutes.
+
+use std::collections::{BTreeMap, BTreeSet};
+use std::process::Command;
+
+/// The packages `scripts/run_sample.sh` builds (and `testkit::build_tools` for the cross-tool tests).
+const TOOLS: [&str; 3] = ["cdsp-ingest", "cdsp-learn", "cdsp-replay"];
+
+/// `package version (source)` -> every feature set cargo resolves for it (a crate used both as a build
+/// or proc-macro dependency and as a normal one can have two).
+fn resolved(args: &[&str]) -> BTreeMap<String, BTreeSet<String>> {
+    let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
+    let out = Command::new(cargo)
+        .current_dir(testkit::workspace_root())
+        .args(["tree", "--locked", "--prefix", "none", "-f", "{p}|{f}"])
+        .args(args)
+        .output()
+        .expect("cargo starts");
+    assert!(
+        out.status.success(),
+        "cargo tree {args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let mut map: BTreeMap<String, BTreeSet<String>> = BTreeMap::new();
+    for line in String::from_utf8(out.stdout).unwrap().lines() {
+        let line = line.trim_end_matches(" (*)");
+        if let Some((package, features)) = line.split_once('|') {
+            map.entry(package.to_string())
+                .or_default()
+                .insert(features.to_string());
+        }
+    }
+    map
+}
+
+#[test]
+fn the_tools_and_the_tests_resolve_the_same_features() {
+    let script = std::fs::read_to_string(testkit::workspace_root().join("scripts/run_sample.sh"))
+        .expect("scripts/run_sample.sh");
+    let build = format!("cargo build --locked -p {}", TOOLS.join(" -p "));
+    assert!(
+        script.contains(&build),
+        "scripts/run_sample.sh no longer runs `{build}`: update TOOLS here"
+    );
+
+    let mut tools_args = vec!["-e", "normal,build"];
+    for t in TOOLS {
+        tools_args.extend(["-p", t]);
+    }
+    let tools = resolved(&tools_args);
+    let tests = resolved(&["--workspace", "-e", "normal,build,dev"]);
+    assert!(tools.len() > 100, "too few packages: {}", tools.len());
+    let differing: Vec<String> = tools
+        .iter()
+        .filter(|(package, features)| tests.get(*package) != Some(features))
+        .map(|(package, features)| {
+            format!(
+                "{package}\n    tools: {features:?}\n    tests: {:?}",
+                tests.get(package)
+            )
+        })
+        .collect();
+    assert!(
+        differing.is_empty(),
+        "{} packages get other features in `cargo test --workspace` than in the tools' build, so the test \
+         run compiles them (and everything above them) again; enable the extra features in the workspace's \
+         dependency declaration:\n{}",
+        differing.len(),
+        differing.join("\n")
+    );
+}

@@ -1,6 +1,7 @@
 //! The three tools' `--rrd`, `--connect` and `--spawn` options end to end, against the real `rerun`
 //! binary of rerun-sdk 0.36.3 (a headless `rerun --save` server stands in for a live viewer), and
-//! `rerun-loader-cdsp` as the viewer itself calls it (`rerun FILE` with the loader on PATH).
+//! `rerun-importer-cdsp` as the viewer itself calls it (`rerun FILE` with the importer on PATH), also by its
+//! deprecated name `rerun-loader-cdsp`.
 
 use serde_json::Value;
 use std::net::{TcpListener, TcpStream};
@@ -77,7 +78,8 @@ fn interrupt(mut child: Child) {
 }
 
 /// Ingest → learn → replay, each with `--rrd`; every recording verifies, carries its stage's
-/// application id and blueprint, and has the stage's entities.
+/// application id and blueprint, is named after the stage and its input file, has an id without the
+/// (absolute, temporary) directory the files are in, and has the stage's entities.
 #[test]
 fn every_tool_writes_a_recording_with_its_blueprint() {
     let tools = testkit::build_tools();
@@ -122,13 +124,29 @@ fn every_tool_writes_a_recording_with_its_blueprint() {
     let rrds = [p("demos.rrd"), p("train.rrd"), p("run.rrd")];
     let paths: Vec<&Path> = rrds.iter().map(Path::new).collect();
     testkit::rerun_rrd_verify(&paths);
-    for (rrd, app, entity) in [
-        (&rrds[0], "cdsp-ingest", "/world/skeleton/joints"),
-        (&rrds[1], "cdsp-learn", "/training/objective"),
-        (&rrds[2], "cdsp-replay", "/world/rollouts/heads"),
+    let dir_name = dir.path().to_str().unwrap();
+    for (rrd, app, input, entity) in [
+        (
+            &rrds[0],
+            "cdsp-ingest",
+            "kinect_reach.bag",
+            "/world/skeleton/joints",
+        ),
+        (&rrds[1], "cdsp-learn", "demos.mcap", "/training/objective"),
+        (
+            &rrds[2],
+            "cdsp-replay",
+            "model.mcap",
+            "/world/rollouts/heads",
+        ),
     ] {
         let d = dump(Path::new(rrd));
-        assert_eq!(d["recordings"][0]["application_id"], app, "{rrd}");
+        let recording = &d["recordings"][0];
+        assert_eq!(recording["application_id"], app, "{rrd}");
+        assert_eq!(recording["name"], format!("{app} {input}"), "{rrd}");
+        let id = recording["recording_id"].as_str().unwrap();
+        assert!(id.starts_with(&format!("{app}:{input}:")), "{rrd}: {id}");
+        assert!(!id.contains(dir_name) && !id.contains('/'), "{rrd}: {id}");
         assert_eq!(d["blueprints"], serde_json::json!([app]), "{rrd}");
         assert!(
             entities(&d).iter().any(|e| e == entity),
@@ -224,36 +242,93 @@ fn missing_viewer_is_a_clear_error_without_outputs() {
     assert!(!Path::new(&p("demos.mcap")).exists());
 }
 
-/// `rerun kinect.bag` with `rerun-loader-cdsp` on PATH: the viewer runs the loader and gets the
-/// skeleton and the demonstrations.
-#[test]
-fn the_viewer_opens_a_kinect_bag_through_the_loader() {
-    let tools = testkit::build_tools();
-    assert!(tools.join("rerun-loader-cdsp").is_file());
-    let dir = tempfile::tempdir().unwrap();
-    let out = dir.path().join("bag.rrd");
-    let path = std::env::join_paths([tools.clone()].into_iter().chain(std::env::split_paths(
-        &std::env::var_os("PATH").unwrap_or_default(),
-    )))
+/// `rerun FILE --save OUT` with exactly `dirs` in front of PATH: the viewer's own import of FILE
+/// through whichever importers it finds there. Returns its stderr.
+fn rerun_with_importers(file: &Path, dirs: &[&Path], out: &Path) -> String {
+    let path = std::env::join_paths(dirs.iter().map(|d| d.to_path_buf()).chain(
+        std::env::split_paths(&std::env::var_os("PATH").unwrap_or_default()),
+    ))
     .unwrap();
-    let status = Command::new(testkit::rerun_cli())
+    let output = Command::new(testkit::rerun_cli())
         .args([
             "--port",
             &free_port().to_string(),
             "--save",
             out.to_str().unwrap(),
         ])
-        .arg(bag())
+        .arg(file)
         .env("PATH", path)
-        .status()
+        .output()
         .unwrap();
-    assert!(status.success());
+    let stderr = String::from_utf8_lossy(&output.stderr).into_owned();
+    assert!(output.status.success(), "{stderr}");
+    stderr
+}
+
+/// The importer alone in a directory of its own (target/ may still hold an older build's
+/// `rerun-loader-cdsp`, which the viewer would run too), or with `alias` only a link by its deprecated
+/// name to it (the binary itself under a name the viewer does not run).
+fn importer_dir(alias: bool) -> tempfile::TempDir {
+    let dir = tempfile::tempdir().unwrap();
+    let built = testkit::build_tools().join("rerun-importer-cdsp");
+    if alias {
+        let binary = dir.path().join("importer");
+        std::fs::copy(built, &binary).unwrap();
+        std::os::unix::fs::symlink(&binary, dir.path().join("rerun-loader-cdsp")).unwrap();
+    } else {
+        std::fs::copy(built, dir.path().join("rerun-importer-cdsp")).unwrap();
+    }
+    dir
+}
+
+/// Rows of the skeleton's joints in a recording: how often the bag was imported.
+fn joint_rows(d: &Value) -> usize {
+    d["recordings"][0]["entities"]["/world/skeleton/joints"]["rows"]
+        .as_array()
+        .map_or(0, Vec::len)
+}
+
+/// `rerun kinect.bag` with `rerun-importer-cdsp` on PATH: the viewer runs the importer and gets the
+/// skeleton and the demonstrations, named after the stage and the bag, and warns about nothing.
+#[test]
+fn the_viewer_opens_a_kinect_bag_through_the_importer() {
+    let dir = tempfile::tempdir().unwrap();
+    let importer = importer_dir(false);
+    let out = dir.path().join("bag.rrd");
+    let stderr = rerun_with_importers(&bag(), &[importer.path()], &out);
+    assert!(!stderr.to_lowercase().contains("deprecat"), "{stderr}");
     let d = dump(&out);
+    assert_eq!(d["recordings"].as_array().unwrap().len(), 1);
     assert_eq!(d["recordings"][0]["application_id"], "cdsp-ingest");
+    assert_eq!(d["recordings"][0]["name"], "cdsp-ingest kinect_reach.bag");
     let e = entities(&d);
     assert!(e.iter().any(|e| e == "/world/skeleton/bones"), "{e:?}");
     assert!(
         e.iter().filter(|e| e.ends_with("/path")).count() >= 5,
         "{e:?}"
     );
+    assert!(joint_rows(&d) > 100);
+}
+
+/// The deprecated name `rerun-loader-cdsp` still imports (Rerun and the alias say it is deprecated), and
+/// with the importer on PATH too the bag is imported once, not twice.
+#[test]
+fn the_deprecated_loader_name_still_imports_but_never_twice() {
+    let dir = tempfile::tempdir().unwrap();
+    let importer = importer_dir(false);
+    let alias = importer_dir(true);
+
+    let once = dir.path().join("once.rrd");
+    rerun_with_importers(&bag(), &[importer.path()], &once);
+    let rows = joint_rows(&dump(&once));
+
+    let old = dir.path().join("alias.rrd");
+    let stderr = rerun_with_importers(&bag(), &[alias.path()], &old);
+    assert!(stderr.contains("rerun-loader-cdsp"), "{stderr}");
+    assert!(stderr.to_lowercase().contains("deprecat"), "{stderr}");
+    assert_eq!(joint_rows(&dump(&old)), rows);
+
+    let both = dir.path().join("both.rrd");
+    rerun_with_importers(&bag(), &[alias.path(), importer.path()], &both);
+    assert_eq!(joint_rows(&dump(&both)), rows, "imported once");
 }

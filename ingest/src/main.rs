@@ -3,8 +3,8 @@
 
 use anyhow::{anyhow, bail, Context, Result};
 use clap::Parser;
+use cli::progress::ProgressBar;
 use contract::{AtomicOutput, Ros2McapWriter};
-use indicatif::{ProgressBar, ProgressStyle};
 use ingest::pipeline::{tracking, RestThresholds, Settings, Smoothing, Window};
 use ingest::sources::{self, SourceOptions};
 use ingest::{IngestRecord, Outcome, Recording, SourceRef};
@@ -150,9 +150,8 @@ struct Cli {
     #[arg(long)]
     json: bool,
 
-    /// More log output on stderr (-v debug, -vv trace); RUST_LOG overrides.
-    #[arg(short, long, action = clap::ArgAction::Count)]
-    verbose: u8,
+    #[command(flatten)]
+    log: cli::LogArgs,
 
     #[command(flatten)]
     viewer: viewer_blueprints::ViewerArgs,
@@ -216,16 +215,13 @@ impl Cli {
     }
 }
 
-fn main() -> Result<ExitCode> {
+fn main() -> ExitCode {
     let cli = Cli::parse();
-    let level = ["info", "debug", "trace"][usize::from(cli.verbose.min(2))];
-    tracing_subscriber::fmt()
-        .with_writer(std::io::stderr)
-        .with_env_filter(
-            tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| level.into()),
-        )
-        .init();
+    cli.log.init();
+    cli::exit_status(run(&cli))
+}
 
+fn run(cli: &Cli) -> Result<ExitCode> {
     if cli.list {
         let [input] = cli.inputs.as_slice() else {
             bail!("--list shows one recording; give just one");
@@ -235,9 +231,9 @@ fn main() -> Result<ExitCode> {
         return Ok(ExitCode::SUCCESS);
     }
     match cli.mode()? {
-        Mode::Single { input, output } => single(&cli, &input, &output).map(|()| ExitCode::SUCCESS),
-        Mode::PerInput { dir } => per_input(&cli, &dir),
-        Mode::Merge { output } => merge(&cli, &output).map(|()| ExitCode::SUCCESS),
+        Mode::Single { input, output } => single(cli, &input, &output).map(|()| ExitCode::SUCCESS),
+        Mode::PerInput { dir } => per_input(cli, &dir),
+        Mode::Merge { output } => merge(cli, &output).map(|()| ExitCode::SUCCESS),
     }
 }
 
@@ -310,15 +306,6 @@ impl Cli {
     }
 }
 
-/// The file whose bytes a recording is: itself, or a rosbag2 directory's storage file.
-fn content_of(input: &Path) -> Result<PathBuf> {
-    Ok(if input.is_dir() {
-        sources::find_rosbag2_storage(input)?
-    } else {
-        input.to_path_buf()
-    })
-}
-
 /// Reads `input`, cuts it into demonstrations and hashes it.
 fn ingest_one(
     cli: &Cli,
@@ -334,8 +321,9 @@ fn ingest_one(
         sources::open(input, &options)?
     };
     let settings = cli.settings(recording.dim)?;
-    let outcome = ingest::run_pipeline(&recording, &settings)
-        .map_err(|e| anyhow!("{}: {e}", input.display()))?;
+    // The pipeline's errors do not name the file (the source readers' do).
+    let outcome =
+        ingest::run_pipeline(&recording, &settings).with_context(|| input.display().to_string())?;
     let sha256 =
         contract::sha256_file(content).with_context(|| format!("hashing {}", content.display()))?;
     Ok(Ingested {
@@ -393,15 +381,17 @@ impl Ingested {
 
 fn single(cli: &Cli, input: &Path, output_path: &Path) -> Result<()> {
     // Refuse a bad output before the (possibly long) read; a rosbag2 directory's storage file is an input too.
-    let content = content_of(input)?;
+    let content = sources::content_file(input)?;
     let output = AtomicOutput::create(output_path, &[input, content.as_path()])?;
-    let viewer = cli.viewer.open(
-        viewer_blueprints::Layout::Ingest,
-        &format!("cdsp-ingest:{}", input.display()),
-        &[input, content.as_path(), output_path],
-    )?;
-
-    let item = ingest_one(cli, input, &content, cli.skeleton || viewer.is_some(), true)?;
+    let with_viewer = cli.viewer.target().is_some();
+    let item = ingest_one(cli, input, &content, cli.skeleton || with_viewer, true)
+        .map_err(|e| nothing_left(cli, input, e))?;
+    // Opened once the input is hashed: the recording's id follows its contents (reading is quick).
+    let layout = viewer_blueprints::Layout::Ingest;
+    let name = viewer_blueprints::RecordingName::of_inputs(layout, &[(input, &item.source.sha256)]);
+    let viewer = cli
+        .viewer
+        .open(layout, &name, &[input, content.as_path(), output_path])?;
     item.write(cli, output)?;
     let outcome = &item.outcome;
     tracing::info!(
@@ -423,6 +413,40 @@ fn single(cli: &Cli, input: &Path, output_path: &Path) -> Result<()> {
         print!("{}", outcome.report);
     }
     Ok(())
+}
+
+/// A recording that gave no demonstration may have been cut into thousands of segments; the error
+/// summarises them. With --json every one is printed on stdout, beside the error; without, the message says
+/// so.
+fn nothing_left(cli: &Cli, input: &Path, e: anyhow::Error) -> anyhow::Error {
+    let Some(ingest::PipelineError::NothingLeft(dropped)) = e.downcast_ref() else {
+        return e;
+    };
+    if cli.json {
+        let failed = json!({ "input": input.display().to_string(), "ok": false,
+            "error": cli::error_text(&e), "dropped": dropped.segments });
+        println!("{failed:#}");
+        e
+    } else if dropped.segments.len() > ingest::pipeline::Dropped::FIRST {
+        let n = dropped.segments.len();
+        anyhow!(
+            "{}\n  `cdsp-ingest --json` lists all {n} dropped segments",
+            cli::error_text(&e)
+        )
+    } else {
+        e
+    }
+}
+
+/// The error of a failed recording of a batch, naming the recording once (most errors name it already).
+fn failure(input: &Path, e: &anyhow::Error) -> String {
+    let text = cli::error_text(e);
+    let name = input.display().to_string();
+    if text.contains(&name) {
+        text
+    } else {
+        format!("{name}: {text}")
+    }
 }
 
 /// The recordings the arguments name: files and rosbag2 bags as given, directories searched recursively
@@ -518,13 +542,10 @@ fn thread_pool(cli: &Cli) -> Result<rayon::ThreadPool> {
 }
 
 fn batch_bar(len: usize) -> ProgressBar {
-    let bar = ProgressBar::new(len as u64);
-    if let Ok(style) = ProgressStyle::with_template(
+    cli::progress::bar(
+        len as u64,
         "{spinner} [{bar:30}] {pos}/{len} recordings [{elapsed}] {msg}",
-    ) {
-        bar.set_style(style);
-    }
-    bar
+    )
 }
 
 /// One demos file per recording. Every recording is attempted; each failure is reported with its file
@@ -553,7 +574,7 @@ fn per_input(cli: &Cli, dir: &Path) -> Result<ExitCode> {
         jobs.par_iter()
             .map(|(input, output)| {
                 let result = (|| {
-                    let content = content_of(input)?;
+                    let content = sources::content_file(input)?;
                     let out = AtomicOutput::create(output, &[input.as_path(), content.as_path()])?;
                     let item = ingest_one(cli, input, &content, cli.skeleton, false)?;
                     item.write(cli, out)?;
@@ -582,9 +603,9 @@ fn per_input(cli: &Cli, dir: &Path) -> Result<ExitCode> {
             }
             Err(e) => {
                 failed += 1;
-                tracing::error!("{}: {e:#}", input.display());
+                tracing::error!("{}", failure(input, e));
                 files.push(json!({ "input": input.display().to_string(), "output": output.display().to_string(),
-                    "ok": false, "error": format!("{e:#}") }));
+                    "ok": false, "error": failure(input, e) }));
             }
         }
     }
@@ -600,7 +621,7 @@ fn per_input(cli: &Cli, dir: &Path) -> Result<ExitCode> {
                     output.display(),
                     item.outcome.demos.len()
                 ),
-                Err(e) => println!("FAILED  {}: {e:#}", input.display()),
+                Err(e) => println!("FAILED  {}", failure(input, e)),
             }
         }
         println!(
@@ -625,8 +646,8 @@ fn merge(cli: &Cli, output_path: &Path) -> Result<()> {
     cli.check_batch(recordings.len())?;
     let contents = recordings
         .iter()
-        .map(|r| content_of(r))
-        .collect::<Result<Vec<_>>>()?;
+        .map(|r| sources::content_file(r))
+        .collect::<Result<Vec<_>, _>>()?;
     let inputs: Vec<&Path> = recordings
         .iter()
         .chain(&contents)
@@ -653,8 +674,8 @@ fn merge(cli: &Cli, output_path: &Path) -> Result<()> {
         match result {
             Ok(item) => items.push(item),
             Err(e) => {
-                tracing::error!("{}: {e:#}", input.display());
-                errors.push(format!("{}: {e:#}", input.display()));
+                tracing::error!("{}", failure(input, &e));
+                errors.push(failure(input, &e));
             }
         }
     }
@@ -778,16 +799,13 @@ fn read(path: &Path, options: &SourceOptions) -> Result<Recording> {
             std::thread::sleep(Duration::from_millis(20));
             if spinner.is_none() && started.elapsed() > Duration::from_secs(1) {
                 let size = std::fs::metadata(path).map(|m| m.len()).unwrap_or(0);
-                let bar = ProgressBar::new_spinner()
+                let bar = cli::progress::spinner("{spinner} {msg} [{elapsed}]")
                     .with_elapsed(started.elapsed())
                     .with_message(format!(
                         "reading {} ({:.1} MB)",
                         path.display(),
                         size as f64 / 1e6
                     ));
-                if let Ok(style) = ProgressStyle::with_template("{spinner} {msg} [{elapsed}]") {
-                    bar.set_style(style);
-                }
                 bar.enable_steady_tick(Duration::from_millis(100));
                 spinner = Some(bar);
             }

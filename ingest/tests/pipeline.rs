@@ -500,9 +500,66 @@ fn a_recording_of_rest_only_has_nothing_to_learn() {
     let err = pipeline::run(&rec, &Settings::defaults_for(3)).unwrap_err();
     assert_eq!(
         err,
-        PipelineError::NothingLeft {
-            reasons: vec!["the joint never moved faster than the move speed 0.2".into()]
+        PipelineError::NothingLeft(pipeline::Dropped {
+            segments: Vec::new(),
+            move_speed: 0.2
+        })
+    );
+    assert_eq!(
+        err.to_string(),
+        "no demonstration left after filtering: the joint never moved faster than the move speed 0.2"
+    );
+}
+
+/// A long recording whose chosen joint is tracked only in flashes: thousands of fragments, each dropped.
+/// The error counts them per reason and lists the first few, in one short line, not all of them.
+#[test]
+fn thousands_of_dropped_fragments_are_summarised() {
+    let frame = 33_333_333;
+    // A resting stretch long enough to smooth (so the error is not "too short"), then 5000 flashes of
+    // three tracked samples, each after a 0.5 s gap.
+    let mut samples: Vec<TrackSample> = (0..60)
+        .map(|i| TrackSample {
+            stamp_ns: T0 + i * frame,
+            position: Some(Vector3::new(1.0, 0.0, 1.0)),
+        })
+        .collect();
+    let mut t = T0 + 60 * frame;
+    for _ in 0..5000 {
+        t += 500_000_000;
+        for _ in 0..3 {
+            samples.push(TrackSample {
+                stamp_ns: t,
+                position: Some(Vector3::new(1.0, 0.0, 1.0)),
+            });
+            t += frame;
         }
+    }
+    let rec = recording(
+        vec![track("right_hand", None, 0, samples)],
+        3,
+        NaturalSegmentation::Continuous,
+    );
+    let err = pipeline::run(&rec, &Settings::defaults_for(3)).unwrap_err();
+    let PipelineError::NothingLeft(dropped) = &err else {
+        panic!("{err}");
+    };
+    assert_eq!(
+        dropped.segments.len(),
+        5000,
+        "every fragment is kept for --json"
+    );
+    let text = err.to_string();
+    assert!(text.len() < 400, "{} characters: {text}", text.len());
+    assert!(!text.contains('\n'), "{text}");
+    assert!(
+        text.contains("5000 segments dropped (5000 tracking fragments shorter than 9 samples)"),
+        "{text}"
+    );
+    assert_eq!(
+        text.matches("s tracking fragment shorter than").count(),
+        pipeline::Dropped::FIRST,
+        "{text}"
     );
 }
 

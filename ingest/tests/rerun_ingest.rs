@@ -6,7 +6,7 @@ use ingest::{run_pipeline, NaturalSegmentation, Recording, Settings, Track, Trac
 use nalgebra::Vector3;
 use serde_json::Value;
 use std::collections::BTreeMap;
-use viewer_blueprints::{Layout, Target, Viewer};
+use viewer_blueprints::{Layout, RecordingName, Target, Viewer};
 
 const HZ: f64 = 30.0;
 const T0_NS: u64 = 1_700_000_000_000_000_000;
@@ -115,7 +115,7 @@ fn ingest_recording_reads_back() {
     let viewer = Viewer::open(
         &Target::Rrd(rrd.clone()),
         Layout::Ingest,
-        "ingest-test",
+        &RecordingName::new("ingest-test", "ingest-test"),
         &[],
     )
     .unwrap();

@@ -3,7 +3,6 @@
 
 use anyhow::{bail, Context, Result};
 use clap::{Args, Parser, Subcommand, ValueEnum};
-use indicatif::{ProgressBar, ProgressStyle};
 use learn::certificate::{self, vertex_margin, MAX_VERTEX_HIDDEN};
 use learn::fit::{FitSettings, MetricMode};
 use learn::inputs::combine;
@@ -35,6 +34,8 @@ struct Cli {
     command: Option<Command>,
     #[command(flatten)]
     fit: FitArgs,
+    #[command(flatten)]
+    log: cli::LogArgs,
 }
 
 #[derive(Subcommand)]
@@ -156,14 +157,9 @@ struct FitArgs {
     warp_hidden: usize,
 }
 
-fn main() {
-    tracing_subscriber::fmt()
-        .with_env_filter(
-            tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "info".into()),
-        )
-        .with_writer(std::io::stderr)
-        .init();
+fn main() -> std::process::ExitCode {
     let cli = Cli::parse();
+    cli.log.init();
     let result = match cli.command {
         Some(Command::Certify { model, json }) => certify(&model, json),
         Some(Command::Info { model, json }) => info(&model, json),
@@ -175,38 +171,33 @@ fn main() {
         }) => eval(&model, &demos, json.as_deref(), grid),
         None => run_fit(cli.fit),
     };
-    if let Err(e) = result {
-        eprintln!("error: {e:#}");
-        std::process::exit(1);
-    }
+    cli::exit_status(result.map(|()| std::process::ExitCode::SUCCESS))
 }
 
 fn run_fit(args: FitArgs) -> Result<()> {
     let (inputs, Some(output)) = (args.inputs, args.output) else {
         bail!("usage: cdsp-learn DEMOS... -o MODEL")
     };
-    let Some(input) = inputs.first().cloned() else {
+    if inputs.is_empty() {
         bail!("usage: cdsp-learn DEMOS... -o MODEL")
-    };
+    }
     // The recording must not replace any of the demos files nor the model.
     let not_these: Vec<&Path> = inputs
         .iter()
         .map(PathBuf::as_path)
         .chain([output.as_path()])
         .collect();
-    let viewer = args.viewer.open(
-        viewer_blueprints::Layout::Learn,
-        &format!("cdsp-learn:{}", input.display()),
-        &not_these,
-    )?;
     let files = inputs
         .iter()
-        .map(|p| {
-            ingest::read_demonstrations(p)
-                .with_context(|| format!("reading {}", p.display()))
-                .map(|set| (p.clone(), set))
-        })
-        .collect::<Result<Vec<_>>>()?;
+        .map(|p| ingest::read_demonstrations(p).map(|set| (p.clone(), set)))
+        .collect::<Result<Vec<_>, _>>()?;
+    let layout = viewer_blueprints::Layout::Learn;
+    let hashed: Vec<(&Path, &str)> = files
+        .iter()
+        .map(|(p, set)| (p.as_path(), set.file_sha256.as_deref().unwrap_or_default()))
+        .collect();
+    let name = viewer_blueprints::RecordingName::of_inputs(layout, &hashed);
+    let viewer = args.viewer.open(layout, &name, &not_these)?;
     let (set, demos_inputs) = combine(files, args.max_goal_spread)?;
     let data = DataOptions {
         demos: args.select,
@@ -250,10 +241,9 @@ fn run_fit(args: FitArgs) -> Result<()> {
             "certified"
         }
     );
-    let bar = ProgressBar::new((settings.iterations + 2) as u64);
-    bar.set_style(
-        ProgressStyle::with_template("{spinner} [{bar:30}] {pos}/{len} {msg}")
-            .expect("valid template"),
+    let bar = cli::progress::bar(
+        (settings.iterations + 2) as u64,
+        "{spinner} [{bar:30}] {pos}/{len} {msg}",
     );
     let mut learned = learn_model(&set, &data, &settings, &mut |r| {
         bar.inc(1);
@@ -318,8 +308,9 @@ fn run_fit(args: FitArgs) -> Result<()> {
     Ok(())
 }
 
+/// Model errors name the file themselves.
 fn load(path: &Path) -> Result<Model> {
-    Model::load(path).with_context(|| format!("loading {}", path.display()))
+    Ok(Model::load(path)?)
 }
 
 fn certify(path: &Path, as_json: bool) -> Result<()> {
@@ -482,8 +473,7 @@ fn eval(
     grid: Option<usize>,
 ) -> Result<()> {
     let model = load(model_path)?;
-    let set = ingest::read_demonstrations(demos_path)
-        .with_context(|| format!("reading {}", demos_path.display()))?;
+    let set = ingest::read_demonstrations(demos_path)?;
     if set.record.dim != model.dim {
         bail!(
             "the model is {}-D but {} holds {}-D demonstrations",

@@ -7,7 +7,7 @@ use learn::viewer::{log_certificate, log_field, log_progress, FIELD_GRID_2D};
 use learn::ContractingNet;
 use nalgebra::Vector3;
 use serde_json::Value;
-use viewer_blueprints::{Layout, Target, Viewer};
+use viewer_blueprints::{Layout, RecordingName, Target, Viewer};
 
 fn dump(rrd: &std::path::Path) -> Value {
     let script = testkit::workspace_root().join("viewer_blueprints/tests/py/check_rrd_dump.py");
@@ -52,7 +52,13 @@ fn learn_recording_reads_back() {
 
     let dir = tempfile::tempdir().unwrap();
     let rrd = dir.path().join("train.rrd");
-    let viewer = Viewer::open(&Target::Rrd(rrd.clone()), Layout::Learn, "learn-test", &[]).unwrap();
+    let viewer = Viewer::open(
+        &Target::Rrd(rrd.clone()),
+        Layout::Learn,
+        &RecordingName::new("learn-test", "learn-test"),
+        &[],
+    )
+    .unwrap();
     let rec = viewer.stream();
     let scale = 20.0;
     let velocity = |x: &[f64], out: &mut [f64]| {

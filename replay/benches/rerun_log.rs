@@ -8,7 +8,7 @@ use replay::starts::{Aabb, StartSpec};
 use replay::viewer::log_replay;
 use replay::{Certification, LinearField};
 use std::time::Instant;
-use viewer_blueprints::{Layout, Target, Viewer};
+use viewer_blueprints::{Layout, RecordingName, Target, Viewer};
 
 fn env(name: &str, default: usize) -> usize {
     std::env::var(name)
@@ -71,7 +71,13 @@ fn main() {
     let dir = tempfile::tempdir().unwrap();
     let rrd = dir.path().join("bench.rrd");
     let t = Instant::now();
-    let viewer = Viewer::open(&Target::Rrd(rrd.clone()), Layout::Replay, "bench", &[]).unwrap();
+    let viewer = Viewer::open(
+        &Target::Rrd(rrd.clone()),
+        Layout::Replay,
+        &RecordingName::new("bench", "bench"),
+        &[],
+    )
+    .unwrap();
     log_replay(viewer.stream(), &replay).unwrap();
     viewer.finish().unwrap();
     let secs = t.elapsed().as_secs_f64();

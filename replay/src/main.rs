@@ -3,7 +3,6 @@
 use anyhow::{anyhow, bail, Context, Result};
 use clap::{Parser, Subcommand, ValueEnum};
 use contract::{topics, McapFile};
-use indicatif::{ProgressBar, ProgressStyle};
 use learn::lineage::{FileRef, Lineage};
 use replay::generate::{Plan, Provenance, Request, Settings};
 use replay::integrate::{Method, StopRule};
@@ -182,6 +181,9 @@ struct Args {
 
     #[command(flatten)]
     viewer: viewer_blueprints::ViewerArgs,
+
+    #[command(flatten)]
+    log: cli::LogArgs,
 }
 
 #[derive(Subcommand)]
@@ -323,19 +325,9 @@ fn parse_box(s: &str, dim: usize, what: &str) -> Result<Aabb> {
 }
 
 fn main() -> std::process::ExitCode {
-    tracing_subscriber::fmt()
-        .with_env_filter(
-            tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "info".into()),
-        )
-        .with_writer(std::io::stderr)
-        .init();
-    match run(Args::parse()) {
-        Ok(()) => std::process::ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("error: {e:#}");
-            std::process::ExitCode::FAILURE
-        }
-    }
+    let args = Args::parse();
+    args.log.init();
+    cli::exit_status(run(args).map(|()| std::process::ExitCode::SUCCESS))
 }
 
 fn run(args: Args) -> Result<()> {
@@ -396,11 +388,11 @@ fn run(args: Args) -> Result<()> {
     } else {
         viewer_blueprints::Layout::Replay
     };
-    let viewer = args.viewer.open(
+    let name = viewer_blueprints::RecordingName::of_inputs(
         layout,
-        &format!("cdsp-replay:{}", model_path.display()),
-        &not_these,
-    )?;
+        &[(model_path.as_path(), loaded.sha256.as_str())],
+    );
+    let viewer = args.viewer.open(layout, &name, &not_these)?;
     let dim = loaded.model.dim();
     if !loaded.certification.is_certified() {
         tracing::warn!(
@@ -501,11 +493,7 @@ fn run(args: Args) -> Result<()> {
             lineage: loaded.lineage.clone(),
         },
     };
-    let bar = ProgressBar::new_spinner();
-    bar.set_style(
-        ProgressStyle::with_template("{spinner} {pos} rollouts ({per_sec})")
-            .expect("valid template"),
-    );
+    let bar = cli::progress::spinner("{spinner} {pos} rollouts ({per_sec})");
     let replay = request.generate(&|| bar.inc(1))?;
     bar.finish_and_clear();
     info!("{}", replay.summary.line());

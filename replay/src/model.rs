@@ -24,11 +24,9 @@ impl GoalField for Model {
 
 #[derive(Debug, Error)]
 pub enum LoadError {
-    #[error("cannot load model {path}: {source}")]
-    Model {
-        path: PathBuf,
-        source: learn::ModelError,
-    },
+    /// Names the file itself.
+    #[error(transparent)]
+    Model(#[from] learn::ModelError),
     #[error("cannot read the demonstrations stored in model {path}: {source}")]
     Demos {
         path: PathBuf,
@@ -58,10 +56,7 @@ pub struct LoadedModel {
 
 /// Loads `path`; a model whose certificate does not verify is refused unless `allow_uncertified`.
 pub fn load(path: &Path, allow_uncertified: bool) -> Result<LoadedModel, LoadError> {
-    let model = Model::load(path).map_err(|source| LoadError::Model {
-        path: path.into(),
-        source,
-    })?;
+    let model = Model::load(path)?;
     let certification = match model.verify() {
         Ok(report) => Certification::Certified {
             detail: serde_json::json!({

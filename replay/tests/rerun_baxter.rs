@@ -17,7 +17,7 @@ use serde_json::{json, Value};
 use std::collections::HashMap;
 use std::path::Path;
 use std::process::Command;
-use viewer_blueprints::{Layout, Target, Viewer};
+use viewer_blueprints::{Layout, RecordingName, Target, Viewer};
 
 mod common;
 
@@ -119,7 +119,7 @@ fn baxter_recording_reads_back_and_matches_the_kinematics_and_the_mcap() {
     let viewer = Viewer::open(
         &Target::Rrd(rrd.clone()),
         Layout::Baxter,
-        "baxter-test",
+        &RecordingName::new("baxter-test", "baxter-test"),
         &[],
     )
     .unwrap();

@@ -10,7 +10,7 @@ use replay::starts::{Aabb, StartSpec};
 use replay::viewer::{log_replay, TRAIL_STRIDE};
 use replay::{Certification, LinearField, Replay};
 use serde_json::{json, Value};
-use viewer_blueprints::{Layout, Target, Viewer};
+use viewer_blueprints::{Layout, RecordingName, Target, Viewer};
 
 fn dump(rrd: &std::path::Path) -> Value {
     let script = testkit::workspace_root().join("viewer_blueprints/tests/py/check_rrd_dump.py");
@@ -115,7 +115,7 @@ fn replay_recording_reads_back_and_matches_the_mcap() {
     let viewer = Viewer::open(
         &Target::Rrd(rrd.clone()),
         Layout::Replay,
-        "replay-test",
+        &RecordingName::new("replay-test", "replay-test"),
         &[],
     )
     .unwrap();

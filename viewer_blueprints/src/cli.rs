@@ -1,6 +1,7 @@
 //! The `--rrd` / `--spawn` / `--connect` options every cdsp tool shares (flatten into a clap parser).
 
 use crate::layouts::Layout;
+use crate::name::RecordingName;
 use crate::viewer::{Target, Viewer, ViewerError};
 use std::path::{Path, PathBuf};
 
@@ -36,11 +37,11 @@ impl ViewerArgs {
     pub fn open(
         &self,
         layout: Layout,
-        recording_id: &str,
+        name: &RecordingName,
         not_these: &[&Path],
     ) -> Result<Option<Viewer>, ViewerError> {
         self.target()
-            .map(|t| Viewer::open(&t, layout, recording_id, not_these))
+            .map(|t| Viewer::open(&t, layout, name, not_these))
             .transpose()
     }
 }

@@ -5,10 +5,12 @@ pub mod cli;
 pub mod entities;
 pub mod layouts;
 pub mod logging;
+pub mod name;
 pub mod rbl;
 pub mod viewer;
 
 pub use cli::ViewerArgs;
 pub use layouts::Layout;
+pub use name::RecordingName;
 pub use rbl::write_rbl;
 pub use viewer::{Target, Viewer, ViewerError, RERUN_SDK_PIP};

@@ -3,6 +3,7 @@
 //! or stdout (for the data-loader plugin). The layout's blueprint is sent first in every case.
 
 use crate::layouts::Layout;
+use crate::name::RecordingName;
 use contract::{AtomicOutput, OutputError};
 use rerun::external::re_log_encoding::{CrateVersion, EncodeError, Encoder, EncodingOptions};
 use rerun::sink::{LogSink, SinkFlushError};
@@ -60,17 +61,17 @@ pub struct Viewer {
 }
 
 impl Viewer {
-    /// Opens `target` for a recording shown with `layout`, with a fixed `recording_id` (recordings of
-    /// the same run share it, and reruns do not depend on random ids). `inputs` are the tool's input
-    /// files, which an `.rrd` target must not overwrite.
+    /// Opens `target` for a recording shown with `layout`, with a fixed id (reruns do not depend on random
+    /// ids) and a name for the viewer's sources panel (see [`RecordingName`]). `inputs` are the tool's
+    /// input files, which an `.rrd` target must not overwrite.
     pub fn open(
         target: &Target,
         layout: Layout,
-        recording_id: &str,
+        name: &RecordingName,
         inputs: &[&Path],
     ) -> Result<Self, ViewerError> {
         let builder =
-            RecordingStreamBuilder::new(layout.application_id()).recording_id(recording_id);
+            RecordingStreamBuilder::new(layout.application_id()).recording_id(name.id.as_str());
         let (stream, file) = match target {
             Target::Rrd(path) => {
                 let sink = Arc::new(RrdFileSink::create(path, inputs)?);
@@ -91,6 +92,8 @@ impl Viewer {
             }
             Target::Stdout => (builder.stdout()?, None),
         };
+        // With an explicit id the SDK sends no recording properties; the name alone is deterministic.
+        stream.send_recording_name(name.name.as_str())?;
         layout.blueprint().send(
             &stream,
             rerun::blueprint::BlueprintActivation {

@@ -4,7 +4,7 @@
 
 use serde_json::Value;
 use std::path::{Path, PathBuf};
-use viewer_blueprints::{write_rbl, Layout, Target, Viewer};
+use viewer_blueprints::{write_rbl, Layout, RecordingName, Target, Viewer};
 
 fn canonical(file: &Path, app: &str) -> Value {
     let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/py/check_rrd_blueprint.py");
@@ -128,8 +128,13 @@ fn layouts_have_the_views_the_issue_asks_for() {
 fn recordings_embed_the_committed_blueprint() {
     let dir = tempfile::tempdir().unwrap();
     let rrd = dir.path().join("run.rrd");
-    let viewer =
-        Viewer::open(&Target::Rrd(rrd.clone()), Layout::Replay, "embed-test", &[]).unwrap();
+    let viewer = Viewer::open(
+        &Target::Rrd(rrd.clone()),
+        Layout::Replay,
+        &RecordingName::new("embed-test", "embed-test"),
+        &[],
+    )
+    .unwrap();
     viewer
         .stream()
         .log_static("world/goal", &rerun::Points3D::new([[0.0f32, 0.0, 0.0]]))

@@ -4,7 +4,7 @@
 use std::net::TcpListener;
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
-use viewer_blueprints::{Layout, Target, Viewer, ViewerError};
+use viewer_blueprints::{Layout, RecordingName, Target, Viewer, ViewerError};
 
 fn log_something(viewer: &Viewer) {
     viewer
@@ -26,8 +26,13 @@ fn entries(dir: &std::path::Path) -> Vec<String> {
 fn rrd_appears_only_when_finished() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("run.rrd");
-    let viewer =
-        Viewer::open(&Target::Rrd(path.clone()), Layout::Replay, "sink-test", &[]).unwrap();
+    let viewer = Viewer::open(
+        &Target::Rrd(path.clone()),
+        Layout::Replay,
+        &RecordingName::new("sink-test", "sink-test"),
+        &[],
+    )
+    .unwrap();
     log_something(&viewer);
     viewer.stream().flush_blocking().unwrap();
     assert!(!path.exists(), "the .rrd must not appear before finish");
@@ -44,8 +49,13 @@ fn rrd_appears_only_when_finished() {
 fn abandoned_rrd_leaves_nothing() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("run.rrd");
-    let viewer =
-        Viewer::open(&Target::Rrd(path.clone()), Layout::Replay, "sink-test", &[]).unwrap();
+    let viewer = Viewer::open(
+        &Target::Rrd(path.clone()),
+        Layout::Replay,
+        &RecordingName::new("sink-test", "sink-test"),
+        &[],
+    )
+    .unwrap();
     log_something(&viewer);
     drop(viewer);
     assert!(
@@ -60,9 +70,14 @@ fn rrd_never_overwrites_an_input_and_needs_its_directory() {
     let dir = tempfile::tempdir().unwrap();
     let input = dir.path().join("model.mcap");
     std::fs::write(&input, b"not to be touched").unwrap();
-    let err = Viewer::open(&Target::Rrd(input.clone()), Layout::Replay, "t", &[&input])
-        .err()
-        .expect("refused");
+    let err = Viewer::open(
+        &Target::Rrd(input.clone()),
+        Layout::Replay,
+        &RecordingName::new("t", "t"),
+        &[&input],
+    )
+    .err()
+    .expect("refused");
     assert!(
         matches!(
             err,
@@ -75,7 +90,7 @@ fn rrd_never_overwrites_an_input_and_needs_its_directory() {
     let err = Viewer::open(
         &Target::Rrd(dir.path().join("no/such/dir/run.rrd")),
         Layout::Replay,
-        "t",
+        &RecordingName::new("t", "t"),
         &[],
     )
     .err()
@@ -92,9 +107,14 @@ fn connect_without_a_viewer_says_so() {
         .unwrap()
         .port();
     let url = format!("rerun+http://127.0.0.1:{port}/proxy");
-    let err = Viewer::open(&Target::Connect(url.clone()), Layout::Replay, "t", &[])
-        .err()
-        .expect("no viewer");
+    let err = Viewer::open(
+        &Target::Connect(url.clone()),
+        Layout::Replay,
+        &RecordingName::new("t", "t"),
+        &[],
+    )
+    .err()
+    .expect("no viewer");
     assert!(matches!(err, ViewerError::NoViewer { .. }), "{err}");
     let msg = err.to_string();
     assert!(
@@ -110,9 +130,14 @@ fn connect_rejects_addresses_that_are_not_viewers() {
         "rerun+http://127.0.0.1:9876/catalog",
         "not a url",
     ] {
-        let err = Viewer::open(&Target::Connect(url.into()), Layout::Replay, "t", &[])
-            .err()
-            .expect("bad url");
+        let err = Viewer::open(
+            &Target::Connect(url.into()),
+            Layout::Replay,
+            &RecordingName::new("t", "t"),
+            &[],
+        )
+        .err()
+        .expect("bad url");
         assert!(matches!(err, ViewerError::BadUrl { .. }), "{url}: {err}");
     }
 }
@@ -143,7 +168,12 @@ fn connect_streams_to_a_running_server() {
     let url = format!("rerun+http://127.0.0.1:{port}/proxy");
     let deadline = Instant::now() + Duration::from_secs(30);
     let viewer = loop {
-        match Viewer::open(&Target::Connect(url.clone()), Layout::Replay, "t", &[]) {
+        match Viewer::open(
+            &Target::Connect(url.clone()),
+            Layout::Replay,
+            &RecordingName::new("t", "t"),
+            &[],
+        ) {
             Ok(v) => break v,
             Err(ViewerError::NoViewer { .. }) if Instant::now() < deadline => {
                 std::thread::sleep(Duration::from_millis(200))

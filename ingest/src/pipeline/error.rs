@@ -1,5 +1,6 @@
 //! Everything that makes the pipeline refuse a recording, each naming what was wrong and where.
 
+use super::report::Dropped;
 use thiserror::Error;
 
 #[derive(Debug, Error, PartialEq)]
@@ -52,8 +53,8 @@ pub enum PipelineError {
         gap: String,
         tracked: Vec<String>,
     },
-    #[error("no demonstration left after filtering: {}", list_or_none(.reasons))]
-    NothingLeft { reasons: Vec<String> },
+    #[error("no demonstration left after filtering: {0}")]
+    NothingLeft(Dropped),
 }
 
 /// A stamp as seconds with all nine decimals, readable and exact.

@@ -21,8 +21,8 @@ pub mod tracking;
 
 pub use error::PipelineError;
 pub use report::{
-    DemoSummary, DropReason, DroppedSegment, Gap, GapCause, Report, SampleCounts, Segmentation,
-    Spread,
+    DemoSummary, DropReason, Dropped, DroppedSegment, Gap, GapCause, Report, SampleCounts,
+    Segmentation, Spread,
 };
 pub use savgol::SavitzkyGolay;
 pub use segment::{RestThresholds, Window};
@@ -366,17 +366,10 @@ pub fn run(recording: &Recording, settings: &Settings) -> Result<Outcome, Pipeli
         }
     }
     if cuts.is_empty() {
-        let mut reasons: Vec<String> = dropped
-            .iter()
-            .map(|d| format!("{:.3}-{:.3} s {}", d.start_s, d.end_s, d.reason))
-            .collect();
-        if reasons.is_empty() {
-            reasons.push(format!(
-                "the joint never moved faster than the move speed {}",
-                settings.rest.move_speed
-            ));
-        }
-        return Err(PipelineError::NothingLeft { reasons });
+        return Err(PipelineError::NothingLeft(Dropped {
+            segments: dropped,
+            move_speed: settings.rest.move_speed,
+        }));
     }
 
     // The goal.

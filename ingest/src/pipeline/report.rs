@@ -104,6 +104,24 @@ pub enum DropReason {
     AwayFromGoal { distance: f64, radius: f64 },
 }
 
+impl DropReason {
+    /// What segments dropped for this reason have in common, for counting them ("12 tracking fragments
+    /// shorter than 9 samples").
+    pub fn label(&self) -> String {
+        match self {
+            Self::Fragment { needed } => {
+                format!("tracking fragments shorter than {needed} samples")
+            }
+            Self::TooBrief { min_duration_s } => format!("motions shorter than {min_duration_s} s"),
+            Self::StartsInMotion => "already moving when tracking starts".into(),
+            Self::EndsInMotion => "still moving when tracking ends".into(),
+            Self::AwayFromGoal { radius, .. } => {
+                format!("ending farther than {radius} from the goal")
+            }
+        }
+    }
+}
+
 impl fmt::Display for DropReason {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
@@ -119,6 +137,62 @@ impl fmt::Display for DropReason {
                 write!(f, "ends {distance:.3} from the goal (radius {radius})")
             }
         }
+    }
+}
+
+/// Every segment of a recording that yielded no demonstration. A long recording can be cut into tens of
+/// thousands of tracking fragments, so it is shown summarised: the count per reason and the first few
+/// (all of them are in the list, which `cdsp-ingest --json` prints).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Dropped {
+    pub segments: Vec<DroppedSegment>,
+    /// The speed the joint had to exceed somewhere to count as moving (for the "never moved" case).
+    pub move_speed: f64,
+}
+
+impl Dropped {
+    /// Segments listed in full in the summary.
+    pub const FIRST: usize = 3;
+}
+
+impl fmt::Display for Dropped {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        if self.segments.is_empty() {
+            return write!(
+                f,
+                "the joint never moved faster than the move speed {}",
+                self.move_speed
+            );
+        }
+        let mut counts: Vec<(String, usize)> = Vec::new();
+        for d in &self.segments {
+            let label = d.reason.label();
+            match counts.iter_mut().find(|(l, _)| *l == label) {
+                Some((_, n)) => *n += 1,
+                None => counts.push((label, 1)),
+            }
+        }
+        counts.sort_by(|a, b| b.1.cmp(&a.1));
+        let counts: Vec<String> = counts.iter().map(|(l, n)| format!("{n} {l}")).collect();
+        write!(
+            f,
+            "{} segment{} dropped ({})",
+            self.segments.len(),
+            if self.segments.len() == 1 { "" } else { "s" },
+            counts.join(", ")
+        )?;
+        let first: Vec<String> = self
+            .segments
+            .iter()
+            .take(Self::FIRST)
+            .map(|d| format!("{:.3}-{:.3} s {}", d.start_s, d.end_s, d.reason))
+            .collect();
+        let more = if self.segments.len() > Self::FIRST {
+            ", ..."
+        } else {
+            ""
+        };
+        write!(f, "; {}{more}", first.join(", "))
     }
 }
 

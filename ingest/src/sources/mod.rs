@@ -99,6 +99,16 @@ pub fn detect(path: &Path) -> Result<Format, SourceError> {
 }
 
 /// A rosbag2 bag is a directory with `metadata.yaml` and one storage file; accept the directory.
+/// The file whose bytes a recording is (what its SHA-256 is taken of): the path itself, or a rosbag2
+/// directory's storage file.
+pub fn content_file(path: &Path) -> Result<PathBuf, SourceError> {
+    if path.is_dir() {
+        find_rosbag2_storage(path)
+    } else {
+        Ok(path.to_path_buf())
+    }
+}
+
 pub fn find_rosbag2_storage(dir: &Path) -> Result<PathBuf, SourceError> {
     let entries = std::fs::read_dir(dir).map_err(|source| SourceError::Io {
         path: dir.into(),

@@ -1,7 +1,7 @@
 """Dumps the recording(s) in an .rrd file as JSON, read with rerun-sdk's own reader
 (rerun.experimental.RrdReader): per entity, its static components, and its temporal rows with their
-timelines and component values (rows sorted by the first timeline). Rust tests compare the dump
-with what they logged.
+timelines and component values (rows sorted by the first timeline), and its application id, recording
+id and name. Rust tests compare the dump with what they logged.
 
 usage: check_rrd_dump.py FILE [ENTITY_PREFIX]
 """
@@ -54,8 +54,15 @@ def main() -> None:
                     e["rows"].append({"times": times, "components": comps})
         for e in entities.values():
             e["rows"].sort(key=lambda r: sorted(r["times"].items()))
+        # The recording's name is a property: the viewer lists the recording by it.
+        name = entities.get("/__properties", {}).get("static", {}).get("RecordingInfo:name")
         out["recordings"].append(
-            {"application_id": store.application_id, "recording_id": store.recording_id, "entities": entities}
+            {
+                "application_id": store.application_id,
+                "recording_id": store.recording_id,
+                "name": name[0] if name else None,
+                "entities": entities,
+            }
         )
     print(json.dumps(out))
 

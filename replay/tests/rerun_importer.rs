@@ -1,17 +1,22 @@
-//! `rerun-loader-cdsp` follows Rerun's external data-loader protocol: an `.rrd` stream on stdout
+//! `rerun-importer-cdsp` follows Rerun's external importer protocol: an `.rrd` stream on stdout
 //! for files it handles (checked with `rerun rrd verify` and rerun-sdk's reader), exit code 66 and
-//! no output for files it does not.
+//! no output for files it does not; the recording is named after the stage and the file.
 
 use std::process::Command;
 
-fn loader() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_rerun-loader-cdsp"))
+fn importer() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_rerun-importer-cdsp"))
+}
+
+fn dump(rrd: &std::path::Path) -> serde_json::Value {
+    let script = testkit::workspace_root().join("viewer_blueprints/tests/py/check_rrd_dump.py");
+    serde_json::from_str(&testkit::run_python(&script, &[rrd.to_str().unwrap()])).unwrap()
 }
 
 #[test]
 fn kinect_bag_streams_an_ingest_recording() {
     let bag = testkit::workspace_root().join("sample_logs/kinect_reach.bag");
-    let out = loader()
+    let out = importer()
         .arg(&bag)
         .args([
             "--application-id",
@@ -34,15 +39,14 @@ fn kinect_bag_streams_an_ingest_recording() {
     std::fs::write(&rrd, &out.stdout).unwrap();
     testkit::rerun_rrd_verify(&[&rrd]);
 
-    let script = testkit::workspace_root().join("viewer_blueprints/tests/py/check_rrd_dump.py");
-    let d: serde_json::Value =
-        serde_json::from_str(&testkit::run_python(&script, &[rrd.to_str().unwrap()])).unwrap();
+    let d = dump(&rrd);
     let rec = &d["recordings"][0];
     assert_eq!(rec["application_id"], "cdsp-ingest");
     assert_eq!(
         rec["recording_id"], "shared-id",
         "the viewer's recording id is used"
     );
+    assert_eq!(rec["name"], "cdsp-ingest kinect_reach.bag");
     let e = rec["entities"].as_object().unwrap();
     assert!(
         e["/world/skeleton/joints"]["rows"]
@@ -65,7 +69,7 @@ fn other_files_are_not_ours() {
     let txt = dir.path().join("notes.txt");
     std::fs::write(&txt, "hello").unwrap();
     for file in [txt, testkit::workspace_root().join("Cargo.toml")] {
-        let out = loader()
+        let out = importer()
             .arg(&file)
             .args(["--recording-id", "r"])
             .output()
@@ -78,4 +82,40 @@ fn other_files_are_not_ours() {
         );
         assert!(out.stdout.is_empty());
     }
+}
+
+/// Without an id from the viewer, the recording's id is made of the stage, the file's name and its
+/// contents: the same for a copy of the file anywhere else, and without a directory in it.
+#[test]
+fn without_the_viewers_id_the_id_holds_no_path() {
+    let dir = tempfile::tempdir().unwrap();
+    let bag = testkit::workspace_root().join("sample_logs/kinect_reach.bag");
+    let copy = dir.path().join("kinect_reach.bag");
+    std::fs::copy(&bag, &copy).unwrap();
+    let mut ids = Vec::new();
+    for (k, file) in [&bag, &copy].into_iter().enumerate() {
+        let out = importer().arg(file).output().unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let rrd = dir.path().join(format!("{k}.rrd"));
+        std::fs::write(&rrd, &out.stdout).unwrap();
+        let d = dump(&rrd);
+        ids.push(
+            d["recordings"][0]["recording_id"]
+                .as_str()
+                .unwrap()
+                .to_string(),
+        );
+        assert_eq!(d["recordings"][0]["name"], "cdsp-ingest kinect_reach.bag");
+    }
+    assert_eq!(ids[0], ids[1]);
+    assert!(
+        ids[0].starts_with("cdsp-ingest:kinect_reach.bag:"),
+        "{}",
+        ids[0]
+    );
+    assert!(!ids[0].contains('/'), "{}", ids[0]);
 }

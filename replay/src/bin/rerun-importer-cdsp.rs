@@ -1,24 +1,32 @@
-//! `rerun-loader-cdsp`: a Rerun external data loader (importer) for the files cdsp reads.
+//! `rerun-importer-cdsp`: a Rerun external importer for the files cdsp reads.
 //!
-//! The Rerun viewer runs every executable on PATH named `rerun-loader-*` (or `rerun-importer-*`)
-//! with the path of a file it is asked to open, and reads an `.rrd` stream from its stdout. A loader
-//! that does not handle the file exits with code 66 (`rerun::EXTERNAL_IMPORTER_INCOMPATIBLE_EXIT_CODE`)
-//! and the viewer tries the others. With this on PATH, `rerun kinect.bag` shows the skeleton and the
-//! demonstrations cdsp would cut from it, and `rerun model.mcap` also shows the learned model.
+//! The Rerun viewer runs every executable on PATH named `rerun-importer-*` with the path of a file it is
+//! asked to open, and reads an `.rrd` stream from its stdout. An importer that does not handle the file
+//! exits with code 66 (`rerun::EXTERNAL_IMPORTER_INCOMPATIBLE_EXIT_CODE`) and the viewer tries the others.
+//! With this on PATH, `rerun kinect.bag` shows the skeleton and the demonstrations cdsp would cut from it,
+//! and `rerun model.mcap` also shows the learned model.
+//!
+//! Its former name `rerun-loader-cdsp` (Rerun's `rerun-loader-*` prefix, deprecated since 0.32) works as an
+//! alias: a link of that name to this binary behaves the same, with a deprecation note, and stands aside
+//! when `rerun-importer-cdsp` is on PATH too, so that a file is not imported twice.
 
 use anyhow::Context;
 use clap::Parser;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
-use viewer_blueprints::{Layout, Target, Viewer};
+use viewer_blueprints::{Layout, RecordingName, Target, Viewer};
 
-/// Rerun data loader for cdsp: streams Kinect recordings (ROS bags, rosbag2, CSV/JSON/.skeleton
+const NAME: &str = "rerun-importer-cdsp";
+/// The name before Rerun 0.36 preferred `rerun-importer-*`: a deprecated alias.
+const DEPRECATED_NAME: &str = "rerun-loader-cdsp";
+
+/// Rerun importer for cdsp: streams Kinect recordings (ROS bags, rosbag2, CSV/JSON/.skeleton
 /// exports, LASA .mat) and cdsp model files to stdout as a Rerun recording.
 ///
 /// Called by the Rerun viewer, not by hand (its stdout is binary). Files it does not handle make it
 /// exit with code 66, Rerun's "not mine" code.
 #[derive(Parser)]
-#[command(version, about)]
+#[command(name = NAME, version, about)]
 struct Args {
     /// The file the viewer was asked to open.
     path: PathBuf,
@@ -92,12 +100,10 @@ fn classify_mcap(path: &Path) -> Option<Kind> {
     }
 }
 
-fn load_model(args: &Args, recording_id: &str) -> anyhow::Result<()> {
+fn load_model(args: &Args, name: &RecordingName) -> anyhow::Result<()> {
     let path = &args.path;
-    let model = learn::Model::load(path)
-        .with_context(|| format!("reading the model in {}", path.display()))?;
-    let demos = ingest::read_demonstrations(path)
-        .with_context(|| format!("reading the demonstrations in {}", path.display()))?;
+    let model = learn::Model::load(path)?;
+    let demos = ingest::read_demonstrations(path)?;
     let file = contract::McapFile::open(path)?;
     let mut progress = Vec::new();
     file.for_each_message(|topic, _, data| {
@@ -108,31 +114,70 @@ fn load_model(args: &Args, recording_id: &str) -> anyhow::Result<()> {
         }
         Ok(())
     })?;
-    let viewer = Viewer::open(&Target::Stdout, Layout::Learn, recording_id, &[])?;
+    let viewer = Viewer::open(&Target::Stdout, Layout::Learn, name, &[])?;
     learn::viewer::log_model(viewer.stream(), &model, &demos.demos, &progress)?;
     viewer.finish()?;
     Ok(())
 }
 
-fn load_recording(args: &Args, recording_id: &str) -> anyhow::Result<()> {
-    let recording = ingest::sources::open(&args.path, &Default::default())
-        .with_context(|| format!("reading {}", args.path.display()))?;
+fn load_recording(args: &Args, name: &RecordingName) -> anyhow::Result<()> {
+    let recording = ingest::sources::open(&args.path, &Default::default())?;
     // The pipeline's own defaults choose the joint (right_hand, or the only one) and say what exists.
     let settings = ingest::Settings::defaults_for(recording.dim);
     let outcome = ingest::run_pipeline(&recording, &settings)
         .with_context(|| format!("ingesting {}", args.path.display()))?;
-    let viewer = Viewer::open(&Target::Stdout, Layout::Ingest, recording_id, &[])?;
+    let viewer = Viewer::open(&Target::Stdout, Layout::Ingest, name, &[])?;
     ingest::viewer::log_ingest(viewer.stream(), &recording, &outcome)?;
     viewer.finish()?;
     Ok(())
 }
 
+/// How the viewer lists the recording; the id is the viewer's when it passes one (other importers of the
+/// same file log into it too).
+fn recording_name(args: &Args, layout: Layout) -> anyhow::Result<RecordingName> {
+    let name = match &args.recording_id {
+        Some(id) => RecordingName::of_inputs(layout, &[(&args.path, "")]).with_id(id.clone()),
+        None => {
+            let content = ingest::sources::content_file(&args.path)?;
+            let sha256 = contract::sha256_file(&content)
+                .with_context(|| format!("cannot read {}", content.display()))?;
+            RecordingName::of_inputs(layout, &[(&args.path, &sha256)])
+        }
+    };
+    Ok(name)
+}
+
+/// Run under the deprecated name: a note for whoever set it up, and no second import of the file when
+/// `rerun-importer-cdsp` itself is on PATH.
+fn as_deprecated_alias() -> Option<ExitCode> {
+    let invoked = std::env::args_os().next().map(PathBuf::from)?;
+    if invoked.file_name()? != DEPRECATED_NAME {
+        return None;
+    }
+    let importer_on_path = std::env::var_os("PATH")
+        .is_some_and(|paths| std::env::split_paths(&paths).any(|dir| dir.join(NAME).is_file()));
+    if importer_on_path {
+        return Some(ExitCode::from(
+            rerun::EXTERNAL_IMPORTER_INCOMPATIBLE_EXIT_CODE as u8,
+        ));
+    }
+    tracing::warn!(
+        "{DEPRECATED_NAME} is the deprecated name of {NAME}: put {NAME} on PATH instead"
+    );
+    None
+}
+
 fn main() -> ExitCode {
-    tracing_subscriber::fmt()
-        .with_writer(std::io::stderr)
-        .with_env_filter(tracing_subscriber::EnvFilter::from_default_env())
-        .init();
+    // Run by the viewer, which shows its stderr: warnings and errors only.
+    cli::LogArgs {
+        quiet: true,
+        verbose: 0,
+    }
+    .init();
     let args = Args::parse();
+    if let Some(code) = as_deprecated_alias() {
+        return code;
+    }
     let Some(kind) = classify(&args.path) else {
         return ExitCode::from(rerun::EXTERNAL_IMPORTER_INCOMPATIBLE_EXIT_CODE as u8);
     };
@@ -141,24 +186,19 @@ fn main() -> ExitCode {
             "--entity-path-prefix {prefix} is ignored: cdsp's blueprints use fixed entity paths"
         );
     }
-    let name = args
-        .path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    let recording_id = args
-        .recording_id
-        .clone()
-        .unwrap_or_else(|| format!("cdsp-{name}"));
     let result = match kind {
-        Kind::Recording => load_recording(&args, &recording_id),
-        Kind::Model => load_model(&args, &recording_id),
+        Kind::Recording => {
+            recording_name(&args, Layout::Ingest).and_then(|name| load_recording(&args, &name))
+        }
+        Kind::Model => {
+            recording_name(&args, Layout::Learn).and_then(|name| load_model(&args, &name))
+        }
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("rerun-loader-cdsp: {e:#}");
-            ExitCode::FAILURE
+            eprintln!("{NAME}: error: {}", cli::error_text(&e));
+            ExitCode::from(cli::FAILURE)
         }
     }
 }

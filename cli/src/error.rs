@@ -1,0 +1,99 @@
+//! Printing an error and choosing the exit status.
+
+use std::process::ExitCode;
+
+/// Exit status of a run that failed on its input, its options' values or an output.
+pub const FAILURE: u8 = 1;
+
+/// `e` and its causes on one line, separated by `: `, each cause named once.
+///
+/// Library errors often both show their source in their own message and return it as `source()` (e.g.
+/// "cannot read x.mcap: No such file or directory" with the `io::Error` as its source), and callers add
+/// context that the inner message already holds; printing the whole chain then repeats the same words two or
+/// three times. A cause whose text is already part of what is printed is left out.
+pub fn error_text(e: &anyhow::Error) -> String {
+    let mut text = String::new();
+    for cause in e.chain() {
+        let cause = cause.to_string();
+        if cause.is_empty() || text.contains(&cause) {
+            continue;
+        }
+        if text.is_empty() {
+            text = cause;
+        } else if cause.contains(&text) {
+            // A context that only repeats its cause with more words: keep the longer one.
+            text = cause;
+        } else {
+            text.push_str(": ");
+            text.push_str(&cause);
+        }
+    }
+    text
+}
+
+/// The exit status of a tool's `main`: the run's own on success; on an error, prints `error: ` and
+/// [`error_text`] to stderr and returns [`FAILURE`].
+pub fn exit_status(result: anyhow::Result<ExitCode>) -> ExitCode {
+    match result {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("error: {}", error_text(&e));
+            ExitCode::from(FAILURE)
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use anyhow::Context;
+
+    /// A library error that both prints its source and returns it, as thiserror's `{source}` does.
+    #[derive(Debug)]
+    struct CannotRead(std::io::Error);
+    impl std::fmt::Display for CannotRead {
+        fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+            write!(f, "cannot read missing.mcap: {}", self.0)
+        }
+    }
+    impl std::error::Error for CannotRead {
+        fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+            Some(&self.0)
+        }
+    }
+
+    fn missing() -> std::io::Error {
+        std::io::Error::from(std::io::ErrorKind::NotFound)
+    }
+
+    #[test]
+    fn a_source_printed_by_its_error_is_not_repeated() {
+        let e = anyhow::Error::new(CannotRead(missing())).context("cannot load model missing.mcap");
+        let text = error_text(&e);
+        assert_eq!(text.matches("entity not found").count(), 1, "{text}");
+        assert_eq!(
+            text,
+            "cannot load model missing.mcap: cannot read missing.mcap: entity not found"
+        );
+    }
+
+    #[test]
+    fn distinct_causes_are_all_kept() {
+        let e = Err::<(), _>(missing())
+            .context("reading demos.mcap")
+            .context("fitting")
+            .unwrap_err();
+        assert_eq!(
+            error_text(&e),
+            "fitting: reading demos.mcap: entity not found"
+        );
+    }
+
+    #[test]
+    fn a_context_that_its_cause_repeats_gives_way_to_it() {
+        let e = anyhow::anyhow!("x.bag: no demonstration").context("x.bag");
+        assert_eq!(error_text(&e), "x.bag: no demonstration");
+        let e = anyhow::anyhow!("x.bag").context("x.bag: no demonstration");
+        assert_eq!(error_text(&e), "x.bag: no demonstration");
+    }
+}

@@ -1,0 +1,16 @@
+//! What cdsp's command-line tools (`cdsp-ingest`, `cdsp-learn`, `cdsp-replay`, `rerun-importer-cdsp`) do the
+//! same way, so that a user meets one convention:
+//!
+//! - [`LogArgs`]: `-q/--quiet` (warnings and errors only, no progress bars) and `-v`/`-vv` (debug, trace);
+//!   `RUST_LOG` overrides both;
+//! - log lines are coloured only when stderr is a terminal (and `NO_COLOR` is unset), and progress bars
+//!   ([`progress`]) are drawn only on a terminal, so a log file or a pipe gets plain text;
+//! - [`exit_status`]: an error is printed once, as `error: ` and its causes, each named once ([`error_text`]),
+//!   and gives exit status 1; clap's usage errors give 2, an interrupt 130 (`contract::output`).
+
+mod error;
+mod log;
+pub mod progress;
+
+pub use error::{error_text, exit_status, FAILURE};
+pub use log::LogArgs;

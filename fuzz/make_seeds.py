@@ -26,6 +26,7 @@ sys.path.insert(0, str(ROOT / "ingest/tests/py"))
 import make_bags  # noqa: E402  (the fixture writers of ingest/tests/bags.rs)
 import make_cli_inputs  # noqa: E402
 from rosbags.rosbag2 import StoragePlugin  # noqa: E402
+from rosbags.typesys import get_types_from_msg  # noqa: E402
 
 SEEDS = ROOT / "fuzz/corpus-seeds"
 TS1, TS2 = make_bags.TS1, make_bags.TS2
@@ -107,6 +108,17 @@ def cdr_messages():
         uv_coordinates=[], text="ball", mesh_resource="",
         mesh_file=T["visualization_msgs/msg/MeshFile"](filename="", data=np.array([], dtype=np.uint8)), mesh_use_embedded_materials=False,
     ) if "visualization_msgs/msg/MeshFile" in T else None
+    # cdsp's own types, registered from the .msg files the Rust code embeds.
+    for name in ["TrainingProgress", "ReplayEvent"]:
+        typ = f"cdsp_msgs/msg/{name}"
+        if typ not in TS2.types:
+            TS2.register(get_types_from_msg((ROOT / f"contract/msg/{name}.msg").read_text(), typ))
+    T = TS2.types
+    extra[9] = ("cdsp_msgs/msg/TrainingProgress", T["cdsp_msgs/msg/TrainingProgress"](
+        phase="step", iteration=12, objective=0.25, data_error=0.5, constraint_margin=-2e-6, step_size=1e-3,
+        trust_radius=float("nan"), accepted=True))
+    extra[10] = ("cdsp_msgs/msg/ReplayEvent", T["cdsp_msgs/msg/ReplayEvent"](
+        rollout=3, label="start 3", kind=0, sample=51, start_s=0.5, end_s=0.5, delta=np.array([0.1, -0.2, 0.0])))
     for sel, (typ, msg) in extra.items():
         (d / f"extra_{typ.split('/')[-1]}").write_bytes(bytes([sel]) + TS2.serialize_cdr(msg, typ))
     if marker is not None:

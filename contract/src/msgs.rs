@@ -1,10 +1,12 @@
 //! The ROS 2 message types cdsp reads and writes, with their `ros2msg` schema text (the message
 //! definition followed by each dependency after a `====` line and `MSG: pkg/Type`, as rosbag2 writes it).
 //!
-//! Further types (e.g. `visualization_msgs/msg/MarkerArray`) live in their own submodules.
+//! Further types (e.g. `visualization_msgs/msg/MarkerArray`, cdsp's own `cdsp_msgs`) live in their own
+//! submodules.
 
 use crate::cdr::{CdrError, CdrReader, CdrWriter};
 
+pub mod cdsp;
 pub mod visualization;
 
 /// A ROS 2 message that can be written to and read from CDR.

@@ -4,7 +4,6 @@
 use crate::msgs::RosMessage;
 use mcap::records::{MessageHeader, Metadata};
 use mcap::{Attachment, WriteOptions, Writer};
-use serde::Serialize;
 use std::borrow::Cow;
 use std::collections::{BTreeMap, HashMap};
 use std::io::{Seek, Write};
@@ -14,6 +13,7 @@ use thiserror::Error;
 pub enum WriterError {
     #[error("MCAP write failed: {0}")]
     Mcap(#[from] mcap::McapError),
+    /// Encoding a metadata record's values (every value is JSON text).
     #[error("JSON encoding failed: {0}")]
     Json(#[from] serde_json::Error),
     #[error("topic {topic} was opened with type {existing}, not {requested}")]
@@ -30,7 +30,7 @@ struct ChannelInfo {
     sequence: u32,
 }
 
-/// Writes ROS 2 messages (CDR) and cdsp's JSON records into one MCAP file.
+/// Writes ROS 2 messages (CDR) into one MCAP file.
 pub struct Ros2McapWriter<W: Write + Seek> {
     inner: Writer<W>,
     schemas: HashMap<String, u16>,
@@ -51,14 +51,7 @@ impl<W: Write + Seek> Ros2McapWriter<W> {
         })
     }
 
-    fn channel(
-        &mut self,
-        topic: &str,
-        type_name: &str,
-        schema_encoding: &str,
-        schema: &[u8],
-        message_encoding: &str,
-    ) -> Result<u16, WriterError> {
+    fn channel(&mut self, topic: &str, type_name: &str, schema: &[u8]) -> Result<u16, WriterError> {
         if let Some(c) = self.channels.get(topic) {
             if c.type_name != type_name {
                 return Err(WriterError::TypeMismatch {
@@ -72,14 +65,14 @@ impl<W: Write + Seek> Ros2McapWriter<W> {
         let schema_id = match self.schemas.get(type_name) {
             Some(&id) => id,
             None => {
-                let id = self.inner.add_schema(type_name, schema_encoding, schema)?;
+                let id = self.inner.add_schema(type_name, "ros2msg", schema)?;
                 self.schemas.insert(type_name.into(), id);
                 id
             }
         };
         let id = self
             .inner
-            .add_channel(schema_id, topic, message_encoding, &BTreeMap::new())?;
+            .add_channel(schema_id, topic, "cdr", &BTreeMap::new())?;
         self.channels.insert(
             topic.into(),
             ChannelInfo {
@@ -93,14 +86,8 @@ impl<W: Write + Seek> Ros2McapWriter<W> {
 
     /// Declares a topic without writing to it, so channels appear in a fixed order.
     pub fn declare<M: RosMessage>(&mut self, topic: &str) -> Result<(), WriterError> {
-        self.channel(
-            topic,
-            M::TYPE_NAME,
-            "ros2msg",
-            M::DEFINITION.as_bytes(),
-            "cdr",
-        )
-        .map(|_| ())
+        self.channel(topic, M::TYPE_NAME, M::DEFINITION.as_bytes())
+            .map(|_| ())
     }
 
     fn write_raw(&mut self, topic: &str, log_time_ns: u64, data: &[u8]) -> Result<(), WriterError> {
@@ -128,26 +115,6 @@ impl<W: Write + Seek> Ros2McapWriter<W> {
     ) -> Result<(), WriterError> {
         self.declare::<M>(topic)?;
         self.write_raw(topic, log_time_ns, &msg.to_cdr())
-    }
-
-    /// Writes a cdsp record that has no ROS type, as JSON with a JSON schema.
-    pub fn write_json<T: Serialize>(
-        &mut self,
-        topic: &str,
-        schema_name: &str,
-        json_schema: &str,
-        log_time_ns: u64,
-        value: &T,
-    ) -> Result<(), WriterError> {
-        self.channel(
-            topic,
-            schema_name,
-            "jsonschema",
-            json_schema.as_bytes(),
-            "json",
-        )?;
-        let data = serde_json::to_vec(value)?;
-        self.write_raw(topic, log_time_ns, &data)
     }
 
     /// Writes a metadata record (a string map).

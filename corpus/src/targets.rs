@@ -4,6 +4,7 @@
 //! do next (evaluate a model, measure clearance to obstacles), because a value that parses but panics
 //! when used is the same bug.
 
+use contract::msgs::cdsp::{ReplayEvent, TrainingProgress};
 use contract::msgs::visualization::{Marker, MarkerArray};
 use contract::msgs::{
     JointState, PointStamped, PoseStamped, RosMessage, StringMsg, TfMessage, TransformStamped,
@@ -91,7 +92,7 @@ pub fn cdr_messages(data: &[u8]) {
     let Some((&which, msg)) = data.split_first() else {
         return;
     };
-    match which % 9 {
+    match which % 11 {
         0 => cdr_round_trip::<PointStamped>(msg),
         1 => cdr_round_trip::<Vector3Stamped>(msg),
         2 => cdr_round_trip::<PoseStamped>(msg),
@@ -100,7 +101,9 @@ pub fn cdr_messages(data: &[u8]) {
         5 => cdr_round_trip::<JointState>(msg),
         6 => cdr_round_trip::<StringMsg>(msg),
         7 => cdr_round_trip::<Marker>(msg),
-        _ => cdr_round_trip::<MarkerArray>(msg),
+        8 => cdr_round_trip::<MarkerArray>(msg),
+        9 => cdr_round_trip::<TrainingProgress>(msg),
+        _ => cdr_round_trip::<ReplayEvent>(msg),
     }
 }
 

@@ -6,7 +6,6 @@
 //! commands, so such a dependency fails here instead of costing every fresh clone ten minutes.
 
 use std::collections::{BTreeMap, BTreeSet};
-use std::process::Command;
 
 /// The packages `scripts/run_sample.sh` builds (and `testkit::build_tools` for the cross-tool tests).
 const TOOLS: [&str; 3] = ["cdsp-ingest", "cdsp-learn", "cdsp-replay"];
@@ -14,8 +13,7 @@ const TOOLS: [&str; 3] = ["cdsp-ingest", "cdsp-learn", "cdsp-replay"];
 /// `package version (source)` -> every feature set cargo resolves for it (a crate used both as a build
 /// or proc-macro dependency and as a normal one can have two).
 fn resolved(args: &[&str]) -> BTreeMap<String, BTreeSet<String>> {
-    let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
-    let out = Command::new(cargo)
+    let out = testkit::cargo()
         .current_dir(testkit::workspace_root())
         .args(["tree", "--locked", "--prefix", "none", "-f", "{p}|{f}"])
         .args(args)

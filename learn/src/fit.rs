@@ -128,7 +128,7 @@ impl std::fmt::Display for StopReason {
     }
 }
 
-/// One record of the training-progress channel.
+/// One record of the training-progress channel (`crate::progress`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ProgressRecord {
     /// `lm`, `feasible`, `step` or `metric`.
@@ -144,9 +144,6 @@ pub struct ProgressRecord {
     pub trust_radius: Option<f64>,
     pub accepted: bool,
 }
-
-/// The JSON schema of [`ProgressRecord`] for the MCAP channel.
-pub const PROGRESS_SCHEMA: &str = r#"{"type":"object","properties":{"phase":{"type":"string"},"iteration":{"type":"integer"},"objective":{"type":"number"},"data_error":{"type":"number"},"constraint_margin":{"type":["number","null"]},"step_size":{"type":"number"},"trust_radius":{"type":["number","null"]},"accepted":{"type":"boolean"}},"required":["phase","iteration","objective","data_error","step_size","accepted"]}"#;
 
 #[derive(Debug, Error)]
 pub enum FitError {

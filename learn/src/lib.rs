@@ -18,6 +18,7 @@ pub mod model;
 pub mod net;
 pub mod objective;
 pub mod pipeline;
+pub mod progress;
 pub mod rollout;
 pub mod scp;
 pub mod sdp;

@@ -6,7 +6,7 @@
 //! training-progress channel and the `cdsp.learn` metadata record.
 
 use crate::certificate::{self, Certificate, CertificateError, CertificateReport, WarpBounds};
-use crate::fit::{FitSettings, ProgressRecord, StopReason, PROGRESS_SCHEMA};
+use crate::fit::{FitSettings, ProgressRecord, StopReason};
 use crate::net::ContractingNet;
 use crate::training::DataOptions;
 use crate::warp::Warp;
@@ -264,16 +264,7 @@ pub fn write_model(path: &Path, file: &ModelFile<'_>, inputs: &[&Path]) -> Resul
     let out = AtomicOutput::create(path, inputs)?;
     let mut w = Ros2McapWriter::new(out)?;
     ingest::write_demos(&mut w, file.demos, file.record)?;
-    for (k, record) in file.progress.iter().enumerate() {
-        // Progress has no wall-clock time; the record's position is its log time (deterministic bytes).
-        w.write_json(
-            topics::TRAINING_PROGRESS,
-            "cdsp/TrainingProgress",
-            PROGRESS_SCHEMA,
-            k as u64,
-            record,
-        )?;
-    }
+    crate::progress::write(&mut w, file.progress)?;
     let model = file.model;
     let bytes = serde_json::to_vec_pretty(model)?;
     w.attach(topics::MODEL_ATTACHMENT, "application/json", &bytes)?;

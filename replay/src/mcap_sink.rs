@@ -2,8 +2,9 @@
 //! `visualization_msgs/msg/MarkerArray`, the demonstrations for comparison, an events channel and the
 //! `cdsp.replay` metadata record (model sha256, every setting, the summary table, the lineage).
 
-use crate::generate::Replay;
+use crate::generate::{Event, Replay};
 use crate::obstacles::{Scene, Shape};
+use contract::msgs::cdsp::ReplayEvent;
 use contract::msgs::visualization::{marker_type, ColorRgba, Marker, MarkerArray};
 use contract::msgs::{Header, PointStamped, Pose};
 use contract::{topics, AtomicOutput, Ros2McapWriter, WriterError};
@@ -16,9 +17,8 @@ use thiserror::Error;
 
 /// Goal markers (`visualization_msgs/msg/MarkerArray`).
 pub const GOALS: &str = "/cdsp/goals";
-/// Perturbations and dwell times of the rollouts (JSON).
+/// Perturbations and dwell times of the rollouts (`cdsp_msgs/msg/ReplayEvent`).
 pub const EVENTS: &str = "/cdsp/replay/events";
-const EVENT_SCHEMA: &str = r#"{"type":"object","properties":{"rollout":{"type":"integer"},"label":{"type":"string"},"event":{"type":"object"}},"required":["rollout","label","event"]}"#;
 
 #[derive(Debug, Error)]
 pub enum SinkError {
@@ -107,11 +107,37 @@ pub fn obstacle_markers(scene: &Scene, frame_id: &str) -> MarkerArray {
     MarkerArray { markers }
 }
 
-#[derive(Serialize)]
-struct EventRecord<'a> {
-    rollout: usize,
-    label: &'a str,
-    event: &'a crate::generate::Event,
+/// Event `e` of rollout `k` as a ROS message, with the sample it happened at.
+fn event_message(k: usize, label: &str, e: &Event) -> (usize, ReplayEvent) {
+    let index = |i: usize| u32::try_from(i).unwrap_or(u32::MAX);
+    let (kind, sample, start_s, end_s, delta) = match e {
+        Event::Perturbation {
+            sample,
+            time_s,
+            delta,
+        } => (
+            ReplayEvent::PERTURBATION,
+            *sample,
+            *time_s,
+            *time_s,
+            delta.clone(),
+        ),
+        Event::Dwell {
+            sample,
+            from_s,
+            to_s,
+        } => (ReplayEvent::DWELL, *sample, *from_s, *to_s, Vec::new()),
+    };
+    let message = ReplayEvent {
+        rollout: index(k),
+        label: label.to_string(),
+        kind,
+        sample: index(sample),
+        start_s,
+        end_s,
+        delta,
+    };
+    (sample, message)
 }
 
 #[derive(Serialize)]
@@ -202,21 +228,8 @@ pub fn write_channels<W: Write + Seek>(
             )?;
         }
         for e in &r.events {
-            let sample = match e {
-                crate::generate::Event::Perturbation { sample, .. }
-                | crate::generate::Event::Dwell { sample, .. } => *sample,
-            };
-            w.write_json(
-                EVENTS,
-                "cdsp.replay.Event",
-                EVENT_SCHEMA,
-                r.stamp_ns(sample),
-                &EventRecord {
-                    rollout: k,
-                    label: &r.label,
-                    event: e,
-                },
-            )?;
+            let (sample, m) = event_message(k, &r.label, e);
+            w.write(EVENTS, r.stamp_ns(sample), &m)?;
         }
     }
     Ok(())

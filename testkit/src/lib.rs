@@ -123,6 +123,34 @@ pub fn rerun_rrd_verify(files: &[&Path]) {
     );
 }
 
+/// The cargo running this test, as a command without the variables cargo sets for the test process
+/// (`CARGO_MANIFEST_DIR`, `CARGO_PKG_*`, ...). Build scripts such as ring's ask to rerun when those change,
+/// so a build started with them would recompile ring and the Rerun SDK above it, and the next build from
+/// a shell (without them) would recompile them again.
+pub fn cargo() -> Command {
+    let mut cmd = Command::new(std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into()));
+    for (name, _) in std::env::vars_os() {
+        let Some(name) = name.to_str() else { continue };
+        let set_for_tests = name.starts_with("CARGO_PKG_")
+            || name.starts_with("CARGO_BIN_EXE_")
+            || matches!(
+                name,
+                "CARGO_MANIFEST_DIR"
+                    | "CARGO_MANIFEST_PATH"
+                    | "CARGO_MANIFEST_LINKS"
+                    | "CARGO_CRATE_NAME"
+                    | "CARGO_BIN_NAME"
+                    | "CARGO_PRIMARY_PACKAGE"
+                    | "CARGO_TARGET_TMPDIR"
+                    | "OUT_DIR"
+            );
+        if set_for_tests {
+            cmd.env_remove(name);
+        }
+    }
+    cmd
+}
+
 /// Builds `cdsp-ingest`, `cdsp-learn` and `cdsp-replay` with the cargo and profile of the running test and
 /// returns the directory holding them. A test cannot name another package's binaries (`CARGO_BIN_EXE_*` covers
 /// only its own), so cross-tool tests build them here; cargo does nothing when they are up to date. It is the
@@ -147,8 +175,7 @@ fn build_tools_now() -> PathBuf {
         .and_then(|n| n.to_str())
         .unwrap_or("debug")
         .to_string();
-    let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
-    let mut cmd = Command::new(cargo);
+    let mut cmd = cargo();
     cmd.current_dir(workspace_root()).args([
         "build",
         "--bins",

@@ -104,16 +104,7 @@ fn load_model(args: &Args, name: &RecordingName) -> anyhow::Result<()> {
     let path = &args.path;
     let model = learn::Model::load(path)?;
     let demos = ingest::read_demonstrations(path)?;
-    let file = contract::McapFile::open(path)?;
-    let mut progress = Vec::new();
-    file.for_each_message(|topic, _, data| {
-        if topic == contract::topics::TRAINING_PROGRESS {
-            if let Ok(record) = serde_json::from_slice::<learn::fit::ProgressRecord>(data) {
-                progress.push(record);
-            }
-        }
-        Ok(())
-    })?;
+    let progress = learn::progress::read(&contract::McapFile::open(path)?)?;
     let viewer = Viewer::open(&Target::Stdout, Layout::Learn, name, &[])?;
     learn::viewer::log_model(viewer.stream(), &model, &demos.demos, &progress)?;
     viewer.finish()?;

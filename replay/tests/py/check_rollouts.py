@@ -5,18 +5,8 @@ against an expectation file written by the Rust test. Prints "ok <messages>" on 
 import json
 import sys
 
-from mcap.decoder import DecoderFactory as McapDecoderFactory
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
-
-
-class JsonDecoderFactory(McapDecoderFactory):
-    """cdsp's own records: JSON messages with a JSON schema."""
-
-    def decoder_for(self, message_encoding, schema):
-        if message_encoding == "json" and schema is not None and schema.encoding == "jsonschema":
-            return lambda data: json.loads(data)
-        return None
 
 
 def main(path, expected_path):
@@ -27,14 +17,14 @@ def main(path, expected_path):
     markers = {}
     events = []
     with open(path, "rb") as f:
-        reader = make_reader(f, decoder_factories=[DecoderFactory(), JsonDecoderFactory()])
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
         header = reader.get_header()
         assert header.profile == "ros2", header.profile
         summary = reader.get_summary()
         for channel in summary.channels.values():
             schema = summary.schemas[channel.schema_id]
-            if channel.message_encoding == "cdr":
-                assert schema.encoding == "ros2msg", schema.encoding
+            assert channel.message_encoding == "cdr", (channel.topic, channel.message_encoding)
+            assert schema.encoding == "ros2msg", (channel.topic, schema.encoding)
         n = 0
         for schema, channel, message, decoded in reader.iter_decoded_messages():
             n += 1
@@ -52,8 +42,8 @@ def main(path, expected_path):
                      "position": [m.pose.position.x, m.pose.position.y, m.pose.position.z], "text": m.text}
                     for m in decoded.markers
                 ]
-            elif channel.message_encoding == "json":
-                assert decoded == json.loads(message.data)
+            elif schema.name == "cdsp_msgs/msg/ReplayEvent":
+                assert decoded.kind in (decoded.PERTURBATION, decoded.DWELL), decoded.kind
                 events.append(decoded)
             else:
                 raise AssertionError(f"unexpected schema {schema.name} on {topic}")

@@ -14,7 +14,7 @@ pub mod writer;
 
 pub use cdr::{CdrError, CdrReader, CdrWriter};
 pub use msgs::RosMessage;
-pub use output::{AtomicOutput, OutputError};
+pub use output::{AtomicOutput, OutputError, RunOutputs};
 pub use provenance::{sha256_file, sha256_hex};
 pub use reader::{McapFile, ReadError};
 pub use writer::{Ros2McapWriter, WriterError};

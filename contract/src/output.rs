@@ -1,5 +1,7 @@
 //! Output files are written to a temporary file beside the target and renamed into place on success,
 //! so a failed or interrupted run never leaves a half-written file, and no tool overwrites its input.
+//! A run with several outputs holds them in a [`RunOutputs`] so that they appear together, once every one
+//! is complete, or not at all.
 
 use std::fs::File;
 use std::io::{BufWriter, Write};
@@ -47,6 +49,8 @@ pub enum OutputError {
     SameAsInput { output: PathBuf, input: PathBuf },
     #[error("cannot write {path}: the directory {dir} does not exist")]
     NoDirectory { path: PathBuf, dir: PathBuf },
+    #[error("cannot write {path}: it is a directory")]
+    IsDirectory { path: PathBuf },
     #[error("cannot write {path}: {source}")]
     Io {
         path: PathBuf,
@@ -78,6 +82,11 @@ impl AtomicOutput {
                     input: input.to_path_buf(),
                 });
             }
+        }
+        if target.is_dir() {
+            return Err(OutputError::IsDirectory {
+                path: target.into(),
+            });
         }
         let dir = match target.parent() {
             Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
@@ -115,8 +124,25 @@ impl AtomicOutput {
         &self.target
     }
 
-    /// Flushes, syncs and renames the file into place.
+    /// Flushes, syncs and renames the file into place; while a [`RunOutputs`] holds this run's outputs,
+    /// the rename waits for [`RunOutputs::commit`].
     pub fn commit(self) -> Result<(), OutputError> {
+        let complete = self.complete()?;
+        let mut held = held();
+        match held.as_mut() {
+            Some(outputs) => {
+                outputs.push(complete);
+                Ok(())
+            }
+            None => {
+                drop(held);
+                rename_all(vec![complete])
+            }
+        }
+    }
+
+    /// Everything but the rename: the bytes are on disk under the temporary name.
+    fn complete(self) -> Result<Complete, OutputError> {
         let target = self.target;
         let io = |source| OutputError::Io {
             path: target.clone(),
@@ -126,13 +152,94 @@ impl AtomicOutput {
         tmp.as_file().sync_all().map_err(io)?;
         // Temp files are created 0600; outputs are ordinary files.
         set_default_permissions(tmp.as_file()).map_err(io)?;
+        Ok(Complete {
+            tmp,
+            target,
+            _live: self._live,
+        })
+    }
+}
+
+/// An output written in full, waiting under its temporary name to be renamed into place.
+struct Complete {
+    tmp: tempfile::NamedTempFile,
+    target: PathBuf,
+    _live: LiveTemp,
+}
+
+/// Renames `outputs` into place, holding the list of live temporaries so that an interrupt sees either
+/// the temporary files or the outputs. If one rename fails, the outputs already renamed are removed again
+/// and the rest deleted: none of them is left.
+fn rename_all(outputs: Vec<Complete>) -> Result<(), OutputError> {
+    let mut temps = live_temps();
+    let mut renamed: Vec<PathBuf> = Vec::new();
+    // `LiveTemp`s take the lock to forget themselves: they are dropped after it is released.
+    let mut lives: Vec<LiveTemp> = Vec::new();
+    let mut failure = None;
+    let mut rest = outputs.into_iter();
+    for Complete { tmp, target, _live } in rest.by_ref() {
+        lives.push(_live);
         let temp_path = tmp.path().to_path_buf();
-        let mut temps = live_temps();
-        let persisted = tmp.persist(&target);
-        temps.retain(|p| p != &temp_path);
-        drop(temps);
-        persisted.map_err(|e| io(e.error))?;
-        Ok(())
+        match tmp.persist(&target) {
+            Ok(_) => {
+                temps.retain(|p| p != &temp_path);
+                renamed.push(target);
+            }
+            Err(e) => {
+                failure = Some(OutputError::Io {
+                    path: target,
+                    source: e.error,
+                });
+                break;
+            }
+        }
+    }
+    if failure.is_some() {
+        for target in &renamed {
+            let _ = std::fs::remove_file(target);
+        }
+    }
+    drop(temps);
+    drop(rest);
+    drop(lives);
+    failure.map_or(Ok(()), Err)
+}
+
+/// Outputs whose rename waits for [`RunOutputs::commit`]; `None` when no run holds its outputs.
+static HELD: Mutex<Option<Vec<Complete>>> = Mutex::new(None);
+
+fn held() -> MutexGuard<'static, Option<Vec<Complete>>> {
+    HELD.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+/// The outputs of one run, made to appear together. From [`RunOutputs::hold`] until
+/// [`RunOutputs::commit`], every [`AtomicOutput::commit`] in this process writes its file completely but
+/// leaves it under its temporary name; `commit` then renames them all. Dropping the guard instead (an
+/// error on the way out) deletes them, so a run whose last output fails (a full disk, say) leaves none of
+/// the others behind, and a pipeline step never looks done when it is not. For the binaries: one run at
+/// a time per process.
+#[must_use = "outputs appear only when the RunOutputs is committed"]
+pub struct RunOutputs(());
+
+impl RunOutputs {
+    pub fn hold() -> Self {
+        let previous = held().replace(Vec::new());
+        assert!(previous.is_none(), "a run's outputs are already held");
+        Self(())
+    }
+
+    /// Renames every output committed since [`RunOutputs::hold`] into place (all of them, or none).
+    pub fn commit(self) -> Result<(), OutputError> {
+        let outputs = held().take().unwrap_or_default();
+        rename_all(outputs)
+    }
+}
+
+impl Drop for RunOutputs {
+    fn drop(&mut self) {
+        // Deletes the temporary files of outputs never renamed (after `commit` nothing is left here).
+        let outputs = held().take();
+        drop(outputs);
     }
 }
 
@@ -177,6 +284,7 @@ mod tests {
 
     #[test]
     fn nothing_appears_until_commit() {
+        let _one = RUN.lock().unwrap_or_else(|e| e.into_inner());
         let dir = tempfile::tempdir().unwrap();
         let target = dir.path().join("out.mcap");
         let mut out = AtomicOutput::create(&target, &[]).unwrap();
@@ -196,6 +304,60 @@ mod tests {
         assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0);
     }
 
+    fn write(target: &Path, bytes: &[u8]) -> Result<(), OutputError> {
+        let mut out = AtomicOutput::create(target, &[])?;
+        out.write_all(bytes).unwrap();
+        out.commit()
+    }
+
+    /// The held outputs live in process-wide state: one test at a time touches it.
+    static RUN: Mutex<()> = Mutex::new(());
+
+    #[test]
+    fn held_outputs_appear_together_on_commit() {
+        let _one = RUN.lock().unwrap_or_else(|e| e.into_inner());
+        let dir = tempfile::tempdir().unwrap();
+        let (a, b) = (dir.path().join("a.mcap"), dir.path().join("b.png"));
+        let run = RunOutputs::hold();
+        write(&a, b"a").unwrap();
+        write(&b, b"b").unwrap();
+        assert!(!a.exists() && !b.exists());
+        run.commit().unwrap();
+        assert_eq!(std::fs::read(&a).unwrap(), b"a");
+        assert_eq!(std::fs::read(&b).unwrap(), b"b");
+        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 2);
+    }
+
+    #[test]
+    fn a_run_that_fails_before_committing_leaves_nothing() {
+        let _one = RUN.lock().unwrap_or_else(|e| e.into_inner());
+        let dir = tempfile::tempdir().unwrap();
+        {
+            let _run = RunOutputs::hold();
+            write(&dir.path().join("a.mcap"), b"a").unwrap();
+            // The run fails here (an error returned before `commit`).
+        }
+        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0);
+    }
+
+    #[test]
+    fn a_rename_that_fails_takes_back_the_ones_before_it() {
+        let _one = RUN.lock().unwrap_or_else(|e| e.into_inner());
+        let dir = tempfile::tempdir().unwrap();
+        let (a, b) = (dir.path().join("a.mcap"), dir.path().join("b.png"));
+        let run = RunOutputs::hold();
+        write(&a, b"a").unwrap();
+        write(&b, b"b").unwrap();
+        // Something takes the last output's path before the run ends: its rename fails.
+        std::fs::create_dir(&b).unwrap();
+        assert!(matches!(run.commit(), Err(OutputError::Io { path, .. }) if path == b));
+        let left: Vec<_> = std::fs::read_dir(dir.path())
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .collect();
+        assert_eq!(left, [b], "only the directory that blocked it");
+    }
+
     #[test]
     fn refuses_to_overwrite_input() {
         let dir = tempfile::tempdir().unwrap();
@@ -206,5 +368,9 @@ mod tests {
             .unwrap();
         assert!(matches!(err, OutputError::SameAsInput { .. }));
         assert!(AtomicOutput::create(Path::new("/nonexistent/dir/out.mcap"), &[]).is_err());
+        assert!(matches!(
+            AtomicOutput::create(dir.path(), &[]),
+            Err(OutputError::IsDirectory { .. })
+        ));
     }
 }

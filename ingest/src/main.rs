@@ -382,6 +382,7 @@ impl Ingested {
 fn single(cli: &Cli, input: &Path, output_path: &Path) -> Result<()> {
     // Refuse a bad output before the (possibly long) read; a rosbag2 directory's storage file is an input too.
     let content = sources::content_file(input)?;
+    let run = contract::RunOutputs::hold();
     let output = AtomicOutput::create(output_path, &[input, content.as_path()])?;
     let with_viewer = cli.viewer.target().is_some();
     let item = ingest_one(cli, input, &content, cli.skeleton || with_viewer, true)
@@ -394,17 +395,19 @@ fn single(cli: &Cli, input: &Path, output_path: &Path) -> Result<()> {
         .open(layout, &name, &[input, content.as_path(), output_path])?;
     item.write(cli, output)?;
     let outcome = &item.outcome;
-    tracing::info!(
-        "wrote {} demonstrations to {}",
-        outcome.demos.len(),
-        output_path.display()
-    );
     if let Some(viewer) = viewer {
         let recording = item.recording.as_ref().expect("kept for the viewer");
         ingest::viewer::log_ingest(viewer.stream(), recording, outcome)?;
         viewer.finish()?;
         tracing::info!("sent the Rerun recording");
     }
+    // demos.mcap and the .rrd appear together, once both are complete.
+    run.commit()?;
+    tracing::info!(
+        "wrote {} demonstrations to {}",
+        outcome.demos.len(),
+        output_path.display()
+    );
 
     if cli.json {
         let summary = json!({ "output": output_path.display().to_string(), "source": item.source, "report": outcome.report });

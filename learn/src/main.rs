@@ -181,6 +181,7 @@ fn run_fit(args: FitArgs) -> Result<()> {
     if inputs.is_empty() {
         bail!("usage: cdsp-learn DEMOS... -o MODEL")
     }
+    let run = contract::RunOutputs::hold();
     // The recording must not replace any of the demos files nor the model.
     let not_these: Vec<&Path> = inputs
         .iter()
@@ -269,6 +270,8 @@ fn run_fit(args: FitArgs) -> Result<()> {
         viewer.finish()?;
         tracing::info!("sent the Rerun recording");
     }
+    // model.mcap and the .rrd appear together, once both are complete.
+    run.commit()?;
     let m = &learned.model;
     if args.json {
         let sha256 = contract::sha256_file(&output)

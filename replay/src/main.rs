@@ -338,6 +338,7 @@ fn run(args: Args) -> Result<()> {
         .model
         .clone()
         .ok_or_else(|| anyhow!("usage: cdsp-replay MODEL -o OUT.mcap (see --help)"))?;
+    let outputs = contract::RunOutputs::hold();
     if args.output.is_none()
         && args.plot.is_none()
         && args.joints_plot.is_none()
@@ -532,15 +533,12 @@ fn run(args: Args) -> Result<()> {
             Some(run) => robot_sink::save(&replay, run, out, &inputs)?,
             None => mcap_sink::save(&replay, out, &inputs)?,
         }
-        info!("wrote {}", out.display());
     }
     if let (Some(png), Some(run)) = (&args.joints_plot, &robot_run) {
         robot_sink::plot::save(run, png, &inputs)?;
-        info!("wrote {}", png.display());
     }
     if let Some(png) = &args.plot {
         plot::save(&replay, Some(&loaded.model), png, &inputs)?;
-        info!("wrote {}", png.display());
     }
     if let Some(viewer) = viewer {
         replay::viewer::log_replay(viewer.stream(), &replay)?;
@@ -549,6 +547,14 @@ fn run(args: Args) -> Result<()> {
         }
         viewer.finish()?;
         info!("sent the Rerun recording");
+    }
+    // The rollouts, pictures and .rrd appear together, once every one is complete.
+    outputs.commit()?;
+    for out in [&args.output, &args.joints_plot, &args.plot]
+        .into_iter()
+        .flatten()
+    {
+        info!("wrote {}", out.display());
     }
 
     let lineage = RolloutLineage {

@@ -105,8 +105,15 @@ use image::ImageEncoder;
 
 fn draw_header(area: &Area<'_>, replay: &Replay) -> Result<(), PlotError> {
     let certified = replay.provenance.certification.is_certified();
-    let title = match &replay.provenance.model_path {
-        Some(p) => format!("cdsp-replay: {p}"),
+    // The file's name, not where it lies: the same picture from any directory (docs keep these images).
+    let model = replay
+        .provenance
+        .model_path
+        .as_deref()
+        .map(Path::new)
+        .and_then(Path::file_name);
+    let title = match model {
+        Some(name) => format!("cdsp-replay {}", name.to_string_lossy()),
         None => "cdsp-replay".to_string(),
     };
     area.draw_text(&title, &(FONT, 24).into_font().color(&BLACK), (12, 6))

@@ -364,3 +364,32 @@ fn json_summary_and_info_show_the_lineage_back_to_the_recording() {
         String::from_utf8_lossy(&o.stderr)
     );
 }
+
+/// The picture names the model by its file name: the same model in two directories (one of them deep and
+/// temporary, as when the docs' images are made) gives the same PNG, byte for byte.
+#[test]
+fn the_plot_shows_the_models_file_name_not_its_directory() {
+    let dir = tempfile::tempdir().unwrap();
+    let deep = dir.path().join("a/much/longer/temporary/path");
+    std::fs::create_dir_all(&deep).unwrap();
+    let pngs: Vec<PathBuf> = [dir.path().to_path_buf(), deep]
+        .iter()
+        .map(|d| {
+            let model = d.join("model.mcap");
+            std::fs::copy(&models().certified, &model).unwrap();
+            let png = d.join("replay.png");
+            run_ok(Command::new(bin("cdsp-replay")).args([
+                s(&model),
+                "--starts",
+                "demos",
+                "--plot",
+                s(&png),
+            ]));
+            png
+        })
+        .collect();
+    assert_eq!(
+        std::fs::read(&pngs[0]).unwrap(),
+        std::fs::read(&pngs[1]).unwrap()
+    );
+}

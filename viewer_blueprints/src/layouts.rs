@@ -4,9 +4,16 @@
 use crate::entities::{self, timelines};
 use rerun::blueprint::components::{PanelState, PlayState};
 use rerun::blueprint::{
-    Blueprint, BlueprintPanel, Horizontal, SelectionPanel, Spatial3DView, TextDocumentView,
-    TextLogView, TimePanel, TimeSeriesView, Vertical,
+    Blueprint, BlueprintActivation, BlueprintPanel, ContainerLike, Horizontal, SelectionPanel,
+    Spatial3DView, TextDocumentView, TextLogView, TimePanel, TimeSeriesView, Vertical,
 };
+use rerun::external::re_log_types::BlueprintActivationCommand;
+use rerun::external::re_sdk_types::blueprint::archetypes::PlotLegend;
+use rerun::log::{Chunk, LogMsg, RowId};
+use rerun::{
+    EntityPath, RecordingStream, RecordingStreamBuilder, RecordingStreamResult, StoreKind,
+};
+use rerun::{TimePoint, Timeline};
 
 /// One layout per stage, plus the robot view of a replay.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
@@ -62,8 +69,63 @@ impl Layout {
         }
     }
 
-    /// Builds the blueprint. Each call gives fresh view/container ids (Rerun draws them at random).
-    pub fn blueprint(self) -> Blueprint {
+    /// Sends the layout to `stream`'s viewer or file.
+    pub fn send(
+        self,
+        stream: &RecordingStream,
+        activation: BlueprintActivation,
+    ) -> RecordingStreamResult<()> {
+        let (messages, command) = self.messages(activation)?;
+        stream.send_blueprint(messages, command);
+        Ok(())
+    }
+
+    /// The blueprint store's messages and the command that activates it. Each call gives fresh
+    /// view/container ids (Rerun draws them at random).
+    ///
+    /// Rerun 0.36's Rust blueprint API has no setting for a time series view's legend (Python's
+    /// `plot_legend`); a legend is a property entity `<view>/PlotLegend` of the blueprint store, so it is
+    /// added to the store's messages here.
+    pub fn messages(
+        self,
+        activation: BlueprintActivation,
+    ) -> RecordingStreamResult<(Vec<LogMsg>, BlueprintActivationCommand)> {
+        let (blueprint, hidden_legends) = self.blueprint();
+        let (stream, storage) = RecordingStreamBuilder::new(self.application_id())
+            .recording_id("cdsp-blueprint")
+            .memory()?;
+        blueprint.send(&stream, activation)?;
+        let mut messages = Vec::new();
+        let mut command = None;
+        for message in storage.take() {
+            match message {
+                LogMsg::BlueprintActivationCommand(c) => command = Some(c),
+                m if m.store_id().kind() == StoreKind::Blueprint => messages.push(m),
+                _ => {}
+            }
+        }
+        let command = command.expect("Blueprint::send ends with its activation command");
+        // Blueprint data is logged at `blueprint` = 0, as the SDK does.
+        let at = TimePoint::from([(Timeline::new_sequence("blueprint"), 0)]);
+        for view in hidden_legends {
+            let legend = Chunk::builder(view.join(&EntityPath::from_single_string("PlotLegend")))
+                .with_archetype(
+                    RowId::new(),
+                    at.clone(),
+                    &PlotLegend::new().with_visible(false),
+                )
+                .build()?;
+            messages.push(LogMsg::ArrowMsg(
+                command.blueprint_id.clone(),
+                legend.to_arrow_msg()?,
+            ));
+        }
+        Ok((messages, command))
+    }
+
+    /// The blueprint, and the blueprint paths of the views whose legend is hidden.
+    fn blueprint(self) -> (Blueprint, Vec<EntityPath>) {
+        let mut hidden_legends = Vec::new();
         let root = match self {
             Layout::Ingest => Horizontal::new([
                 Spatial3DView::new("Skeleton and demonstrations")
@@ -128,9 +190,12 @@ impl Layout {
                     ])
                     .into(),
                 Vertical::new([
-                    TimeSeriesView::new("Joint angles")
-                        .with_origin(entities::JOINT_PLOTS)
-                        .into(),
+                    // 14 joints and their 28 limit lines: a legend would cover the plot (hovering a
+                    // line names it).
+                    without_legend(
+                        TimeSeriesView::new("Joint angles").with_origin(entities::JOINT_PLOTS),
+                        &mut hidden_legends,
+                    ),
                     TextDocumentView::new("Robot report")
                         .with_origin(entities::ROBOT_REPORT)
                         .into(),
@@ -141,7 +206,7 @@ impl Layout {
             .with_column_shares([3.0, 2.0]),
         };
         let time_panel = TimePanel::new().with_timeline(self.timeline());
-        match self {
+        let blueprint = match self {
             // A robot run opens at its end (final pose, whole joint series) with the side panels folded
             // away, so the arm and the plots get the room.
             Layout::Baxter => Blueprint::new(root)
@@ -149,6 +214,16 @@ impl Layout {
                 .with_blueprint_panel(BlueprintPanel::new().with_state(PanelState::Collapsed))
                 .with_selection_panel(SelectionPanel::new().with_state(PanelState::Collapsed)),
             _ => Blueprint::new(root).with_time_panel(time_panel),
-        }
+        };
+        (blueprint, hidden_legends)
     }
+}
+
+/// `view`, noting its blueprint path in `hidden` so that [`Layout::messages`] hides its legend.
+fn without_legend(view: TimeSeriesView, hidden: &mut Vec<EntityPath>) -> ContainerLike {
+    let view = ContainerLike::from(view);
+    if let ContainerLike::View(v) = &view {
+        hidden.push(v.blueprint_path());
+    }
+    view
 }

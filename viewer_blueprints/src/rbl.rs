@@ -4,7 +4,7 @@
 use crate::layouts::Layout;
 use crate::viewer::{RrdFileSink, ViewerError};
 use rerun::blueprint::BlueprintActivation;
-use rerun::{RecordingStreamBuilder, StoreKind};
+use rerun::log::LogMsg;
 use std::path::Path;
 
 /// Writes `layout` as an `.rbl` file at `path` (atomically).
@@ -13,25 +13,15 @@ use std::path::Path;
 /// draws random view, container and blueprint-store ids, and row ids carry the time they were made.
 /// What a layout *means* is compared instead (see the `blueprint_files` test).
 pub fn write_rbl(layout: Layout, path: &Path) -> Result<(), ViewerError> {
-    // Log into memory under a throw-away recording, then keep only the blueprint store's messages
-    // and its activation command.
-    let (stream, storage) = RecordingStreamBuilder::new(layout.application_id())
-        .recording_id("cdsp-blueprint-writer")
-        .memory()?;
-    layout.blueprint().send(
-        &stream,
-        BlueprintActivation {
-            make_active: true,
-            make_default: true,
-        },
-    )?;
-    let messages = storage.take();
+    // The blueprint store's messages and its activation command, without any recording.
+    let (messages, command) = layout.messages(BlueprintActivation {
+        make_active: true,
+        make_default: true,
+    })?;
     let sink = RrdFileSink::create(path, &[])?;
-    for msg in messages
-        .iter()
-        .filter(|m| m.store_id().kind() == StoreKind::Blueprint)
-    {
+    for msg in &messages {
         sink.append(msg);
     }
+    sink.append(&LogMsg::BlueprintActivationCommand(command));
     sink.finish()
 }

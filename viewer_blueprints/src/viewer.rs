@@ -94,7 +94,7 @@ impl Viewer {
         };
         // With an explicit id the SDK sends no recording properties; the name alone is deterministic.
         stream.send_recording_name(name.name.as_str())?;
-        layout.blueprint().send(
+        layout.send(
             &stream,
             rerun::blueprint::BlueprintActivation {
                 make_active: true,

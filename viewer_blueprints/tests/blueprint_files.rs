@@ -146,3 +146,31 @@ fn recordings_embed_the_committed_blueprint() {
         canonical(&committed(Layout::Replay), "cdsp-replay")
     );
 }
+
+/// The Baxter layout's joint plot (14 joints and 28 limit lines) hides its legend, which would cover the
+/// plot; the other time series views keep theirs.
+#[test]
+fn only_the_joint_plot_hides_its_legend() {
+    let dir = tempfile::tempdir().unwrap();
+    for layout in Layout::ALL {
+        let file = dir.path().join(layout.file_name());
+        write_rbl(layout, &file).unwrap();
+        let bp = canonical(&file, layout.application_id());
+        let entities = bp["entities"].as_object().unwrap();
+        for (path, components) in entities {
+            if components["ViewBlueprint:class_identifier"][0] != "TimeSeries" {
+                continue;
+            }
+            let name = components["ViewBlueprint:display_name"][0]
+                .as_str()
+                .unwrap();
+            let legend = &entities.get(&format!("{path}/PlotLegend"));
+            if name == "Joint angles" {
+                let legend = legend.unwrap_or_else(|| panic!("{layout:?}: no legend setting"));
+                assert_eq!(legend["PlotLegend:visible"], serde_json::json!([false]));
+            } else {
+                assert!(legend.is_none(), "{layout:?} {name}: {legend:?}");
+            }
+        }
+    }
+}

@@ -4,6 +4,7 @@
 use anyhow::Context;
 use clap::Parser;
 use std::path::PathBuf;
+use std::process::ExitCode;
 use viewer_blueprints::{write_rbl, Layout};
 
 /// Write cdsp's Rerun blueprints (ingest, learn, replay, baxter) as `.rbl` files.
@@ -13,17 +14,21 @@ struct Args {
     /// Directory to write `<layout>.rbl` into (must exist).
     #[arg(long, default_value = concat!(env!("CARGO_MANIFEST_DIR")))]
     out_dir: PathBuf,
+    #[command(flatten)]
+    log: cli::LogArgs,
 }
 
-fn main() -> anyhow::Result<()> {
-    tracing_subscriber::fmt()
-        .with_env_filter(tracing_subscriber::EnvFilter::from_default_env())
-        .init();
+fn main() -> ExitCode {
     let args = Args::parse();
+    args.log.init();
+    cli::exit_status(write_all(&args))
+}
+
+fn write_all(args: &Args) -> anyhow::Result<ExitCode> {
     for layout in Layout::ALL {
         let path = args.out_dir.join(layout.file_name());
         write_rbl(layout, &path).with_context(|| format!("writing {}", path.display()))?;
         tracing::info!("wrote {}", path.display());
     }
-    Ok(())
+    Ok(ExitCode::SUCCESS)
 }

@@ -1,13 +1,14 @@
 //! The bad-input corpus (tests/corpus/cases.toml): every case runs a built cdsp tool on a broken input
-//! and checks the exit code, the error message, the absence of a panic, that no output (nor a `.partial`
-//! temporary) is left behind, and that the inputs are unchanged.
+//! and checks the exit code, the error message, the absence of a panic, that the error is printed once,
+//! names each cause once and holds no terminal colour codes (stderr is a pipe here), that no output (nor
+//! a `.partial` temporary) is left behind, and that the inputs are unchanged.
 //!
 //! The binaries are built here with the same cargo and profile as this test, because a test cannot name
 //! another package's binaries (`CARGO_BIN_EXE_*` only covers its own); the broken binary inputs are
 //! written by tests/corpus/make_corpus.py from the sample bag and from files the tools write.
 
 use serde::Deserialize;
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
@@ -64,6 +65,36 @@ fn snapshot(dir: &Path) -> BTreeMap<PathBuf, String> {
     out
 }
 
+/// A clause that `line` names twice. Error chains are joined with `: ` and lists with `; `, so the
+/// clauses are the pieces between them; a cause printed by its error and again as the next link of the
+/// chain shows up as the same clause twice.
+fn repeated_clause(line: &str) -> Option<&str> {
+    let mut seen = BTreeSet::new();
+    line.split(": ")
+        .flat_map(|c| c.split("; "))
+        .map(str::trim)
+        .filter(|c| c.len() > 3)
+        .find(|c| !seen.insert(*c))
+}
+
+/// What is wrong with how a failing run reported its error (besides its wording, `Case::stderr`).
+fn report_problems(stdout: &str, stderr: &str) -> Vec<String> {
+    let mut problems = Vec::new();
+    if stderr.contains('\x1b') || stdout.contains('\x1b') {
+        problems.push("terminal escape codes in the output of a pipe".into());
+    }
+    let errors = stderr.lines().filter(|l| l.starts_with("error: ")).count();
+    if errors != 1 {
+        problems.push(format!("{errors} lines start with `error: `, not one"));
+    }
+    for line in stderr.lines() {
+        if let Some(clause) = repeated_clause(line) {
+            problems.push(format!("{clause:?} is named twice in {line:?}"));
+        }
+    }
+    problems
+}
+
 fn run_case(case: &Case, bin_dir: &Path, dirs: &BTreeMap<&str, PathBuf>) -> Result<(), String> {
     let out_dir = tempfile::tempdir().unwrap();
     let mut dirs = dirs.clone();
@@ -113,6 +144,10 @@ fn run_case(case: &Case, bin_dir: &Path, dirs: &BTreeMap<&str, PathBuf>) -> Resu
     if stderr.contains("panicked") {
         problems.push("stderr reports a panic".into());
     }
+    problems.extend(report_problems(
+        &String::from_utf8_lossy(&output.stdout),
+        &stderr,
+    ));
     let out_after = snapshot(out_dir.path());
     if out_after != out_before {
         let new: Vec<_> = out_after
@@ -137,6 +172,18 @@ fn run_case(case: &Case, bin_dir: &Path, dirs: &BTreeMap<&str, PathBuf>) -> Resu
             stderr
         ))
     }
+}
+
+#[test]
+fn the_report_check_finds_what_it_is_for() {
+    // The chain the issue quotes: one cause, three times.
+    let tripled = "error: cannot load model missing.mcap: cannot read missing.mcap: No such file or directory (os error 2): cannot read missing.mcap: No such file or directory (os error 2): No such file or directory (os error 2)";
+    assert_eq!(repeated_clause(tripled), Some("cannot read missing.mcap"));
+    assert!(!report_problems("", tripled).is_empty());
+    let once = "error: cannot read missing.mcap: No such file or directory (os error 2)";
+    assert!(report_problems("", once).is_empty());
+    assert!(!report_problems("", &format!("\x1b[2m{once}\x1b[0m")).is_empty());
+    assert!(!report_problems("", &format!("{once}\n{once}")).is_empty());
 }
 
 #[test]

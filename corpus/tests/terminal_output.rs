@@ -218,7 +218,10 @@ fn on_a_terminal_log_lines_are_coloured_unless_no_color() {
     let replay = s.on_terminal("cdsp-replay", &[&model, "-o", &out], &[]);
     assert!(has_colour(&replay), "{replay:?}");
     // The rollout spinner draws there too (it redraws its line).
-    assert!(replay.contains("rollouts (") && replay.contains('\r'), "{replay:?}");
+    assert!(
+        replay.contains("rollouts (") && replay.contains('\r'),
+        "{replay:?}"
+    );
     let plain = s.on_terminal("cdsp-replay", &[&model, "-o", &out], &[("NO_COLOR", "1")]);
     assert!(plain.contains("INFO"), "{plain:?}");
     assert!(!has_colour(&plain), "{plain:?}");

@@ -14,7 +14,7 @@ fn record(phase: &str, iteration: usize, margin: Option<f64>) -> ProgressRecord 
         constraint_margin: margin,
         step_size: 1e-3,
         trust_radius: margin.map(|_| 0.25),
-        accepted: iteration % 2 == 0,
+        accepted: iteration.is_multiple_of(2),
     }
 }
 

@@ -193,10 +193,17 @@ pub fn log_rollouts(rec: &RecordingStream, paths: &[Rollout]) -> RecordingStream
     log_perturbations(rec, paths)
 }
 
+/// A perturbation drawn as an arrow: from the state before it, by its jump, coloured as its rollout.
+struct Kick {
+    origin: [f32; 3],
+    vector: [f32; 3],
+    rollout: usize,
+}
+
 /// Each kick as an arrow from the state before it to the state after, at the step it happened, and
 /// one log line per step that had kicks.
 fn log_perturbations(rec: &RecordingStream, paths: &[Rollout]) -> RecordingStreamResult<()> {
-    let mut by_step: BTreeMap<usize, Vec<([f32; 3], [f32; 3], usize)>> = BTreeMap::new();
+    let mut by_step: BTreeMap<usize, Vec<Kick>> = BTreeMap::new();
     for (k, p) in paths.iter().enumerate() {
         for event in &p.events {
             let Event::Perturbation { sample, delta, .. } = event else {
@@ -206,10 +213,11 @@ fn log_perturbations(rec: &RecordingStream, paths: &[Rollout]) -> RecordingStrea
                 let mut d = [0.0; 3];
                 d[..delta.len().min(3)].copy_from_slice(&delta[..delta.len().min(3)]);
                 let before = [after[0] - d[0], after[1] - d[1], after[2] - d[2]];
-                by_step
-                    .entry(*sample)
-                    .or_default()
-                    .push((f32x3(&before), f32x3(&d), k));
+                by_step.entry(*sample).or_default().push(Kick {
+                    origin: f32x3(&before),
+                    vector: f32x3(&d),
+                    rollout: k,
+                });
             }
         }
     }
@@ -223,16 +231,15 @@ fn log_perturbations(rec: &RecordingStream, paths: &[Rollout]) -> RecordingStrea
         entities::PERTURBATIONS,
         [steps.clone()],
         Arrows3D::update_fields()
-            .with_origins(all().map(|a| a.0))
-            .with_vectors(all().map(|a| a.1))
-            .with_colors(all().map(|a| color(a.2)))
+            .with_origins(all().map(|a| a.origin))
+            .with_vectors(all().map(|a| a.vector))
+            .with_colors(all().map(|a| color(a.rollout)))
             .columns(lengths)?,
     )?;
     let lines: Vec<String> = by_step
         .iter()
         .map(|(s, kicks)| {
-            let size =
-                |a: &([f32; 3], [f32; 3], usize)| a.1.iter().map(|v| v * v).sum::<f32>().sqrt();
+            let size = |a: &Kick| a.vector.iter().map(|v| v * v).sum::<f32>().sqrt();
             let lo = kicks.iter().map(size).fold(f32::INFINITY, f32::min);
             let hi = kicks.iter().map(size).fold(0.0, f32::max);
             format!(

@@ -172,7 +172,7 @@ impl fmt::Display for Dropped {
                 None => counts.push((label, 1)),
             }
         }
-        counts.sort_by(|a, b| b.1.cmp(&a.1));
+        counts.sort_by_key(|(_, n)| std::cmp::Reverse(*n));
         let counts: Vec<String> = counts.iter().map(|(l, n)| format!("{n} {l}")).collect();
         write!(
             f,
@@ -192,7 +192,7 @@ impl fmt::Display for Dropped {
         } else {
             ""
         };
-        write!(f, "; {}{more}", first.join(", "))
+        write!(f, "; the first: {}{more}", first.join(", "))
     }
 }
 

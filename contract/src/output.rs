@@ -313,14 +313,20 @@ mod tests {
     /// The held outputs live in process-wide state: one test at a time touches it.
     static RUN: Mutex<()> = Mutex::new(());
 
+    /// Two outputs written while a run holds them.
+    fn two_held(dir: &Path) -> (RunOutputs, PathBuf, PathBuf) {
+        let (a, b) = (dir.join("a.mcap"), dir.join("b.png"));
+        let run = RunOutputs::hold();
+        write(&a, b"a").unwrap();
+        write(&b, b"b").unwrap();
+        (run, a, b)
+    }
+
     #[test]
     fn held_outputs_appear_together_on_commit() {
         let _one = RUN.lock().unwrap_or_else(|e| e.into_inner());
         let dir = tempfile::tempdir().unwrap();
-        let (a, b) = (dir.path().join("a.mcap"), dir.path().join("b.png"));
-        let run = RunOutputs::hold();
-        write(&a, b"a").unwrap();
-        write(&b, b"b").unwrap();
+        let (run, a, b) = two_held(dir.path());
         assert!(!a.exists() && !b.exists());
         run.commit().unwrap();
         assert_eq!(std::fs::read(&a).unwrap(), b"a");
@@ -344,10 +350,7 @@ mod tests {
     fn a_rename_that_fails_takes_back_the_ones_before_it() {
         let _one = RUN.lock().unwrap_or_else(|e| e.into_inner());
         let dir = tempfile::tempdir().unwrap();
-        let (a, b) = (dir.path().join("a.mcap"), dir.path().join("b.png"));
-        let run = RunOutputs::hold();
-        write(&a, b"a").unwrap();
-        write(&b, b"b").unwrap();
+        let (run, _, b) = two_held(dir.path());
         // Something takes the last output's path before the run ends: its rename fails.
         std::fs::create_dir(&b).unwrap();
         assert!(matches!(run.commit(), Err(OutputError::Io { path, .. }) if path == b));

@@ -5,6 +5,7 @@
 
 use std::path::Path;
 use std::process::{Command, Output};
+use testkit::succeeded;
 
 /// 100 KB in bash's `ulimit -f` units (1024 bytes): the sample's demos, model and rollouts files are
 /// 30-40 KB, its recordings 170-480 KB, the replay picture about 380 KB.
@@ -34,14 +35,6 @@ fn files(dir: &Path) -> Vec<String> {
     names
 }
 
-fn ok(out: Output) {
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-}
-
 #[test]
 fn a_run_whose_last_output_fails_leaves_none_of_its_outputs() {
     let tools = testkit::build_tools();
@@ -50,15 +43,26 @@ fn a_run_whose_last_output_fails_leaves_none_of_its_outputs() {
     let demos = inputs.path().join("demos.mcap");
     let model = inputs.path().join("model.mcap");
     let s = |p: &Path| p.to_str().unwrap().to_string();
-    ok(Command::new(tools.join("cdsp-ingest"))
-        .args([&s(&bag), "-o", &s(&demos), "-q"])
-        .output()
-        .unwrap());
-    ok(Command::new(tools.join("cdsp-learn"))
-        .args([&s(&demos), "-o", &s(&model), "-q"])
-        .output()
-        .unwrap());
+    succeeded(
+        Command::new(tools.join("cdsp-ingest"))
+            .args([&s(&bag), "-o", &s(&demos), "-q"])
+            .output()
+            .unwrap(),
+    );
+    succeeded(
+        Command::new(tools.join("cdsp-learn"))
+            .args([&s(&demos), "-o", &s(&model), "-q"])
+            .output()
+            .unwrap(),
+    );
 
+    let replay = vec![
+        s(&model),
+        "--starts".into(),
+        "demos".into(),
+        "-o".into(),
+        "rollouts.mcap".into(),
+    ];
     // (tool, arguments that write its first output, that output, the last output added to them)
     let cases: [(&str, Vec<String>, &str, [&str; 2]); 4] = [
         (
@@ -75,25 +79,13 @@ fn a_run_whose_last_output_fails_leaves_none_of_its_outputs() {
         ),
         (
             "cdsp-replay",
-            vec![
-                s(&model),
-                "--starts".into(),
-                "demos".into(),
-                "-o".into(),
-                "rollouts.mcap".into(),
-            ],
+            replay.clone(),
             "rollouts.mcap",
             ["--rrd", "run.rrd"],
         ),
         (
             "cdsp-replay",
-            vec![
-                s(&model),
-                "--starts".into(),
-                "demos".into(),
-                "-o".into(),
-                "rollouts.mcap".into(),
-            ],
+            replay,
             "rollouts.mcap",
             ["--plot", "replay.png"],
         ),
@@ -102,7 +94,7 @@ fn a_run_whose_last_output_fails_leaves_none_of_its_outputs() {
         let args: Vec<&str> = args.iter().map(String::as_str).collect();
         // The first output alone is written: the limit lets it through.
         let alone = tempfile::tempdir().unwrap();
-        ok(limited(&tools.join(tool), &args, alone.path()));
+        succeeded(limited(&tools.join(tool), &args, alone.path()));
         assert_eq!(files(alone.path()), [first], "{tool}");
 
         // With the last output too, the run fails and leaves nothing.

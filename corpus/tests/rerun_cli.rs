@@ -8,6 +8,7 @@ use std::net::{TcpListener, TcpStream};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output};
 use std::time::{Duration, Instant};
+use testkit::succeeded as ok;
 
 fn bag() -> PathBuf {
     testkit::workspace_root().join("sample_logs/kinect_reach.bag")
@@ -18,15 +19,6 @@ fn run(tools: &Path, tool: &str, args: &[&str]) -> Output {
         .args(args)
         .output()
         .expect("tool starts")
-}
-
-fn ok(out: Output) -> Output {
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    out
 }
 
 /// Every recording in an `.rrd`, read with rerun-sdk's `RrdReader`.

@@ -10,13 +10,7 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 
 fn run(tool: &Path, args: &[&str]) {
-    let out = Command::new(tool).args(args).output().expect("tool starts");
-    assert!(
-        out.status.success(),
-        "{} {args:?}: {}",
-        tool.display(),
-        String::from_utf8_lossy(&out.stderr)
-    );
+    testkit::succeeded(Command::new(tool).args(args).output().expect("tool starts"));
 }
 
 /// `x` or JSON null for NaN, as the reader script prints an absent number.
@@ -162,23 +156,25 @@ fn cdsp_decodes_rosbags_serialisation_of_its_own_types() {
             .join(name);
         std::fs::read(&path).unwrap()[1..].to_vec()
     };
-    let p = TrainingProgress::from_cdr(&seed("extra_TrainingProgress")).unwrap();
-    assert!(p.trust_radius.is_nan());
+    // Debug text compares NaN with NaN, which `==` does not.
     assert_eq!(
-        TrainingProgress {
-            trust_radius: 0.0,
-            ..p
-        },
-        TrainingProgress {
-            phase: "step".into(),
-            iteration: 12,
-            objective: 0.25,
-            data_error: 0.5,
-            constraint_margin: -2e-6,
-            step_size: 1e-3,
-            trust_radius: 0.0,
-            accepted: true,
-        }
+        format!(
+            "{:?}",
+            TrainingProgress::from_cdr(&seed("extra_TrainingProgress")).unwrap()
+        ),
+        format!(
+            "{:?}",
+            TrainingProgress {
+                phase: "step".into(),
+                iteration: 12,
+                objective: 0.25,
+                data_error: 0.5,
+                constraint_margin: -2e-6,
+                step_size: 1e-3,
+                trust_radius: f64::NAN,
+                accepted: true,
+            }
+        )
     );
     assert_eq!(
         ReplayEvent::from_cdr(&seed("extra_ReplayEvent")).unwrap(),

@@ -5,6 +5,7 @@
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
+use testkit::succeeded;
 
 struct Sample {
     _dir: tempfile::TempDir,
@@ -26,8 +27,8 @@ fn sample() -> Sample {
         demos,
         model,
     };
-    ok(s.run("cdsp-ingest", &[&s.bag, "-o".as_ref(), &s.demos], &[]));
-    ok(s.run("cdsp-learn", &[&s.demos, "-o".as_ref(), &s.model], &[]));
+    succeeded(s.run("cdsp-ingest", &[&s.bag, "-o".as_ref(), &s.demos], &[]));
+    succeeded(s.run("cdsp-learn", &[&s.demos, "-o".as_ref(), &s.model], &[]));
     s
 }
 
@@ -59,15 +60,6 @@ impl Sample {
         assert!(out.status.success(), "{command}: {shown}");
         shown
     }
-}
-
-fn ok(out: Output) -> Output {
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    out
 }
 
 /// An SGR colour sequence (`ESC [ digits/semicolons m`), what a coloured log line holds.
@@ -110,7 +102,7 @@ fn off_a_terminal_the_output_is_plain_text() {
         ),
     ];
     for out in runs {
-        let (stdout, stderr) = text(&ok(out));
+        let (stdout, stderr) = text(&succeeded(out));
         assert!(stderr.contains(" INFO "), "{stderr}");
         for printed in [&stdout, &stderr] {
             assert!(!printed.contains('\x1b'), "escape codes: {printed:?}");
@@ -125,7 +117,7 @@ fn quiet_keeps_warnings_and_errors_and_verbose_adds_debug_lines() {
     let s = sample();
     let dir = tempfile::tempdir().unwrap();
     let q: &Path = "-q".as_ref();
-    let quiet = ok(s.run(
+    let quiet = succeeded(s.run(
         "cdsp-ingest",
         &[&s.bag, "-o".as_ref(), &dir.path().join("d.mcap"), q],
         &[],
@@ -137,10 +129,10 @@ fn quiet_keeps_warnings_and_errors_and_verbose_adds_debug_lines() {
         "the report still goes to stdout: {stdout}"
     );
     // After a subcommand too, and for every tool.
-    let certify = ok(s.run("cdsp-learn", &["certify".as_ref(), q, &s.model], &[]));
+    let certify = succeeded(s.run("cdsp-learn", &["certify".as_ref(), q, &s.model], &[]));
     assert_eq!(text(&certify).1, "");
     let uncertified = dir.path().join("u.mcap");
-    ok(s.run(
+    succeeded(s.run(
         "cdsp-learn",
         &[
             &s.demos,
@@ -151,7 +143,7 @@ fn quiet_keeps_warnings_and_errors_and_verbose_adds_debug_lines() {
         ],
         &[],
     ));
-    let replay = ok(s.run(
+    let replay = succeeded(s.run(
         "cdsp-replay",
         &[
             &uncertified,
@@ -184,7 +176,7 @@ fn quiet_keeps_warnings_and_errors_and_verbose_adds_debug_lines() {
         text(&failed).1
     );
 
-    let verbose = ok(s.run(
+    let verbose = succeeded(s.run(
         "cdsp-ingest",
         &[
             &s.bag,

@@ -28,11 +28,7 @@ fn kinect_bag_streams_an_ingest_recording() {
         ])
         .output()
         .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let out = testkit::succeeded(out);
     assert!(out.stdout.starts_with(b"RRF2"), "an .rrd stream on stdout");
     let dir = tempfile::tempdir().unwrap();
     let rrd = dir.path().join("bag.rrd");
@@ -94,12 +90,7 @@ fn without_the_viewers_id_the_id_holds_no_path() {
     std::fs::copy(&bag, &copy).unwrap();
     let mut ids = Vec::new();
     for (k, file) in [&bag, &copy].into_iter().enumerate() {
-        let out = importer().arg(file).output().unwrap();
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
+        let out = testkit::succeeded(importer().arg(file).output().unwrap());
         let rrd = dir.path().join(format!("{k}.rrd"));
         std::fs::write(&rrd, &out.stdout).unwrap();
         let d = dump(&rrd);

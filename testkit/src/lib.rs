@@ -54,6 +54,17 @@ pub fn python() -> PathBuf {
     p
 }
 
+/// `out` of a process that must have succeeded; otherwise the test fails with its stderr.
+pub fn succeeded(out: std::process::Output) -> std::process::Output {
+    assert!(
+        out.status.success(),
+        "exit status {}:\n{}",
+        out.status,
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out
+}
+
 /// Runs `python script args...`, panicking with its output if it fails; returns stdout.
 pub fn run_python(script: &Path, args: &[&str]) -> String {
     let out = Command::new(python())

@@ -116,26 +116,18 @@ mod tests {
             trust_radius: f64::NAN,
             accepted: true,
         };
+        // Debug text compares NaN with NaN, which `==` does not.
         let back = TrainingProgress::from_cdr(&p.to_cdr()).unwrap();
         assert!(back.trust_radius.is_nan());
-        assert_eq!(
-            TrainingProgress {
-                trust_radius: 0.0,
-                ..back
-            },
-            TrainingProgress {
-                trust_radius: 0.0,
-                ..p
-            }
-        );
+        assert_eq!(format!("{back:?}"), format!("{p:?}"));
         let e = ReplayEvent {
-            rollout: 3,
-            label: "start 3".into(),
-            kind: ReplayEvent::PERTURBATION,
-            sample: 51,
-            start_s: 0.5,
-            end_s: 0.5,
-            delta: vec![0.1, -0.2, 0.0],
+            rollout: 1,
+            label: "left_pick".into(),
+            kind: ReplayEvent::DWELL,
+            sample: 82,
+            start_s: 2.7,
+            end_s: 3.2,
+            delta: Vec::new(),
         };
         assert_eq!(ReplayEvent::from_cdr(&e.to_cdr()).unwrap(), e);
     }

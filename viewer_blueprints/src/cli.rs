@@ -33,7 +33,8 @@ impl ViewerArgs {
     }
 
     /// Opens the recording the options ask for, if any (see [`Viewer::open`]). Tools call this before
-    /// their work, so that a missing viewer or a bad `--rrd` path fails fast.
+    /// their main work (once their inputs are read and hashed: the recording's id comes from them), so that
+    /// a missing viewer or a bad `--rrd` path fails fast.
     pub fn open(
         &self,
         layout: Layout,

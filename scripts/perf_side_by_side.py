@@ -36,7 +36,9 @@ import bench_ingest  # noqa: E402  (its /tf type store and its rosbags reader ar
 from make_sample import BODY, JOINTS, PARENT, min_jerk  # noqa: E402  (the sample's body and reach profile)
 
 RATE_HZ = 30
-USERS = 6
+# The bag layouts timed: (people, one TFMessage per frame holding all of them). `openni` is openni_tracker,
+# one transform per message; `grouped` is a tracker that sends every joint of a frame in one TFMessage.
+LAYOUTS = {"openni": (6, False), "grouped": (3, True)}
 T0_NS = 1_448_928_000 * 1_000_000_000
 GOAL = (1.60, -0.20, 0.90)
 # The one joint the sample's body has no fixed place for besides the hand (it follows the hand there).
@@ -99,11 +101,13 @@ class Hand:
         return tuple(pa + (pb - pa) * s for pa, pb in zip(a, b))
 
 
-def generate_bag(out, megabytes):
+def generate_bag(out, megabytes, layout):
+    """`layout` is one of LAYOUTS: how many people, and whether each transform is its own message."""
+    people, grouped = LAYOUTS[layout]
     ts = bench_ingest.typestore()
     T = ts.types
     rng = random.Random(20151028)
-    hands = [Hand(random.Random(user)) for user in range(USERS)]
+    hands = [Hand(random.Random(user)) for user in range(people)]
     writer = BagWriter(out)
     writer.open()
     conn = writer.add_connection("/tf", bench_ingest.TF, typestore=ts, callerid="/openni_tracker")
@@ -111,12 +115,15 @@ def generate_bag(out, megabytes):
     written, frame = 0, 0
     while written < megabytes * 1_000_000:
         t = frame / RATE_HZ
-        for user in range(USERS):
+        frame_ns = T0_NS + frame * 33_333_333
+        transforms = []
+        for user in range(people):
             # People stand side by side, 0.8 m apart.
-            shift = 0.8 * (user - USERS // 2)
+            shift = 0.8 * (user - people // 2)
             hand = hands[user].at(t)
             for k, joint in enumerate(JOINTS):
-                ns = T0_NS + frame * 33_333_333 + (user * len(JOINTS) + k) * 40_000
+                # openni_tracker sends joint after joint; a grouped tracker stamps a whole frame at once.
+                ns = frame_ns if grouped else frame_ns + (user * len(JOINTS) + k) * 40_000
                 p = hand if joint == "right_hand" else BODY.get(joint, ELBOW)
                 translation = T["geometry_msgs/msg/Vector3"](
                     x=p[0] + rng.gauss(0.0, 0.002), y=p[1] + shift + rng.gauss(0.0, 0.002), z=p[2] + rng.gauss(0.0, 0.002)
@@ -124,17 +131,26 @@ def generate_bag(out, megabytes):
                 header = T["std_msgs/msg/Header"](
                     seq=frame, stamp=T["builtin_interfaces/msg/Time"](sec=ns // 10**9, nanosec=ns % 10**9), frame_id=PARENT
                 )
-                tf = T["geometry_msgs/msg/TransformStamped"](
+                transforms.append(T["geometry_msgs/msg/TransformStamped"](
                     header=header,
                     child_frame_id=f"{joint}_{user + 1}",
                     transform=T["geometry_msgs/msg/Transform"](translation=translation, rotation=rotation),
-                )
-                data = ts.serialize_ros1(T[bench_ingest.TF](transforms=[tf]), bench_ingest.TF)
-                writer.write(conn, ns + 1_000_000, data)
-                written += len(data) + 50  # payload plus the record header a message costs in the bag
+                ))
+                if not grouped:
+                    written += write_tf(writer, conn, ts, transforms, ns + 1_000_000)
+                    transforms = []
+        if grouped:
+            written += write_tf(writer, conn, ts, transforms, frame_ns + 1_000_000)
         frame += 1
     writer.close()
     print(json.dumps({"path": str(out), "bytes": Path(out).stat().st_size, "frames": frame}))
+
+
+def write_tf(writer, conn, ts, transforms, bag_ns):
+    """Writes one TFMessage; returns what it costs in the bag (payload plus the record header)."""
+    data = ts.serialize_ros1(ts.types[bench_ingest.TF](transforms=transforms), bench_ingest.TF)
+    writer.write(conn, bag_ns, data)
+    return len(data) + 50
 
 
 def timed(cmd):
@@ -265,6 +281,7 @@ def main():
     g = sub.add_parser("generate-bag", help="write a large openni /tf bag with reaching motions")
     g.add_argument("out", type=Path)
     g.add_argument("--mb", type=float, default=200, help="minimum size in megabytes (default 200)")
+    g.add_argument("--layout", choices=sorted(LAYOUTS), default="openni", help="see LAYOUTS (default openni)")
     i = sub.add_parser("ingest", help="time cdsp-ingest and Python rosbags on a bag")
     i.add_argument("bag", type=Path)
     i.add_argument("--bin-dir", type=Path, required=True, help="directory holding cdsp-ingest")
@@ -280,7 +297,7 @@ def main():
     t.add_argument("machine", type=Path)
     a = p.parse_args()
     if a.command == "generate-bag":
-        generate_bag(a.out, a.mb)
+        generate_bag(a.out, a.mb, a.layout)
     elif a.command == "ingest":
         ingest(a.bag, a.bin_dir, a.work, a.runs)
     elif a.command == "write-mcap":

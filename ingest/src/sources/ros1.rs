@@ -1,16 +1,19 @@
-//! ROS 1 bags (format 2.0): [`bag`] reads the container, [`wire`] the ROS 1 serialization, and this
-//! module joins them to a [`TopicCollector`].
+//! ROS 1 bags (format 2.0): [`bag`] reads the container, [`wire`] the ROS 1 serialization, [`decode`]
+//! decodes the chunks on every core in file order, and this module joins them to a [`TopicCollector`].
 //!
 //! The file is memory-mapped, so a bag of many gigabytes is read without loading it; uncompressed chunks
-//! are decoded in place and compressed ones one at a time into a reused buffer.
+//! are decoded in place and compressed ones into a buffer per worker.
 
 pub mod bag;
+pub mod decode;
 pub mod wire;
 
-use super::ros_topics::{MessageKind, TopicCollector};
+use super::ros_topics::{
+    effective_stamp, Batch, MessageKind, StampedPoint, TopicCollector, Transform, WantedTopic,
+};
 use super::{SourceError, SourceOptions};
 use crate::recording::Recording;
-use bag::{BagError, Connection, Visitor};
+use bag::{BagError, Connection};
 use std::path::Path;
 
 /// The `Recording::format` of ROS 1 bags.
@@ -18,6 +21,15 @@ pub const FORMAT: &str = "ros1-bag";
 
 /// Reads the selected topic of a ROS 1 bag (see [`SourceOptions::topic`]; `/tf` by default).
 pub fn open(path: &Path, options: &SourceOptions) -> Result<Recording, SourceError> {
+    open_with(path, options, decode::WINDOW)
+}
+
+/// [`open`], decoding `window` chunks at a time.
+pub fn open_with(
+    path: &Path,
+    options: &SourceOptions,
+    window: usize,
+) -> Result<Recording, SourceError> {
     let io = |source| SourceError::Io {
         path: path.into(),
         source,
@@ -26,12 +38,17 @@ pub fn open(path: &Path, options: &SourceOptions) -> Result<Recording, SourceErr
     // SAFETY: the map is read-only and lives only during this call; cdsp never writes its inputs. If
     // another process truncates the file meanwhile, reads may fault — the price of not copying gigabytes.
     let data = unsafe { memmap2::Mmap::map(&file) }.map_err(io)?;
+    let collector = TopicCollector::new(options);
+    let decoder = TopicDecoder {
+        path,
+        wanted: collector.wanted().clone(),
+    };
     let mut reader = BagReader {
         path,
-        collector: TopicCollector::new(options),
+        collector,
         connections: Vec::new(),
     };
-    bag::read(&data, &mut reader).map_err(|e| match e {
+    decode::read(&data, &decoder, &mut reader, window).map_err(|e| match e {
         ReadError::Source(e) => e,
         ReadError::Bag(BagError::UnknownCompression {
             offset,
@@ -67,59 +84,62 @@ impl From<BagError> for ReadError {
     }
 }
 
-/// Per connection id: its topic, how to decode it (if selected) and how many messages it had.
-struct ConnectionState {
+impl From<SourceError> for ReadError {
+    fn from(e: SourceError) -> Self {
+        Self::Source(e)
+    }
+}
+
+/// The wanted topic of a connection: how to decode it and its name (for errors).
+#[derive(Debug, Clone)]
+struct Selected {
+    kind: MessageKind,
     topic: String,
-    kind: Option<MessageKind>,
-    messages: u64,
 }
 
-struct BagReader<'p> {
+/// Decodes the wanted topic's messages into [`Batch`]es (on worker threads).
+struct TopicDecoder<'p> {
     path: &'p Path,
-    collector: TopicCollector,
-    connections: Vec<ConnectionState>,
+    wanted: WantedTopic,
 }
 
-impl Visitor for BagReader<'_> {
-    type Error = ReadError;
+impl decode::Decoder for TopicDecoder<'_> {
+    type Conn = Option<Selected>;
+    type Batch = Batch;
+    type Error = SourceError;
 
-    fn connection(&mut self, c: &Connection) -> Result<(), ReadError> {
-        let kind = self
-            .collector
-            .select(self.path, &c.topic, &c.type_name)
-            .map_err(ReadError::Source)?;
-        let id = c.id as usize;
-        // The bag reader bounds ids; they are dense in practice.
-        while self.connections.len() <= id {
-            self.connections.push(ConnectionState {
-                topic: String::new(),
-                kind: None,
-                messages: 0,
-            });
-        }
-        self.connections[id] = ConnectionState {
-            topic: c.topic.clone(),
-            kind,
-            messages: 0,
-        };
-        Ok(())
+    fn conn(&self, c: &Connection) -> Option<Selected> {
+        self.wanted
+            .kind(&c.topic, &c.type_name)
+            .map(|kind| Selected {
+                kind,
+                topic: c.topic.clone(),
+            })
     }
 
-    fn message(&mut self, conn: u32, time_ns: u64, data: &[u8]) -> Result<(), ReadError> {
-        let state = &mut self.connections[conn as usize];
-        state.messages += 1;
-        let Some(kind) = state.kind else {
+    fn message(
+        &self,
+        batch: &mut Batch,
+        conn: &Option<Selected>,
+        time_ns: u64,
+        data: &[u8],
+    ) -> Result<(), SourceError> {
+        let Some(selected) = conn else {
             return Ok(());
         };
-        let collector = &mut self.collector;
-        let decoded = match kind {
-            MessageKind::Tf => wire::for_each_transform(data, |t| collector.transform(time_ns, t)),
-            MessageKind::Point => wire::point_stamped(data).map(|p| collector.point(time_ns, &p)),
-            MessageKind::Pose => wire::pose_stamped(data).map(|p| collector.point(time_ns, &p)),
+        let decoded = match selected.kind {
+            MessageKind::Tf => wire::transforms(data, &mut batch.frames, |t| {
+                batch.transforms.push(Transform {
+                    stamp_ns: effective_stamp(t.stamp_ns, time_ns),
+                    ..t
+                })
+            }),
+            MessageKind::Point => wire::point_stamped(data).map(|p| batch.point(time_ns, &p)),
+            MessageKind::Pose => wire::pose_stamped(data).map(|p| batch.point(time_ns, &p)),
             MessageKind::Transform => wire::transform_stamped(data).map(|t| {
-                collector.point(
+                batch.point(
                     time_ns,
-                    &super::ros_topics::StampedPoint {
+                    &StampedPoint {
                         stamp_ns: t.stamp_ns,
                         frame: t.parent,
                         position: t.translation,
@@ -127,11 +147,54 @@ impl Visitor for BagReader<'_> {
                 )
             }),
         };
-        decoded.map_err(|e| {
-            ReadError::Source(SourceError::Corrupt {
-                path: self.path.into(),
-                detail: format!("message on {} at bag time {time_ns} ns: {e}", state.topic),
-            })
+        decoded.map_err(|e| SourceError::Corrupt {
+            path: self.path.into(),
+            detail: format!(
+                "message on {} at bag time {time_ns} ns: {e}",
+                selected.topic
+            ),
         })
+    }
+}
+
+/// Per connection id: its topic and how many messages it had.
+struct ConnectionState {
+    topic: String,
+    messages: u64,
+}
+
+/// Registers connections and absorbs batches in file order.
+struct BagReader<'p> {
+    path: &'p Path,
+    collector: TopicCollector,
+    connections: Vec<ConnectionState>,
+}
+
+impl<'p> decode::Sink<TopicDecoder<'p>> for BagReader<'p> {
+    type Error = ReadError;
+
+    fn connection(&mut self, c: &Connection) -> Result<(), ReadError> {
+        self.collector.select(self.path, &c.topic, &c.type_name)?;
+        let id = c.id as usize;
+        // The decoder bounds ids; they are dense in practice.
+        while self.connections.len() <= id {
+            self.connections.push(ConnectionState {
+                topic: String::new(),
+                messages: 0,
+            });
+        }
+        self.connections[id] = ConnectionState {
+            topic: c.topic.clone(),
+            messages: 0,
+        };
+        Ok(())
+    }
+
+    fn count(&mut self, conn: u32, messages: u64) {
+        self.connections[conn as usize].messages += messages;
+    }
+
+    fn batch(&mut self, batch: Batch) {
+        self.collector.absorb(batch);
     }
 }

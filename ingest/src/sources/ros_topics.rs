@@ -3,13 +3,15 @@
 //!
 //! Bag readers ([`super::ros1`], [`super::rosbag2`]) register every topic with [`TopicCollector::select`],
 //! decode only the messages of the selected one (as [`StampedTransform`]s or [`StampedPoint`]s) and hand
-//! them over with the bag time; the collector applies the stamp rule and builds the tracks.
+//! them over with the bag time; the collector applies the stamp rule and builds the tracks. A reader that
+//! decodes on worker threads fills a [`Batch`] per piece of the bag instead, which the collector absorbs
+//! in file order.
 
 use super::tf::SkeletonBuilder;
 use super::{SourceError, SourceOptions};
 use crate::recording::{NaturalSegmentation, Recording, TopicInfo, Track, TrackSample};
 use nalgebra::Vector3;
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, HashMap};
 use std::path::Path;
 
 /// The topic read when `--topic` is not given.
@@ -42,17 +44,20 @@ impl MessageKind {
     }
 }
 
-/// One transform as the wire gives it, borrowing its frame names from the message bytes.
+/// One transform as the wire gives it, with its frame names as `F` (borrowed text, or numbers).
 /// `stamp_ns` is the header stamp (0 when the publisher left it unset).
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct StampedTransform<'a> {
+pub struct Transform<F> {
     pub stamp_ns: u64,
-    pub parent: &'a str,
-    pub child: &'a str,
+    pub parent: F,
+    pub child: F,
     pub translation: [f64; 3],
     /// x, y, z, w
     pub rotation: [f64; 4],
 }
+
+/// A transform borrowing its frame names from the message bytes.
+pub type StampedTransform<'a> = Transform<&'a str>;
 
 /// A stamped position (PointStamped, the position of a PoseStamped, the translation of a TransformStamped).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -60,6 +65,95 @@ pub struct StampedPoint<'a> {
     pub stamp_ns: u64,
     pub frame: &'a str,
     pub position: [f64; 3],
+}
+
+/// The topic a reader decodes. `--topic tf` means `/tf`: topic names are global, and the leading `/` is
+/// often left out.
+#[derive(Debug, Clone)]
+pub struct WantedTopic(String);
+
+impl WantedTopic {
+    pub fn new(options: &SourceOptions) -> Self {
+        Self(
+            options
+                .topic
+                .clone()
+                .unwrap_or_else(|| DEFAULT_TOPIC.to_owned()),
+        )
+    }
+
+    pub fn matches(&self, topic: &str) -> bool {
+        strip_slash(topic) == strip_slash(&self.0)
+    }
+
+    /// How to decode the messages of `topic`: not at all unless it is the wanted one and of a type cdsp
+    /// reads ([`TopicCollector::select`] reports a wanted topic of another type).
+    pub fn kind(&self, topic: &str, type_name: &str) -> Option<MessageKind> {
+        self.matches(topic)
+            .then(|| MessageKind::of(type_name))
+            .flatten()
+    }
+}
+
+/// Frame names numbered in order of first appearance, each checked to be UTF-8 once.
+#[derive(Debug, Default)]
+pub struct FrameTable {
+    ids: HashMap<Vec<u8>, u32, foldhash::fast::RandomState>,
+    names: Vec<String>,
+}
+
+impl FrameTable {
+    /// The number of `name`, or `None` if it is not UTF-8.
+    pub fn id(&mut self, name: &[u8]) -> Option<u32> {
+        match self.ids.get(name) {
+            Some(&id) => Some(id),
+            None => std::str::from_utf8(name).ok().map(|text| self.insert(text)),
+        }
+    }
+
+    /// The number of `name`.
+    pub fn text_id(&mut self, name: &str) -> u32 {
+        match self.ids.get(name.as_bytes()) {
+            Some(&id) => id,
+            None => self.insert(name),
+        }
+    }
+
+    fn insert(&mut self, name: &str) -> u32 {
+        let id = self.names.len() as u32;
+        self.names.push(name.to_owned());
+        self.ids.insert(name.as_bytes().to_vec(), id);
+        id
+    }
+
+    pub fn name(&self, id: u32) -> &str {
+        &self.names[id as usize]
+    }
+}
+
+/// Decoded messages of the selected topic from one piece of a bag, in file order, for
+/// [`TopicCollector::absorb`]. Frame names are numbered in `frames`; stamps are already the effective
+/// stamps ([`effective_stamp`]).
+#[derive(Debug, Default)]
+pub struct Batch {
+    pub frames: FrameTable,
+    pub transforms: Vec<Transform<u32>>,
+    pub points: Vec<(u32, TrackSample)>,
+}
+
+impl Batch {
+    /// Adds a point received at `bag_ns`.
+    pub fn point(&mut self, bag_ns: u64, p: &StampedPoint<'_>) {
+        let frame = self.frames.text_id(p.frame);
+        self.points.push((frame, sample(bag_ns, p)));
+    }
+}
+
+fn sample(bag_ns: u64, p: &StampedPoint<'_>) -> TrackSample {
+    TrackSample {
+        stamp_ns: effective_stamp(p.stamp_ns, bag_ns),
+        position: tracked(p.position),
+    }
 }
 
 /// The stamp cdsp uses for a sample: the header stamp, which says when the tracker saw the skeleton,
@@ -84,7 +178,7 @@ pub(crate) fn tracked(position: [f64; 3]) -> Option<Vector3<f64>> {
 
 /// Collects the selected topic of one bag into a [`Recording`].
 pub struct TopicCollector {
-    wanted: String,
+    wanted: WantedTopic,
     kind: Option<MessageKind>,
     topics: BTreeMap<String, TopicInfo>,
     skeleton: SkeletonBuilder,
@@ -95,15 +189,16 @@ pub struct TopicCollector {
 impl TopicCollector {
     pub fn new(options: &SourceOptions) -> Self {
         Self {
-            wanted: options
-                .topic
-                .clone()
-                .unwrap_or_else(|| DEFAULT_TOPIC.to_owned()),
+            wanted: WantedTopic::new(options),
             kind: None,
             topics: BTreeMap::new(),
             skeleton: SkeletonBuilder::default(),
             points: BTreeMap::new(),
         }
+    }
+
+    pub fn wanted(&self) -> &WantedTopic {
+        &self.wanted
     }
 
     /// Registers a topic (once per topic, before its messages) and says whether and how to decode its
@@ -120,8 +215,7 @@ impl TopicCollector {
                 type_name: type_name.to_owned(),
                 messages: 0,
             });
-        // `--topic tf` means `/tf`: topic names are global, the leading `/` is often left out.
-        if strip_slash(topic) != strip_slash(&self.wanted) {
+        if !self.wanted.matches(topic) {
             return Ok(None);
         }
         let kind = MessageKind::of(type_name).ok_or_else(|| SourceError::Unsupported {
@@ -146,11 +240,34 @@ impl TopicCollector {
     }
 
     pub fn point(&mut self, bag_ns: u64, p: &StampedPoint<'_>) {
-        let frame = strip_slash(p.frame);
-        let sample = TrackSample {
-            stamp_ns: effective_stamp(p.stamp_ns, bag_ns),
-            position: tracked(p.position),
-        };
+        self.push_point(p.frame, sample(bag_ns, p));
+    }
+
+    /// Adds the messages of a [`Batch`] (the next piece of the bag, in file order).
+    pub fn absorb(&mut self, batch: Batch) {
+        if !batch.transforms.is_empty() {
+            let frames: Vec<_> = batch
+                .frames
+                .names
+                .iter()
+                .map(|name| self.skeleton.frame(name))
+                .collect();
+            for t in batch.transforms {
+                self.skeleton.push_frames(
+                    t.stamp_ns,
+                    frames[t.child as usize],
+                    frames[t.parent as usize],
+                    &t,
+                );
+            }
+        }
+        for (frame, sample) in batch.points {
+            self.push_point(batch.frames.name(frame), sample);
+        }
+    }
+
+    fn push_point(&mut self, frame: &str, sample: TrackSample) {
+        let frame = strip_slash(frame);
         match self.points.get_mut(frame) {
             Some(samples) => samples.push(sample),
             None => {
@@ -164,7 +281,7 @@ impl TopicCollector {
         let Some(kind) = self.kind else {
             return Err(SourceError::NoSuchTopic {
                 path: path.into(),
-                topic: self.wanted,
+                topic: self.wanted.0,
                 available: list_topics(&self.topics),
             });
         };
@@ -176,7 +293,7 @@ impl TopicCollector {
                         path: path.into(),
                         detail: format!(
                             "{} holds no openni_tracker (`<joint>_<user>`) or kinect2_tracker (`<prefix>/user_<id>/<joint>`) skeleton frames; child frames seen: {}",
-                            self.wanted,
+                            self.wanted.0,
                             if skeleton.other_frames.is_empty() { "none".to_owned() } else { skeleton.other_frames.join(", ") }
                         ),
                     });
@@ -184,7 +301,7 @@ impl TopicCollector {
                 (skeleton.tracks, skeleton.bones)
             }
             MessageKind::Point | MessageKind::Pose | MessageKind::Transform => {
-                let joint = strip_slash(&self.wanted).to_owned();
+                let joint = strip_slash(&self.wanted.0).to_owned();
                 let tracks = self
                     .points
                     .into_iter()

@@ -13,7 +13,7 @@
 //! Leading `/` on frame ids is ignored; other frames on `/tf` (camera mounts, calibration frames) are
 //! skipped and reported if no skeleton is found at all.
 
-use super::ros_topics::{strip_slash, tracked, StampedTransform};
+use super::ros_topics::{strip_slash, tracked, StampedTransform, Transform};
 use crate::recording::{Track, TrackSample};
 use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion, Vector3};
 use std::collections::{BTreeSet, HashMap};
@@ -147,7 +147,14 @@ struct Frame {
     link: Option<Link>,
     /// Whether the frame appeared as a child (for listing the non-joint frames of a `/tf` topic).
     is_child: bool,
+    /// openni joints: (parent frame, track) for each parent seen, so that the hot path neither builds
+    /// track keys nor hashes (there is one parent in practice).
+    routes: Vec<(usize, usize)>,
 }
+
+/// A frame of a [`SkeletonBuilder`], from [`SkeletonBuilder::frame`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct FrameId(usize);
 
 /// Track key: (user, joint, frame) — also the order of [`Skeleton::tracks`].
 type TrackKey = (String, &'static str, String);
@@ -159,8 +166,6 @@ pub struct SkeletonBuilder {
     by_name: HashMap<String, usize>,
     tracks: Vec<(TrackKey, Vec<TrackSample>)>,
     track_index: HashMap<TrackKey, usize>,
-    /// openni (child frame, parent frame) → its track, so the hot path neither builds keys nor hashes strings.
-    openni_routes: HashMap<(usize, usize), usize>,
     /// kinect2 person (`<prefix>/user_<id>`) → the frame its chain hangs from (the camera frame).
     roots: HashMap<String, usize>,
     kinect2_bones: BTreeSet<(&'static str, &'static str)>,
@@ -178,10 +183,11 @@ pub struct Skeleton {
 }
 
 impl SkeletonBuilder {
-    fn frame(&mut self, name: &str) -> usize {
+    /// The frame named `name` (a leading `/` is ignored), added if new.
+    pub fn frame(&mut self, name: &str) -> FrameId {
         let name = strip_slash(name);
         if let Some(&id) = self.by_name.get(name) {
-            return id;
+            return FrameId(id);
         }
         let id = self.frames.len();
         self.frames.push(Frame {
@@ -189,15 +195,27 @@ impl SkeletonBuilder {
             role: role_of(name),
             link: None,
             is_child: false,
+            routes: Vec::new(),
         });
         self.by_name.insert(name.to_owned(), id);
-        id
+        FrameId(id)
     }
 
     /// Adds one transform; `stamp_ns` is the stamp to record (header stamp or bag time).
     pub fn push(&mut self, stamp_ns: u64, t: &StampedTransform<'_>) {
         let child = self.frame(t.child);
         let parent = self.frame(t.parent);
+        self.push_frames(stamp_ns, child, parent, t);
+    }
+
+    /// Adds one transform from `parent` to `child` (its frame names in `t` are not looked at).
+    pub fn push_frames<F>(
+        &mut self,
+        stamp_ns: u64,
+        FrameId(child): FrameId,
+        FrameId(parent): FrameId,
+        t: &Transform<F>,
+    ) {
         self.frames[child].is_child = true;
         // Only chains need the full transform; openni positions are the translation itself.
         if matches!(self.frames[child].role, Role::Kinect2 { .. }) {
@@ -216,12 +234,13 @@ impl SkeletonBuilder {
             Role::Other => return,
             Role::Openni { joint, user } => {
                 self.openni_seen = true;
-                let track = match self.openni_routes.get(&(child, parent)) {
-                    Some(&track) => track,
+                let route = self.frames[child].routes.iter().find(|r| r.0 == parent);
+                let track = match route {
+                    Some(&(_, track)) => track,
                     None => {
                         let key = (user.clone(), *joint, self.frames[parent].name.clone());
                         let track = self.track(key);
-                        self.openni_routes.insert((child, parent), track);
+                        self.frames[child].routes.push((parent, track));
                         track
                     }
                 };

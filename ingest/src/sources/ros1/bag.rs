@@ -7,7 +7,9 @@
 //! bytes that remain before it is used, and no buffer is sized from a length the file claims: a chunk
 //! decompresses into a reused buffer that grows only with data actually produced.
 //!
-//! Records are visited in file order (chunk after chunk), which is the order the recorder wrote them.
+//! [`walk`] finds the top-level records without decompressing or decoding chunks: the bag becomes a list of
+//! [`Unit`]s in file order (the order the recorder wrote them), each of which [`Unit::for_each_record`]
+//! decodes on its own, so that units can be decoded on several cores ([`super::decode`]).
 
 use std::io::Read;
 use thiserror::Error;
@@ -71,17 +73,8 @@ pub struct Connection {
     pub message_definition: String,
 }
 
-/// Receives the records of a bag in file order.
-pub trait Visitor {
-    type Error: From<BagError>;
-    /// A connection, the first time its id appears (always before its messages).
-    fn connection(&mut self, connection: &Connection) -> Result<(), Self::Error>;
-    /// A message on connection `conn` received at `time_ns`.
-    fn message(&mut self, conn: u32, time_ns: u64, data: &[u8]) -> Result<(), Self::Error>;
-}
-
 /// One record: its offset (in the file, or in the decompressed chunk), header fields and data.
-struct Record<'a> {
+pub struct Record<'a> {
     offset: u64,
     header: &'a [u8],
     data: &'a [u8],
@@ -256,8 +249,131 @@ impl<'a> Iterator for Records<'a> {
     }
 }
 
-/// Reads the whole bag `data`, calling `visitor` for every connection and message in file order.
-pub fn read<V: Visitor>(data: &[u8], visitor: &mut V) -> Result<(), V::Error> {
+/// One piece of decoding work, in file order: a chunk, or a connection or message record outside chunks.
+pub enum Unit<'a> {
+    Chunk(Record<'a>),
+    Plain(Record<'a>),
+}
+
+/// A record inside a unit, its header parsed.
+pub enum Inner<'a> {
+    Message {
+        /// The record's offset, for errors.
+        offset: u64,
+        conn: u32,
+        time_ns: u64,
+        data: &'a [u8],
+    },
+    /// A connection record. Only its id is checked here: a record repeating a known connection is not
+    /// read further (the first record of a connection is the one that counts).
+    Connection {
+        offset: u64,
+        id: u32,
+        connection: Result<Connection, BagError>,
+    },
+}
+
+impl<'a> Unit<'a> {
+    /// Calls `f` for each record of the unit in order, decompressing a chunk into `buf`. Errors of the
+    /// unit's own structure carry the chunk's context; `f`'s errors are passed through.
+    pub fn for_each_record<E: From<BagError>>(
+        &self,
+        buf: &mut Vec<u8>,
+        mut f: impl FnMut(Inner<'_>) -> Result<(), E>,
+    ) -> Result<(), E> {
+        match self {
+            Self::Plain(record) => f(inner(record)?),
+            Self::Chunk(chunk) => {
+                let (bytes, base) = decompress(chunk, buf)?;
+                for record in Records::new(bytes, base) {
+                    f(record
+                        .and_then(|r| inner(&r))
+                        .map_err(|e| in_chunk(chunk, e))?)?;
+                }
+                Ok(())
+            }
+        }
+    }
+
+    /// `e`, found while reading this unit, with the unit's context.
+    pub fn context(&self, e: BagError) -> BagError {
+        match self {
+            Self::Plain(_) => e,
+            Self::Chunk(chunk) => in_chunk(chunk, e),
+        }
+    }
+
+    /// The unit's bytes in the file.
+    pub fn span(&self) -> std::ops::Range<u64> {
+        let (Self::Plain(r) | Self::Chunk(r)) = self;
+        r.offset..r.offset + 8 + r.header.len() as u64 + r.data.len() as u64
+    }
+}
+
+/// A record inside a unit: a message or a connection; nothing else belongs in a chunk.
+fn inner<'b>(record: &Record<'b>) -> Result<Inner<'b>, BagError> {
+    match record.op()? {
+        OP_MESSAGE => message_header(record),
+        OP_CONNECTION => Ok(Inner::Connection {
+            offset: record.offset,
+            id: record.u32_field("conn")?,
+            connection: connection(record),
+        }),
+        op => Err(unexpected(record, op)),
+    }
+}
+
+fn message_header<'b>(record: &Record<'b>) -> Result<Inner<'b>, BagError> {
+    let (mut conn, mut time) = (None, None);
+    for field in record.fields() {
+        match field? {
+            (b"conn", v) => conn = Some(u32::from_le_bytes(fixed(v, "conn", record.offset)?)),
+            (b"time", v) => time = Some(time_ns(fixed(v, "time", record.offset)?)),
+            _ => {}
+        }
+    }
+    let missing = |name: &str| BagError::BadRecord {
+        offset: record.offset,
+        detail: format!("message header has no `{name}` field"),
+    };
+    Ok(Inner::Message {
+        offset: record.offset,
+        conn: conn.ok_or_else(|| missing("conn"))?,
+        time_ns: time.ok_or_else(|| missing("time"))?,
+        data: record.data,
+    })
+}
+
+/// A connection record: id and topic in the header, type and definition in the data (a second header).
+fn connection(record: &Record<'_>) -> Result<Connection, BagError> {
+    let detail = Record {
+        offset: record.offset + 4 + record.header.len() as u64 + 4,
+        header: record.data,
+        data: &[],
+    };
+    Ok(Connection {
+        id: record.u32_field("conn")?,
+        topic: record.string_field("topic")?,
+        type_name: detail.string_field("type")?,
+        md5sum: detail.string_field("md5sum")?,
+        message_definition: detail.string_field("message_definition")?,
+    })
+}
+
+/// The top-level structure of a bag.
+pub struct Walk<'a> {
+    /// Every chunk and every connection or message record outside chunks, in file order.
+    pub units: Vec<Unit<'a>>,
+    /// The connection records outside chunks (the index at the end repeats every connection), the
+    /// first record of each id: what the messages of a chunk most likely belong to.
+    pub index: Vec<Connection>,
+    /// What comes after the last unit: the first structural error the walk met (a reader reports it
+    /// after the errors of the units before it), or the checks of the index against the bag header.
+    pub end: Result<(), BagError>,
+}
+
+/// Finds the units of the bag `data` by reading record headers only; fails only if the bag header is bad.
+pub fn walk<'a>(data: &'a [u8]) -> Result<Walk<'a>, BagError> {
     let body = data.strip_prefix(MAGIC).ok_or(BagError::NotABag)?;
     let len = data.len() as u64;
     let mut records = Records::new(body, MAGIC.len() as u64);
@@ -271,81 +387,90 @@ pub fn read<V: Visitor>(data: &[u8], visitor: &mut V) -> Result<(), V::Error> {
         return Err(BagError::BadRecord {
             offset: header.offset,
             detail: "the first record is not the bag header".into(),
-        }
-        .into());
+        });
     }
     let index_pos = header.u64_field("index_pos")?;
     let conn_count = header.u32_field("conn_count")? as u64;
     let chunk_count = header.u32_field("chunk_count")? as u64;
     if index_pos == 0 {
-        return Err(BagError::Unindexed.into());
+        return Err(BagError::Unindexed);
     }
     // A bag cut right after its last chunk ends exactly where the index should start; only a bag
     // without connections and chunks has an empty index there.
     let empty = conn_count == 0 && chunk_count == 0 && index_pos == len;
     if index_pos >= len && !empty {
-        return Err(BagError::IndexPastEnd { index_pos, len }.into());
+        return Err(BagError::IndexPastEnd { index_pos, len });
     }
 
-    let mut state = State::default();
-    let mut chunk_buf = Vec::new();
+    let mut walk = Walk {
+        units: Vec::new(),
+        index: Vec::new(),
+        end: Ok(()),
+    };
     let (mut chunks, mut chunk_infos, mut index_connections, mut index_found) =
         (0u64, 0u64, 0u64, false);
-    for record in records {
+    let mut step = |record: Result<Record<'a>, BagError>| -> Result<(), BagError> {
         let record = record?;
         index_found |= record.offset == index_pos;
         match record.op()? {
             OP_CHUNK => {
                 chunks += 1;
-                let (bytes, base) = decompress(&record, &mut chunk_buf)?;
-                for inner in Records::new(bytes, base) {
-                    let inner = inner.map_err(|e| in_chunk(&record, e))?;
-                    match inner.op().map_err(|e| in_chunk(&record, e))? {
-                        OP_MESSAGE => state
-                            .message(&inner, visitor)
-                            .map_err(|e| e.map(|e| in_chunk(&record, e)))?,
-                        OP_CONNECTION => state
-                            .connection(&inner, visitor)
-                            .map_err(|e| e.map(|e| in_chunk(&record, e)))?,
-                        op => return Err(in_chunk(&record, unexpected(&inner, op)).into()),
-                    }
-                }
+                walk.units.push(Unit::Chunk(record));
             }
             OP_CONNECTION => {
                 if record.offset >= index_pos {
                     index_connections += 1;
                 }
-                state
-                    .connection(&record, visitor)
-                    .map_err(StepError::into_error)?;
+                // A bad record here is reported when its unit is read, in file order.
+                if let Ok(c) = connection(&record) {
+                    if !walk.index.iter().any(|k| k.id == c.id) {
+                        walk.index.push(c);
+                    }
+                }
+                walk.units.push(Unit::Plain(record));
             }
-            OP_MESSAGE => state
-                .message(&record, visitor)
-                .map_err(StepError::into_error)?,
+            OP_MESSAGE => walk.units.push(Unit::Plain(record)),
             OP_INDEX_DATA => {}
             OP_CHUNK_INFO => chunk_infos += 1,
-            op => return Err(unexpected(&record, op).into()),
+            op => return Err(unexpected(&record, op)),
         }
+        Ok(())
+    };
+    if let Some(e) = records.find_map(|r| step(r).err()) {
+        walk.end = Err(e);
+        return Ok(walk);
     }
-    if !index_found && !empty {
+    walk.end = check_index(
+        index_found || empty,
+        index_pos,
+        [
+            ("chunks", chunk_count, chunks),
+            ("chunk index records", chunk_count, chunk_infos),
+            ("index connections", conn_count, index_connections),
+        ],
+    );
+    Ok(walk)
+}
+
+/// The index checks: `index_pos` starts a record, and the counts the bag header announces are there.
+fn check_index(
+    index_found: bool,
+    index_pos: u64,
+    counts: [(&'static str, u64, u64); 3],
+) -> Result<(), BagError> {
+    if !index_found {
         return Err(BagError::BadRecord {
             offset: index_pos,
             detail: "the bag header's index position is not the start of a record".into(),
-        }
-        .into());
+        });
     }
-    for (what, expected, found) in [
-        ("chunks", chunk_count, chunks),
-        ("chunk index records", chunk_count, chunk_infos),
-        ("index connections", conn_count, index_connections),
-    ] {
+    for (what, expected, found) in counts {
         if expected != found {
             return Err(BagError::Incomplete {
                 what,
                 expected,
                 found,
-            }
-            .into());
+            });
         }
     }
     Ok(())
@@ -424,129 +549,12 @@ fn read_limited(reader: impl Read, size: usize, buf: &mut Vec<u8>) -> std::io::R
     reader.take(size as u64 + 1).read_to_end(buf).map(|_| ())
 }
 
-/// An error from a visitor step: the bag's own error (which gets chunk context) or the visitor's.
-enum StepError<E> {
-    Bag(BagError),
-    Visitor(E),
-}
-
-impl<E: From<BagError>> StepError<E> {
-    fn map(self, f: impl FnOnce(BagError) -> BagError) -> E {
-        match self {
-            Self::Bag(e) => f(e).into(),
-            Self::Visitor(e) => e,
-        }
-    }
-    fn into_error(self) -> E {
-        self.map(|e| e)
-    }
-}
-
-impl<E> From<BagError> for StepError<E> {
-    fn from(e: BagError) -> Self {
-        Self::Bag(e)
-    }
-}
-
-/// Connections seen so far (ids are small integers assigned in order by the recorder).
-#[derive(Default)]
-struct State {
-    known: Vec<bool>,
-}
-
-impl State {
-    fn connection<V: Visitor>(
-        &mut self,
-        record: &Record<'_>,
-        visitor: &mut V,
-    ) -> Result<(), StepError<V::Error>> {
-        let id = record.u32_field("conn")?;
-        if self.known.get(id as usize).copied().unwrap_or(false) {
-            return Ok(());
-        }
-        let topic = record.string_field("topic")?;
-        let detail = Record {
-            offset: record.offset + 4 + record.header.len() as u64 + 4,
-            header: record.data,
-            data: &[],
-        };
-        let connection = Connection {
-            id,
-            topic,
-            type_name: detail.string_field("type")?,
-            md5sum: detail.string_field("md5sum")?,
-            message_definition: detail.string_field("message_definition")?,
-        };
-        // Ids are dense in practice; a huge id is data corruption, not a reason to allocate.
-        if id as usize > self.known.len() + 1_000_000 {
-            return Err(BagError::BadRecord {
-                offset: record.offset,
-                detail: format!("connection id {id} is implausibly large"),
-            }
-            .into());
-        }
-        if self.known.len() <= id as usize {
-            self.known.resize(id as usize + 1, false);
-        }
-        self.known[id as usize] = true;
-        visitor.connection(&connection).map_err(StepError::Visitor)
-    }
-
-    fn message<V: Visitor>(
-        &mut self,
-        record: &Record<'_>,
-        visitor: &mut V,
-    ) -> Result<(), StepError<V::Error>> {
-        let (mut conn, mut time) = (None, None);
-        for field in record.fields() {
-            match field? {
-                (b"conn", v) => conn = Some(u32::from_le_bytes(fixed(v, "conn", record.offset)?)),
-                (b"time", v) => time = Some(time_ns(fixed(v, "time", record.offset)?)),
-                _ => {}
-            }
-        }
-        let missing = |name: &str| BagError::BadRecord {
-            offset: record.offset,
-            detail: format!("message header has no `{name}` field"),
-        };
-        let conn = conn.ok_or_else(|| missing("conn"))?;
-        let time = time.ok_or_else(|| missing("time"))?;
-        if !self.known.get(conn as usize).copied().unwrap_or(false) {
-            return Err(BagError::BadRecord {
-                offset: record.offset,
-                detail: format!("message on connection {conn}, which was never declared"),
-            }
-            .into());
-        }
-        visitor
-            .message(conn, time, record.data)
-            .map_err(StepError::Visitor)
-    }
-}
-
+/// Bags built record by record, for the tests of this module and of [`super::decode`].
 #[cfg(test)]
-mod tests {
+pub(super) mod build {
     use super::*;
 
-    #[derive(Default)]
-    struct Count {
-        connections: Vec<Connection>,
-        messages: usize,
-    }
-
-    impl Visitor for Count {
-        type Error = BagError;
-        fn connection(&mut self, c: &Connection) -> Result<(), BagError> {
-            self.connections.push(c.clone());
-            Ok(())
-        }
-        fn message(&mut self, _: u32, _: u64, _: &[u8]) -> Result<(), BagError> {
-            self.messages += 1;
-            Ok(())
-        }
-    }
-
-    fn field(name: &str, value: &[u8]) -> Vec<u8> {
+    pub fn field(name: &str, value: &[u8]) -> Vec<u8> {
         let mut f = ((name.len() + 1 + value.len()) as u32)
             .to_le_bytes()
             .to_vec();
@@ -556,7 +564,7 @@ mod tests {
         f
     }
 
-    fn record(fields: &[Vec<u8>], data: &[u8]) -> Vec<u8> {
+    pub fn record(fields: &[Vec<u8>], data: &[u8]) -> Vec<u8> {
         let header: Vec<u8> = fields.concat();
         let mut r = (header.len() as u32).to_le_bytes().to_vec();
         r.extend(header);
@@ -565,103 +573,114 @@ mod tests {
         r
     }
 
-    /// A minimal bag: header, one uncompressed chunk with a connection and a message, then the index.
-    fn tiny_bag() -> Vec<u8> {
-        let conn_detail = [
-            field("topic", b"/tf"),
-            field("type", b"tf2_msgs/TFMessage"),
+    pub fn connection(id: u32, topic: &str, type_name: &str) -> Vec<u8> {
+        let detail = [
+            field("topic", topic.as_bytes()),
+            field("type", type_name.as_bytes()),
             field("md5sum", b"x"),
             field("message_definition", b""),
         ]
         .concat();
-        let conn = record(
+        record(
             &[
                 field("op", &[OP_CONNECTION]),
-                field("conn", &0u32.to_le_bytes()),
-                field("topic", b"/tf"),
+                field("conn", &id.to_le_bytes()),
+                field("topic", topic.as_bytes()),
             ],
-            &conn_detail,
-        );
-        let msg = record(
+            &detail,
+        )
+    }
+
+    pub fn message(conn: u32, sec: u32, data: &[u8]) -> Vec<u8> {
+        let mut time = sec.to_le_bytes().to_vec();
+        time.extend(2u32.to_le_bytes());
+        record(
             &[
                 field("op", &[OP_MESSAGE]),
-                field("conn", &0u32.to_le_bytes()),
-                field("time", &[1, 0, 0, 0, 2, 0, 0, 0]),
+                field("conn", &conn.to_le_bytes()),
+                field("time", &time),
             ],
-            b"abc",
-        );
-        let inner = [conn.clone(), msg].concat();
-        let chunk = record(
+            data,
+        )
+    }
+
+    /// An uncompressed chunk of `records`.
+    pub fn chunk(records: &[Vec<u8>]) -> Vec<u8> {
+        let inner = records.concat();
+        record(
             &[
                 field("op", &[OP_CHUNK]),
                 field("compression", b"none"),
                 field("size", &(inner.len() as u32).to_le_bytes()),
             ],
             &inner,
-        );
-        let info = record(&[field("op", &[OP_CHUNK_INFO])], &[]);
-        let header_len = |index_pos: u64| {
-            record(
-                &[
-                    field("op", &[OP_BAG_HEADER]),
-                    field("index_pos", &index_pos.to_le_bytes()),
-                    field("conn_count", &1u32.to_le_bytes()),
-                    field("chunk_count", &1u32.to_le_bytes()),
-                ],
-                &[],
-            )
-        };
-        let index_pos = (MAGIC.len() + header_len(0).len() + chunk.len()) as u64;
-        [MAGIC.to_vec(), header_len(index_pos), chunk, conn, info].concat()
+        )
     }
 
-    #[test]
-    fn reads_a_minimal_bag() {
-        let mut v = Count::default();
-        read(&tiny_bag(), &mut v).unwrap();
-        assert_eq!(v.messages, 1);
-        assert_eq!(v.connections.len(), 1);
-        assert_eq!(v.connections[0].type_name, "tf2_msgs/TFMessage");
-    }
-
-    #[test]
-    fn an_empty_closed_bag_is_read() {
+    /// A closed bag: header, `chunks`, then the index (`index` connection records and a chunk info
+    /// record per chunk).
+    pub fn bag(chunks: &[Vec<u8>], index: &[Vec<u8>]) -> Vec<u8> {
         let header = |index_pos: u64| {
             record(
                 &[
                     field("op", &[OP_BAG_HEADER]),
                     field("index_pos", &index_pos.to_le_bytes()),
-                    field("conn_count", &0u32.to_le_bytes()),
-                    field("chunk_count", &0u32.to_le_bytes()),
+                    field("conn_count", &(index.len() as u32).to_le_bytes()),
+                    field("chunk_count", &(chunks.len() as u32).to_le_bytes()),
                 ],
                 &[],
             )
         };
-        let len = (MAGIC.len() + header(0).len()) as u64;
-        let mut v = Count::default();
-        read(&[MAGIC.to_vec(), header(len)].concat(), &mut v).unwrap();
-        assert_eq!(v.messages, 0);
+        let body = chunks.concat();
+        let index_pos = (MAGIC.len() + header(0).len() + body.len()) as u64;
+        let infos: Vec<Vec<u8>> = chunks
+            .iter()
+            .map(|_| record(&[field("op", &[OP_CHUNK_INFO])], &[]))
+            .collect();
+        [
+            MAGIC.to_vec(),
+            header(index_pos),
+            body,
+            index.concat(),
+            infos.concat(),
+        ]
+        .concat()
+    }
+
+    /// Header, one chunk with a connection and a message, then the index.
+    pub fn tiny_bag() -> Vec<u8> {
+        let c = connection(0, "/tf", "tf2_msgs/TFMessage");
+        bag(&[chunk(&[c.clone(), message(0, 1, b"abc")])], &[c])
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::build::*;
+    use super::*;
+
+    #[test]
+    fn the_walk_finds_chunks_and_index_connections_without_reading_chunks() {
+        let bag = tiny_bag();
+        let walk = walk(&bag).unwrap();
+        assert_eq!(walk.units.len(), 2, "the chunk and the index's connection");
+        assert!(matches!(walk.units[0], Unit::Chunk(_)));
+        assert_eq!(walk.index.len(), 1);
+        assert_eq!(walk.index[0].type_name, "tf2_msgs/TFMessage");
+        assert_eq!(walk.end, Ok(()));
     }
 
     #[test]
-    fn every_truncation_is_an_error() {
-        let bag = tiny_bag();
-        for cut in 0..bag.len() {
-            assert!(
-                read(&bag[..cut], &mut Count::default()).is_err(),
-                "cut at {cut}"
-            );
-        }
-    }
-
-    #[test]
-    fn huge_lengths_are_errors_not_allocations() {
-        let bag = tiny_bag();
-        // Overwrite every 4-byte window with u32::MAX in turn: never a panic, never a huge allocation.
-        for at in MAGIC.len()..bag.len() - 4 {
-            let mut b = bag.clone();
-            b[at..at + 4].copy_from_slice(&u32::MAX.to_le_bytes());
-            let _ = read(&b, &mut Count::default());
-        }
+    fn a_walk_cut_short_keeps_the_units_before_the_damage() {
+        let mut bag = tiny_bag();
+        let index_pos = bag.len() - record(&[field("op", &[OP_CHUNK_INFO])], &[]).len();
+        bag.truncate(index_pos + 6);
+        let walk = walk(&bag).unwrap();
+        assert_eq!(walk.units.len(), 2);
+        assert!(
+            matches!(walk.end, Err(BagError::Truncated { .. })),
+            "{:?}",
+            walk.end
+        );
     }
 }

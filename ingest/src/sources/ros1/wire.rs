@@ -1,8 +1,9 @@
 //! ROS 1 message serialization of the types cdsp reads: little endian, no alignment, string = `u32`
 //! length + bytes, array = `u32` count + items, time = `u32` sec + `u32` nsec, `Header` = seq, stamp,
-//! frame_id. Every count is checked against the bytes that remain; frame names are borrowed, not copied.
+//! frame_id. Every count is checked against the bytes that remain; frame names are borrowed, not copied,
+//! or handed to a [`FrameNames`] that numbers them.
 
-use crate::sources::ros_topics::{StampedPoint, StampedTransform};
+use crate::sources::ros_topics::{FrameTable, StampedPoint, StampedTransform, Transform};
 use thiserror::Error;
 
 #[derive(Debug, Error, PartialEq, Eq)]
@@ -18,6 +19,31 @@ pub enum WireError {
     BadString(usize),
     #[error("message has {0} bytes left over after the last field (is the type right?)")]
     TrailingBytes(usize),
+}
+
+/// What a decoder keeps of a frame name: the name itself, or a number standing for it.
+pub trait FrameNames<'a> {
+    type Id: Copy;
+    /// `None` when `name` is not UTF-8.
+    fn id(&mut self, name: &'a [u8]) -> Option<Self::Id>;
+}
+
+/// Frame names as `&str` borrowed from the message.
+pub struct Borrowed;
+
+impl<'a> FrameNames<'a> for Borrowed {
+    type Id = &'a str;
+    fn id(&mut self, name: &'a [u8]) -> Option<&'a str> {
+        std::str::from_utf8(name).ok()
+    }
+}
+
+/// Frame names numbered in a table: a name seen before costs a lookup, not a UTF-8 check.
+impl FrameNames<'_> for FrameTable {
+    type Id = u32;
+    fn id(&mut self, name: &[u8]) -> Option<u32> {
+        FrameTable::id(self, name)
+    }
 }
 
 /// The smallest serialized `geometry_msgs/TransformStamped`: seq, stamp, two empty strings, 7 doubles.
@@ -54,24 +80,36 @@ impl<'a> Reader<'a> {
             f64::from_le_bytes(bytes[8 * i..8 * i + 8].try_into().expect("8 bytes"))
         }))
     }
-    fn string(&mut self, what: &'static str) -> Result<&'a str, WireError> {
+    fn name<N: FrameNames<'a>>(
+        &mut self,
+        names: &mut N,
+        what: &'static str,
+    ) -> Result<N::Id, WireError> {
         let len = self.u32(what)? as usize;
         let offset = self.pos;
-        std::str::from_utf8(self.take(len, what)?).map_err(|_| WireError::BadString(offset))
+        names
+            .id(self.take(len, what)?)
+            .ok_or(WireError::BadString(offset))
     }
     /// `std_msgs/Header`: (stamp in ns, frame_id).
-    fn header(&mut self) -> Result<(u64, &'a str), WireError> {
+    fn header<N: FrameNames<'a>>(&mut self, names: &mut N) -> Result<(u64, N::Id), WireError> {
         let _seq = self.u32("header.seq")?;
         let sec = self.u32("header.stamp")? as u64;
         let nsec = self.u32("header.stamp")? as u64;
-        Ok((sec * 1_000_000_000 + nsec, self.string("header.frame_id")?))
+        Ok((
+            sec * 1_000_000_000 + nsec,
+            self.name(names, "header.frame_id")?,
+        ))
     }
-    fn transform(&mut self) -> Result<StampedTransform<'a>, WireError> {
-        let (stamp_ns, parent) = self.header()?;
-        let child = self.string("child_frame_id")?;
+    fn transform<N: FrameNames<'a>>(
+        &mut self,
+        names: &mut N,
+    ) -> Result<Transform<N::Id>, WireError> {
+        let (stamp_ns, parent) = self.header(names)?;
+        let child = self.name(names, "child_frame_id")?;
         let translation = self.f64s("transform.translation")?;
         let rotation = self.f64s("transform.rotation")?;
-        Ok(StampedTransform {
+        Ok(Transform {
             stamp_ns,
             parent,
             child,
@@ -92,6 +130,15 @@ pub fn for_each_transform<'a>(
     data: &'a [u8],
     mut f: impl FnMut(&StampedTransform<'a>),
 ) -> Result<(), WireError> {
+    transforms(data, &mut Borrowed, |t| f(&t))
+}
+
+/// Calls `f` for each transform of a TF message, with its frame names as `names` keeps them.
+pub fn transforms<'a, N: FrameNames<'a>>(
+    data: &'a [u8],
+    names: &mut N,
+    mut f: impl FnMut(Transform<N::Id>),
+) -> Result<(), WireError> {
     let mut r = Reader { data, pos: 0 };
     let count = r.u32("transforms count")? as usize;
     let available = data.len() - r.pos;
@@ -104,7 +151,7 @@ pub fn for_each_transform<'a>(
         });
     }
     for _ in 0..count {
-        f(&r.transform()?);
+        f(r.transform(names)?);
     }
     r.finish()
 }
@@ -112,14 +159,14 @@ pub fn for_each_transform<'a>(
 /// `geometry_msgs/TransformStamped`.
 pub fn transform_stamped(data: &[u8]) -> Result<StampedTransform<'_>, WireError> {
     let mut r = Reader { data, pos: 0 };
-    let t = r.transform()?;
+    let t = r.transform(&mut Borrowed)?;
     r.finish().map(|()| t)
 }
 
 /// `geometry_msgs/PointStamped`.
 pub fn point_stamped(data: &[u8]) -> Result<StampedPoint<'_>, WireError> {
     let mut r = Reader { data, pos: 0 };
-    let (stamp_ns, frame) = r.header()?;
+    let (stamp_ns, frame) = r.header(&mut Borrowed)?;
     let position = r.f64s("point")?;
     r.finish().map(|()| StampedPoint {
         stamp_ns,
@@ -131,7 +178,7 @@ pub fn point_stamped(data: &[u8]) -> Result<StampedPoint<'_>, WireError> {
 /// `geometry_msgs/PoseStamped`, keeping the position.
 pub fn pose_stamped(data: &[u8]) -> Result<StampedPoint<'_>, WireError> {
     let mut r = Reader { data, pos: 0 };
-    let (stamp_ns, frame) = r.header()?;
+    let (stamp_ns, frame) = r.header(&mut Borrowed)?;
     let position = r.f64s("pose.position")?;
     let _orientation: [f64; 4] = r.f64s("pose.orientation")?;
     r.finish().map(|()| StampedPoint {

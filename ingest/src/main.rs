@@ -328,16 +328,26 @@ fn ingest_one(
     spinner: bool,
 ) -> Result<Ingested> {
     let options = cli.source_options();
-    let recording = if spinner {
-        read(input, &options)?
-    } else {
-        sources::open(input, &options)?
-    };
-    let settings = cli.settings(recording.dim)?;
-    let outcome = ingest::run_pipeline(&recording, &settings)
-        .map_err(|e| anyhow!("{}: {e}", input.display()))?;
-    let sha256 =
-        contract::sha256_file(content).with_context(|| format!("hashing {}", content.display()))?;
+    // Hashing a large bag takes about as long as reading it: it runs beside the reading and the pipeline.
+    let (cut, sha256) = std::thread::scope(|scope| {
+        let sha256 = scope.spawn(|| contract::sha256_file(content));
+        let cut = (|| -> Result<_> {
+            let recording = if spinner {
+                read(input, &options)?
+            } else {
+                sources::open(input, &options)?
+            };
+            let settings = cli.settings(recording.dim)?;
+            let outcome = ingest::run_pipeline(&recording, &settings)
+                .map_err(|e| anyhow!("{}: {e}", input.display()))?;
+            Ok((recording, settings, outcome))
+        })();
+        (cut, sha256.join())
+    });
+    let (recording, settings, outcome) = cut?;
+    let sha256 = sha256
+        .map_err(|_| anyhow!("hashing {} crashed", content.display()))?
+        .with_context(|| format!("hashing {}", content.display()))?;
     Ok(Ingested {
         source: SourceRef {
             path: input.display().to_string(),

@@ -2,7 +2,9 @@
 //! decodes the chunks on every core in file order, and this module joins them to a [`TopicCollector`].
 //!
 //! The file is memory-mapped, so a bag of many gigabytes is read without loading it; uncompressed chunks
-//! are decoded in place and compressed ones into a buffer per worker.
+//! are decoded in place and compressed ones into a buffer per worker. Pages of the map that have been
+//! read are handed back as the reading goes on, so the memory used stays that of a few windows of chunks
+//! and the tracks, whatever the size of the bag.
 
 pub mod bag;
 pub mod decode;
@@ -45,6 +47,7 @@ pub fn open_with(
     };
     let mut reader = BagReader {
         path,
+        map: &data,
         collector,
         connections: Vec::new(),
     };
@@ -166,6 +169,7 @@ struct ConnectionState {
 /// Registers connections and absorbs batches in file order.
 struct BagReader<'p> {
     path: &'p Path,
+    map: &'p memmap2::Mmap,
     collector: TopicCollector,
     connections: Vec<ConnectionState>,
 }
@@ -196,5 +200,18 @@ impl<'p> decode::Sink<TopicDecoder<'p>> for BagReader<'p> {
 
     fn batch(&mut self, batch: Batch) {
         self.collector.absorb(batch);
+    }
+
+    fn done_with(&mut self, span: std::ops::Range<u64>) {
+        // SAFETY: the map is private, read-only and never written, so its pages are clean copies of the
+        // file: dropping them only means that a later access (none is planned) reads the file again.
+        // Failing to drop them costs memory, not correctness.
+        let _ = unsafe {
+            self.map.unchecked_advise_range(
+                memmap2::UncheckedAdvice::DontNeed,
+                span.start as usize,
+                (span.end - span.start) as usize,
+            )
+        };
     }
 }

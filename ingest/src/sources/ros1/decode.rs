@@ -41,6 +41,10 @@ pub trait Sink<D: Decoder>: Send {
     /// `messages` more messages on connection `conn` (decoded or not).
     fn count(&mut self, conn: u32, messages: u64);
     fn batch(&mut self, batch: D::Batch);
+    /// The bytes in `span` (offsets in the bag) have been read and will not be read again.
+    fn done_with(&mut self, span: std::ops::Range<u64>) {
+        let _ = span;
+    }
 }
 
 /// Reads the bag `data` into `sink`, decoding `window` units at a time (see [`WINDOW`]).
@@ -209,6 +213,9 @@ impl<D: Decoder, S: Sink<D>> Merge<'_, D, S> {
             } else {
                 self.decode_in_order(unit)?;
             }
+        }
+        if let (Some(first), Some(last)) = (units.first(), units.last()) {
+            self.sink.done_with(first.span().start..last.span().end);
         }
         Ok(())
     }

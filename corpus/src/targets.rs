@@ -174,6 +174,7 @@ pub fn rosbag2_sqlite_rows(data: &[u8]) {
     }
     let options = SourceOptions {
         topic: Some(topic.to_string()),
+        ..SourceOptions::default()
     };
     let _ = sources::rosbag2::open_sqlite(&path, &options);
 }

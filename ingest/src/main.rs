@@ -5,6 +5,7 @@ use anyhow::{anyhow, bail, Context, Result};
 use clap::Parser;
 use contract::{AtomicOutput, Ros2McapWriter};
 use indicatif::{ProgressBar, ProgressStyle};
+use ingest::pipeline::select::DEFAULT_JOINT;
 use ingest::pipeline::{tracking, RestThresholds, Settings, Smoothing, Window};
 use ingest::sources::{self, SourceOptions};
 use ingest::{IngestRecord, Outcome, Recording, SourceRef};
@@ -265,6 +266,7 @@ impl Cli {
     fn source_options(&self) -> SourceOptions {
         SourceOptions {
             topic: self.topic.clone(),
+            ..SourceOptions::default()
         }
     }
 
@@ -327,7 +329,15 @@ fn ingest_one(
     keep_recording: bool,
     spinner: bool,
 ) -> Result<Ingested> {
-    let options = cli.source_options();
+    let options = SourceOptions {
+        // Without a skeleton to write or show, only the samples of the joint learnt from are needed.
+        only_joint: (!keep_recording).then(|| {
+            cli.joint
+                .clone()
+                .unwrap_or_else(|| DEFAULT_JOINT.to_owned())
+        }),
+        ..cli.source_options()
+    };
     // Hashing a large bag takes about as long as reading it: it runs beside the reading and the pipeline.
     let (cut, sha256) = std::thread::scope(|scope| {
         let sha256 = scope.spawn(|| contract::sha256_file(content));

@@ -37,6 +37,7 @@ fn open(path: &Path, topic: Option<&str>) -> Result<Recording, SourceError> {
         path,
         &SourceOptions {
             topic: topic.map(str::to_owned),
+            ..SourceOptions::default()
         },
     )
 }
@@ -421,4 +422,111 @@ fn mcap_chunk_record_longer_than_its_chunk_is_an_error() {
         "MCAP chunk record past its chunk",
     );
     assert!(detail.contains("more than the chunk holds"), "{detail}");
+}
+
+fn open_only(path: &Path, joint: &str) -> Recording {
+    sources::open(
+        path,
+        &SourceOptions {
+            only_joint: Some(joint.to_owned()),
+            ..SourceOptions::default()
+        },
+    )
+    .unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+}
+
+/// `full` read with every sample, `part` with only `joint`'s (openni skeletons): the same tracks, the
+/// others cut to their earliest sample.
+fn check_left_out(what: &str, full: &Recording, part: &Recording, joint: &str) {
+    assert_eq!(full.topics, part.topics, "{what}: topics");
+    assert_eq!(full.bones, part.bones, "{what}: bones");
+    assert_eq!(full.tracks.len(), part.tracks.len(), "{what}: tracks");
+    for (f, p) in full.tracks.iter().zip(&part.tracks) {
+        let track = format!("{what} {}/{:?}", f.joint, f.user);
+        assert_eq!(
+            (&f.joint, &f.user, &f.frame_id),
+            (&p.joint, &p.user, &p.frame_id),
+            "{track}"
+        );
+        if f.joint == joint {
+            assert_eq!(f.samples, p.samples, "{track}: every sample");
+        } else {
+            let earliest = f.samples.iter().min_by_key(|s| s.stamp_ns).copied();
+            assert_eq!(
+                p.samples,
+                earliest.into_iter().collect::<Vec<_>>(),
+                "{track}"
+            );
+        }
+    }
+}
+
+#[test]
+fn leaving_other_joints_out_gives_the_same_demonstrations() {
+    let fx = fixtures();
+    // Bags with reaches in them (the sample recording and both layouts of the benchmark, all written
+    // by Python rosbags), and the fixtures (random motion: the pipeline's verdict must agree too).
+    let script = testkit::workspace_root().join("scripts/perf_side_by_side.py");
+    let mut bags = vec![testkit::workspace_root().join("sample_logs/kinect_reach.bag")];
+    for layout in ["openni", "grouped"] {
+        let bag = fx.dir.join(format!("{layout}.bag"));
+        let (path, layout) = (bag.to_str().unwrap(), layout);
+        testkit::run_python(
+            &script,
+            &["generate-bag", path, "--mb", "2", "--layout", layout],
+        );
+        bags.push(bag);
+    }
+    let reaching = bags.len();
+    for name in [
+        "openni_none.bag",
+        "openni_bz2.bag",
+        "openni_lz4.bag",
+        "kinect2_lz4.bag",
+    ] {
+        bags.push(fx.dir.join(name));
+    }
+    for (i, bag) in bags.iter().enumerate() {
+        let what = bag.file_name().unwrap().to_string_lossy();
+        let full = open(bag, None).unwrap();
+        let part = open_only(bag, "right_hand");
+        if what.starts_with("kinect2") {
+            // Chains place every joint: none is left out.
+            assert_eq!(full, part, "{what}");
+        } else {
+            check_left_out(&what, &full, &part, "right_hand");
+        }
+        let settings = ingest::Settings::defaults_for(3);
+        let (a, b) = (
+            ingest::run_pipeline(&full, &settings),
+            ingest::run_pipeline(&part, &settings),
+        );
+        assert_eq!(a, b, "{what}: the pipeline's outcome");
+        if i < reaching {
+            assert!(!a.unwrap().demos.is_empty(), "{what}: demonstrations");
+        }
+    }
+}
+
+#[test]
+fn a_single_other_joint_is_read_in_full() {
+    // The pipeline would learn from head, the only joint: its samples must all be there.
+    let fx = fixtures();
+    let bag = fx.dir.join("head_only.bag");
+    let part = open_only(&bag, "right_hand");
+    assert_eq!(part, open(&bag, None).unwrap());
+    assert_eq!(part.tracks[0].samples.len(), 30);
+    check_bag(&fx, "head_only.bag", &bag, "ros1-bag");
+}
+
+#[test]
+fn any_window_of_chunks_reads_the_same() {
+    // The fixtures have small chunks (8 KiB): with a window of one chunk, every merge follows one decode.
+    let fx = fixtures();
+    for name in ["openni_none.bag", "openni_bz2.bag", "kinect2_lz4.bag"] {
+        let path = fx.dir.join(name);
+        let options = SourceOptions::default();
+        let one = sources::ros1::open_with(&path, &options, 1).unwrap();
+        assert_eq!(one, open(&path, None).unwrap(), "{name}");
+    }
 }

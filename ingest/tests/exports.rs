@@ -649,6 +649,7 @@ fn corrupted_skeleton_exports_never_panic() {
 fn a_topic_for_a_file_without_topics_is_refused() {
     let options = SourceOptions {
         topic: Some("/tf".into()),
+        ..SourceOptions::default()
     };
     let err = sources::open(&fixture("tiny.skeleton"), &options)
         .unwrap_err()

@@ -21,6 +21,12 @@ use thiserror::Error;
 pub struct SourceOptions {
     /// Read this topic (PointStamped / PoseStamped / TransformStamped / TFMessage) instead of `/tf`.
     pub topic: Option<String>,
+    /// Only the samples of this joint are needed (the joint the pipeline learns from). A ROS 1 bag's
+    /// skeleton is then read without decoding the other openni joints' samples: each of their tracks keeps
+    /// only its earliest sample, so that the recording still names every joint and person and starts when
+    /// it did (what the pipeline needs of them). If the bag turns out to hold a single other joint, which
+    /// the pipeline would choose instead, it is read again in full. `None`: every sample.
+    pub only_joint: Option<String>,
 }
 
 #[derive(Debug, Error)]

@@ -44,6 +44,7 @@ pub fn open_with(
     let decoder = TopicDecoder {
         path,
         wanted: collector.wanted().clone(),
+        only_joint: options.only_joint.clone(),
     };
     let mut reader = BagReader {
         path,
@@ -73,7 +74,21 @@ pub fn open_with(
     for c in &reader.connections {
         collector.count(&c.topic, c.messages);
     }
-    collector.finish(path, FORMAT)
+    let left_out = collector.left_out_samples();
+    let recording = collector.finish(path, FORMAT)?;
+    let joints = recording.joints();
+    match &options.only_joint {
+        // The pipeline's default joint is the only one of a single-joint recording: here one whose
+        // samples were left out.
+        Some(joint) if left_out && joints.len() == 1 && joints[0] != joint => {
+            let all = SourceOptions {
+                only_joint: None,
+                ..options.clone()
+            };
+            open_with(path, &all, window)
+        }
+        _ => Ok(recording),
+    }
 }
 
 enum ReadError {
@@ -104,6 +119,7 @@ struct Selected {
 struct TopicDecoder<'p> {
     path: &'p Path,
     wanted: WantedTopic,
+    only_joint: Option<String>,
 }
 
 impl decode::Decoder for TopicDecoder<'_> {
@@ -131,11 +147,15 @@ impl decode::Decoder for TopicDecoder<'_> {
             return Ok(());
         };
         let decoded = match selected.kind {
-            MessageKind::Tf => wire::transforms(data, &mut batch.frames, |t| {
-                batch.transforms.push(Transform {
+            MessageKind::Tf => wire::transforms(data, &mut batch.frames, |frames, t| {
+                let t = Transform {
                     stamp_ns: effective_stamp(t.stamp_ns, time_ns),
                     ..t
-                })
+                };
+                match &self.only_joint {
+                    Some(joint) if frames.is_other_joint(t.child, joint) => batch.left_out.note(t),
+                    _ => batch.transforms.push(t),
+                }
             }),
             MessageKind::Point => wire::point_stamped(data).map(|p| batch.point(time_ns, &p)),
             MessageKind::Pose => wire::pose_stamped(data).map(|p| batch.point(time_ns, &p)),

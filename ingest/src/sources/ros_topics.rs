@@ -7,7 +7,7 @@
 //! decodes on worker threads fills a [`Batch`] per piece of the bag instead, which the collector absorbs
 //! in file order.
 
-use super::tf::SkeletonBuilder;
+use super::tf::{self, SkeletonBuilder};
 use super::{SourceError, SourceOptions};
 use crate::recording::{NaturalSegmentation, Recording, TopicInfo, Track, TrackSample};
 use nalgebra::Vector3;
@@ -100,6 +100,8 @@ impl WantedTopic {
 pub struct FrameTable {
     ids: HashMap<Vec<u8>, u32, foldhash::fast::RandomState>,
     names: Vec<String>,
+    /// Per frame, once asked: whether it is an openni joint other than the one needed.
+    other_joint: Vec<Option<bool>>,
 }
 
 impl FrameTable {
@@ -129,6 +131,16 @@ impl FrameTable {
     pub fn name(&self, id: u32) -> &str {
         &self.names[id as usize]
     }
+
+    /// Whether frame `id` is an openni joint other than `joint` ([`tf::is_other_openni_joint`]).
+    pub fn is_other_joint(&mut self, id: u32, joint: &str) -> bool {
+        let id = id as usize;
+        if self.other_joint.len() <= id {
+            self.other_joint.resize(id + 1, None);
+        }
+        *self.other_joint[id]
+            .get_or_insert_with(|| tf::is_other_openni_joint(&self.names[id], joint))
+    }
 }
 
 /// Decoded messages of the selected topic from one piece of a bag, in file order, for
@@ -138,7 +150,29 @@ impl FrameTable {
 pub struct Batch {
     pub frames: FrameTable,
     pub transforms: Vec<Transform<u32>>,
+    /// Transforms whose samples are left out ([`super::SourceOptions::only_joint`]): the earliest of
+    /// each (child, parent).
+    pub left_out: Earliest,
     pub points: Vec<(u32, TrackSample)>,
+}
+
+/// The earliest transform of each (child, parent) frame pair, by child.
+#[derive(Debug, Default)]
+pub struct Earliest(Vec<Vec<Transform<u32>>>);
+
+impl Earliest {
+    pub fn note(&mut self, t: Transform<u32>) {
+        let child = t.child as usize;
+        if self.0.len() <= child {
+            self.0.resize_with(child + 1, Vec::new);
+        }
+        let of_child = &mut self.0[child];
+        match of_child.iter_mut().find(|e| e.parent == t.parent) {
+            Some(e) if e.stamp_ns <= t.stamp_ns => {}
+            Some(e) => *e = t,
+            None => of_child.push(t),
+        }
+    }
 }
 
 impl Batch {
@@ -184,6 +218,8 @@ pub struct TopicCollector {
     skeleton: SkeletonBuilder,
     /// Point-like topics: one track per header frame (normally exactly one).
     points: BTreeMap<String, Vec<TrackSample>>,
+    /// Whether samples were left out ([`Batch::left_out`]).
+    left_out: bool,
 }
 
 impl TopicCollector {
@@ -194,7 +230,13 @@ impl TopicCollector {
             topics: BTreeMap::new(),
             skeleton: SkeletonBuilder::default(),
             points: BTreeMap::new(),
+            left_out: false,
         }
+    }
+
+    /// Whether some tracks hold only their earliest sample ([`super::SourceOptions::only_joint`]).
+    pub fn left_out_samples(&self) -> bool {
+        self.left_out
     }
 
     pub fn wanted(&self) -> &WantedTopic {
@@ -245,7 +287,9 @@ impl TopicCollector {
 
     /// Adds the messages of a [`Batch`] (the next piece of the bag, in file order).
     pub fn absorb(&mut self, batch: Batch) {
-        if !batch.transforms.is_empty() {
+        let left_out = !batch.left_out.0.is_empty();
+        self.left_out |= left_out;
+        if !batch.transforms.is_empty() || left_out {
             let frames: Vec<_> = batch
                 .frames
                 .names
@@ -253,12 +297,12 @@ impl TopicCollector {
                 .map(|name| self.skeleton.frame(name))
                 .collect();
             for t in batch.transforms {
-                self.skeleton.push_frames(
-                    t.stamp_ns,
-                    frames[t.child as usize],
-                    frames[t.parent as usize],
-                    &t,
-                );
+                let (child, parent) = (frames[t.child as usize], frames[t.parent as usize]);
+                self.skeleton.push_frames(t.stamp_ns, child, parent, &t);
+            }
+            for t in batch.left_out.0.iter().flatten() {
+                let (child, parent) = (frames[t.child as usize], frames[t.parent as usize]);
+                self.skeleton.push_earliest(t.stamp_ns, child, parent, t);
             }
         }
         for (frame, sample) in batch.points {

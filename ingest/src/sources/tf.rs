@@ -127,6 +127,13 @@ fn role_of(frame: &str) -> Role {
     Role::Other
 }
 
+/// Whether `frame` is an openni_tracker joint other than `joint`: a transform whose samples a reader that
+/// needs only `joint` may leave out ([`super::SourceOptions::only_joint`]). kinect2_tracker joints are
+/// never left out, as they are links of the chains that place the others.
+pub fn is_other_openni_joint(frame: &str, joint: &str) -> bool {
+    matches!(role_of(strip_slash(frame)), Role::Openni { joint: j, .. } if j != joint)
+}
+
 fn is_number(s: &str) -> bool {
     !s.is_empty() && s.bytes().all(|b| b.is_ascii_digit())
 }
@@ -232,20 +239,10 @@ impl SkeletonBuilder {
         }
         let (track, position) = match &self.frames[child].role {
             Role::Other => return,
-            Role::Openni { joint, user } => {
-                self.openni_seen = true;
-                let route = self.frames[child].routes.iter().find(|r| r.0 == parent);
-                let track = match route {
-                    Some(&(_, track)) => track,
-                    None => {
-                        let key = (user.clone(), *joint, self.frames[parent].name.clone());
-                        let track = self.track(key);
-                        self.frames[child].routes.push((parent, track));
-                        track
-                    }
-                };
-                (track, tracked(t.translation))
-            }
+            Role::Openni { .. } => match self.openni_track(child, parent) {
+                Some(track) => (track, tracked(t.translation)),
+                None => return,
+            },
             Role::Kinect2 {
                 joint,
                 user,
@@ -281,6 +278,46 @@ impl SkeletonBuilder {
         self.tracks[track]
             .1
             .push(TrackSample { stamp_ns, position });
+    }
+
+    /// Of a transform whose samples are left out ([`is_other_openni_joint`]): keeps its track's earliest
+    /// sample, the only one such a track has.
+    pub fn push_earliest<F>(
+        &mut self,
+        stamp_ns: u64,
+        FrameId(child): FrameId,
+        FrameId(parent): FrameId,
+        t: &Transform<F>,
+    ) {
+        self.frames[child].is_child = true;
+        let Some(track) = self.openni_track(child, parent) else {
+            return;
+        };
+        let sample = TrackSample {
+            stamp_ns,
+            position: tracked(t.translation),
+        };
+        let samples = &mut self.tracks[track].1;
+        match samples.first_mut() {
+            Some(first) if first.stamp_ns <= stamp_ns => {}
+            Some(first) => *first = sample,
+            None => samples.push(sample),
+        }
+    }
+
+    /// The track of an openni joint frame seen in `parent`; `None` for other frames.
+    fn openni_track(&mut self, child: usize, parent: usize) -> Option<usize> {
+        let Role::Openni { joint, user } = &self.frames[child].role else {
+            return None;
+        };
+        self.openni_seen = true;
+        if let Some(&(_, track)) = self.frames[child].routes.iter().find(|r| r.0 == parent) {
+            return Some(track);
+        }
+        let key = (user.clone(), *joint, self.frames[parent].name.clone());
+        let track = self.track(key);
+        self.frames[child].routes.push((parent, track));
+        Some(track)
     }
 
     fn track(&mut self, key: TrackKey) -> usize {

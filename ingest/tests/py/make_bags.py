@@ -306,6 +306,16 @@ def main():
                                                      ("/camera_link", "/openni_depth_frame", stamp, [0.0, 0.1, 0.0], [0.0, 0.0, 0.0, 1.0])]))
     topics = write_ros1(out / "camera_tf.bag", camera, None, "tf2_msgs/msg/TFMessage")
     expected["camera_tf.bag"] = {"topics": topics, "tracks": {}}
+    # One joint only, and not the right hand: the pipeline's default joint is then this one.
+    head = Content()
+    rng = random.Random(3)
+    for k in range(30):
+        stamp = BASE_NS + k * FRAME_NS
+        p = vec(rng, 2.0)
+        head.messages.append(("/tf", "tf", stamp + 1_000_000, [("openni_depth_frame", "head_1", stamp, p, [0.0, 0.0, 0.0, 1.0])]))
+        head.expect("/tf", "1", "head", "openni_depth_frame", stamp, p)
+    topics = write_ros1(out / "head_only.bag", head, None, "tf2_msgs/msg/TFMessage")
+    expected["head_only.bag"] = {"topics": topics, "tracks": head.expected_tracks()}
     (out / "expected.json").write_text(json.dumps(expected, indent=1, sort_keys=True))
 
 

@@ -130,14 +130,15 @@ pub fn for_each_transform<'a>(
     data: &'a [u8],
     mut f: impl FnMut(&StampedTransform<'a>),
 ) -> Result<(), WireError> {
-    transforms(data, &mut Borrowed, |t| f(&t))
+    transforms(data, &mut Borrowed, |_, t| f(&t))
 }
 
-/// Calls `f` for each transform of a TF message, with its frame names as `names` keeps them.
+/// Calls `f` for each transform of a TF message, with its frame names as `names` keeps them (and
+/// `names` itself, to look them up).
 pub fn transforms<'a, N: FrameNames<'a>>(
     data: &'a [u8],
     names: &mut N,
-    mut f: impl FnMut(Transform<N::Id>),
+    mut f: impl FnMut(&mut N, Transform<N::Id>),
 ) -> Result<(), WireError> {
     let mut r = Reader { data, pos: 0 };
     let count = r.u32("transforms count")? as usize;
@@ -151,7 +152,8 @@ pub fn transforms<'a, N: FrameNames<'a>>(
         });
     }
     for _ in 0..count {
-        f(r.transform(names)?);
+        let t = r.transform(names)?;
+        f(names, t);
     }
     r.finish()
 }

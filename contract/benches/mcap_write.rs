@@ -11,7 +11,7 @@
 //! Prints one JSON line: `{"seconds", "messages", "bytes"}`. The message values are a function of the
 //! index only, identical to the Python side's, so both files hold the same messages.
 
-use contract::msgs::{Header, PointStamped, Vector3Stamped};
+use contract::msgs::{Header, PointStamped, Time, Vector3Stamped};
 use contract::{AtomicOutput, Ros2McapWriter};
 use std::path::PathBuf;
 use std::time::Instant;
@@ -47,24 +47,32 @@ fn main() {
     let start = Instant::now();
     let output = AtomicOutput::create(&out, &[]).expect("output can be created");
     let mut writer = Ros2McapWriter::new(output).expect("MCAP writer starts");
+    // One message of each type, refilled for every sample (as ingest writes demonstrations).
+    let mut position = PointStamped {
+        header: Header::new(START_NS, FRAME),
+        ..PointStamped::default()
+    };
+    let mut velocity = Vector3Stamped {
+        header: Header::new(START_NS, FRAME),
+        ..Vector3Stamped::default()
+    };
     for i in 0..messages {
         // Message i is sample k = i / 2: its position (even i) or its velocity (odd i).
         let k = i / 2;
         let stamp = START_NS + k * STEP_NS;
         let phase = 0.001 * k as f64;
-        let header = Header::new(stamp, FRAME);
         if i % 2 == 0 {
-            let msg = PointStamped {
-                header,
-                point: [phase.sin(), phase.cos(), 0.5 + 1e-6 * k as f64],
-            };
-            writer.write(POSITION, stamp, &msg).expect("write position");
+            position.header.stamp = Time::from_nanos(stamp);
+            position.point = [phase.sin(), phase.cos(), 0.5 + 1e-6 * k as f64];
+            writer
+                .write(POSITION, stamp, &position)
+                .expect("write position");
         } else {
-            let msg = Vector3Stamped {
-                header,
-                vector: [phase.cos(), -phase.sin(), 1e-6],
-            };
-            writer.write(VELOCITY, stamp, &msg).expect("write velocity");
+            velocity.header.stamp = Time::from_nanos(stamp);
+            velocity.vector = [phase.cos(), -phase.sin(), 1e-6];
+            writer
+                .write(VELOCITY, stamp, &velocity)
+                .expect("write velocity");
         }
     }
     writer

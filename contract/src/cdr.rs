@@ -46,9 +46,15 @@ impl Default for CdrWriter {
 
 impl CdrWriter {
     pub fn new() -> Self {
-        Self {
-            buf: HEADER_LE.to_vec(),
-        }
+        Self::reusing(Vec::new())
+    }
+
+    /// A writer into `buf`'s memory (its contents are dropped), so that a caller writing many messages
+    /// allocates once.
+    pub fn reusing(mut buf: Vec<u8>) -> Self {
+        buf.clear();
+        buf.extend_from_slice(&HEADER_LE);
+        Self { buf }
     }
 
     fn align(&mut self, n: usize) {

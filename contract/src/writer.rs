@@ -1,6 +1,7 @@
 //! [`Ros2McapWriter`]: every MCAP file cdsp writes goes through here, so all of them are rosbag2-compatible
 //! (profile `ros2`, `ros2msg` schemas, `cdr` messages) and deterministic (no wall-clock time anywhere).
 
+use crate::cdr::CdrWriter;
 use crate::msgs::RosMessage;
 use mcap::records::{MessageHeader, Metadata};
 use mcap::{Attachment, WriteOptions, Writer};
@@ -30,24 +31,52 @@ struct ChannelInfo {
     sequence: u32,
 }
 
+/// Writes one message on channel `c`, numbering it in the channel's sequence.
+fn write_to<W: Write + Seek>(
+    inner: &mut Writer<W>,
+    c: &mut ChannelInfo,
+    log_time_ns: u64,
+    data: &[u8],
+) -> Result<(), WriterError> {
+    let header = MessageHeader {
+        channel_id: c.id,
+        sequence: c.sequence,
+        log_time: log_time_ns,
+        publish_time: log_time_ns,
+    };
+    c.sequence += 1;
+    inner.write_to_known_channel(&header, data)?;
+    Ok(())
+}
+
 /// Writes ROS 2 messages (CDR) and cdsp's JSON records into one MCAP file.
 pub struct Ros2McapWriter<W: Write + Seek> {
     inner: Writer<W>,
     schemas: HashMap<String, u16>,
     channels: HashMap<String, ChannelInfo>,
+    /// The CDR encoding of the message being written, its memory reused from message to message.
+    cdr: Vec<u8>,
+}
+
+/// The options of every file cdsp writes.
+fn options() -> WriteOptions {
+    WriteOptions::new()
+        .profile("ros2")
+        .library(format!("cdsp {}", crate::TOOL_VERSION))
+        .compression(Some(mcap::Compression::Zstd))
+        // zstd in the calling thread. mcap's default, a multithreaded zstd stream, compresses a chunk of
+        // up to 8 MiB (cdsp's are 1 MiB) as one job on one worker while the caller waits, to the same
+        // bytes; but it takes locks on each of the handful of writes mcap makes per message.
+        .compression_threads(0)
 }
 
 impl<W: Write + Seek> Ros2McapWriter<W> {
     pub fn new(w: W) -> Result<Self, WriterError> {
-        let inner = WriteOptions::new()
-            .profile("ros2")
-            .library(format!("cdsp {}", crate::TOOL_VERSION))
-            .compression(Some(mcap::Compression::Zstd))
-            .create(w)?;
         Ok(Self {
-            inner,
+            inner: options().create(w)?,
             schemas: HashMap::new(),
             channels: HashMap::new(),
+            cdr: Vec::new(),
         })
     }
 
@@ -108,15 +137,7 @@ impl<W: Write + Seek> Ros2McapWriter<W> {
             .channels
             .get_mut(topic)
             .expect("channel declared before write");
-        let header = MessageHeader {
-            channel_id: c.id,
-            sequence: c.sequence,
-            log_time: log_time_ns,
-            publish_time: log_time_ns,
-        };
-        c.sequence += 1;
-        self.inner.write_to_known_channel(&header, data)?;
-        Ok(())
+        write_to(&mut self.inner, c, log_time_ns, data)
     }
 
     /// Writes a ROS 2 message; `log_time_ns` is the message's own time (its header stamp).
@@ -126,8 +147,22 @@ impl<W: Write + Seek> Ros2McapWriter<W> {
         log_time_ns: u64,
         msg: &M,
     ) -> Result<(), WriterError> {
-        self.declare::<M>(topic)?;
-        self.write_raw(topic, log_time_ns, &msg.to_cdr())
+        let mut cdr = CdrWriter::reusing(std::mem::take(&mut self.cdr));
+        msg.write_cdr(&mut cdr);
+        self.cdr = cdr.finish();
+        match self.channels.get_mut(topic) {
+            // The hot path: one lookup of a channel already open with this type.
+            Some(c) if c.type_name == M::TYPE_NAME => {
+                write_to(&mut self.inner, c, log_time_ns, &self.cdr)
+            }
+            _ => {
+                self.declare::<M>(topic)?;
+                let data = std::mem::take(&mut self.cdr);
+                let written = self.write_raw(topic, log_time_ns, &data);
+                self.cdr = data;
+                written
+            }
+        }
     }
 
     /// Writes a cdsp record that has no ROS type, as JSON with a JSON schema.
@@ -179,5 +214,73 @@ impl<W: Write + Seek> Ros2McapWriter<W> {
     pub fn finish(mut self) -> Result<W, WriterError> {
         self.inner.finish()?;
         Ok(self.inner.into_inner())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::msgs::{Header, PointStamped, Vector3Stamped};
+    use std::io::Cursor;
+
+    /// Three megabytes of demonstration-like messages (several 1 MiB chunks), with a metadata record.
+    fn fill<W: Write + Seek>(w: &mut Ros2McapWriter<W>) {
+        for k in 0..40_000u64 {
+            let t = 1_700_000_000_000_000_000 + k * 33_333_333;
+            let x = (k as f64 * 1e-3).sin();
+            let header = Header::new(t, "openni_depth_frame");
+            w.write(
+                "/cdsp/demos/0/position",
+                t,
+                &PointStamped {
+                    header: header.clone(),
+                    point: [x, 0.5, 1.0 + 1e-6 * k as f64],
+                },
+            )
+            .unwrap();
+            w.write(
+                "/cdsp/demos/0/velocity",
+                t,
+                &Vector3Stamped {
+                    header,
+                    vector: [x.cos(), 0.0, 1e-6],
+                },
+            )
+            .unwrap();
+        }
+        w.metadata("cdsp.test", BTreeMap::from([("k".into(), "v".into())]))
+            .unwrap();
+    }
+
+    #[test]
+    fn single_threaded_zstd_writes_the_bytes_of_mcaps_default() {
+        let mut ours = Ros2McapWriter::new(Cursor::new(Vec::new())).unwrap();
+        fill(&mut ours);
+        let ours = ours.finish().unwrap().into_inner();
+        // The same writer over mcap's default, a multithreaded zstd stream (one thread per physical
+        // core; two here whatever the machine).
+        let inner = options()
+            .compression_threads(2)
+            .create(Cursor::new(Vec::new()))
+            .unwrap();
+        let mut theirs = Ros2McapWriter {
+            inner,
+            schemas: HashMap::new(),
+            channels: HashMap::new(),
+            cdr: Vec::new(),
+        };
+        fill(&mut theirs);
+        let theirs = theirs.finish().unwrap().into_inner();
+        assert!(ours.len() > 1_000_000, "{} bytes", ours.len());
+        assert!(ours == theirs, "the files differ");
+    }
+
+    #[test]
+    fn a_topic_keeps_its_type() {
+        let mut w = Ros2McapWriter::new(Cursor::new(Vec::new())).unwrap();
+        w.write("/a", 1, &PointStamped::default()).unwrap();
+        let err = w.write("/a", 2, &Vector3Stamped::default()).unwrap_err();
+        assert!(matches!(err, WriterError::TypeMismatch { .. }), "{err}");
+        w.write("/a", 3, &PointStamped::default()).unwrap();
     }
 }

@@ -2,7 +2,7 @@
 
 use crate::demonstration::Demonstration;
 use crate::recording::Track;
-use contract::msgs::{Header, PointStamped, TfMessage, TransformStamped, Vector3Stamped};
+use contract::msgs::{Header, PointStamped, TfMessage, Time, TransformStamped, Vector3Stamped};
 use contract::{topics, McapFile, ReadError, Ros2McapWriter, WriterError};
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
@@ -118,29 +118,27 @@ pub fn write_demos<W: Write + Seek>(
     }
     for (k, demo) in demos.iter().enumerate() {
         let (pos_topic, vel_topic) = (topics::demo_position(k), topics::demo_velocity(k));
+        // One message of each kind, refilled sample after sample: no allocation per message.
+        let mut position = PointStamped {
+            header: Header::new(0, &demo.frame_id),
+            point: [0.0; 3],
+        };
+        let mut velocity = Vector3Stamped {
+            header: position.header.clone(),
+            vector: [0.0; 3],
+        };
         for ((&t, p), v) in demo
             .stamps_ns
             .iter()
             .zip(&demo.positions)
             .zip(&demo.velocities)
         {
-            let header = Header::new(t, &demo.frame_id);
-            writer.write(
-                &pos_topic,
-                t,
-                &PointStamped {
-                    header: header.clone(),
-                    point: [p.x, p.y, p.z],
-                },
-            )?;
-            writer.write(
-                &vel_topic,
-                t,
-                &Vector3Stamped {
-                    header,
-                    vector: [v.x, v.y, v.z],
-                },
-            )?;
+            position.header.stamp = Time::from_nanos(t);
+            position.point = [p.x, p.y, p.z];
+            writer.write(&pos_topic, t, &position)?;
+            velocity.header.stamp = position.header.stamp;
+            velocity.vector = [v.x, v.y, v.z];
+            writer.write(&vel_topic, t, &velocity)?;
         }
     }
     writer.metadata(topics::METADATA_INGEST, to_map(record)?)

@@ -1,19 +1,20 @@
 """The Python side of scripts/perf_side_by_side.sh: makes the inputs, times cdsp's tools and the Python
 libraries on the same work, checks that both did the same work, and prints the comparison.
 
-  perf_side_by_side.py generate-bag OUT.bag --mb 200
-      A ROS 1 bag (Python rosbags) of openni_tracker /tf at 30 Hz: 6 people x 15 joints, one transform per
-      message as openni_tracker sends them; every person's right hand reaches from a varied rest position to
+  perf_side_by_side.py generate-bag OUT.bag --mb 200 [--layout openni|grouped]
+      A ROS 1 bag (Python rosbags) of /tf at 30 Hz in one of LAYOUTS: `openni` is openni_tracker, 6 people
+      x 15 joints, one transform per message as openni_tracker sends them; `grouped` is 3 people x 15
+      joints in one TFMessage per frame. Every person's right hand reaches from a varied rest position to
       a common goal and back, again and again, so that cdsp-ingest finds demonstrations in it.
-  perf_side_by_side.py ingest BAG --bin-dir DIR --work DIR
+  perf_side_by_side.py ingest BAG --layout L --bin-dir DIR --work DIR
       Times `cdsp-ingest BAG --list` (read and decode every message) and `cdsp-ingest BAG -o demos.mcap`
-      (the whole tool), then Python rosbags reading and deserialising the same /tf messages
-      (scripts/bench_ingest.py read); prints one JSON object.
+      (the whole tool, with its peak memory), then Python rosbags reading and deserialising the same /tf
+      messages (scripts/bench_ingest.py read); prints one JSON object.
   perf_side_by_side.py write-mcap --messages N --rust-json FILE --work DIR
       Writes the same N messages as contract/benches/mcap_write.rs with Python mcap + mcap-ros2-support,
       checks that both files hold byte-identical messages, and prints one JSON object with both timings.
-  perf_side_by_side.py table INGEST.json WRITE.json MACHINE.txt
-      Prints the side-by-side table with throughputs and ratios.
+  perf_side_by_side.py table OPENNI.json GROUPED.json WRITE.json MACHINE.txt
+      Prints the side-by-side table with throughputs, ratios and the targets of issue 15.
 """
 
 import argparse
@@ -154,6 +155,7 @@ def write_tf(writer, conn, ts, transforms, bag_ns):
 
 
 def timed(cmd):
+    """(seconds, stdout) of running `cmd`."""
     start = time.perf_counter()
     proc = subprocess.run(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     seconds = time.perf_counter() - start
@@ -162,7 +164,27 @@ def timed(cmd):
     return seconds, proc.stdout
 
 
-def ingest(bag, bin_dir, work, runs):
+# Linux carries a process's peak memory over exec into the program it runs, so a command forked by this
+# interpreter (tens of MB) would report at least that much. A fresh interpreter without imports (a few MB)
+# forks it instead and writes the command's peak resident memory (kB) into the file argv[1].
+SPAWN = """import os, sys
+pid = os.fork()
+if pid == 0:
+    os.execv(sys.argv[2], sys.argv[2:])
+_, status, usage = os.wait4(pid, 0)
+open(sys.argv[1], "w").write(str(usage.ru_maxrss))
+sys.exit(os.waitstatus_to_exitcode(status))
+"""
+
+
+def peak_memory(cmd, work):
+    """Peak resident memory (bytes) of running `cmd` (untimed)."""
+    report = Path(work) / "peak_kb.txt"
+    timed([sys.executable, "-S", "-c", SPAWN, report, *map(str, cmd)])
+    return int(report.read_text()) * 1024
+
+
+def ingest(bag, layout, bin_dir, work, runs):
     exe = Path(bin_dir) / "cdsp-ingest"
     demos = Path(work) / "demos.mcap"
     listing, full = [], []
@@ -172,6 +194,8 @@ def ingest(bag, bin_dir, work, runs):
         demos.unlink(missing_ok=True)
         seconds, summary = timed([exe, bag, "-o", demos, "--json"])
         full.append(seconds)
+    demos.unlink()
+    peak = peak_memory([exe, bag, "-o", demos], work)
     tf = json.loads(out)["topics"]["/tf"]
     report = json.loads(summary)["report"]
     _, py_out = timed([sys.executable, SCRIPTS / "bench_ingest.py", "read", bag])
@@ -179,10 +203,13 @@ def ingest(bag, bin_dir, work, runs):
     if py["messages"] != tf["messages"]:
         sys.exit(f"cdsp saw {tf['messages']} /tf messages, rosbags {py['messages']}: not the same work")
     print(json.dumps({
+        "layout": layout,
         "bag_bytes": Path(bag).stat().st_size,
         "messages": py["messages"],
+        "transforms": py["transforms"],
         "cdsp_list_seconds": sorted(listing),
         "cdsp_ingest_seconds": sorted(full),
+        "cdsp_ingest_peak_bytes": peak,
         "demonstrations": len(report["demos"]),
         "python_rosbags_seconds": py["seconds"],
     }))
@@ -240,34 +267,47 @@ def write_mcap(messages, rust_json, work):
     }))
 
 
-def table(ingest_json, write_json, machine):
-    ing = json.loads(Path(ingest_json).read_text())
-    wr = json.loads(Path(write_json).read_text())
-    mb = ing["bag_bytes"] / 1e6
-    n = ing["messages"]
+# The targets of issue 15 (quiet machine): ratios to the Python libraries, and peak memory per bag byte.
+TARGET_LIST, TARGET_INGEST, TARGET_WRITE, TARGET_MEMORY = 80, 50, 25, 1.5
+LAYOUT_TEXT = {
+    "openni": "openni_tracker: 6 people x 15 joints, one transform per message",
+    "grouped": "3 people x 15 joints in one TFMessage per frame",
+}
+
+
+def table(ingest_jsons, write_json, machine):
     print(Path(machine).read_text().rstrip())
-    print()
-    print(f"(a) ROS 1 bag: {mb:.1f} MB, {n} /tf messages (openni_tracker, 6 people x 15 joints, 30 Hz)")
-    print(f"{'':<48} {'seconds':>8} {'MB/s':>8} {'msg/s':>10} {'vs rosbags':>11}")
-    py = ing["python_rosbags_seconds"]
-    rows = [
-        ("cdsp-ingest --list (read all, median)", median(ing["cdsp_list_seconds"])),
-        ("cdsp-ingest -o demos.mcap (whole tool, median)", median(ing["cdsp_ingest_seconds"])),
-        ("Python rosbags read + deserialise", py),
-    ]
-    for name, s in rows:
-        print(f"{name:<48} {s:>8.3f} {mb / s:>8.1f} {n / s:>10.0f} {py / s:>10.1f}x")
-    print(f"cdsp-ingest kept {ing['demonstrations']} demonstrations of the chosen hand")
-    print()
+    for part, ingest_json in zip("ab", ingest_jsons):
+        ing = json.loads(Path(ingest_json).read_text())
+        mb = ing["bag_bytes"] / 1e6
+        n = ing["messages"]
+        print()
+        print(f"({part}) ROS 1 bag, {LAYOUT_TEXT[ing['layout']]}, 30 Hz: {mb:.1f} MB, {n} /tf messages, "
+              f"{ing['transforms']} transforms")
+        print(f"{'':<48} {'seconds':>8} {'MB/s':>8} {'msg/s':>10} {'target':>7} {'vs rosbags':>11}")
+        py = ing["python_rosbags_seconds"]
+        rows = [
+            ("cdsp-ingest --list (read all, median)", median(ing["cdsp_list_seconds"]), f">={TARGET_LIST}x"),
+            ("cdsp-ingest -o demos.mcap (whole tool, median)", median(ing["cdsp_ingest_seconds"]),
+             f">={TARGET_INGEST}x"),
+            ("Python rosbags read + deserialise", py, ""),
+        ]
+        for name, s, target in rows:
+            print(f"{name:<48} {s:>8.3f} {mb / s:>8.1f} {n / s:>10.0f} {target:>7} {py / s:>10.1f}x")
+        peak = ing["cdsp_ingest_peak_bytes"]
+        print(f"cdsp-ingest kept {ing['demonstrations']} demonstrations of the chosen hand; peak memory "
+              f"{peak / 1e6:.0f} MB = {peak / ing['bag_bytes']:.2f} of the bag (target <= {TARGET_MEMORY})")
+    wr = json.loads(Path(write_json).read_text())
     m = wr["messages"]
-    print(f"(b) MCAP writing: {m} messages (PointStamped + Vector3Stamped, CDR, zstd 1 MiB chunks), same bytes")
-    print(f"{'':<48} {'seconds':>8} {'msg/s':>10} {'MB':>8} {'vs Python':>11}")
+    print()
+    print(f"(c) MCAP writing: {m} messages (PointStamped + Vector3Stamped, CDR, zstd 1 MiB chunks), same bytes")
+    print(f"{'':<48} {'seconds':>8} {'msg/s':>10} {'MB':>8} {'target':>7} {'vs Python':>11}")
     pw = wr["python_seconds"]
-    for name, s, b in [
-        ("cdsp contract::Ros2McapWriter", wr["cdsp_seconds"], wr["cdsp_bytes"]),
-        ("Python mcap + mcap-ros2-support", pw, wr["python_bytes"]),
+    for name, s, b, target in [
+        ("cdsp contract::Ros2McapWriter", wr["cdsp_seconds"], wr["cdsp_bytes"], f">={TARGET_WRITE}x"),
+        ("Python mcap + mcap-ros2-support", pw, wr["python_bytes"], ""),
     ]:
-        print(f"{name:<48} {s:>8.3f} {m / s:>10.0f} {b / 1e6:>8.1f} {pw / s:>10.1f}x")
+        print(f"{name:<48} {s:>8.3f} {m / s:>10.0f} {b / 1e6:>8.1f} {target:>7} {pw / s:>10.1f}x")
 
 
 def median(xs):
@@ -284,6 +324,7 @@ def main():
     g.add_argument("--layout", choices=sorted(LAYOUTS), default="openni", help="see LAYOUTS (default openni)")
     i = sub.add_parser("ingest", help="time cdsp-ingest and Python rosbags on a bag")
     i.add_argument("bag", type=Path)
+    i.add_argument("--layout", choices=sorted(LAYOUTS), required=True, help="the bag's layout (for the table)")
     i.add_argument("--bin-dir", type=Path, required=True, help="directory holding cdsp-ingest")
     i.add_argument("--work", type=Path, required=True, help="scratch directory for demos.mcap")
     i.add_argument("--runs", type=int, default=3, help="cdsp runs (the median is reported)")
@@ -292,18 +333,19 @@ def main():
     w.add_argument("--rust-json", type=Path, required=True, help="the Rust bench's JSON line plus its path")
     w.add_argument("--work", type=Path, required=True)
     t = sub.add_parser("table", help="print the comparison")
-    t.add_argument("ingest_json", type=Path)
+    t.add_argument("openni_json", type=Path)
+    t.add_argument("grouped_json", type=Path)
     t.add_argument("write_json", type=Path)
     t.add_argument("machine", type=Path)
     a = p.parse_args()
     if a.command == "generate-bag":
         generate_bag(a.out, a.mb, a.layout)
     elif a.command == "ingest":
-        ingest(a.bag, a.bin_dir, a.work, a.runs)
+        ingest(a.bag, a.layout, a.bin_dir, a.work, a.runs)
     elif a.command == "write-mcap":
         write_mcap(a.messages, a.rust_json, a.work)
     else:
-        table(a.ingest_json, a.write_json, a.machine)
+        table([a.openni_json, a.grouped_json], a.write_json, a.machine)
 
 
 if __name__ == "__main__":

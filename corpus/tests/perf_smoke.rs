@@ -1,6 +1,7 @@
 //! scripts/perf_side_by_side.sh is a benchmark (minutes at full size), not a test; its `--smoke` mode runs
-//! every step on a 3 MB bag and 20 000 messages, so the script cannot rot unnoticed: generation, both
-//! timings, the check that both MCAP writers wrote identical messages, and the printed ratios.
+//! every step on two 3 MB bags (both layouts) and 20 000 messages, so the script cannot rot unnoticed:
+//! generation, the timings, peak memory, the check that both MCAP writers wrote identical messages, and
+//! the printed ratios.
 
 use std::process::Command;
 
@@ -36,13 +37,15 @@ fn perf_script_smoke_prints_ratios() {
         .collect();
     assert_eq!(
         ratios.len(),
-        5,
-        "three ingest rows and two writing rows:\n{stdout}"
+        8,
+        "three rows for each of the two bag layouts and two writing rows:\n{stdout}"
     );
     assert!(ratios.iter().all(|r| r.is_finite() && *r > 0.0), "{stdout}");
-    assert_eq!(ratios.iter().filter(|r| **r == 1.0).count(), 2, "{stdout}");
-    assert!(
-        stdout.contains("kept 2 demonstrations"),
-        "the smoke bag holds two reaches:\n{stdout}"
-    );
+    assert_eq!(ratios.iter().filter(|r| **r == 1.0).count(), 3, "{stdout}");
+    // The smoke bags hold two reaches (openni layout) and five (grouped layout).
+    for kept in ["kept 2 demonstrations", "kept 5 demonstrations"] {
+        assert!(stdout.contains(kept), "{kept}:\n{stdout}");
+    }
+    assert_eq!(stdout.matches("peak memory").count(), 2, "{stdout}");
+    assert!(stdout.contains("load average at the end"), "{stdout}");
 }

@@ -51,6 +51,7 @@ pub fn open_with(
         map: &data,
         collector,
         connections: Vec::new(),
+        reserved: false,
     };
     decode::read(&data, &decoder, &mut reader, window).map_err(|e| match e {
         ReadError::Source(e) => e,
@@ -192,6 +193,8 @@ struct BagReader<'p> {
     map: &'p memmap2::Mmap,
     collector: TopicCollector,
     connections: Vec<ConnectionState>,
+    /// Whether the tracks have been given room for the whole bag (after the first window).
+    reserved: bool,
 }
 
 impl<'p> decode::Sink<TopicDecoder<'p>> for BagReader<'p> {
@@ -223,6 +226,11 @@ impl<'p> decode::Sink<TopicDecoder<'p>> for BagReader<'p> {
     }
 
     fn done_with(&mut self, span: std::ops::Range<u64>) {
+        if !self.reserved {
+            self.reserved = true;
+            self.collector
+                .reserve_for_the_rest(span.end as f64 / self.map.len() as f64);
+        }
         // SAFETY: the map is private, read-only and never written, so its pages are clean copies of the
         // file: dropping them only means that a later access (none is planned) reads the file again.
         // Failing to drop them costs memory, not correctness.

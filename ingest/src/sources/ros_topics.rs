@@ -96,10 +96,18 @@ impl WantedTopic {
 }
 
 /// Frame names numbered in order of first appearance, each checked to be UTF-8 once.
+///
+/// Trackers send their frames in the same order frame after frame, so [`FrameTable::id_in`] first
+/// tries the name that followed the previous one the last time, which costs a comparison instead of a
+/// hash lookup.
 #[derive(Debug, Default)]
 pub struct FrameTable {
     ids: HashMap<Vec<u8>, u32, foldhash::fast::RandomState>,
     names: Vec<String>,
+    /// Per frame and field: the frame that came next in that field the last time.
+    next: Vec<[Option<u32>; 2]>,
+    /// Per field: the last frame in it.
+    last: [Option<u32>; 2],
     /// Per frame, once asked: whether it is an openni joint other than the one needed.
     other_joint: Vec<Option<bool>>,
 }
@@ -113,6 +121,21 @@ impl FrameTable {
         }
     }
 
+    /// The number of `name`, found in field `field` (0 or 1) of a sequence of messages; `None` if
+    /// it is not UTF-8.
+    pub fn id_in(&mut self, name: &[u8], field: usize) -> Option<u32> {
+        let guess = self.last[field].and_then(|last| self.next[last as usize][field]);
+        let id = match guess {
+            Some(guess) if self.names[guess as usize].as_bytes() == name => guess,
+            _ => self.id(name)?,
+        };
+        if let Some(last) = self.last[field] {
+            self.next[last as usize][field] = Some(id);
+        }
+        self.last[field] = Some(id);
+        Some(id)
+    }
+
     /// The number of `name`.
     pub fn text_id(&mut self, name: &str) -> u32 {
         match self.ids.get(name.as_bytes()) {
@@ -124,6 +147,7 @@ impl FrameTable {
     fn insert(&mut self, name: &str) -> u32 {
         let id = self.names.len() as u32;
         self.names.push(name.to_owned());
+        self.next.push([None; 2]);
         self.ids.insert(name.as_bytes().to_vec(), id);
         id
     }
@@ -290,24 +314,21 @@ impl TopicCollector {
         let left_out = !batch.left_out.0.is_empty();
         self.left_out |= left_out;
         if !batch.transforms.is_empty() || left_out {
-            let frames: Vec<_> = batch
-                .frames
-                .names
-                .iter()
-                .map(|name| self.skeleton.frame(name))
-                .collect();
-            for t in batch.transforms {
-                let (child, parent) = (frames[t.child as usize], frames[t.parent as usize]);
-                self.skeleton.push_frames(t.stamp_ns, child, parent, &t);
-            }
-            for t in batch.left_out.0.iter().flatten() {
-                let (child, parent) = (frames[t.child as usize], frames[t.parent as usize]);
-                self.skeleton.push_earliest(t.stamp_ns, child, parent, t);
-            }
+            self.skeleton.push_numbered(
+                &batch.frames.names,
+                &batch.transforms,
+                batch.left_out.0.iter().flatten(),
+            );
         }
         for (frame, sample) in batch.points {
             self.push_point(batch.frames.name(frame), sample);
         }
+    }
+
+    /// `done` (a fraction) of the bag has been read: room is made for the rest of the tracks
+    /// ([`SkeletonBuilder::reserve_for_the_rest`]).
+    pub fn reserve_for_the_rest(&mut self, done: f64) {
+        self.skeleton.reserve_for_the_rest(done);
     }
 
     fn push_point(&mut self, frame: &str, sample: TrackSample) {
@@ -400,6 +421,24 @@ mod tests {
             Some(MessageKind::Pose)
         );
         assert_eq!(MessageKind::of("sensor_msgs/Image"), None);
+    }
+
+    #[test]
+    fn frame_numbers_do_not_depend_on_guesses() {
+        // A cycle of names in two fields, broken now and then: the guessed number is always the one
+        // the name got on its first appearance.
+        let names = ["/a", "b", "/c", "d", "b", "é", "/a"];
+        let mut table = FrameTable::default();
+        let mut first: Vec<&str> = Vec::new();
+        for k in 0..200 {
+            let name = names[(k * 3 + k / 17) % names.len()];
+            if !first.contains(&name) {
+                first.push(name);
+            }
+            let id = table.id_in(name.as_bytes(), k % 2).unwrap();
+            assert_eq!(first[id as usize], name, "step {k}");
+        }
+        assert_eq!(table.id_in(b"\xff", 0), None, "not UTF-8");
     }
 
     #[test]

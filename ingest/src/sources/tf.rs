@@ -161,7 +161,7 @@ struct Frame {
 
 /// A frame of a [`SkeletonBuilder`], from [`SkeletonBuilder::frame`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct FrameId(usize);
+struct FrameId(usize);
 
 /// Track key: (user, joint, frame) — also the order of [`Skeleton::tracks`].
 type TrackKey = (String, &'static str, String);
@@ -191,7 +191,7 @@ pub struct Skeleton {
 
 impl SkeletonBuilder {
     /// The frame named `name` (a leading `/` is ignored), added if new.
-    pub fn frame(&mut self, name: &str) -> FrameId {
+    fn frame(&mut self, name: &str) -> FrameId {
         let name = strip_slash(name);
         if let Some(&id) = self.by_name.get(name) {
             return FrameId(id);
@@ -216,7 +216,7 @@ impl SkeletonBuilder {
     }
 
     /// Adds one transform from `parent` to `child` (its frame names in `t` are not looked at).
-    pub fn push_frames<F>(
+    fn push_frames<F>(
         &mut self,
         stamp_ns: u64,
         FrameId(child): FrameId,
@@ -280,9 +280,62 @@ impl SkeletonBuilder {
             .push(TrackSample { stamp_ns, position });
     }
 
+    /// Reserves room in every track for the samples still to come if the recording goes on as it did:
+    /// `done` of it has been read. Growing the tracks by doubling would touch twice their memory.
+    pub fn reserve_for_the_rest(&mut self, done: f64) {
+        if !(done > 0.0 && done < 1.0) {
+            return;
+        }
+        for (_, samples) in &mut self.tracks {
+            let expected = (samples.len() as f64 / done * 1.02) as usize;
+            samples.reserve_exact(expected.saturating_sub(samples.len()));
+        }
+    }
+
+    /// Adds `transforms` whose frames are numbered by their position in `names`, then of each left-out
+    /// transform its track's earliest sample ([`Self::push_earliest`]).
+    pub fn push_numbered<'t>(
+        &mut self,
+        names: &[String],
+        transforms: &[Transform<u32>],
+        left_out: impl Iterator<Item = &'t Transform<u32>>,
+    ) {
+        let frames: Vec<FrameId> = names.iter().map(|name| self.frame(name)).collect();
+        let ids = |t: &Transform<u32>| (frames[t.child as usize], frames[t.parent as usize]);
+        // Per numbered child: the numbered parent last seen with it and, for an openni joint, its track;
+        // the hot path of an openni bag is then a comparison and a push.
+        let mut routes: Vec<Option<(u32, Option<usize>)>> = vec![None; frames.len()];
+        for t in transforms {
+            let route = match routes[t.child as usize] {
+                Some((parent, route)) if parent == t.parent => route,
+                _ => {
+                    let (FrameId(child), FrameId(parent)) = ids(t);
+                    self.frames[child].is_child = true;
+                    let route = self.openni_track(child, parent);
+                    routes[t.child as usize] = Some((t.parent, route));
+                    route
+                }
+            };
+            match route {
+                Some(track) => self.tracks[track].1.push(TrackSample {
+                    stamp_ns: t.stamp_ns,
+                    position: tracked(t.translation),
+                }),
+                None => {
+                    let (child, parent) = ids(t);
+                    self.push_frames(t.stamp_ns, child, parent, t);
+                }
+            }
+        }
+        for t in left_out {
+            let (child, parent) = ids(t);
+            self.push_earliest(t.stamp_ns, child, parent, t);
+        }
+    }
+
     /// Of a transform whose samples are left out ([`is_other_openni_joint`]): keeps its track's earliest
     /// sample, the only one such a track has.
-    pub fn push_earliest<F>(
+    fn push_earliest<F>(
         &mut self,
         stamp_ns: u64,
         FrameId(child): FrameId,

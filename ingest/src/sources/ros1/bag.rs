@@ -256,6 +256,7 @@ pub enum Unit<'a> {
 }
 
 /// A record inside a unit, its header parsed.
+#[derive(Debug, PartialEq)]
 pub enum Inner<'a> {
     Message {
         /// The record's offset, for errors.
@@ -312,6 +313,9 @@ impl<'a> Unit<'a> {
 
 /// A record inside a unit: a message or a connection; nothing else belongs in a chunk.
 fn inner<'b>(record: &Record<'b>) -> Result<Inner<'b>, BagError> {
+    if let Some(message) = plain_message(record) {
+        return Ok(message);
+    }
     match record.op()? {
         OP_MESSAGE => message_header(record),
         OP_CONNECTION => Ok(Inner::Connection {
@@ -321,6 +325,34 @@ fn inner<'b>(record: &Record<'b>) -> Result<Inner<'b>, BagError> {
         }),
         op => Err(unexpected(record, op)),
     }
+}
+
+/// The hot path: a message record whose header is exactly `op`, `conn` and `time`, laid out as
+/// recorders write them (rosbags: `op` first; rosbag: sorted by name, so `conn` first), read by
+/// comparing bytes. Anything else is `None`, for the general path to read or report.
+fn plain_message<'b>(record: &Record<'b>) -> Option<Inner<'b>> {
+    const OP: &[u8] = b"\x04\0\0\0op=\x02";
+    const CONN: &[u8] = b"\x09\0\0\0conn=";
+    const TIME: &[u8] = b"\x0d\0\0\0time=";
+    let h = record.header;
+    if h.len() != OP.len() + CONN.len() + 4 + TIME.len() + 8 {
+        return None;
+    }
+    let conn_at = match (&h[..8], &h[13..21]) {
+        (OP, _) => 8,
+        (_, OP) => 0,
+        _ => return None,
+    };
+    let (conn, time) = (&h[conn_at..conn_at + 13], &h[21..]);
+    if &conn[..9] != CONN || &time[..9] != TIME {
+        return None;
+    }
+    Some(Inner::Message {
+        offset: record.offset,
+        conn: u32::from_le_bytes(conn[9..].try_into().ok()?),
+        time_ns: time_ns(time[9..].try_into().ok()?),
+        data: record.data,
+    })
 }
 
 fn message_header<'b>(record: &Record<'b>) -> Result<Inner<'b>, BagError> {
@@ -668,6 +700,48 @@ mod tests {
         assert_eq!(walk.index.len(), 1);
         assert_eq!(walk.index[0].type_name, "tf2_msgs/TFMessage");
         assert_eq!(walk.end, Ok(()));
+    }
+
+    #[test]
+    fn the_hot_path_reads_message_headers_as_the_general_path_does() {
+        let time = [1, 0, 0, 0, 2, 0, 0, 0];
+        let (op, conn, t) = (
+            field("op", &[OP_MESSAGE]),
+            field("conn", &7u32.to_le_bytes()),
+            field("time", &time),
+        );
+        let record = |fields: &[&Vec<u8>]| {
+            let fields: Vec<Vec<u8>> = fields.iter().map(|f| f.to_vec()).collect();
+            build::record(&fields, b"payload")
+        };
+        fn parse(bytes: &[u8]) -> (Option<Inner<'_>>, Option<Inner<'_>>) {
+            let r = Records::new(bytes, 0).next().unwrap().unwrap();
+            (plain_message(&r), message_header(&r).ok())
+        }
+        // rosbags writes op, conn, time; rosbag sorts the names.
+        for layout in [[&op, &conn, &t], [&conn, &op, &t]] {
+            let bytes = record(&layout);
+            let (fast, general) = parse(&bytes);
+            assert!(
+                fast.is_some(),
+                "the layouts recorders write take the hot path"
+            );
+            assert_eq!(fast, general);
+        }
+        // Other orders, extra or repeated fields and other sizes are left to the general path.
+        let extra = field("x", b"1");
+        let short = field("time", &time[..7]);
+        let other = field("op", &[OP_CONNECTION]);
+        for layout in [
+            vec![&t, &op, &conn],
+            vec![&op, &conn, &t, &extra],
+            vec![&op, &conn, &conn],
+            vec![&op, &conn, &short],
+            vec![&other, &conn, &t],
+        ] {
+            let bytes = record(&layout);
+            assert_eq!(parse(&bytes).0, None);
+        }
     }
 
     #[test]

@@ -24,8 +24,16 @@ pub enum WireError {
 /// What a decoder keeps of a frame name: the name itself, or a number standing for it.
 pub trait FrameNames<'a> {
     type Id: Copy;
-    /// `None` when `name` is not UTF-8.
-    fn id(&mut self, name: &'a [u8]) -> Option<Self::Id>;
+    /// The name found in `field`; `None` when it is not UTF-8.
+    fn id(&mut self, name: &'a [u8], field: Field) -> Option<Self::Id>;
+}
+
+/// Where a frame name stands in a transform.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Field {
+    /// The header's `frame_id` (a transform's parent).
+    Header,
+    Child,
 }
 
 /// Frame names as `&str` borrowed from the message.
@@ -33,16 +41,17 @@ pub struct Borrowed;
 
 impl<'a> FrameNames<'a> for Borrowed {
     type Id = &'a str;
-    fn id(&mut self, name: &'a [u8]) -> Option<&'a str> {
+    fn id(&mut self, name: &'a [u8], _: Field) -> Option<&'a str> {
         std::str::from_utf8(name).ok()
     }
 }
 
-/// Frame names numbered in a table: a name seen before costs a lookup, not a UTF-8 check.
+/// Frame names numbered in a table: a name seen before costs a comparison or a lookup, not a UTF-8
+/// check.
 impl FrameNames<'_> for FrameTable {
     type Id = u32;
-    fn id(&mut self, name: &[u8]) -> Option<u32> {
-        FrameTable::id(self, name)
+    fn id(&mut self, name: &[u8], field: Field) -> Option<u32> {
+        self.id_in(name, field as usize)
     }
 }
 
@@ -83,12 +92,13 @@ impl<'a> Reader<'a> {
     fn name<N: FrameNames<'a>>(
         &mut self,
         names: &mut N,
+        field: Field,
         what: &'static str,
     ) -> Result<N::Id, WireError> {
         let len = self.u32(what)? as usize;
         let offset = self.pos;
         names
-            .id(self.take(len, what)?)
+            .id(self.take(len, what)?, field)
             .ok_or(WireError::BadString(offset))
     }
     /// `std_msgs/Header`: (stamp in ns, frame_id).
@@ -98,7 +108,7 @@ impl<'a> Reader<'a> {
         let nsec = self.u32("header.stamp")? as u64;
         Ok((
             sec * 1_000_000_000 + nsec,
-            self.name(names, "header.frame_id")?,
+            self.name(names, Field::Header, "header.frame_id")?,
         ))
     }
     fn transform<N: FrameNames<'a>>(
@@ -106,7 +116,7 @@ impl<'a> Reader<'a> {
         names: &mut N,
     ) -> Result<Transform<N::Id>, WireError> {
         let (stamp_ns, parent) = self.header(names)?;
-        let child = self.name(names, "child_frame_id")?;
+        let child = self.name(names, Field::Child, "child_frame_id")?;
         let translation = self.f64s("transform.translation")?;
         let rotation = self.f64s("transform.rotation")?;
         Ok(Transform {

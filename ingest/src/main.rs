@@ -15,6 +15,7 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::str::FromStr;
+use std::sync::mpsc::RecvTimeoutError;
 use std::time::{Duration, Instant};
 
 /// Turn a recording of human reaching motions into demonstrations (demos.mcap) for `cdsp-learn`.
@@ -792,25 +793,30 @@ fn merged_record(cli: &Cli, items: &[Ingested]) -> Result<IngestRecord> {
 fn read(path: &Path, options: &SourceOptions) -> Result<Recording> {
     let started = Instant::now();
     let recording = std::thread::scope(|scope| {
-        let worker = scope.spawn(|| sources::open(path, options));
+        // The worker says when it is done (or drops `done` if it panics), so that the wait ends at once:
+        // polling every 20 ms cost a tenth of reading a 200 MB bag.
+        let (done, finished) = std::sync::mpsc::channel::<()>();
+        let worker = scope.spawn(move || {
+            let recording = sources::open(path, options);
+            let _ = done.send(());
+            recording
+        });
         let mut spinner: Option<ProgressBar> = None;
-        while !worker.is_finished() {
-            std::thread::sleep(Duration::from_millis(20));
-            if spinner.is_none() && started.elapsed() > Duration::from_secs(1) {
-                let size = std::fs::metadata(path).map(|m| m.len()).unwrap_or(0);
-                let bar = ProgressBar::new_spinner()
-                    .with_elapsed(started.elapsed())
-                    .with_message(format!(
-                        "reading {} ({:.1} MB)",
-                        path.display(),
-                        size as f64 / 1e6
-                    ));
-                if let Ok(style) = ProgressStyle::with_template("{spinner} {msg} [{elapsed}]") {
-                    bar.set_style(style);
-                }
-                bar.enable_steady_tick(Duration::from_millis(100));
-                spinner = Some(bar);
+        if let Err(RecvTimeoutError::Timeout) = finished.recv_timeout(Duration::from_secs(1)) {
+            let size = std::fs::metadata(path).map(|m| m.len()).unwrap_or(0);
+            let bar = ProgressBar::new_spinner()
+                .with_elapsed(started.elapsed())
+                .with_message(format!(
+                    "reading {} ({:.1} MB)",
+                    path.display(),
+                    size as f64 / 1e6
+                ));
+            if let Ok(style) = ProgressStyle::with_template("{spinner} {msg} [{elapsed}]") {
+                bar.set_style(style);
             }
+            bar.enable_steady_tick(Duration::from_millis(100));
+            spinner = Some(bar);
+            let _ = finished.recv();
         }
         if let Some(bar) = spinner {
             bar.finish_and_clear();

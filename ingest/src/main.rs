@@ -12,6 +12,7 @@ use ingest::{IngestRecord, Outcome, Recording, SourceRef};
 use rayon::prelude::*;
 use serde_json::json;
 use std::collections::BTreeMap;
+use std::panic::AssertUnwindSafe;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::str::FromStr;
@@ -339,10 +340,12 @@ fn ingest_one(
         }),
         ..cli.source_options()
     };
-    // Hashing a large bag takes about as long as reading it: it runs beside the reading and the pipeline.
-    let (cut, sha256) = std::thread::scope(|scope| {
-        let sha256 = scope.spawn(|| contract::sha256_file(content));
-        let cut = (|| -> Result<_> {
+    // Hashing a large bag takes about as long as reading it: it runs beside the reading and the pipeline,
+    // as a task of the same thread pool, so that the hash and the decoding share the cores rather than
+    // three threads two.
+    let (sha256, cut) = rayon::join(
+        || contract::sha256_file(content),
+        || -> Result<_> {
             let recording = if spinner {
                 read(input, &options)?
             } else {
@@ -352,13 +355,10 @@ fn ingest_one(
             let outcome = ingest::run_pipeline(&recording, &settings)
                 .map_err(|e| anyhow!("{}: {e}", input.display()))?;
             Ok((recording, settings, outcome))
-        })();
-        (cut, sha256.join())
-    });
+        },
+    );
     let (recording, settings, outcome) = cut?;
-    let sha256 = sha256
-        .map_err(|_| anyhow!("hashing {} crashed", content.display()))?
-        .with_context(|| format!("hashing {}", content.display()))?;
+    let sha256 = sha256.with_context(|| format!("hashing {}", content.display()))?;
     Ok(Ingested {
         source: SourceRef {
             path: input.display().to_string(),
@@ -792,38 +792,32 @@ fn merged_record(cli: &Cli, items: &[Ingested]) -> Result<IngestRecord> {
 /// The source readers report no byte progress, so the spinner shows the file size and elapsed time.
 fn read(path: &Path, options: &SourceOptions) -> Result<Recording> {
     let started = Instant::now();
+    // The reading runs on this thread (its decoding on the thread pool); a second thread shows the
+    // spinner if it takes over a second, and is told at once when the reading is done.
     let recording = std::thread::scope(|scope| {
-        // The worker says when it is done (or drops `done` if it panics), so that the wait ends at once:
-        // polling every 20 ms cost a tenth of reading a 200 MB bag.
         let (done, finished) = std::sync::mpsc::channel::<()>();
-        let worker = scope.spawn(move || {
-            let recording = sources::open(path, options);
-            let _ = done.send(());
-            recording
-        });
-        let mut spinner: Option<ProgressBar> = None;
-        if let Err(RecvTimeoutError::Timeout) = finished.recv_timeout(Duration::from_secs(1)) {
-            let size = std::fs::metadata(path).map(|m| m.len()).unwrap_or(0);
-            let bar = ProgressBar::new_spinner()
-                .with_elapsed(started.elapsed())
-                .with_message(format!(
-                    "reading {} ({:.1} MB)",
-                    path.display(),
-                    size as f64 / 1e6
-                ));
-            if let Ok(style) = ProgressStyle::with_template("{spinner} {msg} [{elapsed}]") {
-                bar.set_style(style);
+        scope.spawn(move || {
+            if let Err(RecvTimeoutError::Timeout) = finished.recv_timeout(Duration::from_secs(1)) {
+                let size = std::fs::metadata(path).map(|m| m.len()).unwrap_or(0);
+                let bar = ProgressBar::new_spinner()
+                    .with_elapsed(started.elapsed())
+                    .with_message(format!(
+                        "reading {} ({:.1} MB)",
+                        path.display(),
+                        size as f64 / 1e6
+                    ));
+                if let Ok(style) = ProgressStyle::with_template("{spinner} {msg} [{elapsed}]") {
+                    bar.set_style(style);
+                }
+                bar.enable_steady_tick(Duration::from_millis(100));
+                let _ = finished.recv();
+                bar.finish_and_clear();
             }
-            bar.enable_steady_tick(Duration::from_millis(100));
-            spinner = Some(bar);
-            let _ = finished.recv();
-        }
-        if let Some(bar) = spinner {
-            bar.finish_and_clear();
-        }
-        worker
-            .join()
-            .map_err(|_| anyhow!("the reader of {} crashed", path.display()))
+        });
+        let recording = std::panic::catch_unwind(AssertUnwindSafe(|| sources::open(path, options)))
+            .map_err(|_| anyhow!("the reader of {} crashed", path.display()));
+        drop(done);
+        recording
     })??;
     tracing::info!(
         "read {} ({}, {} tracks) in {:.2} s",

@@ -5,6 +5,7 @@
 //! so that all of cdsp's files are valid rosbag2 MCAP files.
 
 pub mod cdr;
+pub mod mcap_out;
 pub mod msgs;
 pub mod output;
 pub mod provenance;

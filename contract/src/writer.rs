@@ -1,20 +1,20 @@
 //! [`Ros2McapWriter`]: every MCAP file cdsp writes goes through here, so all of them are rosbag2-compatible
 //! (profile `ros2`, `ros2msg` schemas, `cdr` messages) and deterministic (no wall-clock time anywhere).
+//! The file layout is `mcap` 0.26's, written by [`McapOut`] (chunks compressed on a second thread).
 
 use crate::cdr::CdrWriter;
+use crate::mcap_out::McapOut;
 use crate::msgs::RosMessage;
-use mcap::records::{MessageHeader, Metadata};
-use mcap::{Attachment, WriteOptions, Writer};
+use mcap::records::{AttachmentHeader, Metadata};
 use serde::Serialize;
-use std::borrow::Cow;
 use std::collections::{BTreeMap, HashMap};
-use std::io::{Seek, Write};
+use std::io::Write;
 use thiserror::Error;
 
 #[derive(Debug, Error)]
 pub enum WriterError {
     #[error("MCAP write failed: {0}")]
-    Mcap(#[from] mcap::McapError),
+    Io(#[from] std::io::Error),
     #[error("JSON encoding failed: {0}")]
     Json(#[from] serde_json::Error),
     #[error("topic {topic} was opened with type {existing}, not {requested}")]
@@ -32,48 +32,31 @@ struct ChannelInfo {
 }
 
 /// Writes one message on channel `c`, numbering it in the channel's sequence.
-fn write_to<W: Write + Seek>(
-    inner: &mut Writer<W>,
+fn write_to<W: Write>(
+    inner: &mut McapOut<W>,
     c: &mut ChannelInfo,
     log_time_ns: u64,
     data: &[u8],
 ) -> Result<(), WriterError> {
-    let header = MessageHeader {
-        channel_id: c.id,
-        sequence: c.sequence,
-        log_time: log_time_ns,
-        publish_time: log_time_ns,
-    };
+    inner.write_message(c.id, c.sequence, log_time_ns, data)?;
     c.sequence += 1;
-    inner.write_to_known_channel(&header, data)?;
     Ok(())
 }
 
 /// Writes ROS 2 messages (CDR) and cdsp's JSON records into one MCAP file.
-pub struct Ros2McapWriter<W: Write + Seek> {
-    inner: Writer<W>,
+pub struct Ros2McapWriter<W: Write> {
+    inner: McapOut<W>,
     schemas: HashMap<String, u16>,
     channels: HashMap<String, ChannelInfo>,
     /// The CDR encoding of the message being written, its memory reused from message to message.
     cdr: Vec<u8>,
 }
 
-/// The options of every file cdsp writes.
-fn options() -> WriteOptions {
-    WriteOptions::new()
-        .profile("ros2")
-        .library(format!("cdsp {}", crate::TOOL_VERSION))
-        .compression(Some(mcap::Compression::Zstd))
-        // zstd in the calling thread. mcap's default, a multithreaded zstd stream, compresses a chunk of
-        // up to 8 MiB (cdsp's are 1 MiB) as one job on one worker while the caller waits, to the same
-        // bytes; but it takes locks on each of the handful of writes mcap makes per message.
-        .compression_threads(0)
-}
-
-impl<W: Write + Seek> Ros2McapWriter<W> {
+impl<W: Write> Ros2McapWriter<W> {
     pub fn new(w: W) -> Result<Self, WriterError> {
+        let library = format!("cdsp {}", crate::TOOL_VERSION);
         Ok(Self {
-            inner: options().create(w)?,
+            inner: McapOut::new(w, "ros2", &library)?,
             schemas: HashMap::new(),
             channels: HashMap::new(),
             cdr: Vec::new(),
@@ -101,14 +84,12 @@ impl<W: Write + Seek> Ros2McapWriter<W> {
         let schema_id = match self.schemas.get(type_name) {
             Some(&id) => id,
             None => {
-                let id = self.inner.add_schema(type_name, schema_encoding, schema)?;
+                let id = self.inner.add_schema(type_name, schema_encoding, schema);
                 self.schemas.insert(type_name.into(), id);
                 id
             }
         };
-        let id = self
-            .inner
-            .add_channel(schema_id, topic, message_encoding, &BTreeMap::new())?;
+        let id = self.inner.add_channel(schema_id, topic, message_encoding);
         self.channels.insert(
             topic.into(),
             ChannelInfo {
@@ -200,20 +181,19 @@ impl<W: Write + Seek> Ros2McapWriter<W> {
 
     /// Attaches a file; times are zero so that outputs stay byte-identical across runs.
     pub fn attach(&mut self, name: &str, media_type: &str, data: &[u8]) -> Result<(), WriterError> {
-        self.inner.attach(&Attachment {
+        let header = AttachmentHeader {
             log_time: 0,
             create_time: 0,
             name: name.into(),
             media_type: media_type.into(),
-            data: Cow::Borrowed(data),
-        })?;
+        };
+        self.inner.attach(header, data)?;
         Ok(())
     }
 
     /// Writes the summary and footer; the caller then commits the underlying file.
-    pub fn finish(mut self) -> Result<W, WriterError> {
-        self.inner.finish()?;
-        Ok(self.inner.into_inner())
+    pub fn finish(self) -> Result<W, WriterError> {
+        Ok(self.inner.finish()?)
     }
 }
 
@@ -221,58 +201,188 @@ impl<W: Write + Seek> Ros2McapWriter<W> {
 mod tests {
     use super::*;
     use crate::msgs::{Header, PointStamped, Vector3Stamped};
+    use mcap::records::MessageHeader;
     use std::io::Cursor;
 
-    /// Three megabytes of demonstration-like messages (several 1 MiB chunks), with a metadata record.
-    fn fill<W: Write + Seek>(w: &mut Ros2McapWriter<W>) {
+    /// What a test file is made of, in order.
+    enum Op {
+        Position(&'static str, u64, f64),
+        Velocity(&'static str, u64, f64),
+        Json(&'static str, u64, usize),
+        Declare(&'static str),
+        Metadata(&'static str),
+        Attach(&'static str, usize),
+    }
+
+    /// The same records through `mcap`'s own writer, with the options cdsp always wrote with.
+    fn with_mcap(ops: &[Op], threads: u32) -> Vec<u8> {
+        let mut w = mcap::WriteOptions::new()
+            .profile("ros2")
+            .library(format!("cdsp {}", crate::TOOL_VERSION))
+            .compression(Some(mcap::Compression::Zstd))
+            .compression_threads(threads)
+            .create(Cursor::new(Vec::new()))
+            .unwrap();
+        let (mut schemas, mut channels) = (HashMap::new(), HashMap::<String, (u16, u32)>::new());
+        let mut channel =
+            |w: &mut mcap::Writer<_>, topic: &str, name: &str, enc: &str, def: &[u8]| {
+                if let Some(&(id, _)) = channels.get(topic) {
+                    return id;
+                }
+                let schema = match schemas.get(name) {
+                    Some(&id) => id,
+                    None => {
+                        let id = w.add_schema(name, enc, def).unwrap();
+                        schemas.insert(name.to_owned(), id);
+                        id
+                    }
+                };
+                let message_encoding = if enc == "jsonschema" { "json" } else { "cdr" };
+                let id = w
+                    .add_channel(schema, topic, message_encoding, &BTreeMap::new())
+                    .unwrap();
+                channels.insert(topic.to_owned(), (id, 0));
+                id
+            };
+        let mut sequence = HashMap::<u16, u32>::new();
+        let mut message = |w: &mut mcap::Writer<_>, id: u16, t: u64, data: &[u8]| {
+            let s = sequence.entry(id).or_insert(0);
+            let header = MessageHeader {
+                channel_id: id,
+                sequence: *s,
+                log_time: t,
+                publish_time: t,
+            };
+            *s += 1;
+            w.write_to_known_channel(&header, data).unwrap();
+        };
+        for op in ops {
+            match *op {
+                Op::Position(topic, t, x) => {
+                    let def = PointStamped::DEFINITION.as_bytes();
+                    let id = channel(&mut w, topic, PointStamped::TYPE_NAME, "ros2msg", def);
+                    message(&mut w, id, t, &position(t, x).to_cdr());
+                }
+                Op::Velocity(topic, t, x) => {
+                    let def = Vector3Stamped::DEFINITION.as_bytes();
+                    let id = channel(&mut w, topic, Vector3Stamped::TYPE_NAME, "ros2msg", def);
+                    message(&mut w, id, t, &velocity(t, x).to_cdr());
+                }
+                Op::Json(topic, t, n) => {
+                    let id = channel(&mut w, topic, "cdsp/Test", "jsonschema", b"{}");
+                    message(&mut w, id, t, &serde_json::to_vec(&json(n)).unwrap());
+                }
+                Op::Declare(topic) => {
+                    let def = PointStamped::DEFINITION.as_bytes();
+                    channel(&mut w, topic, PointStamped::TYPE_NAME, "ros2msg", def);
+                }
+                Op::Metadata(name) => w
+                    .write_metadata(&Metadata {
+                        name: name.into(),
+                        metadata: meta(),
+                    })
+                    .unwrap(),
+                Op::Attach(name, n) => w
+                    .attach(&mcap::Attachment {
+                        log_time: 0,
+                        create_time: 0,
+                        name: name.into(),
+                        media_type: "application/json".into(),
+                        data: std::borrow::Cow::Owned(blob(n)),
+                    })
+                    .unwrap(),
+            }
+        }
+        w.finish().unwrap();
+        w.into_inner().into_inner()
+    }
+
+    fn with_ours(ops: &[Op]) -> Vec<u8> {
+        let mut w = Ros2McapWriter::new(Cursor::new(Vec::new())).unwrap();
+        for op in ops {
+            match *op {
+                Op::Position(topic, t, x) => w.write(topic, t, &position(t, x)).unwrap(),
+                Op::Velocity(topic, t, x) => w.write(topic, t, &velocity(t, x)).unwrap(),
+                Op::Json(topic, t, n) => {
+                    w.write_json(topic, "cdsp/Test", "{}", t, &json(n)).unwrap()
+                }
+                Op::Declare(topic) => w.declare::<PointStamped>(topic).unwrap(),
+                Op::Metadata(name) => w.metadata(name, meta()).unwrap(),
+                Op::Attach(name, n) => w.attach(name, "application/json", &blob(n)).unwrap(),
+            }
+        }
+        w.finish().unwrap().into_inner()
+    }
+
+    fn position(t: u64, x: f64) -> PointStamped {
+        PointStamped {
+            header: Header::new(t, "openni_depth_frame"),
+            point: [x, 0.5, 1.0 + 1e-6 * t as f64],
+        }
+    }
+    fn velocity(t: u64, x: f64) -> Vector3Stamped {
+        Vector3Stamped {
+            header: Header::new(t, "openni_depth_frame"),
+            vector: [x.cos(), 0.0, 1e-9 * t as f64],
+        }
+    }
+    fn json(n: usize) -> serde_json::Value {
+        serde_json::json!({ "k": n, "text": "x".repeat(n % 300) })
+    }
+    fn meta() -> BTreeMap<String, String> {
+        BTreeMap::from([("a".into(), "1".into()), ("b".into(), "[2, 3]".into())])
+    }
+    fn blob(n: usize) -> Vec<u8> {
+        (0..n).map(|i| (i * 7 % 251) as u8).collect()
+    }
+
+    /// Several chunks of demonstration-like messages, channels opened late, metadata, JSON records,
+    /// attachments, messages out of time order, a file with nothing but a record, an empty file.
+    fn cases() -> Vec<Vec<Op>> {
+        let mut demos = Vec::new();
         for k in 0..40_000u64 {
             let t = 1_700_000_000_000_000_000 + k * 33_333_333;
             let x = (k as f64 * 1e-3).sin();
-            let header = Header::new(t, "openni_depth_frame");
-            w.write(
-                "/cdsp/demos/0/position",
-                t,
-                &PointStamped {
-                    header: header.clone(),
-                    point: [x, 0.5, 1.0 + 1e-6 * k as f64],
-                },
-            )
-            .unwrap();
-            w.write(
-                "/cdsp/demos/0/velocity",
-                t,
-                &Vector3Stamped {
-                    header,
-                    vector: [x.cos(), 0.0, 1e-6],
-                },
-            )
-            .unwrap();
+            demos.push(Op::Position("/cdsp/demos/0/position", t, x));
+            demos.push(Op::Velocity("/cdsp/demos/0/velocity", t, x));
+            if k == 20_000 {
+                demos.push(Op::Declare("/cdsp/demos/1/position"));
+            }
         }
-        w.metadata("cdsp.test", BTreeMap::from([("k".into(), "v".into())]))
-            .unwrap();
+        demos.push(Op::Metadata("cdsp.ingest"));
+        let mut model = vec![Op::Declare("/a"), Op::Position("/a", 5, 1.0)];
+        for k in 0..3_000 {
+            model.push(Op::Json("/cdsp/learn/progress", 3_000 - k, k as usize));
+        }
+        model.push(Op::Attach("model.json", 300_000));
+        model.push(Op::Position("/a", 2, 2.0));
+        model.push(Op::Metadata("cdsp.learn"));
+        model.push(Op::Attach("more", 0));
+        model.push(Op::Metadata("cdsp.other"));
+        vec![
+            demos,
+            model,
+            vec![Op::Metadata("only")],
+            vec![],
+            vec![Op::Declare("/declared/only")],
+        ]
     }
 
     #[test]
-    fn single_threaded_zstd_writes_the_bytes_of_mcaps_default() {
-        let mut ours = Ros2McapWriter::new(Cursor::new(Vec::new())).unwrap();
-        fill(&mut ours);
-        let ours = ours.finish().unwrap().into_inner();
-        // The same writer over mcap's default, a multithreaded zstd stream (one thread per physical
-        // core; two here whatever the machine).
-        let inner = options()
-            .compression_threads(2)
-            .create(Cursor::new(Vec::new()))
-            .unwrap();
-        let mut theirs = Ros2McapWriter {
-            inner,
-            schemas: HashMap::new(),
-            channels: HashMap::new(),
-            cdr: Vec::new(),
-        };
-        fill(&mut theirs);
-        let theirs = theirs.finish().unwrap().into_inner();
-        assert!(ours.len() > 1_000_000, "{} bytes", ours.len());
-        assert!(ours == theirs, "the files differ");
+    fn files_are_byte_for_byte_those_of_mcaps_writer() {
+        for (k, ops) in cases().iter().enumerate() {
+            let ours = with_ours(ops);
+            // mcap compressing in the calling thread (as cdsp did last) and multithreaded (its default,
+            // and what cdsp did before): the same bytes.
+            for threads in [0, 2] {
+                let theirs = with_mcap(ops, threads);
+                assert!(
+                    ours == theirs,
+                    "case {k}, {threads} threads: the files differ"
+                );
+            }
+        }
+        assert!(with_ours(&cases()[0]).len() > 1_000_000, "several chunks");
     }
 
     #[test]

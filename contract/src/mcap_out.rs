@@ -18,6 +18,8 @@ use std::collections::BTreeMap;
 use std::io::{self, Cursor, Write};
 use std::sync::mpsc::{self, Receiver, Sender};
 use std::thread::JoinHandle;
+use zstd::stream::raw::{CParameter, Encoder, Operation};
+use zstd::stream::zio;
 
 const MAGIC: &[u8] = b"\x89MCAP0\r\n";
 /// A chunk is finished before a message when it holds more than this (uncompressed), as in `mcap`.
@@ -85,8 +87,9 @@ struct Pending {
     uncompressed_crc: u32,
 }
 
-/// The second thread: compresses chunks as `mcap`'s zstd stream does (level 0, the default; no
-/// worker threads; one frame per chunk), handing back the chunk's buffer with the compressed bytes.
+/// The second thread: compresses chunks as `mcap`'s zstd stream does (level 0, the default; one frame
+/// per chunk; zstd's multithreaded mode, whose output is the same for any number of workers but not that
+/// of its single-threaded mode), handing back the chunk's buffer with the compressed bytes.
 struct Compressor {
     chunks: Option<Sender<(Vec<u8>, Vec<u8>)>>,
     compressed: Receiver<io::Result<(Vec<u8>, Vec<u8>)>>,
@@ -97,16 +100,15 @@ impl Compressor {
     fn start() -> io::Result<Self> {
         let (chunks, work) = mpsc::channel::<(Vec<u8>, Vec<u8>)>();
         let (done, compressed) = mpsc::channel();
+        let mut encoder = Encoder::with_dictionary(0, &[])?;
+        encoder.set_parameter(CParameter::NbWorkers(1))?;
         let thread = std::thread::Builder::new()
             .name("mcap-zstd".into())
             .spawn(move || {
-                for (records, mut out) in work {
-                    out.clear();
-                    let result = zstd::stream::write::Encoder::with_dictionary(out, 0, &[])
-                        .and_then(|mut encoder| {
-                            encoder.write_all(&records)?;
-                            encoder.finish()
-                        });
+                // One context for every chunk, reset between them, as mcap does: its worker stays.
+                let mut encoder = Some(encoder);
+                for (records, out) in work {
+                    let result = compress(&mut encoder, &records, out);
                     if done.send(result.map(|out| (records, out))).is_err() {
                         break;
                     }
@@ -131,6 +133,25 @@ impl Compressor {
             .recv()
             .map_err(|_| io::Error::other("the MCAP compressor stopped"))?
     }
+}
+
+/// One zstd frame of `records` into `out` (cleared), with the context in `encoder` (taken and put back).
+fn compress(
+    encoder: &mut Option<Encoder<'static>>,
+    records: &[u8],
+    mut out: Vec<u8>,
+) -> io::Result<Vec<u8>> {
+    let mut context = encoder
+        .take()
+        .ok_or_else(|| io::Error::other("an earlier chunk failed to compress"))?;
+    out.clear();
+    context.reinit()?;
+    let mut writer = zio::Writer::new(out, context);
+    let written = writer.write_all(records).and_then(|()| writer.finish());
+    let (out, context) = writer.into_inner();
+    written?;
+    *encoder = Some(context);
+    Ok(out)
 }
 
 impl Drop for Compressor {

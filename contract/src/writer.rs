@@ -206,10 +206,10 @@ mod tests {
 
     /// What a test file is made of, in order.
     enum Op {
-        Position(&'static str, u64, f64),
-        Velocity(&'static str, u64, f64),
-        Json(&'static str, u64, usize),
-        Declare(&'static str),
+        Position(String, u64, f64),
+        Velocity(String, u64, f64),
+        Json(String, u64, usize),
+        Declare(String),
         Metadata(&'static str),
         Attach(&'static str, usize),
     }
@@ -257,18 +257,18 @@ mod tests {
             w.write_to_known_channel(&header, data).unwrap();
         };
         for op in ops {
-            match *op {
-                Op::Position(topic, t, x) => {
+            match op {
+                &Op::Position(ref topic, t, x) => {
                     let def = PointStamped::DEFINITION.as_bytes();
                     let id = channel(&mut w, topic, PointStamped::TYPE_NAME, "ros2msg", def);
                     message(&mut w, id, t, &position(t, x).to_cdr());
                 }
-                Op::Velocity(topic, t, x) => {
+                &Op::Velocity(ref topic, t, x) => {
                     let def = Vector3Stamped::DEFINITION.as_bytes();
                     let id = channel(&mut w, topic, Vector3Stamped::TYPE_NAME, "ros2msg", def);
                     message(&mut w, id, t, &velocity(t, x).to_cdr());
                 }
-                Op::Json(topic, t, n) => {
+                &Op::Json(ref topic, t, n) => {
                     let id = channel(&mut w, topic, "cdsp/Test", "jsonschema", b"{}");
                     message(&mut w, id, t, &serde_json::to_vec(&json(n)).unwrap());
                 }
@@ -276,13 +276,13 @@ mod tests {
                     let def = PointStamped::DEFINITION.as_bytes();
                     channel(&mut w, topic, PointStamped::TYPE_NAME, "ros2msg", def);
                 }
-                Op::Metadata(name) => w
+                &Op::Metadata(name) => w
                     .write_metadata(&Metadata {
                         name: name.into(),
                         metadata: meta(),
                     })
                     .unwrap(),
-                Op::Attach(name, n) => w
+                &Op::Attach(name, n) => w
                     .attach(&mcap::Attachment {
                         log_time: 0,
                         create_time: 0,
@@ -300,15 +300,15 @@ mod tests {
     fn with_ours(ops: &[Op]) -> Vec<u8> {
         let mut w = Ros2McapWriter::new(Cursor::new(Vec::new())).unwrap();
         for op in ops {
-            match *op {
-                Op::Position(topic, t, x) => w.write(topic, t, &position(t, x)).unwrap(),
-                Op::Velocity(topic, t, x) => w.write(topic, t, &velocity(t, x)).unwrap(),
-                Op::Json(topic, t, n) => {
+            match op {
+                &Op::Position(ref topic, t, x) => w.write(topic, t, &position(t, x)).unwrap(),
+                &Op::Velocity(ref topic, t, x) => w.write(topic, t, &velocity(t, x)).unwrap(),
+                &Op::Json(ref topic, t, n) => {
                     w.write_json(topic, "cdsp/Test", "{}", t, &json(n)).unwrap()
                 }
                 Op::Declare(topic) => w.declare::<PointStamped>(topic).unwrap(),
-                Op::Metadata(name) => w.metadata(name, meta()).unwrap(),
-                Op::Attach(name, n) => w.attach(name, "application/json", &blob(n)).unwrap(),
+                &Op::Metadata(name) => w.metadata(name, meta()).unwrap(),
+                &Op::Attach(name, n) => w.attach(name, "application/json", &blob(n)).unwrap(),
             }
         }
         w.finish().unwrap().into_inner()
@@ -343,46 +343,67 @@ mod tests {
         for k in 0..40_000u64 {
             let t = 1_700_000_000_000_000_000 + k * 33_333_333;
             let x = (k as f64 * 1e-3).sin();
-            demos.push(Op::Position("/cdsp/demos/0/position", t, x));
-            demos.push(Op::Velocity("/cdsp/demos/0/velocity", t, x));
+            demos.push(Op::Position("/cdsp/demos/0/position".into(), t, x));
+            demos.push(Op::Velocity("/cdsp/demos/0/velocity".into(), t, x));
             if k == 20_000 {
-                demos.push(Op::Declare("/cdsp/demos/1/position"));
+                demos.push(Op::Declare("/cdsp/demos/1/position".into()));
             }
         }
         demos.push(Op::Metadata("cdsp.ingest"));
-        let mut model = vec![Op::Declare("/a"), Op::Position("/a", 5, 1.0)];
+        let mut model = vec![Op::Declare("/a".into()), Op::Position("/a".into(), 5, 1.0)];
         for k in 0..3_000 {
-            model.push(Op::Json("/cdsp/learn/progress", 3_000 - k, k as usize));
+            model.push(Op::Json(
+                "/cdsp/learn/progress".into(),
+                3_000 - k,
+                k as usize,
+            ));
         }
         model.push(Op::Attach("model.json", 300_000));
-        model.push(Op::Position("/a", 2, 2.0));
+        model.push(Op::Position("/a".into(), 2, 2.0));
         model.push(Op::Metadata("cdsp.learn"));
         model.push(Op::Attach("more", 0));
         model.push(Op::Metadata("cdsp.other"));
+        // Rollouts: thousands of channels opened at once fill the first chunk with channel records,
+        // which zstd's multithreaded mode (mcap's default) compresses differently from its
+        // single-threaded mode.
+        let topics: Vec<String> = (0..3_000)
+            .map(|k| format!("/cdsp/rollouts/{k}/position"))
+            .collect();
+        let mut rollouts: Vec<Op> = topics.iter().map(|t| Op::Declare(t.clone())).collect();
+        for step in 0..60u64 {
+            for (k, t) in topics.iter().enumerate() {
+                let x = (k as f64 * 0.1 + step as f64).sin();
+                rollouts.push(Op::Position(t.clone(), step * 10_000_000, x));
+            }
+        }
+        rollouts.push(Op::Metadata("cdsp.replay"));
         vec![
             demos,
             model,
+            rollouts,
             vec![Op::Metadata("only")],
             vec![],
-            vec![Op::Declare("/declared/only")],
+            vec![Op::Declare("/declared/only".into())],
         ]
     }
 
     #[test]
     fn files_are_byte_for_byte_those_of_mcaps_writer() {
-        for (k, ops) in cases().iter().enumerate() {
+        let cases = cases();
+        for (k, ops) in cases.iter().enumerate() {
             let ours = with_ours(ops);
-            // mcap compressing in the calling thread (as cdsp did last) and multithreaded (its default,
-            // and what cdsp did before): the same bytes.
-            for threads in [0, 2] {
-                let theirs = with_mcap(ops, threads);
+            // mcap's default: a multithreaded zstd stream, one worker per physical core; its output is the
+            // same for any number of workers.
+            for threads in [1, 2] {
                 assert!(
-                    ours == theirs,
+                    ours == with_mcap(ops, threads),
                     "case {k}, {threads} threads: the files differ"
                 );
             }
         }
-        assert!(with_ours(&cases()[0]).len() > 1_000_000, "several chunks");
+        assert!(with_ours(&cases[0]).len() > 1_000_000, "several chunks");
+        // The comparison sees the compression: single-threaded zstd gives other bytes for the rollouts.
+        assert!(with_ours(&cases[2]) != with_mcap(&cases[2], 0));
     }
 
     #[test]

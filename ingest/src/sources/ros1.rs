@@ -226,13 +226,14 @@ impl<'p> decode::Sink<TopicDecoder<'p>> for BagReader<'p> {
     }
 
     fn done_with(&mut self, span: std::ops::Range<u64>) {
-        if !self.reserved {
+        // After the first window (not the walk, which spans the bag), the tracks get room for the rest.
+        let done = span.end as f64 / self.map.len() as f64;
+        if !self.reserved && done < 1.0 {
             self.reserved = true;
-            self.collector
-                .reserve_for_the_rest(span.end as f64 / self.map.len() as f64);
+            self.collector.reserve_for_the_rest(done);
         }
         // SAFETY: the map is private, read-only and never written, so its pages are clean copies of the
-        // file: dropping them only means that a later access (none is planned) reads the file again.
+        // file: dropping them only means that a later access reads the file again.
         // Failing to drop them costs memory, not correctness.
         let _ = unsafe {
             self.map.unchecked_advise_range(

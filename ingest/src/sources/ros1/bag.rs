@@ -404,8 +404,16 @@ pub struct Walk<'a> {
     pub end: Result<(), BagError>,
 }
 
+/// Bytes walked between two calls of [`walk`]'s `passed`.
+const WALK_STRIDE: u64 = 64 << 20;
+
 /// Finds the units of the bag `data` by reading record headers only; fails only if the bag header is bad.
-pub fn walk<'a>(data: &'a [u8]) -> Result<Walk<'a>, BagError> {
+/// `passed` is told, every [`WALK_STRIDE`] bytes or so, the bytes walked past since its last call (a
+/// memory-mapped reader hands their pages back: the walk touches a page of every chunk).
+pub fn walk<'a>(
+    data: &'a [u8],
+    mut passed: impl FnMut(std::ops::Range<u64>),
+) -> Result<Walk<'a>, BagError> {
     let body = data.strip_prefix(MAGIC).ok_or(BagError::NotABag)?;
     let len = data.len() as u64;
     let mut records = Records::new(body, MAGIC.len() as u64);
@@ -441,8 +449,13 @@ pub fn walk<'a>(data: &'a [u8]) -> Result<Walk<'a>, BagError> {
     };
     let (mut chunks, mut chunk_infos, mut index_connections, mut index_found) =
         (0u64, 0u64, 0u64, false);
+    let mut passed_to = 0;
     let mut step = |record: Result<Record<'a>, BagError>| -> Result<(), BagError> {
         let record = record?;
+        if record.offset - passed_to >= WALK_STRIDE {
+            passed(passed_to..record.offset);
+            passed_to = record.offset;
+        }
         index_found |= record.offset == index_pos;
         match record.op()? {
             OP_CHUNK => {
@@ -694,7 +707,7 @@ mod tests {
     #[test]
     fn the_walk_finds_chunks_and_index_connections_without_reading_chunks() {
         let bag = tiny_bag();
-        let walk = walk(&bag).unwrap();
+        let walk = walk(&bag, |_| ()).unwrap();
         assert_eq!(walk.units.len(), 2, "the chunk and the index's connection");
         assert!(matches!(walk.units[0], Unit::Chunk(_)));
         assert_eq!(walk.index.len(), 1);
@@ -749,7 +762,7 @@ mod tests {
         let mut bag = tiny_bag();
         let index_pos = bag.len() - record(&[field("op", &[OP_CHUNK_INFO])], &[]).len();
         bag.truncate(index_pos + 6);
-        let walk = walk(&bag).unwrap();
+        let walk = walk(&bag, |_| ()).unwrap();
         assert_eq!(walk.units.len(), 2);
         assert!(
             matches!(walk.end, Err(BagError::Truncated { .. })),

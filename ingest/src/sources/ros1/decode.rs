@@ -41,7 +41,8 @@ pub trait Sink<D: Decoder>: Send {
     /// `messages` more messages on connection `conn` (decoded or not).
     fn count(&mut self, conn: u32, messages: u64);
     fn batch(&mut self, batch: D::Batch);
-    /// The bytes in `span` (offsets in the bag) have been read and will not be read again.
+    /// The bytes in `span` (offsets in the bag) are not needed for now: read already, or touched by the
+    /// walk only (a later read finds them in the file again).
     fn done_with(&mut self, span: std::ops::Range<u64>) {
         let _ = span;
     }
@@ -54,7 +55,9 @@ pub fn read<D: Decoder, S: Sink<D>>(
     sink: &mut S,
     window: usize,
 ) -> Result<(), S::Error> {
-    let walk = bag::walk(data)?;
+    // The walk touches every chunk's header (and the pages around it): none is needed before its window.
+    let walk = bag::walk(data, |span| sink.done_with(span))?;
+    sink.done_with(0..data.len() as u64);
     let index: Vec<(Connection, D::Conn)> = walk
         .index
         .iter()

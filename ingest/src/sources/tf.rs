@@ -293,7 +293,7 @@ impl SkeletonBuilder {
     }
 
     /// Adds `transforms` whose frames are numbered by their position in `names`, then of each left-out
-    /// transform its track's earliest sample ([`Self::push_earliest`]).
+    /// transform its track's earliest sample, the only sample such a track has.
     pub fn push_numbered<'t>(
         &mut self,
         names: &[String],

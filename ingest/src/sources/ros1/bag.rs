@@ -408,8 +408,8 @@ pub struct Walk<'a> {
 const WALK_STRIDE: u64 = 64 << 20;
 
 /// Finds the units of the bag `data` by reading record headers only; fails only if the bag header is bad.
-/// `passed` is told, every [`WALK_STRIDE`] bytes or so, the bytes walked past since its last call (a
-/// memory-mapped reader hands their pages back: the walk touches a page of every chunk).
+/// `passed` is told, every 64 MiB or so, the bytes walked past since its last call (a memory-mapped
+/// reader hands their pages back: the walk touches a page of every chunk).
 pub fn walk<'a>(
     data: &'a [u8],
     mut passed: impl FnMut(std::ops::Range<u64>),

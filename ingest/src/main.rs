@@ -5,15 +5,18 @@ use anyhow::{anyhow, bail, Context, Result};
 use clap::Parser;
 use cli::progress::ProgressBar;
 use contract::{AtomicOutput, Ros2McapWriter};
+use ingest::pipeline::select::DEFAULT_JOINT;
 use ingest::pipeline::{tracking, RestThresholds, Settings, Smoothing, Window};
 use ingest::sources::{self, SourceOptions};
 use ingest::{IngestRecord, Outcome, Recording, SourceRef};
 use rayon::prelude::*;
 use serde_json::json;
 use std::collections::BTreeMap;
+use std::panic::AssertUnwindSafe;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::str::FromStr;
+use std::sync::mpsc::RecvTimeoutError;
 use std::time::{Duration, Instant};
 
 /// Turn a recording of human reaching motions into demonstrations (demos.mcap) for `cdsp-learn`.
@@ -261,6 +264,7 @@ impl Cli {
     fn source_options(&self) -> SourceOptions {
         SourceOptions {
             topic: self.topic.clone(),
+            ..SourceOptions::default()
         }
     }
 
@@ -314,18 +318,35 @@ fn ingest_one(
     keep_recording: bool,
     spinner: bool,
 ) -> Result<Ingested> {
-    let options = cli.source_options();
-    let recording = if spinner {
-        read(input, &options)?
-    } else {
-        sources::open(input, &options)?
+    let options = SourceOptions {
+        // Without a skeleton to write or show, only the samples of the joint learnt from are needed.
+        only_joint: (!keep_recording).then(|| {
+            cli.joint
+                .clone()
+                .unwrap_or_else(|| DEFAULT_JOINT.to_owned())
+        }),
+        ..cli.source_options()
     };
-    let settings = cli.settings(recording.dim)?;
-    // The pipeline's errors do not name the file (the source readers' do).
-    let outcome =
-        ingest::run_pipeline(&recording, &settings).with_context(|| input.display().to_string())?;
-    let sha256 =
-        contract::sha256_file(content).with_context(|| format!("hashing {}", content.display()))?;
+    // Hashing a large bag takes about as long as reading it: it runs beside the reading and the pipeline,
+    // as a task of the same thread pool, so that the hash and the decoding share the cores rather than
+    // three threads two.
+    let (sha256, cut) = rayon::join(
+        || contract::sha256_file(content),
+        || -> Result<_> {
+            let recording = if spinner {
+                read(input, &options)?
+            } else {
+                sources::open(input, &options)?
+            };
+            let settings = cli.settings(recording.dim)?;
+            // The pipeline's errors do not name the file (the source readers' do).
+            let outcome = ingest::run_pipeline(&recording, &settings)
+                .with_context(|| input.display().to_string())?;
+            Ok((recording, settings, outcome))
+        },
+    );
+    let (recording, settings, outcome) = cut?;
+    let sha256 = sha256.with_context(|| format!("hashing {}", content.display()))?;
     Ok(Ingested {
         source: SourceRef {
             path: input.display().to_string(),
@@ -795,12 +816,12 @@ fn merged_record(cli: &Cli, items: &[Ingested]) -> Result<IngestRecord> {
 /// The source readers report no byte progress, so the spinner shows the file size and elapsed time.
 fn read(path: &Path, options: &SourceOptions) -> Result<Recording> {
     let started = Instant::now();
+    // The reading runs on this thread (its decoding on the thread pool); a second thread shows the
+    // spinner if it takes over a second, and is told at once when the reading is done.
     let recording = std::thread::scope(|scope| {
-        let worker = scope.spawn(|| sources::open(path, options));
-        let mut spinner: Option<ProgressBar> = None;
-        while !worker.is_finished() {
-            std::thread::sleep(Duration::from_millis(20));
-            if spinner.is_none() && started.elapsed() > Duration::from_secs(1) {
+        let (done, finished) = std::sync::mpsc::channel::<()>();
+        scope.spawn(move || {
+            if let Err(RecvTimeoutError::Timeout) = finished.recv_timeout(Duration::from_secs(1)) {
                 let size = std::fs::metadata(path).map(|m| m.len()).unwrap_or(0);
                 let bar = cli::progress::spinner("{spinner} {msg} [{elapsed}]")
                     .with_elapsed(started.elapsed())
@@ -810,15 +831,14 @@ fn read(path: &Path, options: &SourceOptions) -> Result<Recording> {
                         size as f64 / 1e6
                     ));
                 bar.enable_steady_tick(Duration::from_millis(100));
-                spinner = Some(bar);
+                let _ = finished.recv();
+                bar.finish_and_clear();
             }
-        }
-        if let Some(bar) = spinner {
-            bar.finish_and_clear();
-        }
-        worker
-            .join()
-            .map_err(|_| anyhow!("the reader of {} crashed", path.display()))
+        });
+        let recording = std::panic::catch_unwind(AssertUnwindSafe(|| sources::open(path, options)))
+            .map_err(|_| anyhow!("the reader of {} crashed", path.display()));
+        drop(done);
+        recording
     })??;
     tracing::info!(
         "read {} ({}, {} tracks) in {:.2} s",

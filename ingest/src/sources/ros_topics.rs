@@ -3,13 +3,15 @@
 //!
 //! Bag readers ([`super::ros1`], [`super::rosbag2`]) register every topic with [`TopicCollector::select`],
 //! decode only the messages of the selected one (as [`StampedTransform`]s or [`StampedPoint`]s) and hand
-//! them over with the bag time; the collector applies the stamp rule and builds the tracks.
+//! them over with the bag time; the collector applies the stamp rule and builds the tracks. A reader that
+//! decodes on worker threads fills a [`Batch`] per piece of the bag instead, which the collector absorbs
+//! in file order.
 
-use super::tf::SkeletonBuilder;
+use super::tf::{self, SkeletonBuilder};
 use super::{SourceError, SourceOptions};
 use crate::recording::{NaturalSegmentation, Recording, TopicInfo, Track, TrackSample};
 use nalgebra::Vector3;
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, HashMap};
 use std::path::Path;
 
 /// The topic read when `--topic` is not given.
@@ -42,17 +44,20 @@ impl MessageKind {
     }
 }
 
-/// One transform as the wire gives it, borrowing its frame names from the message bytes.
+/// One transform as the wire gives it, with its frame names as `F` (borrowed text, or numbers).
 /// `stamp_ns` is the header stamp (0 when the publisher left it unset).
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct StampedTransform<'a> {
+pub struct Transform<F> {
     pub stamp_ns: u64,
-    pub parent: &'a str,
-    pub child: &'a str,
+    pub parent: F,
+    pub child: F,
     pub translation: [f64; 3],
     /// x, y, z, w
     pub rotation: [f64; 4],
 }
+
+/// A transform borrowing its frame names from the message bytes.
+pub type StampedTransform<'a> = Transform<&'a str>;
 
 /// A stamped position (PointStamped, the position of a PoseStamped, the translation of a TransformStamped).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -60,6 +65,153 @@ pub struct StampedPoint<'a> {
     pub stamp_ns: u64,
     pub frame: &'a str,
     pub position: [f64; 3],
+}
+
+/// The topic a reader decodes. `--topic tf` means `/tf`: topic names are global, and the leading `/` is
+/// often left out.
+#[derive(Debug, Clone)]
+pub struct WantedTopic(String);
+
+impl WantedTopic {
+    pub fn new(options: &SourceOptions) -> Self {
+        Self(
+            options
+                .topic
+                .clone()
+                .unwrap_or_else(|| DEFAULT_TOPIC.to_owned()),
+        )
+    }
+
+    pub fn matches(&self, topic: &str) -> bool {
+        strip_slash(topic) == strip_slash(&self.0)
+    }
+
+    /// How to decode the messages of `topic`: not at all unless it is the wanted one and of a type cdsp
+    /// reads ([`TopicCollector::select`] reports a wanted topic of another type).
+    pub fn kind(&self, topic: &str, type_name: &str) -> Option<MessageKind> {
+        self.matches(topic)
+            .then(|| MessageKind::of(type_name))
+            .flatten()
+    }
+}
+
+/// Frame names numbered in order of first appearance, each checked to be UTF-8 once.
+///
+/// Trackers send their frames in the same order frame after frame, so [`FrameTable::id_in`] first
+/// tries the name that followed the previous one the last time, which costs a comparison instead of a
+/// hash lookup.
+#[derive(Debug, Default)]
+pub struct FrameTable {
+    ids: HashMap<Vec<u8>, u32, foldhash::fast::RandomState>,
+    names: Vec<String>,
+    /// Per frame and field: the frame that came next in that field the last time.
+    next: Vec<[Option<u32>; 2]>,
+    /// Per field: the last frame in it.
+    last: [Option<u32>; 2],
+    /// Per frame, once asked: whether it is an openni joint other than the one needed.
+    other_joint: Vec<Option<bool>>,
+}
+
+impl FrameTable {
+    /// The number of `name`, or `None` if it is not UTF-8.
+    pub fn id(&mut self, name: &[u8]) -> Option<u32> {
+        match self.ids.get(name) {
+            Some(&id) => Some(id),
+            None => std::str::from_utf8(name).ok().map(|text| self.insert(text)),
+        }
+    }
+
+    /// The number of `name`, found in field `field` (0 or 1) of a sequence of messages; `None` if
+    /// it is not UTF-8.
+    pub fn id_in(&mut self, name: &[u8], field: usize) -> Option<u32> {
+        let guess = self.last[field].and_then(|last| self.next[last as usize][field]);
+        let id = match guess {
+            Some(guess) if self.names[guess as usize].as_bytes() == name => guess,
+            _ => self.id(name)?,
+        };
+        if let Some(last) = self.last[field] {
+            self.next[last as usize][field] = Some(id);
+        }
+        self.last[field] = Some(id);
+        Some(id)
+    }
+
+    /// The number of `name`.
+    pub fn text_id(&mut self, name: &str) -> u32 {
+        match self.ids.get(name.as_bytes()) {
+            Some(&id) => id,
+            None => self.insert(name),
+        }
+    }
+
+    fn insert(&mut self, name: &str) -> u32 {
+        let id = self.names.len() as u32;
+        self.names.push(name.to_owned());
+        self.next.push([None; 2]);
+        self.ids.insert(name.as_bytes().to_vec(), id);
+        id
+    }
+
+    pub fn name(&self, id: u32) -> &str {
+        &self.names[id as usize]
+    }
+
+    /// Whether frame `id` is an openni joint other than `joint` ([`tf::is_other_openni_joint`]).
+    pub fn is_other_joint(&mut self, id: u32, joint: &str) -> bool {
+        let id = id as usize;
+        if self.other_joint.len() <= id {
+            self.other_joint.resize(id + 1, None);
+        }
+        *self.other_joint[id]
+            .get_or_insert_with(|| tf::is_other_openni_joint(&self.names[id], joint))
+    }
+}
+
+/// Decoded messages of the selected topic from one piece of a bag, in file order, for
+/// [`TopicCollector::absorb`]. Frame names are numbered in `frames`; stamps are already the effective
+/// stamps ([`effective_stamp`]).
+#[derive(Debug, Default)]
+pub struct Batch {
+    pub frames: FrameTable,
+    pub transforms: Vec<Transform<u32>>,
+    /// Transforms whose samples are left out ([`super::SourceOptions::only_joint`]): the earliest of
+    /// each (child, parent).
+    pub left_out: Earliest,
+    pub points: Vec<(u32, TrackSample)>,
+}
+
+/// The earliest transform of each (child, parent) frame pair, by child.
+#[derive(Debug, Default)]
+pub struct Earliest(Vec<Vec<Transform<u32>>>);
+
+impl Earliest {
+    pub fn note(&mut self, t: Transform<u32>) {
+        let child = t.child as usize;
+        if self.0.len() <= child {
+            self.0.resize_with(child + 1, Vec::new);
+        }
+        let of_child = &mut self.0[child];
+        match of_child.iter_mut().find(|e| e.parent == t.parent) {
+            Some(e) if e.stamp_ns <= t.stamp_ns => {}
+            Some(e) => *e = t,
+            None => of_child.push(t),
+        }
+    }
+}
+
+impl Batch {
+    /// Adds a point received at `bag_ns`.
+    pub fn point(&mut self, bag_ns: u64, p: &StampedPoint<'_>) {
+        let frame = self.frames.text_id(p.frame);
+        self.points.push((frame, sample(bag_ns, p)));
+    }
+}
+
+fn sample(bag_ns: u64, p: &StampedPoint<'_>) -> TrackSample {
+    TrackSample {
+        stamp_ns: effective_stamp(p.stamp_ns, bag_ns),
+        position: tracked(p.position),
+    }
 }
 
 /// The stamp cdsp uses for a sample: the header stamp, which says when the tracker saw the skeleton,
@@ -84,26 +236,35 @@ pub(crate) fn tracked(position: [f64; 3]) -> Option<Vector3<f64>> {
 
 /// Collects the selected topic of one bag into a [`Recording`].
 pub struct TopicCollector {
-    wanted: String,
+    wanted: WantedTopic,
     kind: Option<MessageKind>,
     topics: BTreeMap<String, TopicInfo>,
     skeleton: SkeletonBuilder,
     /// Point-like topics: one track per header frame (normally exactly one).
     points: BTreeMap<String, Vec<TrackSample>>,
+    /// Whether samples were left out ([`Batch::left_out`]).
+    left_out: bool,
 }
 
 impl TopicCollector {
     pub fn new(options: &SourceOptions) -> Self {
         Self {
-            wanted: options
-                .topic
-                .clone()
-                .unwrap_or_else(|| DEFAULT_TOPIC.to_owned()),
+            wanted: WantedTopic::new(options),
             kind: None,
             topics: BTreeMap::new(),
             skeleton: SkeletonBuilder::default(),
             points: BTreeMap::new(),
+            left_out: false,
         }
+    }
+
+    /// Whether some tracks hold only their earliest sample ([`super::SourceOptions::only_joint`]).
+    pub fn left_out_samples(&self) -> bool {
+        self.left_out
+    }
+
+    pub fn wanted(&self) -> &WantedTopic {
+        &self.wanted
     }
 
     /// Registers a topic (once per topic, before its messages) and says whether and how to decode its
@@ -120,8 +281,7 @@ impl TopicCollector {
                 type_name: type_name.to_owned(),
                 messages: 0,
             });
-        // `--topic tf` means `/tf`: topic names are global, the leading `/` is often left out.
-        if strip_slash(topic) != strip_slash(&self.wanted) {
+        if !self.wanted.matches(topic) {
             return Ok(None);
         }
         let kind = MessageKind::of(type_name).ok_or_else(|| SourceError::Unsupported {
@@ -146,11 +306,33 @@ impl TopicCollector {
     }
 
     pub fn point(&mut self, bag_ns: u64, p: &StampedPoint<'_>) {
-        let frame = strip_slash(p.frame);
-        let sample = TrackSample {
-            stamp_ns: effective_stamp(p.stamp_ns, bag_ns),
-            position: tracked(p.position),
-        };
+        self.push_point(p.frame, sample(bag_ns, p));
+    }
+
+    /// Adds the messages of a [`Batch`] (the next piece of the bag, in file order).
+    pub fn absorb(&mut self, batch: Batch) {
+        let left_out = !batch.left_out.0.is_empty();
+        self.left_out |= left_out;
+        if !batch.transforms.is_empty() || left_out {
+            self.skeleton.push_numbered(
+                &batch.frames.names,
+                &batch.transforms,
+                batch.left_out.0.iter().flatten(),
+            );
+        }
+        for (frame, sample) in batch.points {
+            self.push_point(batch.frames.name(frame), sample);
+        }
+    }
+
+    /// `done` (a fraction) of the bag has been read: room is made for the rest of the tracks
+    /// ([`SkeletonBuilder::reserve_for_the_rest`]).
+    pub fn reserve_for_the_rest(&mut self, done: f64) {
+        self.skeleton.reserve_for_the_rest(done);
+    }
+
+    fn push_point(&mut self, frame: &str, sample: TrackSample) {
+        let frame = strip_slash(frame);
         match self.points.get_mut(frame) {
             Some(samples) => samples.push(sample),
             None => {
@@ -164,7 +346,7 @@ impl TopicCollector {
         let Some(kind) = self.kind else {
             return Err(SourceError::NoSuchTopic {
                 path: path.into(),
-                topic: self.wanted,
+                topic: self.wanted.0,
                 available: list_topics(&self.topics),
             });
         };
@@ -176,7 +358,7 @@ impl TopicCollector {
                         path: path.into(),
                         detail: format!(
                             "{} holds no openni_tracker (`<joint>_<user>`) or kinect2_tracker (`<prefix>/user_<id>/<joint>`) skeleton frames; child frames seen: {}",
-                            self.wanted,
+                            self.wanted.0,
                             if skeleton.other_frames.is_empty() { "none".to_owned() } else { skeleton.other_frames.join(", ") }
                         ),
                     });
@@ -184,7 +366,7 @@ impl TopicCollector {
                 (skeleton.tracks, skeleton.bones)
             }
             MessageKind::Point | MessageKind::Pose | MessageKind::Transform => {
-                let joint = strip_slash(&self.wanted).to_owned();
+                let joint = strip_slash(&self.wanted.0).to_owned();
                 let tracks = self
                     .points
                     .into_iter()
@@ -239,6 +421,24 @@ mod tests {
             Some(MessageKind::Pose)
         );
         assert_eq!(MessageKind::of("sensor_msgs/Image"), None);
+    }
+
+    #[test]
+    fn frame_numbers_do_not_depend_on_guesses() {
+        // A cycle of names in two fields, broken now and then: the guessed number is always the one
+        // the name got on its first appearance.
+        let names = ["/a", "b", "/c", "d", "b", "é", "/a"];
+        let mut table = FrameTable::default();
+        let mut first: Vec<&str> = Vec::new();
+        for k in 0..200 {
+            let name = names[(k * 3 + k / 17) % names.len()];
+            if !first.contains(&name) {
+                first.push(name);
+            }
+            let id = table.id_in(name.as_bytes(), k % 2).unwrap();
+            assert_eq!(first[id as usize], name, "step {k}");
+        }
+        assert_eq!(table.id_in(b"\xff", 0), None, "not UTF-8");
     }
 
     #[test]

@@ -13,7 +13,7 @@
 //! Leading `/` on frame ids is ignored; other frames on `/tf` (camera mounts, calibration frames) are
 //! skipped and reported if no skeleton is found at all.
 
-use super::ros_topics::{strip_slash, tracked, StampedTransform};
+use super::ros_topics::{strip_slash, tracked, StampedTransform, Transform};
 use crate::recording::{Track, TrackSample};
 use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion, Vector3};
 use std::collections::{BTreeSet, HashMap};
@@ -127,6 +127,13 @@ fn role_of(frame: &str) -> Role {
     Role::Other
 }
 
+/// Whether `frame` is an openni_tracker joint other than `joint`: a transform whose samples a reader that
+/// needs only `joint` may leave out ([`super::SourceOptions::only_joint`]). kinect2_tracker joints are
+/// never left out, as they are links of the chains that place the others.
+pub fn is_other_openni_joint(frame: &str, joint: &str) -> bool {
+    matches!(role_of(strip_slash(frame)), Role::Openni { joint: j, .. } if j != joint)
+}
+
 fn is_number(s: &str) -> bool {
     !s.is_empty() && s.bytes().all(|b| b.is_ascii_digit())
 }
@@ -147,7 +154,14 @@ struct Frame {
     link: Option<Link>,
     /// Whether the frame appeared as a child (for listing the non-joint frames of a `/tf` topic).
     is_child: bool,
+    /// openni joints: (parent frame, track) for each parent seen, so that the hot path neither builds
+    /// track keys nor hashes (there is one parent in practice).
+    routes: Vec<(usize, usize)>,
 }
+
+/// A frame of a [`SkeletonBuilder`], from [`SkeletonBuilder::frame`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+struct FrameId(usize);
 
 /// Track key: (user, joint, frame) — also the order of [`Skeleton::tracks`].
 type TrackKey = (String, &'static str, String);
@@ -159,8 +173,6 @@ pub struct SkeletonBuilder {
     by_name: HashMap<String, usize>,
     tracks: Vec<(TrackKey, Vec<TrackSample>)>,
     track_index: HashMap<TrackKey, usize>,
-    /// openni (child frame, parent frame) → its track, so the hot path neither builds keys nor hashes strings.
-    openni_routes: HashMap<(usize, usize), usize>,
     /// kinect2 person (`<prefix>/user_<id>`) → the frame its chain hangs from (the camera frame).
     roots: HashMap<String, usize>,
     kinect2_bones: BTreeSet<(&'static str, &'static str)>,
@@ -178,10 +190,11 @@ pub struct Skeleton {
 }
 
 impl SkeletonBuilder {
-    fn frame(&mut self, name: &str) -> usize {
+    /// The frame named `name` (a leading `/` is ignored), added if new.
+    fn frame(&mut self, name: &str) -> FrameId {
         let name = strip_slash(name);
         if let Some(&id) = self.by_name.get(name) {
-            return id;
+            return FrameId(id);
         }
         let id = self.frames.len();
         self.frames.push(Frame {
@@ -189,15 +202,27 @@ impl SkeletonBuilder {
             role: role_of(name),
             link: None,
             is_child: false,
+            routes: Vec::new(),
         });
         self.by_name.insert(name.to_owned(), id);
-        id
+        FrameId(id)
     }
 
     /// Adds one transform; `stamp_ns` is the stamp to record (header stamp or bag time).
     pub fn push(&mut self, stamp_ns: u64, t: &StampedTransform<'_>) {
         let child = self.frame(t.child);
         let parent = self.frame(t.parent);
+        self.push_frames(stamp_ns, child, parent, t);
+    }
+
+    /// Adds one transform from `parent` to `child` (its frame names in `t` are not looked at).
+    fn push_frames<F>(
+        &mut self,
+        stamp_ns: u64,
+        FrameId(child): FrameId,
+        FrameId(parent): FrameId,
+        t: &Transform<F>,
+    ) {
         self.frames[child].is_child = true;
         // Only chains need the full transform; openni positions are the translation itself.
         if matches!(self.frames[child].role, Role::Kinect2 { .. }) {
@@ -214,19 +239,10 @@ impl SkeletonBuilder {
         }
         let (track, position) = match &self.frames[child].role {
             Role::Other => return,
-            Role::Openni { joint, user } => {
-                self.openni_seen = true;
-                let track = match self.openni_routes.get(&(child, parent)) {
-                    Some(&track) => track,
-                    None => {
-                        let key = (user.clone(), *joint, self.frames[parent].name.clone());
-                        let track = self.track(key);
-                        self.openni_routes.insert((child, parent), track);
-                        track
-                    }
-                };
-                (track, tracked(t.translation))
-            }
+            Role::Openni { .. } => match self.openni_track(child, parent) {
+                Some(track) => (track, tracked(t.translation)),
+                None => return,
+            },
             Role::Kinect2 {
                 joint,
                 user,
@@ -262,6 +278,99 @@ impl SkeletonBuilder {
         self.tracks[track]
             .1
             .push(TrackSample { stamp_ns, position });
+    }
+
+    /// Reserves room in every track for the samples still to come if the recording goes on as it did:
+    /// `done` of it has been read. Growing the tracks by doubling would touch twice their memory.
+    pub fn reserve_for_the_rest(&mut self, done: f64) {
+        if !(done > 0.0 && done < 1.0) {
+            return;
+        }
+        for (_, samples) in &mut self.tracks {
+            let expected = (samples.len() as f64 / done * 1.02) as usize;
+            samples.reserve_exact(expected.saturating_sub(samples.len()));
+        }
+    }
+
+    /// Adds `transforms` whose frames are numbered by their position in `names`, then of each left-out
+    /// transform its track's earliest sample, the only sample such a track has.
+    pub fn push_numbered<'t>(
+        &mut self,
+        names: &[String],
+        transforms: &[Transform<u32>],
+        left_out: impl Iterator<Item = &'t Transform<u32>>,
+    ) {
+        let frames: Vec<FrameId> = names.iter().map(|name| self.frame(name)).collect();
+        let ids = |t: &Transform<u32>| (frames[t.child as usize], frames[t.parent as usize]);
+        // Per numbered child: the numbered parent last seen with it and, for an openni joint, its track;
+        // the hot path of an openni bag is then a comparison and a push.
+        let mut routes: Vec<Option<(u32, Option<usize>)>> = vec![None; frames.len()];
+        for t in transforms {
+            let route = match routes[t.child as usize] {
+                Some((parent, route)) if parent == t.parent => route,
+                _ => {
+                    let (FrameId(child), FrameId(parent)) = ids(t);
+                    self.frames[child].is_child = true;
+                    let route = self.openni_track(child, parent);
+                    routes[t.child as usize] = Some((t.parent, route));
+                    route
+                }
+            };
+            match route {
+                Some(track) => self.tracks[track].1.push(TrackSample {
+                    stamp_ns: t.stamp_ns,
+                    position: tracked(t.translation),
+                }),
+                None => {
+                    let (child, parent) = ids(t);
+                    self.push_frames(t.stamp_ns, child, parent, t);
+                }
+            }
+        }
+        for t in left_out {
+            let (child, parent) = ids(t);
+            self.push_earliest(t.stamp_ns, child, parent, t);
+        }
+    }
+
+    /// Of a transform whose samples are left out ([`is_other_openni_joint`]): keeps its track's earliest
+    /// sample, the only one such a track has.
+    fn push_earliest<F>(
+        &mut self,
+        stamp_ns: u64,
+        FrameId(child): FrameId,
+        FrameId(parent): FrameId,
+        t: &Transform<F>,
+    ) {
+        self.frames[child].is_child = true;
+        let Some(track) = self.openni_track(child, parent) else {
+            return;
+        };
+        let sample = TrackSample {
+            stamp_ns,
+            position: tracked(t.translation),
+        };
+        let samples = &mut self.tracks[track].1;
+        match samples.first_mut() {
+            Some(first) if first.stamp_ns <= stamp_ns => {}
+            Some(first) => *first = sample,
+            None => samples.push(sample),
+        }
+    }
+
+    /// The track of an openni joint frame seen in `parent`; `None` for other frames.
+    fn openni_track(&mut self, child: usize, parent: usize) -> Option<usize> {
+        let Role::Openni { joint, user } = &self.frames[child].role else {
+            return None;
+        };
+        self.openni_seen = true;
+        if let Some(&(_, track)) = self.frames[child].routes.iter().find(|r| r.0 == parent) {
+            return Some(track);
+        }
+        let key = (user.clone(), *joint, self.frames[parent].name.clone());
+        let track = self.track(key);
+        self.frames[child].routes.push((parent, track));
+        Some(track)
     }
 
     fn track(&mut self, key: TrackKey) -> usize {

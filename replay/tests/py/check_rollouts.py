@@ -43,7 +43,8 @@ def main(path, expected_path):
                     for m in decoded.markers
                 ]
             elif schema.name == "cdsp_msgs/msg/ReplayEvent":
-                assert decoded.kind in (decoded.PERTURBATION, decoded.DWELL), decoded.kind
+                # mcap-ros2-support decodes fields only, not the .msg constants: PERTURBATION=0, DWELL=1.
+                assert decoded.kind in (0, 1), decoded.kind
                 events.append(decoded)
             else:
                 raise AssertionError(f"unexpected schema {schema.name} on {topic}")

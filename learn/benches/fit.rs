@@ -2,7 +2,7 @@
 //! release), median of 5 runs, for the certified fit (M = I and learned M) and the unconstrained one.
 
 use ingest::Demonstration;
-use learn::fit::{fit, FitSettings, MetricMode};
+use learn::fit::{fit, Family, FitSettings, MetricMode};
 use learn::training::{prepare, DataOptions};
 use nalgebra::Vector3;
 use std::time::Instant;
@@ -39,17 +39,19 @@ fn arcs() -> Vec<Demonstration> {
 fn main() {
     let set = prepare(&arcs(), &DataOptions::default()).expect("valid data");
     let plain = FitSettings {
+        family: Family::Network,
         warp_layers: 0,
         ..FitSettings::default()
     };
     for (label, settings) in [
+        ("certified flow, chosen on held-out demonstrations (default)", FitSettings::default()),
         ("certified, M = I", plain.clone()),
         (
             "certified, warped (4 x 8), M = I",
             FitSettings {
                 warp_layers: 4,
                 warp_hidden: 8,
-                ..FitSettings::default()
+                ..plain.clone()
             },
         ),
         (
@@ -71,7 +73,7 @@ fn main() {
         let mut last = None;
         for _ in 0..5 {
             let t = Instant::now();
-            last = Some(fit(&set.train, &settings, &mut |_| {}).expect("fit succeeds"));
+            last = Some(fit(&set, &settings, &mut |_| {}).expect("fit succeeds"));
             times.push(t.elapsed().as_secs_f64());
         }
         times.sort_by(f64::total_cmp);

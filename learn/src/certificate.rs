@@ -13,6 +13,7 @@
 //! eigenvalue solvers are accurate to a small multiple of `ε‖A‖`, and forming `A` from `h + n + 2` terms adds
 //! at most that many roundings per entry; the factor 1024 leaves two orders of magnitude beyond that.
 
+use crate::flow::ShearFlow;
 use crate::net::ContractingNet;
 use crate::warp::Warp;
 use nalgebra::{DMatrix, SymmetricEigen};
@@ -31,6 +32,10 @@ pub const MAX_SLOPE: f64 = 0.25;
 /// this: below 1 the layer is a diffeomorphism; the gap keeps the bounds on `Jφ` and `M_z` finite and
 /// meaningful (the fit keeps layers at ≤ 0.9 by construction).
 pub const MAX_LAYER_LIPSCHITZ: f64 = 0.999;
+
+/// A flow layer is certified a diffeomorphism only if its skew `Σ_j |aᵀv_j| γ_j` (round-off charged; 0 in
+/// exact arithmetic for orthogonal shear directions) is at most this: then `s ↦ aᵀφ_k` has slope ≥ 1/2.
+pub const MAX_FLOW_SKEW: f64 = 0.5;
 
 /// How the certificate covers the slope box.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -75,6 +80,87 @@ pub struct CertificateReport {
     /// The recomputed bounds of the warp, for a warped model.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub warp: Option<WarpBounds>,
+    /// The recomputed bounds of the flow, for a flow model.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub flow: Option<FlowBounds>,
+}
+
+impl CertificateReport {
+    /// Bounds of the singular values of the change of coordinates (`[1, 1]` without one).
+    fn coordinate_bounds(&self) -> Option<[f64; 2]> {
+        self.warp
+            .as_ref()
+            .map(|b| b.jacobian_singular_values)
+            .or(self.flow.as_ref().map(|b| b.jacobian_singular_values))
+    }
+
+    /// A bound `κ` with `|z(t)| ≤ κ e^{−λt} |z(0)|` for every trajectory, in scaled goal-relative
+    /// coordinates: `√cond(M)` in a constant metric, `√cond(M_z)` (its uniform bound) with a change of
+    /// coordinates.
+    pub fn overshoot(&self) -> f64 {
+        let m = DMatrix::from_row_slice(
+            (self.metric.len() as f64).sqrt() as usize,
+            (self.metric.len() as f64).sqrt() as usize,
+            &self.metric,
+        );
+        let eig = SymmetricEigen::new(m).eigenvalues;
+        let cond_m = eig.max() / eig.min();
+        let ratio = self.coordinate_bounds().map_or(1.0, |[lo, hi]| hi / lo);
+        cond_m.sqrt() * ratio
+    }
+
+    /// What the verified certificate proves, one statement per line, and nothing more.
+    pub fn statements(&self) -> Vec<String> {
+        let mut out = Vec::new();
+        let latent = match (&self.warp, &self.flow) {
+            (None, None) => {
+                out.push(format!(
+                    "f contracts at rate {:.6} 1/s in the constant metric M: |δz(t)|_M ≤ e^(−λt)|δz(0)|_M for any two trajectories",
+                    self.rate
+                ));
+                false
+            }
+            (Some(b), _) => {
+                out.push(format!(
+                    "φ is a global C¹ diffeomorphism of Rⁿ: {} residual layers, each with Lipschitz bound ≤ {MAX_LAYER_LIPSCHITZ} (Banach fixed point)",
+                    b.layer_lipschitz.len()
+                ));
+                true
+            }
+            (None, Some(b)) => {
+                out.push(format!(
+                    "φ is a global C¹ diffeomorphism of Rⁿ: {} ridge shears, each inverted exactly (skew ≤ {:.1e})",
+                    b.layer_slopes.len(),
+                    b.layer_skew.iter().copied().fold(0.0, f64::max)
+                ));
+                true
+            }
+        };
+        if latent {
+            out.push(format!(
+                "the latent field g contracts at rate {:.6} 1/s in the constant metric M",
+                self.rate
+            ));
+            if let Some([lo, hi]) = self.coordinate_bounds() {
+                let [m_lo, m_hi] = self
+                    .warp
+                    .as_ref()
+                    .map(|b| b.metric_eigenvalues)
+                    .or(self.flow.as_ref().map(|b| b.metric_eigenvalues))
+                    .unwrap_or([1.0, 1.0]);
+                out.push(format!(
+                    "f contracts at the same rate in the metric M_z = Jφ(z)ᵀ M Jφ(z), uniformly bounded: singular values of Jφ in [{lo:.3e}, {hi:.3e}], eigenvalues of M_z in [{m_lo:.3e}, {m_hi:.3e}] for every z (condition ≤ {:.3e})",
+                    m_hi / m_lo
+                ));
+            }
+        }
+        out.push(format!(
+            "f(goal) = 0 and every trajectory converges to the goal: |x(t) − goal| ≤ {:.3e} · e^(−{:.6} t) |x(0) − goal|",
+            self.overshoot(),
+            self.rate
+        ));
+        out
+    }
 }
 
 /// What the certificate of a warp states, recomputed by [`warp_bounds`]: with `L_k` the Lipschitz bound of
@@ -91,6 +177,105 @@ pub struct WarpBounds {
     pub metric_eigenvalues: [f64; 2],
     /// Their ratio: a bound of the condition number of `M_z` over Rⁿ.
     pub metric_condition: f64,
+}
+
+/// What the certificate of a flow states, recomputed by [`flow_bounds`]. Layer k's Jacobian is
+/// `I + w aᵀ` with `|w| ≤ Σ_j |v_j| γ_j` (γ_j: the spline slope bound) and its inverse
+/// `I − w aᵀ/(1 + aᵀw)` with `|aᵀw| ≤ skew_k`, so the singular values of `Jφ(z)` lie in
+/// `[Π 1/(1 + σ_k/(1 − skew_k)), Π (1 + σ_k)]` for every z, `σ_k = |a_k| Σ_j |v_j| γ_j`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FlowBounds {
+    /// Per layer: an upper bound of `|w| |a|` over Rⁿ.
+    pub layer_slopes: Vec<f64>,
+    /// Per layer: an upper bound of `Σ_j |aᵀv_j| γ_j` (must be ≤ [`MAX_FLOW_SKEW`]).
+    pub layer_skew: Vec<f64>,
+    /// Bounds of the singular values of `Jφ` over Rⁿ.
+    pub jacobian_singular_values: [f64; 2],
+    /// Bounds of the eigenvalues of `M_z = JφᵀMJφ` over Rⁿ.
+    pub metric_eigenvalues: [f64; 2],
+    /// Their ratio: a bound of the condition number of `M_z` over Rⁿ.
+    pub metric_condition: f64,
+}
+
+/// The change of coordinates in front of the certified field `g`, with the bounds a model file stores
+/// for it (which [`verify_model`] recomputes and compares).
+#[derive(Debug, Clone, Copy)]
+pub enum Coordinates<'a> {
+    /// `f = g` (the paper's model).
+    Identity,
+    /// Invertible residual layers.
+    Residual {
+        warp: &'a Warp,
+        stored: Option<&'a WarpBounds>,
+    },
+    /// Ridge shears.
+    Shear {
+        flow: &'a ShearFlow,
+        stored: Option<&'a FlowBounds>,
+    },
+}
+
+/// Whether a stored bound may be larger or smaller than the recomputed one.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Side {
+    /// An upper bound: the stored value must not be smaller.
+    Upper,
+    /// A lower bound: the stored value must not be larger.
+    Lower,
+}
+
+/// One number a model file claims about its change of coordinates, beside the recomputed one.
+#[derive(Debug, Clone, PartialEq)]
+struct Claim {
+    name: String,
+    stored: f64,
+    recomputed: f64,
+    side: Side,
+}
+
+impl Claim {
+    fn new(name: impl Into<String>, stored: f64, recomputed: f64, side: Side) -> Claim {
+        Claim {
+            name: name.into(),
+            stored,
+            recomputed,
+            side,
+        }
+    }
+
+    /// A stored bound may be looser than the recomputed one, never tighter (beyond the last digits a
+    /// decomposition on another machine may differ in).
+    fn check(&self) -> Result<(), CertificateError> {
+        let slack = 1e-9;
+        let ok = match self.side {
+            Side::Upper => self.stored >= self.recomputed * (1.0 - slack),
+            Side::Lower => self.stored <= self.recomputed * (1.0 + slack),
+        };
+        if ok {
+            Ok(())
+        } else {
+            Err(CertificateError::WarpBoundsMismatch {
+                name: self.name.clone(),
+                stored: self.stored,
+                recomputed: self.recomputed,
+            })
+        }
+    }
+}
+
+/// The claims shared by both kinds of change of coordinates.
+fn range_claims(
+    stored: ([f64; 2], [f64; 2], f64),
+    recomputed: ([f64; 2], [f64; 2], f64),
+) -> Vec<Claim> {
+    let ((s_j, s_m, s_c), (r_j, r_m, r_c)) = (stored, recomputed);
+    vec![
+        Claim::new("jacobian_singular_values[0]", s_j[0], r_j[0], Side::Lower),
+        Claim::new("jacobian_singular_values[1]", s_j[1], r_j[1], Side::Upper),
+        Claim::new("metric_eigenvalues[0]", s_m[0], r_m[0], Side::Lower),
+        Claim::new("metric_eigenvalues[1]", s_m[1], r_m[1], Side::Upper),
+        Claim::new("metric_condition", s_c, r_c, Side::Upper),
+    ]
 }
 
 #[derive(Debug, Error, PartialEq)]
@@ -110,9 +295,11 @@ pub enum CertificateError {
     },
     #[error("warp layer {layer} is not certified invertible: ‖V‖₂‖A‖₂ ≤ {lipschitz} is not at most {MAX_LAYER_LIPSCHITZ}")]
     WarpNotInvertible { layer: usize, lipschitz: f64 },
-    #[error("the model has a warp but no stored warp bounds (or bounds but no warp)")]
+    #[error("the model has a change of coordinates (warp or flow) but no stored bounds for it, or bounds without one")]
     WarpBoundsMissing,
-    #[error("stored warp bound {name} = {stored} is better than the recomputed {recomputed}")]
+    #[error("flow layer {layer} is not certified invertible: its skew {skew} is not at most {MAX_FLOW_SKEW}")]
+    FlowNotInvertible { layer: usize, skew: f64 },
+    #[error("stored bound {name} = {stored} is better than the recomputed {recomputed}")]
     WarpBoundsMismatch {
         name: String,
         stored: f64,
@@ -224,6 +411,7 @@ pub fn verify(
             method: cert.method.name().into(),
             metric: cert.metric.clone(),
             warp: None,
+            flow: None,
         })
     } else {
         Err(CertificateError::NotContracting {
@@ -266,29 +454,80 @@ pub fn warp_bounds(warp: &Warp, metric: &[f64]) -> Result<WarpBounds, Certificat
         hi *= 1.0 + lip;
         layer_lipschitz.push(lip);
     }
-    let eig = SymmetricEigen::new(mat(n, metric)).eigenvalues;
-    let (m_lo, m_hi) = (eig.min(), eig.max());
-    let metric_eigenvalues = [m_lo * lo * lo, m_hi * hi * hi];
+    let (metric_eigenvalues, metric_condition) = metric_range(metric, n, lo, hi);
     Ok(WarpBounds {
         layer_lipschitz,
         jacobian_singular_values: [lo, hi],
-        metric_condition: metric_eigenvalues[1] / metric_eigenvalues[0],
+        metric_condition,
         metric_eigenvalues,
     })
 }
 
-/// Recomputes the certificate of a (possibly warped) model: `g`'s certificate by [`verify`] and, with a
-/// warp, its bounds by [`warp_bounds`], which the stored bounds must not improve on.
+/// Eigenvalue bounds of `JφᵀMJφ` from the singular-value bounds of `Jφ` and the metric M.
+fn metric_range(metric: &[f64], n: usize, lo: f64, hi: f64) -> ([f64; 2], f64) {
+    let eig = SymmetricEigen::new(mat(n, metric)).eigenvalues;
+    let range = [eig.min() * lo * lo, eig.max() * hi * hi];
+    (range, range[1] / range[0])
+}
+
+/// Recomputes the flow's bounds from its parameters and the metric `M` of `g`'s certificate; an error if a
+/// layer is not certified invertible. Every product is charged its rounding (a relative 1e-12 per bound,
+/// far above the few ulps of error the sums can have).
+pub fn flow_bounds(flow: &ShearFlow, metric: &[f64]) -> Result<FlowBounds, CertificateError> {
+    let n = flow.dim();
+    check_matrix("metric M", metric, n)?;
+    let knots = flow.knots();
+    let charge = 1.0 + 1e-12;
+    let (mut lo, mut hi) = (1.0f64, 1.0f64);
+    let mut layer_slopes = Vec::with_capacity(flow.layers().len());
+    let mut layer_skew = Vec::with_capacity(flow.layers().len());
+    for (k, layer) in flow.layers().iter().enumerate() {
+        let a = &layer.direction;
+        let (mut w, mut skew) = (0.0, 0.0);
+        for (v, c) in layer.shears.iter().zip(&layer.profiles) {
+            let gamma = knots.slope_bound(c);
+            w += frob(v) * gamma;
+            let dot: f64 = a.iter().zip(v).map(|(x, y)| x * y).sum();
+            let rounding: f64 = a.iter().zip(v).map(|(x, y)| (x * y).abs()).sum::<f64>()
+                * 4.0
+                * n as f64
+                * f64::EPSILON;
+            skew += (dot.abs() + rounding) * gamma;
+        }
+        let slope = w * frob(a) * charge;
+        let skew = skew * charge;
+        if !(skew <= MAX_FLOW_SKEW) {
+            return Err(CertificateError::FlowNotInvertible { layer: k, skew });
+        }
+        hi *= 1.0 + slope;
+        lo /= 1.0 + slope / (1.0 - skew);
+        layer_slopes.push(slope);
+        layer_skew.push(skew);
+    }
+    let (metric_eigenvalues, metric_condition) = metric_range(metric, n, lo, hi);
+    Ok(FlowBounds {
+        layer_slopes,
+        layer_skew,
+        jacobian_singular_values: [lo, hi],
+        metric_eigenvalues,
+        metric_condition,
+    })
+}
+
+/// Recomputes the certificate of a model: `g`'s certificate by [`verify`] and, with a change of
+/// coordinates, its bounds, which the stored bounds must not improve on.
 pub fn verify_model(
     net: &ContractingNet,
-    warp: Option<&Warp>,
-    stored: Option<&WarpBounds>,
+    coordinates: Coordinates<'_>,
     cert: &Certificate,
 ) -> Result<CertificateReport, CertificateError> {
     let mut report = verify(net, cert)?;
-    match (warp, stored) {
-        (None, None) => {}
-        (Some(warp), Some(stored)) => {
+    match coordinates {
+        Coordinates::Identity => {}
+        Coordinates::Residual {
+            warp,
+            stored: Some(stored),
+        } => {
             let bounds = warp_bounds(warp, &cert.metric)?;
             if stored.layer_lipschitz.len() != bounds.layer_lipschitz.len() {
                 return Err(CertificateError::Malformed(format!(
@@ -297,51 +536,81 @@ pub fn verify_model(
                     bounds.layer_lipschitz.len()
                 )));
             }
-            // A stored bound may be looser than the recomputed one, never tighter (beyond the last
-            // digits an SVD on another machine may differ in).
-            let slack = 1e-9;
-            let mut claims: Vec<(String, f64, f64, bool)> = Vec::new();
-            for (k, (&s, &r)) in stored
+            let mut claims: Vec<Claim> = stored
                 .layer_lipschitz
                 .iter()
                 .zip(&bounds.layer_lipschitz)
                 .enumerate()
-            {
-                claims.push((format!("layer_lipschitz[{k}]"), s, r, true));
-            }
-            let [s_lo, s_hi] = stored.jacobian_singular_values;
-            let [r_lo, r_hi] = bounds.jacobian_singular_values;
-            claims.push(("jacobian_singular_values[0]".into(), s_lo, r_lo, false));
-            claims.push(("jacobian_singular_values[1]".into(), s_hi, r_hi, true));
-            let [s_lo, s_hi] = stored.metric_eigenvalues;
-            let [r_lo, r_hi] = bounds.metric_eigenvalues;
-            claims.push(("metric_eigenvalues[0]".into(), s_lo, r_lo, false));
-            claims.push(("metric_eigenvalues[1]".into(), s_hi, r_hi, true));
-            claims.push((
-                "metric_condition".into(),
-                stored.metric_condition,
-                bounds.metric_condition,
-                true,
+                .map(|(k, (&s, &r))| Claim::new(format!("layer_lipschitz[{k}]"), s, r, Side::Upper))
+                .collect();
+            claims.extend(range_claims(
+                (stored.jacobian_singular_values, stored.metric_eigenvalues, stored.metric_condition),
+                (bounds.jacobian_singular_values, bounds.metric_eigenvalues, bounds.metric_condition),
             ));
-            for (name, stored, recomputed, upper) in claims {
-                let ok = if upper {
-                    stored >= recomputed * (1.0 - slack)
-                } else {
-                    stored <= recomputed * (1.0 + slack)
-                };
-                if !ok {
-                    return Err(CertificateError::WarpBoundsMismatch {
-                        name,
-                        stored,
-                        recomputed,
-                    });
-                }
-            }
+            claims.iter().try_for_each(Claim::check)?;
             report.warp = Some(bounds);
         }
-        _ => return Err(CertificateError::WarpBoundsMissing),
+        Coordinates::Shear {
+            flow,
+            stored: Some(stored),
+        } => {
+            let bounds = flow_bounds(flow, &cert.metric)?;
+            if stored.layer_slopes.len() != bounds.layer_slopes.len()
+                || stored.layer_skew.len() != bounds.layer_skew.len()
+            {
+                return Err(CertificateError::Malformed(format!(
+                    "{} stored layer bounds for {} flow layers",
+                    stored.layer_slopes.len(),
+                    bounds.layer_slopes.len()
+                )));
+            }
+            let mut claims = Vec::new();
+            for k in 0..bounds.layer_slopes.len() {
+                claims.push(Claim::new(
+                    format!("layer_slopes[{k}]"),
+                    stored.layer_slopes[k],
+                    bounds.layer_slopes[k],
+                    Side::Upper,
+                ));
+                claims.push(Claim::new(
+                    format!("layer_skew[{k}]"),
+                    stored.layer_skew[k],
+                    bounds.layer_skew[k],
+                    Side::Upper,
+                ));
+            }
+            claims.extend(range_claims(
+                (stored.jacobian_singular_values, stored.metric_eigenvalues, stored.metric_condition),
+                (bounds.jacobian_singular_values, bounds.metric_eigenvalues, bounds.metric_condition),
+            ));
+            claims.iter().try_for_each(Claim::check)?;
+            report.flow = Some(bounds);
+        }
+        Coordinates::Residual { stored: None, .. } | Coordinates::Shear { stored: None, .. } => {
+            return Err(CertificateError::WarpBoundsMissing)
+        }
     }
     Ok(report)
+}
+
+/// The sampled witness of a flow model: [`sampled_witness`] of `g` at the images `φ(z) − φ(0)`.
+pub fn sampled_witness_flow(
+    net: &ContractingNet,
+    flow: &ShearFlow,
+    metric: &[f64],
+    rate: f64,
+    points: &[Vec<f64>],
+) -> f64 {
+    let n = flow.dim();
+    let images: Vec<Vec<f64>> = points
+        .iter()
+        .map(|z| {
+            let mut y = vec![0.0; n];
+            flow.map(z, &mut y);
+            y
+        })
+        .collect();
+    sampled_witness(net, metric, rate, &images)
 }
 
 /// The sampled witness of a warped model: [`sampled_witness`] of `g` at the images `φ(z) − φ(0)` of the

@@ -3,14 +3,19 @@
 //! between). Every accepted iterate passes the independent verifier; a model leaves this module either
 //! certified or explicitly unconstrained.
 
-use crate::certificate::{self, Certificate, CertificateError, CertificateMethod, WarpBounds};
+use crate::certificate::{
+    self, Certificate, CertificateError, CertificateMethod, FlowBounds, WarpBounds,
+};
+use crate::flow::ShearFlow;
+use crate::flow_fit::{fit_flow, FlowSettings, FlowSettingsError, Stage};
+use crate::selection::{choose, Selection};
 use crate::lm::{fit_unconstrained, linear_k};
 use crate::metric::metric_step;
 use crate::net::ContractingNet;
 use crate::objective::{gauss_newton, value, Weights};
 use crate::scp::{certified_step, Step};
 use crate::sdp::SdpError;
-use crate::training::Samples;
+use crate::training::{Samples, TrainingSet};
 use crate::warp::Warp;
 use crate::warp_fit::{fit_warp, map_samples, WarpSettings};
 use serde::{Deserialize, Serialize};
@@ -26,9 +31,35 @@ pub enum MetricMode {
     Learn,
 }
 
+/// Which model family a fit produces.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Family {
+    /// The flow family with the settings chosen on held-out demonstrations (`learn::selection`): the
+    /// default. A fitted model records `flow` and the chosen settings.
+    Auto,
+    /// A ridge-shear flow φ in front of a linear latent field, fitted end to end on the trajectories
+    /// (`learn::flow`, `learn::flow_fit`) with the given flow settings.
+    Flow,
+    /// The paper's network `−Kz + Wᵀ(σ(Uᵀz + b) − σ(b))`, optionally behind a residual warp
+    /// (`warp_layers > 0`).
+    Network,
+}
+
+/// Files written before format 3 hold network models.
+fn legacy_family() -> Family {
+    Family::Network
+}
+
 /// Every setting of a fit (all are stored in the model file).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct FitSettings {
+    /// The model family.
+    #[serde(default = "legacy_family")]
+    pub family: Family,
+    /// Settings of the flow family.
+    #[serde(default)]
+    pub flow: FlowSettings,
     pub hidden: usize,
     pub alpha: f64,
     pub beta: f64,
@@ -76,6 +107,8 @@ fn default_warp_iterations() -> usize {
 impl Default for FitSettings {
     fn default() -> Self {
         FitSettings {
+            family: Family::Auto,
+            flow: FlowSettings::default(),
             hidden: 6,
             alpha: 1.0,
             beta: 1e-4,
@@ -150,6 +183,8 @@ pub const PROGRESS_SCHEMA: &str = r#"{"type":"object","properties":{"phase":{"ty
 
 #[derive(Debug, Error)]
 pub enum FitError {
+    #[error("invalid flow settings: {0}")]
+    Flow(FlowSettingsError),
     #[error("{0}")]
     Solver(#[from] SdpError),
     #[error("the {phase} solution does not pass the independent certificate check: {source}")]
@@ -176,6 +211,9 @@ pub struct FitOutcome {
     /// The warp φ (with `warp_layers > 0`) and its bounds in the certificate's metric.
     pub warp: Option<Warp>,
     pub warp_bounds: Option<WarpBounds>,
+    /// The flow φ (flow family) and its bounds in the certificate's metric.
+    pub flow: Option<ShearFlow>,
+    pub flow_bounds: Option<FlowBounds>,
     pub certificate: Option<Certificate>,
     pub stop: StopReason,
     pub progress: Vec<ProgressRecord>,
@@ -183,6 +221,10 @@ pub struct FitOutcome {
     pub unconstrained_objective: f64,
     pub objective: f64,
     pub certified_steps: usize,
+    /// The settings the model was fitted with (`Auto` resolved to the chosen flow).
+    pub settings: FitSettings,
+    /// How `Auto` chose.
+    pub selection: Option<Selection>,
 }
 
 fn record(
@@ -224,8 +266,117 @@ fn check(
 /// with the square of the parameter count.
 pub const MAX_WARP_UNITS: usize = 256;
 
-/// Fits a model to the training samples; `on_progress` sees every progress record as it is made.
+/// Fits a model of the settings' family to the training set; `on_progress` sees every progress record as
+/// it is made.
 pub fn fit(
+    training: &TrainingSet,
+    s: &FitSettings,
+    on_progress: &mut dyn FnMut(&ProgressRecord),
+) -> Result<FitOutcome, FitError> {
+    match s.family {
+        Family::Auto => {
+            let (flow, selection) = choose(&training.paths, training.dim, training.scale);
+            let resolved = FitSettings {
+                family: Family::Flow,
+                flow,
+                ..s.clone()
+            };
+            let mut outcome = fit_flow_model(training, &resolved, on_progress)?;
+            outcome.selection = Some(selection);
+            Ok(outcome)
+        }
+        Family::Flow => fit_flow_model(training, s, on_progress),
+        Family::Network => fit_network(&training.train, s, on_progress),
+    }
+}
+
+/// The latent certificate of a flow model: `g(y) = −K y` contracts in M = I at 0.999 λ_min(sym K), checked
+/// exactly (one vertex: the Jacobian is constant).
+fn latent_certificate(latent: &ContractingNet) -> Result<Certificate, FitError> {
+    let n = latent.dim();
+    let k = nalgebra::DMatrix::from_row_slice(n, n, latent.k());
+    let sym_k = (&k + k.transpose()) * 0.5;
+    let rate = 0.999 * certificate::min_eigenvalue(&sym_k);
+    let cert = Certificate {
+        metric: identity_metric(n),
+        rate,
+        method: CertificateMethod::Vertex,
+    };
+    certificate::verify(latent, &cert).map_err(|source| FitError::NotCertified {
+        phase: "flow".into(),
+        source,
+    })?;
+    Ok(cert)
+}
+
+fn identity_metric(n: usize) -> Vec<f64> {
+    (0..n * n)
+        .map(|k| if k / n == k % n { 1.0 } else { 0.0 })
+        .collect()
+}
+
+fn fit_flow_model(
+    training: &TrainingSet,
+    s: &FitSettings,
+    on_progress: &mut dyn FnMut(&ProgressRecord),
+) -> Result<FitOutcome, FitError> {
+    s.flow.validate().map_err(FitError::Flow)?;
+    let mut records = Vec::new();
+    let fitted = fit_flow(&training.paths, training.dim, &s.flow, &mut |step| {
+        let record = ProgressRecord {
+            phase: match step.stage {
+                Stage::Shooting => format!("flow_shooting_{}", step.start),
+                Stage::Rollout { segments } => format!("flow_{segments}_{}", step.start),
+            },
+            iteration: step.iteration,
+            objective: step.objective,
+            data_error: step.rms,
+            constraint_margin: None,
+            step_size: 0.0,
+            trust_radius: None,
+            accepted: true,
+        };
+        on_progress(&record);
+        records.push(record);
+    });
+    let certificate = latent_certificate(&fitted.latent)?;
+    let bounds = certificate::flow_bounds(&fitted.flow, &certificate.metric).map_err(|source| {
+        FitError::NotCertified {
+            phase: "flow".into(),
+            source,
+        }
+    })?;
+    let record = ProgressRecord {
+        phase: "flow".into(),
+        iteration: fitted.iterations,
+        objective: fitted.objective,
+        data_error: fitted.trajectory_mse.sqrt(),
+        constraint_margin: Some(-certificate.rate),
+        step_size: 0.0,
+        trust_radius: None,
+        accepted: true,
+    };
+    on_progress(&record);
+    records.push(record);
+    Ok(FitOutcome {
+        net: fitted.latent,
+        warp: None,
+        warp_bounds: None,
+        flow: Some(fitted.flow),
+        flow_bounds: Some(bounds),
+        certificate: Some(certificate),
+        stop: StopReason::Converged,
+        progress: records,
+        unconstrained_objective: fitted.objective,
+        objective: fitted.objective,
+        certified_steps: fitted.iterations,
+        settings: s.clone(),
+        selection: None,
+    })
+}
+
+/// Fits the network family to the (subsampled) training samples.
+pub fn fit_network(
     samples: &Samples,
     s: &FitSettings,
     on_progress: &mut dyn FnMut(&ProgressRecord),
@@ -309,25 +460,25 @@ pub fn fit(
         &mut progress,
     );
     if s.unconstrained {
-        let identity: Vec<f64> = (0..n * n)
-            .map(|k| if k / n == k % n { 1.0 } else { 0.0 })
-            .collect();
+        let identity = identity_metric(n);
         return Ok(FitOutcome {
             net: lm.net,
             warp_bounds: bounds(&warp, &identity)?,
             warp,
+            flow: None,
+            flow_bounds: None,
             certificate: None,
             stop: StopReason::Unconstrained,
             progress,
             unconstrained_objective: lm.objective,
             objective: lm.objective,
             certified_steps: 0,
+            settings: s.clone(),
+            selection: None,
         });
     }
 
-    let mut metric: Vec<f64> = (0..n * n)
-        .map(|k| if k / n == k % n { 1.0 } else { 0.0 })
-        .collect();
+    let mut metric = identity_metric(n);
     if s.metric == MetricMode::Learn {
         metric = metric_step(None, &lm.net, s.rate, s.solver_margin)?.metric;
     }
@@ -470,12 +621,16 @@ pub fn fit(
         net,
         warp_bounds: bounds(&warp, &cert.metric)?,
         warp,
+        flow: None,
+        flow_bounds: None,
         certificate: Some(cert),
         stop,
         progress,
         unconstrained_objective: lm.objective,
         objective: current,
         certified_steps: steps,
+        settings: s.clone(),
+        selection: None,
     })
 }
 
@@ -488,12 +643,16 @@ mod tests {
     fn certified_fits_are_verified_and_a_learned_metric_fits_better() {
         let demos = curved_reaches(4, 300);
         let set = prepare(&demos, &DataOptions::default()).unwrap();
-        let identity = fit(&set.train, &FitSettings::default(), &mut |_| {}).unwrap();
-        let learned = fit(
+        let network = FitSettings {
+            family: Family::Network,
+            ..FitSettings::default()
+        };
+        let identity = fit_network(&set.train, &network, &mut |_| {}).unwrap();
+        let learned = fit_network(
             &set.train,
             &FitSettings {
                 metric: MetricMode::Learn,
-                ..FitSettings::default()
+                ..network
             },
             &mut |_| {},
         )

@@ -9,6 +9,8 @@ extern crate openblas_src;
 
 pub mod certificate;
 pub mod fit;
+pub mod flow;
+pub mod flow_fit;
 pub mod inputs;
 pub mod lineage;
 pub mod lm;
@@ -21,6 +23,8 @@ pub mod pipeline;
 pub mod rollout;
 pub mod scp;
 pub mod sdp;
+pub mod selection;
+pub mod spline;
 pub mod training;
 #[cfg(feature = "viewer")]
 pub mod viewer;
@@ -30,5 +34,6 @@ pub mod warp_fit;
 pub use certificate::{Certificate, CertificateError, CertificateMethod, CertificateReport};
 pub use fit::{fit, FitSettings, MetricMode, StopReason};
 pub use model::{Model, ModelError};
+pub use flow::ShearFlow;
 pub use net::ContractingNet;
 pub use warp::Warp;

@@ -67,13 +67,37 @@ pub struct Minimum {
     pub iterations: usize,
 }
 
-/// Minimises `problem` from `theta` by Levenberg–Marquardt with Marquardt's diagonal scaling.
-pub fn minimise(problem: &dyn LeastSquares, theta: Vec<f64>, max_iter: usize) -> Minimum {
+/// When [`minimise`] stops.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Stopping {
+    pub max_iter: usize,
+    /// Stop once an accepted step lowers the objective by less than this fraction.
+    pub tolerance: f64,
+}
+
+impl Stopping {
+    /// At most `max_iter` iterations, until a step gains less than 1e-6 relative (the sixth digit).
+    pub fn iterations(max_iter: usize) -> Stopping {
+        Stopping {
+            max_iter,
+            tolerance: 1e-6,
+        }
+    }
+}
+
+/// Minimises `problem` from `theta` by Levenberg–Marquardt with Marquardt's diagonal scaling;
+/// `on_step(iteration, objective)` sees every accepted step.
+pub fn minimise(
+    problem: &dyn LeastSquares,
+    theta: Vec<f64>,
+    stopping: Stopping,
+    on_step: &mut dyn FnMut(usize, f64),
+) -> Minimum {
     let mut theta = theta;
     let mut current = problem.objective(&theta).unwrap_or(f64::INFINITY);
     let mut mu = 1e-3;
     let mut iterations = 0;
-    while iterations < max_iter {
+    while iterations < stopping.max_iter {
         iterations += 1;
         let gn = problem.gauss_newton(&theta);
         let mut improved = false;
@@ -102,8 +126,8 @@ pub fn minimise(problem: &dyn LeastSquares, theta: Vec<f64>, max_iter: usize) ->
                 theta = candidate;
                 current = v;
                 mu = (mu / 3.0).max(1e-12);
-                // Relative decreases below 1e-6 change the fit in the sixth digit: stop there.
-                improved = relative > 1e-6;
+                on_step(iterations, v);
+                improved = relative > stopping.tolerance;
                 break;
             }
             mu *= 4.0;
@@ -153,7 +177,12 @@ pub fn levenberg_marquardt(
 ) -> LmResult {
     let (n, h) = (start.dim(), start.hidden());
     let problem = NetProblem { n, h, samples, w };
-    let m = minimise(&problem, start.params(), max_iter);
+    let m = minimise(
+        &problem,
+        start.params(),
+        Stopping::iterations(max_iter),
+        &mut |_, _| {},
+    );
     LmResult {
         net: ContractingNet::from_params(n, h, &m.theta).expect("accepted iterates are valid"),
         objective: m.objective,

@@ -4,8 +4,9 @@
 use anyhow::{bail, Context, Result};
 use clap::{Args, Parser, Subcommand, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
-use learn::certificate::{self, vertex_margin, MAX_VERTEX_HIDDEN};
-use learn::fit::{FitSettings, MetricMode};
+use learn::certificate;
+use learn::fit::{Family, FitSettings, MetricMode};
+use learn::flow_fit::FlowSettings;
 use learn::inputs::combine;
 use learn::lineage::Lineage;
 use learn::metrics::{evaluate, EvalOptions};
@@ -20,10 +21,14 @@ use std::path::{Path, PathBuf};
     name = "cdsp-learn",
     version,
     about = "Learn a provably contracting vector field from demonstrations (demos.mcap -> model.mcap)",
-    long_about = "Fits x_dot = s*f((x-goal)/s) with f(z) = -Kz + W^T(sigma(U^T z + b) - sigma(b)) to the \
-demonstrations of a demos.mcap (from cdsp-ingest) and certifies that it is contracting: every trajectory \
-converges exponentially to the goal. Without a subcommand it fits: `cdsp-learn DEMOS... -o MODEL`; several demos \
-files are learned together (same frame, dimension and goal), and the model names each with its sha256.",
+    long_about = "Fits a vector field x_dot = s*f((x-goal)/s) to the demonstrations of a demos.mcap (from \
+cdsp-ingest) and certifies that it is contracting: every trajectory converges exponentially to the goal. The \
+default model (--model auto) is a certified flow: f(z) = J_phi(z)^-1 (-K (phi(z) - phi(0))) with phi a global \
+diffeomorphism made of ridge shears (cubic splines) and K contracting, fitted end to end to the demonstrations' \
+trajectories; the detail of phi is chosen on held-out demonstrations. --model paper fits the paper's network \
+f(z) = -Kz + W^T(sigma(U^T z + b) - sigma(b)). Without a subcommand it fits: `cdsp-learn DEMOS... -o MODEL`; \
+several demos files are learned together (same frame, dimension and goal), and the model names each with its \
+sha256.",
     after_help = "Exit status: 0 on success; 1 when the input is refused or the fit fails, or `certify` finds no \
 valid certificate; 2 for invalid options. With --json every subcommand prints one JSON object on stdout \
 (keys in docs/pipeline.md); messages and progress go to stderr.",
@@ -72,6 +77,19 @@ enum Command {
     },
 }
 
+#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum ModelArg {
+    /// The certified flow, its detail chosen on held-out demonstrations (needs 3 or more; with fewer, the
+    /// smooth flow).
+    Auto,
+    /// The certified flow with the --flow-* settings as given.
+    Flow,
+    /// The paper's network (Ravichandar & Dani 2015) with a sound certificate: --hidden, --rate, --metric.
+    Paper,
+    /// The paper's network behind a certified residual warp (--warp-layers, default 4, --warp-hidden).
+    Warp,
+}
+
 #[derive(Clone, Copy, ValueEnum)]
 enum MetricArg {
     /// M = I (the paper's choice).
@@ -109,7 +127,23 @@ struct FitArgs {
     /// Fit on at most this many samples (evenly strided per demonstration); evaluation uses all.
     #[arg(long, default_value_t = DataOptions::default().max_train_samples)]
     max_train_samples: usize,
-    /// Number of hidden sigmoid units h.
+    /// Which model to fit (see the values); the default is the most accurate certified model the data
+    /// supports.
+    #[arg(long, value_enum, default_value = "auto")]
+    model: ModelArg,
+    /// --model flow: number of ridge-shear layers of the flow.
+    #[arg(long, default_value_t = FlowSettings::default().layers)]
+    flow_layers: usize,
+    /// --model flow: spline pieces per profile (on the finest of --flow-levels coarse-to-fine levels).
+    #[arg(long, default_value_t = FlowSettings::default().segments)]
+    flow_segments: usize,
+    /// --model flow: coarse-to-fine levels (the splines start with segments / 2^(levels-1) pieces).
+    #[arg(long, default_value_t = FlowSettings::default().levels)]
+    flow_levels: usize,
+    /// --model flow: weight of the splines' slope penalty (larger: a smoother, less detailed flow).
+    #[arg(long, default_value_t = FlowSettings::default().shear)]
+    flow_shear: f64,
+    /// Number of hidden sigmoid units h (--model paper, warp).
     #[arg(long, default_value_t = FitSettings::default().hidden)]
     hidden: usize,
     /// Weight α of the (normalised) velocity error.
@@ -145,11 +179,9 @@ struct FitArgs {
     /// Print a JSON summary of the fit on stdout instead of the text lines.
     #[arg(long)]
     json: bool,
-    /// Residual layers of a certified diffeomorphism φ in front of the network: the model becomes
-    /// y = φ(z) − φ(0), y_dot = g(y), still certified contracting, and can follow paths that curl or
-    /// first move away from the goal (LASA-like shapes: use 4 with --warp-hidden 8, about 10x the fit
-    /// time). 0 = the paper's plain model.
-    #[arg(long, default_value_t = FitSettings::default().warp_layers)]
+    /// --model warp: residual layers of the certified warp φ in front of the network (y = φ(z) − φ(0),
+    /// y_dot = g(y)).
+    #[arg(long, default_value_t = 4)]
     warp_layers: usize,
     /// Hidden tanh units per warp layer.
     #[arg(long, default_value_t = FitSettings::default().warp_hidden)]
@@ -214,7 +246,21 @@ fn run_fit(args: FitArgs) -> Result<()> {
         max_goal_spread: args.max_goal_spread,
         max_train_samples: args.max_train_samples,
     };
+    let (family, warp_layers) = match args.model {
+        ModelArg::Auto => (Family::Auto, 0),
+        ModelArg::Flow => (Family::Flow, 0),
+        ModelArg::Paper => (Family::Network, 0),
+        ModelArg::Warp => (Family::Network, args.warp_layers),
+    };
     let settings = FitSettings {
+        family,
+        flow: FlowSettings {
+            layers: args.flow_layers,
+            segments: args.flow_segments,
+            levels: args.flow_levels,
+            shear: args.flow_shear,
+            ..FlowSettings::default()
+        },
         hidden: args.hidden,
         alpha: args.alpha,
         beta: args.beta,
@@ -229,7 +275,7 @@ fn run_fit(args: FitArgs) -> Result<()> {
         },
         unconstrained: args.unconstrained,
         metric_rounds: args.metric_rounds,
-        warp_layers: args.warp_layers,
+        warp_layers,
         warp_hidden: args.warp_hidden,
         ..FitSettings::default()
     };
@@ -242,8 +288,12 @@ fn run_fit(args: FitArgs) -> Result<()> {
     tracing::info!(
         demos = set.demos.len(),
         files = inputs.len(),
-        "fitting h = {} ({})",
-        settings.hidden,
+        "fitting {} ({})",
+        match settings.family {
+            Family::Auto => "the flow chosen on held-out demonstrations".to_string(),
+            Family::Flow => format!("a flow of {} layers", settings.flow.layers),
+            Family::Network => format!("the paper's network, h = {}", settings.hidden),
+        },
         if settings.unconstrained {
             "unconstrained"
         } else {
@@ -293,8 +343,10 @@ fn run_fit(args: FitArgs) -> Result<()> {
             "train_samples": m.fit.train_samples,
             "vrmse": m.fit.vrmse,
             "stop": m.fit.stop,
+            "family": m.family_name(),
+            "selection": m.fit.selection,
             "certified": certificate.is_some(),
-            "certificate": certificate.map(|r| json!({ "method": r.method, "rate": r.rate, "margin": r.margin })),
+            "certificate": certificate.map(|r| json!({ "method": r.method, "rate": r.rate, "margin": r.margin, "proves": r.statements() })),
         });
         println!("{}", serde_json::to_string_pretty(&summary)?);
         return Ok(());
@@ -307,15 +359,43 @@ fn run_fit(args: FitArgs) -> Result<()> {
         m.fit.train_samples,
         m.fit.vrmse
     );
-    println!("stopped: {}", m.fit.stop);
+    println!("model: {}; stopped: {}", m.family_name(), m.fit.stop);
+    if let Some(sel) = &m.fit.selection {
+        print_selection(sel);
+    }
     match m.verify() {
         Ok(r) => println!(
-            "contracting: {} certificate verified, rate {} 1/s, margin {:.3e}",
+            "contracting: {} certificate verified, rate {:.6} 1/s, margin {:.3e}",
             r.method, r.rate, r.margin
         ),
         Err(e) => println!("not certified: {e}"),
     }
     Ok(())
+}
+
+fn print_selection(sel: &learn::selection::Selection) {
+    let scores: Vec<String> = sel
+        .candidates
+        .iter()
+        .map(|c| match c.held_out_dtwd {
+            Some(d) => format!("{} {d:.4}", c.name),
+            None => format!("{} (no score)", c.name),
+        })
+        .collect();
+    if sel.held_out.is_empty() {
+        println!(
+            "chosen: {} (fewer than {} demonstrations: none held out)",
+            sel.chosen,
+            learn::selection::MIN_DEMOS_TO_CHOOSE
+        );
+    } else {
+        println!(
+            "chosen: {} by held-out DTWD on demonstrations {:?}: {}",
+            sel.chosen,
+            sel.held_out,
+            scores.join(", ")
+        );
+    }
 }
 
 fn load(path: &Path) -> Result<Model> {
@@ -324,56 +404,46 @@ fn load(path: &Path) -> Result<Model> {
 
 fn certify(path: &Path, as_json: bool) -> Result<()> {
     let model = load(path)?;
-    let report = match model.verify() {
-        Ok(r) => r,
-        Err(e) if as_json => {
-            let failed = json!({ "model": path.display().to_string(), "certified": false, "error": e.to_string() });
-            println!("{}", serde_json::to_string_pretty(&failed)?);
+    let audit = match model.audit() {
+        Ok(a) => a,
+        Err(e) => {
+            if as_json {
+                let failed = json!({ "model": path.display().to_string(), "certified": false, "error": e.to_string() });
+                println!("{}", serde_json::to_string_pretty(&failed)?);
+            }
             return Err(e)
                 .with_context(|| format!("{} is not certified as contracting", path.display()));
         }
-        Err(e) => {
-            return Err(e)
-                .with_context(|| format!("{} is not certified as contracting", path.display()))
-        }
     };
-    let vertex = if model.net.hidden() <= MAX_VERTEX_HIDDEN {
-        let m = nalgebra::DMatrix::from_row_slice(model.dim, model.dim, &report.metric);
-        Some(vertex_margin(&model.net, &m, report.rate)?)
-    } else {
-        None
-    };
-    let points = certificate::witness_points(model.dim, 500, 0);
-    let witness = match &model.warp {
-        Some(w) => {
-            certificate::sampled_witness_warped(&model.net, w, &report.metric, report.rate, &points)
-        }
-        None => certificate::sampled_witness(&model.net, &report.metric, report.rate, &points),
-    };
+    let report = &audit.report;
     if as_json {
         let summary = json!({
             "model": path.display().to_string(),
             "certified": true,
+            "family": model.family_name(),
             "method": report.method,
             "rate": report.rate,
             "margin": report.margin,
             "metric": report.metric,
-            "vertex_margin": vertex,
-            "witness_margin": witness,
-            "witness_points": points.len(),
+            "vertex_margin": audit.vertex_margin,
+            "witness_margin": audit.witness_margin,
+            "witness_points": audit.witness_points,
             "warp": report.warp,
+            "flow": report.flow,
+            "proves": report.statements(),
         });
         println!("{}", serde_json::to_string_pretty(&summary)?);
         return Ok(());
     }
     println!(
-        "contracting: {} certificate verified from the parameters",
-        report.method
+        "contracting: {} certificate verified from the parameters ({})",
+        report.method,
+        model.family_name()
     );
     println!("rate:   {} 1/s", report.rate);
     println!("margin: {:.6e} (must be negative)", report.margin);
     println!("metric: {:?}", report.metric);
-    if let Some(exact) = vertex {
+    if let Some(exact) = audit.vertex_margin {
         println!(
             "vertex check over the 2^{} slope vertices (exact): margin {exact:.6e}",
             model.net.hidden()
@@ -382,11 +452,33 @@ fn certify(path: &Path, as_json: bool) -> Result<()> {
     if let Some(b) = &report.warp {
         print_warp_bounds(b);
     }
+    if let Some(b) = &report.flow {
+        print_flow_bounds(b);
+    }
     println!(
-        "sampled witness over {} points, |z| from 1e-3 to 1e3: {witness:.6e}",
-        points.len()
+        "sampled witness over {} points, |z| from 1e-3 to 1e3: {:.6e}",
+        audit.witness_points, audit.witness_margin
     );
+    println!("proven:");
+    for line in report.statements() {
+        println!("  - {line}");
+    }
     Ok(())
+}
+
+fn print_flow_bounds(b: &learn::certificate::FlowBounds) {
+    println!(
+        "flow: {} ridge shears, slope bounds up to {:.4} (skew up to {:.2e}, each must be <= {})",
+        b.layer_slopes.len(),
+        b.layer_slopes.iter().copied().fold(0.0, f64::max),
+        b.layer_skew.iter().copied().fold(0.0, f64::max),
+        certificate::MAX_FLOW_SKEW
+    );
+    println!(
+        "      singular values of the flow's Jacobian in [{:.4e}, {:.4e}] everywhere; metric M_z eigenvalues in [{:.4e}, {:.4e}], condition <= {:.4e}",
+        b.jacobian_singular_values[0], b.jacobian_singular_values[1],
+        b.metric_eigenvalues[0], b.metric_eigenvalues[1], b.metric_condition
+    );
 }
 
 fn print_warp_bounds(b: &learn::certificate::WarpBounds) {
@@ -415,13 +507,16 @@ fn info(path: &Path, as_json: bool) -> Result<()> {
             "sha256": sha256,
             "format_version": m.format_version,
             "dim": m.dim,
+            "family": m.family_name(),
             "hidden": m.net.hidden(),
             "warp": m.warp_bounds,
+            "flow": m.flow_bounds,
+            "selection": m.fit.selection,
             "goal": m.goal,
             "scale": m.scale,
             "certified": certificate.is_ok(),
             "certificate": match &certificate {
-                Ok(r) => json!({ "method": r.method, "rate": r.rate, "margin": r.margin }),
+                Ok(r) => json!({ "method": r.method, "rate": r.rate, "margin": r.margin, "proves": r.statements() }),
                 Err(e) => json!({ "error": e.to_string() }),
             },
             "fit": m.fit,
@@ -434,28 +529,43 @@ fn info(path: &Path, as_json: bool) -> Result<()> {
         return Ok(());
     }
     println!("model {} (format {})", path.display(), m.format_version);
-    println!(
-        "architecture: f(z) = -Kz + W^T(sigma(U^T z + b) - sigma(b)), n = {}, h = {}",
-        m.dim,
-        m.net.hidden()
-    );
-    match &m.warp {
-        Some(w) => println!(
-            "warp: f(z) = J_phi(z)^-1 g(phi(z) - phi(0)), phi = {} residual layers z + V^T tanh(A z + c) of {:?} units",
+    println!("family: {}, n = {}", m.family_name(), m.dim);
+    match (&m.flow, &m.warp) {
+        (Some(_), _) => println!(
+            "architecture: f(z) = J_phi(z)^-1 (-K (phi(z) - phi(0))), phi = ridge shears z + V t(a^T z), K = {:?}",
+            m.net.k()
+        ),
+        (None, Some(w)) => println!(
+            "architecture: f(z) = J_phi(z)^-1 g(phi(z) - phi(0)), g(y) = -Ky + W^T(sigma(U^T y + b) - sigma(b)), h = {}, phi = {} residual layers z + V^T tanh(A z + c) of {:?} units",
+            m.net.hidden(),
             w.layers().len(),
             w.layers().iter().map(|l| l.hidden).collect::<Vec<_>>()
         ),
-        None => println!("warp: none (phi = identity)"),
+        (None, None) => println!(
+            "architecture: f(z) = -Kz + W^T(sigma(U^T z + b) - sigma(b)), h = {}",
+            m.net.hidden()
+        ),
     }
     if let Some(b) = &m.warp_bounds {
         print_warp_bounds(b);
     }
+    if let Some(b) = &m.flow_bounds {
+        print_flow_bounds(b);
+    }
+    if let Some(sel) = &m.fit.selection {
+        print_selection(sel);
+    }
     println!("goal: {:?}, scale s = {}", m.goal, m.scale);
     match certificate {
-        Ok(r) => println!(
-            "contracting: yes ({} certificate, rate {} 1/s, margin {:.3e})",
-            r.method, r.rate, r.margin
-        ),
+        Ok(r) => {
+            println!(
+                "contracting: yes ({} certificate, rate {} 1/s, margin {:.3e}); proven:",
+                r.method, r.rate, r.margin
+            );
+            for line in r.statements() {
+                println!("  - {line}");
+            }
+        }
         Err(e) => println!("contracting: not certified ({e})"),
     }
     println!(

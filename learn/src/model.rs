@@ -5,7 +5,10 @@
 //! works on it and the lineage travels with the model. Beside them: the model attachment, the
 //! training-progress channel and the `cdsp.learn` metadata record.
 
-use crate::certificate::{self, Certificate, CertificateError, CertificateReport, WarpBounds};
+use crate::certificate::{
+    self, Certificate, CertificateError, CertificateReport, Coordinates, FlowBounds, WarpBounds,
+};
+use crate::flow::ShearFlow;
 use crate::fit::{FitSettings, ProgressRecord, StopReason, PROGRESS_SCHEMA};
 use crate::net::ContractingNet;
 use crate::training::DataOptions;
@@ -20,8 +23,9 @@ use std::path::{Path, PathBuf};
 use thiserror::Error;
 
 /// The version of the `cdsp-model.json` layout this build writes and reads. Version 2 added the optional
-/// warp (`warp`, `warp_bounds`); a version 1 file reads as a model without a warp.
-pub const FORMAT_VERSION: u32 = 2;
+/// warp (`warp`, `warp_bounds`), version 3 the optional flow (`flow`, `flow_bounds`); older files read as
+/// models without them.
+pub const FORMAT_VERSION: u32 = 3;
 
 #[derive(Debug, Error)]
 pub enum ModelError {
@@ -66,6 +70,9 @@ pub struct FitStats {
     pub goal_spread: f64,
     /// Training time in seconds is deliberately absent: outputs must be byte-identical across runs.
     pub lm_restarts: usize,
+    /// How `--model auto` chose the flow (absent for other models and files before format 3).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub selection: Option<crate::selection::Selection>,
 }
 
 /// Where the model came from.
@@ -102,6 +109,12 @@ pub struct Model {
     /// The warp's certified bounds as computed when the model was made; `verify` recomputes them.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub warp_bounds: Option<WarpBounds>,
+    /// The ridge-shear flow φ in front of g (the default family since format 3).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub flow: Option<ShearFlow>,
+    /// The flow's certified bounds as computed when the model was made; `verify` recomputes them.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub flow_bounds: Option<FlowBounds>,
     /// The metric the fit used (row-major); only [`Model::verify`] says whether it certifies anything.
     pub metric: Vec<f64>,
     /// The requested contraction rate (1/s).
@@ -179,6 +192,18 @@ impl Model {
                 ));
             }
         }
+        if let Some(f) = &self.flow {
+            if f.dim() != self.dim {
+                return Err(format!(
+                    "the flow is {}-D, the model {}-D",
+                    f.dim(),
+                    self.dim
+                ));
+            }
+            if self.warp.is_some() {
+                return Err("a model has a warp or a flow, not both".into());
+            }
+        }
         if !(self.scale > 0.0 && self.scale.is_finite()) || self.goal.iter().any(|g| !g.is_finite())
         {
             return Err("scale must be positive and goal finite".into());
@@ -203,9 +228,10 @@ impl Model {
         for c in 0..n {
             z[c] = (x[c] - goal[c]) / self.scale;
         }
-        match &self.warp {
-            Some(warp) => warp.field(&self.net, &z[..n], &mut f[..n]),
-            None => self.net.eval(&z[..n], &mut f[..n]),
+        match (&self.flow, &self.warp) {
+            (Some(flow), _) => flow.field(&self.net, &z[..n], &mut f[..n]),
+            (None, Some(warp)) => warp.field(&self.net, &z[..n], &mut f[..n]),
+            (None, None) => self.net.eval(&z[..n], &mut f[..n]),
         }
         for c in 0..n {
             out[c] = self.scale * f[c];
@@ -220,11 +246,14 @@ impl Model {
         for c in 0..n {
             z[c] = (x[c] - goal[c]) / self.scale;
         }
-        match &self.warp {
-            Some(warp) => {
+        match (&self.flow, &self.warp) {
+            (Some(flow), _) => {
+                flow.field_with_jacobian(&self.net, &z[..n], &mut f[..n], &mut out[..n * n])
+            }
+            (None, Some(warp)) => {
                 warp.field_with_jacobian(&self.net, &z[..n], &mut f[..n], &mut out[..n * n])
             }
-            None => self
+            (None, None) => self
                 .net
                 .eval_with_jacobian(&z[..n], &mut f[..n], &mut out[..n * n]),
         }
@@ -233,17 +262,91 @@ impl Model {
     /// Recomputes the certificate from the parameters alone.
     pub fn verify(&self) -> Result<CertificateReport, CertificateError> {
         let cert = self.certificate.as_ref().ok_or(CertificateError::Missing)?;
-        certificate::verify_model(
-            &self.net,
-            self.warp.as_ref(),
-            self.warp_bounds.as_ref(),
-            cert,
-        )
+        let orphan = (self.warp.is_none() && self.warp_bounds.is_some())
+            || (self.flow.is_none() && self.flow_bounds.is_some());
+        if orphan {
+            return Err(CertificateError::WarpBoundsMissing);
+        }
+        certificate::verify_model(&self.net, self.coordinates(), cert)
+    }
+
+    /// The change of coordinates in front of the network, with its stored bounds.
+    pub fn coordinates(&self) -> Coordinates<'_> {
+        match (&self.flow, &self.warp) {
+            (Some(flow), _) => Coordinates::Shear {
+                flow,
+                stored: self.flow_bounds.as_ref(),
+            },
+            (None, Some(warp)) => Coordinates::Residual {
+                warp,
+                stored: self.warp_bounds.as_ref(),
+            },
+            (None, None) => Coordinates::Identity,
+        }
     }
 
     pub fn sample_period_s(&self) -> f64 {
         self.sample_period_s
     }
+
+    /// The model family in words: the flow with its size, the paper's network, or the warped network.
+    pub fn family_name(&self) -> String {
+        match (&self.flow, &self.warp) {
+            (Some(f), _) => format!(
+                "certified flow: {} ridge shears of {} spline pieces in front of a linear contracting field",
+                f.layers().len(),
+                f.knots().segments
+            ),
+            (None, Some(w)) => format!(
+                "the paper's network (h = {}) behind a residual warp of {} layers",
+                self.net.hidden(),
+                w.layers().len()
+            ),
+            (None, None) => format!("the paper's network (h = {})", self.net.hidden()),
+        }
+    }
+
+    /// `cdsp-learn certify`: the certificate recomputed from the parameters, the exact vertex margin where
+    /// it is cheap (h ≤ 16) and the sampled witness over [`certificate::witness_points`] (500 per radius):
+    /// `max λ_max(sym(M J_g) + λM)` at the points where g is evaluated.
+    pub fn audit(&self) -> Result<Audit, CertificateError> {
+        let report = self.verify()?;
+        let n = self.dim;
+        let vertex_margin = (self.net.hidden() <= certificate::MAX_VERTEX_HIDDEN)
+            .then(|| {
+                let m = nalgebra::DMatrix::from_row_slice(n, n, &report.metric);
+                certificate::vertex_margin(&self.net, &m, report.rate)
+            })
+            .transpose()?;
+        let points = certificate::witness_points(n, 500, 0);
+        let (metric, rate) = (&report.metric, report.rate);
+        let witness_margin = match self.coordinates() {
+            Coordinates::Identity => certificate::sampled_witness(&self.net, metric, rate, &points),
+            Coordinates::Residual { warp, .. } => {
+                certificate::sampled_witness_warped(&self.net, warp, metric, rate, &points)
+            }
+            Coordinates::Shear { flow, .. } => {
+                certificate::sampled_witness_flow(&self.net, flow, metric, rate, &points)
+            }
+        };
+        Ok(Audit {
+            report,
+            vertex_margin,
+            witness_margin,
+            witness_points: points.len(),
+        })
+    }
+}
+
+/// What `cdsp-learn certify` checks beyond the certificate itself.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Audit {
+    pub report: CertificateReport,
+    /// The exact margin over the 2^h slope vertices (h ≤ 16).
+    pub vertex_margin: Option<f64>,
+    /// The sampled witness (a valid certificate implies witness ≤ margin; positive refutes contraction).
+    pub witness_margin: f64,
+    pub witness_points: usize,
 }
 
 /// What goes into a model file besides the model.
@@ -308,9 +411,9 @@ mod tests {
     #[test]
     fn newer_and_unversioned_formats_are_refused() {
         let p = Path::new("m.mcap");
-        let err = Model::from_json(p, br#"{"format_version": 3, "dim": 2}"#).unwrap_err();
+        let err = Model::from_json(p, br#"{"format_version": 4, "dim": 2}"#).unwrap_err();
         assert!(
-            matches!(err, ModelError::NewerFormat { found: 3, .. }),
+            matches!(err, ModelError::NewerFormat { found: 4, .. }),
             "{err}"
         );
         assert!(err.to_string().contains("newer"), "{err}");

@@ -36,7 +36,7 @@ pub fn learn_model(
     on_progress: &mut dyn FnMut(&ProgressRecord),
 ) -> Result<Learned, LearnError> {
     let training = prepare(&set.demos, data)?;
-    let outcome: FitOutcome = fit(&training.train, settings, on_progress)?;
+    let outcome: FitOutcome = fit(&training, settings, on_progress)?;
     let n = training.dim;
     let metric = match &outcome.certificate {
         Some(c) => c.metric.clone(),
@@ -52,10 +52,15 @@ pub fn learn_model(
         net: outcome.net,
         warp: outcome.warp,
         warp_bounds: outcome.warp_bounds,
+        flow: outcome.flow,
+        flow_bounds: outcome.flow_bounds,
         metric,
-        rate: settings.rate,
+        rate: outcome
+            .certificate
+            .as_ref()
+            .map_or(settings.rate, |c| c.rate),
         certificate: outcome.certificate,
-        settings: settings.clone(),
+        settings: outcome.settings,
         data: data.clone(),
         fit: FitStats {
             stop: outcome.stop,
@@ -67,6 +72,7 @@ pub fn learn_model(
             vrmse: 0.0,
             goal_spread: training.goal_spread,
             lm_restarts: settings.restarts,
+            selection: outcome.selection,
         },
         provenance: Provenance {
             tool_version: contract::TOOL_VERSION.into(),

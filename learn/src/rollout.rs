@@ -7,8 +7,18 @@ use crate::model::Model;
 /// Integrates `ẋ = f(x)` from `start` with step `dt` for `steps` steps; returns `steps + 1` states
 /// (world units, length `dim` each). Stops early (returning fewer states) if the state becomes non-finite.
 pub fn rk4(model: &Model, start: &[f64], dt: f64, steps: usize) -> Vec<Vec<f64>> {
-    let n = model.dim();
     let goal = model.goal().to_vec();
+    rk4_with(&|x, out| model.velocity(x, &goal, out), start, dt, steps)
+}
+
+/// [`rk4`] for any field `f(x, out)`.
+pub fn rk4_with(
+    field: &dyn Fn(&[f64], &mut [f64]),
+    start: &[f64],
+    dt: f64,
+    steps: usize,
+) -> Vec<Vec<f64>> {
+    let n = start.len();
     let mut x = start.to_vec();
     let mut out = Vec::with_capacity(steps + 1);
     out.push(x.clone());
@@ -21,8 +31,7 @@ pub fn rk4(model: &Model, start: &[f64], dt: f64, steps: usize) -> Vec<Vec<f64>>
     );
     for _ in 0..steps {
         step(
-            model,
-            &goal,
+            field,
             &mut x,
             dt,
             [&mut k1, &mut k2, &mut k3, &mut k4],
@@ -37,8 +46,7 @@ pub fn rk4(model: &Model, start: &[f64], dt: f64, steps: usize) -> Vec<Vec<f64>>
 }
 
 fn step(
-    model: &Model,
-    goal: &[f64],
+    field: &dyn Fn(&[f64], &mut [f64]),
     x: &mut [f64],
     dt: f64,
     k: [&mut Vec<f64>; 4],
@@ -46,19 +54,19 @@ fn step(
 ) {
     let [k1, k2, k3, k4] = k;
     let n = x.len();
-    model.velocity(x, goal, k1);
+    field(x, k1);
     for i in 0..n {
         tmp[i] = x[i] + 0.5 * dt * k1[i];
     }
-    model.velocity(tmp, goal, k2);
+    field(tmp, k2);
     for i in 0..n {
         tmp[i] = x[i] + 0.5 * dt * k2[i];
     }
-    model.velocity(tmp, goal, k3);
+    field(tmp, k3);
     for i in 0..n {
         tmp[i] = x[i] + dt * k3[i];
     }
-    model.velocity(tmp, goal, k4);
+    field(tmp, k4);
     for i in 0..n {
         x[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
     }
@@ -84,14 +92,14 @@ pub fn distance_after(model: &Model, start: &[f64], dt: f64, max_time: f64, tole
             .sqrt()
     };
     let steps = (max_time / dt).ceil() as usize;
+    let field = |x: &[f64], out: &mut [f64]| model.velocity(x, &goal, out);
     for _ in 0..steps {
         let d = dist(&x);
         if d <= tolerance || !d.is_finite() {
             return if d.is_finite() { d } else { f64::INFINITY };
         }
         step(
-            model,
-            &goal,
+            &field,
             &mut x,
             dt,
             [&mut k1, &mut k2, &mut k3, &mut k4],

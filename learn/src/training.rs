@@ -99,6 +99,28 @@ impl Samples {
     }
 }
 
+/// One demonstration in scaled coordinates with its sample times: what a rollout from its start must
+/// reproduce (the flow model is fitted to these).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Trajectory {
+    /// Seconds since the demonstration's first sample.
+    pub times: Vec<f64>,
+    /// Positions `z = (x − goal)/s`, flat (sample `j` is `z[j*n..(j+1)*n]`).
+    pub z: Vec<f64>,
+}
+
+impl Trajectory {
+    pub fn len(&self) -> usize {
+        self.times.len()
+    }
+    pub fn is_empty(&self) -> bool {
+        self.times.is_empty()
+    }
+    pub fn duration(&self) -> f64 {
+        self.times.last().copied().unwrap_or(0.0)
+    }
+}
+
 /// The prepared data set.
 #[derive(Debug, Clone)]
 pub struct TrainingSet {
@@ -111,8 +133,10 @@ pub struct TrainingSet {
     pub demos: Vec<Demonstration>,
     /// Every sample of the used demonstrations.
     pub all: Samples,
-    /// The (possibly subsampled) samples the fit minimises over.
+    /// The (possibly subsampled) samples the network fit minimises over.
     pub train: Samples,
+    /// Every used demonstration as a trajectory (all samples), for the flow fit.
+    pub paths: Vec<Trajectory>,
     /// Largest distance of an end point from the mean end point (world units).
     pub goal_spread: f64,
     /// Mean sampling period over the used demonstrations, seconds.
@@ -253,7 +277,12 @@ pub fn prepare(all_demos: &[Demonstration], opts: &DataOptions) -> Result<Traini
         z: Vec::new(),
         v: Vec::new(),
     };
+    let mut paths = Vec::with_capacity(demos.len());
     for d in &demos {
+        let mut path = Trajectory {
+            times: d.times_s(),
+            z: Vec::with_capacity(d.len() * dim),
+        };
         for (j, (p, v)) in d.positions.iter().zip(&d.velocities).enumerate() {
             let (p, v) = (coords(p, dim), coords(v, dim));
             let z: Vec<f64> = (0..dim).map(|c| (p[c] - goal[c]) / scale).collect();
@@ -264,7 +293,9 @@ pub fn prepare(all_demos: &[Demonstration], opts: &DataOptions) -> Result<Traini
             }
             all.z.extend_from_slice(&z);
             all.v.extend_from_slice(&zv);
+            path.z.extend_from_slice(&z);
         }
+        paths.push(path);
     }
     let periods: Vec<f64> = demos
         .iter()
@@ -284,6 +315,7 @@ pub fn prepare(all_demos: &[Demonstration], opts: &DataOptions) -> Result<Traini
         demos,
         all,
         train,
+        paths,
         goal_spread,
         sample_period_s,
     })

@@ -12,7 +12,7 @@
 //! composition of layers is long, and the optimiser only needs a descent direction — every accepted
 //! step is checked on the exact objective.
 
-use crate::lm::{linear_k, minimise, LeastSquares};
+use crate::lm::{linear_k, minimise, LeastSquares, Stopping};
 use crate::net::ContractingNet;
 use crate::objective::{GaussNewton, Weights};
 use crate::training::Samples;
@@ -241,7 +241,12 @@ pub fn fit_warp(samples: &Samples, s: WarpSettings) -> WarpFit {
         samples: &subset,
     };
     let start = initial(&problem);
-    let m = minimise(&problem, start, s.iterations);
+    let m = minimise(
+        &problem,
+        start,
+        Stopping::iterations(s.iterations),
+        &mut |_, _| {},
+    );
     let (warp, linear) = problem.decode(&m.theta).expect("accepted iterates decode");
     let (objective, data_mse) = problem
         .evaluate(&m.theta)

@@ -31,6 +31,8 @@ fn model() -> learn::Model {
         net,
         warp: None,
         warp_bounds: None,
+        flow: None,
+        flow_bounds: None,
         metric: vec![1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0],
         rate: 0.1,
         certificate: None,
@@ -46,6 +48,7 @@ fn model() -> learn::Model {
             vrmse: 0.0,
             goal_spread: 0.0,
             lm_restarts: 0,
+            selection: None,
         },
         provenance: learn::model::Provenance {
             tool_version: String::new(),

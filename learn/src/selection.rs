@@ -1,0 +1,141 @@
+//! `--model auto`: which flow the data supports, chosen on held-out demonstrations.
+//!
+//! Two candidates ([`FlowSettings::detailed`] and [`FlowSettings::smooth`]) are fitted on the
+//! demonstrations without every third one (indices 2, 5, 8, …) with a single start each, and scored by
+//! the mean DTW distance (Euclidean point cost, per held-out sample) between each held-out demonstration
+//! and the rollout from its start. A candidate whose rollouts, integrated by RK4 at the demonstrations'
+//! own sampling period, leave the finite numbers or end far from the goal is scored +∞: its field is too
+//! steep for the rate the data comes at. The detailed candidate is kept unless the smooth one scores more
+//! than [`MARGIN`] better (two held-out demonstrations of seven are a noisy judge, and the detailed flow is
+//! the more faithful one on the demonstrations themselves); the choice is refitted on every
+//! demonstration. With fewer than three demonstrations nothing can be held out, and the smooth candidate is
+//! used (with so little data the safer choice).
+
+use crate::flow_fit::{closed_form_rollout, fit_flow, FlowFit, FlowSettings};
+use crate::metrics::dtw_distance;
+use crate::rollout::rk4_with;
+use crate::training::Trajectory;
+use serde::{Deserialize, Serialize};
+
+/// Fewer demonstrations than this leave none to hold out.
+pub const MIN_DEMOS_TO_CHOOSE: usize = 3;
+
+/// The smooth candidate replaces the detailed one only if its held-out score is lower by more than this
+/// fraction.
+pub const MARGIN: f64 = 0.1;
+
+/// One candidate's held-out result.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CandidateScore {
+    /// `detailed` or `smooth`.
+    pub name: String,
+    pub settings: FlowSettings,
+    /// Mean held-out DTW distance, world units (`None`: its rollouts failed at the data's rate).
+    pub held_out_dtwd: Option<f64>,
+}
+
+/// How `--model auto` chose (stored in the model file).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Selection {
+    /// Indices (among the used demonstrations) held out for the choice; empty without a choice.
+    pub held_out: Vec<usize>,
+    pub candidates: Vec<CandidateScore>,
+    /// The name of the chosen candidate.
+    pub chosen: String,
+}
+
+/// The candidates for n-D data, most detailed first.
+pub fn candidates(n: usize) -> Vec<(&'static str, FlowSettings)> {
+    vec![
+        ("detailed", FlowSettings::detailed(n)),
+        ("smooth", FlowSettings::smooth(n)),
+    ]
+}
+
+/// Chooses the flow settings for `paths` (scaled coordinates, scale `scale` to report world units).
+pub fn choose(paths: &[Trajectory], n: usize, scale: f64) -> (FlowSettings, Selection) {
+    let all = candidates(n);
+    if paths.len() < MIN_DEMOS_TO_CHOOSE {
+        let (name, settings) = all[1].clone();
+        let selection = Selection {
+            held_out: Vec::new(),
+            candidates: vec![CandidateScore {
+                name: name.into(),
+                settings: settings.clone(),
+                held_out_dtwd: None,
+            }],
+            chosen: name.into(),
+        };
+        return (settings, selection);
+    }
+    let held_out: Vec<usize> = (0..paths.len()).filter(|i| i % 3 == 2).collect();
+    let train: Vec<Trajectory> = (0..paths.len())
+        .filter(|i| i % 3 != 2)
+        .map(|i| paths[i].clone())
+        .collect();
+    let scores: Vec<CandidateScore> = all
+        .iter()
+        .map(|(name, settings)| {
+            let quick = FlowSettings {
+                starts: 1,
+                ..settings.clone()
+            };
+            let fitted = fit_flow(&train, n, &quick, &mut |_| {});
+            let steady = train.iter().all(|p| replays_at_data_rate(&fitted, p, n));
+            let score = steady.then(|| {
+                held_out
+                    .iter()
+                    .map(|&i| held_out_distance(&fitted, &paths[i], n))
+                    .sum::<f64>()
+                    / held_out.len() as f64
+                    * scale
+            });
+            CandidateScore {
+                name: (*name).into(),
+                settings: settings.clone(),
+                held_out_dtwd: score.filter(|s| s.is_finite()),
+            }
+        })
+        .collect();
+    // Detailed (0) unless smooth (1) is better by the margin; smooth also when the detailed one failed.
+    let chosen = match (scores[0].held_out_dtwd, scores[1].held_out_dtwd) {
+        (Some(detailed), Some(smooth)) if smooth < (1.0 - MARGIN) * detailed => 1,
+        (Some(_), _) => 0,
+        (None, _) => 1,
+    };
+    let selection = Selection {
+        held_out,
+        chosen: scores[chosen].name.clone(),
+        candidates: scores,
+    };
+    (all[chosen].1.clone(), selection)
+}
+
+fn rows(path: &Trajectory, n: usize) -> Vec<Vec<f64>> {
+    path.z.chunks_exact(n).map(<[f64]>::to_vec).collect()
+}
+
+/// DTW distance (per sample) between a demonstration and the rollout from its start, scaled units.
+fn held_out_distance(fitted: &FlowFit, path: &Trajectory, n: usize) -> f64 {
+    let rollout = closed_form_rollout(&fitted.flow, &fitted.latent, &path.z[..n], &path.times);
+    let rollout: Vec<Vec<f64>> = rollout.iter().map(|p| p[..n].to_vec()).collect();
+    dtw_distance(&rows(path, n), &rollout)
+}
+
+/// Whether RK4 at the demonstration's mean sampling period from its start stays finite and ends within
+/// 5 % (of the scale) of where the exact rollout ends.
+fn replays_at_data_rate(fitted: &FlowFit, path: &Trajectory, n: usize) -> bool {
+    let steps = path.len().saturating_sub(1);
+    if steps == 0 {
+        return true;
+    }
+    let dt = path.duration() / steps as f64;
+    let field = |z: &[f64], out: &mut [f64]| fitted.flow.field(&fitted.latent, z, out);
+    let states = rk4_with(&field, &path.z[..n], dt, steps);
+    let Some(end) = states.last().filter(|_| states.len() == steps + 1) else {
+        return false;
+    };
+    let exact = closed_form_rollout(&fitted.flow, &fitted.latent, &path.z[..n], &[path.duration()]);
+    let gap: f64 = (0..n).map(|c| (end[c] - exact[0][c]).powi(2)).sum();
+    gap.sqrt() <= 0.05
+}

@@ -185,6 +185,8 @@ pub const PROGRESS_SCHEMA: &str = r#"{"type":"object","properties":{"phase":{"ty
 pub enum FitError {
     #[error("invalid flow settings: {0}")]
     Flow(FlowSettingsError),
+    #[error("invalid settings: {0}")]
+    Setting(String),
     #[error("{0}")]
     Solver(#[from] SdpError),
     #[error("the {phase} solution does not pass the independent certificate check: {source}")]
@@ -266,6 +268,54 @@ fn check(
 /// with the square of the parameter count.
 pub const MAX_WARP_UNITS: usize = 256;
 
+impl FitSettings {
+    /// Checks the settings before a fit: every error a user can make in them is reported here, before
+    /// any work.
+    pub fn validate(&self) -> Result<(), FitError> {
+        if !(self.rate > 0.0 && self.rate.is_finite()) {
+            return Err(FitError::Setting(format!(
+                "the rate must be positive and finite, got {}",
+                self.rate
+            )));
+        }
+        if !(self.alpha > 0.0 && self.alpha.is_finite() && self.beta >= 0.0 && self.beta.is_finite())
+        {
+            return Err(FitError::Setting(format!(
+                "alpha must be positive and beta non-negative, got {} and {}",
+                self.alpha, self.beta
+            )));
+        }
+        if self.unconstrained && self.family != Family::Network {
+            return Err(FitError::Setting(
+                "an unconstrained fit exists only for the paper's network (--model paper or warp)".into(),
+            ));
+        }
+        if self.hidden > 64 {
+            return Err(FitError::TooManyHidden(self.hidden));
+        }
+        if self.warp_layers > 0 {
+            let max = certificate::MAX_LAYER_LIPSCHITZ - 0.009;
+            if !(self.warp_lipschitz > 0.0 && self.warp_lipschitz <= max) {
+                return Err(FitError::WarpLipschitz {
+                    got: self.warp_lipschitz,
+                    max,
+                });
+            }
+            if self.warp_hidden == 0 || self.warp_layers * self.warp_hidden > MAX_WARP_UNITS {
+                return Err(FitError::WarpSize {
+                    layers: self.warp_layers,
+                    hidden: self.warp_hidden,
+                    max: MAX_WARP_UNITS,
+                });
+            }
+        }
+        if self.family == Family::Flow {
+            self.flow.validate().map_err(FitError::Flow)?;
+        }
+        Ok(())
+    }
+}
+
 /// Fits a model of the settings' family to the training set; `on_progress` sees every progress record as
 /// it is made.
 pub fn fit(
@@ -273,6 +323,7 @@ pub fn fit(
     s: &FitSettings,
     on_progress: &mut dyn FnMut(&ProgressRecord),
 ) -> Result<FitOutcome, FitError> {
+    s.validate()?;
     match s.family {
         Family::Auto => {
             let (flow, selection) = choose(&training.paths, training.dim, training.scale);
@@ -381,9 +432,7 @@ pub fn fit_network(
     s: &FitSettings,
     on_progress: &mut dyn FnMut(&ProgressRecord),
 ) -> Result<FitOutcome, FitError> {
-    if s.hidden > 64 {
-        return Err(FitError::TooManyHidden(s.hidden));
-    }
+    s.validate()?;
     let n = samples.n;
     let w = Weights {
         alpha: s.alpha,
@@ -399,20 +448,6 @@ pub fn fit_network(
     let mut warp = None;
     let mapped;
     let samples = if s.warp_layers > 0 {
-        let max = certificate::MAX_LAYER_LIPSCHITZ - 0.009;
-        if !(s.warp_lipschitz > 0.0 && s.warp_lipschitz <= max) {
-            return Err(FitError::WarpLipschitz {
-                got: s.warp_lipschitz,
-                max,
-            });
-        }
-        if s.warp_hidden == 0 || s.warp_layers * s.warp_hidden > MAX_WARP_UNITS {
-            return Err(FitError::WarpSize {
-                layers: s.warp_layers,
-                hidden: s.warp_hidden,
-                max: MAX_WARP_UNITS,
-            });
-        }
         let a = fit_warp(
             samples,
             WarpSettings {

@@ -20,7 +20,7 @@ use thiserror::Error;
 /// Largest state dimension (evaluation uses fixed-size stack arrays).
 pub const MAX_DIM: usize = 3;
 /// Largest number of layers (the per-layer slopes of one evaluation live on the stack).
-pub const MAX_LAYERS: usize = 64;
+pub const MAX_LAYERS: usize = 32;
 
 type Vec3 = [f64; MAX_DIM];
 
@@ -63,6 +63,8 @@ pub struct ShearFlow {
     vecs: Vec<[Vec3; MAX_DIM - 1]>,
     coef: Vec<f64>,
     pieces: Pieces,
+    /// `a_k / step`: the ridge coordinate in knot units, `q = (a_k/step)ᵀp − lo/step`.
+    qdirs: Vec<Vec3>,
     origin: Vec3,
 }
 
@@ -145,6 +147,10 @@ impl ShearFlow {
             }
         }
         let pieces = Pieces::new(&knots, coef.chunks_exact(c));
+        let qdirs = dirs
+            .iter()
+            .map(|a| a.map(|x| x / knots.step))
+            .collect();
         let mut flow = ShearFlow {
             n,
             knots,
@@ -153,14 +159,16 @@ impl ShearFlow {
             vecs,
             coef,
             pieces,
+            qdirs,
             origin: [0.0; MAX_DIM],
         };
         flow.origin = flow.forward(&[0.0; MAX_DIM]);
         Ok(flow)
     }
 
-    /// Deterministic, well-spread ridge directions and orthonormal shear directions for `layers` layers:
-    /// golden-angle steps of the direction's angle in 2-D, a Fibonacci lattice on the half sphere in 3-D.
+    /// Deterministic, well-spread ridge directions and shear directions exactly orthogonal to them for
+    /// `layers` layers: golden-angle steps of the direction's angle in 2-D, a Fibonacci lattice on the half
+    /// sphere in 3-D.
     pub fn default_directions(n: usize, layers: usize) -> Vec<(Vec<f64>, Vec<Vec<f64>>)> {
         Self::directions(n, layers, 0.0)
     }
@@ -181,7 +189,7 @@ impl ShearFlow {
                     let r = (1.0 - h * h).sqrt();
                     let (s, c) = turn.sin_cos();
                     let a = [r * c, r * s, h];
-                    let (v1, v2) = orthonormal_complement(&a);
+                    let (v1, v2) = exact_complement(&a);
                     (a.to_vec(), vec![v1.to_vec(), v2.to_vec()])
                 }
             })
@@ -238,16 +246,28 @@ impl ShearFlow {
         p
     }
 
+    /// Layer k's profiles at p: the knot position `q = (a_k/step)ᵀp − lo/step` and, per shear j, `t_j`
+    /// and `dt_j/dq`. Every evaluation of φ and of f goes through here, so the same point is always
+    /// mapped with the same rounding (and `φ(0) − φ(0)` is exactly 0 in `f`).
+    #[inline(always)]
+    fn profiles_at<const N: usize>(&self, k: usize, p: &Vec3) -> (f64, [(f64, f64); MAX_DIM - 1]) {
+        let a = &self.qdirs[k];
+        let mut q = -self.pieces.offset();
+        for c in 0..N {
+            q += a[c] * p[c];
+        }
+        let mut out = [(0.0, 0.0); MAX_DIM - 1];
+        for (j, o) in out.iter_mut().enumerate().take(N - 1) {
+            *o = self.pieces.value_and_slope_in_knots(k * (N - 1) + j, q);
+        }
+        (q, out)
+    }
+
     /// `p ← p + sign · V_k t_k(a_kᵀp)`: layer k (sign 1) or its inverse (sign −1).
     #[inline(always)]
     fn shear_step<const N: usize>(&self, k: usize, p: &mut Vec3, sign: f64) {
-        let a = &self.dirs[k];
-        let mut s = 0.0;
-        for c in 0..N {
-            s += a[c] * p[c];
-        }
-        for j in 0..N - 1 {
-            let (t, _) = self.pieces.value_and_slope(k * (N - 1) + j, s);
+        let (_, profiles) = self.profiles_at::<N>(k, p);
+        for (j, &(t, _)) in profiles.iter().enumerate().take(N - 1) {
             let v = &self.vecs[k][j];
             for c in 0..N {
                 p[c] += sign * v[c] * t;
@@ -280,20 +300,25 @@ impl ShearFlow {
         }
     }
 
-    /// Layer `k` in place; returns its spline pieces and the rank-one part `w` of its Jacobian.
-    #[inline(always)]
-    fn apply(&self, k: usize, p: &mut Vec3) -> (Local, Vec3) {
-        let n = self.n;
-        let a = &self.dirs[k];
-        let s: f64 = (0..n).map(|c| a[c] * p[c]).sum();
-        let local = self.knots.locate(s);
+    /// Layer `k` (forwards, sign 1, or its inverse, sign −1) in place; returns its spline pieces (for the
+    /// fit's derivatives) and the rank-one part `w = V t'(s)` of its Jacobian `I + w aᵀ` at the input.
+    fn apply(&self, k: usize, p: &mut Vec3, sign: f64) -> (Local, Vec3) {
+        match self.n {
+            2 => self.apply_n::<2>(k, p, sign),
+            _ => self.apply_n::<3>(k, p, sign),
+        }
+    }
+
+    fn apply_n<const N: usize>(&self, k: usize, p: &mut Vec3, sign: f64) -> (Local, Vec3) {
+        let step = self.knots.step;
+        let (q, profiles) = self.profiles_at::<N>(k, p);
+        let local = self.knots.locate(self.knots.lo + q * step);
         let mut w = [0.0; MAX_DIM];
-        for j in 0..n - 1 {
-            let (t, d, _) = local.eval(self.profile(k, j));
+        for (j, &(t, dq)) in profiles.iter().enumerate().take(N - 1) {
             let v = &self.vecs[k][j];
-            for c in 0..n {
-                p[c] += v[c] * t;
-                w[c] += v[c] * d;
+            for c in 0..N {
+                p[c] += sign * v[c] * t;
+                w[c] += v[c] * dq / step;
             }
         }
         (local, w)
@@ -332,7 +357,7 @@ impl ShearFlow {
         trace.clear();
         let mut p = *z;
         for k in 0..self.layers.len() {
-            let (local, w) = self.apply(k, &mut p);
+            let (local, w) = self.apply(k, &mut p, 1.0);
             trace.push(LayerTrace { local, w });
         }
         p
@@ -341,7 +366,6 @@ impl ShearFlow {
     /// `φ⁻¹(q)` (unshifted) with what each inverse layer did; `trace[k]` is layer k's inverse, evaluated at
     /// the point after undoing layers `L−1 … k+1` (its `w` is `V_k t_k'` there).
     pub(crate) fn inverse_trace(&self, q: &Vec3, trace: &mut Vec<LayerTrace>) -> Vec3 {
-        let n = self.n;
         let layers = self.layers.len();
         trace.clear();
         trace.resize(
@@ -353,18 +377,7 @@ impl ShearFlow {
         );
         let mut q = *q;
         for k in (0..layers).rev() {
-            let a = &self.dirs[k];
-            let s: f64 = (0..n).map(|c| a[c] * q[c]).sum();
-            let local = self.knots.locate(s);
-            let mut w = [0.0; MAX_DIM];
-            for j in 0..n - 1 {
-                let (t, d, _) = local.eval(self.profile(k, j));
-                let v = &self.vecs[k][j];
-                for c in 0..n {
-                    q[c] -= v[c] * t;
-                    w[c] += v[c] * d;
-                }
-            }
+            let (local, w) = self.apply(k, &mut q, -1.0);
             trace[k] = LayerTrace { local, w };
         }
         q
@@ -380,32 +393,38 @@ impl ShearFlow {
     }
 
     fn field_n<const N: usize>(&self, g: &ContractingNet, z: &[f64], out: &mut [f64]) {
-        let layers = self.layers.len();
-        // Per layer: w and 1/(1 + aᵀw), found on the way forward so the way back has no division.
-        let mut ws = [[0.0; N]; MAX_LAYERS];
-        let mut inv = [1.0; MAX_LAYERS];
+        // One pass forward: the point and Jφ = Π (I + w aᵀ) (rank-one updates, no storage per layer),
+        // then one n×n solve; Jφ's determinant is 1 for orthogonal shears, and never small (certified).
         let mut p = [0.0; N];
         p.copy_from_slice(&z[..N]);
-        for k in 0..layers {
-            let a = &self.dirs[k];
-            let mut s = 0.0;
-            for c in 0..N {
-                s += a[c] * p[c];
-            }
-            let w = &mut ws[k];
-            for j in 0..N - 1 {
-                let (t, d) = self.pieces.value_and_slope(k * (N - 1) + j, s);
+        let mut jac = [[0.0; N]; N];
+        for (r, row) in jac.iter_mut().enumerate() {
+            row[r] = 1.0;
+        }
+        for k in 0..self.layers.len() {
+            // In knot units: q = (a/step)ᵀp − lo/step and w = V t'(q) per unit of q, so that the rank-one
+            // update uses a/step as well (Jφ gains w (a/step)ᵀ, the same as (V t'(s)) aᵀ).
+            let a = &self.qdirs[k];
+            let (_, profiles) = self.profiles_at::<N>(k, &p_full(&p));
+            let mut w = [0.0; N];
+            for (j, &(t, d)) in profiles.iter().enumerate().take(N - 1) {
                 let v = &self.vecs[k][j];
                 for c in 0..N {
                     p[c] += v[c] * t;
                     w[c] += v[c] * d;
                 }
             }
-            let mut aw = 0.0;
-            for c in 0..N {
-                aw += a[c] * w[c];
+            let mut aj = [0.0; N];
+            for r in 0..N {
+                for c in 0..N {
+                    aj[c] += a[r] * jac[r][c];
+                }
             }
-            inv[k] = 1.0 / (1.0 + aw);
+            for r in 0..N {
+                for c in 0..N {
+                    jac[r][c] += w[r] * aj[c];
+                }
+            }
         }
         let mut y = [0.0; N];
         for c in 0..N {
@@ -413,19 +432,7 @@ impl ShearFlow {
         }
         let mut u = [0.0; N];
         g.eval(&y, &mut u);
-        // Jφ⁻¹ = J_1⁻¹ ⋯ J_L⁻¹ with (I + w aᵀ)⁻¹ u = u − w (aᵀu)/(1 + aᵀw) (Sherman–Morrison).
-        for k in (0..layers).rev() {
-            let (a, w) = (&self.dirs[k], &ws[k]);
-            let mut au = 0.0;
-            for c in 0..N {
-                au += a[c] * u[c];
-            }
-            let factor = au * inv[k];
-            for c in 0..N {
-                u[c] -= w[c] * factor;
-            }
-        }
-        out[..N].copy_from_slice(&u);
+        out[..N].copy_from_slice(&solve_small(&jac, &u));
     }
 
     /// `y = φ(z) − φ(0)` and `Jφ(z)` (row-major n×n).
@@ -435,7 +442,7 @@ impl ShearFlow {
         p[..n].copy_from_slice(&z[..n]);
         let mut j = identity(n);
         for k in 0..self.layers.len() {
-            let (_, w) = self.apply(k, &mut p);
+            let (_, w) = self.apply(k, &mut p, 1.0);
             rank_one_left(n, &w, &self.dirs[k], &mut j);
         }
         for c in 0..n {
@@ -514,27 +521,55 @@ impl ShearFlow {
     }
 }
 
-/// Two unit vectors that complete the unit vector `a` to an orthonormal basis (Gram–Schmidt against the
-/// coordinate axis least aligned with `a`).
-fn orthonormal_complement(a: &[f64; 3]) -> ([f64; 3], [f64; 3]) {
-    let axis = (0..3)
-        .min_by(|&i, &j| a[i].abs().total_cmp(&a[j].abs()))
+/// An N-point as a [`Vec3`] (zero-padded).
+#[inline(always)]
+fn p_full<const N: usize>(p: &[f64; N]) -> Vec3 {
+    let mut out = [0.0; MAX_DIM];
+    out[..N].copy_from_slice(p);
+    out
+}
+
+/// `J x = b` for n = 2, 3 by the adjugate (Cramer's rule): one division.
+#[inline(always)]
+fn solve_small<const N: usize>(j: &[[f64; N]; N], b: &[f64; N]) -> [f64; N] {
+    let mut x = [0.0; N];
+    if N == 2 {
+        let det = j[0][0] * j[1][1] - j[0][1] * j[1][0];
+        x[0] = (j[1][1] * b[0] - j[0][1] * b[1]) / det;
+        x[1] = (j[0][0] * b[1] - j[1][0] * b[0]) / det;
+    } else {
+        let c00 = j[1][1] * j[2][2] - j[1][2] * j[2][1];
+        let c01 = j[1][2] * j[2][0] - j[1][0] * j[2][2];
+        let c02 = j[1][0] * j[2][1] - j[1][1] * j[2][0];
+        let det = j[0][0] * c00 + j[0][1] * c01 + j[0][2] * c02;
+        let inv = 1.0 / det;
+        let adj = [
+            [c00, j[0][2] * j[2][1] - j[0][1] * j[2][2], j[0][1] * j[1][2] - j[0][2] * j[1][1]],
+            [c01, j[0][0] * j[2][2] - j[0][2] * j[2][0], j[0][2] * j[1][0] - j[0][0] * j[1][2]],
+            [c02, j[0][1] * j[2][0] - j[0][0] * j[2][1], j[0][0] * j[1][1] - j[0][1] * j[1][0]],
+        ];
+        for r in 0..3 {
+            x[r] = (adj[r][0] * b[0] + adj[r][1] * b[1] + adj[r][2] * b[2]) * inv;
+        }
+    }
+    x
+}
+
+/// Two shear directions orthogonal to the unit vector `a` *exactly*, in real arithmetic on the stored
+/// numbers: with m the largest coordinate of a and p, q the others, `v₁ = a_m e_p − a_p e_m` and
+/// `v₂ = a_m e_q − a_q e_m` (`aᵀv = a_p a_m − a_m a_p = 0`). They span a's complement (|v| ≥ 1/√3) and
+/// need not be unit or orthogonal to each other: the splines carry the amounts.
+fn exact_complement(a: &[f64; 3]) -> ([f64; 3], [f64; 3]) {
+    let m = (0..3)
+        .max_by(|&i, &j| a[i].abs().total_cmp(&a[j].abs()))
         .unwrap_or(0);
-    let mut e = [0.0; 3];
-    e[axis] = 1.0;
-    let cross = |x: &[f64; 3], y: &[f64; 3]| {
-        [
-            x[1] * y[2] - x[2] * y[1],
-            x[2] * y[0] - x[0] * y[2],
-            x[0] * y[1] - x[1] * y[0],
-        ]
-    };
-    let normalise = |x: [f64; 3]| {
-        let norm = (x[0] * x[0] + x[1] * x[1] + x[2] * x[2]).sqrt();
-        [x[0] / norm, x[1] / norm, x[2] / norm]
-    };
-    let v1 = normalise(cross(a, &e));
-    let v2 = normalise(cross(a, &v1));
+    let (p, q) = ((m + 1) % 3, (m + 2) % 3);
+    let mut v1 = [0.0; 3];
+    v1[p] = a[m];
+    v1[m] = -a[p];
+    let mut v2 = [0.0; 3];
+    v2[q] = a[m];
+    v2[m] = -a[q];
     (v1, v2)
 }
 
@@ -716,14 +751,22 @@ pub(crate) mod tests {
     }
 
     #[test]
-    fn directions_are_unit_and_orthogonal_to_their_shears() {
+    fn directions_are_unit_and_orthogonal_to_independent_shears() {
         for n in [2, 3] {
             for (a, v) in ShearFlow::default_directions(n, 20) {
                 let norm: f64 = a.iter().map(|x| x * x).sum();
                 assert!((norm - 1.0).abs() < 1e-15);
                 for vj in &v {
-                    let dot: f64 = a.iter().zip(vj).map(|(x, y)| x * y).sum();
-                    assert!(dot.abs() < 1e-15, "{dot}");
+                    assert_eq!(a.iter().zip(vj).map(|(x, y)| x * y).sum::<f64>(), 0.0);
+                    assert!(vj.iter().map(|x| x * x).sum::<f64>() >= 1.0 / 3.0 - 1e-15);
+                }
+                if n == 3 {
+                    let c = [
+                        v[0][1] * v[1][2] - v[0][2] * v[1][1],
+                        v[0][2] * v[1][0] - v[0][0] * v[1][2],
+                        v[0][0] * v[1][1] - v[0][1] * v[1][0],
+                    ];
+                    assert!(c.iter().map(|x| x * x).sum::<f64>() > 0.1, "independent");
                 }
             }
         }

@@ -74,6 +74,9 @@ enum Command {
         /// Grid points per axis for the convergence test (default 20 in 2-D, 8 in 3-D).
         #[arg(long)]
         grid: Option<usize>,
+        /// DTWD on every N-th sample of the demonstration and the rollout (the LASA benchmark uses 10).
+        #[arg(long, default_value_t = 1)]
+        dtw_stride: usize,
     },
 }
 
@@ -204,7 +207,8 @@ fn main() {
             demos,
             json,
             grid,
-        }) => eval(&model, &demos, json.as_deref(), grid),
+            dtw_stride,
+        }) => eval(&model, &demos, json.as_deref(), grid, dtw_stride),
         None => run_fit(cli.fit),
     };
     if let Err(e) = result {
@@ -279,12 +283,7 @@ fn run_fit(args: FitArgs) -> Result<()> {
         warp_hidden: args.warp_hidden,
         ..FitSettings::default()
     };
-    if !(settings.rate > 0.0 && settings.rate.is_finite()) {
-        bail!("--rate must be positive, got {}", settings.rate);
-    }
-    if !(settings.alpha > 0.0 && settings.beta >= 0.0) {
-        bail!("--alpha must be positive and --beta non-negative");
-    }
+    settings.validate()?;
     tracing::info!(
         demos = set.demos.len(),
         files = inputs.len(),
@@ -590,6 +589,7 @@ fn eval(
     demos_path: &Path,
     json: Option<&Path>,
     grid: Option<usize>,
+    dtw_stride: usize,
 ) -> Result<()> {
     let model = load(model_path)?;
     let set = ingest::read_demonstrations(demos_path)
@@ -606,6 +606,7 @@ fn eval(
     if let Some(g) = grid {
         opts.grid_per_axis = g;
     }
+    opts.dtw_stride = dtw_stride;
     let labels: Vec<usize> = (0..set.demos.len()).collect();
     let e = evaluate(&model, &set.demos, &labels, &opts);
     if json == Some(Path::new("-")) {
@@ -629,12 +630,14 @@ fn eval(
     println!("converged from {}/{} grid starts ({:.1} %), tolerance {:.4}, time limit {:.1} s; worst final distance from demo starts {:.6}", e.converged_starts, e.grid_starts, 100.0 * e.convergence, e.tolerance, e.time_limit_s, e.max_final_distance);
     for d in &e.per_demo {
         println!(
-            "  demo {}: vRMSE {:.6} DTWD {:.6}{} final distance {:.6}",
+            "  demo {}: vRMSE {:.6} DTWD {:.6}{} final distance {:.6}{}",
             d.demo,
             d.vrmse,
             d.dtwd,
             d.sea.map_or(String::new(), |s| format!(" SEA {s:.6}")),
-            d.final_distance
+            d.final_distance,
+            d.time_to_goal_ratio
+                .map_or(String::new(), |r| format!(" time to goal x{r:.2}"))
         );
     }
     if let Some(path) = json {

@@ -24,6 +24,14 @@ pub struct EvalOptions {
     pub tolerance_rel: f64,
     /// Time limit as a multiple of the longest demonstration's duration.
     pub time_factor: f64,
+    /// DTWD compares every `dtw_stride`-th sample of the demonstration and of the rollout (1: all; the
+    /// LASA benchmark uses 10).
+    #[serde(default = "one")]
+    pub dtw_stride: usize,
+}
+
+fn one() -> usize {
+    1
 }
 
 impl EvalOptions {
@@ -33,6 +41,7 @@ impl EvalOptions {
             enlarge: 2.0,
             tolerance_rel: 0.01,
             time_factor: 10.0,
+            dtw_stride: 1,
         }
     }
 }
@@ -44,6 +53,11 @@ pub struct DemoScore {
     pub sea: Option<f64>,
     pub dtwd: f64,
     pub final_distance: f64,
+    /// Time the rollout from the demonstration's start takes to come within 2 % of its start distance
+    /// from the goal, divided by the time the demonstration takes (none if either never does within the
+    /// time limit).
+    #[serde(default)]
+    pub time_to_goal_ratio: Option<f64>,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -89,6 +103,18 @@ pub fn swept_error_area(demo: &[Vec<f64>], rollout: &[Vec<f64>]) -> f64 {
                 + triangle(&demo[t], &rollout[t + 1], &rollout[t])
         })
         .sum()
+}
+
+/// The first index of `path` within `fraction` of its start's distance from `goal`.
+pub fn reach_index(path: &[Vec<f64>], goal: &[f64], fraction: f64) -> Option<usize> {
+    let d0 = dist(path.first()?, goal);
+    path.iter().position(|p| dist(p, goal) <= fraction * d0)
+}
+
+/// [`dtw_distance`] on every `stride`-th point of both.
+pub fn dtw_distance_every(a: &[Vec<f64>], b: &[Vec<f64>], stride: usize) -> f64 {
+    let pick = |v: &[Vec<f64>]| v.iter().step_by(stride.max(1)).cloned().collect::<Vec<_>>();
+    dtw_distance(&pick(a), &pick(b))
 }
 
 /// Classic DTW with Euclidean point cost, divided by the number of points of `a`.
@@ -151,12 +177,21 @@ pub fn evaluate(
         count_all += demo.len();
         let path: Vec<Vec<f64>> = demo.positions.iter().map(|p| coords(p, n)).collect();
         let dt = demo.mean_period_s().max(1e-6);
-        let rollout = rk4(model, &path[0], dt, path.len() - 1);
+        // One rollout serves both: the demonstration's length for SEA and DTWD, the time limit for the
+        // time to the goal.
+        let long = ((time_limit_s / dt).ceil() as usize).max(path.len() - 1);
+        let extended = rk4(model, &path[0], dt, long);
+        let rollout = &extended[..extended.len().min(path.len())];
+        let time_to_goal_ratio = reach_index(&path, &goal, 0.02)
+            .filter(|&i| i > 0)
+            .zip(reach_index(&extended, &goal, 0.02))
+            .map(|(demo_i, roll_i)| roll_i as f64 / demo_i as f64);
         per_demo.push(DemoScore {
             demo: labels.get(k).copied().unwrap_or(k),
             vrmse: (sse / demo.len().max(1) as f64).sqrt(),
-            sea: (n == 2).then(|| swept_error_area(&path, &rollout)),
-            dtwd: dtw_distance(&path, &rollout),
+            sea: (n == 2).then(|| swept_error_area(&path, rollout)),
+            dtwd: dtw_distance_every(&path, rollout, opts.dtw_stride),
+            time_to_goal_ratio,
             final_distance: distance_after(
                 model,
                 &path[0],

@@ -179,31 +179,43 @@ impl Pieces {
         }
     }
 
+    /// `lo / step`: the knot position of s is `s/step − offset`.
+    #[inline(always)]
+    pub fn offset(&self) -> f64 {
+        self.offset
+    }
+
     /// `t_k(s)` and `t_k'(s)`.
     #[inline(always)]
     pub fn value_and_slope(&self, k: usize, s: f64) -> (f64, f64) {
-        let q = s * self.inv_step - self.offset;
+        let (t, d) = self.value_and_slope_in_knots(k, s * self.inv_step - self.offset);
+        (t, d * self.inv_step)
+    }
+
+    /// `t_k` and `dt_k/dq` at `q = (s − lo)/step` (the position in knot units).
+    #[inline(always)]
+    pub fn value_and_slope_in_knots(&self, k: usize, q: f64) -> (f64, f64) {
         if q >= 0.0 && q < self.segments as f64 {
             let i = q as usize;
             let f = q - i as f64;
             let [a0, a1, a2, a3] = self.polys[k * self.segments + i];
             let t = a0 + f * (a1 + f * (a2 + f * a3));
-            let d = (a1 + f * (2.0 * a2 + 3.0 * f * a3)) * self.inv_step;
+            let d = a1 + f * (2.0 * a2 + 3.0 * f * a3);
             (t, d)
         } else {
             self.beyond(k, q)
         }
     }
 
-    /// The linear extension (out of line: the data keeps evaluations on the grid).
+    /// The linear extension in knot units (out of line: the data keeps evaluations on the grid).
     #[inline(never)]
     fn beyond(&self, k: usize, q: f64) -> (f64, f64) {
         let [t0, d0, t1, d1] = self.ends[k];
         let step = 1.0 / self.inv_step;
         if q < 0.0 {
-            (t0 + d0 * q * step, d0)
+            (t0 + d0 * step * q, d0 * step)
         } else {
-            (t1 + d1 * (q - self.segments as f64) * step, d1)
+            (t1 + d1 * step * (q - self.segments as f64), d1 * step)
         }
     }
 }

@@ -113,7 +113,19 @@ impl Files {
     }
 }
 
-const FAST: &[&str] = &["--iterations", "12", "--restarts", "2"];
+/// The paper's network, quickly: the tests that check its certificate and its Experiment 2.
+const FAST: &[&str] = &["--model", "paper", "--iterations", "12", "--restarts", "2"];
+/// A small flow, quickly: for the tests where the family does not matter.
+const SMALL_FLOW: &[&str] = &[
+    "--model",
+    "flow",
+    "--flow-layers",
+    "4",
+    "--flow-segments",
+    "8",
+    "--flow-levels",
+    "2",
+];
 
 #[test]
 fn fit_is_certified_deterministic_and_readable_by_python_mcap() {
@@ -313,7 +325,7 @@ fn several_demos_files_are_learned_together_and_each_is_named() {
     let fit = |inputs: &[String], out: &str| {
         let mut args: Vec<String> = inputs.to_vec();
         args.extend(["-o".into(), f.s(out), "--json".into()]);
-        args.extend(FAST.iter().map(|s| s.to_string()));
+        args.extend(SMALL_FLOW.iter().map(|s| s.to_string()));
         json_of(&cdsp_learn(
             &args.iter().map(String::as_str).collect::<Vec<_>>(),
         ))
@@ -325,6 +337,8 @@ fn several_demos_files_are_learned_together_and_each_is_named() {
     let ab = Model::load(&f.path("ab.model.mcap")).unwrap();
     let one = Model::load(&f.path("all.model.mcap")).unwrap();
     assert_eq!(ab.net, one.net);
+    assert_eq!(ab.flow, one.flow);
+    assert!(ab.flow.is_some());
     assert_eq!(ab.goal, one.goal);
     assert_eq!(ab.provenance.demos_used, [0, 1, 2, 3]);
 
@@ -386,7 +400,10 @@ fn several_demos_files_are_learned_together_and_each_is_named() {
     assert_eq!(lineage["demos"][1]["sha256"], sha("b.mcap"));
     assert_eq!(lineage["model"]["sha256"], sha("ab.model.mcap"));
     assert_eq!(info["sha256"], sha("ab.model.mcap"));
-    assert_eq!(info["hidden"], 6);
+    assert!(
+        info["family"].as_str().unwrap().starts_with("certified flow: 4 ridge shears"),
+        "{info}"
+    );
     assert_eq!(info["certified"], true);
     let text = ok(&cdsp_learn(&["info", &f.s("ab.model.mcap")]));
     let at = |needle: &str| {

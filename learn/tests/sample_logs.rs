@@ -1,6 +1,7 @@
 //! The bundled sample (`sample_logs/kinect_reach.bag`, written by Python `rosbags`) through ingest's library
-//! and `cdsp-learn`: a certified model from all demonstrations and from one, and the paper's Experiment 2 —
-//! the unconstrained model fails to converge from some grid starts, the certified ones from none.
+//! and `cdsp-learn`: the default certified flow, the paper's certified network from all demonstrations and
+//! from one, and the paper's Experiment 2 — the unconstrained model fails to converge from some grid
+//! starts, the certified ones from none.
 
 use contract::{AtomicOutput, Ros2McapWriter};
 use ingest::{IngestRecord, SourceRef};
@@ -54,12 +55,17 @@ fn sample_reaches_certified_from_all_and_one_and_experiment_2() {
     let p = |name: &str| dir.path().join(name).to_string_lossy().into_owned();
     let count = write_sample_demos(&dir.path().join("demos.mcap"));
     assert!(count >= 2, "the sample has several reaches");
-    let fast = ["--iterations", "15", "--restarts", "2"];
+    let fast = ["--model", "paper", "--iterations", "15", "--restarts", "2"];
     let run = |out: &str, extra: &[&str]| {
         let mut args = vec![p("demos.mcap"), "-o".into(), p(out)];
         args.extend(fast.iter().chain(extra).map(|s| s.to_string()));
         cdsp_learn(&args.iter().map(String::as_str).collect::<Vec<_>>())
     };
+    let default = cdsp_learn(&[&p("demos.mcap"), "-o", &p("default.mcap")]);
+    assert!(
+        default.contains("model: certified flow") && default.contains("chosen: "),
+        "{default}"
+    );
     assert!(run("all.mcap", &[]).contains("contracting: polynomial certificate verified"));
     assert!(run("single.mcap", &["--demos", "1"])
         .contains("contracting: polynomial certificate verified"));
@@ -70,10 +76,15 @@ fn sample_reaches_certified_from_all_and_one_and_experiment_2() {
         serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap()
     };
     let (all, single, free) = (eval("all.mcap"), eval("single.mcap"), eval("free.mcap"));
+    let flow = eval("default.mcap");
     eprintln!(
-        "convergence: all {} single {} unconstrained {}",
-        all["convergence"], single["convergence"], free["convergence"]
+        "convergence: flow {} all {} single {} unconstrained {}; DTWD flow {} paper {}",
+        flow["convergence"], all["convergence"], single["convergence"], free["convergence"],
+        flow["dtwd"], all["dtwd"]
     );
+    assert_eq!(flow["convergence"], 1.0, "{flow}");
+    assert!(flow["max_final_distance"].as_f64().unwrap() <= flow["tolerance"].as_f64().unwrap());
+    assert!(flow["dtwd"].as_f64().unwrap() < all["dtwd"].as_f64().unwrap(), "{flow} {all}");
     assert_eq!(all["convergence"], 1.0, "{all}");
     assert_eq!(single["convergence"], 1.0, "{single}");
     assert!(free["convergence"].as_f64().unwrap() < 1.0, "{free}");

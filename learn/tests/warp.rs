@@ -6,7 +6,7 @@
 
 use ingest::{DemoSet, Demonstration, IngestRecord};
 use learn::certificate::{self, CertificateError};
-use learn::fit::FitSettings;
+use learn::fit::{Family, FitSettings};
 use learn::metrics::{evaluate, EvalOptions};
 use learn::pipeline::{learn_model, write_learned, Learned};
 use learn::training::DataOptions;
@@ -72,11 +72,18 @@ fn demo_set() -> DemoSet {
     }
 }
 
+fn paper() -> FitSettings {
+    FitSettings {
+        family: Family::Network,
+        ..FitSettings::default()
+    }
+}
+
 fn warped_settings() -> FitSettings {
     FitSettings {
         warp_layers: 3,
         warp_hidden: 6,
-        ..FitSettings::default()
+        ..paper()
     }
 }
 
@@ -107,7 +114,7 @@ fn warped_fit_is_certified_deterministic_exact_at_the_goal_and_beats_the_plain_m
     model.velocity(&[-7.0, 2.5], &[-7.0, 2.5], &mut v);
     assert_eq!(v, [0.0, 0.0]);
 
-    let plain = fit(&FitSettings::default());
+    let plain = fit(&paper());
     assert!(plain.model.warp.is_none());
     let set = demo_set();
     let labels: Vec<usize> = (0..set.demos.len()).collect();

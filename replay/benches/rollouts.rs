@@ -1,9 +1,10 @@
 //! Benchmarks of the speed targets (numbers go into docs/replay.md):
-//! - evaluations per second of a learned model (h = 6, n = 3) through replay's `GoalField` adapter,
-//!   single thread (aim >= 10 M/s);
+//! - evaluations per second of the default model (the certified flow fitted to the bundled sample) and of
+//!   the paper's network on the same data, through replay's `GoalField` adapter, single thread (aim
+//!   >= 5 M/s for the default);
 //! - 10 000 rollouts x 1 000 RK4 steps on all cores (aim < 5 s on 2 cores).
 //!
-//! The model is fitted here from a synthetic 3-D reaching data set, so the benchmark needs no files.
+//! The models are fitted here from the bundled sample (`sample_logs/kinect_reach.bag`).
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use replay::generate::{Certification, Plan, Provenance, Request, Settings};
@@ -13,52 +14,40 @@ use replay::{GoalField, Towards, VectorField};
 use std::hint::black_box;
 use std::time::Instant;
 
-/// An h = 6, n = 3 model with fixed pseudo-random weights and a dominant -K z term (contracting in
-/// practice; the benchmark measures speed, not the certificate).
-fn model() -> learn::Model {
-    let (n, h) = (3, 6);
-    let wave = |k: usize, s: f64| ((k as f64 * 12.9898 + s).sin() * 43758.5453).fract();
-    let k = vec![2.0, 0.1, 0.0, -0.1, 2.0, 0.1, 0.0, -0.1, 2.0];
-    let w = (0..h * n).map(|i| 0.3 * wave(i, 1.0)).collect();
-    let u_t = (0..h * n).map(|i| wave(i, 2.0)).collect();
-    let b = (0..h).map(|i| 0.5 * wave(i, 3.0)).collect();
-    let net = learn::ContractingNet::new(n, h, k, w, u_t, b).expect("valid network");
-    learn::Model {
-        format_version: learn::model::FORMAT_VERSION,
-        dim: n,
-        goal: vec![1.6, -0.2, 0.9],
-        scale: 0.5,
-        net,
-        warp: None,
-        warp_bounds: None,
-        flow: None,
-        flow_bounds: None,
-        metric: vec![1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0],
-        rate: 0.1,
-        certificate: None,
-        settings: learn::FitSettings::default(),
-        data: learn::training::DataOptions::default(),
-        fit: learn::model::FitStats {
-            stop: learn::StopReason::MaxIterations,
-            objective: 0.0,
-            unconstrained_objective: 0.0,
-            certified_steps: 0,
-            train_samples: 0,
-            total_samples: 0,
-            vrmse: 0.0,
-            goal_spread: 0.0,
-            lm_restarts: 0,
-            selection: None,
+/// The default model (`cdsp-learn` without options: the certified flow chosen on held-out demonstrations)
+/// fitted to the bundled sample's reaches, and the paper's network on the same data.
+fn models() -> [(&'static str, learn::Model); 2] {
+    let bag = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../sample_logs/kinect_reach.bag");
+    let recording = ingest::sources::open(&bag, &Default::default()).expect("sample bag reads");
+    let outcome = ingest::run_pipeline(&recording, &ingest::Settings::defaults_for(3))
+        .expect("the sample has reaches");
+    let set = ingest::DemoSet {
+        demos: outcome.demos,
+        record: ingest::IngestRecord {
+            tool_version: contract::TOOL_VERSION.into(),
+            sources: vec![],
+            joint: "right_hand".into(),
+            user: None,
+            frame_id: "openni_depth_frame".into(),
+            dim: 3,
+            settings: serde_json::Value::Null,
+            summary: serde_json::Value::Null,
         },
-        provenance: learn::model::Provenance {
-            tool_version: String::new(),
-            demos_sha256: None,
-            demos_used: Vec::new(),
-            sources: Vec::new(),
-            inputs: Vec::new(),
-        },
-        sample_period_s: 0.01,
-    }
+        file_sha256: None,
+    };
+    let fit = |settings: &learn::FitSettings| {
+        learn::pipeline::learn_model(&set, &Default::default(), settings, &mut |_| {})
+            .expect("the sample fits")
+            .model
+    };
+    let paper = learn::FitSettings {
+        family: learn::fit::Family::Network,
+        ..learn::FitSettings::default()
+    };
+    [
+        ("default flow", fit(&learn::FitSettings::default())),
+        ("paper network h = 6", fit(&paper)),
+    ]
 }
 
 /// On-CPU time of the calling thread (Linux `/proc/thread-self/schedstat`), so that numbers stay
@@ -77,41 +66,43 @@ fn process_cpu_s() -> Option<f64> {
 }
 
 fn evaluations(c: &mut Criterion) {
-    let m = model();
-    let goal = m.goal().to_vec();
-    let mut out = [0.0; 3];
-    c.bench_function("model velocity (h=6, n=3), one evaluation", |b| {
-        let mut x = [0.1, 0.2, 0.3];
-        b.iter(|| {
-            m.eval_towards(black_box(&x), &goal, &mut out);
-            x[0] += 1e-9;
-            black_box(out)
-        })
-    });
-    // A plain count over one second, printed for the docs.
-    let field = Towards::new(&m, &goal);
-    let n = 20_000_000u64;
-    let start = Instant::now();
-    let cpu0 = thread_cpu_s();
-    let mut x = [0.1, 0.2, 0.3];
-    for i in 0..n {
-        field.eval(&x, &mut out);
-        x[(i % 3) as usize] += 1e-12 * out[0];
+    for (label, m) in models() {
+        let goal = m.goal().to_vec();
+        let start_x: Vec<f64> = goal.iter().map(|g| g + 0.2).collect();
+        let mut out = [0.0; 3];
+        c.bench_function(&format!("model velocity ({label}, n = 3), one evaluation"), |b| {
+            let mut x = start_x.clone();
+            b.iter(|| {
+                m.eval_towards(black_box(&x), &goal, &mut out);
+                x[0] += 1e-9;
+                black_box(out)
+            })
+        });
+        // A plain count, printed for the docs: each evaluation depends on the last (as in a rollout).
+        let field = Towards::new(&m, &goal);
+        let n = 10_000_000u64;
+        let start = Instant::now();
+        let cpu0 = thread_cpu_s();
+        let mut x = start_x.clone();
+        for i in 0..n {
+            field.eval(&x, &mut out);
+            x[(i % 3) as usize] += 1e-12 * out[0];
+        }
+        let rate = n as f64 / start.elapsed().as_secs_f64();
+        let cpu_rate = cpu0.zip(thread_cpu_s()).map(|(a, b)| n as f64 / (b - a));
+        black_box(x);
+        println!(
+            "model evaluations ({label}): {:.1} M/s wall, {} (single thread)",
+            rate / 1e6,
+            cpu_rate
+                .map(|r| format!("{:.1} M per CPU-second", r / 1e6))
+                .unwrap_or_default()
+        );
     }
-    let rate = n as f64 / start.elapsed().as_secs_f64();
-    let cpu_rate = cpu0.zip(thread_cpu_s()).map(|(a, b)| n as f64 / (b - a));
-    black_box(x);
-    println!(
-        "model evaluations: {:.1} M/s wall, {} (single thread)",
-        rate / 1e6,
-        cpu_rate
-            .map(|r| format!("{:.1} M per CPU-second", r / 1e6))
-            .unwrap_or_default()
-    );
 }
 
 fn rollouts(_c: &mut Criterion) {
-    let m = model();
+    let [(_, m), _] = models();
     let goal = m.goal().to_vec();
     let mut b = Aabb {
         min: [0.0; 3],

@@ -221,7 +221,7 @@ def tool_outputs(bin_dir):
         shutil.copy(tmp / "demos.mcap", dd / "reach_demos.mcap")
         for flags, name in [([], "certified"), (["--unconstrained"], "unconstrained")]:
             out = tmp / f"{name}.mcap"
-            subprocess.run([bin_dir / "cdsp-learn", tmp / "demos.mcap", "-o", out, "--hidden", "3", "--iterations", "3", "--restarts", "1"] + flags, check=True, capture_output=True)
+            subprocess.run([bin_dir / "cdsp-learn", tmp / "demos.mcap", "-o", out, "--model", "paper", "--hidden", "3", "--iterations", "3", "--restarts", "1"] + flags, check=True, capture_output=True)
             with open(out, "rb") as f:
                 for attachment in make_reader(f).iter_attachments():
                     if attachment.name == "cdsp-model.json":

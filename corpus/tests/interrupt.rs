@@ -30,7 +30,17 @@ fn ctrl_c_while_writing_leaves_no_output() {
         .arg(&demos)
         .arg("-o")
         .arg(&model)
-        .args(["--hidden", "3", "--iterations", "3", "--restarts", "1"]));
+        // A quick fit of the paper's network, whose slow tail gives long rollouts to write.
+        .args([
+            "--model",
+            "paper",
+            "--hidden",
+            "3",
+            "--iterations",
+            "3",
+            "--restarts",
+            "1",
+        ]));
 
     // 20000 rollouts: generating them takes a few seconds and writing the 100 MB file several more, so
     // the signal lands while the `.partial` file is being written.

@@ -136,6 +136,8 @@ fn quiet_keeps_warnings_and_errors_and_verbose_adds_debug_lines() {
         "cdsp-learn",
         &[
             &s.demos,
+            "--model".as_ref(),
+            "paper".as_ref(),
             "--unconstrained".as_ref(),
             "-o".as_ref(),
             &uncertified,

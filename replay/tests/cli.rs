@@ -50,7 +50,7 @@ fn models() -> &'static Models {
                 .arg(&demos)
                 .arg("-o")
                 .arg(&unconstrained)
-                .arg("--unconstrained"),
+                .args(["--model", "paper", "--unconstrained"]),
         );
         Models {
             _dir: dir,

@@ -1,5 +1,11 @@
 //! `cdsp-ingest`: a recording (ROS bag, skeleton export, LASA .mat) in, `demos.mcap` out.
 //! A thin CLI over the library: `sources::open` → `pipeline::run` → `write_demos`.
+// The doc comments of a CLI are its --help text (clap), written for a terminal, not rustdoc.
+#![allow(
+    rustdoc::broken_intra_doc_links,
+    rustdoc::invalid_html_tags,
+    rustdoc::bare_urls
+)]
 
 use anyhow::{anyhow, bail, Context, Result};
 use clap::Parser;

@@ -443,8 +443,7 @@ pub fn warp_bounds(warp: &Warp, metric: &[f64]) -> Result<WarpBounds, Certificat
     let (mut lo, mut hi) = (1.0f64, 1.0f64);
     for (k, l) in warp.layers().iter().enumerate() {
         let lip = spectral_norm_bound(l.hidden, n, &l.v) * spectral_norm_bound(l.hidden, n, &l.a);
-        // `!(lip <= limit)` also refuses NaN.
-        if !(lip <= MAX_LAYER_LIPSCHITZ) {
+        if lip.is_nan() || lip > MAX_LAYER_LIPSCHITZ {
             return Err(CertificateError::WarpNotInvertible {
                 layer: k,
                 lipschitz: lip,
@@ -496,7 +495,7 @@ pub fn flow_bounds(flow: &ShearFlow, metric: &[f64]) -> Result<FlowBounds, Certi
         }
         let slope = w * frob(a) * charge;
         let skew = skew * charge;
-        if !(skew <= MAX_FLOW_SKEW) {
+        if skew.is_nan() || skew > MAX_FLOW_SKEW {
             return Err(CertificateError::FlowNotInvertible { layer: k, skew });
         }
         hi *= 1.0 + slope;

@@ -95,7 +95,7 @@ pub(crate) struct LayerTrace {
 
 impl ShearFlow {
     pub fn new(n: usize, knots: Knots, layers: Vec<ShearLayer>) -> Result<Self, FlowError> {
-        if n < 2 || n > MAX_DIM {
+        if !(2..=MAX_DIM).contains(&n) {
             return Err(FlowError::Shape(format!(
                 "state dimension {n}; a flow supports 2..={MAX_DIM}"
             )));

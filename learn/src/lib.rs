@@ -1,8 +1,10 @@
 //! Certified contracting neural vector fields learned from demonstrations (DESIGN §4, `docs/learning.md`).
 //!
-//! [`ContractingNet`] is the vector field, [`certificate`] proves (and independently re-checks) that it is
-//! contracting, [`fit`] learns it from demonstrations with Levenberg–Marquardt and sequential semidefinite
-//! programs solved by Clarabel, and [`Model`] is what `model.mcap` stores and `replay` evaluates.
+//! Two certified families: [`flow::ShearFlow`] (the default: a linear contracting field seen through a
+//! global diffeomorphism, fitted by [`flow_fit`]) and the paper's [`ContractingNet`] (optionally behind a
+//! [`warp::Warp`]), fitted with Levenberg–Marquardt and sequential semidefinite programs solved by
+//! Clarabel. [`certificate`] proves (and independently re-checks) that a model is contracting, [`mod@fit`]
+//! runs a fit of either family, and [`Model`] is what `model.mcap` stores and `replay` evaluates.
 
 // Links the system OpenBLAS that Clarabel's PSD cone calls through LAPACK.
 extern crate openblas_src;

@@ -1,5 +1,11 @@
 //! `cdsp-learn`: fit a certified contracting vector field to demonstrations, and check, inspect and
 //! evaluate model files.
+// The doc comments of a CLI are its --help text (clap), written for a terminal, not rustdoc.
+#![allow(
+    rustdoc::broken_intra_doc_links,
+    rustdoc::invalid_html_tags,
+    rustdoc::bare_urls
+)]
 
 use anyhow::{bail, Context, Result};
 use clap::{Args, Parser, Subcommand, ValueEnum};

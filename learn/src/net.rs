@@ -155,13 +155,8 @@ impl ContractingNet {
     pub fn eval(&self, z: &[f64], out: &mut [f64]) {
         let n = self.n;
         let (z, out) = (&z[..n], &mut out[..n]);
-        for r in 0..n {
-            let row = &self.k[r * n..(r + 1) * n];
-            let mut acc = 0.0;
-            for c in 0..n {
-                acc -= row[c] * z[c];
-            }
-            out[r] = acc;
+        for (o, row) in out.iter_mut().zip(self.k.chunks_exact(n)) {
+            *o = -row.iter().zip(z).map(|(k, x)| k * x).sum::<f64>();
         }
         for i in 0..self.h {
             let s = sigmoid(self.activation(i, z)) - self.sigma_b[i];

@@ -152,7 +152,7 @@ pub fn certified_step(
     // sym(M(K + ΔK)) − λM − δI
     let mut lhs = SymAffine::zeros(n);
     let mk = &m * DMatrix::from_row_slice(n, n, net.k());
-    lhs.add_constant(&mk.transpose().as_slice().to_vec(), 1.0);
+    lhs.add_constant(mk.transpose().as_slice(), 1.0);
     lhs.add_constant(metric, -rate);
     for d in 0..n {
         lhs.entry(d, d).constant -= margin;

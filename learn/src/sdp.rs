@@ -156,7 +156,7 @@ impl Problem {
             first: self.add_vars(n * (n + 1) / 2),
         }
     }
-    /// Adds `value` to H[i][j] (and H[j][i]; pass each unordered pair once).
+    /// Adds `value` to `H[i][j]` (and `H[j][i]`; pass each unordered pair once).
     pub fn add_hessian(&mut self, i: usize, j: usize, value: f64) {
         let key = if i <= j { (i, j) } else { (j, i) };
         *self.hessian.entry(key).or_insert(0.0) += value;

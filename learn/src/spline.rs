@@ -40,10 +40,10 @@ impl Local {
     pub fn eval(&self, c: &[f64]) -> (f64, f64, f64) {
         let c = &c[self.first..self.first + 4];
         let (mut t, mut d, mut dd) = (0.0, 0.0, 0.0);
-        for q in 0..4 {
-            t += c[q] * self.value[q];
-            d += c[q] * self.slope[q];
-            dd += c[q] * self.curvature[q];
+        for (q, &cq) in c.iter().enumerate() {
+            t += cq * self.value[q];
+            d += cq * self.slope[q];
+            dd += cq * self.curvature[q];
         }
         if self.beyond != 0.0 {
             (t + d * self.beyond, d, 0.0)

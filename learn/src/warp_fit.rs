@@ -70,7 +70,7 @@ impl WarpProblem<'_> {
             let (v_hat, c) = rest.split_at(m * n);
             let norm = |x: &[f64]| x.iter().map(|v| v * v).sum::<f64>().sqrt();
             let (na, nv) = (norm(a), norm(v_hat));
-            if !(na > 1e-12) {
+            if na.is_nan() || na <= 1e-12 {
                 return None;
             }
             let factor = self.s.lipschitz / (na * (1.0 + nv * nv).sqrt());

@@ -107,15 +107,11 @@ fn evaluations(c: &mut Criterion) {
 
 fn rollouts(_c: &mut Criterion) {
     let [(_, m), _] = models();
-    let goal = m.goal().to_vec();
-    let mut b = Aabb {
-        min: [0.0; 3],
-        max: [0.0; 3],
+    let goal = m.goal();
+    let b = Aabb {
+        min: std::array::from_fn(|i| goal[i] - 0.5),
+        max: std::array::from_fn(|i| goal[i] + 0.5),
     };
-    for i in 0..3 {
-        b.min[i] = goal[i] - 0.5;
-        b.max[i] = goal[i] + 0.5;
-    }
     let settings = Settings {
         plan: Plan::Starts {
             starts: StartSpec::Random { count: 10_000 },

@@ -116,12 +116,12 @@ impl GoalField for LinearField {
         &self.goal[..self.dim]
     }
     fn eval_towards(&self, x: &[f64], goal: &[f64], out: &mut [f64]) {
-        for i in 0..self.dim {
+        for (o, row) in out[..self.dim].iter_mut().zip(&self.a) {
             let mut s = 0.0;
             for j in 0..self.dim {
-                s += self.a[i][j] * (x[j] - goal[j]);
+                s += row[j] * (x[j] - goal[j]);
             }
-            out[i] = -s;
+            *o = -s;
         }
     }
 }

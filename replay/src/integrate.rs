@@ -148,8 +148,8 @@ pub fn integrate(
             if kick.after_step < steps {
                 continue; // scheduled before a step that already passed (e.g. duplicate); never retroactive
             }
-            for i in 0..n {
-                x[i] += kick.delta[i];
+            for (xi, d) in x[..n].iter_mut().zip(&kick.delta) {
+                *xi += d;
             }
             path.times_s.push(t);
             path.positions.push(x);

@@ -1,4 +1,10 @@
 //! `cdsp-replay`: generate motions from a learned model into MCAP (and a PNG).
+// The doc comments of a CLI are its --help text (clap), written for a terminal, not rustdoc.
+#![allow(
+    rustdoc::broken_intra_doc_links,
+    rustdoc::invalid_html_tags,
+    rustdoc::bare_urls
+)]
 
 use anyhow::{anyhow, bail, Context, Result};
 use clap::{Parser, Subcommand, ValueEnum};

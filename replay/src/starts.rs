@@ -147,8 +147,8 @@ pub fn random(b: &Aabb, dim: usize, count: usize, seed: u64) -> Vec<[f64; MAX_DI
     (0..count)
         .map(|_| {
             let mut p = [0.0; MAX_DIM];
-            for i in 0..dim {
-                p[i] = rng.random_range(b.min[i]..=b.max[i]);
+            for (i, pi) in p[..dim].iter_mut().enumerate() {
+                *pi = rng.random_range(b.min[i]..=b.max[i]);
             }
             p
         })

@@ -9,6 +9,12 @@
 //! Its former name `rerun-loader-cdsp` (Rerun's `rerun-loader-*` prefix, deprecated since 0.32) works as an
 //! alias: a link of that name to this binary behaves the same, with a deprecation note, and stands aside
 //! when `rerun-importer-cdsp` is on PATH too, so that a file is not imported twice.
+// The doc comments of a CLI are its --help text (clap), written for a terminal, not rustdoc.
+#![allow(
+    rustdoc::broken_intra_doc_links,
+    rustdoc::invalid_html_tags,
+    rustdoc::bare_urls
+)]
 
 use anyhow::Context;
 use clap::Parser;

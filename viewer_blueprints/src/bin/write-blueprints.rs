@@ -1,5 +1,11 @@
 //! Writes every cdsp layout as an `.rbl` file (by default into `viewer_blueprints/`, where they are
 //! committed). The `blueprint_files` test fails when the committed files no longer match the code.
+// The doc comments of a CLI are its --help text (clap), written for a terminal, not rustdoc.
+#![allow(
+    rustdoc::broken_intra_doc_links,
+    rustdoc::invalid_html_tags,
+    rustdoc::bare_urls
+)]
 
 use anyhow::Context;
 use clap::Parser;

@@ -19,6 +19,8 @@ pub const INTERRUPTED_EXIT_CODE: i32 = 130;
 /// temporary file or finds the output complete in place, never half of each.
 static LIVE_TEMPS: Mutex<Vec<PathBuf>> = Mutex::new(Vec::new());
 static INSTALL_HANDLER: Once = Once::new();
+/// Set once outputs have been renamed into place, so that a late interrupt does not claim none was written.
+static RENAMED_ANY: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
 
 fn live_temps() -> MutexGuard<'static, Vec<PathBuf>> {
     // A panic while holding the lock leaves the list itself intact.
@@ -33,7 +35,11 @@ fn install_interrupt_handler() {
             for path in temps.iter() {
                 let _ = std::fs::remove_file(path);
             }
-            eprintln!("interrupted: no output was written");
+            if RENAMED_ANY.load(std::sync::atomic::Ordering::SeqCst) {
+                eprintln!("interrupted: the outputs completed before it stay, unfinished ones were removed");
+            } else {
+                eprintln!("interrupted: no output was written");
+            }
             std::process::exit(INTERRUPTED_EXIT_CODE);
         });
     });
@@ -183,6 +189,7 @@ fn rename_all(outputs: Vec<Complete>) -> Result<(), OutputError> {
         match tmp.persist(&target) {
             Ok(_) => {
                 temps.retain(|p| p != &temp_path);
+                RENAMED_ANY.store(true, std::sync::atomic::Ordering::SeqCst);
                 renamed.push(target);
             }
             Err(e) => {

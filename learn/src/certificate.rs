@@ -608,42 +608,21 @@ pub fn verify_model(
     Ok(report)
 }
 
-/// The sampled witness of a flow model: [`sampled_witness`] of `g` at the images `φ(z) − φ(0)`.
-pub fn sampled_witness_flow(
+/// The sampled witness of a model with coordinates φ (a warp or a flow): [`sampled_witness`] of `g` at the
+/// images `φ(z) − φ(0)` of the points, which `map` computes. Contraction of `f` in `M_z` at rate λ is
+/// equivalent to that of `g` in `M`, so this is the same test, at the points where `g` is actually evaluated.
+pub fn sampled_witness_mapped(
     net: &ContractingNet,
-    flow: &ShearFlow,
+    map: impl Fn(&[f64], &mut [f64]),
     metric: &[f64],
     rate: f64,
     points: &[Vec<f64>],
 ) -> f64 {
-    let n = flow.dim();
     let images: Vec<Vec<f64>> = points
         .iter()
         .map(|z| {
-            let mut y = vec![0.0; n];
-            flow.map(z, &mut y);
-            y
-        })
-        .collect();
-    sampled_witness(net, metric, rate, &images)
-}
-
-/// The sampled witness of a warped model: [`sampled_witness`] of `g` at the images `φ(z) − φ(0)` of the
-/// points. Contraction of `f` in `M_z` at rate λ is equivalent to that of `g` in `M`, so this is the same
-/// test, at the points where `g` is actually evaluated.
-pub fn sampled_witness_warped(
-    net: &ContractingNet,
-    warp: &Warp,
-    metric: &[f64],
-    rate: f64,
-    points: &[Vec<f64>],
-) -> f64 {
-    let n = warp.dim();
-    let images: Vec<Vec<f64>> = points
-        .iter()
-        .map(|z| {
-            let mut y = vec![0.0; n];
-            warp.map(z, &mut y);
+            let mut y = vec![0.0; net.dim()];
+            map(z, &mut y);
             y
         })
         .collect();

@@ -644,6 +644,7 @@ fn solve(n: usize, jac: &[f64; MAX_DIM * MAX_DIM], mut rhs: Vec3) -> Vec3 {
 #[cfg(test)]
 pub(crate) mod tests {
     use super::*;
+    use crate::test_support::central;
 
     /// A flow of `layers` layers on the default directions with seeded wavy profiles.
     pub(crate) fn example_flow(n: usize, layers: usize) -> ShearFlow {
@@ -674,23 +675,6 @@ pub(crate) mod tests {
             vec![1.2, 0.4, 0.0, -0.3, 0.9, 0.1, 0.0, -0.2, 1.1]
         };
         ContractingNet::linear(n, k).unwrap()
-    }
-
-    fn central<F: Fn(&[f64], &mut [f64])>(fun: F, z: &[f64], n: usize) -> Vec<f64> {
-        let eps = 1e-6;
-        let mut jac = vec![0.0; n * n];
-        for c in 0..n {
-            let (mut zp, mut zm) = (z.to_vec(), z.to_vec());
-            zp[c] += eps;
-            zm[c] -= eps;
-            let (mut fp, mut fm) = (vec![0.0; n], vec![0.0; n]);
-            fun(&zp, &mut fp);
-            fun(&zm, &mut fm);
-            for r in 0..n {
-                jac[r * n + c] = (fp[r] - fm[r]) / (2.0 * eps);
-            }
-        }
-        jac
     }
 
     #[test]

@@ -28,6 +28,8 @@ pub mod scp;
 pub mod sdp;
 pub mod selection;
 pub mod spline;
+#[cfg(test)]
+mod test_support;
 pub mod training;
 #[cfg(feature = "viewer")]
 pub mod viewer;

@@ -323,10 +323,12 @@ impl Model {
         let witness_margin = match self.coordinates() {
             Coordinates::Identity => certificate::sampled_witness(&self.net, metric, rate, &points),
             Coordinates::Residual { warp, .. } => {
-                certificate::sampled_witness_warped(&self.net, warp, metric, rate, &points)
+                let map = |z: &[f64], y: &mut [f64]| warp.map(z, y);
+                certificate::sampled_witness_mapped(&self.net, map, metric, rate, &points)
             }
             Coordinates::Shear { flow, .. } => {
-                certificate::sampled_witness_flow(&self.net, flow, metric, rate, &points)
+                let map = |z: &[f64], y: &mut [f64]| flow.map(z, y);
+                certificate::sampled_witness_mapped(&self.net, map, metric, rate, &points)
             }
         };
         Ok(Audit {

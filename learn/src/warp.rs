@@ -377,6 +377,7 @@ fn solve(n: usize, jac: &Mat3, rhs: &mut Vec3) {
 #[cfg(test)]
 pub(crate) mod tests {
     use super::*;
+    use crate::test_support::central;
 
     /// Two layers in 2-D with spectral-norm products well below 1.
     pub(crate) fn example_warp() -> Warp {
@@ -432,23 +433,6 @@ pub(crate) mod tests {
         let mut f = [1.0; 2];
         warp.field(&net, &[0.0, 0.0], &mut f);
         assert_eq!(f, [0.0, 0.0]);
-    }
-
-    fn central<F: Fn(&[f64], &mut [f64])>(fun: F, z: &[f64], n: usize) -> Vec<f64> {
-        let eps = 1e-6;
-        let mut jac = vec![0.0; n * n];
-        for c in 0..n {
-            let (mut zp, mut zm) = (z.to_vec(), z.to_vec());
-            zp[c] += eps;
-            zm[c] -= eps;
-            let (mut fp, mut fm) = (vec![0.0; n], vec![0.0; n]);
-            fun(&zp, &mut fp);
-            fun(&zm, &mut fm);
-            for r in 0..n {
-                jac[r * n + c] = (fp[r] - fm[r]) / (2.0 * eps);
-            }
-        }
-        jac
     }
 
     #[test]

@@ -4,7 +4,7 @@
 //! the Jacobian agrees with finite differences; trajectories from a hundred times the data's radius
 //! converge; the same seed gives the same bytes; model files of formats 1 and 2 still load and certify.
 
-use ingest::{DemoSet, Demonstration, IngestRecord};
+use ingest::DemoSet;
 use learn::certificate::CertificateError;
 use learn::fit::{Family, FitSettings};
 use learn::flow::ShearFlow;
@@ -12,73 +12,13 @@ use learn::metrics::{evaluate, EvalOptions};
 use learn::pipeline::{learn_model, write_learned, Learned};
 use learn::training::DataOptions;
 use learn::Model;
-use nalgebra::Vector3;
 use std::path::Path;
 
-const GOAL: [f64; 2] = [3.0, -1.0];
-
-/// Reaches that first move away from the goal and then spiral into it (as in `warp.rs`), from `count`
-/// starting angles: a field contracting in a constant metric cannot follow them.
-fn spirals(count: usize, samples: usize) -> Vec<Demonstration> {
-    (0..count)
-        .map(|k| {
-            let start_angle = 0.2 * k as f64;
-            let duration = 4.0;
-            let (mut positions, mut velocities) = (Vec::new(), Vec::new());
-            for j in 0..samples {
-                let t = duration * j as f64 / (samples - 1) as f64;
-                let r = 0.6 * (1.0 + 3.0 * t) * (-1.5 * t).exp();
-                let dr = 0.6 * (1.5 - 4.5 * t) * (-1.5 * t).exp();
-                let a = start_angle + 2.5 * (1.0 - (-1.5 * t).exp());
-                let da = 2.5 * 1.5 * (-1.5 * t).exp();
-                positions.push(Vector3::new(
-                    GOAL[0] + r * a.cos(),
-                    GOAL[1] + r * a.sin(),
-                    0.0,
-                ));
-                velocities.push(Vector3::new(
-                    dr * a.cos() - r * a.sin() * da,
-                    dr * a.sin() + r * a.cos() * da,
-                    0.0,
-                ));
-            }
-            Demonstration {
-                frame_id: "world".into(),
-                dim: 2,
-                stamps_ns: (0..samples as u64).map(|j| j * 10_000_000).collect(),
-                positions,
-                velocities,
-            }
-        })
-        .collect()
-}
-
-fn demo_set(count: usize) -> DemoSet {
-    DemoSet {
-        demos: spirals(count, 300),
-        record: IngestRecord {
-            tool_version: contract::TOOL_VERSION.into(),
-            sources: vec![],
-            joint: String::new(),
-            user: None,
-            frame_id: "world".into(),
-            dim: 2,
-            settings: serde_json::Value::Null,
-            summary: serde_json::Value::Null,
-        },
-        file_sha256: None,
-    }
-}
+mod common;
+use common::{demo_set, paper, GOAL};
 
 fn fit(set: &DemoSet, settings: &FitSettings) -> Learned {
     learn_model(set, &DataOptions::default(), settings, &mut |_| {}).unwrap()
-}
-
-fn paper() -> FitSettings {
-    FitSettings {
-        family: Family::Network,
-        ..FitSettings::default()
-    }
 }
 
 fn data_path() -> &'static Path {

@@ -4,80 +4,18 @@
 //! reproduce; the sampled witness and two simulated trajectories agree with the certificate; a version 1
 //! model file still loads.
 
-use ingest::{DemoSet, Demonstration, IngestRecord};
 use learn::certificate::{self, CertificateError};
-use learn::fit::{Family, FitSettings};
+use learn::fit::FitSettings;
 use learn::metrics::{evaluate, EvalOptions};
 use learn::pipeline::{learn_model, write_learned, Learned};
 use learn::training::DataOptions;
 use learn::warp::{Warp, WarpLayer};
 use learn::{ContractingNet, Model};
-use nalgebra::{DMatrix, Vector3};
+use nalgebra::DMatrix;
 use std::path::Path;
 
-const GOAL: [f64; 2] = [3.0, -1.0];
-
-/// Reaches that first move away from the goal and then spiral into it, turning by about 2.5 rad, like many
-/// LASA shapes: no field contracting in a constant metric can follow them, because (x − g)ᵀM(x − g) would
-/// have to grow first. 100 Hz, analytic velocities.
-fn spirals(count: usize, samples: usize) -> Vec<Demonstration> {
-    (0..count)
-        .map(|k| {
-            let start_angle = 0.2 * k as f64;
-            let duration = 4.0;
-            let (mut positions, mut velocities) = (Vec::new(), Vec::new());
-            for j in 0..samples {
-                let t = duration * j as f64 / (samples - 1) as f64;
-                // r = 0.6 (1 + 3t) e^{−1.5t} grows until t = 1/3 (to 0.73), then decays to 0.
-                let r = 0.6 * (1.0 + 3.0 * t) * (-1.5 * t).exp();
-                let dr = 0.6 * (1.5 - 4.5 * t) * (-1.5 * t).exp();
-                let a = start_angle + 2.5 * (1.0 - (-1.5 * t).exp());
-                let da = 2.5 * 1.5 * (-1.5 * t).exp();
-                positions.push(Vector3::new(
-                    GOAL[0] + r * a.cos(),
-                    GOAL[1] + r * a.sin(),
-                    0.0,
-                ));
-                velocities.push(Vector3::new(
-                    dr * a.cos() - r * a.sin() * da,
-                    dr * a.sin() + r * a.cos() * da,
-                    0.0,
-                ));
-            }
-            Demonstration {
-                frame_id: "world".into(),
-                dim: 2,
-                stamps_ns: (0..samples as u64).map(|j| j * 10_000_000).collect(),
-                positions,
-                velocities,
-            }
-        })
-        .collect()
-}
-
-fn demo_set() -> DemoSet {
-    DemoSet {
-        demos: spirals(3, 300),
-        record: IngestRecord {
-            tool_version: contract::TOOL_VERSION.into(),
-            sources: vec![],
-            joint: String::new(),
-            user: None,
-            frame_id: "world".into(),
-            dim: 2,
-            settings: serde_json::Value::Null,
-            summary: serde_json::Value::Null,
-        },
-        file_sha256: None,
-    }
-}
-
-fn paper() -> FitSettings {
-    FitSettings {
-        family: Family::Network,
-        ..FitSettings::default()
-    }
-}
+mod common;
+use common::{demo_set, paper, GOAL};
 
 fn warped_settings() -> FitSettings {
     FitSettings {
@@ -88,7 +26,7 @@ fn warped_settings() -> FitSettings {
 }
 
 fn fit(settings: &FitSettings) -> Learned {
-    learn_model(&demo_set(), &DataOptions::default(), settings, &mut |_| {}).unwrap()
+    learn_model(&demo_set(3), &DataOptions::default(), settings, &mut |_| {}).unwrap()
 }
 
 #[test]
@@ -116,7 +54,7 @@ fn warped_fit_is_certified_deterministic_exact_at_the_goal_and_beats_the_plain_m
 
     let plain = fit(&paper());
     assert!(plain.model.warp.is_none());
-    let set = demo_set();
+    let set = demo_set(3);
     let labels: Vec<usize> = (0..set.demos.len()).collect();
     let opts = EvalOptions::for_dim(2);
     let ew = evaluate(model, &set.demos, &labels, &opts);
@@ -137,7 +75,7 @@ fn the_model_file_round_trips_and_a_version_1_file_still_loads() {
     let learned = fit(&warped_settings());
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("model.mcap");
-    write_learned(&path, &learned, &demo_set(), &[]).unwrap();
+    write_learned(&path, &learned, &demo_set(3), &[]).unwrap();
     let back = Model::load(&path).unwrap();
     assert_eq!(back, learned.model);
     assert_eq!(back.format_version, learn::model::FORMAT_VERSION);
@@ -246,8 +184,9 @@ fn the_sampled_witness_agrees_and_nearby_trajectories_contract_at_the_certified_
     let report = model.verify().unwrap();
     let warp = model.warp.as_ref().unwrap();
     let points = certificate::witness_points(2, 300, 11);
+    let map = |z: &[f64], y: &mut [f64]| warp.map(z, y);
     let witness =
-        certificate::sampled_witness_warped(&model.net, warp, &report.metric, report.rate, &points);
+        certificate::sampled_witness_mapped(&model.net, map, &report.metric, report.rate, &points);
     assert!(
         witness <= report.margin + 1e-9,
         "{witness} vs {}",

@@ -1,0 +1,72 @@
+//! Demonstrations shared by the flow and warp tests: 2-D reaches that curl around the goal.
+#![allow(dead_code)] // each test binary uses its own part
+
+use ingest::{DemoSet, Demonstration, IngestRecord};
+use learn::fit::{Family, FitSettings};
+use nalgebra::Vector3;
+
+pub const GOAL: [f64; 2] = [3.0, -1.0];
+
+/// Reaches that first move away from the goal and then spiral into it, turning by about 2.5 rad, like many
+/// LASA shapes: no field contracting in a constant metric can follow them, because (x − g)ᵀM(x − g) would
+/// have to grow first. 100 Hz, analytic velocities.
+pub fn spirals(count: usize, samples: usize) -> Vec<Demonstration> {
+    (0..count)
+        .map(|k| {
+            let start_angle = 0.2 * k as f64;
+            let duration = 4.0;
+            let (mut positions, mut velocities) = (Vec::new(), Vec::new());
+            for j in 0..samples {
+                let t = duration * j as f64 / (samples - 1) as f64;
+                // r = 0.6 (1 + 3t) e^{−1.5t} grows until t = 1/3 (to 0.73), then decays to 0.
+                let r = 0.6 * (1.0 + 3.0 * t) * (-1.5 * t).exp();
+                let dr = 0.6 * (1.5 - 4.5 * t) * (-1.5 * t).exp();
+                let a = start_angle + 2.5 * (1.0 - (-1.5 * t).exp());
+                let da = 2.5 * 1.5 * (-1.5 * t).exp();
+                positions.push(Vector3::new(
+                    GOAL[0] + r * a.cos(),
+                    GOAL[1] + r * a.sin(),
+                    0.0,
+                ));
+                velocities.push(Vector3::new(
+                    dr * a.cos() - r * a.sin() * da,
+                    dr * a.sin() + r * a.cos() * da,
+                    0.0,
+                ));
+            }
+            Demonstration {
+                frame_id: "world".into(),
+                dim: 2,
+                stamps_ns: (0..samples as u64).map(|j| j * 10_000_000).collect(),
+                positions,
+                velocities,
+            }
+        })
+        .collect()
+}
+
+/// `count` spirals of 300 samples as a demos file would hold them.
+pub fn demo_set(count: usize) -> DemoSet {
+    DemoSet {
+        demos: spirals(count, 300),
+        record: IngestRecord {
+            tool_version: contract::TOOL_VERSION.into(),
+            sources: vec![],
+            joint: String::new(),
+            user: None,
+            frame_id: "world".into(),
+            dim: 2,
+            settings: serde_json::Value::Null,
+            summary: serde_json::Value::Null,
+        },
+        file_sha256: None,
+    }
+}
+
+/// The paper's network (the families compare against it).
+pub fn paper() -> FitSettings {
+    FitSettings {
+        family: Family::Network,
+        ..FitSettings::default()
+    }
+}

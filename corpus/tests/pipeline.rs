@@ -111,9 +111,14 @@ fn pipeline_reruns_byte_identically_and_names_the_recording() {
     }
     let learn = metadata(&a.join("model.mcap"), topics::METADATA_LEARN);
     assert_eq!(
-        learn["demos_sha256"], demos_sha,
+        json(&learn["demos_sha256"]),
+        serde_json::json!(demos_sha),
         "cdsp.learn names demos.mcap"
     );
+    for (key, value) in &learn {
+        json(value);
+        assert!(!key.is_empty());
+    }
     let replay = metadata(&a.join("rollouts.mcap"), topics::METADATA_REPLAY);
     assert_eq!(json(&replay["model_sha256"]), serde_json::json!(model_sha));
     let lineage = json(&replay["lineage"]);

@@ -374,14 +374,15 @@ pub fn write_model(path: &Path, file: &ModelFile<'_>, inputs: &[&Path]) -> Resul
     let bytes = serde_json::to_vec_pretty(model)?;
     w.attach(topics::MODEL_ATTACHMENT, "application/json", &bytes)?;
     let mut meta = BTreeMap::new();
+    // Every value is JSON text (docs/contract.md); before format 3 the version and sha256 were written raw.
     meta.insert(
         "tool_version".to_string(),
-        contract::TOOL_VERSION.to_string(),
+        json_string(&contract::TOOL_VERSION)?,
     );
     meta.insert("format_version".to_string(), FORMAT_VERSION.to_string());
     meta.insert(
         "demos_sha256".to_string(),
-        model.provenance.demos_sha256.clone().unwrap_or_default(),
+        json_string(&model.provenance.demos_sha256)?,
     );
     meta.insert(
         "demos_used".to_string(),

@@ -178,8 +178,9 @@ fn fit_is_certified_deterministic_and_readable_by_python_mcap() {
         meta["demos_sha256"],
         contract::sha256_file(&f.path("demos.mcap")).unwrap()
     );
-    assert_eq!(meta["certified"], "true");
-    assert!(meta["settings"].as_str().unwrap().contains("\"hidden\":6"));
+    assert_eq!(meta["certified"], true);
+    assert_eq!(meta["tool_version"], contract::TOOL_VERSION);
+    assert_eq!(meta["settings"]["hidden"], 6);
     let progress = summary["progress"].as_array().unwrap();
     assert!(progress.len() >= 3, "{progress:?}");
     assert_eq!(progress[0]["phase"], "lm");

@@ -95,6 +95,7 @@ pub fn load(path: &Path, allow_uncertified: bool) -> Result<LoadedModel, LoadErr
                 .map(|(k, v)| {
                     (
                         k,
+                        // Models before format 3 wrote tool_version and demos_sha256 as raw text.
                         serde_json::from_str(&v).unwrap_or(serde_json::Value::String(v)),
                     )
                 })

@@ -1,5 +1,5 @@
 """Reads a cdsp model.mcap with the independent Python `mcap` reader and prints a JSON summary:
-the model attachment (parsed), the cdsp.learn metadata, the progress channel (ROS 2 messages decoded by
+the model attachment (parsed), the cdsp.learn metadata (each value parsed as JSON), the progress channel (ROS 2 messages decoded by
 `mcap-ros2-support` from the definition in the file; NaN, "absent", printed as null) and the demo channels."""
 import json
 import math
@@ -23,7 +23,8 @@ with open(path, "rb") as f:
     for a in reader.iter_attachments():
         attachments[a.name] = {"media_type": a.media_type, "model": json.loads(a.data)}
     profile = reader.get_header().profile
-    metadata = {m.name: dict(m.metadata) for m in reader.iter_metadata()}
+    # docs/contract.md: every metadata value is JSON text; json.loads fails the check if one is not.
+    metadata = {m.name: {k: json.loads(v) for k, v in m.metadata.items()} for m in reader.iter_metadata()}
     progress = []
     topics = {}
     for schema, channel, message, decoded in reader.iter_decoded_messages():

@@ -1,4 +1,4 @@
-//! Contraction certificates (DESIGN §4.3) and their independent verification.
+//! Contraction certificates (docs/learning.md, "Certificate of the network" and "What the flow's certificate proves") and their independent verification.
 //!
 //! A certificate claims `sym(M J(z)) ⪯ −λ M` for every `z`, where `J(z) = −K + Σ d_i(z) w_i u_iᵀ` and
 //! `d_i ∈ (0, 1/4]`. The verifier never trusts a stored number: it recomputes every matrix from the network

@@ -1,4 +1,4 @@
-//! The fitting pipeline (DESIGN §4.4): unconstrained Levenberg–Marquardt warm start, the nearest certified
+//! The fitting pipeline (docs/learning.md, "Fitting the network"): unconstrained Levenberg–Marquardt warm start, the nearest certified
 //! K, then certified sequential convex steps with a trust region (and, with `--metric learn`, M-steps in
 //! between). Every accepted iterate passes the independent verifier; a model leaves this module either
 //! certified or explicitly unconstrained.

@@ -1,4 +1,4 @@
-//! Certified contracting neural vector fields learned from demonstrations (DESIGN §4, `docs/learning.md`).
+//! Certified contracting neural vector fields learned from demonstrations (`docs/learning.md`).
 //!
 //! Two certified families: [`flow::ShearFlow`] (the default: a linear contracting field seen through a
 //! global diffeomorphism, fitted by [`flow_fit`]) and the paper's [`ContractingNet`] (optionally behind a

@@ -1,4 +1,4 @@
-//! Accuracy measures of the field (DESIGN §7), on every sample of the given demonstrations:
+//! Accuracy measures of the field (docs/learning.md, "Evaluation"), on every sample of the given demonstrations:
 //! - **vRMSE**: RMS of |v_j − f(x_j)| over all samples (world units per second);
 //! - **SEA** (2-D): the rollout from a demo's start sampled at the demo's own (mean) time step; the sum
 //!   over t of the area of the quadrilateral (x_t, x_t+1, x̂_t+1, x̂_t), computed as the two triangles

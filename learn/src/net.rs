@@ -1,5 +1,5 @@
 //! [`ContractingNet`]: the vector field `f(z) = -K z + Wᵀ(σ(Uᵀz + b) − σ(b))` in goal-relative, scaled
-//! coordinates (DESIGN §4.1), with its Jacobian and its parameter vector.
+//! coordinates (docs/learning.md, "The paper's network"), with its Jacobian and its parameter vector.
 //!
 //! Evaluation is allocation-free: every hidden unit is computed and consumed in one pass, so neither `f`
 //! nor `J` needs a scratch buffer, whatever `n` and `h` are.

@@ -12,7 +12,7 @@
 //!
 //! The bilinear term's remainder `¼ sym(M Δw_i Δu_iᵀ)` is bounded by `¼ ‖M‖ |Δw_i| |Δu_i| I ⪯ ¼ ‖M‖ n ρ² I`
 //! inside the box trust region, so the true (nonlinear) certificate holds at θ + Δ for every feasible
-//! point: **every iterate stays certified by construction** (the convex-bound option of DESIGN §4.4, with
+//! point: **every iterate stays certified by construction** (the convex-bound option of docs/learning.md, "Fitting the network", with
 //! the remainder bounded by the trust region instead of a Schur complement). The independent verifier
 //! re-checks each iterate anyway. K enters linearly (in f and in the LMIs), so it has no trust region; with
 //! the network fixed (no Δ for W, U, b) the subproblem is exact: the nearest certified K, always feasible

@@ -32,7 +32,7 @@ impl<F: VectorField + ?Sized> VectorField for Box<F> {
     }
 }
 
-/// A goal-relative field family: one learned model serves any goal (DESIGN §5, Experiment 4).
+/// A goal-relative field family: one learned model serves any goal (docs/replay.md; Experiment 4).
 pub trait GoalField: Send + Sync {
     fn dim(&self) -> usize;
     /// The goal the model was trained for (world units).

@@ -1,4 +1,4 @@
-//! The MCAP sink (profile ros2, DESIGN §2): rollout positions per step, obstacles and goals as
+//! The MCAP sink (profile ros2, docs/contract.md): rollout positions per step, obstacles and goals as
 //! `visualization_msgs/msg/MarkerArray`, the demonstrations for comparison, an events channel and the
 //! `cdsp.replay` metadata record (model sha256, every setting, the summary table, the lineage).
 

@@ -1,4 +1,4 @@
-//! The robot sink (DESIGN §6, Experiment 4): Baxter joint trajectories from the generated motions.
+//! The robot sink (docs/replay.md, "Baxter"; Experiment 4): Baxter joint trajectories from the generated motions.
 //!
 //! Every rollout is a path in the model's (person) frame. A [`Frame`] maps it into the robot base frame,
 //! [`check_reach`] refuses points no arm configuration can reach, and [`ArmSolver::solve_path`] turns it into

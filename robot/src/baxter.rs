@@ -1,5 +1,5 @@
 //! Rethink Robotics' Baxter: joint names in SDK order, the neutral pose, left↔right mirroring, the comfortable
-//! working box and the arm chains of the bundled URDF (`robot/urdf/baxter.urdf`, written from DESIGN §6) or of a
+//! working box and the arm chains of the bundled URDF (`robot/urdf/baxter.urdf`, written from docs/robot.md, "Baxter facts") or of a
 //! user's URDF with the same link and joint names (e.g. Rethink's own).
 
 use std::fmt;

@@ -1,4 +1,4 @@
-//! Forward kinematics of the bundled Baxter URDF against the DH table of DESIGN §6 and against Rethink's own
+//! Forward kinematics of the bundled Baxter URDF against the DH table of docs/robot.md ("Baxter facts") and against Rethink's own
 //! URDF, and URDF/chain errors.
 
 mod common;
@@ -51,7 +51,7 @@ fn neutral_pose_puts_each_hand_where_the_facts_say() {
         .unwrap()
         .tip_pose(&baxter::NEUTRAL)
         .unwrap();
-    // DH of DESIGN §6 at the neutral pose, computed independently in tests/common.rs ...
+    // DH of docs/robot.md at the neutral pose, computed independently in tests/common.rs ...
     let expect_left = position(&dh_hand(Side::Left, &baxter::NEUTRAL));
     assert!((iso_position(&left) - expect_left).norm() < 1e-9);
     // ... and written out, so a change to the DH helper would show here too.
@@ -133,7 +133,7 @@ fn agrees_with_rethinks_urdf_on_hand_and_gripper_frames() {
 }
 
 #[test]
-#[allow(clippy::approx_constant)] // DESIGN's table prints -1.5708 for w1's lower limit
+#[allow(clippy::approx_constant)] // docs/robot.md's table prints -1.5708 for w1's lower limit
 fn joint_limits_and_names_follow_design() {
     let urdf = baxter::bundled_urdf();
     let chain = baxter::arm_chain(&urdf, Side::Right).unwrap();
@@ -142,7 +142,7 @@ fn joint_limits_and_names_follow_design() {
         names,
         ["right_s0", "right_s1", "right_e0", "right_e1", "right_w0", "right_w1", "right_w2"]
     );
-    // DESIGN §6 table (rounded to its printed digits).
+    // docs/robot.md's table (rounded to its printed digits).
     let table = [
         (-1.70168, 1.70168, 1.5),
         (-2.147, 1.047, 1.5),

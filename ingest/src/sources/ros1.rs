@@ -39,6 +39,7 @@ pub fn open_with(
     let file = std::fs::File::open(path).map_err(io)?;
     // SAFETY: the map is read-only and lives only during this call; cdsp never writes its inputs. If
     // another process truncates the file meanwhile, reads may fault — the price of not copying gigabytes.
+    #[allow(unsafe_code)]
     let data = unsafe { memmap2::Mmap::map(&file) }.map_err(io)?;
     let collector = TopicCollector::new(options);
     let decoder = TopicDecoder {
@@ -235,6 +236,7 @@ impl<'p> decode::Sink<TopicDecoder<'p>> for BagReader<'p> {
         // SAFETY: the map is private, read-only and never written, so its pages are clean copies of the
         // file: dropping them only means that a later access reads the file again.
         // Failing to drop them costs memory, not correctness.
+        #[allow(unsafe_code)]
         let _ = unsafe {
             self.map.unchecked_advise_range(
                 memmap2::UncheckedAdvice::DontNeed,

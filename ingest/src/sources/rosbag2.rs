@@ -37,6 +37,7 @@ pub fn open_mcap(path: &Path, options: &SourceOptions) -> Result<Recording, Sour
     };
     let file = std::fs::File::open(&file_path).map_err(io)?;
     // SAFETY: read-only map of an input cdsp never writes; see `ros1::open`.
+    #[allow(unsafe_code)]
     let data = unsafe { memmap2::Mmap::map(&file) }.map_err(io)?;
     let corrupt = |detail: String| SourceError::Corrupt {
         path: file_path.clone(),

@@ -21,7 +21,7 @@ pub const DEFAULT_INFLUENCE: f64 = 0.1;
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 #[serde(tag = "method", rename_all = "snake_case")]
 pub enum AvoidanceMethod {
-    /// `x_dot = f(x) - sum_i grad V_i(x)`, `V_i = eta/2 (1/d_i - 1/D_i)^2` within `D_i` (DESIGN §5).
+    /// `x_dot = f(x) - sum_i grad V_i(x)`, `V_i = eta/2 (1/d_i - 1/D_i)^2` within `D_i` (docs/replay.md, "Scene files").
     Potential { eta: f64 },
     /// `x_dot = M(x) f(x)` (Khansari-Zadeh & Billard 2012); `reactivity` is their rho.
     Modulation { reactivity: f64 },

@@ -1,4 +1,4 @@
-//! Shared by the robot tests: the DH model of DESIGN §6, written independently of the URDF code, and seeded
+//! Shared by the robot tests: the DH model of docs/robot.md ("Baxter facts"), written independently of the URDF code, and seeded
 //! random configurations.
 
 #![allow(dead_code)] // each test binary uses its own subset
@@ -15,7 +15,7 @@ pub const DH_A: [f64; 7] = [0.069, 0.0, 0.069, 0.0, 0.010, 0.0, 0.0];
 pub const DH_ALPHA: [f64; 7] = [-PI_2, PI_2, -PI_2, PI_2, -PI_2, PI_2, 0.0];
 pub const DH_OFFSET: [f64; 7] = [0.0, PI_2, 0.0, 0.0, 0.0, 0.0, 0.0];
 
-/// Base -> arm mount -> s0 joint frame (the DH frame 0), from DESIGN §6.
+/// Base -> arm mount -> s0 joint frame (the DH frame 0), from docs/robot.md.
 // The mount yaw is Rethink's 0.7854, not pi/4: the facts, not the constant.
 #[allow(clippy::approx_constant)]
 pub fn dh_base(side: Side) -> Matrix4<f64> {

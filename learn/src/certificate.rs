@@ -263,12 +263,37 @@ impl Claim {
     }
 }
 
+/// The bounds both kinds of change of coordinates state over Rⁿ: the singular values of `Jφ`, the eigenvalues
+/// of `M_z` and its condition number.
+trait MetricRange {
+    fn ranges(&self) -> ([f64; 2], [f64; 2], f64);
+}
+
+impl MetricRange for WarpBounds {
+    fn ranges(&self) -> ([f64; 2], [f64; 2], f64) {
+        let b = self;
+        (
+            b.jacobian_singular_values,
+            b.metric_eigenvalues,
+            b.metric_condition,
+        )
+    }
+}
+
+impl MetricRange for FlowBounds {
+    fn ranges(&self) -> ([f64; 2], [f64; 2], f64) {
+        let b = self;
+        (
+            b.jacobian_singular_values,
+            b.metric_eigenvalues,
+            b.metric_condition,
+        )
+    }
+}
+
 /// The claims shared by both kinds of change of coordinates.
-fn range_claims(
-    stored: ([f64; 2], [f64; 2], f64),
-    recomputed: ([f64; 2], [f64; 2], f64),
-) -> Vec<Claim> {
-    let ((s_j, s_m, s_c), (r_j, r_m, r_c)) = (stored, recomputed);
+fn range_claims<B: MetricRange>(stored: &B, recomputed: &B) -> Vec<Claim> {
+    let ((s_j, s_m, s_c), (r_j, r_m, r_c)) = (stored.ranges(), recomputed.ranges());
     vec![
         Claim::new("jacobian_singular_values[0]", s_j[0], r_j[0], Side::Lower),
         Claim::new("jacobian_singular_values[1]", s_j[1], r_j[1], Side::Upper),
@@ -542,18 +567,7 @@ pub fn verify_model(
                 .enumerate()
                 .map(|(k, (&s, &r))| Claim::new(format!("layer_lipschitz[{k}]"), s, r, Side::Upper))
                 .collect();
-            claims.extend(range_claims(
-                (
-                    stored.jacobian_singular_values,
-                    stored.metric_eigenvalues,
-                    stored.metric_condition,
-                ),
-                (
-                    bounds.jacobian_singular_values,
-                    bounds.metric_eigenvalues,
-                    bounds.metric_condition,
-                ),
-            ));
+            claims.extend(range_claims(stored, &bounds));
             claims.iter().try_for_each(Claim::check)?;
             report.warp = Some(bounds);
         }
@@ -586,18 +600,7 @@ pub fn verify_model(
                     Side::Upper,
                 ));
             }
-            claims.extend(range_claims(
-                (
-                    stored.jacobian_singular_values,
-                    stored.metric_eigenvalues,
-                    stored.metric_condition,
-                ),
-                (
-                    bounds.jacobian_singular_values,
-                    bounds.metric_eigenvalues,
-                    bounds.metric_condition,
-                ),
-            ));
+            claims.extend(range_claims(stored, &bounds));
             claims.iter().try_for_each(Claim::check)?;
             report.flow = Some(bounds);
         }

@@ -195,9 +195,9 @@ pub fn certified_step(
     let step_size = delta[layout.network_start()..]
         .iter()
         .fold(0.0f64, |a, d| a.max(d.abs()));
-    let net = ContractingNet::from_params(n, h, &theta).map_err(|e| SdpError::Solver {
+    let net = ContractingNet::from_params(n, h, &theta).map_err(|e| SdpError::Unusable {
         problem: name.into(),
-        status: format!("solution is unusable: {e}"),
+        detail: e.to_string(),
     })?;
     let p = ps.iter().map(|p| symmetric(p.value(&x), n)).collect();
     Ok(Step {

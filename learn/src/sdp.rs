@@ -9,10 +9,19 @@ use thiserror::Error;
 
 #[derive(Debug, Error, Clone, PartialEq)]
 pub enum SdpError {
-    #[error("the {problem} subproblem is infeasible (Clarabel: {status})")]
-    Infeasible { problem: String, status: String },
-    #[error("Clarabel failed on the {problem} subproblem: {status}")]
-    Solver { problem: String, status: String },
+    #[error("the {problem} subproblem is infeasible (Clarabel: {status:?})")]
+    Infeasible {
+        problem: String,
+        status: SolverStatus,
+    },
+    #[error("Clarabel failed on the {problem} subproblem: {status:?}")]
+    Solver {
+        problem: String,
+        status: SolverStatus,
+    },
+    /// Clarabel solved it, but its solution does not make a model (e.g. a non-finite parameter).
+    #[error("the solution of the {problem} subproblem is unusable: {detail}")]
+    Unusable { problem: String, detail: String },
     #[error("Clarabel rejected the {problem} subproblem: {detail}")]
     Setup { problem: String, detail: String },
 }
@@ -269,12 +278,12 @@ impl Problem {
             SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => {
                 Err(SdpError::Infeasible {
                     problem: self.name.clone(),
-                    status: format!("{status:?}"),
+                    status,
                 })
             }
             _ => Err(SdpError::Solver {
                 problem: self.name.clone(),
-                status: format!("{status:?}"),
+                status,
             }),
         }
     }

@@ -374,6 +374,10 @@ impl Request<'_> {
                         starts::grid(&self.start_box(&goal, "--starts grid")?, dim, counts)?
                     }
                     StartSpec::File { path } => starts::from_csv(path, dim)?,
+                    StartSpec::Points { points } if points.is_empty() => {
+                        return Err(StartsError::Empty("no start points were given".into()).into())
+                    }
+                    StartSpec::Points { points } => points.clone(),
                 };
                 for (k, p) in points.iter().enumerate() {
                     self.check_start(k, p)?;

@@ -46,9 +46,19 @@ pub const MAX_STARTS: usize = 100_000;
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum StartSpec {
     Demos,
-    Random { count: usize },
-    Grid { counts: Vec<usize> },
-    File { path: PathBuf },
+    Random {
+        count: usize,
+    },
+    Grid {
+        counts: Vec<usize>,
+    },
+    File {
+        path: PathBuf,
+    },
+    /// Points given by a program (the first `dim` coordinates of each are used); the CLI reads them from a file.
+    Points {
+        points: Vec<[f64; MAX_DIM]>,
+    },
 }
 
 impl std::str::FromStr for StartSpec {

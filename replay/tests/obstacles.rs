@@ -54,18 +54,8 @@ fn modulation_never_penetrates_spheres_or_boxes_in_3d() {
         .into_iter()
         .filter(|p| sc.containing(p).is_none())
         .collect();
-    let dir = tempfile::tempdir().unwrap();
-    let csv = dir.path().join("starts.csv");
-    std::fs::write(
-        &csv,
-        outside
-            .iter()
-            .map(|p| format!("{},{},{}\n", p[0], p[1], p[2]))
-            .collect::<String>(),
-    )
-    .unwrap();
     s.plan = replay::Plan::Starts {
-        starts: StartSpec::File { path: csv },
+        starts: StartSpec::Points { points: outside },
         goal: None,
     };
     let replay = request(&field, s, Some(sc)).generate(&|| {}).unwrap();
@@ -127,18 +117,8 @@ fn modulation_never_penetrates_in_2d_and_reaches_the_goal_around_the_obstacles()
         .collect();
     let n = outside.len();
     assert!(n > 1500 && n < 1600, "{n}");
-    let dir = tempfile::tempdir().unwrap();
-    let csv = dir.path().join("starts.csv");
-    std::fs::write(
-        &csv,
-        outside
-            .iter()
-            .map(|p| format!("{},{}\n", p[0], p[1]))
-            .collect::<String>(),
-    )
-    .unwrap();
     s.plan = replay::Plan::Starts {
-        starts: StartSpec::File { path: csv },
+        starts: StartSpec::Points { points: outside },
         goal: None,
     };
     let replay = request(&field, s, Some(sc)).generate(&|| {}).unwrap();
@@ -174,18 +154,9 @@ fn the_potential_method_is_counted_honestly() {
         .into_iter()
         .filter(|p| sc.containing(&p[..2]).is_none())
         .collect();
-    let dir = tempfile::tempdir().unwrap();
-    let csv = dir.path().join("starts.csv");
-    std::fs::write(
-        &csv,
-        outside
-            .iter()
-            .map(|p| format!("{},{}\n", p[0], p[1]))
-            .collect::<String>(),
-    )
-    .unwrap();
+    let count = outside.len();
     s.plan = replay::Plan::Starts {
-        starts: StartSpec::File { path: csv },
+        starts: StartSpec::Points { points: outside },
         goal: None,
     };
     let replay = request(&field, s, Some(sc)).generate(&|| {}).unwrap();
@@ -223,7 +194,7 @@ fn the_potential_method_is_counted_honestly() {
     println!(
         "potential 2-D: {} of {} starts",
         replay.summary.line(),
-        outside.len()
+        count
     );
     // The step guard keeps even the singular potential out of the sphere.
     assert_eq!(penetrating, 0);
@@ -233,10 +204,8 @@ fn the_potential_method_is_counted_honestly() {
 fn potential_creates_a_stuck_point_on_the_line_behind_a_point_obstacle() {
     let field = LinearField::isotropic(2, 1.0, &[0.0, 0.0]);
     let sc = scene("method = \"potential\"\n[[obstacle]]\nkind = \"point\"\ncenter = [0.5, 0.0]\n");
-    let dir = tempfile::tempdir().unwrap();
-    let csv = dir.path().join("starts.csv");
-    std::fs::write(&csv, "1.0,0.0\n1.0,0.2\n").unwrap();
-    let mut s = settings(StartSpec::File { path: csv }, None, cube(-1.0, 1.0, 2));
+    let points = vec![[1.0, 0.0, 0.0], [1.0, 0.2, 0.0]];
+    let mut s = settings(StartSpec::Points { points }, None, cube(-1.0, 1.0, 2));
     s.stop.time_limit_s = 30.0;
     let replay = request(&field, s, Some(sc)).generate(&|| {}).unwrap();
     let (behind, beside) = (&replay.rollouts[0].report, &replay.rollouts[1].report);
@@ -249,4 +218,23 @@ fn potential_creates_a_stuck_point_on_the_line_behind_a_point_obstacle() {
         (0.01 * (1.0 / d - 10.0) / (d * d) - x).abs() < 1e-3,
         "stalled at {x}"
     );
+}
+
+#[test]
+fn given_points_are_the_starts_and_no_points_is_an_error() {
+    let field = LinearField::isotropic(2, 1.0, &[0.0, 0.0]);
+    let points = vec![[0.5, 0.25, 0.0], [-0.75, 0.5, 0.0]];
+    let s = settings(StartSpec::Points { points }, None, cube(-1.0, 1.0, 2));
+    let replay = request(&field, s, None).generate(&|| {}).unwrap();
+    let firsts: Vec<_> = replay.rollouts.iter().map(|r| r.positions[0]).collect();
+    assert_eq!(firsts.len(), 2);
+    assert_eq!(firsts[0][..2], [0.5, 0.25]);
+    assert_eq!(firsts[1][..2], [-0.75, 0.5]);
+    let none = settings(
+        StartSpec::Points { points: vec![] },
+        None,
+        cube(-1.0, 1.0, 2),
+    );
+    let err = request(&field, none, None).generate(&|| {}).unwrap_err();
+    assert!(err.to_string().contains("no start points"), "{err}");
 }

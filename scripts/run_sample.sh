@@ -14,7 +14,7 @@ mkdir -p "$out"
 
 echo "== ingest: the right hand's reaches from the Kinect bag"
 "$bin/cdsp-ingest" sample_logs/kinect_reach.bag -o "$out/demos.mcap" --rrd "$out/demos.rrd"
-echo "== learn: a certified contracting model (h = 6, as in the paper)"
+echo "== learn: the default certified model (a flow, chosen on held-out demonstrations)"
 "$bin/cdsp-learn" "$out/demos.mcap" -o "$out/model.mcap" --rrd "$out/train.rrd"
 "$bin/cdsp-learn" certify "$out/model.mcap"
 echo "== replay: rollouts from the demonstrations' starts and 50 random starts"

@@ -47,11 +47,29 @@ pub enum CertificateMethod {
     Polynomial { p: Vec<Vec<f64>> },
 }
 
+/// Which kind of [`CertificateMethod`] a report or an error is about (serialised and printed as `vertex` or
+/// `polynomial`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum MethodKind {
+    Vertex,
+    Polynomial,
+}
+
+impl std::fmt::Display for MethodKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            MethodKind::Vertex => "vertex",
+            MethodKind::Polynomial => "polynomial",
+        })
+    }
+}
+
 impl CertificateMethod {
-    pub fn name(&self) -> &'static str {
+    pub fn kind(&self) -> MethodKind {
         match self {
-            CertificateMethod::Vertex => "vertex",
-            CertificateMethod::Polynomial { .. } => "polynomial",
+            CertificateMethod::Vertex => MethodKind::Vertex,
+            CertificateMethod::Polynomial { .. } => MethodKind::Polynomial,
         }
     }
 }
@@ -73,8 +91,7 @@ pub struct CertificateReport {
     pub rate: f64,
     /// Largest eigenvalue that had to be negative (negative: contracting with room to spare).
     pub margin: f64,
-    /// `"vertex"` or `"polynomial"`.
-    pub method: String,
+    pub method: MethodKind,
     /// M, row-major.
     pub metric: Vec<f64>,
     /// The recomputed bounds of the warp, for a warped model.
@@ -313,7 +330,7 @@ pub enum CertificateError {
     MetricNotPositiveDefinite { min_eigenvalue: f64, tolerance: f64 },
     #[error("the {method} certificate does not hold: margin {margin:e} is not below −{tolerance:e} (rate {rate})")]
     NotContracting {
-        method: String,
+        method: MethodKind,
         margin: f64,
         tolerance: f64,
         rate: f64,
@@ -433,14 +450,14 @@ pub fn verify(
         Ok(CertificateReport {
             rate: cert.rate,
             margin,
-            method: cert.method.name().into(),
+            method: cert.method.kind(),
             metric: cert.metric.clone(),
             warp: None,
             flow: None,
         })
     } else {
         Err(CertificateError::NotContracting {
-            method: cert.method.name().into(),
+            method: cert.method.kind(),
             margin,
             tolerance: tol,
             rate: cert.rate,
@@ -769,7 +786,7 @@ mod tests {
         };
         let report = verify(&contracting(), &cert).unwrap();
         assert!((report.margin - (-0.5)).abs() < 1e-12, "{report:?}");
-        assert_eq!(report.method, "vertex");
+        assert_eq!(report.method, MethodKind::Vertex);
         let err = verify(&expanding(), &cert).unwrap_err();
         assert!(
             matches!(err, CertificateError::NotContracting { margin, .. } if margin > 1.0),

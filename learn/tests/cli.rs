@@ -480,7 +480,7 @@ fn certify_and_eval_print_json_summaries() {
     let c = json_of(&cdsp_learn(&["certify", &f.s("m.mcap"), "--json"]));
     let report = Model::load(&f.path("m.mcap")).unwrap().verify().unwrap();
     assert_eq!(c["certified"], true);
-    assert_eq!(c["method"], report.method.as_str());
+    assert_eq!(c["method"], report.method.to_string());
     assert_eq!(c["margin"].as_f64().unwrap(), report.margin);
     assert!(c["vertex_margin"].as_f64().unwrap() < 0.0, "{c}");
     assert!(c["witness_margin"].as_f64().unwrap() < 0.0, "{c}");

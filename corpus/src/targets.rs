@@ -262,7 +262,8 @@ pub fn pipeline(data: &[u8]) {
         });
     }
     let recording = Recording {
-        format: "fuzz".into(),
+        // Any format: the pipeline does not look at it.
+        format: ingest::Format::Ros1Bag,
         dim,
         tracks,
         segmentation: if per_episode {

@@ -1,7 +1,7 @@
 //! `demos.mcap`: writing demonstrations in the channel contract (`docs/contract.md`) and reading them back.
 
 use crate::demonstration::Demonstration;
-use crate::recording::Track;
+use crate::recording::{Format, Track};
 use contract::msgs::{Header, PointStamped, TfMessage, Time, TransformStamped, Vector3Stamped};
 use contract::{topics, McapFile, ReadError, Ros2McapWriter, WriterError};
 use nalgebra::Vector3;
@@ -16,8 +16,8 @@ use thiserror::Error;
 pub struct SourceRef {
     pub path: String,
     pub sha256: String,
-    /// Detected format, e.g. `ros1-bag`, `rosbag2-mcap`, `lasa-mat`.
-    pub format: String,
+    /// Detected format.
+    pub format: Format,
 }
 
 /// The `cdsp.ingest` metadata record: provenance and every setting of the run.
@@ -306,7 +306,7 @@ mod tests {
             sources: vec![SourceRef {
                 path: "kinect.bag".into(),
                 sha256: "00".repeat(32),
-                format: "ros1-bag".into(),
+                format: Format::Ros1Bag,
             }],
             joint: "right_hand".into(),
             user: Some("1".into()),

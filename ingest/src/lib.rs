@@ -18,4 +18,4 @@ pub use demos_file::{
     SourceRef,
 };
 pub use pipeline::{run as run_pipeline, Outcome, PipelineError, Report, Settings, Smoothing};
-pub use recording::{NaturalSegmentation, Recording, Track, TrackSample};
+pub use recording::{Format, NaturalSegmentation, Recording, Track, TrackSample};

@@ -357,7 +357,7 @@ fn ingest_one(
         source: SourceRef {
             path: input.display().to_string(),
             sha256,
-            format: recording.format.clone(),
+            format: recording.format,
         },
         dim: recording.dim,
         settings,

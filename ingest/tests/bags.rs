@@ -50,7 +50,7 @@ fn check_bag(fx: &Fixtures, name: &str, path: &Path, format: &str) {
     for (topic, want) in tracks {
         let rec = open(path, (topic != "/tf").then_some(topic.as_str()))
             .unwrap_or_else(|e| panic!("{name} {topic}: {e}"));
-        assert_eq!(rec.format, format);
+        assert_eq!(rec.format.name(), format);
         assert_eq!(rec.dim, 3);
         assert_eq!(rec.segmentation, NaturalSegmentation::Continuous);
         let want = want.as_array().unwrap();

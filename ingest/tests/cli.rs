@@ -156,7 +156,7 @@ fn the_ros2_copy_gives_the_same_demonstrations() {
         ingest::read_demonstrations(&ros2).unwrap(),
     );
     assert_eq!(ros1.demos, ros2.demos);
-    assert_eq!(ros2.record.sources[0].format, "rosbag2-mcap");
+    assert_eq!(ros2.record.sources[0].format, ingest::Format::Rosbag2Mcap);
 }
 
 #[test]

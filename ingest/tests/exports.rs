@@ -59,7 +59,7 @@ fn floats(v: &Value) -> Vec<f64> {
 /// Checks LASA-shaped demos against `[{pos: [[x...], [y...]], t: [...]}]` as Python read or wrote them.
 fn assert_lasa_matches(rec: &Recording, expected: &Value, tol: f64, what: &str) {
     let expected = expected.as_array().unwrap();
-    assert_eq!(rec.format, "lasa-mat");
+    assert_eq!(rec.format, ingest::Format::LasaMat);
     assert_eq!(rec.dim, 2);
     assert_eq!(rec.segmentation, NaturalSegmentation::OnePerEpisode);
     assert_eq!(rec.tracks.len(), expected.len(), "{what}: number of demos");
@@ -287,7 +287,7 @@ fn kinect_v2_csv_from_python_matches_in_any_column_order() {
     let expected = json(&skeleton_dir().join("expected.json"));
     for name in ["session.csv", "usec.csv"] {
         let rec = open(&skeleton_dir().join(name)).unwrap_or_else(|e| panic!("{name}: {e}"));
-        assert_eq!((rec.format.as_str(), rec.dim), ("kinect-v2-csv", 3));
+        assert_eq!((rec.format.name(), rec.dim), ("kinect-v2-csv", 3));
         assert_eq!(rec.segmentation, NaturalSegmentation::Continuous);
         assert!(rec
             .tracks
@@ -315,7 +315,7 @@ fn ntu_skeleton_from_python_matches() {
     let expected = json(&skeleton_dir().join("expected.json"));
     let name = "S001C001P001R001A001.skeleton";
     let rec = open(&skeleton_dir().join(name)).unwrap();
-    assert_eq!((rec.format.as_str(), rec.dim), ("ntu-skeleton", 3));
+    assert_eq!((rec.format.name(), rec.dim), ("ntu-skeleton", 3));
     assert_tracks_match(&rec, &expected[name], name);
     assert_eq!(rec.bones.len(), 24);
     assert_eq!(rec.topics["frames"].messages, 20);
@@ -358,7 +358,7 @@ fn hand_written_ntu_skeleton_reads_values_and_30_hz_stamps() {
 fn azure_kinect_json_from_python_matches_in_metres() {
     let expected = json(&skeleton_dir().join("expected.json"));
     let rec = open(&skeleton_dir().join("body.json")).unwrap();
-    assert_eq!((rec.format.as_str(), rec.dim), ("azure-kinect-json", 3));
+    assert_eq!((rec.format.name(), rec.dim), ("azure-kinect-json", 3));
     assert!(rec
         .tracks
         .iter()

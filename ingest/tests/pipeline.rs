@@ -134,7 +134,8 @@ impl Session {
 
 fn recording(tracks: Vec<Track>, dim: usize, segmentation: NaturalSegmentation) -> Recording {
     Recording {
-        format: "synthetic".into(),
+        // Any format: the pipeline does not look at it.
+        format: ingest::Format::Ros1Bag,
         dim,
         tracks,
         segmentation,

@@ -27,7 +27,7 @@ fn a_demonstration_without_samples_is_refused() {
         sources: vec![SourceRef {
             path: "kinect.bag".into(),
             sha256: "00".repeat(32),
-            format: "ros1-bag".into(),
+            format: ingest::Format::Ros1Bag,
         }],
         joint: "right_hand".into(),
         user: None,

@@ -61,7 +61,7 @@ fn recording() -> Recording {
     };
     let shoulder = Vector3::new(0.2, -0.3, 1.4);
     Recording {
-        format: "ros1-bag".into(),
+        format: ingest::Format::Ros1Bag,
         dim: 3,
         tracks: vec![
             track("right_hand", &|t, p| (!lost(t)).then_some(p)),

@@ -230,7 +230,7 @@ mod tests {
                 sources: vec![SourceRef {
                     path: format!("{sha}.bag"),
                     sha256: format!("bag-{sha}"),
-                    format: "ros1-bag".into(),
+                    format: ingest::Format::Ros1Bag,
                 }],
                 joint: "right_hand".into(),
                 user: Some("1".into()),

@@ -49,7 +49,7 @@ fn record() -> IngestRecord {
         sources: vec![SourceRef {
             path: "synthetic.bag".into(),
             sha256: "ab".repeat(32),
-            format: "ros1-bag".into(),
+            format: ingest::Format::Ros1Bag,
         }],
         joint: "right_hand".into(),
         user: Some("1".into()),

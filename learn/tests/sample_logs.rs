@@ -33,7 +33,7 @@ fn write_sample_demos(out: &Path) -> usize {
         sources: vec![SourceRef {
             path: "sample_logs/kinect_reach.bag".into(),
             sha256: contract::sha256_file(&bag).unwrap(),
-            format: recording.format.clone(),
+            format: recording.format,
         }],
         joint: "right_hand".into(),
         user: Some("1".into()),

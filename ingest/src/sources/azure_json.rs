@@ -9,7 +9,7 @@
 
 use super::joints::{self, SkeletonTracks, AZURE_KINECT};
 use super::SourceError;
-use crate::recording::{Recording, TopicInfo};
+use crate::recording::{Format, Recording, TopicInfo};
 use nalgebra::Vector3;
 use serde::Deserialize;
 use std::collections::BTreeMap;
@@ -126,5 +126,5 @@ pub fn read(path: &Path) -> Result<Recording, SourceError> {
             messages: frames.len() as u64,
         },
     )]);
-    Ok(tracks.finish("azure-kinect-json", topics))
+    Ok(tracks.finish(Format::AzureKinectJson, topics))
 }

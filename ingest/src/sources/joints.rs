@@ -5,7 +5,7 @@
 //! kinect2_tracker `hand_right`); the pipeline selects joints by the canonical name only, so `--joint
 //! right_hand` means the same body part whatever the recording came from.
 
-use crate::recording::{NaturalSegmentation, Recording, TopicInfo, Track, TrackSample};
+use crate::recording::{Format, NaturalSegmentation, Recording, TopicInfo, Track, TrackSample};
 use nalgebra::Vector3;
 use std::collections::{BTreeMap, HashMap, HashSet};
 
@@ -280,7 +280,7 @@ impl<'t> SkeletonTracks<'t> {
     }
 
     /// The recording: continuous (cut at rest later), with the table's bones between joints present.
-    pub fn finish(self, format: &str, topics: BTreeMap<String, TopicInfo>) -> Recording {
+    pub fn finish(self, format: Format, topics: BTreeMap<String, TopicInfo>) -> Recording {
         let present: HashSet<&str> = self.tracks.iter().map(|t| t.joint.as_str()).collect();
         let bones = self
             .table
@@ -289,7 +289,7 @@ impl<'t> SkeletonTracks<'t> {
             .filter(|(a, b)| present.contains(a.as_str()) && present.contains(b.as_str()))
             .collect();
         Recording {
-            format: format.to_string(),
+            format,
             dim: 3,
             tracks: self.tracks,
             segmentation: NaturalSegmentation::Continuous,
@@ -396,7 +396,7 @@ mod tests {
             Vector3::new(1.0, 1.0, 1.0),
             true,
         );
-        let rec = tracks.finish("test", BTreeMap::new());
+        let rec = tracks.finish(Format::KinectV2Csv, BTreeMap::new());
         assert_eq!(rec.tracks.len(), 3);
         let seven: Vec<_> = rec
             .tracks_of("right_hand", Some("7"))

@@ -14,7 +14,7 @@
 
 use super::joints::{self, SkeletonTracks, KINECT_V2};
 use super::SourceError;
-use crate::recording::{Recording, TopicInfo};
+use crate::recording::{Format, Recording, TopicInfo};
 use nalgebra::Vector3;
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -157,7 +157,7 @@ pub fn read(path: &Path) -> Result<Recording, SourceError> {
             messages: rows,
         },
     )]);
-    Ok(tracks.finish("kinect-v2-csv", topics))
+    Ok(tracks.finish(Format::KinectV2Csv, topics))
 }
 
 fn layout(headers: &csv::StringRecord) -> Result<Layout, String> {

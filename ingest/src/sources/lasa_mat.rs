@@ -8,7 +8,7 @@
 
 use super::matfile::{self, MatArray, MatValue};
 use super::SourceError;
-use crate::recording::{NaturalSegmentation, Recording, TopicInfo, Track, TrackSample};
+use crate::recording::{Format, NaturalSegmentation, Recording, TopicInfo, Track, TrackSample};
 use nalgebra::Vector3;
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -59,7 +59,7 @@ pub fn read(path: &Path) -> Result<Recording, SourceError> {
         },
     )]);
     Ok(Recording {
-        format: "lasa-mat".into(),
+        format: Format::LasaMat,
         dim: 2,
         tracks,
         segmentation: NaturalSegmentation::OnePerEpisode,

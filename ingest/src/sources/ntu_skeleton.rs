@@ -15,7 +15,7 @@
 use super::joints::{SkeletonTracks, KINECT_V2};
 use super::kinect_csv::FRAME;
 use super::SourceError;
-use crate::recording::{Recording, TopicInfo};
+use crate::recording::{Format, Recording, TopicInfo};
 use nalgebra::Vector3;
 use std::collections::BTreeMap;
 use std::io::BufRead;
@@ -165,5 +165,5 @@ fn parse(reader: impl BufRead) -> Result<Recording, String> {
             messages: frames as u64,
         },
     )]);
-    Ok(tracks.finish("ntu-skeleton", topics))
+    Ok(tracks.finish(Format::NtuSkeleton, topics))
 }

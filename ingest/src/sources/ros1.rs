@@ -14,12 +14,9 @@ use super::ros_topics::{
     effective_stamp, Batch, MessageKind, StampedPoint, TopicCollector, Transform, WantedTopic,
 };
 use super::{SourceError, SourceOptions};
-use crate::recording::Recording;
+use crate::recording::{Format, Recording};
 use bag::{BagError, Connection};
 use std::path::Path;
-
-/// The `Recording::format` of ROS 1 bags.
-pub const FORMAT: &str = "ros1-bag";
 
 /// Reads the selected topic of a ROS 1 bag (see [`SourceOptions::topic`]; `/tf` by default).
 pub fn open(path: &Path, options: &SourceOptions) -> Result<Recording, SourceError> {
@@ -77,7 +74,7 @@ pub fn open_with(
         collector.count(&c.topic, c.messages);
     }
     let left_out = collector.left_out_samples();
-    let recording = collector.finish(path, FORMAT)?;
+    let recording = collector.finish(path, Format::Ros1Bag)?;
     let joints = recording.joints();
     match &options.only_joint {
         // The pipeline's default joint is the only one of a single-joint recording: here one whose

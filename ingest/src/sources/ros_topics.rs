@@ -9,7 +9,7 @@
 
 use super::tf::{self, SkeletonBuilder};
 use super::{SourceError, SourceOptions};
-use crate::recording::{NaturalSegmentation, Recording, TopicInfo, Track, TrackSample};
+use crate::recording::{Format, NaturalSegmentation, Recording, TopicInfo, Track, TrackSample};
 use nalgebra::Vector3;
 use std::collections::{BTreeMap, HashMap};
 use std::path::Path;
@@ -342,7 +342,7 @@ impl TopicCollector {
     }
 
     /// The recording, or why there is none (the selected topic is missing, or holds no skeleton).
-    pub fn finish(self, path: &Path, format: &str) -> Result<Recording, SourceError> {
+    pub fn finish(self, path: &Path, format: Format) -> Result<Recording, SourceError> {
         let Some(kind) = self.kind else {
             return Err(SourceError::NoSuchTopic {
                 path: path.into(),
@@ -382,7 +382,7 @@ impl TopicCollector {
             }
         };
         Ok(Recording {
-            format: format.to_owned(),
+            format,
             dim: 3,
             tracks,
             segmentation: NaturalSegmentation::Continuous,
@@ -457,7 +457,7 @@ mod tests {
             None
         );
         c.count("/hand", 3);
-        let err = c.finish(path, "ros1-bag").unwrap_err().to_string();
+        let err = c.finish(path, Format::Ros1Bag).unwrap_err().to_string();
         assert!(
             err.contains("no topic /tf")
                 && err.contains("/hand (geometry_msgs/PointStamped, 3 messages)"),

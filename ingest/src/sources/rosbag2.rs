@@ -10,14 +10,11 @@
 
 use super::ros_topics::{MessageKind, StampedPoint, StampedTransform, TopicCollector};
 use super::{find_rosbag2_storage, SourceError, SourceOptions};
-use crate::recording::Recording;
+use crate::recording::{Format, Recording};
 use contract::msgs::{PointStamped, PoseStamped, RosMessage, TfMessage, Time, TransformStamped};
 use contract::CdrError;
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
-
-pub const FORMAT_MCAP: &str = "rosbag2-mcap";
-pub const FORMAT_SQLITE: &str = "rosbag2-sqlite3";
 
 /// The storage file of a bag given as a file or as its directory.
 fn storage(path: &Path) -> Result<PathBuf, SourceError> {
@@ -93,7 +90,7 @@ pub fn open_mcap(path: &Path, options: &SourceOptions) -> Result<Recording, Sour
     for (topic, _, count) in channels.values() {
         collector.count(topic, *count);
     }
-    collector.finish(path, FORMAT_MCAP)
+    collector.finish(path, Format::Rosbag2Mcap)
 }
 
 /// Reads the selected topic of a rosbag2 sqlite3 bag.
@@ -161,7 +158,7 @@ pub fn open_sqlite(path: &Path, options: &SourceOptions) -> Result<Recording, So
             })?;
         }
     }
-    collector.finish(path, FORMAT_SQLITE)
+    collector.finish(path, Format::Rosbag2Sqlite3)
 }
 
 /// Why a CDR message could not be used.

@@ -15,7 +15,7 @@ use learn::Model;
 use std::path::Path;
 
 mod common;
-use common::{demo_set, paper, GOAL};
+use common::{assert_jacobian_matches_differences, demo_set, paper, GOAL};
 
 fn fit(set: &DemoSet, settings: &FitSettings) -> Learned {
     learn_model(set, &DataOptions::default(), settings, &mut |_| {}).unwrap()
@@ -111,24 +111,7 @@ fn goal_is_exact_jacobian_agrees_and_far_starts_converge() {
 
     // The analytic Jacobian against central differences, on the data and far from it.
     for x in [[3.4, -0.6], [2.1, -1.9], [3.0 + 40.0, -1.0 - 25.0]] {
-        let mut jac = [0.0; 4];
-        model.jacobian(&x, &GOAL, &mut jac);
-        let eps = 1e-6;
-        for c in 0..2 {
-            let (mut xp, mut xm) = (x, x);
-            xp[c] += eps;
-            xm[c] -= eps;
-            let (mut fp, mut fm) = ([0.0; 2], [0.0; 2]);
-            model.velocity(&xp, &GOAL, &mut fp);
-            model.velocity(&xm, &GOAL, &mut fm);
-            for r in 0..2 {
-                let fd = (fp[r] - fm[r]) / (2.0 * eps);
-                assert!(
-                    (fd - jac[r * 2 + c]).abs() < 1e-5 * (1.0 + fd.abs()),
-                    "J[{r}][{c}] at {x:?}"
-                );
-            }
-        }
+        assert_jacobian_matches_differences(&model, x, 1e-5);
     }
 
     // From a hundred times the data's radius, in eight directions: within the time the certificate

@@ -15,7 +15,7 @@ use nalgebra::DMatrix;
 use std::path::Path;
 
 mod common;
-use common::{demo_set, paper, GOAL};
+use common::{assert_jacobian_matches_differences, demo_set, paper, GOAL};
 
 fn warped_settings() -> FitSettings {
     FitSettings {
@@ -235,25 +235,7 @@ fn the_sampled_witness_agrees_and_nearby_trajectories_contract_at_the_certified_
 #[test]
 fn the_jacobian_of_the_warped_field_matches_finite_differences() {
     let model = fit(&warped_settings()).model;
-    let eps = 1e-6;
     for x in [[3.5, -0.6], [2.1, -1.9], [0.0, 4.0]] {
-        let mut jac = [0.0; 4];
-        model.jacobian(&x, &GOAL, &mut jac);
-        for c in 0..2 {
-            let (mut xp, mut xm) = (x, x);
-            xp[c] += eps;
-            xm[c] -= eps;
-            let (mut fp, mut fm) = ([0.0; 2], [0.0; 2]);
-            model.velocity(&xp, &GOAL, &mut fp);
-            model.velocity(&xm, &GOAL, &mut fm);
-            for r in 0..2 {
-                let fd = (fp[r] - fm[r]) / (2.0 * eps);
-                assert!(
-                    (fd - jac[r * 2 + c]).abs() < 1e-6 * (1.0 + fd.abs()),
-                    "J[{r}][{c}] at {x:?}: {} vs {fd}",
-                    jac[r * 2 + c]
-                );
-            }
-        }
+        assert_jacobian_matches_differences(&model, x, 1e-6);
     }
 }

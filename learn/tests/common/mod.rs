@@ -3,6 +3,7 @@
 
 use ingest::{DemoSet, Demonstration, IngestRecord};
 use learn::fit::{Family, FitSettings};
+use learn::Model;
 use nalgebra::Vector3;
 
 pub const GOAL: [f64; 2] = [3.0, -1.0];
@@ -68,5 +69,29 @@ pub fn paper() -> FitSettings {
     FitSettings {
         family: Family::Network,
         ..FitSettings::default()
+    }
+}
+
+/// The model's analytic Jacobian at `x` (goal [`GOAL`]) against central differences of its velocity, to a
+/// relative tolerance `tol`.
+pub fn assert_jacobian_matches_differences(model: &Model, x: [f64; 2], tol: f64) {
+    let mut jac = [0.0; 4];
+    model.jacobian(&x, &GOAL, &mut jac);
+    let eps = 1e-6;
+    for c in 0..2 {
+        let (mut xp, mut xm) = (x, x);
+        xp[c] += eps;
+        xm[c] -= eps;
+        let (mut fp, mut fm) = ([0.0; 2], [0.0; 2]);
+        model.velocity(&xp, &GOAL, &mut fp);
+        model.velocity(&xm, &GOAL, &mut fm);
+        for r in 0..2 {
+            let fd = (fp[r] - fm[r]) / (2.0 * eps);
+            assert!(
+                (fd - jac[r * 2 + c]).abs() < tol * (1.0 + fd.abs()),
+                "J[{r}][{c}] at {x:?}: {} vs {fd}",
+                jac[r * 2 + c]
+            );
+        }
     }
 }

@@ -12,4 +12,8 @@ export PATH="$PWD/.venv/bin:$PATH"
 cargo fmt --all --check
 cargo clippy --workspace --all-targets --locked -- -D warnings
 RUSTDOCFLAGS="-D warnings" cargo doc --workspace --no-deps --locked --quiet
-cargo test --workspace --locked --no-fail-fast "$@"
+status=0
+cargo test --workspace --locked --no-fail-fast "$@" || status=$?
+# The Python package (installed by setup.sh) against the tools and the example that cargo test has just built.
+.venv/bin/python -m pytest -p no:cacheprovider python/tests || status=$?
+exit $status

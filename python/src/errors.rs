@@ -1,0 +1,63 @@
+//! cdsp's errors as Python exceptions, with the messages the command-line tools print.
+
+use pyo3::exceptions::{PyException, PyFileNotFoundError, PyOSError, PyPermissionError};
+use pyo3::prelude::*;
+use std::error::Error;
+use std::path::Path;
+
+pyo3::create_exception!(
+    cdsp,
+    CdspError,
+    PyException,
+    "Base class of the errors of cdsp files and models."
+);
+pyo3::create_exception!(
+    cdsp,
+    FileFormatError,
+    CdspError,
+    "A file is not what was asked for: not MCAP, damaged, of another kind (a demos file given as a model), or with a malformed record."
+);
+pyo3::create_exception!(
+    cdsp,
+    UncertifiedModelError,
+    CdspError,
+    "The model's contraction certificate is missing or does not verify (open it with allow_uncertified=True to use it anyway)."
+);
+
+pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    let py = m.py();
+    m.add("CdspError", py.get_type::<CdspError>())?;
+    m.add("FileFormatError", py.get_type::<FileFormatError>())?;
+    m.add(
+        "UncertifiedModelError",
+        py.get_type::<UncertifiedModelError>(),
+    )?;
+    Ok(())
+}
+
+/// A file error: `FileNotFoundError`/`PermissionError`/`OSError` when the file itself cannot be read,
+/// else [`FileFormatError`]; the message is the error's own text, as the tools print it after `error: `.
+pub fn file_error(e: &(dyn Error + 'static)) -> PyErr {
+    let message = e.to_string();
+    let mut cause: Option<&(dyn Error + 'static)> = Some(e);
+    while let Some(c) = cause {
+        if let Some(io) = c.downcast_ref::<std::io::Error>() {
+            return match io.kind() {
+                std::io::ErrorKind::NotFound => PyFileNotFoundError::new_err(message),
+                std::io::ErrorKind::PermissionDenied => PyPermissionError::new_err(message),
+                _ => PyOSError::new_err(message),
+            };
+        }
+        cause = c.source();
+    }
+    FileFormatError::new_err(message)
+}
+
+/// `cdsp-replay`'s refusal of an uncertified model, naming the Python keyword instead of the option.
+pub fn uncertified(path: &Path, reason: &str) -> PyErr {
+    UncertifiedModelError::new_err(format!(
+        "model {} is not certified as contracting: {reason}. Its rollouts may not converge; pass \
+         allow_uncertified=True to use it anyway (certify() then says why it is refused)",
+        path.display()
+    ))
+}

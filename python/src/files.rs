@@ -1,0 +1,220 @@
+//! `cdsp.read_demos`, `cdsp.read_rollouts` and the objects they return (`Demonstration`, `Rollout`;
+//! `Model.rollout` returns a `Rollout` too).
+
+use crate::convert;
+use crate::errors;
+use crate::rollouts_file::{self, StoredRollout};
+use numpy::{PyArray1, PyArrayDyn, PyUntypedArrayMethods};
+use pyo3::prelude::*;
+use pyo3::types::PyList;
+use std::path::PathBuf;
+
+/// One demonstration of a demos (or model) file; every array is read-only.
+#[pyclass(frozen, get_all, module = "cdsp", name = "Demonstration")]
+pub struct Demonstration {
+    index: usize,
+    frame_id: String,
+    dim: usize,
+    stamps_ns: Py<PyArray1<u64>>,
+    t: Py<PyArray1<f64>>,
+    position: Py<PyArrayDyn<f64>>,
+    velocity: Py<PyArrayDyn<f64>>,
+    source: Py<PyAny>,
+    record: Py<PyAny>,
+}
+
+#[pymethods]
+impl Demonstration {
+    fn __len__(&self, py: Python<'_>) -> usize {
+        self.stamps_ns.bind(py).len()
+    }
+
+    fn __repr__(&self, py: Python<'_>) -> String {
+        format!(
+            "Demonstration(index={}, frame_id={:?}, dim={}, samples={})",
+            self.index,
+            self.frame_id,
+            self.dim,
+            self.__len__(py)
+        )
+    }
+}
+
+/// The recording demonstration `k` came from, when the record says: its only source, or the entry of a
+/// merged ingest file whose range holds `k`.
+fn source_of(record: &ingest::IngestRecord, k: usize) -> Option<serde_json::Value> {
+    if let [only] = record.sources.as_slice() {
+        return serde_json::to_value(only).ok();
+    }
+    let merged = record.summary.get("merged")?.as_array()?;
+    merged.iter().find_map(|entry| {
+        let first = entry.get("first_demo")?.as_u64()? as usize;
+        let count = entry.get("demos")?.as_u64()? as usize;
+        (first..first + count)
+            .contains(&k)
+            .then(|| entry.get("source").cloned())
+            .flatten()
+    })
+}
+
+#[pyfunction]
+pub fn read_demos(py: Python<'_>, path: PathBuf) -> PyResult<Vec<Demonstration>> {
+    let set = py
+        .detach(|| ingest::read_demonstrations(&path))
+        .map_err(|e| errors::file_error(&e))?;
+    let record_value = serde_json::to_value(&set.record)
+        .map_err(|e| errors::FileFormatError::new_err(e.to_string()))?;
+    let record = convert::json_to_py(py, &record_value)?.unbind();
+    set.demos
+        .iter()
+        .enumerate()
+        .map(|(k, d)| {
+            let n = d.dim;
+            let source = match source_of(&set.record, k) {
+                Some(s) => convert::json_to_py(py, &s)?.unbind(),
+                None => py.None(),
+            };
+            Ok(Demonstration {
+                index: k,
+                frame_id: d.frame_id.clone(),
+                dim: n,
+                stamps_ns: convert::vector_array(py, d.stamps_ns.clone())?.unbind(),
+                t: convert::vector_array(py, d.times_s())?.unbind(),
+                position: convert::points_array(
+                    py,
+                    d.positions.iter().map(|p| [p.x, p.y, p.z]),
+                    n,
+                )?
+                .unbind(),
+                velocity: convert::points_array(
+                    py,
+                    d.velocities.iter().map(|v| [v.x, v.y, v.z]),
+                    n,
+                )?
+                .unbind(),
+                source: source.clone_ref(py),
+                record: record.clone_ref(py),
+            })
+        })
+        .collect()
+}
+
+/// One rollout: integrated by `Model.rollout`, or read from a rollouts file; every array is read-only.
+#[pyclass(frozen, get_all, module = "cdsp", name = "Rollout")]
+pub struct Rollout {
+    index: Option<usize>,
+    label: String,
+    t: Py<PyArray1<f64>>,
+    stamps_ns: Py<PyArray1<u64>>,
+    position: Py<PyArrayDyn<f64>>,
+    start: Py<PyArray1<f64>>,
+    goal: Py<PyArray1<f64>>,
+    end: Option<String>,
+    events: Py<PyAny>,
+    report: Py<PyAny>,
+}
+
+fn end_name(end: replay::integrate::EndReason) -> Option<String> {
+    serde_json::to_value(end)
+        .ok()
+        .and_then(|v| v.as_str().map(str::to_string))
+}
+
+impl Rollout {
+    /// A path of `replay::integrate::integrate`, stamped as `cdsp-replay` stamps it (rounded nanoseconds).
+    pub fn integrated(
+        py: Python<'_>,
+        path: replay::integrate::Path,
+        start: [f64; 3],
+        goal: [f64; 3],
+        n: usize,
+    ) -> PyResult<Rollout> {
+        let stamps: Vec<u64> = path
+            .times_s
+            .iter()
+            .map(|t| (t * 1e9).round().max(0.0) as u64)
+            .collect();
+        Ok(Rollout {
+            index: None,
+            label: String::new(),
+            stamps_ns: convert::vector_array(py, stamps)?.unbind(),
+            position: convert::points_array(py, path.positions.iter().copied(), n)?.unbind(),
+            t: convert::vector_array(py, path.times_s)?.unbind(),
+            start: convert::vector_array(py, start[..n].to_vec())?.unbind(),
+            goal: convert::vector_array(py, goal[..n].to_vec())?.unbind(),
+            end: end_name(path.end),
+            events: PyList::empty(py).into_any().unbind(),
+            report: py.None(),
+        })
+    }
+
+    fn stored(py: Python<'_>, r: StoredRollout, n: usize) -> PyResult<Rollout> {
+        let point = |key: &str| -> Option<Vec<f64>> {
+            let values = r.row.get(key)?.as_array()?;
+            values.iter().map(|c| c.as_f64()).collect()
+        };
+        let start = point("start")
+            .or_else(|| r.positions.first().map(|p| p[..n].to_vec()))
+            .unwrap_or_default();
+        let goal = point("goal").unwrap_or_default();
+        let events: Vec<serde_json::Value> = r
+            .events
+            .iter()
+            .map(|e| {
+                serde_json::json!({
+                    "kind": if e.kind == contract::msgs::cdsp::ReplayEvent::DWELL { "dwell" } else { "perturbation" },
+                    "sample": e.sample,
+                    "start_s": e.start_s,
+                    "end_s": e.end_s,
+                    "delta": e.delta,
+                })
+            })
+            .collect();
+        Ok(Rollout {
+            index: Some(r.index),
+            t: convert::vector_array(py, r.stamps_ns.iter().map(|&s| s as f64 * 1e-9).collect())?
+                .unbind(),
+            stamps_ns: convert::vector_array(py, r.stamps_ns)?.unbind(),
+            position: convert::points_array(py, r.positions.into_iter(), n)?.unbind(),
+            start: convert::vector_array(py, start)?.unbind(),
+            goal: convert::vector_array(py, goal)?.unbind(),
+            end: r
+                .row
+                .get("end")
+                .and_then(|e| e.as_str())
+                .map(str::to_string),
+            events: convert::json_to_py(py, &serde_json::Value::Array(events))?.unbind(),
+            report: convert::json_to_py(py, &r.row)?.unbind(),
+            label: r.label,
+        })
+    }
+}
+
+#[pymethods]
+impl Rollout {
+    fn __len__(&self, py: Python<'_>) -> usize {
+        self.stamps_ns.bind(py).len()
+    }
+
+    fn __repr__(&self, py: Python<'_>) -> String {
+        format!(
+            "Rollout(index={:?}, label={:?}, samples={}, end={:?})",
+            self.index,
+            self.label,
+            self.__len__(py),
+            self.end.as_deref().unwrap_or("unknown")
+        )
+    }
+}
+
+#[pyfunction]
+pub fn read_rollouts(py: Python<'_>, path: PathBuf) -> PyResult<Vec<Rollout>> {
+    let file = py
+        .detach(|| rollouts_file::read_rollouts(&path))
+        .map_err(|e| errors::file_error(&e))?;
+    let n = file.dim;
+    file.rollouts
+        .into_iter()
+        .map(|r| Rollout::stored(py, r, n))
+        .collect()
+}

@@ -1,0 +1,27 @@
+//! `cdsp._cdsp`: the Rust core of the `cdsp` Python package (`docs/python.md`).
+//!
+//! Thin by design: numpy arrays in and out ([`convert`]), cdsp's errors as Python exceptions with the
+//! tools' messages ([`errors`]), and the library calls themselves — [`model`] evaluates and rolls out a
+//! learned model with `learn` and `replay` exactly as `cdsp-replay` does, [`files`] reads the three kinds of
+//! file (`ingest::read_demonstrations`, [`rollouts_file`]).
+
+mod convert;
+mod errors;
+mod files;
+mod model;
+pub mod rollouts_file;
+
+use pyo3::prelude::*;
+
+#[pymodule]
+fn _cdsp(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add("__version__", contract::TOOL_VERSION)?;
+    errors::register(m)?;
+    m.add_class::<model::Model>()?;
+    m.add_class::<model::CertificateReport>()?;
+    m.add_class::<files::Demonstration>()?;
+    m.add_class::<files::Rollout>()?;
+    m.add_function(wrap_pyfunction!(files::read_demos, m)?)?;
+    m.add_function(wrap_pyfunction!(files::read_rollouts, m)?)?;
+    Ok(())
+}

@@ -1,0 +1,360 @@
+//! `cdsp.Model`: a learned model loaded as `cdsp-replay` loads it, evaluated and rolled out with the very
+//! functions `cdsp-replay` uses (`learn::Model::velocity`, `replay::integrate::integrate`).
+
+use crate::convert::{self, States};
+use crate::errors;
+use crate::files::Rollout;
+use numpy::{AllowTypeChange, PyArray1, PyArrayDyn, PyArrayLikeDyn, PyArrayMethods};
+use pyo3::exceptions::PyValueError;
+use pyo3::prelude::*;
+use replay::field::Towards;
+use replay::integrate::{integrate, Method, StopRule, Unguarded};
+use replay::model::{LoadError, LoadedModel};
+use std::path::PathBuf;
+use std::sync::Arc;
+
+/// Batches of at least this many states are evaluated with the GIL released (below it, releasing and
+/// taking it back costs more than it frees).
+const DETACHED_ROWS: usize = 256;
+
+struct Loaded {
+    path: PathBuf,
+    loaded: LoadedModel,
+}
+
+/// A learned contracting model bound to a goal; see the stubs (`cdsp/_cdsp.pyi`) for the Python API.
+#[pyclass(frozen, module = "cdsp", name = "Model")]
+pub struct Model {
+    shared: Arc<Loaded>,
+    goal: [f64; 3],
+}
+
+impl Model {
+    fn learned(&self) -> &learn::Model {
+        &self.shared.loaded.model
+    }
+
+    fn dim_(&self) -> usize {
+        self.learned().dim()
+    }
+
+    /// `out = f(x)` towards this model's goal for every row of `xs`.
+    fn velocities(&self, xs: &[f64], out: &mut [f64]) {
+        let (m, n) = (self.learned(), self.dim_());
+        let goal = &self.goal[..n];
+        for (x, v) in xs.chunks_exact(n).zip(out.chunks_exact_mut(n)) {
+            m.velocity(x, goal, v);
+        }
+    }
+
+    fn jacobians(&self, xs: &[f64], out: &mut [f64]) {
+        let (m, n) = (self.learned(), self.dim_());
+        let goal = &self.goal[..n];
+        for (x, j) in xs.chunks_exact(n).zip(out.chunks_exact_mut(n * n)) {
+            m.jacobian(x, goal, j);
+        }
+    }
+
+    /// Evaluates `eval` over the states in `x` into `width` values per state: `(width,)` for one state,
+    /// `(N, width)` (or `(N, n, n)` for Jacobians) for a batch.
+    fn map_states<'py>(
+        &self,
+        py: Python<'py>,
+        x: &PyArrayLikeDyn<'py, f64, AllowTypeChange>,
+        width: usize,
+        eval: fn(&Self, &[f64], &mut [f64]),
+        shape: fn(Python<'py>, Vec<f64>, usize) -> Bound<'py, PyArrayDyn<f64>>,
+    ) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+        let n = self.dim_();
+        let view = x.as_array();
+        match States::of(&view, n, "x")? {
+            States::One(x) => {
+                let mut out = [0.0; 9];
+                eval(self, &x[..n], &mut out[..width]);
+                let flat = PyArray1::from_slice(py, &out[..width]);
+                if width == n {
+                    Ok(flat.to_dyn().clone())
+                } else {
+                    Ok(flat.reshape([n, n])?.to_dyn().clone())
+                }
+            }
+            States::Batch { rows, data } => {
+                let xs = data.as_slice();
+                let mut out = vec![0.0; rows * width];
+                if rows >= DETACHED_ROWS {
+                    py.detach(|| eval(self, xs, &mut out));
+                } else {
+                    eval(self, xs, &mut out);
+                }
+                Ok(shape(py, out, n))
+            }
+        }
+    }
+}
+
+fn positive(value: f64, what: &str) -> PyResult<f64> {
+    if value.is_finite() && value > 0.0 {
+        Ok(value)
+    } else {
+        Err(PyValueError::new_err(format!(
+            "{what} must be a positive number, got {value}"
+        )))
+    }
+}
+
+#[pymethods]
+impl Model {
+    #[staticmethod]
+    #[pyo3(signature = (path, *, allow_uncertified = false))]
+    fn open(py: Python<'_>, path: PathBuf, allow_uncertified: bool) -> PyResult<Self> {
+        let loaded = py
+            .detach(|| replay::model::load(&path, allow_uncertified))
+            .map_err(|e| match e {
+                LoadError::Uncertified { path, reason } => errors::uncertified(&path, &reason),
+                other => errors::file_error(&other),
+            })?;
+        let mut goal = [0.0; 3];
+        let n = loaded.model.dim();
+        goal[..n].copy_from_slice(loaded.model.goal());
+        Ok(Model {
+            shared: Arc::new(Loaded { path, loaded }),
+            goal,
+        })
+    }
+
+    #[getter]
+    fn dim(&self) -> usize {
+        self.dim_()
+    }
+
+    #[getter]
+    fn goal<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        convert::vector_array(py, self.goal[..self.dim_()].to_vec())
+    }
+
+    #[getter]
+    fn training_goal<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        convert::vector_array(py, self.learned().goal().to_vec())
+    }
+
+    #[getter]
+    fn certified(&self) -> bool {
+        self.shared.loaded.certification.is_certified()
+    }
+
+    #[getter]
+    fn path(&self) -> PathBuf {
+        self.shared.path.clone()
+    }
+
+    #[getter]
+    fn sha256(&self) -> &str {
+        &self.shared.loaded.sha256
+    }
+
+    #[getter]
+    fn family(&self) -> String {
+        self.learned().family_name()
+    }
+
+    #[getter]
+    fn sample_period(&self) -> f64 {
+        self.learned().sample_period_s()
+    }
+
+    fn with_goal(&self, goal: PyArrayLikeDyn<'_, f64, AllowTypeChange>) -> PyResult<Self> {
+        let view = goal.as_array();
+        let goal = convert::one_state(&view, self.dim_(), "goal")?;
+        Ok(Model {
+            shared: Arc::clone(&self.shared),
+            goal,
+        })
+    }
+
+    fn velocity<'py>(
+        &self,
+        py: Python<'py>,
+        x: PyArrayLikeDyn<'py, f64, AllowTypeChange>,
+    ) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+        let n = self.dim_();
+        self.map_states(py, &x, n, Self::velocities, convert::batch_array)
+    }
+
+    fn jacobian<'py>(
+        &self,
+        py: Python<'py>,
+        x: PyArrayLikeDyn<'py, f64, AllowTypeChange>,
+    ) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+        let n = self.dim_();
+        self.map_states(py, &x, n * n, Self::jacobians, convert::blocks_array)
+    }
+
+    #[pyo3(signature = (x0, dt, steps, *, tol = 0.0))]
+    fn rollout(
+        &self,
+        py: Python<'_>,
+        x0: PyArrayLikeDyn<'_, f64, AllowTypeChange>,
+        dt: f64,
+        steps: usize,
+        tol: f64,
+    ) -> PyResult<Rollout> {
+        let n = self.dim_();
+        let view = x0.as_array();
+        let start = convert::one_state(&view, n, "x0")?;
+        let step_s = positive(dt, "dt")?;
+        if steps == 0 {
+            return Err(PyValueError::new_err("steps must be at least 1"));
+        }
+        let time_limit_s = positive(steps as f64 * step_s, "dt * steps")?;
+        if !(tol.is_finite() && tol >= 0.0) {
+            return Err(PyValueError::new_err(format!(
+                "tol must be a finite distance >= 0, got {tol}"
+            )));
+        }
+        let stop = StopRule {
+            goal_tolerance: tol,
+            time_limit_s,
+        };
+        let path = py.detach(|| {
+            let field: &dyn replay::GoalField = self.learned();
+            let towards = Towards::new(field, &self.goal[..n]);
+            integrate(
+                &towards,
+                &Unguarded,
+                &Method::Rk4 { step_s },
+                &stop,
+                &start,
+                &self.goal,
+                &[],
+            )
+        });
+        Rollout::integrated(py, path, start, self.goal, n)
+    }
+
+    fn certify(&self, py: Python<'_>) -> PyResult<CertificateReport> {
+        let audit = py.detach(|| self.learned().audit());
+        CertificateReport::new(py, self.learned(), audit)
+    }
+
+    fn info<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let l = &self.shared.loaded;
+        let m = &l.model;
+        let value = serde_json::json!({
+            "path": self.shared.path.display().to_string(),
+            "sha256": l.sha256,
+            "family": m.family_name(),
+            "dim": m.dim(),
+            "training_goal": m.goal(),
+            "scale": m.scale,
+            "rate": m.rate,
+            "sample_period_s": m.sample_period_s(),
+            "format_version": m.format_version,
+            "certification": l.certification,
+            "settings": m.settings,
+            "data": m.data,
+            "fit": m.fit,
+            "provenance": m.provenance,
+            "lineage": l.lineage,
+            "demonstrations": l.demos.demos.len(),
+        });
+        convert::json_to_py(py, &value)
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "Model({:?}, dim={}, goal={:?}, certified={})",
+            self.shared.path.display().to_string(),
+            self.dim_(),
+            &self.goal[..self.dim_()],
+            if self.certified() { "True" } else { "False" }
+        )
+    }
+}
+
+/// What `Model.certify()` recomputed: the certificate from the parameters and `cdsp-learn certify`'s audit.
+#[pyclass(frozen, get_all, module = "cdsp", name = "CertificateReport")]
+pub struct CertificateReport {
+    verified: bool,
+    error: Option<String>,
+    family: String,
+    method: Option<String>,
+    rate: Option<f64>,
+    margin: Option<f64>,
+    metric: Option<Py<PyArrayDyn<f64>>>,
+    vertex_margin: Option<f64>,
+    witness_margin: Option<f64>,
+    witness_points: Option<usize>,
+    proves: Vec<String>,
+    bounds: Option<Py<PyAny>>,
+}
+
+impl CertificateReport {
+    fn new(
+        py: Python<'_>,
+        model: &learn::Model,
+        audit: Result<learn::model::Audit, learn::CertificateError>,
+    ) -> PyResult<Self> {
+        let family = model.family_name();
+        let audit = match audit {
+            Ok(a) => a,
+            Err(e) => {
+                return Ok(CertificateReport {
+                    verified: false,
+                    error: Some(e.to_string()),
+                    family,
+                    method: None,
+                    rate: None,
+                    margin: None,
+                    metric: None,
+                    vertex_margin: None,
+                    witness_margin: None,
+                    witness_points: None,
+                    proves: Vec::new(),
+                    bounds: None,
+                })
+            }
+        };
+        let r = &audit.report;
+        let n = model.dim();
+        let bounds = match (&r.warp, &r.flow) {
+            (Some(w), _) => Some(serde_json::json!({ "warp": w })),
+            (None, Some(f)) => Some(serde_json::json!({ "flow": f })),
+            (None, None) => None,
+        };
+        Ok(CertificateReport {
+            verified: true,
+            error: None,
+            family,
+            method: Some(r.method.to_string()),
+            rate: Some(r.rate),
+            margin: Some(r.margin),
+            metric: Some(convert::frozen(convert::batch_array(py, r.metric.clone(), n))?.unbind()),
+            vertex_margin: audit.vertex_margin,
+            witness_margin: Some(audit.witness_margin),
+            witness_points: Some(audit.witness_points),
+            proves: r.statements(),
+            bounds: bounds
+                .map(|b| convert::json_to_py(py, &b).map(Bound::unbind))
+                .transpose()?,
+        })
+    }
+}
+
+#[pymethods]
+impl CertificateReport {
+    fn __repr__(&self) -> String {
+        match (&self.error, self.margin) {
+            (Some(e), _) => format!("CertificateReport(verified=False, error={e:?})"),
+            (None, margin) => format!(
+                "CertificateReport(verified=True, method={:?}, rate={:?}, margin={:?})",
+                self.method.as_deref().unwrap_or(""),
+                self.rate.unwrap_or(f64::NAN),
+                margin.unwrap_or(f64::NAN)
+            ),
+        }
+    }
+
+    fn __bool__(&self) -> bool {
+        self.verified
+    }
+}

@@ -1,0 +1,67 @@
+"""Fixtures of the cdsp Python package's tests: the sample pipeline run by the real command-line tools.
+
+The tools and the Rust reference example are the debug builds that `scripts/test.sh` has made by the time it
+runs pytest (`cargo test --workspace` builds every binary and example); `CDSP_BIN_DIR` points elsewhere.
+A missing tool is an error with instructions, never a skip.
+"""
+
+import os
+import subprocess
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+BIN = Path(os.environ.get("CDSP_BIN_DIR", ROOT / "target" / "debug"))
+SAMPLE_BAG = ROOT / "sample_logs" / "kinect_reach.bag"
+
+
+def tool(name: str) -> Path:
+    for path in (BIN / name, BIN / "examples" / name):
+        if path.is_file():
+            return path
+    raise FileNotFoundError(
+        f"{name} is not in {BIN} (nor its examples/): build the tools and the example with "
+        "`cargo build -p cdsp-ingest -p cdsp-learn -p cdsp-replay && cargo build -p cdsp-python --example "
+        "rust_reference`, or set CDSP_BIN_DIR"
+    )
+
+
+def run(name: str, *args, check: bool = True, stdin: str | None = None) -> subprocess.CompletedProcess:
+    """Runs a cdsp tool; `check` fails the test with its stderr when it does not succeed."""
+    done = subprocess.run(
+        [str(tool(name)), *map(str, args)],
+        input=stdin,
+        capture_output=True,
+        text=True,
+        env={**os.environ, "NO_COLOR": "1"},
+    )
+    if check and done.returncode != 0:
+        raise AssertionError(f"{name} {args} exited {done.returncode}:\n{done.stderr}")
+    return done
+
+
+def cli_error(done: subprocess.CompletedProcess) -> str:
+    """The message of a tool's `error: ...` line (exit status 1)."""
+    assert done.returncode == 1, (done.returncode, done.stderr)
+    lines = [l for l in done.stderr.splitlines() if l.startswith("error: ")]
+    assert len(lines) == 1, done.stderr
+    return lines[0][len("error: "):]
+
+
+class Sample:
+    """The pipeline on the bundled Kinect bag: ingest → learn → replay (50 random starts, seed 7)."""
+
+    def __init__(self, out: Path):
+        self.dir = out
+        self.demos = out / "demos.mcap"
+        self.model = out / "model.mcap"
+        self.rollouts = out / "rollouts.mcap"
+        run("cdsp-ingest", SAMPLE_BAG, "-o", self.demos, "-q")
+        run("cdsp-learn", self.demos, "-o", self.model, "-q")
+        run("cdsp-replay", self.model, "--starts", "random:50", "--seed", "7", "-o", self.rollouts, "-q")
+
+
+@pytest.fixture(scope="session")
+def sample(tmp_path_factory) -> Sample:
+    return Sample(tmp_path_factory.mktemp("sample"))

@@ -1,0 +1,151 @@
+"""Bad inputs raise, with the messages the command-line tools print: wrong shapes, non-finite numbers, a
+damaged or tampered model file, a demos or rollouts file given as a model, a missing file."""
+
+import numpy as np
+import pytest
+
+import cdsp
+from conftest import cli_error, run
+from mcap_edit import rewrite_model
+
+
+@pytest.fixture(scope="module")
+def model(sample):
+    return cdsp.Model.open(sample.model)
+
+
+def replay_error(path, tmp_path, *extra):
+    return cli_error(run("cdsp-replay", path, *extra, "-o", tmp_path / "out.mcap", check=False))
+
+
+@pytest.mark.parametrize("kind", ["demos", "rollouts"])
+def test_another_kind_of_file_is_not_a_model(sample, tmp_path, kind):
+    path = getattr(sample, kind)
+    with pytest.raises(cdsp.FileFormatError) as e:
+        cdsp.Model.open(path)
+    assert str(e.value) == replay_error(path, tmp_path)
+    assert "no attachment named cdsp-model.json" in str(e.value)
+
+
+def test_a_missing_file_is_file_not_found(tmp_path):
+    path = tmp_path / "nothere.mcap"
+    with pytest.raises(FileNotFoundError) as e:
+        cdsp.Model.open(path)
+    assert str(e.value) == replay_error(path, tmp_path)
+    with pytest.raises(FileNotFoundError):
+        cdsp.read_demos(path)
+    with pytest.raises(FileNotFoundError):
+        cdsp.read_rollouts(path)
+
+
+def test_a_damaged_model_file_is_refused(sample, tmp_path):
+    data = bytearray(sample.model.read_bytes())
+    at = data.index(b'"k"') + 10  # a digit of the network's first parameter, inside the attachment
+    data[at] = ord("7") if data[at] != ord("7") else ord("8")
+    damaged = tmp_path / "damaged.mcap"
+    damaged.write_bytes(bytes(data))
+    with pytest.raises(cdsp.FileFormatError) as e:
+        cdsp.Model.open(damaged, allow_uncertified=True)
+    assert str(e.value) == replay_error(damaged, tmp_path)
+    assert "CRC" in str(e.value)
+
+
+def test_a_tampered_model_is_refused_unless_allowed(sample, tmp_path):
+    def diverge(model):
+        k = model["net"]["k"]  # the linear field's matrix: flipping its diagonal makes it expand
+        n = model["dim"]
+        for i in range(n):
+            k[i * n + i] = -k[i * n + i]
+
+    tampered = tmp_path / "tampered.mcap"
+    rewrite_model(sample.model, tampered, diverge)
+    with pytest.raises(cdsp.UncertifiedModelError) as e:
+        cdsp.Model.open(tampered)
+    cli = replay_error(tampered, tmp_path)
+    head = cli[: cli.index("pass --allow-uncertified")]
+    assert str(e.value).startswith(head) and "allow_uncertified=True" in str(e.value)
+    assert "is not certified as contracting" in head
+
+    m = cdsp.Model.open(tampered, allow_uncertified=True)
+    assert not m.certified and m.info()["certification"]["status"] == "uncertified"
+    report = m.certify()
+    assert not report and report.error and report.margin is None and report.proves == []
+    certify = cli_error(run("cdsp-learn", "certify", tampered, check=False))
+    assert certify.endswith(report.error), (certify, report.error)
+    # Its rollouts really leave: the refusal protects against something.
+    r = m.rollout(m.goal + 0.05, 0.01, 2000)
+    assert r.end == "diverged"
+
+
+def test_read_demos_and_read_rollouts_refuse_other_files(sample):
+    with pytest.raises(cdsp.FileFormatError, match="no metadata record named cdsp.ingest"):
+        cdsp.read_demos(sample.rollouts)
+    with pytest.raises(cdsp.FileFormatError, match="no metadata record named cdsp.replay"):
+        cdsp.read_rollouts(sample.model)
+    with pytest.raises(cdsp.FileFormatError, match="not a readable MCAP file"):
+        cdsp.read_demos(__file__)  # a Python file
+
+
+@pytest.mark.parametrize("shape", [(4,), (2,), (5, 2), (5, 4), (2, 3, 3), ()])
+def test_wrong_shapes_raise(model, shape):
+    x = np.zeros(shape)
+    for f in (model.velocity, model.jacobian):
+        with pytest.raises(ValueError, match=r"x must have shape \(3,\) or \(N, 3\) for this 3-D model"):
+            f(x)
+    with pytest.raises(ValueError):
+        model.with_goal(x)
+    with pytest.raises(ValueError):
+        model.rollout(x, 0.01, 10)
+
+
+def test_a_batch_is_not_a_start_nor_a_goal(model):
+    with pytest.raises(ValueError, match=r"x0 must have shape \(3,\), got \(2, 3\)"):
+        model.rollout(np.zeros((2, 3)), 0.01, 10)
+    with pytest.raises(ValueError, match=r"goal must have shape \(3,\)"):
+        model.with_goal(np.zeros((1, 3)))
+
+
+@pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf])
+def test_non_finite_states_raise(model, bad):
+    x = model.goal.copy()
+    x[1] = bad
+    with pytest.raises(ValueError, match=r"x\[1\] is .*: states must be finite"):
+        model.velocity(x)
+    batch = np.tile(model.goal, (10, 1))
+    batch[7, 2] = bad
+    with pytest.raises(ValueError, match=r"x\[7, 2\] is"):
+        model.velocity(batch)
+    with pytest.raises(ValueError, match=r"x\[7, 2\] is"):
+        model.jacobian(batch)
+    with pytest.raises(ValueError, match=r"goal\[1\] is"):
+        model.with_goal(x)
+    with pytest.raises(ValueError, match=r"x0\[1\] is"):
+        model.rollout(x, 0.01, 10)
+
+
+@pytest.mark.parametrize("dt", [0.0, -0.01, np.nan, np.inf])
+def test_bad_steps_raise(model, dt):
+    with pytest.raises(ValueError, match="dt must be a positive number"):
+        model.rollout(model.goal, dt, 10)
+
+
+def test_bad_counts_and_tolerances_raise(model):
+    with pytest.raises(ValueError, match="steps must be at least 1"):
+        model.rollout(model.goal, 0.01, 0)
+    with pytest.raises(OverflowError):
+        model.rollout(model.goal, 0.01, -1)
+    with pytest.raises(ValueError, match="tol must be"):
+        model.rollout(model.goal, 0.01, 10, tol=-1.0)
+    with pytest.raises((ValueError, TypeError)):
+        model.velocity("not a state")
+
+
+def test_outputs_are_fresh_and_inputs_untouched(model):
+    x = np.tile(model.goal + 0.1, (4, 1))
+    before = x.copy()
+    v = model.velocity(x)
+    v[:] = 0  # a result is the caller's own array
+    np.testing.assert_array_equal(x, before)
+    np.testing.assert_array_equal(model.velocity(x)[0], model.velocity(x[0]))
+    with pytest.raises(ValueError):
+        model.goal[0] = 1.0  # attributes are read-only

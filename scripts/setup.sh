@@ -36,9 +36,9 @@ if [ ! -x .venv/bin/python ] || [ "$(cat "$stamp" 2>/dev/null)" != "$want" ]; th
 fi
 
 # The cdsp package: cargo inside maturin recompiles only what changed, and pip reinstalls the wheel only when
-# it differs from the one installed (maturin writes the same bytes for the same build).
+# it differs from the one installed (with SOURCE_DATE_EPOCH fixed, maturin writes the same bytes for the same build).
 wheel_stamp=.venv/.cdsp-wheel.sha256
-.venv/bin/maturin build --quiet --release --locked -m python/Cargo.toml -i .venv/bin/python \
+SOURCE_DATE_EPOCH=315532800 .venv/bin/maturin build --quiet --release --locked -m python/Cargo.toml -i .venv/bin/python \
   --compatibility linux -o target/wheels
 wheel=$(ls target/wheels/cdsp-"$(sed -n 's/^version = "\(.*\)"/\1/p' Cargo.toml | head -1)"-*.whl)
 wheel_sha=$(sha256sum "$wheel" | cut -d' ' -f1)

@@ -12,6 +12,9 @@ export PATH="$PWD/.venv/bin:$PATH"
 cargo fmt --all --check
 cargo clippy --workspace --all-targets --locked -- -D warnings
 RUSTDOCFLAGS="-D warnings" cargo doc --workspace --no-deps --locked --quiet
+# The Python module is behind a feature the workspace build leaves off (python/Cargo.toml says why): lint it apart.
+cargo clippy -p cdsp-python --features extension --all-targets --locked -- -D warnings
+RUSTDOCFLAGS="-D warnings" cargo doc -p cdsp-python --features extension --no-deps --locked --quiet
 status=0
 cargo test --workspace --locked --no-fail-fast "$@" || status=$?
 # The Python package (installed by setup.sh) against the tools and the example that cargo test has just built.

@@ -198,8 +198,8 @@ impl Rollout {
 
     fn __repr__(&self, py: Python<'_>) -> String {
         format!(
-            "Rollout(index={:?}, label={:?}, samples={}, end={:?})",
-            self.index,
+            "Rollout(index={}, label={:?}, samples={}, end={:?})",
+            self.index.map_or("None".to_string(), |k| k.to_string()),
             self.label,
             self.__len__(py),
             self.end.as_deref().unwrap_or("unknown")

@@ -1,18 +1,26 @@
 //! `cdsp._cdsp`: the Rust core of the `cdsp` Python package (`docs/python.md`).
 //!
-//! Thin by design: numpy arrays in and out ([`convert`]), cdsp's errors as Python exceptions with the
-//! tools' messages ([`errors`]), and the library calls themselves — [`model`] evaluates and rolls out a
-//! learned model with `learn` and `replay` exactly as `cdsp-replay` does, [`files`] reads the three kinds of
+//! Thin by design: numpy arrays in and out (`convert`), cdsp's errors as Python exceptions with the
+//! tools' messages (`errors`), and the library calls themselves — `model` evaluates and rolls out a
+//! learned model with `learn` and `replay` exactly as `cdsp-replay` does, `files` reads the three kinds of
 //! file (`ingest::read_demonstrations`, [`rollouts_file`]).
+//!
+//! Everything but [`rollouts_file`] is behind the `extension` feature, which maturin turns on.
 
+#[cfg(feature = "extension")]
 mod convert;
+#[cfg(feature = "extension")]
 mod errors;
+#[cfg(feature = "extension")]
 mod files;
+#[cfg(feature = "extension")]
 mod model;
 pub mod rollouts_file;
 
+#[cfg(feature = "extension")]
 use pyo3::prelude::*;
 
+#[cfg(feature = "extension")]
 #[pymodule]
 fn _cdsp(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", contract::TOOL_VERSION)?;

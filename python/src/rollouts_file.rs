@@ -10,7 +10,8 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use thiserror::Error;
 
-/// The events channel of a rollouts file (`replay::mcap_sink::EVENTS`).
+/// The events channel of a rollouts file (`replay::mcap_sink::EVENTS`, which this crate does not link without
+/// the `extension` feature).
 const EVENTS: &str = "/cdsp/replay/events";
 
 #[derive(Debug, Error)]

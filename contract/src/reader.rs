@@ -88,6 +88,11 @@ impl McapFile {
         &self.path
     }
 
+    /// The SHA-256 of the whole file as read (lineage records it; no second read of the file).
+    pub fn sha256(&self) -> String {
+        crate::provenance::sha256_bytes(&self.data)
+    }
+
     pub fn summary(&self) -> &mcap::Summary {
         &self.summary
     }

@@ -294,7 +294,7 @@ pub fn pipeline(data: &[u8]) {
 
 /// A `demos.mcap` read like `cdsp-learn` reads its input.
 pub fn demos_mcap(data: &[u8]) {
-    let _ = with_file("mcap", data, ingest::read_demonstrations);
+    let _ = with_file("mcap", data, formats::read_demonstrations);
 }
 
 /// The model attachment (`cdsp-model.json`) of a `model.mcap`: deserialization, the consistency

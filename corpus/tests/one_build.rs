@@ -8,7 +8,12 @@
 use std::collections::{BTreeMap, BTreeSet};
 
 /// The packages `scripts/run_sample.sh` builds (and `testkit::build_tools` for the cross-tool tests).
-const TOOLS: [&str; 3] = ["cdsp-ingest", "cdsp-learn", "cdsp-replay"];
+const TOOLS: [&str; 4] = [
+    "cdsp-ingest",
+    "cdsp-learn",
+    "cdsp-replay",
+    "cdsp-rerun-importer",
+];
 
 /// `package version (source)` -> every feature set cargo resolves for it (a crate used both as a build
 /// or proc-macro dependency and as a normal one can have two).

@@ -104,7 +104,7 @@ fn pipeline_reruns_byte_identically_and_names_the_recording() {
     let demos_sha = contract::sha256_file(&a.join("demos.mcap")).unwrap();
     let model_sha = contract::sha256_file(&a.join("model.mcap")).unwrap();
     for file in ["demos.mcap", "model.mcap"] {
-        let record = ingest::read_demonstrations(&a.join(file)).unwrap().record;
+        let record = formats::read_demonstrations(&a.join(file)).unwrap().record;
         let shas: Vec<&str> = record.sources.iter().map(|s| s.sha256.as_str()).collect();
         assert_eq!(shas, [bag_sha.as_str()], "{file}'s cdsp.ingest record");
         assert_eq!(record.sources[0].path, sample_bag().display().to_string());

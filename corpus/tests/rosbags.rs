@@ -104,7 +104,7 @@ fn rosbags_deserialises_every_message_of_every_file_the_tools_write() {
 
     // What rosbags decoded from cdsp's own definitions is what cdsp reads back.
     let model = McapFile::open(Path::new(&files[1])).unwrap();
-    let progress = learn::progress::read(&model).unwrap();
+    let progress = model::progress::read(&model).unwrap();
     let first = &progress[0];
     assert_eq!(
         read[files[1].as_str()]["first"]["cdsp_msgs/msg/TrainingProgress"],

@@ -2,20 +2,20 @@
 //! become [`Demonstration`]s of one joint, written as `demos.mcap` in the channel contract.
 //!
 //! Data flows `sources` (file → [`Recording`]) → pipeline (cleaning, segmentation, smoothing,
-//! differentiation → [`Demonstration`]s) → [`demos_file`] (the MCAP contract).
+//! differentiation → [`Demonstration`]s) → `formats::demos_file` (the MCAP contract).
 
-pub mod demonstration;
-pub mod demos_file;
 pub mod pipeline;
 pub mod recording;
+pub mod skeleton_file;
 pub mod sources;
 #[cfg(feature = "viewer")]
 pub mod viewer;
 
-pub use demonstration::Demonstration;
-pub use demos_file::{
-    read_demonstrations, write_demos, write_skeleton, DemoSet, DemosFileError, IngestRecord,
+// What ingest produces is defined by the formats below the stages; re-exported for ingest's users.
+pub use formats::{
+    read_demonstrations, write_demos, DemoSet, Demonstration, DemosFileError, Format, IngestRecord,
     SourceRef,
 };
 pub use pipeline::{run as run_pipeline, Outcome, PipelineError, Report, Settings, Smoothing};
-pub use recording::{Format, NaturalSegmentation, Recording, Track, TrackSample};
+pub use recording::{NaturalSegmentation, Recording, Track, TrackSample};
+pub use skeleton_file::write_skeleton;

@@ -760,8 +760,8 @@ fn merge(cli: &Cli, output_path: &Path) -> Result<()> {
     Ok(())
 }
 
-/// The `cdsp.ingest` record of a merged file: every recording in `sources`, and in `summary.merged` each
-/// one's report with the range of demonstration indices it gave.
+/// The `cdsp.ingest` record of a merged file (`formats::merge`), after checking that the recordings give the
+/// same joint, frame and dimension.
 fn merged_record(cli: &Cli, items: &[Ingested]) -> Result<IngestRecord> {
     let first = items
         .first()
@@ -791,31 +791,20 @@ fn merged_record(cli: &Cli, items: &[Ingested]) -> Result<IngestRecord> {
             );
         }
     }
-    let mut first_demo = 0;
-    let merged: Vec<serde_json::Value> = items
+    let records = items
         .iter()
-        .map(|i| {
-            let entry = json!({ "source": i.source, "first_demo": first_demo, "demos": i.outcome.demos.len(),
-                "report": i.outcome.report });
-            first_demo += i.outcome.demos.len();
-            entry
+        .map(|i| i.record(cli))
+        .collect::<Result<Vec<_>>>()?;
+    let parts: Vec<formats::merge::Part> = items
+        .iter()
+        .zip(&records)
+        .map(|(i, record)| formats::merge::Part {
+            origin: formats::merge::Origin::Recording(i.source.clone()),
+            demos: i.outcome.demos.len(),
+            record,
         })
         .collect();
-    let user = items
-        .iter()
-        .all(|i| i.outcome.report.user == r0.user)
-        .then(|| r0.user.clone())
-        .flatten();
-    Ok(IngestRecord {
-        tool_version: contract::TOOL_VERSION.into(),
-        sources: items.iter().map(|i| i.source.clone()).collect(),
-        joint: r0.joint.clone(),
-        user,
-        frame_id: r0.frame_id.clone(),
-        dim: first.dim,
-        settings: first.settings_json(cli)?,
-        summary: json!({ "merged": merged }),
-    })
+    formats::merge::merge(&parts).ok_or_else(|| anyhow!("no recordings to merge"))
 }
 
 /// Reads the recording on a worker thread, showing a spinner (on a terminal) if it takes over a second.

@@ -2,8 +2,10 @@
 //! before demonstrations are cut out of them. Sources only parse; cleaning and segmentation happen later.
 
 use nalgebra::Vector3;
-use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
+
+/// The format a recording was read from (defined with the files' provenance, below the stages).
+pub use formats::Format;
 
 /// One sample of one joint. `None` means the source reported the joint as not tracked at that time
 /// (tracking state 0, a missing transform, an all-zero position); it is kept so that gaps stay visible.
@@ -36,45 +38,6 @@ pub enum NaturalSegmentation {
     Continuous,
     /// Each episode is one demonstration (LASA).
     OnePerEpisode,
-}
-
-/// The file formats cdsp reads (written into every output's provenance by these names).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
-pub enum Format {
-    #[serde(rename = "ros1-bag")]
-    Ros1Bag,
-    #[serde(rename = "rosbag2-mcap")]
-    Rosbag2Mcap,
-    #[serde(rename = "rosbag2-sqlite3")]
-    Rosbag2Sqlite3,
-    #[serde(rename = "kinect-v2-csv")]
-    KinectV2Csv,
-    #[serde(rename = "ntu-skeleton")]
-    NtuSkeleton,
-    #[serde(rename = "azure-kinect-json")]
-    AzureKinectJson,
-    #[serde(rename = "lasa-mat")]
-    LasaMat,
-}
-
-impl Format {
-    pub fn name(self) -> &'static str {
-        match self {
-            Format::Ros1Bag => "ros1-bag",
-            Format::Rosbag2Mcap => "rosbag2-mcap",
-            Format::Rosbag2Sqlite3 => "rosbag2-sqlite3",
-            Format::KinectV2Csv => "kinect-v2-csv",
-            Format::NtuSkeleton => "ntu-skeleton",
-            Format::AzureKinectJson => "azure-kinect-json",
-            Format::LasaMat => "lasa-mat",
-        }
-    }
-}
-
-impl std::fmt::Display for Format {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(self.name())
-    }
 }
 
 /// Everything one input file holds.

@@ -7,25 +7,15 @@
 //! the demonstrations and the report's `start_s`/`end_s` line up on one `sample_time` timeline.
 
 use super::pipeline::{Outcome, Report};
-use super::{Demonstration, Recording, Track};
+use super::{Recording, Track};
 use rerun::{
-    Arrows3D, LineStrips3D, Points3D, Radius, RecordingStream, RecordingStreamResult, Scalars,
-    SeriesLines, TextDocument, TimeColumn,
+    LineStrips3D, Points3D, Radius, RecordingStream, RecordingStreamResult, TextDocument,
+    TimeColumn,
 };
 use std::collections::BTreeMap;
 use viewer_blueprints::entities::{self, timelines};
-use viewer_blueprints::logging::{color, log_world_frame};
-
-/// Velocity arrows show how far the hand moves in this time (a raw m/s vector would be a metre long).
-pub const ARROW_TIME_S: f64 = 0.1;
-
-fn seconds_since(origin_ns: u64, stamp_ns: u64) -> f64 {
-    stamp_ns.saturating_sub(origin_ns) as f64 * 1e-9
-}
-
-fn f32v(v: &nalgebra::Vector3<f64>) -> [f32; 3] {
-    [v.x as f32, v.y as f32, v.z as f32]
-}
+use viewer_blueprints::logging::{f32v, log_world_frame, seconds_since};
+pub use viewer_blueprints::logging::{log_demonstrations, ARROW_TIME_S};
 
 /// Logs everything about one ingest run: what the recording holds and what the pipeline made of it.
 pub fn log_ingest(
@@ -278,68 +268,4 @@ fn log_segment_boundaries(rec: &RecordingStream, report: &Report) -> RecordingSt
             .with_colors(colors)
             .with_radii([Radius::new_ui_points(6.0)]),
     )
-}
-
-/// Each demonstration: its whole path (static), and over `sample_time` its position, a velocity
-/// arrow (`velocity * ARROW_TIME_S`) and its speed. `origin_ns` is the zero of the timeline; learn
-/// and replay, which have no recording, pass the earliest demonstration stamp.
-pub fn log_demonstrations(
-    rec: &RecordingStream,
-    demos: &[Demonstration],
-    origin_ns: u64,
-) -> RecordingStreamResult<()> {
-    for (k, demo) in demos.iter().enumerate() {
-        if demo.is_empty() {
-            continue;
-        }
-        let positions: Vec<[f32; 3]> = demo.positions.iter().map(f32v).collect();
-        let c = color(k);
-        rec.log_static(
-            entities::demo_path(k),
-            &LineStrips3D::new([positions.clone()])
-                .with_colors([c])
-                .with_labels([format!("demo {k}")]),
-        )?;
-        let times = TimeColumn::new_duration_secs(
-            timelines::SAMPLE_TIME,
-            demo.stamps_ns.iter().map(|&t| seconds_since(origin_ns, t)),
-        );
-        rec.send_columns(
-            entities::demo_position(k),
-            [times.clone()],
-            Points3D::update_fields()
-                .with_positions(positions.iter().copied())
-                .columns_of_unit_batches()?,
-        )?;
-        rec.log_static(
-            entities::demo_position(k),
-            &Points3D::update_fields()
-                .with_colors([c])
-                .with_radii([Radius::new_ui_points(5.0)]),
-        )?;
-        rec.send_columns(
-            entities::demo_velocity(k),
-            [times.clone()],
-            Arrows3D::update_fields()
-                .with_origins(positions.iter().copied())
-                .with_vectors(demo.velocities.iter().map(|v| f32v(&(v * ARROW_TIME_S))))
-                .columns_of_unit_batches()?,
-        )?;
-        rec.log_static(
-            entities::demo_velocity(k),
-            &Arrows3D::update_fields().with_colors([c]),
-        )?;
-        rec.send_columns(
-            entities::demo_speed(k),
-            [times],
-            Scalars::new(demo.velocities.iter().map(|v| v.norm())).columns_of_unit_batches()?,
-        )?;
-        rec.log_static(
-            entities::demo_speed(k),
-            &SeriesLines::new()
-                .with_names([format!("demo {k}")])
-                .with_colors([c]),
-        )?;
-    }
-    Ok(())
 }

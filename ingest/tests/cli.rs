@@ -763,7 +763,7 @@ fn merged_ingest_holds_every_recordings_demonstrations_and_names_every_input() {
     assert_eq!(parts[1]["demos"], 5);
     assert_eq!(parts[1]["source"]["path"], b.to_str().unwrap());
     assert_eq!(
-        parts[0]["report"],
+        parts[0]["summary"],
         serde_json::to_value(&one.record.summary).unwrap()
     );
     assert_eq!(summary["mode"], "merged");

@@ -1,8 +1,8 @@
 //! Evaluation speed of the vector field: f and f + Jacobian for h = 6, n = 3, single thread.
 //! Target: at least 10 million evaluations of f per second (release build).
 
-use learn::warp::{Warp, WarpLayer};
 use learn::ContractingNet;
+use model::warp::{Warp, WarpLayer};
 use std::hint::black_box;
 use std::time::Instant;
 

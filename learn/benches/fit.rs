@@ -1,7 +1,7 @@
 //! Fit time of a 3-D model from 4 demonstrations of 300 samples each (target < 1 s, single thread,
 //! release), median of 5 runs, for the certified fit (M = I and learned M) and the unconstrained one.
 
-use ingest::Demonstration;
+use formats::Demonstration;
 use learn::fit::{fit, Family, FitSettings, MetricMode};
 use learn::training::{prepare, DataOptions};
 use nalgebra::Vector3;

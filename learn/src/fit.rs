@@ -3,203 +3,37 @@
 //! between). Every accepted iterate passes the independent verifier; a model leaves this module either
 //! certified or explicitly unconstrained.
 
-use crate::certificate::{
-    self, Certificate, CertificateError, CertificateMethod, FlowBounds, WarpBounds,
-};
-use crate::flow::ShearFlow;
-use crate::flow_fit::{fit_flow, FlowSettings, FlowSettingsError, Stage};
+use crate::flow_fit::{fit_flow, Stage};
 use crate::lm::{fit_unconstrained, linear_k};
 use crate::metric::metric_step;
-use crate::net::ContractingNet;
 use crate::objective::{gauss_newton, value, Weights};
 use crate::scp::{certified_step, Step};
 use crate::sdp::SdpError;
-use crate::selection::{choose, Selection};
+use crate::selection::choose;
 use crate::training::{Samples, TrainingSet};
-use crate::warp::Warp;
 use crate::warp_fit::{fit_warp, map_samples, WarpSettings};
-use serde::{Deserialize, Serialize};
+use model::certificate::{
+    self, Certificate, CertificateError, CertificateMethod, FlowBounds, WarpBounds,
+};
+use model::flow::ShearFlow;
+use model::net::ContractingNet;
+use model::settings::Selection;
+pub use model::settings::{
+    Family, FitSettings, MetricMode, ProgressRecord, SettingsError, StopReason, MAX_WARP_UNITS,
+};
+use model::warp::Warp;
 use thiserror::Error;
-
-/// Which metric the certificate uses.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum MetricMode {
-    /// M = I, as in the paper.
-    Identity,
-    /// Alternate network steps with an SDP over M (trace-normalised).
-    Learn,
-}
-
-/// Which model family a fit produces.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Family {
-    /// The flow family with the settings chosen on held-out demonstrations (`learn::selection`): the
-    /// default. A fitted model records `flow` and the chosen settings.
-    Auto,
-    /// A ridge-shear flow φ in front of a linear latent field, fitted end to end on the trajectories
-    /// (`learn::flow`, `learn::flow_fit`) with the given flow settings.
-    Flow,
-    /// The paper's network `−Kz + Wᵀ(σ(Uᵀz + b) − σ(b))`, optionally behind a residual warp
-    /// (`warp_layers > 0`).
-    Network,
-}
-
-/// Files written before format 3 hold network models.
-fn legacy_family() -> Family {
-    Family::Network
-}
-
-/// Every setting of a fit (all are stored in the model file).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct FitSettings {
-    /// The model family.
-    #[serde(default = "legacy_family")]
-    pub family: Family,
-    /// Settings of the flow family.
-    #[serde(default)]
-    pub flow: FlowSettings,
-    pub hidden: usize,
-    pub alpha: f64,
-    pub beta: f64,
-    /// Certified contraction rate λ (1/s).
-    pub rate: f64,
-    /// Maximum number of certified steps (over all metric rounds).
-    pub iterations: usize,
-    pub lm_iterations: usize,
-    pub restarts: usize,
-    pub seed: u64,
-    pub metric: MetricMode,
-    /// Levenberg–Marquardt only: no certificate.
-    pub unconstrained: bool,
-    /// Strictness δ of the certificate inside the solver: `sym(−MK) + Σ P_i + λM ⪯ −δI`.
-    pub solver_margin: f64,
-    /// Number of M-steps with `--metric learn`.
-    pub metric_rounds: usize,
-    /// Initial trust radius for W, U, b (scaled units).
-    pub initial_trust: f64,
-    /// Number of residual layers of the warp φ in front of the network (0: no warp, the paper's model).
-    #[serde(default)]
-    pub warp_layers: usize,
-    /// Hidden tanh units per warp layer.
-    #[serde(default = "default_warp_hidden")]
-    pub warp_hidden: usize,
-    /// Bound ρ < 1 on each warp layer's Lipschitz constant, kept by construction during the fit.
-    #[serde(default = "default_warp_lipschitz")]
-    pub warp_lipschitz: f64,
-    /// Maximum Levenberg–Marquardt iterations of the warp fit.
-    #[serde(default = "default_warp_iterations")]
-    pub warp_iterations: usize,
-}
-
-// Defaults of the warp settings, also used when reading a version 1 model file (which has none).
-fn default_warp_hidden() -> usize {
-    8
-}
-fn default_warp_lipschitz() -> f64 {
-    0.9
-}
-fn default_warp_iterations() -> usize {
-    100
-}
-
-impl Default for FitSettings {
-    fn default() -> Self {
-        FitSettings {
-            family: Family::Auto,
-            flow: FlowSettings::default(),
-            hidden: 6,
-            alpha: 1.0,
-            beta: 1e-4,
-            rate: 0.1,
-            iterations: 40,
-            lm_iterations: 200,
-            restarts: 4,
-            seed: 0,
-            metric: MetricMode::Identity,
-            unconstrained: false,
-            solver_margin: 1e-6,
-            metric_rounds: 3,
-            initial_trust: 0.05,
-            warp_layers: 0,
-            warp_hidden: default_warp_hidden(),
-            warp_lipschitz: default_warp_lipschitz(),
-            warp_iterations: default_warp_iterations(),
-        }
-    }
-}
-
-/// Why the certified iterations stopped.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(tag = "reason", rename_all = "snake_case")]
-pub enum StopReason {
-    /// The relative decrease of the objective fell below 1e-5 (or the model predicted none).
-    Converged,
-    MaxIterations,
-    /// The trust region shrank below 1e-6 without an acceptable step.
-    NoProgress,
-    /// A step subproblem failed in the solver; the model is the last certified iterate.
-    SolverFailure {
-        detail: String,
-    },
-    /// `--unconstrained`: Levenberg–Marquardt only.
-    Unconstrained,
-}
-
-impl std::fmt::Display for StopReason {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            StopReason::Converged => write!(f, "converged"),
-            StopReason::MaxIterations => write!(f, "maximum number of iterations reached"),
-            StopReason::NoProgress => write!(f, "no progress (trust region collapsed)"),
-            StopReason::SolverFailure { detail } => {
-                write!(f, "solver failure in a step subproblem: {detail}")
-            }
-            StopReason::Unconstrained => write!(f, "unconstrained fit (no certificate)"),
-        }
-    }
-}
-
-/// One record of the training-progress channel (`crate::progress`).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct ProgressRecord {
-    /// `lm`, `feasible`, `step` or `metric`.
-    pub phase: String,
-    pub iteration: usize,
-    pub objective: f64,
-    /// Training velocity RMSE in scaled units (1/s).
-    pub data_error: f64,
-    /// Verified certificate margin (negative = certified); absent for unconstrained iterates.
-    pub constraint_margin: Option<f64>,
-    /// Largest change of a network parameter in this step.
-    pub step_size: f64,
-    pub trust_radius: Option<f64>,
-    pub accepted: bool,
-}
 
 #[derive(Debug, Error)]
 pub enum FitError {
-    #[error("invalid flow settings: {0}")]
-    Flow(FlowSettingsError),
-    #[error("invalid settings: {0}")]
-    Setting(String),
+    #[error(transparent)]
+    Settings(#[from] SettingsError),
     #[error("{0}")]
     Solver(#[from] SdpError),
     #[error("the {phase} solution does not pass the independent certificate check: {source}")]
     NotCertified {
         phase: String,
         source: CertificateError,
-    },
-    #[error("the network must have at most 64 hidden units for a practical fit; got {0}")]
-    TooManyHidden(usize),
-    #[error("the warp's Lipschitz bound per layer must be in (0, {max}]; got {got}")]
-    WarpLipschitz { got: f64, max: f64 },
-    #[error("a warp needs at least one hidden unit per layer and at most {max} in all; got {layers} layers of {hidden}")]
-    WarpSize {
-        layers: usize,
-        hidden: usize,
-        max: usize,
     },
 }
 
@@ -261,62 +95,6 @@ fn check(
     Ok((cert, report.margin))
 }
 
-/// Upper limit of the warp's total hidden units (layers × units): the warp fit's Gauss–Newton matrix grows
-/// with the square of the parameter count.
-pub const MAX_WARP_UNITS: usize = 256;
-
-impl FitSettings {
-    /// Checks the settings before a fit: every error a user can make in them is reported here, before
-    /// any work.
-    pub fn validate(&self) -> Result<(), FitError> {
-        if !(self.rate > 0.0 && self.rate.is_finite()) {
-            return Err(FitError::Setting(format!(
-                "the rate must be positive and finite, got {}",
-                self.rate
-            )));
-        }
-        if !(self.alpha > 0.0
-            && self.alpha.is_finite()
-            && self.beta >= 0.0
-            && self.beta.is_finite())
-        {
-            return Err(FitError::Setting(format!(
-                "alpha must be positive and beta non-negative, got {} and {}",
-                self.alpha, self.beta
-            )));
-        }
-        if self.unconstrained && self.family != Family::Network {
-            return Err(FitError::Setting(
-                "an unconstrained fit exists only for the paper's network (--model paper or warp)"
-                    .into(),
-            ));
-        }
-        if self.hidden > 64 {
-            return Err(FitError::TooManyHidden(self.hidden));
-        }
-        if self.warp_layers > 0 {
-            let max = certificate::MAX_LAYER_LIPSCHITZ - 0.009;
-            if !(self.warp_lipschitz > 0.0 && self.warp_lipschitz <= max) {
-                return Err(FitError::WarpLipschitz {
-                    got: self.warp_lipschitz,
-                    max,
-                });
-            }
-            if self.warp_hidden == 0 || self.warp_layers * self.warp_hidden > MAX_WARP_UNITS {
-                return Err(FitError::WarpSize {
-                    layers: self.warp_layers,
-                    hidden: self.warp_hidden,
-                    max: MAX_WARP_UNITS,
-                });
-            }
-        }
-        if self.family == Family::Flow {
-            self.flow.validate().map_err(FitError::Flow)?;
-        }
-        Ok(())
-    }
-}
-
 /// Fits a model of the settings' family to the training set; `on_progress` sees every progress record as
 /// it is made.
 pub fn fit(
@@ -372,7 +150,9 @@ fn fit_flow_model(
     s: &FitSettings,
     on_progress: &mut dyn FnMut(&ProgressRecord),
 ) -> Result<FitOutcome, FitError> {
-    s.flow.validate().map_err(FitError::Flow)?;
+    s.flow
+        .validate()
+        .map_err(|e| FitError::Settings(SettingsError::Flow(e)))?;
     let mut records = Vec::new();
     let fitted = fit_flow(&training.paths, training.dim, &s.flow, &mut |step| {
         let record = ProgressRecord {

@@ -30,159 +30,18 @@
 //! The derivative of `e^{−Kt}` in K is the Fréchet derivative, from the exponential of a block-triangular
 //! matrix; for evenly spaced samples both follow by products from one time step.
 
-use crate::flow::{LayerTrace, ShearFlow, ShearLayer};
 use crate::lm::{minimise, LeastSquares, Stopping};
-use crate::net::ContractingNet;
 use crate::objective::GaussNewton;
-use crate::spline::Knots;
 use crate::training::Trajectory;
+use model::flow::{LayerTrace, ShearFlow, ShearLayer};
+use model::net::ContractingNet;
+pub use model::settings::{FlowSettings, FlowSettingsError};
+use model::spline::Knots;
 use nalgebra::{DMatrix, DVector, Matrix2, Matrix3, Matrix4, Matrix6};
-use serde::{Deserialize, Serialize};
 use std::cell::Cell;
-use thiserror::Error;
 
 type Vec3 = [f64; 3];
 type Mat3 = [f64; 9];
-
-/// Settings of the flow fit (stored in the model file).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct FlowSettings {
-    /// Number of ridge-shear layers.
-    pub layers: usize,
-    /// Spline pieces per profile on the finest level.
-    pub segments: usize,
-    /// Coarse-to-fine levels: the coarsest has `segments / 2^(levels − 1)` pieces.
-    pub levels: usize,
-    /// The knot grid covers `[−radius, radius]` along each ridge direction (scaled units: the data lies in
-    /// the unit ball).
-    pub radius: f64,
-    /// β: weight of the splines' curvature `∫ t''²`.
-    pub smoothing: f64,
-    /// β₁: weight of the splines' slope `∫ t'²`, which keeps the shears, and so the field's Jacobian,
-    /// moderate where the data does not ask for more.
-    pub shear: f64,
-    /// Maximum Levenberg–Marquardt iterations per level.
-    pub iterations: usize,
-    /// k₀ as a multiple of `ln(50)/T` (T: median demonstration duration).
-    pub rate_floor: f64,
-    /// Samples per Gauss–Newton matrix (the objective always uses all).
-    pub gn_samples: usize,
-    /// Horizon of the multiple-shooting start as a fraction of the median duration (0: none).
-    pub shooting: f64,
-    /// Levenberg–Marquardt iterations of the multiple-shooting start.
-    pub shooting_iterations: usize,
-    /// A level stops once an iteration gains less than this fraction of the objective.
-    pub tolerance: f64,
-    /// Fit a clock per demonstration: the rollout from its start at time `τ = e^σ max(0, t − shift)` is
-    /// compared with the demonstration at time t. The shift lets a demonstration that starts from rest
-    /// (which a contracting field cannot: it moves at once) be met without a steep flow at its start, the
-    /// rate lets demonstrations of one shape that were drawn at different paces share one field.
-    pub clocks: bool,
-    /// Weight of the shifts' penalty `Σ shift²/T²`.
-    pub shift_penalty: f64,
-    /// Weight of the rates' penalty `Σ σ²`.
-    pub pace_penalty: f64,
-    /// Starts of the coarsest level, each with the ridge directions turned by another half radian; the
-    /// one with the lowest objective is refined (a start can fall into a poor minimum on curly shapes).
-    pub starts: usize,
-}
-
-impl Default for FlowSettings {
-    /// The detailed planar flow ([`FlowSettings::detailed`] for n = 2).
-    fn default() -> Self {
-        FlowSettings {
-            layers: 12,
-            segments: 32,
-            levels: 3,
-            radius: 1.3,
-            smoothing: 2e-6,
-            shear: 1e-3,
-            iterations: 60,
-            rate_floor: 1.3,
-            gn_samples: 500,
-            shooting: 0.1,
-            shooting_iterations: 30,
-            tolerance: 1e-5,
-            clocks: true,
-            shift_penalty: 1e-3,
-            pace_penalty: 3e-2,
-            starts: 3,
-        }
-    }
-}
-
-#[derive(Debug, Error, PartialEq)]
-pub enum FlowSettingsError {
-    #[error("a flow needs 1..={max} layers; got {got}")]
-    Layers { got: usize, max: usize },
-    #[error("{segments} spline pieces cannot be halved {halvings} times into whole pieces (at least 2 on the coarsest level)")]
-    Segments { segments: usize, halvings: usize },
-    #[error("flow setting {name} must be positive and finite; got {value}")]
-    NotPositive { name: &'static str, value: f64 },
-}
-
-impl FlowSettings {
-    /// The more detailed of the two flows `--model auto` chooses between, for n-D data: 12 layers of
-    /// 32 pieces in 2-D, 8 layers of 16 in 3-D (two profiles per layer: about the same parameter count and
-    /// fit time).
-    pub fn detailed(n: usize) -> FlowSettings {
-        match n {
-            2 => FlowSettings::default(),
-            _ => FlowSettings {
-                layers: 8,
-                segments: 16,
-                levels: 2,
-                shear: 3e-3,
-                ..FlowSettings::default()
-            },
-        }
-    }
-
-    /// The smoother of the two: fewer layers and pieces, and ten times the shear penalty.
-    pub fn smooth(n: usize) -> FlowSettings {
-        FlowSettings {
-            layers: if n == 2 { 8 } else { 6 },
-            segments: 16,
-            levels: 2,
-            shear: 1e-2,
-            ..FlowSettings::default()
-        }
-    }
-
-    /// Checks the settings before a fit.
-    pub fn validate(&self) -> Result<(), FlowSettingsError> {
-        if self.layers == 0 || self.layers > crate::flow::MAX_LAYERS {
-            return Err(FlowSettingsError::Layers {
-                got: self.layers,
-                max: crate::flow::MAX_LAYERS,
-            });
-        }
-        let halvings = self.levels.max(1) - 1;
-        let coarse = self.segments >> halvings;
-        if coarse < 2 || coarse << halvings != self.segments {
-            return Err(FlowSettingsError::Segments {
-                segments: self.segments,
-                halvings,
-            });
-        }
-        for (name, value) in [
-            ("radius", self.radius),
-            ("rate_floor", self.rate_floor),
-            ("smoothing", self.smoothing.max(f64::MIN_POSITIVE)),
-        ] {
-            if !(value > 0.0 && value.is_finite()) {
-                return Err(FlowSettingsError::NotPositive { name, value });
-            }
-        }
-        Ok(())
-    }
-
-    /// Spline pieces on each level, coarsest first.
-    fn level_segments(&self) -> Vec<usize> {
-        let halvings = self.levels.max(1) - 1;
-        (0..=halvings).rev().map(|h| self.segments >> h).collect()
-    }
-}
 
 /// A fitted flow and latent field.
 #[derive(Debug, Clone)]

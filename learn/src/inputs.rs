@@ -5,20 +5,11 @@
 //! learned together: the same dimension, the same frame, and end points at the same goal, since a model is
 //! one vector field towards one goal. The model's provenance lists every file with its sha256.
 
-use ingest::{DemoSet, IngestRecord, SourceRef};
-use serde::{Deserialize, Serialize};
+use formats::merge::{merge, Origin, Part};
+use formats::{DemoSet, IngestRecord};
+pub use model::lineage::DemosInput;
 use std::path::{Path, PathBuf};
 use thiserror::Error;
-
-/// One demos file a model was fitted on.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct DemosInput {
-    /// The path as given on the command line.
-    pub path: String,
-    pub sha256: String,
-    /// How many demonstrations the file holds; file `i`'s come after those of files `0..i`.
-    pub demos: usize,
-}
 
 #[derive(Debug, Error)]
 pub enum CombineError {
@@ -89,34 +80,19 @@ pub fn combine(
         .collect();
     check_goals(&all, first.record.dim, max_goal_spread)?;
 
-    let mut sources: Vec<SourceRef> = Vec::new();
-    for (_, set) in &all {
-        for s in &set.record.sources {
-            if !sources.contains(s) {
-                sources.push(s.clone());
-            }
-        }
-    }
-    let mut first_demo = 0;
-    let merged: Vec<serde_json::Value> = all
+    let parts: Vec<Part> = all
         .iter()
         .zip(&inputs)
-        .map(|((_, set), input)| {
-            let entry = serde_json::json!({
-                "demos_file": { "path": input.path, "sha256": input.sha256 },
-                "first_demo": first_demo,
-                "demos": input.demos,
-                "summary": set.record.summary,
-            });
-            first_demo += input.demos;
-            entry
+        .map(|((_, set), input)| Part {
+            origin: Origin::DemosFile {
+                path: input.path.clone(),
+                sha256: input.sha256.clone(),
+            },
+            demos: input.demos,
+            record: &set.record,
         })
         .collect();
-    let record = IngestRecord {
-        sources,
-        summary: serde_json::json!({ "merged": merged }),
-        ..first.record.clone()
-    };
+    let record = merge(&parts).ok_or(CombineError::NoInput)?;
     let demos = all
         .iter()
         .flat_map(|(_, s)| s.demos.iter().cloned())
@@ -208,7 +184,7 @@ fn check_goals(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use ingest::Demonstration;
+    use formats::{Demonstration, SourceRef};
     use nalgebra::Vector3;
 
     /// A straight 3-D motion from `start` to `end` in `frame`.
@@ -230,7 +206,7 @@ mod tests {
                 sources: vec![SourceRef {
                     path: format!("{sha}.bag"),
                     sha256: format!("bag-{sha}"),
-                    format: ingest::Format::Ros1Bag,
+                    format: formats::Format::Ros1Bag,
                 }],
                 joint: "right_hand".into(),
                 user: Some("1".into()),

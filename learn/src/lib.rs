@@ -1,44 +1,73 @@
-//! Certified contracting neural vector fields learned from demonstrations (`docs/learning.md`).
+//! Fitting certified contracting vector fields to demonstrations (`docs/learning.md`).
 //!
-//! Two certified families: [`flow::ShearFlow`] (the default: a linear contracting field seen through a
-//! global diffeomorphism, fitted by [`flow_fit`]) and the paper's [`ContractingNet`] (optionally behind a
-//! [`warp::Warp`]), fitted with Levenberg–Marquardt and sequential semidefinite programs solved by
-//! Clarabel. [`certificate`] proves (and independently re-checks) that a model is contracting, [`mod@fit`]
-//! runs a fit of either family, and [`Model`] is what `model.mcap` stores and `replay` evaluates.
+//! Two certified families, both defined (with their certificates) in `cdsp-model`: the default flow
+//! (`model::ShearFlow`: a linear contracting field seen through a global diffeomorphism, fitted end to end by
+//! [`flow_fit`]) and the paper's network (`model::ContractingNet`, optionally behind a `model::Warp`), fitted
+//! with Levenberg–Marquardt ([`lm`]) and sequential semidefinite programs ([`scp`], [`sdp`]) solved by Clarabel.
+//! [`learn_model`] runs a whole fit: which samples ([`training`]), the fit of either family ([`mod@fit`]), the
+//! statistics and the provenance; [`write_learned`] writes `model.mcap`.
+//!
+//! ```
+//! use formats::{DemoSet, Demonstration, IngestRecord};
+//! use learn::{learn_model, Family, FitSettings};
+//! use nalgebra::Vector3;
+//!
+//! // Three straight reaches to the origin, sampled at 100 Hz, x(t) = x₀ e^{−t}.
+//! let demo = |y: f64| {
+//!     let times: Vec<f64> = (0..300).map(|i| i as f64 * 0.01).collect();
+//!     Demonstration {
+//!         frame_id: "world".into(),
+//!         dim: 2,
+//!         stamps_ns: times.iter().map(|t| (t * 1e9).round() as u64).collect(),
+//!         positions: times.iter().map(|t| Vector3::new(1.0, y, 0.0) * (-t).exp()).collect(),
+//!         velocities: times.iter().map(|t| -Vector3::new(1.0, y, 0.0) * (-t).exp()).collect(),
+//!     }
+//! };
+//! let set = DemoSet {
+//!     demos: vec![demo(0.2), demo(0.0), demo(-0.2)],
+//!     record: IngestRecord {
+//!         tool_version: "doc".into(),
+//!         sources: vec![],
+//!         joint: "right_hand".into(),
+//!         user: None,
+//!         frame_id: "world".into(),
+//!         dim: 2,
+//!         settings: serde_json::Value::Null,
+//!         summary: serde_json::Value::Null,
+//!     },
+//!     file_sha256: None,
+//! };
+//! // The paper's network (fast to fit); `FitSettings::default()` is the certified flow chosen on held-out data.
+//! let settings = FitSettings { family: Family::Network, ..FitSettings::default() };
+//! let learned = learn_model(&set, &Default::default(), &settings, &mut |_| {}).unwrap();
+//! let report = learned.model.verify().expect("a fitted model carries a certificate that verifies");
+//! assert!(report.rate > 0.0);
+//! ```
 
 // Links the system OpenBLAS that Clarabel's PSD cone calls through LAPACK.
 extern crate openblas_src;
 
-pub mod certificate;
 pub mod fit;
-pub mod flow;
 pub mod flow_fit;
 pub mod inputs;
-pub mod lineage;
 pub mod lm;
 pub mod metric;
 pub mod metrics;
-pub mod model;
-pub mod net;
 pub mod objective;
 pub mod pipeline;
-pub mod progress;
 pub mod rollout;
 pub mod scp;
 pub mod sdp;
 pub mod selection;
-pub mod spline;
-#[cfg(test)]
-mod test_support;
 pub mod training;
 #[cfg(feature = "viewer")]
 pub mod viewer;
-pub mod warp;
 pub mod warp_fit;
 
-pub use certificate::{Certificate, CertificateError, CertificateMethod, CertificateReport};
-pub use fit::{fit, FitSettings, MetricMode, StopReason};
-pub use flow::ShearFlow;
-pub use model::{Model, ModelError};
-pub use net::ContractingNet;
-pub use warp::Warp;
+pub use fit::{fit, Family, FitError, FitOutcome, FitSettings, MetricMode, StopReason};
+pub use pipeline::{learn_model, write_learned, LearnError, Learned};
+// The model a fit produces, and everything to run and verify it, is `cdsp-model`'s.
+pub use model::{
+    Certificate, CertificateError, CertificateMethod, CertificateReport, ContractingNet, Model,
+    ModelError, ShearFlow, Warp,
+};

@@ -5,9 +5,9 @@
 //! the sigmoids are neither flat nor saturated on the unit ball the data lives in, output weights `W`
 //! uniform in `[−0.1, 0.1]`.
 
-use crate::net::ContractingNet;
 use crate::objective::{gauss_newton, value, GaussNewton, Weights};
 use crate::training::Samples;
+use model::net::ContractingNet;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 

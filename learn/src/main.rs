@@ -9,15 +9,15 @@
 
 use anyhow::{bail, Context, Result};
 use clap::{Args, Parser, Subcommand, ValueEnum};
-use learn::certificate;
 use learn::fit::{Family, FitSettings, MetricMode};
 use learn::flow_fit::FlowSettings;
 use learn::inputs::combine;
-use learn::lineage::Lineage;
 use learn::metrics::{evaluate, EvalOptions};
 use learn::pipeline::{learn_model, write_learned};
 use learn::training::DataOptions;
 use learn::Model;
+use model::certificate;
+use model::lineage::Lineage;
 use serde_json::json;
 use std::path::{Path, PathBuf};
 
@@ -232,7 +232,7 @@ fn run_fit(args: FitArgs) -> Result<()> {
         .collect();
     let files = inputs
         .iter()
-        .map(|p| ingest::read_demonstrations(p).map(|set| (p.clone(), set)))
+        .map(|p| formats::read_demonstrations(p).map(|set| (p.clone(), set)))
         .collect::<Result<Vec<_>, _>>()?;
     let layout = viewer_blueprints::Layout::Learn;
     let hashed: Vec<(&Path, &str)> = files
@@ -465,7 +465,7 @@ fn certify(path: &Path, as_json: bool) -> Result<()> {
     Ok(())
 }
 
-fn print_flow_bounds(b: &learn::certificate::FlowBounds) {
+fn print_flow_bounds(b: &model::certificate::FlowBounds) {
     println!(
         "flow: {} ridge shears, slope bounds up to {:.4} (skew up to {:.2e}, each must be <= {})",
         b.layer_slopes.len(),
@@ -480,7 +480,7 @@ fn print_flow_bounds(b: &learn::certificate::FlowBounds) {
     );
 }
 
-fn print_warp_bounds(b: &learn::certificate::WarpBounds) {
+fn print_warp_bounds(b: &model::certificate::WarpBounds) {
     println!(
         "warp: {} layers, Lipschitz bounds {:?} (each must be <= {})",
         b.layer_lipschitz.len(),
@@ -592,7 +592,7 @@ fn eval(
     dtw_stride: usize,
 ) -> Result<()> {
     let model = load(model_path)?;
-    let set = ingest::read_demonstrations(demos_path)?;
+    let set = formats::read_demonstrations(demos_path)?;
     if set.record.dim != model.dim {
         bail!(
             "the model is {}-D but {} holds {}-D demonstrations",

@@ -7,10 +7,10 @@
 //! `M ⪰ I / MAX_CONDITION`, because a degenerate metric makes the bound `|z(t)|_M ≤ e^{−λt}|z(0)|_M` say
 //! little in Euclidean terms.
 
-use crate::certificate::MAX_SLOPE;
-use crate::net::ContractingNet;
 use crate::scp::{add_certificate_lmis, symmetric};
 use crate::sdp::{Affine, Problem, SdpError, SymAffine, SymVar};
+use model::certificate::MAX_SLOPE;
+use model::net::ContractingNet;
 
 /// Bound on the conditioning of a learned metric (smallest eigenvalue ≥ 1/MAX_CONDITION with tr M = n).
 pub const MAX_CONDITION: f64 = 100.0;
@@ -132,7 +132,7 @@ pub fn certify_fixed(net: &ContractingNet, rate: f64, margin: f64) -> Result<Met
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::certificate::{verify, Certificate, CertificateMethod};
+    use model::certificate::{verify, Certificate, CertificateMethod};
 
     #[test]
     fn fixed_networks_get_a_certificate_or_an_infeasibility_report() {

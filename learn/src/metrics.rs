@@ -9,9 +9,9 @@
 //! - **convergence**: share of starts on a grid over the demos' bounding box (with the goal) enlarged by
 //!   `enlarge` about its centre that end within `tolerance` of the goal within the time limit.
 
-use crate::model::Model;
 use crate::rollout::{distance_after, rk4};
-use ingest::Demonstration;
+use formats::Demonstration;
+use model::file::Model;
 use serde::{Deserialize, Serialize};
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

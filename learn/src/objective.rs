@@ -3,8 +3,8 @@
 //! number of samples and by the mean squared speed, so that it is dimensionless (1 = predicting zero
 //! velocity everywhere) and `α`, `β` mean the same for any data set size, speed or time scale.
 
-use crate::net::{ContractingNet, ParamLayout};
 use crate::training::Samples;
+use model::net::{ContractingNet, ParamLayout};
 use nalgebra::{DMatrix, DVector};
 use serde::{Deserialize, Serialize};
 
@@ -72,8 +72,8 @@ fn param_jacobian(net: &ContractingNet, z: &[f64], f: &mut [f64], rows: &mut [f6
         let u = net.u_col(i);
         let w = net.w_row(i);
         let a = net.bias()[i] + u.iter().zip(z).map(|(u, z)| u * z).sum::<f64>();
-        let sig = crate::net::sigmoid(a);
-        let sb = crate::net::sigmoid(net.bias()[i]);
+        let sig = model::net::sigmoid(a);
+        let sb = model::net::sigmoid(net.bias()[i]);
         let (d, db) = (sig * (1.0 - sig), sb * (1.0 - sb));
         for r in 0..n {
             rows[r * p + layout.w(i, r)] = sig - sb;

@@ -3,11 +3,9 @@
 
 use crate::fit::{fit, FitError, FitOutcome, FitSettings, ProgressRecord};
 use crate::metrics;
-use crate::model::{
-    write_model, FitStats, Model, ModelError, ModelFile, Provenance, FORMAT_VERSION,
-};
 use crate::training::{prepare, DataError, DataOptions, TrainingSet};
-use ingest::DemoSet;
+use formats::DemoSet;
+use model::file::{FitStats, Model, ModelError, ModelFile, Provenance, FORMAT_VERSION};
 use std::path::Path;
 use thiserror::Error;
 
@@ -100,10 +98,13 @@ pub fn write_learned(
     inputs: &[&Path],
 ) -> Result<(), ModelError> {
     let file = ModelFile {
-        model: &learned.model,
-        demos: &learned.training.demos,
-        record: &set.record,
-        progress: &learned.progress,
+        model: learned.model.clone(),
+        demos: DemoSet {
+            demos: learned.training.demos.clone(),
+            record: set.record.clone(),
+            file_sha256: None,
+        },
+        progress: learned.progress.clone(),
     };
-    write_model(path, &file, inputs)
+    file.write(path, inputs)
 }

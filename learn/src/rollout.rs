@@ -2,7 +2,7 @@
 //! integrators with obstacles, perturbations and adaptive steps; this one exists so that `learn` can score
 //! its models without depending on `replay` (which depends on `learn`).
 
-use crate::model::Model;
+use model::file::Model;
 
 /// Integrates `ẋ = f(x)` from `start` with step `dt` for `steps` steps; returns `steps + 1` states
 /// (world units, length `dim` each). Stops early (returning fewer states) if the state becomes non-finite.

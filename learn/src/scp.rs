@@ -18,10 +18,10 @@
 //! the network fixed (no Δ for W, U, b) the subproblem is exact: the nearest certified K, always feasible
 //! because a large enough K satisfies it.
 
-use crate::certificate::{max_eigenvalue, MAX_SLOPE};
-use crate::net::ContractingNet;
 use crate::objective::GaussNewton;
 use crate::sdp::{Affine, Problem, SdpError, SymAffine, SymVar};
+use model::certificate::{max_eigenvalue, MAX_SLOPE};
+use model::net::ContractingNet;
 use nalgebra::DMatrix;
 
 /// Adds `P_i ⪰ 0`, `P_i ⪰ units[i]` and `lhs − Σ P_i ⪰ 0`; returns the P_i.

@@ -15,7 +15,7 @@ use crate::flow_fit::{closed_form_rollout, fit_flow, FlowFit, FlowSettings};
 use crate::metrics::dtw_distance;
 use crate::rollout::rk4_with;
 use crate::training::Trajectory;
-use serde::{Deserialize, Serialize};
+pub use model::settings::{CandidateScore, Selection};
 
 /// Fewer demonstrations than this leave none to hold out.
 pub const MIN_DEMOS_TO_CHOOSE: usize = 3;
@@ -23,26 +23,6 @@ pub const MIN_DEMOS_TO_CHOOSE: usize = 3;
 /// The smooth candidate replaces the detailed one only if its held-out score is lower by more than this
 /// fraction.
 pub const MARGIN: f64 = 0.1;
-
-/// One candidate's held-out result.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct CandidateScore {
-    /// `detailed` or `smooth`.
-    pub name: String,
-    pub settings: FlowSettings,
-    /// Mean held-out DTW distance, world units (`None`: its rollouts failed at the data's rate).
-    pub held_out_dtwd: Option<f64>,
-}
-
-/// How `--model auto` chose (stored in the model file).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct Selection {
-    /// Indices (among the used demonstrations) held out for the choice; empty without a choice.
-    pub held_out: Vec<usize>,
-    pub candidates: Vec<CandidateScore>,
-    /// The name of the chosen candidate.
-    pub chosen: String,
-}
 
 /// The candidates for n-D data, most detailed first.
 pub fn candidates(n: usize) -> Vec<(&'static str, FlowSettings)> {

@@ -5,8 +5,8 @@
 //! ball: the same initialisation, trust radii and regularisation work for metres (Kinect) and millimetres
 //! (LASA).
 
-use ingest::Demonstration;
-use serde::{Deserialize, Serialize};
+use formats::Demonstration;
+pub use model::settings::DataOptions;
 use thiserror::Error;
 
 /// Fewer samples than this cannot identify even the linear part of a 3-D model with any confidence.
@@ -43,32 +43,6 @@ pub enum DataError {
     GoalNonFinite,
     #[error("every sample sits at the goal; the motion has no extent to learn")]
     NoExtent,
-}
-
-/// How the training set is chosen.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct DataOptions {
-    /// Indices of the demonstrations to use (all when `None`).
-    pub demos: Option<Vec<usize>>,
-    /// The goal in world units; default: the mean of the demonstrations' end points.
-    pub goal: Option<Vec<f64>>,
-    /// Refuse the default goal when an end point is farther than this fraction of the motion size
-    /// (largest distance of a start from the goal) from the mean end point.
-    pub max_goal_spread: f64,
-    /// Fit on at most this many samples (evenly strided within each demonstration, ends kept); every
-    /// sample is still used for evaluation.
-    pub max_train_samples: usize,
-}
-
-impl Default for DataOptions {
-    fn default() -> Self {
-        DataOptions {
-            demos: None,
-            goal: None,
-            max_goal_spread: 0.1,
-            max_train_samples: 600,
-        }
-    }
 }
 
 /// Samples in scaled coordinates, flat: sample `j` is `z[j*n..(j+1)*n]`.

@@ -3,11 +3,11 @@
 //! demonstrations, the demonstrations themselves, the goal, and the certificate as a text document.
 //! Entity paths come from `viewer_blueprints::entities`.
 
-use super::certificate::{CertificateError, CertificateReport};
-use super::fit::ProgressRecord;
-use super::net::ContractingNet;
-use super::Model;
-use ingest::Demonstration;
+use formats::Demonstration;
+use model::certificate::{CertificateError, CertificateReport};
+use model::net::ContractingNet;
+use model::settings::ProgressRecord;
+use model::Model;
 use rerun::{
     Arrows3D, Points3D, Radius, RecordingStream, RecordingStreamResult, Scalars, SeriesLines,
     TextDocument, TimeColumn,
@@ -38,7 +38,7 @@ pub fn log_model(
         .copied()
         .min()
         .unwrap_or(0);
-    ingest::viewer::log_demonstrations(rec, demos, origin)?;
+    viewer_blueprints::logging::log_demonstrations(rec, demos, origin)?;
     log_field(
         rec,
         model.dim(),

@@ -13,10 +13,10 @@
 //! step is checked on the exact objective.
 
 use crate::lm::{linear_k, minimise, LeastSquares, Stopping};
-use crate::net::ContractingNet;
 use crate::objective::{GaussNewton, Weights};
 use crate::training::Samples;
-use crate::warp::{identity, Warp, WarpLayer, MAX_DIM};
+use model::net::ContractingNet;
+use model::warp::{identity, Warp, WarpLayer, MAX_DIM};
 use nalgebra::{DMatrix, DVector};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -282,7 +282,7 @@ pub fn map_samples(warp: &Warp, samples: &Samples) -> Samples {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::certificate::warp_bounds;
+    use model::certificate::warp_bounds;
 
     /// A 2-D curve that first moves away from the goal and then curls in: a linear field cannot follow it.
     pub(crate) fn hook(samples: usize) -> Samples {

@@ -1,9 +1,9 @@
-//! End-to-end tests of `cdsp-learn` on synthetic demonstrations written with `ingest::write_demos`:
+//! End-to-end tests of `cdsp-learn` on synthetic demonstrations written with `formats::write_demos`:
 //! fitting, determinism, the model file as read by Python's `mcap`, certify/info/eval, bad input, and the
 //! paper's Experiment 2 (unconstrained vs certified convergence).
 
 use contract::{AtomicOutput, Ros2McapWriter};
-use ingest::{Demonstration, IngestRecord, SourceRef};
+use formats::{Demonstration, IngestRecord, SourceRef};
 use learn::Model;
 use nalgebra::Vector3;
 use std::path::{Path, PathBuf};
@@ -49,7 +49,7 @@ fn record() -> IngestRecord {
         sources: vec![SourceRef {
             path: "synthetic.bag".into(),
             sha256: "ab".repeat(32),
-            format: ingest::Format::Ros1Bag,
+            format: formats::Format::Ros1Bag,
         }],
         joint: "right_hand".into(),
         user: Some("1".into()),
@@ -63,7 +63,7 @@ fn record() -> IngestRecord {
 fn write_demos_file(path: &Path, demos: &[Demonstration]) {
     let out = AtomicOutput::create(path, &[]).unwrap();
     let mut w = Ros2McapWriter::new(out).unwrap();
-    ingest::write_demos(&mut w, demos, &record()).unwrap();
+    formats::write_demos(&mut w, demos, &record()).unwrap();
     w.finish().unwrap().commit().unwrap();
 }
 
@@ -156,7 +156,7 @@ fn fit_is_certified_deterministic_and_readable_by_python_mcap() {
     model.velocity(model.goal(), model.goal(), &mut v);
     assert_eq!(v, [0.0; 3], "the goal is an equilibrium exactly");
     // A model file is also a demos file: the training demonstrations travel with the model.
-    let back = ingest::read_demonstrations(&f.path("a.mcap")).unwrap();
+    let back = formats::read_demonstrations(&f.path("a.mcap")).unwrap();
     assert_eq!(back.demos.len(), 4);
     assert_eq!(back.record, record());
 
@@ -170,7 +170,7 @@ fn fit_is_certified_deterministic_and_readable_by_python_mcap() {
     assert_eq!(attachment["media_type"], "application/json");
     assert_eq!(
         attachment["model"]["format_version"],
-        learn::model::FORMAT_VERSION
+        model::file::FORMAT_VERSION
     );
     assert_eq!(attachment["model"]["certificate"]["method"], "polynomial");
     let meta = &summary["metadata"]["cdsp.learn"];
@@ -307,7 +307,7 @@ fn write_demos_from(path: &Path, demos: &[Demonstration], source: &str) {
     r.sources[0].sha256 = contract::sha256_hex(source.as_bytes());
     let out = AtomicOutput::create(path, &[]).unwrap();
     let mut w = Ros2McapWriter::new(out).unwrap();
-    ingest::write_demos(&mut w, demos, &r).unwrap();
+    formats::write_demos(&mut w, demos, &r).unwrap();
     w.finish().unwrap().commit().unwrap();
 }
 
@@ -385,7 +385,7 @@ fn several_demos_files_are_learned_together_and_each_is_named() {
     let listed: serde_json::Value = serde_json::from_str(&meta["inputs"]).unwrap();
     assert_eq!(listed, summary["inputs"]);
     // The model carries all four demonstrations and a record naming both recordings and both files.
-    let carried = ingest::read_demonstrations(&f.path("ab.model.mcap")).unwrap();
+    let carried = formats::read_demonstrations(&f.path("ab.model.mcap")).unwrap();
     assert_eq!(carried.demos, all);
     assert_eq!(
         carried.record.summary["merged"][1]["demos_file"]["sha256"],
@@ -437,7 +437,7 @@ fn demos_files_with_different_goals_or_frames_are_not_learned_together() {
     let mut w = Ros2McapWriter::new(out).unwrap();
     let mut r = record();
     r.frame_id = "camera".into();
-    ingest::write_demos(&mut w, &other_frame, &r).unwrap();
+    formats::write_demos(&mut w, &other_frame, &r).unwrap();
     w.finish().unwrap().commit().unwrap();
 
     let err = fails(&cdsp_learn(&[
@@ -486,7 +486,7 @@ fn certify_and_eval_print_json_summaries() {
     assert!(c["witness_margin"].as_f64().unwrap() < 0.0, "{c}");
     assert_eq!(
         c["witness_points"],
-        learn::certificate::witness_points(3, 500, 0).len()
+        model::certificate::witness_points(3, 500, 0).len()
     );
 
     // eval: the stdout object equals the file `--json FILE` writes.

@@ -4,14 +4,14 @@
 //! the Jacobian agrees with finite differences; trajectories from a hundred times the data's radius
 //! converge; the same seed gives the same bytes; model files of formats 1 and 2 still load and certify.
 
-use ingest::DemoSet;
-use learn::certificate::CertificateError;
+use formats::DemoSet;
 use learn::fit::{Family, FitSettings};
-use learn::flow::ShearFlow;
 use learn::metrics::{evaluate, EvalOptions};
 use learn::pipeline::{learn_model, write_learned, Learned};
 use learn::training::DataOptions;
 use learn::Model;
+use model::certificate::CertificateError;
+use model::flow::ShearFlow;
 use std::path::Path;
 
 mod common;

@@ -28,7 +28,7 @@ fn records_round_trip_through_ros_messages() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("progress.mcap");
     let mut w = Ros2McapWriter::new(AtomicOutput::create(&path, &[]).unwrap()).unwrap();
-    learn::progress::write(&mut w, &records).unwrap();
+    model::progress::write(&mut w, &records).unwrap();
     w.finish().unwrap().commit().unwrap();
 
     let file = McapFile::open(&path).unwrap();
@@ -36,7 +36,7 @@ fn records_round_trip_through_ros_messages() {
         file.topics()[topics::TRAINING_PROGRESS],
         "cdsp_msgs/msg/TrainingProgress"
     );
-    assert_eq!(learn::progress::read(&file).unwrap(), records);
+    assert_eq!(model::progress::read(&file).unwrap(), records);
 }
 
 #[test]
@@ -53,7 +53,7 @@ fn a_model_with_the_older_json_channel_still_gives_its_progress() {
         Ok(())
     })
     .unwrap();
-    let progress = learn::progress::read(&file).unwrap();
+    let progress = model::progress::read(&file).unwrap();
     assert!(messages > 10);
     assert_eq!(progress.len(), messages);
     assert_eq!(progress[0].phase, "lm");

@@ -1,10 +1,10 @@
 //! Learn's Rerun logging, read back with rerun-sdk's own reader: training curves, the vector field
 //! on its grid, and the certificate text agree with what was logged.
 
-use learn::certificate::{self, Certificate, CertificateMethod};
 use learn::fit::ProgressRecord;
 use learn::viewer::{log_certificate, log_field, log_progress, FIELD_GRID_2D};
 use learn::ContractingNet;
+use model::certificate::{self, Certificate, CertificateMethod};
 use nalgebra::Vector3;
 use serde_json::Value;
 use viewer_blueprints::{Layout, RecordingName, Target, Viewer};
@@ -37,7 +37,7 @@ fn learn_recording_reads_back() {
         method: CertificateMethod::Vertex,
     };
     let goal = [0.0, 0.0];
-    let demo = ingest::Demonstration {
+    let demo = formats::Demonstration {
         frame_id: "lasa".into(),
         dim: 2,
         stamps_ns: (0..50).map(|i| i * 10_000_000).collect(),
@@ -67,7 +67,7 @@ fn learn_recording_reads_back() {
         out.iter_mut().for_each(|v| *v *= scale);
     };
     log_progress(rec, &progress).unwrap();
-    ingest::viewer::log_demonstrations(rec, std::slice::from_ref(&demo), 0).unwrap();
+    viewer_blueprints::logging::log_demonstrations(rec, std::slice::from_ref(&demo), 0).unwrap();
     log_field(rec, 2, &goal, &velocity, std::slice::from_ref(&demo)).unwrap();
     log_certificate(rec, &net, Some(certificate::verify(&net, &cert))).unwrap();
     viewer.finish().unwrap();

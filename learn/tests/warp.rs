@@ -4,13 +4,13 @@
 //! reproduce; the sampled witness and two simulated trajectories agree with the certificate; a version 1
 //! model file still loads.
 
-use learn::certificate::{self, CertificateError};
 use learn::fit::FitSettings;
 use learn::metrics::{evaluate, EvalOptions};
 use learn::pipeline::{learn_model, write_learned, Learned};
 use learn::training::DataOptions;
-use learn::warp::{Warp, WarpLayer};
 use learn::{ContractingNet, Model};
+use model::certificate::{self, CertificateError};
+use model::warp::{Warp, WarpLayer};
 use nalgebra::DMatrix;
 use std::path::Path;
 
@@ -78,7 +78,7 @@ fn the_model_file_round_trips_and_a_version_1_file_still_loads() {
     write_learned(&path, &learned, &demo_set(3), &[]).unwrap();
     let back = Model::load(&path).unwrap();
     assert_eq!(back, learned.model);
-    assert_eq!(back.format_version, learn::model::FORMAT_VERSION);
+    assert_eq!(back.format_version, model::file::FORMAT_VERSION);
     back.verify().unwrap();
 
     // Written by the version 1 code (the bundled sample's model): no warp, still certified.

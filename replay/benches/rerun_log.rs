@@ -2,8 +2,8 @@
 //! `cargo bench -p cdsp-replay --bench rerun_log` (`CDSP_BENCH_ROLLOUTS` / `CDSP_BENCH_STEPS` set
 //! other sizes). Generation comes first and is not timed.
 
+use model::integrate::{Method, StopRule};
 use replay::generate::{Plan, Provenance, Request, Settings};
-use replay::integrate::{Method, StopRule};
 use replay::starts::{Aabb, StartSpec};
 use replay::viewer::log_replay;
 use replay::{Certification, LinearField};
@@ -49,7 +49,7 @@ fn main() {
         certification: Certification::Analytic {
             description: "benchmark field".into(),
         },
-        lineage: serde_json::json!({}),
+        lineage: None,
     };
     let t = Instant::now();
     let replay = Request {

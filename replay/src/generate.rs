@@ -2,14 +2,15 @@
 //! perturbations, obstacles, integrator) becomes a [`Replay`] (rollouts with stamps and events,
 //! per-rollout reports and the summary).
 
-use crate::field::{GoalField, Towards, VectorField, MAX_DIM};
-use crate::integrate::{integrate, Method, StepGuard, StopRule, Unguarded};
 use crate::obstacles::{Avoiding, Scene};
 use crate::perturb::{kicks_for, PerturbSpec};
 use crate::report::{assess, RolloutReport, Summary};
 use crate::starts::{self, Aabb, StartSpec, StartsError};
 use crate::task::{Arm, Task};
-use ingest::Demonstration;
+use formats::Demonstration;
+use model::field::{GoalField, Towards, VectorField, MAX_DIM};
+use model::integrate::{integrate, Method, StepGuard, StopRule, Unguarded};
+use model::Certification;
 use rayon::prelude::*;
 use serde::Serialize;
 use thiserror::Error;
@@ -119,24 +120,6 @@ impl Rollout {
     }
 }
 
-/// Whether the model carries a valid contraction certificate.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-#[serde(tag = "status", rename_all = "snake_case")]
-pub enum Certification {
-    /// `verify()` recomputed the certificate from the parameters.
-    Certified { detail: serde_json::Value },
-    /// Used only with `--allow-uncertified`: convergence is not guaranteed.
-    Uncertified { reason: String },
-    /// An analytic field (tests, benchmarks), not a learned model.
-    Analytic { description: String },
-}
-
-impl Certification {
-    pub fn is_certified(&self) -> bool {
-        !matches!(self, Certification::Uncertified { .. })
-    }
-}
-
 /// Where the field came from.
 #[derive(Debug, Clone, Serialize)]
 pub struct Provenance {
@@ -144,7 +127,7 @@ pub struct Provenance {
     pub model_sha256: Option<String>,
     pub certification: Certification,
     /// The model's own records (`cdsp.learn`, and the `cdsp.ingest` record of its demonstrations).
-    pub lineage: serde_json::Value,
+    pub lineage: Option<model::ModelLineage>,
 }
 
 /// The generated result; sinks (MCAP, PNG, Rerun, robot joint states) only read it.

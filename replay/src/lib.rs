@@ -4,11 +4,8 @@
 //! summary) by [`Request::generate`], and written out by sinks that only read it: MCAP
 //! ([`mcap_sink`]), PNG ([`plot`]) and Baxter joint states ([`robot_sink`]) here, Rerun elsewhere.
 
-pub mod field;
 pub mod generate;
-pub mod integrate;
 pub mod mcap_sink;
-pub mod model;
 pub mod obstacles;
 pub mod perturb;
 pub mod plot;
@@ -19,7 +16,7 @@ pub mod task;
 #[cfg(feature = "viewer")]
 pub mod viewer;
 
-pub use field::{GoalField, LinearField, Towards, VectorField};
-pub use generate::{
-    Certification, Event, GenerateError, Plan, Provenance, Replay, Request, Rollout, Settings,
-};
+// The fields and integrators replay runs are `cdsp-model`'s (a controller runs them without replay).
+pub use generate::{Event, GenerateError, Plan, Provenance, Replay, Request, Rollout, Settings};
+pub use model::field::{GoalField, LinearField, Towards, VectorField};
+pub use model::Certification;

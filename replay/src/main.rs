@@ -9,15 +9,15 @@
 use anyhow::{anyhow, bail, Context, Result};
 use clap::{Parser, Subcommand, ValueEnum};
 use contract::{topics, McapFile};
-use learn::lineage::{FileRef, Lineage};
+use model::integrate::{Method, StopRule};
+use model::lineage::{FileRef, Lineage};
 use replay::generate::{Plan, Provenance, Request, Settings};
-use replay::integrate::{Method, StopRule};
 use replay::obstacles::Scene;
 use replay::perturb::PerturbSpec;
 use replay::robot_sink::{self, RobotSetup};
 use replay::starts::{Aabb, StartSpec};
 use replay::task::Task;
-use replay::{mcap_sink, model, plot};
+use replay::{mcap_sink, plot};
 use serde::Serialize;
 use serde_json::json;
 use std::path::{Path, PathBuf};
@@ -236,7 +236,7 @@ fn info(path: &Path, as_json: bool) -> Result<()> {
     };
     let model_path: Option<String> = serde_json::from_value(field("model_path")?)?;
     let model_sha256: Option<String> = serde_json::from_value(field("model_sha256")?)?;
-    let provenance: learn::model::Provenance = serde_json::from_value(
+    let provenance: model::file::Provenance = serde_json::from_value(
         field("lineage")?["model_provenance"].clone(),
     )
     .with_context(|| {
@@ -497,7 +497,7 @@ fn run(args: Args) -> Result<()> {
             model_path: Some(model_path.display().to_string()),
             model_sha256: Some(loaded.sha256.clone()),
             certification: loaded.certification.clone(),
-            lineage: loaded.lineage.clone(),
+            lineage: Some(loaded.lineage.clone()),
         },
     };
     let bar = cli::progress::spinner("{spinner} {pos} rollouts ({per_sec})");

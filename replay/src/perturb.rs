@@ -2,8 +2,8 @@
 //! vector whose direction is uniform and whose length is uniform in [0, max]. Rollout `k` draws from
 //! its own seeded stream, so results do not depend on thread scheduling or on other rollouts.
 
-use crate::field::MAX_DIM;
-use crate::integrate::Kick;
+use model::field::MAX_DIM;
+use model::integrate::Kick;
 use rand::Rng;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;

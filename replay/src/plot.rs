@@ -2,12 +2,12 @@
 //! field's streamlines in 2-D, or three orthogonal views in 3-D. Text uses a font compiled into the
 //! binary (plotters' ab_glyph backend), so no system fonts are needed at run time.
 
-use crate::field::{Towards, VectorField, MAX_DIM};
 use crate::generate::{Event, Replay};
-use crate::integrate::{integrate, Method, StopRule, Unguarded};
 use crate::obstacles::{Avoiding, Body, Shape};
 use crate::GoalField;
 use contract::AtomicOutput;
+use model::field::{Towards, VectorField, MAX_DIM};
+use model::integrate::{integrate, Method, StopRule, Unguarded};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::path::Path;
@@ -166,7 +166,7 @@ fn bounds(replay: &Replay, axes: (usize, usize)) -> ((f64, f64), (f64, f64)) {
     for r in &replay.rollouts {
         // A diverging rollout would shrink everything else to a dot: frame only its start
         // (the part of it inside the view is still drawn).
-        if r.report.end == crate::integrate::EndReason::Diverged {
+        if r.report.end == model::integrate::EndReason::Diverged {
             add(&r.start, 0.0);
         } else {
             r.positions.iter().for_each(|p| add(p, 0.0));

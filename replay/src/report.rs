@@ -1,9 +1,9 @@
 //! Per-rollout reports and the summary table: converged, minimum clearance, penetration, time to goal,
 //! path length, stuck — computed from the generated samples, so every sink reports the same numbers.
 
-use crate::field::MAX_DIM;
-use crate::integrate::EndReason;
 use crate::obstacles::{clearance, Obstacle};
+use model::field::MAX_DIM;
+use model::integrate::EndReason;
 use serde::Serialize;
 
 /// What happened to one rollout.

@@ -1,7 +1,7 @@
 //! Where rollouts start: the demonstrations' starts (default), `random:N` in a box around the demos
 //! (seeded), `grid:NxN[xN]` over that box, or a CSV file of `x,y[,z]` lines.
 
-use crate::field::MAX_DIM;
+use model::field::MAX_DIM;
 use rand::Rng;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;

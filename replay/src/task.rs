@@ -18,8 +18,8 @@
 //! # start = [..]                  # optional
 //! ```
 
-use crate::field::MAX_DIM;
 use crate::starts::Aabb;
+use model::field::MAX_DIM;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use thiserror::Error;

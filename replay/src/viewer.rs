@@ -5,9 +5,9 @@
 //! Everything large goes out column by column (`send_columns`): 10 000 rollouts of 1 000 steps are
 //! a few hundred chunks, not ten million log calls.
 
-use super::field::MAX_DIM;
 use super::generate::{Event, Replay, Rollout};
 use super::obstacles::{Obstacle, Shape};
+use model::field::MAX_DIM;
 use rerun::{
     Arrows3D, Boxes3D, Ellipsoids3D, FillMode, LineStrips3D, Points3D, Radius, RecordingStream,
     RecordingStreamResult, TextDocument, TextLog, TimeColumn,
@@ -35,7 +35,7 @@ pub fn log_replay(rec: &RecordingStream, replay: &Replay) -> RecordingStreamResu
         .copied()
         .min()
         .unwrap_or(0);
-    ingest::viewer::log_demonstrations(rec, &replay.demos, origin)?;
+    viewer_blueprints::logging::log_demonstrations(rec, &replay.demos, origin)?;
     log_rollouts(rec, &replay.rollouts)?;
     log_summary(rec, replay)
 }

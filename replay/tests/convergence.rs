@@ -3,7 +3,7 @@
 
 mod common;
 use common::*;
-use replay::integrate::{EndReason, Method};
+use model::integrate::{EndReason, Method};
 use replay::perturb::PerturbSpec;
 use replay::starts::StartSpec;
 use replay::LinearField;

@@ -185,7 +185,7 @@ fn the_potential_method_is_counted_honestly() {
                 .rollouts
                 .iter()
                 .filter(
-                    |r| r.report.stuck && r.report.end == replay::integrate::EndReason::TimeLimit
+                    |r| r.report.stuck && r.report.end == model::integrate::EndReason::TimeLimit
                 )
                 .count(),
         replay.rollouts.len()

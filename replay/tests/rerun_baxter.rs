@@ -6,9 +6,9 @@
 
 use contract::msgs::JointState;
 use contract::McapFile;
+use model::integrate::{Method, StopRule};
 use nalgebra::{Point3, UnitQuaternion, Vector3};
 use replay::generate::{Plan, Settings};
-use replay::integrate::{Method, StopRule};
 use replay::robot_sink::{self, RobotRun, RobotSetup, Timing};
 use replay::task::Task;
 use replay::{LinearField, Replay};

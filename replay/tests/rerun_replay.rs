@@ -2,8 +2,8 @@
 //! counts, and every rollout point equal to what was generated; the last point of each rollout equals
 //! the one in rollouts.mcap (read by the Python `mcap` packages).
 
+use model::integrate::{Method, StopRule};
 use replay::generate::{Plan, Provenance, Request, Settings};
-use replay::integrate::{Method, StopRule};
 use replay::obstacles::Scene;
 use replay::perturb::PerturbSpec;
 use replay::starts::{Aabb, StartSpec};
@@ -83,7 +83,7 @@ fn replay() -> Replay {
         certification: Certification::Analytic {
             description: "linear test field".into(),
         },
-        lineage: json!({}),
+        lineage: None,
     };
     let scene = Scene::parse(SCENE, std::path::Path::new("scene.toml")).unwrap();
     Request {

@@ -162,7 +162,7 @@ pub fn cargo() -> Command {
     cmd
 }
 
-/// Builds `cdsp-ingest`, `cdsp-learn` and `cdsp-replay` with the cargo and profile of the running test and
+/// Builds `cdsp-ingest`, `cdsp-learn`, `cdsp-replay` and `rerun-importer-cdsp` with the cargo and profile of the running test and
 /// returns the directory holding them. A test cannot name another package's binaries (`CARGO_BIN_EXE_*` covers
 /// only its own), so cross-tool tests build them here; cargo does nothing when they are up to date. It is the
 /// same set of packages as `scripts/run_sample.sh` builds: building one of them alone resolves other
@@ -196,6 +196,8 @@ fn build_tools_now() -> PathBuf {
         "cdsp-learn",
         "-p",
         "cdsp-replay",
+        "-p",
+        "cdsp-rerun-importer",
     ]);
     match profile.as_str() {
         "debug" => {}
@@ -213,7 +215,12 @@ fn build_tools_now() -> PathBuf {
         cmd.status().expect("cargo starts").success(),
         "building the tools failed"
     );
-    for tool in ["cdsp-ingest", "cdsp-learn", "cdsp-replay"] {
+    for tool in [
+        "cdsp-ingest",
+        "cdsp-learn",
+        "cdsp-replay",
+        "rerun-importer-cdsp",
+    ] {
         assert!(
             profile_dir.join(tool).is_file(),
             "{} was not built",

@@ -1,7 +1,12 @@
 //! Small pieces every stage's logging shares: the world frame, colours, f64 → f32 points.
 
 use crate::entities;
-use rerun::{RecordingStream, RecordingStreamResult};
+use crate::entities::timelines;
+use formats::Demonstration;
+use rerun::{
+    Arrows3D, LineStrips3D, Points3D, Radius, RecordingStream, RecordingStreamResult, Scalars,
+    SeriesLines, TimeColumn,
+};
 
 /// Declares the world right-handed with z up (cdsp's convention, also ROS's), so the 3-D views
 /// orient themselves correctly.
@@ -22,4 +27,81 @@ pub fn color(k: usize) -> rerun::Color {
 /// Rerun stores positions as f32; cdsp computes in f64.
 pub fn f32x3(p: &[f64; 3]) -> [f32; 3] {
     [p[0] as f32, p[1] as f32, p[2] as f32]
+}
+
+/// Velocity arrows show how far the hand moves in this time (a raw m/s vector would be a metre long).
+pub const ARROW_TIME_S: f64 = 0.1;
+
+/// Seconds from `origin_ns` to `stamp_ns` (0 before the origin).
+pub fn seconds_since(origin_ns: u64, stamp_ns: u64) -> f64 {
+    stamp_ns.saturating_sub(origin_ns) as f64 * 1e-9
+}
+
+/// Rerun stores vectors as f32; cdsp computes in f64.
+pub fn f32v(v: &nalgebra::Vector3<f64>) -> [f32; 3] {
+    [v.x as f32, v.y as f32, v.z as f32]
+}
+
+/// Each demonstration: its whole path (static), and over `sample_time` its position, a velocity
+/// arrow (`velocity * ARROW_TIME_S`) and its speed. `origin_ns` is the zero of the timeline; learn
+/// and replay, which have no recording, pass the earliest demonstration stamp.
+pub fn log_demonstrations(
+    rec: &RecordingStream,
+    demos: &[Demonstration],
+    origin_ns: u64,
+) -> RecordingStreamResult<()> {
+    for (k, demo) in demos.iter().enumerate() {
+        if demo.is_empty() {
+            continue;
+        }
+        let positions: Vec<[f32; 3]> = demo.positions.iter().map(f32v).collect();
+        let c = color(k);
+        rec.log_static(
+            entities::demo_path(k),
+            &LineStrips3D::new([positions.clone()])
+                .with_colors([c])
+                .with_labels([format!("demo {k}")]),
+        )?;
+        let times = TimeColumn::new_duration_secs(
+            timelines::SAMPLE_TIME,
+            demo.stamps_ns.iter().map(|&t| seconds_since(origin_ns, t)),
+        );
+        rec.send_columns(
+            entities::demo_position(k),
+            [times.clone()],
+            Points3D::update_fields()
+                .with_positions(positions.iter().copied())
+                .columns_of_unit_batches()?,
+        )?;
+        rec.log_static(
+            entities::demo_position(k),
+            &Points3D::update_fields()
+                .with_colors([c])
+                .with_radii([Radius::new_ui_points(5.0)]),
+        )?;
+        rec.send_columns(
+            entities::demo_velocity(k),
+            [times.clone()],
+            Arrows3D::update_fields()
+                .with_origins(positions.iter().copied())
+                .with_vectors(demo.velocities.iter().map(|v| f32v(&(v * ARROW_TIME_S))))
+                .columns_of_unit_batches()?,
+        )?;
+        rec.log_static(
+            entities::demo_velocity(k),
+            &Arrows3D::update_fields().with_colors([c]),
+        )?;
+        rec.send_columns(
+            entities::demo_speed(k),
+            [times],
+            Scalars::new(demo.velocities.iter().map(|v| v.norm())).columns_of_unit_batches()?,
+        )?;
+        rec.log_static(
+            entities::demo_speed(k),
+            &SeriesLines::new()
+                .with_names([format!("demo {k}")])
+                .with_colors([c]),
+        )?;
+    }
+    Ok(())
 }

@@ -89,9 +89,9 @@ def main():
         # Merged from several recordings: each one's report lists its demonstrations, numbered on from first_demo.
         summaries = []
         for part in report["merged"]:
-            if part["first_demo"] != len(summaries) or part["demos"] != len(part["report"]["demos"]):
+            if part["first_demo"] != len(summaries) or part["demos"] != len(part["summary"]["demos"]):
                 fail(f"merged summary of {part['source']['path']}: first_demo {part['first_demo']}, {part['demos']} demos")
-            summaries.extend(part["report"]["demos"])
+            summaries.extend(part["summary"]["demos"])
     else:
         summaries = report["demos"]
     if len(summaries) != len(ks):

@@ -1,7 +1,7 @@
 //! Demonstrations shared by the flow and warp tests: 2-D reaches that curl around the goal.
 #![allow(dead_code)] // each test binary uses its own part
 
-use ingest::{DemoSet, Demonstration, IngestRecord};
+use formats::{DemoSet, Demonstration, IngestRecord};
 use learn::fit::{Family, FitSettings};
 use learn::Model;
 use nalgebra::Vector3;

@@ -7,8 +7,8 @@ pub mod potential;
 pub mod scene;
 pub mod shape;
 
-use crate::field::{VectorField, MAX_DIM};
-use crate::integrate::StepGuard;
+use model::field::{VectorField, MAX_DIM};
+use model::integrate::StepGuard;
 pub use scene::{Scene, SceneError};
 use serde::Serialize;
 pub use shape::{Body, Shape};

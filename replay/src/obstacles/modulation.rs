@@ -11,7 +11,7 @@
 //! eigenvalue is set to 1 when the flow already moves away from an obstacle (no "tail effect").
 
 use super::{pad, Obstacle};
-use crate::field::MAX_DIM;
+use model::field::MAX_DIM;
 
 /// Gammas are clamped to this so that a state at an obstacle's centre stays finite.
 const MIN_GAMMA: f64 = 1e-9;

@@ -1,11 +1,12 @@
 //! Shared set-up of the replay tests: requests over analytic fields.
 #![allow(dead_code)]
 
-use replay::generate::{Certification, Plan, Provenance, Request, Settings};
-use replay::integrate::{Method, StopRule};
+use model::integrate::{Method, StopRule};
+use replay::generate::{Plan, Provenance, Request, Settings};
 use replay::obstacles::Scene;
 use replay::perturb::PerturbSpec;
 use replay::starts::{Aabb, StartSpec};
+use replay::Certification;
 use replay::GoalField;
 use std::path::Path;
 use std::process::{Command, Output};
@@ -43,7 +44,7 @@ pub fn request<'a>(
             certification: Certification::Analytic {
                 description: "linear test field".into(),
             },
-            lineage: serde_json::Value::Null,
+            lineage: None,
         },
     }
 }

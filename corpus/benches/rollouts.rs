@@ -7,24 +7,25 @@
 //! The models are fitted here from the bundled sample (`sample_logs/kinect_reach.bag`).
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use replay::generate::{Certification, Plan, Provenance, Request, Settings};
-use replay::integrate::{Method, StopRule};
+use model::integrate::{Method, StopRule};
+use replay::generate::{Plan, Provenance, Request, Settings};
 use replay::starts::{Aabb, StartSpec};
+use replay::Certification;
 use replay::{GoalField, Towards, VectorField};
 use std::hint::black_box;
 use std::time::Instant;
 
 /// The default model (`cdsp-learn` without options: the certified flow chosen on held-out demonstrations)
 /// fitted to the bundled sample's reaches, and the paper's network on the same data.
-fn models() -> [(&'static str, learn::Model); 2] {
+fn models() -> [(&'static str, model::Model); 2] {
     let bag =
         std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../sample_logs/kinect_reach.bag");
     let recording = ingest::sources::open(&bag, &Default::default()).expect("sample bag reads");
     let outcome = ingest::run_pipeline(&recording, &ingest::Settings::defaults_for(3))
         .expect("the sample has reaches");
-    let set = ingest::DemoSet {
+    let set = formats::DemoSet {
         demos: outcome.demos,
-        record: ingest::IngestRecord {
+        record: formats::IngestRecord {
             tool_version: contract::TOOL_VERSION.into(),
             sources: vec![],
             joint: "right_hand".into(),
@@ -141,7 +142,7 @@ fn rollouts(_c: &mut Criterion) {
             certification: Certification::Analytic {
                 description: "benchmark model".into(),
             },
-            lineage: serde_json::Value::Null,
+            lineage: None,
         },
     };
     let start = Instant::now();

@@ -5,7 +5,7 @@
 //! that depend only on its coordinate along `a_k`. Since `a_kᵀV_k = 0`, `a_kᵀφ_k(z) = a_kᵀz`, so the layer
 //! is inverted exactly by `z = y − V_k t_k(a_kᵀy)`, whatever the splines are: every layer, and so `φ`, is a
 //! global diffeomorphism of Rⁿ. Its Jacobian `I + w aᵀ` (with `w = V t'(aᵀz)`) is bounded with its inverse
-//! `I − w aᵀ/(1 + aᵀw)` by the splines' slope bounds; `learn::certificate::flow_bounds` checks all of this
+//! `I − w aᵀ/(1 + aᵀw)` by the splines' slope bounds; `certificate::flow_bounds` checks all of this
 //! from the stored numbers, without assuming the stored directions are exactly orthogonal.
 //!
 //! The model is `y = φ(z) − φ(0)`, `ẏ = g(y)`, i.e. `f(z) = Jφ(z)⁻¹ g(φ(z) − φ(0))`. Evaluating `f` costs
@@ -87,7 +87,7 @@ impl From<ShearFlow> for FlowParams {
 
 /// What one layer did to a point: the spline pieces and the Jacobian's rank-one part `w`.
 #[derive(Debug, Clone, Copy)]
-pub(crate) struct LayerTrace {
+pub struct LayerTrace {
     pub local: Local,
     /// `w = Σ_j v_j t_j'(s)`: the layer's Jacobian is `I + w aᵀ`.
     pub w: Vec3,
@@ -208,20 +208,20 @@ impl ShearFlow {
 
     /// Coefficients of profile `j` of layer `k`.
     #[inline(always)]
-    pub(crate) fn profile(&self, k: usize, j: usize) -> &[f64] {
+    pub fn profile(&self, k: usize, j: usize) -> &[f64] {
         let c = self.knots.coefficients();
         let at = (k * (self.n - 1) + j) * c;
         &self.coef[at..at + c]
     }
-    pub(crate) fn direction(&self, k: usize) -> &Vec3 {
+    pub fn direction(&self, k: usize) -> &Vec3 {
         &self.dirs[k]
     }
-    pub(crate) fn shear(&self, k: usize, j: usize) -> &Vec3 {
+    pub fn shear(&self, k: usize, j: usize) -> &Vec3 {
         &self.vecs[k][j]
     }
 
     /// `φ(z)` (not shifted).
-    pub(crate) fn forward(&self, z: &[f64]) -> Vec3 {
+    pub fn forward(&self, z: &[f64]) -> Vec3 {
         let mut p = [0.0; MAX_DIM];
         p[..self.n].copy_from_slice(&z[..self.n]);
         match self.n {
@@ -274,7 +274,7 @@ impl ShearFlow {
 
     /// `φ(p)` (sign 1) or `φ⁻¹(p)` (sign −1) of many unshifted points in place, four at a time: each
     /// point is a chain of dependent steps, and four independent chains keep the core busy.
-    pub(crate) fn shift_many(&self, points: &mut [Vec3], sign: f64) {
+    pub fn shift_many(&self, points: &mut [Vec3], sign: f64) {
         match self.n {
             2 => self.shift_many_n::<2>(points, sign),
             _ => self.shift_many_n::<3>(points, sign),
@@ -342,7 +342,7 @@ impl ShearFlow {
     }
 
     /// `φ⁻¹(q)` for an unshifted point `q`.
-    pub(crate) fn inverse_abs(&self, q: Vec3) -> Vec3 {
+    pub fn inverse_abs(&self, q: Vec3) -> Vec3 {
         match self.n {
             2 => self.shift_n::<2>(q, -1.0),
             _ => self.shift_n::<3>(q, -1.0),
@@ -350,7 +350,7 @@ impl ShearFlow {
     }
 
     /// `φ(z)` (unshifted) with what each layer did, for the fit's derivatives.
-    pub(crate) fn forward_trace(&self, z: &Vec3, trace: &mut Vec<LayerTrace>) -> Vec3 {
+    pub fn forward_trace(&self, z: &Vec3, trace: &mut Vec<LayerTrace>) -> Vec3 {
         trace.clear();
         let mut p = *z;
         for k in 0..self.layers.len() {
@@ -362,7 +362,7 @@ impl ShearFlow {
 
     /// `φ⁻¹(q)` (unshifted) with what each inverse layer did; `trace[k]` is layer k's inverse, evaluated at
     /// the point after undoing layers `L−1 … k+1` (its `w` is `V_k t_k'` there).
-    pub(crate) fn inverse_trace(&self, q: &Vec3, trace: &mut Vec<LayerTrace>) -> Vec3 {
+    pub fn inverse_trace(&self, q: &Vec3, trace: &mut Vec<LayerTrace>) -> Vec3 {
         let layers = self.layers.len();
         trace.clear();
         trace.resize(

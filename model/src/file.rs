@@ -1,24 +1,23 @@
 //! [`Model`]: what `model.mcap` stores (attachment `cdsp-model.json`) and what `replay` evaluates.
 //!
 //! A model file is also a demos file: it carries the demonstrations it was fitted on, written with
-//! `ingest::write_demos` together with their original `cdsp.ingest` record, so `ingest::read_demonstrations`
+//! `formats::write_demos` together with their original `cdsp.ingest` record, so `formats::read_demonstrations`
 //! works on it and the lineage travels with the model. Beside them: the model attachment, the
 //! training-progress channel and the `cdsp.learn` metadata record.
 
 use crate::certificate::{
     self, Certificate, CertificateError, CertificateReport, Coordinates, FlowBounds, WarpBounds,
 };
-use crate::fit::{FitSettings, ProgressRecord, StopReason};
 use crate::flow::ShearFlow;
+use crate::lineage::DemosInput;
 use crate::net::ContractingNet;
-use crate::training::DataOptions;
+use crate::settings::{DataOptions, FitSettings, ProgressRecord, Selection, StopReason};
 use crate::warp::Warp;
 use contract::{
     topics, AtomicOutput, McapFile, OutputError, ReadError, Ros2McapWriter, WriterError,
 };
-use ingest::{Demonstration, IngestRecord, SourceRef};
+use formats::{DemoSet, DemosFileError, SourceRef};
 use serde::{Deserialize, Serialize};
-use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use thiserror::Error;
 
@@ -48,6 +47,8 @@ pub enum ModelError {
     #[error("{path}: inconsistent model: {detail}")]
     Inconsistent { path: PathBuf, detail: String },
     #[error(transparent)]
+    Demos(#[from] DemosFileError),
+    #[error(transparent)]
     Output(#[from] OutputError),
     #[error(transparent)]
     Write(#[from] WriterError),
@@ -72,7 +73,7 @@ pub struct FitStats {
     pub lm_restarts: usize,
     /// How `--model auto` chose the flow (absent for other models and files before format 3).
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub selection: Option<crate::selection::Selection>,
+    pub selection: Option<Selection>,
 }
 
 /// Where the model came from.
@@ -88,7 +89,7 @@ pub struct Provenance {
     pub sources: Vec<SourceRef>,
     /// Every demos file the fit read, in order, with its sha256 (empty in models written before it).
     #[serde(default)]
-    pub inputs: Vec<crate::inputs::DemosInput>,
+    pub inputs: Vec<DemosInput>,
 }
 
 /// A learned vector field `ẋ = s · f((x − goal)/s)` with its certificate; `f = g` (the network) without a
@@ -133,11 +134,15 @@ pub struct Model {
 const MAX_DIM: usize = 3;
 
 impl Model {
-    /// Reads the model attachment of a `model.mcap`.
+    /// Reads the model attachment of a `model.mcap` ([`ModelFile::read`] reads everything the file holds).
     pub fn load(path: &Path) -> Result<Model, ModelError> {
-        let file = McapFile::open(path)?;
+        Self::from_file(&McapFile::open(path)?)
+    }
+
+    /// The model attachment of an MCAP file already read.
+    pub fn from_file(file: &McapFile) -> Result<Model, ModelError> {
         let bytes = file.attachment(topics::MODEL_ATTACHMENT)?;
-        Self::from_json(path, &bytes)
+        Self::from_json(file.path(), &bytes)
     }
 
     fn from_json(path: &Path, bytes: &[u8]) -> Result<Model, ModelError> {
@@ -351,51 +356,81 @@ pub struct Audit {
     pub witness_points: usize,
 }
 
-/// What goes into a model file besides the model.
-pub struct ModelFile<'a> {
-    pub model: &'a Model,
-    /// The demonstrations used, with the `cdsp.ingest` record of the file they came from.
-    pub demos: &'a [Demonstration],
-    pub record: &'a IngestRecord,
-    pub progress: &'a [ProgressRecord],
+/// Everything a `model.mcap` holds: the model, the demonstrations it was fitted on (with the `cdsp.ingest`
+/// record of the file they came from) and the training progress. [`ModelFile::read`] and
+/// [`ModelFile::write`] are the one way such a file is read and written; the `cdsp.learn` record is derived
+/// from the model ([`LearnRecord::of`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ModelFile {
+    pub model: Model,
+    /// The demonstrations used; `file_sha256` is the model file's own when read from disk.
+    pub demos: DemoSet,
+    pub progress: Vec<ProgressRecord>,
 }
 
-fn json_string<T: Serialize>(v: &T) -> Result<String, serde_json::Error> {
-    serde_json::to_string(v)
+impl ModelFile {
+    /// Reads everything from `path`, opening and reading it once.
+    pub fn read(path: &Path) -> Result<ModelFile, ModelError> {
+        let file = McapFile::open(path)?;
+        let model = Model::from_file(&file)?;
+        let demos = formats::demos_from(&file)?;
+        let progress = crate::progress::read(&file)?;
+        Ok(ModelFile {
+            model,
+            demos,
+            progress,
+        })
+    }
+
+    /// Writes `path` atomically; `inputs` are paths it must not overwrite.
+    pub fn write(&self, path: &Path, inputs: &[&Path]) -> Result<(), ModelError> {
+        let out = AtomicOutput::create(path, inputs)?;
+        let mut w = Ros2McapWriter::new(out)?;
+        formats::write_demos(&mut w, &self.demos.demos, &self.demos.record)?;
+        crate::progress::write(&mut w, &self.progress)?;
+        let bytes = serde_json::to_vec_pretty(&self.model)?;
+        w.attach(topics::MODEL_ATTACHMENT, "application/json", &bytes)?;
+        let record = LearnRecord::of(&self.model);
+        w.metadata(topics::METADATA_LEARN, formats::record::to_map(&record)?)?;
+        w.finish()?.commit()?;
+        Ok(())
+    }
 }
 
-/// Writes `model.mcap` atomically; `inputs` are paths it must not overwrite.
-pub fn write_model(path: &Path, file: &ModelFile<'_>, inputs: &[&Path]) -> Result<(), ModelError> {
-    let out = AtomicOutput::create(path, inputs)?;
-    let mut w = Ros2McapWriter::new(out)?;
-    ingest::write_demos(&mut w, file.demos, file.record)?;
-    crate::progress::write(&mut w, file.progress)?;
-    let model = file.model;
-    let bytes = serde_json::to_vec_pretty(model)?;
-    w.attach(topics::MODEL_ATTACHMENT, "application/json", &bytes)?;
-    let mut meta = BTreeMap::new();
-    // Every value is JSON text (docs/contract.md); before format 3 the version and sha256 were written raw.
-    meta.insert(
-        "tool_version".to_string(),
-        json_string(&contract::TOOL_VERSION)?,
-    );
-    meta.insert("format_version".to_string(), FORMAT_VERSION.to_string());
-    meta.insert(
-        "demos_sha256".to_string(),
-        json_string(&model.provenance.demos_sha256)?,
-    );
-    meta.insert(
-        "demos_used".to_string(),
-        json_string(&model.provenance.demos_used)?,
-    );
-    meta.insert("inputs".to_string(), json_string(&model.provenance.inputs)?);
-    meta.insert("settings".to_string(), json_string(&model.settings)?);
-    meta.insert("data".to_string(), json_string(&model.data)?);
-    meta.insert("stop".to_string(), json_string(&model.fit.stop)?);
-    meta.insert("certified".to_string(), model.verify().is_ok().to_string());
-    w.metadata(topics::METADATA_LEARN, meta)?;
-    w.finish()?.commit()?;
-    Ok(())
+/// The `cdsp.learn` metadata record (`docs/contract.md`): what a tool that does not parse the model
+/// attachment needs to know about the fit. Every value is JSON text; before format 3, `tool_version` and
+/// `demos_sha256` were written raw (they still read, see `formats::record`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct LearnRecord {
+    pub tool_version: String,
+    pub format_version: u32,
+    pub demos_sha256: Option<String>,
+    pub demos_used: Vec<usize>,
+    #[serde(default)]
+    pub inputs: Vec<DemosInput>,
+    pub settings: FitSettings,
+    pub data: DataOptions,
+    pub stop: StopReason,
+    /// Whether the certificate verified when the file was written (a reader verifies again).
+    pub certified: bool,
+}
+
+impl LearnRecord {
+    /// The record of `model`.
+    pub fn of(model: &Model) -> LearnRecord {
+        let p = &model.provenance;
+        LearnRecord {
+            tool_version: p.tool_version.clone(),
+            format_version: model.format_version,
+            demos_sha256: p.demos_sha256.clone(),
+            demos_used: p.demos_used.clone(),
+            inputs: p.inputs.clone(),
+            settings: model.settings.clone(),
+            data: model.data.clone(),
+            stop: model.fit.stop.clone(),
+            certified: model.verify().is_ok(),
+        }
+    }
 }
 
 #[cfg(test)]

@@ -2,11 +2,20 @@
 //! → demos file(s) (sha256, and the path when known) → model (path, sha256). `cdsp-learn info` prints it,
 //! `cdsp-replay` extends it with the rollouts; both give it as JSON under the same keys (docs/pipeline.md).
 
-use crate::inputs::DemosInput;
-use crate::model::Provenance;
-use ingest::SourceRef;
-use serde::Serialize;
+use crate::file::Provenance;
+use formats::SourceRef;
+use serde::{Deserialize, Serialize};
 use std::fmt;
+
+/// One demos file a model was fitted on.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct DemosInput {
+    /// The path as given on the command line.
+    pub path: String,
+    pub sha256: String,
+    /// How many demonstrations the file holds; file `i`'s come after those of files `0..i`.
+    pub demos: usize,
+}
 
 /// A file in the chain.
 #[derive(Debug, Clone, PartialEq, Serialize)]

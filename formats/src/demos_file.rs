@@ -1,8 +1,9 @@
 //! `demos.mcap`: writing demonstrations in the channel contract (`docs/contract.md`) and reading them back.
 
 use crate::demonstration::Demonstration;
-use crate::recording::{Format, Track};
-use contract::msgs::{Header, PointStamped, TfMessage, Time, TransformStamped, Vector3Stamped};
+use crate::record;
+use crate::source::SourceRef;
+use contract::msgs::{Header, PointStamped, Time, Vector3Stamped};
 use contract::{topics, McapFile, ReadError, Ros2McapWriter, WriterError};
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
@@ -10,15 +11,6 @@ use std::collections::BTreeMap;
 use std::io::{Seek, Write};
 use std::path::{Path, PathBuf};
 use thiserror::Error;
-
-/// Where a recording came from.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct SourceRef {
-    pub path: String,
-    pub sha256: String,
-    /// Detected format.
-    pub format: Format,
-}
 
 /// The `cdsp.ingest` metadata record: provenance and every setting of the run.
 ///
@@ -77,30 +69,6 @@ pub enum DemosFileError {
     /// ingest never writes a demonstration without samples; learning and scoring need at least one.
     #[error("{path}: demonstration {k} has no samples (its topics exist but carry no messages)")]
     EmptyDemo { path: PathBuf, k: usize },
-    #[error("cannot read {path}: {source}")]
-    Io {
-        path: PathBuf,
-        source: std::io::Error,
-    },
-}
-
-fn to_map(record: &IngestRecord) -> Result<BTreeMap<String, String>, serde_json::Error> {
-    let value = serde_json::to_value(record)?;
-    let object = value
-        .as_object()
-        .expect("IngestRecord serializes to an object");
-    Ok(object
-        .iter()
-        .map(|(k, v)| (k.clone(), v.to_string()))
-        .collect())
-}
-
-fn from_map(map: &BTreeMap<String, String>) -> Result<IngestRecord, serde_json::Error> {
-    let object = map
-        .iter()
-        .map(|(k, v)| Ok((k.clone(), serde_json::from_str(v)?)))
-        .collect::<Result<serde_json::Map<_, _>, serde_json::Error>>()?;
-    serde_json::from_value(serde_json::Value::Object(object))
 }
 
 /// Writes every demonstration's position and velocity channel and the `cdsp.ingest` record.
@@ -141,54 +109,25 @@ pub fn write_demos<W: Write + Seek>(
             writer.write(&vel_topic, t, &velocity)?;
         }
     }
-    writer.metadata(topics::METADATA_INGEST, to_map(record)?)
+    writer.metadata(topics::METADATA_INGEST, record::to_map(record)?)
 }
 
-/// Writes the raw (unsmoothed) skeleton the demonstrations were cut from on `/tf`, so that a viewer shows
-/// the person beside them: one `TFMessage` per source stamp with every joint tracked at that stamp, parent
-/// the track's frame, child `<joint>_<user>` (or `<joint>` without users), identity rotation (sources give
-/// positions only). Untracked samples are left out, as a tracker would not publish them.
-pub fn write_skeleton<W: Write + Seek>(
-    writer: &mut Ros2McapWriter<W>,
-    tracks: &[&Track],
-) -> Result<(), WriterError> {
-    let mut by_stamp: BTreeMap<u64, Vec<TransformStamped>> = BTreeMap::new();
-    for track in tracks {
-        let child = match &track.user {
-            Some(u) => format!("{}_{u}", track.joint),
-            None => track.joint.clone(),
-        };
-        for s in &track.samples {
-            if let Some(p) = s.position.filter(|p| p.iter().all(|c| c.is_finite())) {
-                by_stamp
-                    .entry(s.stamp_ns)
-                    .or_default()
-                    .push(TransformStamped {
-                        header: Header::new(s.stamp_ns, &track.frame_id),
-                        child_frame_id: child.clone(),
-                        translation: [p.x, p.y, p.z],
-                        rotation: [0.0, 0.0, 0.0, 1.0],
-                    });
-            }
-        }
-    }
-    writer.declare::<TfMessage>(topics::TF)?;
-    for (t, transforms) in by_stamp {
-        writer.write(topics::TF, t, &TfMessage { transforms })?;
-    }
-    Ok(())
-}
-
-/// Reads the demonstrations of a `demos.mcap` written by `cdsp-ingest`.
+/// Reads the demonstrations of a `demos.mcap` written by `cdsp-ingest` (or of any file that carries them, such
+/// as `model.mcap`).
 pub fn read_demonstrations(path: &Path) -> Result<DemoSet, DemosFileError> {
-    let file = McapFile::open(path)?;
+    demos_from(&McapFile::open(path)?)
+}
+
+/// The demonstrations of an MCAP file already read (a model file is read once for everything it holds).
+pub fn demos_from(file: &McapFile) -> Result<DemoSet, DemosFileError> {
+    let path = file.path();
     let map = file.metadata(topics::METADATA_INGEST, "cdsp-ingest")?;
     let bad = |detail: String| DemosFileError::BadRecord {
         path: path.into(),
         record: topics::METADATA_INGEST.into(),
         detail,
     };
-    let record = from_map(&map).map_err(|e| bad(e.to_string()))?;
+    let record: IngestRecord = record::from_map(&map).map_err(|e| bad(e.to_string()))?;
     if record.dim != 2 && record.dim != 3 {
         return Err(bad(format!("dim is {}, expected 2 or 3", record.dim)));
     }
@@ -273,12 +212,7 @@ pub fn read_demonstrations(path: &Path) -> Result<DemoSet, DemosFileError> {
         }
         demos.push(demo);
     }
-    let file_sha256 = Some(
-        contract::sha256_file(path).map_err(|source| DemosFileError::Io {
-            path: path.into(),
-            source,
-        })?,
-    );
+    let file_sha256 = Some(file.sha256());
     Ok(DemoSet {
         demos,
         record,
@@ -289,6 +223,7 @@ pub fn read_demonstrations(path: &Path) -> Result<DemoSet, DemosFileError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::source::Format;
     use contract::AtomicOutput;
 
     fn sample() -> (Vec<Demonstration>, IngestRecord) {

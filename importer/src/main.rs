@@ -108,11 +108,14 @@ fn classify_mcap(path: &Path) -> Option<Kind> {
 
 fn load_model(args: &Args, name: &RecordingName) -> anyhow::Result<()> {
     let path = &args.path;
-    let model = learn::Model::load(path)?;
-    let demos = ingest::read_demonstrations(path)?;
-    let progress = learn::progress::read(&contract::McapFile::open(path)?)?;
+    let file = model::ModelFile::read(path)?;
     let viewer = Viewer::open(&Target::Stdout, Layout::Learn, name, &[])?;
-    learn::viewer::log_model(viewer.stream(), &model, &demos.demos, &progress)?;
+    learn::viewer::log_model(
+        viewer.stream(),
+        &file.model,
+        &file.demos.demos,
+        &file.progress,
+    )?;
     viewer.finish()?;
     Ok(())
 }

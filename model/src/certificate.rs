@@ -359,11 +359,11 @@ fn sym(a: &DMatrix<f64>) -> DMatrix<f64> {
     (a + a.transpose()) * 0.5
 }
 
-pub(crate) fn max_eigenvalue(a: &DMatrix<f64>) -> f64 {
+pub fn max_eigenvalue(a: &DMatrix<f64>) -> f64 {
     SymmetricEigen::new(a.clone()).eigenvalues.max()
 }
 
-pub(crate) fn min_eigenvalue(a: &DMatrix<f64>) -> f64 {
+pub fn min_eigenvalue(a: &DMatrix<f64>) -> f64 {
     SymmetricEigen::new(a.clone()).eigenvalues.min()
 }
 

@@ -135,6 +135,20 @@ impl VectorField for LinearField {
     }
 }
 
+/// The learned model serves any goal.
+impl GoalField for crate::Model {
+    fn dim(&self) -> usize {
+        crate::Model::dim(self)
+    }
+    fn training_goal(&self) -> &[f64] {
+        self.goal()
+    }
+    #[inline]
+    fn eval_towards(&self, x: &[f64], goal: &[f64], out: &mut [f64]) {
+        self.velocity(x, goal, out)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -2,8 +2,8 @@
 //! [`ProgressRecord`] (a ROS 2 message, so that rosbag2 readers decode the whole file), its log time the
 //! record's position (progress has no wall-clock time; the bytes stay deterministic).
 
-use crate::fit::ProgressRecord;
-use crate::model::ModelError;
+use crate::file::ModelError;
+use crate::settings::ProgressRecord;
 use contract::msgs::cdsp::TrainingProgress;
 use contract::{topics, McapFile, Ros2McapWriter, WriterError};
 use std::io::{Seek, Write};

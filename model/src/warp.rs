@@ -4,7 +4,7 @@
 //! `φ = φ_L ∘ … ∘ φ_1` with invertible residual layers `φ_k(z) = z + Σ_j v_j tanh(a_jᵀz + c_j)`
 //! (`A_k` has rows `a_j`, `V_k` rows `v_j`). If `‖V_k‖₂‖A_k‖₂ < 1` the residual part is a contraction
 //! (tanh' ∈ (0, 1]), so every layer is a global C¹ diffeomorphism (Banach fixed point for the inverse) and
-//! the singular values of `Jφ` lie in `[Π(1 − Lip_k), Π(1 + Lip_k)]`; `learn::certificate` checks this.
+//! the singular values of `Jφ` lie in `[Π(1 − Lip_k), Π(1 + Lip_k)]`; `crate::certificate` checks this.
 //!
 //! The model in goal-relative scaled coordinates is `y = φ(z) − φ(0)`, `ẏ = g(y)`, i.e.
 //! `f(z) = Jφ(z)⁻¹ g(φ(z) − φ(0))`. `f(0) = 0` exactly: `φ(0) − φ(0)` is exactly zero and `g(0) = 0`.
@@ -76,8 +76,8 @@ impl From<Warp> for WarpParams {
 }
 
 /// A point and a Jacobian on the stack (the first n, resp. n², entries are used).
-pub(crate) type Vec3 = [f64; MAX_DIM];
-pub(crate) type Mat3 = [f64; MAX_DIM * MAX_DIM];
+pub type Vec3 = [f64; MAX_DIM];
+pub type Mat3 = [f64; MAX_DIM * MAX_DIM];
 
 impl Warp {
     pub fn new(n: usize, layers: Vec<WarpLayer>) -> Result<Self, WarpError> {
@@ -167,12 +167,7 @@ impl Warp {
     /// Applies `layers` to the point `p` and the Jacobian `jac` accumulated so far (`Jφ` of the layers
     /// before them): the chain rule `jac ← J_k(p) · jac`, `p ← φ_k(p)`, layer by layer. Starting part-way
     /// lets the warp fit re-run only the layers from a changed one on.
-    pub(crate) fn run_layers(
-        &self,
-        layers: std::ops::Range<usize>,
-        p: Vec3,
-        jac: Mat3,
-    ) -> (Vec3, Mat3) {
+    pub fn run_layers(&self, layers: std::ops::Range<usize>, p: Vec3, jac: Mat3) -> (Vec3, Mat3) {
         // A fixed dimension lets the compiler unroll the tiny loops (about 2× faster than a runtime n).
         match self.n {
             1 => self.run_layers_n::<1>(layers, p, jac),
@@ -212,7 +207,7 @@ impl Warp {
     }
 
     /// `f = Jφ⁻¹ g(p − φ(0))` from the end point `p = φ(z)` and `jac = Jφ(z)` of [`Warp::run_layers`].
-    pub(crate) fn finish_field(&self, g: &ContractingNet, p: &Vec3, jac: &Mat3, out: &mut [f64]) {
+    pub fn finish_field(&self, g: &ContractingNet, p: &Vec3, jac: &Mat3, out: &mut [f64]) {
         let n = self.n;
         let mut y = [0.0; MAX_DIM];
         for c in 0..n {
@@ -316,7 +311,7 @@ fn tanh(x: f64) -> f64 {
     (e - 1.0) / (e + 1.0)
 }
 
-pub(crate) fn identity(n: usize) -> Mat3 {
+pub fn identity(n: usize) -> Mat3 {
     let mut m = [0.0; MAX_DIM * MAX_DIM];
     for i in 0..n {
         m[i * n + i] = 1.0;

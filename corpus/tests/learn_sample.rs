@@ -4,12 +4,12 @@
 //! starts, the certified ones from none.
 
 use contract::{AtomicOutput, Ros2McapWriter};
-use ingest::{IngestRecord, SourceRef};
+use formats::{IngestRecord, SourceRef};
 use std::path::Path;
 use std::process::Command;
 
 fn cdsp_learn(args: &[&str]) -> String {
-    let out = Command::new(env!("CARGO_BIN_EXE_cdsp-learn"))
+    let out = Command::new(testkit::build_tools().join("cdsp-learn"))
         .args(args)
         .env("RUST_LOG", "warn")
         .output()
@@ -44,7 +44,7 @@ fn write_sample_demos(out: &Path) -> usize {
     };
     let file = AtomicOutput::create(out, &[]).unwrap();
     let mut w = Ros2McapWriter::new(file).unwrap();
-    ingest::write_demos(&mut w, &outcome.demos, &record).unwrap();
+    formats::write_demos(&mut w, &outcome.demos, &record).unwrap();
     w.finish().unwrap().commit().unwrap();
     outcome.demos.len()
 }

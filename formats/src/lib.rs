@@ -1,0 +1,31 @@
+//! The files between cdsp's stages, below all of them: a [`Demonstration`] and where it came from
+//! ([`SourceRef`], [`Format`]), the `demos.mcap` codec ([`write_demos`], [`read_demonstrations`]) and the
+//! JSON-text metadata records every cdsp file carries ([`record`]), and the one way records of several parts are
+//! merged ([`merge`]).
+//!
+//! ```
+//! use formats::{Demonstration, Format};
+//! use nalgebra::Vector3;
+//!
+//! let demo = Demonstration {
+//!     frame_id: "openni_depth_frame".into(),
+//!     dim: 3,
+//!     stamps_ns: vec![0, 500_000_000],
+//!     positions: vec![Vector3::new(0.4, 0.1, 1.2), Vector3::new(0.3, 0.0, 1.0)],
+//!     velocities: vec![Vector3::zeros(); 2],
+//! };
+//! assert_eq!(demo.duration_s(), 0.5);
+//! assert_eq!(Format::Ros1Bag.to_string(), "ros1-bag");
+//! ```
+
+pub mod demonstration;
+pub mod demos_file;
+pub mod merge;
+pub mod record;
+pub mod source;
+
+pub use demonstration::Demonstration;
+pub use demos_file::{
+    demos_from, read_demonstrations, write_demos, DemoSet, DemosFileError, IngestRecord,
+};
+pub use source::{Format, SourceRef};

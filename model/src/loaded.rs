@@ -1,0 +1,108 @@
+//! Loading a model with everything a program that runs it records about it:
+//! its sha256, whether its certificate verifies, the demonstrations it carries and their lineage.
+
+use crate::file::{LearnRecord, Model, ModelError, ModelFile, Provenance};
+use formats::{DemoSet, IngestRecord};
+use serde::Serialize;
+use std::path::{Path, PathBuf};
+use thiserror::Error;
+
+#[derive(Debug, Error)]
+pub enum LoadError {
+    /// Names the file itself.
+    #[error(transparent)]
+    Model(#[from] ModelError),
+    #[error("cannot read the demonstrations stored in model {path}: {source}")]
+    Demos {
+        path: PathBuf,
+        source: formats::DemosFileError,
+    },
+    #[error(
+        "model {path} is not certified as contracting: {reason}. Its rollouts may not converge; \
+         pass --allow-uncertified to replay it anyway (the output is then marked uncertified)"
+    )]
+    Uncertified { path: PathBuf, reason: String },
+}
+
+/// Whether the model carries a valid contraction certificate.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[serde(tag = "status", rename_all = "snake_case")]
+pub enum Certification {
+    /// `verify()` recomputed the certificate from the parameters.
+    Certified { detail: serde_json::Value },
+    /// Used only with `--allow-uncertified`: convergence is not guaranteed.
+    Uncertified { reason: String },
+    /// An analytic field (tests, benchmarks), not a learned model.
+    Analytic { description: String },
+}
+
+impl Certification {
+    pub fn is_certified(&self) -> bool {
+        !matches!(self, Certification::Uncertified { .. })
+    }
+}
+
+/// A model with what replay records about it.
+pub struct LoadedModel {
+    pub model: Model,
+    pub demos: DemoSet,
+    pub sha256: String,
+    pub certification: Certification,
+    /// The `cdsp.learn` and `cdsp.ingest` records and the model's provenance.
+    pub lineage: ModelLineage,
+}
+
+/// Where a loaded model came from, as a rollouts file records it (`cdsp.replay` → `lineage`).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ModelLineage {
+    /// The model's `cdsp.learn` record.
+    #[serde(rename = "cdsp.learn")]
+    pub learn: LearnRecord,
+    /// The `cdsp.ingest` record of the demonstrations it was fitted on.
+    #[serde(rename = "cdsp.ingest")]
+    pub ingest: IngestRecord,
+    pub model_provenance: Provenance,
+}
+
+/// Loads `path` (read once); a model whose certificate does not verify is refused unless
+/// `allow_uncertified`.
+pub fn load(path: &Path, allow_uncertified: bool) -> Result<LoadedModel, LoadError> {
+    let ModelFile { model, demos, .. } = ModelFile::read(path).map_err(|e| match e {
+        ModelError::Demos(source) => LoadError::Demos {
+            path: path.into(),
+            source,
+        },
+        other => LoadError::Model(other),
+    })?;
+    let certification = match model.verify() {
+        Ok(report) => Certification::Certified {
+            detail: serde_json::json!({
+                "method": report.method,
+                "rate": report.rate,
+                "margin": report.margin,
+                "metric": report.metric,
+            }),
+        },
+        Err(e) if allow_uncertified => Certification::Uncertified {
+            reason: e.to_string(),
+        },
+        Err(e) => {
+            return Err(LoadError::Uncertified {
+                path: path.into(),
+                reason: e.to_string(),
+            })
+        }
+    };
+    let lineage = ModelLineage {
+        learn: LearnRecord::of(&model),
+        ingest: demos.record.clone(),
+        model_provenance: model.provenance.clone(),
+    };
+    Ok(LoadedModel {
+        sha256: demos.file_sha256.clone().unwrap_or_default(),
+        model,
+        demos,
+        certification,
+        lineage,
+    })
+}

@@ -1,0 +1,426 @@
+//! The settings a model was fitted with and the records of how the fit went: everything of a fit that
+//! `model.mcap` stores (`docs/learning.md`). Fitting itself lives in `cdsp-learn`; these types are here so
+//! that a program reading a model needs no solver.
+//!
+//! [`FitSettings::validate`] checks the settings before a fit; each error a user can make is named here.
+
+use serde::{Deserialize, Serialize};
+use thiserror::Error;
+
+/// A setting a fit cannot run with.
+#[derive(Debug, Error, PartialEq)]
+pub enum SettingsError {
+    #[error("invalid flow settings: {0}")]
+    Flow(FlowSettingsError),
+    #[error("invalid settings: {0}")]
+    Invalid(String),
+    #[error("the network must have at most 64 hidden units for a practical fit; got {0}")]
+    TooManyHidden(usize),
+    #[error("the warp's Lipschitz bound per layer must be in (0, {max}]; got {got}")]
+    WarpLipschitz { got: f64, max: f64 },
+    #[error("a warp needs at least one hidden unit per layer and at most {max} in all; got {layers} layers of {hidden}")]
+    WarpSize {
+        layers: usize,
+        hidden: usize,
+        max: usize,
+    },
+}
+
+/// Which metric the certificate uses.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum MetricMode {
+    /// M = I, as in the paper.
+    Identity,
+    /// Alternate network steps with an SDP over M (trace-normalised).
+    Learn,
+}
+
+/// Which model family a fit produces.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Family {
+    /// The flow family with the settings chosen on held-out demonstrations (`learn::selection`): the
+    /// default. A fitted model records `flow` and the chosen settings.
+    Auto,
+    /// A ridge-shear flow φ in front of a linear latent field, fitted end to end on the trajectories
+    /// (`cdsp_model::flow`, fitted by `learn::flow_fit`) with the given flow settings.
+    Flow,
+    /// The paper's network `−Kz + Wᵀ(σ(Uᵀz + b) − σ(b))`, optionally behind a residual warp
+    /// (`warp_layers > 0`).
+    Network,
+}
+
+/// Files written before format 3 hold network models.
+fn legacy_family() -> Family {
+    Family::Network
+}
+
+/// Every setting of a fit (all are stored in the model file).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FitSettings {
+    /// The model family.
+    #[serde(default = "legacy_family")]
+    pub family: Family,
+    /// Settings of the flow family.
+    #[serde(default)]
+    pub flow: FlowSettings,
+    pub hidden: usize,
+    pub alpha: f64,
+    pub beta: f64,
+    /// Certified contraction rate λ (1/s).
+    pub rate: f64,
+    /// Maximum number of certified steps (over all metric rounds).
+    pub iterations: usize,
+    pub lm_iterations: usize,
+    pub restarts: usize,
+    pub seed: u64,
+    pub metric: MetricMode,
+    /// Levenberg–Marquardt only: no certificate.
+    pub unconstrained: bool,
+    /// Strictness δ of the certificate inside the solver: `sym(−MK) + Σ P_i + λM ⪯ −δI`.
+    pub solver_margin: f64,
+    /// Number of M-steps with `--metric learn`.
+    pub metric_rounds: usize,
+    /// Initial trust radius for W, U, b (scaled units).
+    pub initial_trust: f64,
+    /// Number of residual layers of the warp φ in front of the network (0: no warp, the paper's model).
+    #[serde(default)]
+    pub warp_layers: usize,
+    /// Hidden tanh units per warp layer.
+    #[serde(default = "default_warp_hidden")]
+    pub warp_hidden: usize,
+    /// Bound ρ < 1 on each warp layer's Lipschitz constant, kept by construction during the fit.
+    #[serde(default = "default_warp_lipschitz")]
+    pub warp_lipschitz: f64,
+    /// Maximum Levenberg–Marquardt iterations of the warp fit.
+    #[serde(default = "default_warp_iterations")]
+    pub warp_iterations: usize,
+}
+
+// Defaults of the warp settings, also used when reading a version 1 model file (which has none).
+fn default_warp_hidden() -> usize {
+    8
+}
+fn default_warp_lipschitz() -> f64 {
+    0.9
+}
+fn default_warp_iterations() -> usize {
+    100
+}
+
+impl Default for FitSettings {
+    fn default() -> Self {
+        FitSettings {
+            family: Family::Auto,
+            flow: FlowSettings::default(),
+            hidden: 6,
+            alpha: 1.0,
+            beta: 1e-4,
+            rate: 0.1,
+            iterations: 40,
+            lm_iterations: 200,
+            restarts: 4,
+            seed: 0,
+            metric: MetricMode::Identity,
+            unconstrained: false,
+            solver_margin: 1e-6,
+            metric_rounds: 3,
+            initial_trust: 0.05,
+            warp_layers: 0,
+            warp_hidden: default_warp_hidden(),
+            warp_lipschitz: default_warp_lipschitz(),
+            warp_iterations: default_warp_iterations(),
+        }
+    }
+}
+
+/// Why the certified iterations stopped.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "reason", rename_all = "snake_case")]
+pub enum StopReason {
+    /// The relative decrease of the objective fell below 1e-5 (or the model predicted none).
+    Converged,
+    MaxIterations,
+    /// The trust region shrank below 1e-6 without an acceptable step.
+    NoProgress,
+    /// A step subproblem failed in the solver; the model is the last certified iterate.
+    SolverFailure {
+        detail: String,
+    },
+    /// `--unconstrained`: Levenberg–Marquardt only.
+    Unconstrained,
+}
+
+impl std::fmt::Display for StopReason {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            StopReason::Converged => write!(f, "converged"),
+            StopReason::MaxIterations => write!(f, "maximum number of iterations reached"),
+            StopReason::NoProgress => write!(f, "no progress (trust region collapsed)"),
+            StopReason::SolverFailure { detail } => {
+                write!(f, "solver failure in a step subproblem: {detail}")
+            }
+            StopReason::Unconstrained => write!(f, "unconstrained fit (no certificate)"),
+        }
+    }
+}
+
+/// One record of the training-progress channel (`crate::progress`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ProgressRecord {
+    /// `lm`, `feasible`, `step` or `metric`.
+    pub phase: String,
+    pub iteration: usize,
+    pub objective: f64,
+    /// Training velocity RMSE in scaled units (1/s).
+    pub data_error: f64,
+    /// Verified certificate margin (negative = certified); absent for unconstrained iterates.
+    pub constraint_margin: Option<f64>,
+    /// Largest change of a network parameter in this step.
+    pub step_size: f64,
+    pub trust_radius: Option<f64>,
+    pub accepted: bool,
+}
+
+/// Upper limit of the warp's total hidden units (layers × units): the warp fit's Gauss–Newton matrix grows
+/// with the square of the parameter count.
+pub const MAX_WARP_UNITS: usize = 256;
+
+impl FitSettings {
+    /// Checks the settings before a fit: every error a user can make in them is reported here, before
+    /// any work.
+    pub fn validate(&self) -> Result<(), SettingsError> {
+        if !(self.rate > 0.0 && self.rate.is_finite()) {
+            return Err(SettingsError::Invalid(format!(
+                "the rate must be positive and finite, got {}",
+                self.rate
+            )));
+        }
+        if !(self.alpha > 0.0
+            && self.alpha.is_finite()
+            && self.beta >= 0.0
+            && self.beta.is_finite())
+        {
+            return Err(SettingsError::Invalid(format!(
+                "alpha must be positive and beta non-negative, got {} and {}",
+                self.alpha, self.beta
+            )));
+        }
+        if self.unconstrained && self.family != Family::Network {
+            return Err(SettingsError::Invalid(
+                "an unconstrained fit exists only for the paper's network (--model paper or warp)"
+                    .into(),
+            ));
+        }
+        if self.hidden > 64 {
+            return Err(SettingsError::TooManyHidden(self.hidden));
+        }
+        if self.warp_layers > 0 {
+            let max = crate::certificate::MAX_LAYER_LIPSCHITZ - 0.009;
+            if !(self.warp_lipschitz > 0.0 && self.warp_lipschitz <= max) {
+                return Err(SettingsError::WarpLipschitz {
+                    got: self.warp_lipschitz,
+                    max,
+                });
+            }
+            if self.warp_hidden == 0 || self.warp_layers * self.warp_hidden > MAX_WARP_UNITS {
+                return Err(SettingsError::WarpSize {
+                    layers: self.warp_layers,
+                    hidden: self.warp_hidden,
+                    max: MAX_WARP_UNITS,
+                });
+            }
+        }
+        if self.family == Family::Flow {
+            self.flow.validate().map_err(SettingsError::Flow)?;
+        }
+        Ok(())
+    }
+}
+
+/// Settings of the flow fit (stored in the model file).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FlowSettings {
+    /// Number of ridge-shear layers.
+    pub layers: usize,
+    /// Spline pieces per profile on the finest level.
+    pub segments: usize,
+    /// Coarse-to-fine levels: the coarsest has `segments / 2^(levels − 1)` pieces.
+    pub levels: usize,
+    /// The knot grid covers `[−radius, radius]` along each ridge direction (scaled units: the data lies in
+    /// the unit ball).
+    pub radius: f64,
+    /// β: weight of the splines' curvature `∫ t''²`.
+    pub smoothing: f64,
+    /// β₁: weight of the splines' slope `∫ t'²`, which keeps the shears, and so the field's Jacobian,
+    /// moderate where the data does not ask for more.
+    pub shear: f64,
+    /// Maximum Levenberg–Marquardt iterations per level.
+    pub iterations: usize,
+    /// k₀ as a multiple of `ln(50)/T` (T: median demonstration duration).
+    pub rate_floor: f64,
+    /// Samples per Gauss–Newton matrix (the objective always uses all).
+    pub gn_samples: usize,
+    /// Horizon of the multiple-shooting start as a fraction of the median duration (0: none).
+    pub shooting: f64,
+    /// Levenberg–Marquardt iterations of the multiple-shooting start.
+    pub shooting_iterations: usize,
+    /// A level stops once an iteration gains less than this fraction of the objective.
+    pub tolerance: f64,
+    /// Fit a clock per demonstration: the rollout from its start at time `τ = e^σ max(0, t − shift)` is
+    /// compared with the demonstration at time t. The shift lets a demonstration that starts from rest
+    /// (which a contracting field cannot: it moves at once) be met without a steep flow at its start, the
+    /// rate lets demonstrations of one shape that were drawn at different paces share one field.
+    pub clocks: bool,
+    /// Weight of the shifts' penalty `Σ shift²/T²`.
+    pub shift_penalty: f64,
+    /// Weight of the rates' penalty `Σ σ²`.
+    pub pace_penalty: f64,
+    /// Starts of the coarsest level, each with the ridge directions turned by another half radian; the
+    /// one with the lowest objective is refined (a start can fall into a poor minimum on curly shapes).
+    pub starts: usize,
+}
+
+impl Default for FlowSettings {
+    /// The detailed planar flow ([`FlowSettings::detailed`] for n = 2).
+    fn default() -> Self {
+        FlowSettings {
+            layers: 12,
+            segments: 32,
+            levels: 3,
+            radius: 1.3,
+            smoothing: 2e-6,
+            shear: 1e-3,
+            iterations: 60,
+            rate_floor: 1.3,
+            gn_samples: 500,
+            shooting: 0.1,
+            shooting_iterations: 30,
+            tolerance: 1e-5,
+            clocks: true,
+            shift_penalty: 1e-3,
+            pace_penalty: 3e-2,
+            starts: 3,
+        }
+    }
+}
+
+#[derive(Debug, Error, PartialEq)]
+pub enum FlowSettingsError {
+    #[error("a flow needs 1..={max} layers; got {got}")]
+    Layers { got: usize, max: usize },
+    #[error("{segments} spline pieces cannot be halved {halvings} times into whole pieces (at least 2 on the coarsest level)")]
+    Segments { segments: usize, halvings: usize },
+    #[error("flow setting {name} must be positive and finite; got {value}")]
+    NotPositive { name: &'static str, value: f64 },
+}
+
+impl FlowSettings {
+    /// The more detailed of the two flows `--model auto` chooses between, for n-D data: 12 layers of
+    /// 32 pieces in 2-D, 8 layers of 16 in 3-D (two profiles per layer: about the same parameter count and
+    /// fit time).
+    pub fn detailed(n: usize) -> FlowSettings {
+        match n {
+            2 => FlowSettings::default(),
+            _ => FlowSettings {
+                layers: 8,
+                segments: 16,
+                levels: 2,
+                shear: 3e-3,
+                ..FlowSettings::default()
+            },
+        }
+    }
+
+    /// The smoother of the two: fewer layers and pieces, and ten times the shear penalty.
+    pub fn smooth(n: usize) -> FlowSettings {
+        FlowSettings {
+            layers: if n == 2 { 8 } else { 6 },
+            segments: 16,
+            levels: 2,
+            shear: 1e-2,
+            ..FlowSettings::default()
+        }
+    }
+
+    /// Checks the settings before a fit.
+    pub fn validate(&self) -> Result<(), FlowSettingsError> {
+        if self.layers == 0 || self.layers > crate::flow::MAX_LAYERS {
+            return Err(FlowSettingsError::Layers {
+                got: self.layers,
+                max: crate::flow::MAX_LAYERS,
+            });
+        }
+        let halvings = self.levels.max(1) - 1;
+        let coarse = self.segments >> halvings;
+        if coarse < 2 || coarse << halvings != self.segments {
+            return Err(FlowSettingsError::Segments {
+                segments: self.segments,
+                halvings,
+            });
+        }
+        for (name, value) in [
+            ("radius", self.radius),
+            ("rate_floor", self.rate_floor),
+            ("smoothing", self.smoothing.max(f64::MIN_POSITIVE)),
+        ] {
+            if !(value > 0.0 && value.is_finite()) {
+                return Err(FlowSettingsError::NotPositive { name, value });
+            }
+        }
+        Ok(())
+    }
+
+    /// Spline pieces on each level, coarsest first.
+    pub fn level_segments(&self) -> Vec<usize> {
+        let halvings = self.levels.max(1) - 1;
+        (0..=halvings).rev().map(|h| self.segments >> h).collect()
+    }
+}
+
+/// How the training set is chosen.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct DataOptions {
+    /// Indices of the demonstrations to use (all when `None`).
+    pub demos: Option<Vec<usize>>,
+    /// The goal in world units; default: the mean of the demonstrations' end points.
+    pub goal: Option<Vec<f64>>,
+    /// Refuse the default goal when an end point is farther than this fraction of the motion size
+    /// (largest distance of a start from the goal) from the mean end point.
+    pub max_goal_spread: f64,
+    /// Fit on at most this many samples (evenly strided within each demonstration, ends kept); every
+    /// sample is still used for evaluation.
+    pub max_train_samples: usize,
+}
+
+impl Default for DataOptions {
+    fn default() -> Self {
+        DataOptions {
+            demos: None,
+            goal: None,
+            max_goal_spread: 0.1,
+            max_train_samples: 600,
+        }
+    }
+}
+
+/// One candidate's held-out result.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CandidateScore {
+    /// `detailed` or `smooth`.
+    pub name: String,
+    pub settings: FlowSettings,
+    /// Mean held-out DTW distance, world units (`None`: its rollouts failed at the data's rate).
+    pub held_out_dtwd: Option<f64>,
+}
+
+/// How `--model auto` chose (stored in the model file).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Selection {
+    /// Indices (among the used demonstrations) held out for the choice; empty without a choice.
+    pub held_out: Vec<usize>,
+    pub candidates: Vec<CandidateScore>,
+    /// The name of the chosen candidate.
+    pub chosen: String,
+}

@@ -9,7 +9,7 @@ notebook, or read the files of every stage::
     path = model.with_goal(g).rollout(x0, dt=0.01, steps=500)
     demos = cdsp.read_demos("out/sample/demos.mcap")
 
-The numbers are those of the Rust tools: ``velocity`` is ``learn::Model::velocity``, ``rollout`` is
+The numbers are those of the Rust tools: ``velocity`` is ``model::Model::velocity``, ``rollout`` is
 ``cdsp-replay``'s RK4 integrator, ``certify`` is ``cdsp-learn certify``. See docs/python.md.
 """
 

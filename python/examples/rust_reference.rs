@@ -1,5 +1,5 @@
 //! The Rust side of the pytest suite's bit-for-bit checks (`python/tests/test_model.rs`): reads a model
-//! and states (one `x,y[,z]` per line on stdin), prints `learn::Model::velocity` and `jacobian` at each
+//! and states (one `x,y[,z]` per line on stdin), prints `model::Model::velocity` and `jacobian` at each
 //! towards the model's goal as Rust's shortest round-trip decimals (`{:?}`), which Python's `float`
 //! parses back to the same doubles.
 //!
@@ -13,7 +13,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         .nth(1)
         .ok_or("usage: rust_reference MODEL.mcap < states.csv")?
         .into();
-    let model = learn::Model::load(&path)?;
+    let model = model::Model::load(&path)?;
     let n = model.dim();
     for line in std::io::stdin().lock().lines() {
         let x: Vec<f64> = line?

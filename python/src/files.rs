@@ -42,7 +42,7 @@ impl Demonstration {
 
 /// The recording demonstration `k` came from, when the record says: its only source, or the entry of a
 /// merged ingest file whose range holds `k`.
-fn source_of(record: &ingest::IngestRecord, k: usize) -> Option<serde_json::Value> {
+fn source_of(record: &formats::IngestRecord, k: usize) -> Option<serde_json::Value> {
     if let [only] = record.sources.as_slice() {
         return serde_json::to_value(only).ok();
     }
@@ -60,7 +60,7 @@ fn source_of(record: &ingest::IngestRecord, k: usize) -> Option<serde_json::Valu
 #[pyfunction]
 pub fn read_demos(py: Python<'_>, path: PathBuf) -> PyResult<Vec<Demonstration>> {
     let set = py
-        .detach(|| ingest::read_demonstrations(&path))
+        .detach(|| formats::read_demonstrations(&path))
         .map_err(|e| errors::file_error(&e))?;
     let record_value = serde_json::to_value(&set.record)
         .map_err(|e| errors::FileFormatError::new_err(e.to_string()))?;
@@ -114,17 +114,17 @@ pub struct Rollout {
     report: Py<PyAny>,
 }
 
-fn end_name(end: replay::integrate::EndReason) -> Option<String> {
+fn end_name(end: model::integrate::EndReason) -> Option<String> {
     serde_json::to_value(end)
         .ok()
         .and_then(|v| v.as_str().map(str::to_string))
 }
 
 impl Rollout {
-    /// A path of `replay::integrate::integrate`, stamped as `cdsp-replay` stamps it (rounded nanoseconds).
+    /// A path of `model::integrate::integrate`, stamped as `cdsp-replay` stamps it (rounded nanoseconds).
     pub fn integrated(
         py: Python<'_>,
-        path: replay::integrate::Path,
+        path: model::integrate::Path,
         start: [f64; 3],
         goal: [f64; 3],
         n: usize,

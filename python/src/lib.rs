@@ -1,9 +1,9 @@
 //! `cdsp._cdsp`: the Rust core of the `cdsp` Python package (`docs/python.md`).
 //!
 //! Thin by design: numpy arrays in and out (`convert`), cdsp's errors as Python exceptions with the
-//! tools' messages (`errors`), and the library calls themselves — `model` evaluates and rolls out a
-//! learned model with `learn` and `replay` exactly as `cdsp-replay` does, `files` reads the three kinds of
-//! file (`ingest::read_demonstrations`, [`rollouts_file`]).
+//! tools' messages (`errors`), and the library calls themselves — `py_model` loads, evaluates and rolls out a
+//! learned model with the `model` crate exactly as `cdsp-replay` does, `files` reads the three kinds of file
+//! (`formats::read_demonstrations`, [`rollouts_file`]).
 //!
 //! Everything but [`rollouts_file`] is behind the `extension` feature, which maturin turns on.
 
@@ -14,7 +14,7 @@ mod errors;
 #[cfg(feature = "extension")]
 mod files;
 #[cfg(feature = "extension")]
-mod model;
+mod py_model;
 pub mod rollouts_file;
 
 #[cfg(feature = "extension")]
@@ -25,8 +25,8 @@ use pyo3::prelude::*;
 fn _cdsp(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", contract::TOOL_VERSION)?;
     errors::register(m)?;
-    m.add_class::<model::Model>()?;
-    m.add_class::<model::CertificateReport>()?;
+    m.add_class::<py_model::Model>()?;
+    m.add_class::<py_model::CertificateReport>()?;
     m.add_class::<files::Demonstration>()?;
     m.add_class::<files::Rollout>()?;
     m.add_function(wrap_pyfunction!(files::read_demos, m)?)?;

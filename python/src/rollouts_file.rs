@@ -10,8 +10,7 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use thiserror::Error;
 
-/// The events channel of a rollouts file (`replay::mcap_sink::EVENTS`, which this crate does not link without
-/// the `extension` feature).
+/// The events channel of a rollouts file (`replay::mcap_sink::EVENTS`; replay is a stage above this reader).
 const EVENTS: &str = "/cdsp/replay/events";
 
 #[derive(Debug, Error)]

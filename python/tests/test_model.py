@@ -1,5 +1,5 @@
 """cdsp.Model gives the Rust tools' numbers bit for bit: velocity and Jacobian (the Rust reference example
-over learn::Model), rollouts (cdsp-replay's rollouts.mcap), the certificate (cdsp-learn certify --json)."""
+over model::Model), rollouts (cdsp-replay's rollouts.mcap), the certificate (cdsp-learn certify --json)."""
 
 import json
 
@@ -27,7 +27,7 @@ def states(sample, model):
 
 
 def rust_reference(model_path, xs):
-    """learn::Model::velocity and jacobian at each state, from the Rust example (exact decimals)."""
+    """model::Model::velocity and jacobian at each state, from the Rust example (exact decimals)."""
     csv = "\n".join(",".join(repr(float(c)) for c in x) for x in xs) + "\n"
     out = run("rust_reference", model_path, stdin=csv).stdout.split()
     values = np.array([[float(c) for c in line.split(",")] for line in out])

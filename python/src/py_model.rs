@@ -1,15 +1,14 @@
-//! `cdsp.Model`: a learned model loaded as `cdsp-replay` loads it, evaluated and rolled out with the very
-//! functions `cdsp-replay` uses (`learn::Model::velocity`, `replay::integrate::integrate`).
+//! `cdsp.Model`: a learned model loaded as `cdsp-replay` loads it (`model::load`), evaluated and rolled out
+//! with the very functions `cdsp-replay` uses (`model::Model::velocity`, `model::integrate::integrate`).
 
 use crate::convert::{self, States};
 use crate::errors;
 use crate::files::Rollout;
+use model::integrate::{integrate, Method, StopRule, Unguarded};
+use model::{GoalField, LoadError, LoadedModel, Towards};
 use numpy::{AllowTypeChange, PyArray1, PyArrayDyn, PyArrayLikeDyn, PyArrayMethods};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
-use replay::field::Towards;
-use replay::integrate::{integrate, Method, StopRule, Unguarded};
-use replay::model::{LoadError, LoadedModel};
 use std::path::PathBuf;
 use std::sync::Arc;
 
@@ -30,7 +29,7 @@ pub struct Model {
 }
 
 impl Model {
-    fn learned(&self) -> &learn::Model {
+    fn learned(&self) -> &model::Model {
         &self.shared.loaded.model
     }
 
@@ -108,7 +107,7 @@ impl Model {
     #[pyo3(signature = (path, *, allow_uncertified = false))]
     fn open(py: Python<'_>, path: PathBuf, allow_uncertified: bool) -> PyResult<Self> {
         let loaded = py
-            .detach(|| replay::model::load(&path, allow_uncertified))
+            .detach(|| model::load(&path, allow_uncertified))
             .map_err(|e| match e {
                 LoadError::Uncertified { path, reason } => errors::uncertified(&path, &reason),
                 other => errors::file_error(&other),
@@ -216,7 +215,7 @@ impl Model {
             time_limit_s,
         };
         let path = py.detach(|| {
-            let field: &dyn replay::GoalField = self.learned();
+            let field: &dyn GoalField = self.learned();
             let towards = Towards::new(field, &self.goal[..n]);
             integrate(
                 &towards,
@@ -291,8 +290,8 @@ pub struct CertificateReport {
 impl CertificateReport {
     fn new(
         py: Python<'_>,
-        model: &learn::Model,
-        audit: Result<learn::model::Audit, learn::CertificateError>,
+        model: &model::Model,
+        audit: Result<model::Audit, model::CertificateError>,
     ) -> PyResult<Self> {
         let family = model.family_name();
         let audit = match audit {

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The README's main job: set up, build, and run ingest → learn → replay on the bundled sample recording.
 # Everything lands in out/sample/: demos.mcap, model.mcap, rollouts.mcap, replay.png, and a Rerun recording of each
-# stage (demos.rrd, train.rrd, replay.rrd).
+# stage (demos.rrd, train.rrd, replay.rrd); then the Python package runs a 100 Hz closed loop with the model
+# (closed_loop.rrd, examples/python/closed_loop.py).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/setup.sh
@@ -20,9 +21,12 @@ echo "== learn: the default certified model (a flow, chosen on held-out demonstr
 echo "== replay: rollouts from the demonstrations' starts and 50 random starts"
 "$bin/cdsp-replay" "$out/model.mcap" --starts random:50 --seed 7 -o "$out/rollouts.mcap" \
   --plot "$out/replay.png" --rrd "$out/replay.rrd"
+echo "== python: the cdsp package drives a 100 Hz closed loop towards a moved goal"
+.venv/bin/python examples/python/closed_loop.py "$out/model.mcap" --rrd "$out/closed_loop.rrd"
 echo
 echo "Done. Look at the results with:"
 echo "  .venv/bin/rerun $out/replay.rrd            # Rerun viewer (rerun-sdk 0.36.3), replay layout embedded"
 echo "  .venv/bin/rerun $out/demos.rrd $out/train.rrd  # what ingest saw, how training went"
 echo "  $out/rollouts.mcap                         # open in Foxglove, or: .venv/bin/rerun $out/rollouts.mcap"
 echo "  $out/replay.png                            # a picture, no viewer needed"
+echo "  .venv/bin/rerun $out/closed_loop.rrd       # the Python closed loop (import cdsp works in .venv)"

@@ -6,7 +6,7 @@ certified field for the velocity towards the goal and commands it, limited to a 
 moves again and the hand is pushed off its path; contraction brings it back. Everything is logged to a
 Rerun recording saved to a file, so it runs headless:
 
-    .venv/bin/python examples/python/closed_loop.py [MODEL.mcap] [--rrd OUT.rrd]
+    .venv/bin/python examples/python/closed_loop.py [MODEL.mcap] [--rrd OUT.rrd]   # scripts/run_sample.sh runs it
     .venv/bin/rerun out/python/closed_loop.rrd
 """
 

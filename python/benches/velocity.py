@@ -16,23 +16,14 @@ import numpy as np
 import cdsp
 
 
-def best(f, repeats):
-    """Fastest of `repeats` runs of f(), seconds of this thread's CPU time (what the targets are about on a
-    machine that other jobs share; wall time is printed beside it by `wall`)."""
+def best(f, repeats, clock=time.thread_time):
+    """Fastest of `repeats` runs of f(), seconds: by default of this thread's CPU time (what the targets are
+    about on a machine that other jobs share), or of `clock`."""
     times = []
     for _ in range(repeats):
-        t0 = time.thread_time()
+        t0 = clock()
         f()
-        times.append(time.thread_time() - t0)
-    return min(times)
-
-
-def wall(f, repeats):
-    times = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        f()
-        times.append(time.perf_counter() - t0)
+        times.append(clock() - t0)
     return min(times)
 
 
@@ -46,7 +37,7 @@ def main():
 
     model.velocity(batch)
     t = best(lambda: model.velocity(batch), 20)
-    w = wall(lambda: model.velocity(batch), 20)
+    w = best(lambda: model.velocity(batch), 20, time.perf_counter)
     per_state = t / len(batch)
     print(f"velocity, (100000, {model.dim}) batch: {t * 1e3:.2f} ms CPU = {len(batch) / t / 1e6:.2f} M states/s"
           f" (target >= 5 M/s); wall {w * 1e3:.2f} ms = {len(batch) / w / 1e6:.2f} M states/s")

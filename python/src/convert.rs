@@ -3,6 +3,7 @@
 //! States come in as one state `(n,)` or a batch `(N, n)` of float64 (other dtypes and array-likes are
 //! converted by numpy first); they are read in place, and only the result is allocated.
 
+use model::field::MAX_DIM;
 use numpy::ndarray::{ArrayD, ArrayViewD, IxDyn};
 use numpy::{IntoPyArray, PyArray1, PyArrayDyn};
 use pyo3::exceptions::PyValueError;
@@ -11,7 +12,7 @@ use pyo3::types::PyDict;
 
 /// States of dimension `n`: one (`(n,)`) or a batch (`(N, n)`), every coordinate finite.
 pub enum States<'a> {
-    One([f64; 3]),
+    One([f64; MAX_DIM]),
     /// Row-major `N × n` (a C-contiguous input is borrowed, any other layout is gathered once).
     Batch {
         rows: usize,
@@ -67,7 +68,7 @@ impl<'a> States<'a> {
         };
         match *shape {
             [len] if len == n => {
-                let mut x = [0.0; 3];
+                let mut x = [0.0; MAX_DIM];
                 for (c, v) in view.iter().enumerate() {
                     if !v.is_finite() {
                         return Err(not_finite(what, &[c], *v));
@@ -92,7 +93,7 @@ impl<'a> States<'a> {
 }
 
 /// One state of dimension `n` (shape `(n,)`, finite).
-pub fn one_state(view: &ArrayViewD<'_, f64>, n: usize, what: &str) -> PyResult<[f64; 3]> {
+pub fn one_state(view: &ArrayViewD<'_, f64>, n: usize, what: &str) -> PyResult<[f64; MAX_DIM]> {
     match States::of(view, n, what)? {
         States::One(x) => Ok(x),
         States::Batch { .. } => Err(PyValueError::new_err(format!(
@@ -130,7 +131,7 @@ pub fn frozen<'py, A>(array: Bound<'py, A>) -> PyResult<Bound<'py, A>> {
 /// The first `n` coordinates of fixed-size points as a read-only `(len, n)` array.
 pub fn points_array<'py>(
     py: Python<'py>,
-    points: impl ExactSizeIterator<Item = [f64; 3]>,
+    points: impl ExactSizeIterator<Item = [f64; MAX_DIM]>,
     n: usize,
 ) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
     let mut values = Vec::with_capacity(points.len() * n);

@@ -4,6 +4,7 @@
 use crate::convert;
 use crate::errors;
 use crate::rollouts_file::{self, StoredRollout};
+use model::field::MAX_DIM;
 use numpy::{PyArray1, PyArrayDyn, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::PyList;
@@ -125,8 +126,8 @@ impl Rollout {
     pub fn integrated(
         py: Python<'_>,
         path: model::integrate::Path,
-        start: [f64; 3],
-        goal: [f64; 3],
+        start: [f64; MAX_DIM],
+        goal: [f64; MAX_DIM],
         n: usize,
     ) -> PyResult<Rollout> {
         let stamps: Vec<u64> = path

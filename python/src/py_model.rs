@@ -4,6 +4,7 @@
 use crate::convert::{self, States};
 use crate::errors;
 use crate::files::Rollout;
+use model::field::MAX_DIM;
 use model::integrate::{integrate, Method, StopRule, Unguarded};
 use model::{GoalField, LoadError, LoadedModel, Towards};
 use numpy::{AllowTypeChange, PyArray1, PyArrayDyn, PyArrayLikeDyn, PyArrayMethods};
@@ -25,7 +26,7 @@ struct Loaded {
 #[pyclass(frozen, module = "cdsp", name = "Model")]
 pub struct Model {
     shared: Arc<Loaded>,
-    goal: [f64; 3],
+    goal: [f64; MAX_DIM],
 }
 
 impl Model {
@@ -68,7 +69,7 @@ impl Model {
         let view = x.as_array();
         match States::of(&view, n, "x")? {
             States::One(x) => {
-                let mut out = [0.0; 9];
+                let mut out = [0.0; MAX_DIM * MAX_DIM];
                 eval(self, &x[..n], &mut out[..width]);
                 let flat = PyArray1::from_slice(py, &out[..width]);
                 if width == n {
@@ -112,7 +113,7 @@ impl Model {
                 LoadError::Uncertified { path, reason } => errors::uncertified(&path, &reason),
                 other => errors::file_error(&other),
             })?;
-        let mut goal = [0.0; 3];
+        let mut goal = [0.0; MAX_DIM];
         let n = loaded.model.dim();
         goal[..n].copy_from_slice(loaded.model.goal());
         Ok(Model {

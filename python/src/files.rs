@@ -13,14 +13,23 @@ use std::path::PathBuf;
 /// One demonstration of a demos (or model) file; every array is read-only.
 #[pyclass(frozen, get_all, module = "cdsp", name = "Demonstration")]
 pub struct Demonstration {
+    /// The k of /cdsp/demos/<k>/....
     index: usize,
+    /// The frame of the positions.
     frame_id: String,
+    /// Number of coordinates (2 or 3).
     dim: usize,
+    /// Sample stamps, nanoseconds.
     stamps_ns: Py<PyArray1<u64>>,
+    /// Seconds since the first sample.
     t: Py<PyArray1<f64>>,
+    /// (len, dim) positions.
     position: Py<PyArrayDyn<f64>>,
+    /// (len, dim) finite-difference velocities at the same stamps.
     velocity: Py<PyArrayDyn<f64>>,
+    /// The recording it came from (path, sha256, format) when the record says, else None.
     source: Py<PyAny>,
+    /// The file's cdsp.ingest record.
     record: Py<PyAny>,
 }
 
@@ -58,6 +67,7 @@ fn source_of(record: &formats::IngestRecord, k: usize) -> Option<serde_json::Val
     })
 }
 
+/// The demonstrations of a demos.mcap (or of a model.mcap, which carries them).
 #[pyfunction]
 pub fn read_demos(py: Python<'_>, path: PathBuf) -> PyResult<Vec<Demonstration>> {
     let set = py
@@ -103,15 +113,25 @@ pub fn read_demos(py: Python<'_>, path: PathBuf) -> PyResult<Vec<Demonstration>>
 /// One rollout: integrated by `Model.rollout`, or read from a rollouts file; every array is read-only.
 #[pyclass(frozen, get_all, module = "cdsp", name = "Rollout")]
 pub struct Rollout {
+    /// The k of /cdsp/rollouts/<k>/position (None for Model.rollout).
     index: Option<usize>,
+    /// "start 3", or a task segment's name.
     label: String,
+    /// Sample times, seconds.
     t: Py<PyArray1<f64>>,
+    /// Sample stamps, nanoseconds (rounded, as cdsp-replay writes them).
     stamps_ns: Py<PyArray1<u64>>,
+    /// (len, dim) positions.
     position: Py<PyArrayDyn<f64>>,
+    /// The start, (dim,).
     start: Py<PyArray1<f64>>,
+    /// The goal, (dim,).
     goal: Py<PyArray1<f64>>,
+    /// "converged", "time_limit", "blocked" or "diverged".
     end: Option<String>,
+    /// Perturbations and dwells: kind, sample, start_s, end_s, delta.
     events: Py<PyAny>,
+    /// The rollout's row of the file's cdsp.replay table (None for Model.rollout).
     report: Py<PyAny>,
 }
 
@@ -208,6 +228,7 @@ impl Rollout {
     }
 }
 
+/// The rollouts of a rollouts.mcap written by cdsp-replay, ordered by k.
 #[pyfunction]
 pub fn read_rollouts(py: Python<'_>, path: PathBuf) -> PyResult<Vec<Rollout>> {
     let file = py

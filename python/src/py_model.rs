@@ -104,6 +104,8 @@ fn positive(value: f64, what: &str) -> PyResult<f64> {
 
 #[pymethods]
 impl Model {
+    /// Loads a model.mcap as cdsp-replay does, recomputing its certificate; raises UncertifiedModelError
+    /// when it does not verify, unless allow_uncertified.
     #[staticmethod]
     #[pyo3(signature = (path, *, allow_uncertified = false))]
     fn open(py: Python<'_>, path: PathBuf, allow_uncertified: bool) -> PyResult<Self> {
@@ -122,46 +124,55 @@ impl Model {
         })
     }
 
+    /// Number of coordinates of a state (2 or 3).
     #[getter]
     fn dim(&self) -> usize {
         self.dim_()
     }
 
+    /// The goal this model reaches, shape (dim,).
     #[getter]
     fn goal<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
         convert::vector_array(py, self.goal[..self.dim_()].to_vec())
     }
 
+    /// The goal of the demonstrations the model was fitted to.
     #[getter]
     fn training_goal<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
         convert::vector_array(py, self.learned().goal().to_vec())
     }
 
+    /// Whether the certificate verified when the model was opened.
     #[getter]
     fn certified(&self) -> bool {
         self.shared.loaded.certification.is_certified()
     }
 
+    /// The file the model was read from.
     #[getter]
     fn path(&self) -> PathBuf {
         self.shared.path.clone()
     }
 
+    /// SHA-256 of the model file.
     #[getter]
     fn sha256(&self) -> &str {
         &self.shared.loaded.sha256
     }
 
+    /// The model family in words.
     #[getter]
     fn family(&self) -> String {
         self.learned().family_name()
     }
 
+    /// Mean sampling period of the demonstrations, seconds (cdsp-replay's default step).
     #[getter]
     fn sample_period(&self) -> f64 {
         self.learned().sample_period_s()
     }
 
+    /// The same model towards another goal (shape (dim,)), sharing the parameters.
     fn with_goal(&self, goal: PyArrayLikeDyn<'_, f64, AllowTypeChange>) -> PyResult<Self> {
         let view = goal.as_array();
         let goal = convert::one_state(&view, self.dim_(), "goal")?;
@@ -171,6 +182,8 @@ impl Model {
         })
     }
 
+    /// f(x) towards goal: (dim,) -> (dim,), (N, dim) -> (N, dim); ValueError for a wrong shape or a
+    /// non-finite coordinate.
     fn velocity<'py>(
         &self,
         py: Python<'py>,
@@ -180,6 +193,7 @@ impl Model {
         self.map_states(py, &x, n, Self::velocities, convert::batch_array)
     }
 
+    /// df/dx: (dim, dim) for one state, (N, dim, dim) for a batch.
     fn jacobian<'py>(
         &self,
         py: Python<'py>,
@@ -189,6 +203,8 @@ impl Model {
         self.map_states(py, &x, n * n, Self::jacobians, convert::blocks_array)
     }
 
+    /// RK4 of step dt for steps * dt seconds from x0, ending early within tol of the goal or on
+    /// divergence: cdsp-replay's integrator, the same numbers.
     #[pyo3(signature = (x0, dt, steps, *, tol = 0.0))]
     fn rollout(
         &self,
@@ -231,11 +247,13 @@ impl Model {
         Rollout::integrated(py, path, start, self.goal, n)
     }
 
+    /// Recomputes the certificate with cdsp-learn certify's audit; a report, never an exception.
     fn certify(&self, py: Python<'_>) -> PyResult<CertificateReport> {
         let audit = py.detach(|| self.learned().audit());
         CertificateReport::new(py, self.learned(), audit)
     }
 
+    /// The model's record as plain data: settings, fit, provenance, lineage, certification.
     fn info<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
         let l = &self.shared.loaded;
         let m = &l.model;
@@ -274,17 +292,29 @@ impl Model {
 /// What `Model.certify()` recomputed: the certificate from the parameters and `cdsp-learn certify`'s audit.
 #[pyclass(frozen, get_all, module = "cdsp", name = "CertificateReport")]
 pub struct CertificateReport {
+    /// The certificate holds, recomputed from the parameters.
     verified: bool,
+    /// Why it does not, else None.
     error: Option<String>,
+    /// The model family in words.
     family: String,
+    /// "vertex" or "polynomial".
     method: Option<String>,
+    /// The certified contraction rate, 1/s.
     rate: Option<f64>,
+    /// Largest eigenvalue that must be negative.
     margin: Option<f64>,
+    /// The metric M, (dim, dim).
     metric: Option<Py<PyArrayDyn<f64>>>,
+    /// The exact margin over the slope vertices (h <= 16).
     vertex_margin: Option<f64>,
+    /// The sampled witness (at most the margin when the certificate is valid).
     witness_margin: Option<f64>,
+    /// How many points the witness sampled.
     witness_points: Option<usize>,
+    /// What the verified certificate proves, one statement each.
     proves: Vec<String>,
+    /// The recomputed bounds of the change of coordinates ({"flow": ...} or {"warp": ...}).
     bounds: Option<Py<PyAny>>,
 }
 

@@ -128,9 +128,7 @@ pub fn demos_from(file: &McapFile) -> Result<DemoSet, DemosFileError> {
         detail,
     };
     let record: IngestRecord = record::from_map(&map).map_err(|e| bad(e.to_string()))?;
-    if record.dim != 2 && record.dim != 3 {
-        return Err(bad(format!("dim is {}, expected 2 or 3", record.dim)));
-    }
+    crate::dim::Dim::try_from(record.dim).map_err(|e| bad(e.to_string()))?;
 
     let mut positions: BTreeMap<usize, Vec<PointStamped>> = BTreeMap::new();
     let mut velocities: BTreeMap<usize, Vec<Vector3Stamped>> = BTreeMap::new();

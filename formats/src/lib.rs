@@ -20,6 +20,7 @@
 
 pub mod demonstration;
 pub mod demos_file;
+pub mod dim;
 pub mod merge;
 pub mod record;
 pub mod source;
@@ -28,4 +29,5 @@ pub use demonstration::Demonstration;
 pub use demos_file::{
     demos_from, read_demonstrations, write_demos, DemoSet, DemosFileError, IngestRecord,
 };
+pub use dim::{Dim, DimError, MAX_DIM};
 pub use source::{Format, SourceRef};

@@ -4,6 +4,8 @@
 //! Data flows `sources` (file → [`Recording`]) → pipeline (cleaning, segmentation, smoothing,
 //! differentiation → [`Demonstration`]s) → `formats::demos_file` (the MCAP contract).
 
+pub mod batch;
+pub mod listing;
 pub mod pipeline;
 pub mod recording;
 pub mod skeleton_file;

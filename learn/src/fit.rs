@@ -207,7 +207,192 @@ fn fit_flow_model(
     })
 }
 
-/// Fits the network family to the (subsampled) training samples.
+/// Where the certified iterations are: the network, its verified certificate and its objective.
+struct Iterate {
+    net: ContractingNet,
+    cert: Certificate,
+    objective: f64,
+}
+
+/// The progress records of a fit, shown as they are made.
+struct Progress<'a> {
+    records: Vec<ProgressRecord>,
+    on_progress: &'a mut dyn FnMut(&ProgressRecord),
+}
+
+impl Progress<'_> {
+    fn emit(&mut self, r: ProgressRecord) {
+        (self.on_progress)(&r);
+        self.records.push(r);
+    }
+}
+
+/// Step A of a warped fit: φ fitted with a linear field; returns it and the samples mapped through it.
+fn fit_warp_first(
+    samples: &Samples,
+    s: &FitSettings,
+    w: Weights,
+    progress: &mut Progress,
+) -> (Warp, Samples) {
+    let settings = WarpSettings {
+        layers: s.warp_layers,
+        hidden: s.warp_hidden,
+        lipschitz: s.warp_lipschitz,
+        iterations: s.warp_iterations,
+        seed: s.seed,
+        weights: w,
+    };
+    let a = fit_warp(samples, settings);
+    progress.emit(ProgressRecord {
+        phase: "warp".into(),
+        iteration: a.iterations,
+        objective: a.objective,
+        data_error: a.data_mse.sqrt(),
+        constraint_margin: None,
+        step_size: 0.0,
+        trust_radius: None,
+        accepted: true,
+    });
+    let mapped = map_samples(&a.warp, samples);
+    (a.warp, mapped)
+}
+
+/// The warp's bounds in the metric of g's certificate (identity when there is none).
+fn warp_bounds_in(warp: &Option<Warp>, metric: &[f64]) -> Result<Option<WarpBounds>, FitError> {
+    warp.as_ref()
+        .map(|wp| certificate::warp_bounds(wp, metric))
+        .transpose()
+        .map_err(|source| FitError::NotCertified {
+            phase: "warp".into(),
+            source,
+        })
+}
+
+/// The first certified network. Two feasible starts: the nearest certified K for the warm start, and for
+/// the warm start's hidden units with W = 0 (the linear field, from which the steps grow the network back
+/// inside the certificate). The warm start's units can be far from certifiable, so the second is often
+/// better.
+fn feasible_start(
+    warm: &ContractingNet,
+    samples: &Samples,
+    w: Weights,
+    metric: &[f64],
+    s: &FitSettings,
+) -> Result<(Iterate, f64), FitError> {
+    let linear = warm
+        .with_linear_part_only(linear_k(samples))
+        .map_err(|e| SdpError::Setup {
+            problem: "feasibility".into(),
+            detail: e.to_string(),
+        })?;
+    let mut feasible: Option<(Step, f64)> = None;
+    for start in [warm.clone(), linear] {
+        let gn = gauss_newton(&start, samples, w);
+        let step = certified_step(
+            &start,
+            &gn,
+            metric,
+            s.rate,
+            s.solver_margin,
+            None,
+            "feasibility",
+        )?;
+        let v = value(&step.net, samples, w).total;
+        if feasible.as_ref().is_none_or(|(_, best)| v < *best) {
+            feasible = Some((step, v));
+        }
+    }
+    let (step, objective) = feasible.expect("two candidates");
+    let (cert, margin) =
+        check(&step.net, metric, s.rate, step.p).map_err(|source| FitError::NotCertified {
+            phase: "feasibility".into(),
+            source,
+        })?;
+    let net = step.net;
+    Ok((
+        Iterate {
+            net,
+            cert,
+            objective,
+        },
+        margin,
+    ))
+}
+
+/// Certified trust-region steps from `it` in `metric` until convergence, no progress, a solver failure or
+/// `s.iterations` steps in all (`steps` counts over every round).
+fn certified_round(
+    it: &mut Iterate,
+    samples: &Samples,
+    w: Weights,
+    metric: &[f64],
+    s: &FitSettings,
+    steps: &mut usize,
+    progress: &mut Progress,
+) -> StopReason {
+    let mut rho = s.initial_trust;
+    while *steps < s.iterations {
+        *steps += 1;
+        let gn = gauss_newton(&it.net, samples, w);
+        tracing::debug!(gradient = gn.g.norm(), "certified step {steps}");
+        let step = match certified_step(
+            &it.net,
+            &gn,
+            metric,
+            s.rate,
+            s.solver_margin,
+            Some(rho),
+            "step",
+        ) {
+            Ok(step) => step,
+            Err(e) => {
+                return StopReason::SolverFailure {
+                    detail: e.to_string(),
+                }
+            }
+        };
+        let candidate = value(&step.net, samples, w).total;
+        let actual = it.objective - candidate;
+        let ratio = if step.predicted_decrease > 0.0 {
+            actual / step.predicted_decrease
+        } else {
+            0.0
+        };
+        let verified = check(&step.net, metric, s.rate, step.p.clone());
+        let accepted = actual > 0.0 && ratio > 0.1 && verified.is_ok();
+        let mut r = record(&step.net, samples, w, "step", *steps);
+        r.step_size = step.step_size;
+        r.trust_radius = Some(rho);
+        r.accepted = accepted;
+        r.constraint_margin = verified.as_ref().ok().map(|v| v.1);
+        progress.emit(r);
+        if accepted {
+            let relative = actual / it.objective.max(1e-300);
+            it.net = step.net;
+            it.cert = verified.expect("accepted steps are verified").0;
+            it.objective = candidate;
+            if ratio > 0.75 && step.step_size > 0.9 * rho {
+                rho = (rho * 2.0).min(10.0);
+            }
+            if relative < 1e-5 {
+                return StopReason::Converged;
+            }
+        } else {
+            if step.predicted_decrease.abs() <= 1e-9 * it.objective {
+                return StopReason::Converged;
+            }
+            rho *= 0.25;
+            if rho < 1e-6 {
+                return StopReason::NoProgress;
+            }
+        }
+    }
+    StopReason::MaxIterations
+}
+
+/// Fits the network family to the (subsampled) training samples: the warp first (with one), the
+/// unconstrained warm start, a feasible certified start, then rounds of certified steps, each round but
+/// the first after a new metric (`--metric learn`).
 pub fn fit_network(
     samples: &Samples,
     s: &FitSettings,
@@ -219,235 +404,98 @@ pub fn fit_network(
         alpha: s.alpha,
         beta: s.beta,
     };
-    let mut progress = Vec::new();
-    let mut emit = |r: ProgressRecord, progress: &mut Vec<ProgressRecord>| {
-        on_progress(&r);
-        progress.push(r);
+    let mut progress = Progress {
+        records: Vec::new(),
+        on_progress,
     };
-
-    // Step A (with a warp): fit φ with a linear field, then fit g to the data mapped through φ.
-    let mut warp = None;
-    let mapped;
-    let samples = if s.warp_layers > 0 {
-        let a = fit_warp(
-            samples,
-            WarpSettings {
-                layers: s.warp_layers,
-                hidden: s.warp_hidden,
-                lipschitz: s.warp_lipschitz,
-                iterations: s.warp_iterations,
-                seed: s.seed,
-                weights: w,
-            },
-        );
-        emit(
-            ProgressRecord {
-                phase: "warp".into(),
-                iteration: a.iterations,
-                objective: a.objective,
-                data_error: a.data_mse.sqrt(),
-                constraint_margin: None,
-                step_size: 0.0,
-                trust_radius: None,
-                accepted: true,
-            },
-            &mut progress,
-        );
-        mapped = map_samples(&a.warp, samples);
-        warp = Some(a.warp);
-        &mapped
-    } else {
-        samples
+    let (warp, mapped) = match s.warp_layers {
+        0 => (None, None),
+        _ => {
+            let (warp, mapped) = fit_warp_first(samples, s, w, &mut progress);
+            (Some(warp), Some(mapped))
+        }
     };
-    // The warp's bounds in the metric of g's certificate (identity when there is none).
-    let bounds = |warp: &Option<Warp>, metric: &[f64]| -> Result<Option<WarpBounds>, FitError> {
-        warp.as_ref()
-            .map(|wp| certificate::warp_bounds(wp, metric))
-            .transpose()
-            .map_err(|source| FitError::NotCertified {
-                phase: "warp".into(),
-                source,
-            })
-    };
-
+    let samples = mapped.as_ref().unwrap_or(samples);
     let lm = fit_unconstrained(n, s.hidden, samples, w, s.restarts, s.lm_iterations, s.seed);
-    emit(
-        record(&lm.net, samples, w, "lm", lm.iterations),
-        &mut progress,
-    );
-    if s.unconstrained {
-        let identity = identity_metric(n);
-        return Ok(FitOutcome {
-            net: lm.net,
-            warp_bounds: bounds(&warp, &identity)?,
-            warp,
+    progress.emit(record(&lm.net, samples, w, "lm", lm.iterations));
+    // The outcome of either path: unconstrained (no certificate) or certified.
+    let outcome = |net: ContractingNet,
+                   certificate: Option<Certificate>,
+                   stop: StopReason,
+                   progress: Progress,
+                   objective: f64,
+                   steps: usize|
+     -> Result<FitOutcome, FitError> {
+        let metric =
+            (certificate.as_ref()).map_or_else(|| identity_metric(n), |c| c.metric.clone());
+        Ok(FitOutcome {
+            net,
+            warp_bounds: warp_bounds_in(&warp, &metric)?,
+            warp: warp.clone(),
             flow: None,
             flow_bounds: None,
-            certificate: None,
-            stop: StopReason::Unconstrained,
-            progress,
+            certificate,
+            stop,
+            progress: progress.records,
             unconstrained_objective: lm.objective,
-            objective: lm.objective,
-            certified_steps: 0,
+            objective,
+            certified_steps: steps,
             settings: s.clone(),
             selection: None,
-        });
+        })
+    };
+    if s.unconstrained {
+        return outcome(
+            lm.net.clone(),
+            None,
+            StopReason::Unconstrained,
+            progress,
+            lm.objective,
+            0,
+        );
     }
 
     let mut metric = identity_metric(n);
     if s.metric == MetricMode::Learn {
         metric = metric_step(None, &lm.net, s.rate, s.solver_margin)?.metric;
     }
-    // Two feasible starts: the nearest certified K for the warm start, and for the warm start's hidden
-    // units with W = 0 (the linear field, from which the steps grow the network back inside the
-    // certificate). The warm start's units can be far from certifiable, so the second is often better.
-    let mut feasible: Option<(Step, f64)> = None;
-    for start in [
-        lm.net.clone(),
-        lm.net
-            .with_linear_part_only(linear_k(samples))
-            .map_err(|e| SdpError::Setup {
-                problem: "feasibility".into(),
-                detail: e.to_string(),
-            })?,
-    ] {
-        let gn = gauss_newton(&start, samples, w);
-        let step = certified_step(
-            &start,
-            &gn,
-            &metric,
-            s.rate,
-            s.solver_margin,
-            None,
-            "feasibility",
-        )?;
-        let v = value(&step.net, samples, w).total;
-        if feasible.as_ref().is_none_or(|(_, best)| v < *best) {
-            feasible = Some((step, v));
-        }
-    }
-    let feasible = feasible.expect("two candidates").0;
-    let (mut cert, margin) =
-        check(&feasible.net, &metric, s.rate, feasible.p).map_err(|source| {
-            FitError::NotCertified {
-                phase: "feasibility".into(),
-                source,
-            }
-        })?;
-    let mut net = feasible.net;
-    let mut current = value(&net, samples, w).total;
-    let mut r = record(&net, samples, w, "feasible", 0);
+    let (mut it, margin) = feasible_start(&lm.net, samples, w, &metric, s)?;
+    let mut r = record(&it.net, samples, w, "feasible", 0);
     r.constraint_margin = Some(margin);
-    emit(r, &mut progress);
+    progress.emit(r);
 
     let mut steps = 0;
-    let mut stop;
     let mut rounds_left = if s.metric == MetricMode::Learn {
         s.metric_rounds
     } else {
         0
     };
-    loop {
-        let round_start = current;
-        let mut rho = s.initial_trust;
-        stop = StopReason::MaxIterations;
-        while steps < s.iterations {
-            steps += 1;
-            let gn = gauss_newton(&net, samples, w);
-            tracing::debug!(gradient = gn.g.norm(), "certified step {steps}");
-            let step: Step = match certified_step(
-                &net,
-                &gn,
-                &metric,
-                s.rate,
-                s.solver_margin,
-                Some(rho),
-                "step",
-            ) {
-                Ok(step) => step,
-                Err(e) => {
-                    stop = StopReason::SolverFailure {
-                        detail: e.to_string(),
-                    };
-                    break;
-                }
-            };
-            let candidate = value(&step.net, samples, w).total;
-            let actual = current - candidate;
-            let ratio = if step.predicted_decrease > 0.0 {
-                actual / step.predicted_decrease
-            } else {
-                0.0
-            };
-            let verified = check(&step.net, &metric, s.rate, step.p.clone());
-            let accepted = actual > 0.0 && ratio > 0.1 && verified.is_ok();
-            let mut r = record(&step.net, samples, w, "step", steps);
-            r.step_size = step.step_size;
-            r.trust_radius = Some(rho);
-            r.accepted = accepted;
-            r.constraint_margin = verified.as_ref().ok().map(|v| v.1);
-            emit(r, &mut progress);
-            if accepted {
-                let relative = actual / current.max(1e-300);
-                net = step.net;
-                cert = verified.expect("accepted steps are verified").0;
-                current = candidate;
-                if ratio > 0.75 && step.step_size > 0.9 * rho {
-                    rho = (rho * 2.0).min(10.0);
-                }
-                if relative < 1e-5 {
-                    stop = StopReason::Converged;
-                    break;
-                }
-            } else {
-                if step.predicted_decrease.abs() <= 1e-9 * current {
-                    stop = StopReason::Converged;
-                    break;
-                }
-                rho *= 0.25;
-                if rho < 1e-6 {
-                    stop = StopReason::NoProgress;
-                    break;
-                }
-            }
-        }
+    let stop = loop {
+        let round_start = it.objective;
+        let stop = certified_round(&mut it, samples, w, &metric, s, &mut steps, &mut progress);
         if rounds_left == 0
             || steps >= s.iterations
             || matches!(stop, StopReason::SolverFailure { .. })
         {
-            break;
+            break stop;
         }
         rounds_left -= 1;
-        if rounds_left + 1 < s.metric_rounds && round_start - current < 1e-4 * round_start {
-            break;
+        if rounds_left + 1 < s.metric_rounds && round_start - it.objective < 1e-4 * round_start {
+            break stop;
         }
-        let m = metric_step(Some(&net), &lm.net, s.rate, s.solver_margin)?;
-        let (new_cert, margin) =
-            check(&net, &m.metric, s.rate, m.p).map_err(|source| FitError::NotCertified {
+        let m = metric_step(Some(&it.net), &lm.net, s.rate, s.solver_margin)?;
+        let (cert, margin) =
+            check(&it.net, &m.metric, s.rate, m.p).map_err(|source| FitError::NotCertified {
                 phase: "metric".into(),
                 source,
             })?;
-        metric = m.metric;
-        cert = new_cert;
-        let mut r = record(&net, samples, w, "metric", steps);
+        (metric, it.cert) = (m.metric, cert);
+        let mut r = record(&it.net, samples, w, "metric", steps);
         r.constraint_margin = Some(margin);
-        emit(r, &mut progress);
-    }
-    Ok(FitOutcome {
-        net,
-        warp_bounds: bounds(&warp, &cert.metric)?,
-        warp,
-        flow: None,
-        flow_bounds: None,
-        certificate: Some(cert),
-        stop,
-        progress,
-        unconstrained_objective: lm.objective,
-        objective: current,
-        certified_steps: steps,
-        settings: s.clone(),
-        selection: None,
-    })
+        progress.emit(r);
+    };
+    let objective = it.objective;
+    outcome(it.net, Some(it.cert), stop, progress, objective, steps)
 }
 
 #[cfg(test)]

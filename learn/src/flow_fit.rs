@@ -957,6 +957,26 @@ fn median_duration(paths: &[Trajectory]) -> f64 {
     d.get(d.len() / 2).copied().unwrap_or(0.0)
 }
 
+impl<'a> Data<'a> {
+    /// The trajectories with their scale: the median duration (which sets k₀) and the mean |z|².
+    fn new(paths: &'a [Trajectory], settings: &'a FlowSettings) -> Self {
+        let duration = median_duration(paths).max(1e-3);
+        let total: usize = paths.iter().map(Trajectory::len).sum();
+        let norm = (paths.iter().flat_map(|p| p.z.iter()))
+            .map(|x| x * x)
+            .sum::<f64>()
+            / total.max(1) as f64;
+        Data {
+            paths,
+            settings,
+            k0: settings.rate_floor * 50f64.ln() / duration,
+            norm: norm.max(f64::MIN_POSITIVE),
+            total,
+            duration,
+        }
+    }
+}
+
 /// Fits the flow model to the trajectories (scaled coordinates), deterministically; `on_step` sees every
 /// accepted step.
 pub fn fit_flow(
@@ -965,22 +985,8 @@ pub fn fit_flow(
     settings: &FlowSettings,
     on_step: &mut dyn FnMut(FlowStep),
 ) -> FlowFit {
-    let duration = median_duration(paths).max(1e-3);
-    let total: usize = paths.iter().map(Trajectory::len).sum();
-    let norm = paths
-        .iter()
-        .flat_map(|p| p.z.iter())
-        .map(|x| x * x)
-        .sum::<f64>()
-        / total.max(1) as f64;
-    let data = Data {
-        paths,
-        settings,
-        k0: settings.rate_floor * 50f64.ln() / duration,
-        norm: norm.max(f64::MIN_POSITIVE),
-        total,
-        duration,
-    };
+    let data = Data::new(paths, settings);
+    let duration = data.duration;
     let levels = settings.level_segments();
     let problem_for = |target: Target, segments: usize, turn: f64| Problem {
         data: &data,

@@ -55,6 +55,7 @@ pub mod metric;
 pub mod metrics;
 pub mod objective;
 pub mod pipeline;
+pub mod report;
 pub mod rollout;
 pub mod scp;
 pub mod sdp;

@@ -70,67 +70,64 @@ pub struct Step {
     pub step_size: f64,
 }
 
-/// Solves the certified subproblem. `trust = None` keeps W, U, b fixed (the feasibility problem).
-pub fn certified_step(
-    net: &ContractingNet,
-    gn: &GaussNewton,
-    metric: &[f64],
-    rate: f64,
-    margin: f64,
-    trust: Option<f64>,
-    name: &str,
-) -> Result<Step, SdpError> {
-    let (n, h) = (net.dim(), net.hidden());
-    let layout = ContractingNet::layout(n, h);
-    let p_count = net.param_count();
-    let free: Vec<usize> = match trust {
-        Some(_) => (0..p_count).collect(),
-        None => (0..layout.network_start()).collect(),
-    };
-    let mut prob = Problem::new(name);
-    let first = prob.add_vars(free.len());
-    let var_of = |param: usize| -> Option<usize> {
-        free.iter().position(|&f| f == param).map(|i| first + i)
-    };
+/// The parameters a step may change and where their variables start in the problem.
+struct Free {
+    first: usize,
+    params: Vec<usize>,
+}
 
-    // Objective: ½ΔᵀPΔ + qᵀΔ with P = 2H (+ a tiny ridge so that directions the data does not see stay
-    // put instead of making the problem unbounded), q = −2g.
+impl Free {
+    fn var(&self, param: usize) -> Option<usize> {
+        self.params
+            .iter()
+            .position(|&f| f == param)
+            .map(|i| self.first + i)
+    }
+}
+
+/// Objective ½ΔᵀPΔ + qᵀΔ with P = 2H (+ a tiny ridge so that directions the data does not see stay put
+/// instead of making the problem unbounded), q = −2g.
+fn add_objective(prob: &mut Problem, free: &Free, gn: &GaussNewton, p_count: usize) {
     let ridge = 1e-9 * (1.0 + (0..p_count).map(|i| gn.h[(i, i)]).fold(0.0, f64::max));
-    for (a, &pa) in free.iter().enumerate() {
-        for (b, &pb) in free.iter().enumerate().skip(a) {
+    for (a, &pa) in free.params.iter().enumerate() {
+        for (b, &pb) in free.params.iter().enumerate().skip(a) {
             let mut v = 2.0 * gn.h[(pa, pb)];
             if a == b {
                 v += 2.0 * ridge;
             }
             if v != 0.0 {
-                prob.add_hessian(first + a, first + b, v);
+                prob.add_hessian(free.first + a, free.first + b, v);
             }
         }
-        prob.add_linear(first + a, -2.0 * gn.g[pa]);
+        prob.add_linear(free.first + a, -2.0 * gn.g[pa]);
     }
+}
 
-    let m = DMatrix::from_row_slice(n, n, metric);
-    let m_norm = max_eigenvalue(&m);
-    let rho = trust.unwrap_or(0.0);
+/// Each hidden unit's term `¼ sym(M (w + Δw)(u + Δu)ᵀ)`, linearised, plus the bound on the remainder in a
+/// trust region of radius `rho`.
+fn unit_terms(net: &ContractingNet, m: &DMatrix<f64>, free: &Free, rho: f64) -> Vec<SymAffine> {
+    let (n, h) = (net.dim(), net.hidden());
+    let layout = ContractingNet::layout(n, h);
+    let m_norm = max_eigenvalue(m);
     let mut units = Vec::with_capacity(h);
     for i in 0..h {
         let (w, u) = (net.w_row(i), net.u_col(i));
         let mut e = SymAffine::zeros(n);
         // ¼ sym(M w uᵀ)
-        let mw = &m * DMatrix::from_column_slice(n, 1, w);
+        let mw = m * DMatrix::from_column_slice(n, 1, w);
         let outer: Vec<f64> = (0..n * n)
             .map(|k| MAX_SLOPE * mw[k / n] * u[k % n])
             .collect();
         e.add_constant(&outer, 1.0);
         for d in 0..n {
             // ¼ sym(M e_d uᵀ) Δw_i[d] and ¼ sym(M w e_dᵀ) Δu_i[d]
-            if let Some(var) = var_of(layout.w(i, d)) {
+            if let Some(var) = free.var(layout.w(i, d)) {
                 let a: Vec<f64> = (0..n * n)
                     .map(|k| MAX_SLOPE * m[(k / n, d)] * u[k % n])
                     .collect();
                 e.add_var_matrix(var, &a, 1.0);
             }
-            if let Some(var) = var_of(layout.u(i, d)) {
+            if let Some(var) = free.var(layout.u(i, d)) {
                 let a: Vec<f64> = (0..n * n)
                     .map(|k| {
                         if k % n == d {
@@ -149,9 +146,22 @@ pub fn certified_step(
         }
         units.push(e);
     }
-    // sym(M(K + ΔK)) − λM − δI
+    units
+}
+
+/// `sym(M(K + ΔK)) − λM − δI`.
+fn linear_term(
+    net: &ContractingNet,
+    m: &DMatrix<f64>,
+    metric: &[f64],
+    rate: f64,
+    margin: f64,
+    free: &Free,
+) -> SymAffine {
+    let n = net.dim();
+    let layout = ContractingNet::layout(n, net.hidden());
     let mut lhs = SymAffine::zeros(n);
-    let mk = &m * DMatrix::from_row_slice(n, n, net.k());
+    let mk = m * DMatrix::from_row_slice(n, n, net.k());
     lhs.add_constant(mk.transpose().as_slice(), 1.0);
     lhs.add_constant(metric, -rate);
     for d in 0..n {
@@ -159,7 +169,7 @@ pub fn certified_step(
     }
     for r in 0..n {
         for c in 0..n {
-            if let Some(var) = var_of(layout.k(r, c)) {
+            if let Some(var) = free.var(layout.k(r, c)) {
                 let a: Vec<f64> = (0..n * n)
                     .map(|k| if k % n == c { m[(k / n, r)] } else { 0.0 })
                     .collect();
@@ -167,34 +177,67 @@ pub fn certified_step(
             }
         }
     }
+    lhs
+}
+
+/// `|Δθ_j| ≤ ρ` for the parameters of W, U, b.
+fn add_trust_region(prob: &mut Problem, free: &Free, network_start: usize, rho: f64) {
+    let mut bounds = Vec::new();
+    for (a, &pa) in free.params.iter().enumerate() {
+        if pa >= network_start {
+            let mut up = Affine::constant(rho);
+            up.add(free.first + a, -1.0);
+            let mut down = Affine::constant(rho);
+            down.add(free.first + a, 1.0);
+            bounds.push(up);
+            bounds.push(down);
+        }
+    }
+    prob.nonneg(bounds);
+}
+
+/// Solves the certified subproblem. `trust = None` keeps W, U, b fixed (the feasibility problem).
+pub fn certified_step(
+    net: &ContractingNet,
+    gn: &GaussNewton,
+    metric: &[f64],
+    rate: f64,
+    margin: f64,
+    trust: Option<f64>,
+    name: &str,
+) -> Result<Step, SdpError> {
+    let (n, h) = (net.dim(), net.hidden());
+    let layout = ContractingNet::layout(n, h);
+    let p_count = net.param_count();
+    let mut prob = Problem::new(name);
+    let params: Vec<usize> = match trust {
+        Some(_) => (0..p_count).collect(),
+        None => (0..layout.network_start()).collect(),
+    };
+    let free = Free {
+        first: prob.add_vars(params.len()),
+        params,
+    };
+    add_objective(&mut prob, &free, gn, p_count);
+    let m = DMatrix::from_row_slice(n, n, metric);
+    let rho = trust.unwrap_or(0.0);
+    let units = unit_terms(net, &m, &free, rho);
+    let lhs = linear_term(net, &m, metric, rate, margin, &free);
     let ps = add_certificate_lmis(&mut prob, n, units, lhs);
     if trust.is_some() {
-        let mut bounds = Vec::new();
-        for (a, &pa) in free.iter().enumerate() {
-            if pa >= layout.network_start() {
-                let mut up = Affine::constant(rho);
-                up.add(first + a, -1.0);
-                let mut down = Affine::constant(rho);
-                down.add(first + a, 1.0);
-                bounds.push(up);
-                bounds.push(down);
-            }
-        }
-        prob.nonneg(bounds);
+        add_trust_region(&mut prob, &free, layout.network_start(), rho);
     }
 
     let x = prob.solve()?;
     let mut theta = net.params();
     let mut delta = vec![0.0; p_count];
-    for (a, &pa) in free.iter().enumerate() {
-        delta[pa] = x[first + a];
-        theta[pa] += x[first + a];
+    for (a, &pa) in free.params.iter().enumerate() {
+        delta[pa] = x[free.first + a];
+        theta[pa] += x[free.first + a];
     }
     let dv = nalgebra::DVector::from_vec(delta.clone());
     let predicted_decrease = 2.0 * gn.g.dot(&dv) - (dv.transpose() * &gn.h * &dv)[(0, 0)];
-    let step_size = delta[layout.network_start()..]
-        .iter()
-        .fold(0.0f64, |a, d| a.max(d.abs()));
+    let step_size = (delta[layout.network_start()..].iter()).fold(0.0f64, |a, d| a.max(d.abs()));
     let net = ContractingNet::from_params(n, h, &theta).map_err(|e| SdpError::Unusable {
         problem: name.into(),
         detail: e.to_string(),

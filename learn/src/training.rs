@@ -131,8 +131,11 @@ fn dist(a: &[f64], b: &[f64]) -> f64 {
         .sqrt()
 }
 
-/// Checks the demonstrations and builds the training set.
-pub fn prepare(all_demos: &[Demonstration], opts: &DataOptions) -> Result<TrainingSet, DataError> {
+/// The demonstrations `opts` selects, checked: one dimension, finite samples, enough of them, some motion.
+fn select(
+    all_demos: &[Demonstration],
+    opts: &DataOptions,
+) -> Result<(Vec<usize>, Vec<Demonstration>), DataError> {
     let used: Vec<usize> = match &opts.demos {
         Some(list) => list.clone(),
         None => (0..all_demos.len()).collect(),
@@ -140,22 +143,21 @@ pub fn prepare(all_demos: &[Demonstration], opts: &DataOptions) -> Result<Traini
     if used.is_empty() || all_demos.is_empty() {
         return Err(DataError::NoDemos);
     }
-    let mut demos = Vec::with_capacity(used.len());
-    for &index in &used {
-        let demo = all_demos.get(index).ok_or(DataError::BadIndex {
-            index,
-            count: all_demos.len(),
-        })?;
-        demos.push(demo.clone());
-    }
+    let demos = (used.iter())
+        .map(|&index| {
+            let count = all_demos.len();
+            all_demos
+                .get(index)
+                .cloned()
+                .ok_or(DataError::BadIndex { index, count })
+        })
+        .collect::<Result<Vec<_>, _>>()?;
     let dim = demos[0].dim;
-    for d in &demos {
-        if d.dim != dim {
-            return Err(DataError::MixedDims {
-                first: dim,
-                other: d.dim,
-            });
-        }
+    if let Some(d) = demos.iter().find(|d| d.dim != dim) {
+        return Err(DataError::MixedDims {
+            first: dim,
+            other: d.dim,
+        });
     }
     for (k, d) in demos.iter().enumerate() {
         for (j, (p, v)) in d.positions.iter().zip(&d.velocities).enumerate() {
@@ -174,16 +176,20 @@ pub fn prepare(all_demos: &[Demonstration], opts: &DataOptions) -> Result<Traini
             min: MIN_SAMPLES,
         });
     }
-    if demos
-        .iter()
-        .all(|d| d.velocities.iter().all(|v| v.iter().all(|&x| x == 0.0)))
-    {
+    if (demos.iter()).all(|d| d.velocities.iter().all(|v| v.iter().all(|&x| x == 0.0))) {
         return Err(DataError::ZeroVelocities);
     }
+    Ok((used, demos))
+}
 
-    let ends: Vec<[f64; 3]> = demos
-        .iter()
-        .filter_map(|d| d.end())
+/// The goal (given, or the mean end point if the end points agree) and the end points' spread.
+fn goal_of(
+    demos: &[Demonstration],
+    used: &[usize],
+    opts: &DataOptions,
+) -> Result<(Vec<f64>, f64), DataError> {
+    let dim = demos[0].dim;
+    let ends: Vec<[f64; 3]> = (demos.iter().filter_map(|d| d.end()))
         .map(|e| coords(&e, dim))
         .collect();
     let mut mean_end = [0.0; 3];
@@ -192,55 +198,48 @@ pub fn prepare(all_demos: &[Demonstration], opts: &DataOptions) -> Result<Traini
             mean_end[c] += e[c] / ends.len() as f64;
         }
     }
-    let goal_spread = ends
-        .iter()
+    let spread = (ends.iter())
         .map(|e| dist(&e[..dim], &mean_end[..dim]))
         .fold(0.0, f64::max);
-    let goal = match &opts.goal {
-        Some(g) => {
-            if g.len() != dim {
-                return Err(DataError::GoalDim { got: g.len(), dim });
-            }
-            if !g.iter().all(|x| x.is_finite()) {
-                return Err(DataError::GoalNonFinite);
-            }
-            g.clone()
+    if let Some(g) = &opts.goal {
+        if g.len() != dim {
+            return Err(DataError::GoalDim { got: g.len(), dim });
         }
-        None => {
-            let size = demos
-                .iter()
-                .filter_map(|d| d.start())
-                .map(|s| dist(&coords(&s, dim)[..dim], &mean_end[..dim]))
-                .fold(0.0, f64::max);
-            let threshold = opts.max_goal_spread * size;
-            if goal_spread > threshold {
-                let ends = ends
-                    .iter()
-                    .enumerate()
-                    .map(|(k, e)| format!("#{}: {:?}", used[k], &e[..dim]))
-                    .collect::<Vec<_>>()
-                    .join(", ");
-                return Err(DataError::GoalSpread {
-                    spread: goal_spread,
-                    threshold,
-                    relative: opts.max_goal_spread,
-                    ends,
-                });
-            }
-            mean_end[..dim].to_vec()
+        if !g.iter().all(|x| x.is_finite()) {
+            return Err(DataError::GoalNonFinite);
         }
-    };
-
-    let scale = demos
-        .iter()
-        .flat_map(|d| d.positions.iter())
-        .map(|p| dist(&coords(p, dim)[..dim], &goal))
-        .fold(0.0, f64::max);
-    if !(scale > 0.0 && scale.is_finite()) {
-        return Err(DataError::NoExtent);
+        return Ok((g.clone(), spread));
     }
+    let size = (demos.iter().filter_map(|d| d.start()))
+        .map(|s| dist(&coords(&s, dim)[..dim], &mean_end[..dim]))
+        .fold(0.0, f64::max);
+    let threshold = opts.max_goal_spread * size;
+    if spread > threshold {
+        let ends = (ends.iter().enumerate())
+            .map(|(k, e)| format!("#{}: {:?}", used[k], &e[..dim]))
+            .collect::<Vec<_>>()
+            .join(", ");
+        return Err(DataError::GoalSpread {
+            spread,
+            threshold,
+            relative: opts.max_goal_spread,
+            ends,
+        });
+    }
+    Ok((mean_end[..dim].to_vec(), spread))
+}
 
-    let stride = count.div_ceil(opts.max_train_samples.max(1)).max(1);
+/// Every sample in scaled coordinates `z = (x − goal)/scale`, the strided training subset (ends kept) and
+/// each demonstration's path.
+fn scaled(
+    demos: &[Demonstration],
+    goal: &[f64],
+    scale: f64,
+    max_train: usize,
+) -> (Samples, Samples, Vec<Trajectory>) {
+    let dim = goal.len();
+    let count: usize = demos.iter().map(|d| d.len()).sum();
+    let stride = count.div_ceil(max_train.max(1)).max(1);
     let mut all = Samples {
         n: dim,
         z: Vec::with_capacity(count * dim),
@@ -252,7 +251,7 @@ pub fn prepare(all_demos: &[Demonstration], opts: &DataOptions) -> Result<Traini
         v: Vec::new(),
     };
     let mut paths = Vec::with_capacity(demos.len());
-    for d in &demos {
+    for d in demos {
         let mut path = Trajectory {
             times: d.times_s(),
             z: Vec::with_capacity(d.len() * dim),
@@ -271,9 +270,22 @@ pub fn prepare(all_demos: &[Demonstration], opts: &DataOptions) -> Result<Traini
         }
         paths.push(path);
     }
-    let periods: Vec<f64> = demos
-        .iter()
-        .map(|d| d.mean_period_s())
+    (all, train, paths)
+}
+
+/// Checks the demonstrations and builds the training set.
+pub fn prepare(all_demos: &[Demonstration], opts: &DataOptions) -> Result<TrainingSet, DataError> {
+    let (used, demos) = select(all_demos, opts)?;
+    let dim = demos[0].dim;
+    let (goal, goal_spread) = goal_of(&demos, &used, opts)?;
+    let scale = (demos.iter().flat_map(|d| d.positions.iter()))
+        .map(|p| dist(&coords(p, dim)[..dim], &goal))
+        .fold(0.0, f64::max);
+    if !(scale > 0.0 && scale.is_finite()) {
+        return Err(DataError::NoExtent);
+    }
+    let (all, train, paths) = scaled(&demos, &goal, scale, opts.max_train_samples);
+    let periods: Vec<f64> = (demos.iter().map(|d| d.mean_period_s()))
         .filter(|p| *p > 0.0)
         .collect();
     let sample_period_s = if periods.is_empty() {

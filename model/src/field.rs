@@ -1,8 +1,8 @@
 //! [`VectorField`]: what replay integrates. The learned model (goal-relative, any goal) is one
 //! implementation; obstacle methods wrap a field and are fields themselves; tests use analytic fields.
 
-/// Largest state dimension replay handles (planar benchmarks are 2, arm reaching is 3).
-pub const MAX_DIM: usize = 3;
+/// The largest state dimension (`formats::dim`).
+pub use formats::MAX_DIM;
 
 /// A time-invariant vector field `x_dot = f(x)` in world units.
 ///

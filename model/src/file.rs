@@ -16,7 +16,7 @@ use crate::warp::Warp;
 use contract::{
     topics, AtomicOutput, McapFile, OutputError, ReadError, Ros2McapWriter, WriterError,
 };
-use formats::{DemoSet, DemosFileError, SourceRef};
+use formats::{DemoSet, DemosFileError, SourceRef, MAX_DIM};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use thiserror::Error;
@@ -130,9 +130,6 @@ pub struct Model {
     pub sample_period_s: f64,
 }
 
-/// Coordinates handled on the stack (the models are 2-D or 3-D).
-const MAX_DIM: usize = 3;
-
 impl Model {
     /// Reads the model attachment of a `model.mcap` ([`ModelFile::read`] reads everything the file holds).
     pub fn load(path: &Path) -> Result<Model, ModelError> {
@@ -176,9 +173,7 @@ impl Model {
     }
 
     fn check(&self) -> Result<(), String> {
-        if self.dim != 2 && self.dim != 3 {
-            return Err(format!("dim is {}, expected 2 or 3", self.dim));
-        }
+        formats::Dim::try_from(self.dim).map_err(|e| e.to_string())?;
         if self.net.dim() != self.dim
             || self.goal.len() != self.dim
             || self.metric.len() != self.dim * self.dim

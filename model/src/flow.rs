@@ -17,8 +17,7 @@ use crate::spline::{Knots, Local, Pieces};
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
-/// Largest state dimension (evaluation uses fixed-size stack arrays).
-pub const MAX_DIM: usize = 3;
+use formats::MAX_DIM;
 /// Largest number of layers (the per-layer slopes of one evaluation live on the stack).
 pub const MAX_LAYERS: usize = 32;
 

@@ -44,6 +44,7 @@ pub use certificate::{Certificate, CertificateError, CertificateMethod, Certific
 pub use field::{GoalField, Towards, VectorField};
 pub use file::{Audit, FitStats, LearnRecord, Model, ModelError, ModelFile, Provenance};
 pub use flow::ShearFlow;
+pub use formats::{Dim, MAX_DIM};
 pub use loaded::{load, Certification, LoadError, LoadedModel, ModelLineage};
 pub use net::ContractingNet;
 pub use settings::{FitSettings, SettingsError};

@@ -15,8 +15,7 @@ use crate::net::ContractingNet;
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
-/// Largest state dimension of a warp (evaluation uses fixed-size stack arrays).
-pub const MAX_DIM: usize = 3;
+use formats::MAX_DIM;
 
 #[derive(Debug, Error, PartialEq)]
 pub enum WarpError {

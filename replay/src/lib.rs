@@ -4,11 +4,13 @@
 //! summary) by [`Request::generate`], and written out by sinks that only read it: MCAP
 //! ([`mcap_sink`]), PNG ([`plot`]) and Baxter joint states ([`robot_sink`]) here, Rerun elsewhere.
 
+pub mod defaults;
 pub mod generate;
 pub mod mcap_sink;
 pub mod obstacles;
 pub mod perturb;
 pub mod plot;
+pub mod record;
 pub mod report;
 pub mod robot_sink;
 pub mod starts;

@@ -9,7 +9,6 @@ use contract::msgs::visualization::{marker_type, ColorRgba, Marker, MarkerArray}
 use contract::msgs::{Header, PointStamped, Pose};
 use contract::{topics, AtomicOutput, Ros2McapWriter, WriterError};
 use nalgebra::UnitQuaternion;
-use serde::Serialize;
 use std::collections::BTreeMap;
 use std::io::{Seek, Write};
 use std::path::Path;
@@ -140,17 +139,6 @@ fn event_message(k: usize, label: &str, e: &Event) -> (usize, ReplayEvent) {
     (sample, message)
 }
 
-#[derive(Serialize)]
-struct TableRow<'a> {
-    rollout: usize,
-    label: &'a str,
-    arm: Option<&'static str>,
-    start: &'a [f64],
-    goal: &'a [f64],
-    #[serde(flatten)]
-    report: &'a crate::report::RolloutReport,
-}
-
 /// Writes the whole replay into `w` (channels in a fixed order, messages rollout by rollout).
 pub fn write_replay<W: Write + Seek>(
     w: &mut Ros2McapWriter<W>,
@@ -235,49 +223,9 @@ pub fn write_channels<W: Write + Seek>(
     Ok(())
 }
 
-/// The `cdsp.replay` record: each entry is JSON text.
+/// The `cdsp.replay` record: each entry is JSON text ([`crate::record::ReplayRecord`]).
 pub fn metadata(replay: &Replay) -> Result<BTreeMap<String, String>, serde_json::Error> {
-    let dim = replay.dim;
-    let table: Vec<TableRow> = replay
-        .rollouts
-        .iter()
-        .enumerate()
-        .map(|(k, r)| TableRow {
-            rollout: k,
-            label: &r.label,
-            arm: r.arm.map(|a| a.name()),
-            start: &r.start[..dim],
-            goal: &r.goal[..dim],
-            report: &r.report,
-        })
-        .collect();
-    let p = &replay.provenance;
-    let mut m = BTreeMap::new();
-    m.insert(
-        "tool_version".into(),
-        serde_json::to_string(contract::TOOL_VERSION)?,
-    );
-    m.insert("model_path".into(), serde_json::to_string(&p.model_path)?);
-    m.insert(
-        "model_sha256".into(),
-        serde_json::to_string(&p.model_sha256)?,
-    );
-    m.insert(
-        "certified".into(),
-        serde_json::to_string(&p.certification.is_certified())?,
-    );
-    m.insert(
-        "certification".into(),
-        serde_json::to_string(&p.certification)?,
-    );
-    m.insert("lineage".into(), serde_json::to_string(&p.lineage)?);
-    m.insert("dim".into(), dim.to_string());
-    m.insert("frame_id".into(), serde_json::to_string(&replay.frame_id)?);
-    m.insert("settings".into(), serde_json::to_string(&replay.settings)?);
-    m.insert("scene".into(), serde_json::to_string(&replay.scene)?);
-    m.insert("summary".into(), serde_json::to_string(&replay.summary)?);
-    m.insert("rollouts".into(), serde_json::to_string(&table)?);
-    Ok(m)
+    crate::record::ReplayRecord::of(replay).to_map()
 }
 
 /// Writes `replay` to `path` atomically, refusing to overwrite any of `inputs`.

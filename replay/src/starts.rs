@@ -36,6 +36,53 @@ pub enum StartsError {
     Empty(String),
 }
 
+/// A list of numbers or a box given as text (`--goal`, `--workspace`, `--start-box`); `what` names the option.
+#[derive(Debug, Error)]
+pub enum ParseError {
+    #[error("{what}: {text:?} is not a number")]
+    NotANumber {
+        what: String,
+        text: String,
+        source: std::num::ParseFloatError,
+    },
+    #[error("{what}: {value} is not a finite number")]
+    NotFinite { what: String, value: f64 },
+    #[error("{what} needs {} numbers for a {dim}-D model (min then max), got {got}", 2 * dim)]
+    BoxSize {
+        what: String,
+        dim: usize,
+        got: usize,
+    },
+    #[error("{what}: every max must exceed its min ({min:?} .. {max:?})")]
+    BoxInverted {
+        what: String,
+        min: Vec<f64>,
+        max: Vec<f64>,
+    },
+}
+
+/// Comma-separated finite numbers.
+pub fn parse_numbers(s: &str, what: &str) -> Result<Vec<f64>, ParseError> {
+    let v = (s.split(','))
+        .map(|x| {
+            x.trim()
+                .parse::<f64>()
+                .map_err(|source| ParseError::NotANumber {
+                    what: what.into(),
+                    text: x.trim().into(),
+                    source,
+                })
+        })
+        .collect::<Result<Vec<f64>, _>>()?;
+    match v.iter().find(|x| !x.is_finite()) {
+        Some(&value) => Err(ParseError::NotFinite {
+            what: what.into(),
+            value,
+        }),
+        None => Ok(v),
+    }
+}
+
 /// The most rollouts one run generates from `random:N` or a grid. Every rollout is kept in memory until
 /// it is written (about 10 kB each at the default step and time limit), so this bounds a run to about
 /// a gigabyte; a typo such as `grid:100000x100000` is refused instead of aborting on allocation.
@@ -121,6 +168,32 @@ pub struct Aabb {
 }
 
 impl Aabb {
+    /// A box given as `xmin,ymin[,zmin],xmax,ymax[,zmax]` for `dim`-D data.
+    pub fn parse(s: &str, dim: usize, what: &str) -> Result<Self, ParseError> {
+        let v = parse_numbers(s, what)?;
+        if v.len() != 2 * dim {
+            return Err(ParseError::BoxSize {
+                what: what.into(),
+                dim,
+                got: v.len(),
+            });
+        }
+        let mut b = Aabb {
+            min: [0.0; MAX_DIM],
+            max: [0.0; MAX_DIM],
+        };
+        b.min[..dim].copy_from_slice(&v[..dim]);
+        b.max[..dim].copy_from_slice(&v[dim..]);
+        if (0..dim).any(|i| b.min[i] >= b.max[i]) {
+            return Err(ParseError::BoxInverted {
+                what: what.into(),
+                min: b.min[..dim].to_vec(),
+                max: b.max[..dim].to_vec(),
+            });
+        }
+        Ok(b)
+    }
+
     /// The bounding box of `points` (first `dim` coordinates), grown by `margin` times its largest side
     /// on every side (so random starts also come from outside the demonstrated region).
     pub fn around(points: &[[f64; MAX_DIM]], dim: usize, margin: f64) -> Option<Self> {

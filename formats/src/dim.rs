@@ -1,0 +1,59 @@
+//! The state dimensions cdsp handles: planar benchmarks (2) and arm reaching (3). Fields are evaluated on
+//! the stack for n ≤ [`MAX_DIM`]; every file's `dim` is checked with [`Dim`].
+
+use serde::{Deserialize, Serialize};
+use thiserror::Error;
+
+/// The largest state dimension.
+pub const MAX_DIM: usize = 3;
+
+/// A state dimension cdsp handles: 2 or 3.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(try_from = "usize", into = "usize")]
+pub struct Dim(usize);
+
+#[derive(Debug, Error, PartialEq, Eq)]
+#[error("dim is {0}, expected 2 or 3")]
+pub struct DimError(pub usize);
+
+impl TryFrom<usize> for Dim {
+    type Error = DimError;
+    fn try_from(n: usize) -> Result<Self, DimError> {
+        match n {
+            2 | 3 => Ok(Dim(n)),
+            _ => Err(DimError(n)),
+        }
+    }
+}
+
+impl From<Dim> for usize {
+    fn from(d: Dim) -> usize {
+        d.0
+    }
+}
+
+impl Dim {
+    pub fn get(self) -> usize {
+        self.0
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn only_two_and_three_are_dimensions() {
+        assert_eq!(Dim::try_from(2).unwrap().get(), 2);
+        assert_eq!(Dim::try_from(3).map(usize::from), Ok(3));
+        for n in [0, 1, 4, 100] {
+            assert_eq!(Dim::try_from(n), Err(DimError(n)));
+        }
+        assert_eq!(DimError(4).to_string(), "dim is 4, expected 2 or 3");
+        assert!(serde_json::from_str::<Dim>("4").is_err());
+        assert_eq!(
+            serde_json::to_string(&Dim::try_from(3).unwrap()).unwrap(),
+            "3"
+        );
+    }
+}

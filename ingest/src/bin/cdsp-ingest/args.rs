@@ -1,0 +1,269 @@
+//! The arguments of `cdsp-ingest` (their doc comments are its `--help`), the settings they give, and which
+//! of the three modes (one file, one file per recording, one merged file) they ask for.
+
+use anyhow::{anyhow, bail, Result};
+use clap::Parser;
+use ingest::pipeline::{RestThresholds, Settings, Smoothing, Window};
+use ingest::sources::SourceOptions;
+use std::path::PathBuf;
+use std::str::FromStr;
+
+/// Turn a recording of human reaching motions into demonstrations (demos.mcap) for `cdsp-learn`.
+///
+/// Reads a ROS 1 bag (openni_tracker or kinect2_tracker /tf, or a PointStamped / PoseStamped /
+/// TransformStamped topic), a rosbag2 bag (MCAP or sqlite3 storage, or its directory), a Kinect v2 CSV or
+/// NTU RGB+D .skeleton export, an Azure Kinect body-tracking JSON, or a LASA handwriting .mat file. It
+/// picks one joint of one person, splits the track at tracking loss, smooths it (Savitzky–Golay on the
+/// real, uneven time stamps), cuts it into motions from rest to rest, keeps the motions that end at the
+/// common goal, and writes positions and central-difference velocities per demonstration, with a
+/// `cdsp.ingest` record of the source's SHA-256 and every setting. It prints a report of what it kept,
+/// dropped and why. The format of each channel is described in docs/contract.md.
+///
+/// Batch use (docs/pipeline.md): give several recordings or directories (searched recursively for
+/// recordings of the known formats, skipping *.demos.mcap outputs; a directory holding metadata.yaml is one
+/// rosbag2 bag) and either
+/// `-o DIR/` for one demos file per recording, named <stem>.demos.mcap, or `-o merged.mcap --merge` for one
+/// file with the demonstrations of every recording. Recordings are read in parallel; the output does not
+/// depend on the number of threads.
+#[derive(Debug, Parser)]
+#[command(
+    name = "cdsp-ingest",
+    version,
+    verbatim_doc_comment,
+    after_help = "Exit status: 0 when every recording was ingested; 1 when any failed (bad input, no \
+demonstration, unwritable output; with several recordings each failure is reported with its file name, the \
+others' outputs are written, and --merge writes nothing); 2 for invalid options; 130 when interrupted \
+(no output is left behind)."
+)]
+pub struct Cli {
+    /// The recording(s) to read: files (format detected from their first bytes and extension), rosbag2
+    /// bag directories, or directories to search recursively for recordings.
+    #[arg(value_name = "RECORDING", required = true)]
+    pub inputs: Vec<PathBuf>,
+
+    /// Where to write demos.mcap (written to a temporary file and renamed, never over the input). With
+    /// several recordings: a directory (an existing one, or a path ending in /) for one file per
+    /// recording, or the merged file with --merge.
+    #[arg(
+        short,
+        long,
+        value_name = "DEMOS.MCAP|DIR/",
+        required_unless_present_any = ["list", "output_dir"]
+    )]
+    pub output: Option<PathBuf>,
+
+    /// Write one demos file per recording into DIR (created if missing), named after the recording:
+    /// a.bag -> DIR/a.demos.mcap, a rosbag2 directory d/ -> DIR/d.demos.mcap. Two recordings that would
+    /// get the same name are an error before anything is read.
+    #[arg(long, value_name = "DIR", conflicts_with_all = ["output", "merge", "list"])]
+    pub output_dir: Option<PathBuf>,
+
+    /// Write the demonstrations of every recording into the one file given by -o, in the order the
+    /// recordings are found (arguments in order, directories sorted by name); its cdsp.ingest record lists
+    /// every recording with its sha256. The recordings must agree on joint, frame and dimension.
+    #[arg(long, requires = "output")]
+    pub merge: bool,
+
+    /// Recordings read at the same time in batch use (default: one per CPU core).
+    #[arg(short, long, value_name = "N")]
+    pub jobs: Option<usize>,
+
+    /// Print what the recording holds (topics with type and message count, frames, users, joints,
+    /// each track's time span and tracked samples) and exit without writing anything.
+    #[arg(long)]
+    pub list: bool,
+
+    /// Joint to learn from, by its canonical name (openni_tracker style: right_hand, left_elbow, ...).
+    /// Default: right_hand, or the only joint of a single-joint recording (LASA's pen).
+    #[arg(long)]
+    pub joint: Option<String>,
+
+    /// Person to learn from (the tracker's user number or body id). Default: the only user, or the one
+    /// whose joint is tracked in the most samples (the report says which).
+    #[arg(long)]
+    pub user: Option<String>,
+
+    /// Read this topic instead of /tf (ROS bags only): geometry_msgs PointStamped, PoseStamped,
+    /// TransformStamped, or a TF message topic.
+    #[arg(long)]
+    pub topic: Option<String>,
+
+    /// Use this window, in seconds since the recording's first sample, as one demonstration instead of
+    /// cutting at rest (repeatable: --segment 1.5:3.2 --segment 5:7). Windows must lie inside continuous
+    /// tracking.
+    #[arg(long = "segment", value_name = "T0:T1")]
+    pub segments: Vec<Window>,
+
+    /// Keep every motion, also those that do not end at the common goal (by default the strokes back to
+    /// the next start are dropped, and the report lists them).
+    #[arg(long)]
+    pub keep_all: bool,
+
+    /// Smoothing before differentiation: WINDOW,ORDER of a Savitzky–Golay fit (odd window in samples,
+    /// polynomial order below it, fitted on the real time stamps), or `none`.
+    #[arg(long, value_name = "WINDOW,ORDER|none", default_value_t = Settings::defaults_for(3).smoothing)]
+    pub smooth: Smoothing,
+
+    /// Speed (units/s, m/s for 3-D data) below which the joint is at rest; motions end at the first
+    /// sample below it.
+    #[arg(long, value_name = "SPEED", default_value_t = RestThresholds::default().rest_speed)]
+    pub rest_speed: f64,
+
+    /// Speed a motion must reach somewhere to count as a motion rather than tracking noise.
+    #[arg(long, value_name = "SPEED", default_value_t = RestThresholds::default().move_speed)]
+    pub move_speed: f64,
+
+    /// Motions shorter than this many seconds are dropped.
+    #[arg(long, value_name = "SECONDS", default_value_t = RestThresholds::default().min_duration_s)]
+    pub min_duration: f64,
+
+    /// Fastest believable joint speed (units/s); faster steps are tracking jumps: an isolated spike is
+    /// dropped, a lasting jump splits the track. `none` disables the check. Default: 5 (m/s) for 3-D
+    /// data, none for 2-D benchmarks whose units are not metres.
+    #[arg(long, value_name = "SPEED|none")]
+    pub max_speed: Option<SpeedLimit>,
+
+    /// Longest stretch without a tracked sample (seconds) that a demonstration may span; longer gaps
+    /// split the track. Nothing is ever interpolated.
+    #[arg(long, value_name = "SECONDS", default_value_t = Settings::defaults_for(3).max_gap_s)]
+    pub max_gap: f64,
+
+    /// End points within this distance (units, m for 3-D data) of the centre of the dominant cluster of
+    /// end points reach the goal.
+    #[arg(long, value_name = "DISTANCE", default_value_t = Settings::defaults_for(3).goal_radius)]
+    pub goal_radius: f64,
+
+    /// Also write the chosen person's raw skeleton (every tracked joint, unsmoothed) on /tf
+    /// (tf2_msgs/msg/TFMessage), so that viewers show the person beside the demonstrations.
+    #[arg(long)]
+    pub skeleton: bool,
+
+    /// Print a machine-readable JSON summary on stdout instead of the report table.
+    #[arg(long)]
+    pub json: bool,
+
+    #[command(flatten)]
+    pub log: cli::LogArgs,
+
+    #[command(flatten)]
+    pub viewer: viewer_blueprints::ViewerArgs,
+}
+
+/// `--max-speed`: a number, or `none`.
+#[derive(Debug, Clone, Copy)]
+pub struct SpeedLimit(pub Option<f64>);
+
+impl FromStr for SpeedLimit {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        if s.eq_ignore_ascii_case("none") {
+            return Ok(Self(None));
+        }
+        match s.parse::<f64>() {
+            Ok(v) if v > 0.0 && v.is_finite() => Ok(Self(Some(v))),
+            _ => Err(format!("{s:?} is neither a positive speed nor `none`")),
+        }
+    }
+}
+
+impl Cli {
+    /// The pipeline settings for `dim`-D data, checked.
+    pub fn settings(&self, dim: usize) -> Result<Settings> {
+        let defaults = Settings::defaults_for(dim);
+        let rest = RestThresholds {
+            rest_speed: self.rest_speed,
+            move_speed: self.move_speed,
+            min_duration_s: self.min_duration,
+        };
+        if !(rest.rest_speed > 0.0 && rest.move_speed >= rest.rest_speed) {
+            return Err(anyhow!(
+                "--rest-speed must be positive and at most --move-speed (got {} and {})",
+                rest.rest_speed,
+                rest.move_speed
+            ));
+        }
+        for (name, v) in [
+            ("--min-duration", self.min_duration),
+            ("--max-gap", self.max_gap),
+            ("--goal-radius", self.goal_radius),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(anyhow!("{name} must be a non-negative number, got {v}"));
+            }
+        }
+        Ok(Settings {
+            joint: self.joint.clone(),
+            user: self.user.clone(),
+            smoothing: self.smooth,
+            max_speed: self.max_speed.map_or(defaults.max_speed, |l| l.0),
+            max_gap_s: self.max_gap,
+            // Fixed by the kind of data: skeleton trackers report lost joints as zero (most sources already
+            // mark those untracked themselves), benchmarks end exactly at the origin.
+            zero_is_untracked: defaults.zero_is_untracked,
+            windows: self.segments.clone(),
+            rest,
+            goal_radius: self.goal_radius,
+            keep_all: self.keep_all,
+        })
+    }
+}
+
+/// What the command line asks for.
+pub enum Mode {
+    /// One recording into one file: the original behaviour, with the report table (or --json) on stdout.
+    Single { input: PathBuf, output: PathBuf },
+    /// One demos file per recording in `dir`.
+    PerInput { dir: PathBuf },
+    /// Every recording's demonstrations in one file.
+    Merge { output: PathBuf },
+}
+
+impl Cli {
+    pub fn source_options(&self) -> SourceOptions {
+        SourceOptions {
+            topic: self.topic.clone(),
+            ..SourceOptions::default()
+        }
+    }
+
+    pub fn mode(&self) -> Result<Mode> {
+        if let Some(dir) = &self.output_dir {
+            return Ok(Mode::PerInput { dir: dir.clone() });
+        }
+        let output = self
+            .output
+            .clone()
+            .ok_or_else(|| anyhow!("--output is required"))?;
+        if self.merge {
+            return Ok(Mode::Merge { output });
+        }
+        // `-o out/` or an existing directory: one file per recording.
+        if output.is_dir() || output.as_os_str().to_string_lossy().ends_with('/') {
+            return Ok(Mode::PerInput { dir: output });
+        }
+        match self.inputs.as_slice() {
+            [input] => Ok(Mode::Single {
+                input: input.clone(),
+                output,
+            }),
+            _ => bail!(
+                "{} recordings but one output file {}: give -o DIR/ for one demos file per recording, or --merge \
+                 to write all their demonstrations into {}",
+                self.inputs.len(),
+                output.display(),
+                output.display()
+            ),
+        }
+    }
+
+    /// Options that apply to one recording at a time cannot be combined with several.
+    pub fn check_batch(&self, recordings: usize) -> Result<()> {
+        if recordings > 1 && !self.segments.is_empty() {
+            bail!("--segment windows are times in one recording; give one recording with them");
+        }
+        if self.viewer.target().is_some() {
+            bail!("--rrd/--spawn/--connect show one recording; run cdsp-ingest per recording to view it");
+        }
+        Ok(())
+    }
+}

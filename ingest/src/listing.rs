@@ -1,0 +1,136 @@
+//! `cdsp-ingest --list`: what a recording holds (format, topics, frames, people, joints, and per track its
+//! samples, how many are tracked and when), as text or as the JSON object of `--list --json`.
+
+use crate::pipeline::{tracking, Settings};
+use crate::recording::Recording;
+use serde::Serialize;
+use std::fmt;
+use std::path::Path;
+
+/// One track of the listing.
+#[derive(Debug, Clone, Serialize)]
+pub struct TrackLine {
+    pub joint: String,
+    pub user: Option<String>,
+    pub episode: usize,
+    pub frame: String,
+    pub samples: usize,
+    pub tracked: usize,
+    pub start_s: f64,
+    pub end_s: f64,
+}
+
+/// A type and message count per topic.
+#[derive(Debug, Clone, Serialize)]
+pub struct TopicLine {
+    #[serde(rename = "type")]
+    pub type_name: String,
+    pub messages: u64,
+}
+
+/// The listing of one recording.
+#[derive(Debug, Clone, Serialize)]
+pub struct Listing {
+    pub input: String,
+    pub format: formats::Format,
+    pub dim: usize,
+    pub duration_s: f64,
+    pub topics: std::collections::BTreeMap<String, TopicLine>,
+    pub frames: Vec<String>,
+    pub users: Vec<String>,
+    pub joints: Vec<String>,
+    pub tracks: Vec<TrackLine>,
+}
+
+impl Listing {
+    /// The listing of `recording`, read from `path`; times are seconds from its first sample.
+    pub fn of(path: &Path, recording: &Recording) -> Listing {
+        let stamps =
+            || (recording.tracks.iter()).flat_map(|t| t.samples.iter().map(|s| s.stamp_ns));
+        let origin = stamps().min().unwrap_or(0);
+        let end = stamps().max().unwrap_or(0);
+        let secs = |ns: u64| ns.saturating_sub(origin) as f64 * 1e-9;
+        let zero_is_untracked = Settings::defaults_for(recording.dim).zero_is_untracked;
+        let mut frames: Vec<String> = recording
+            .tracks
+            .iter()
+            .map(|t| t.frame_id.clone())
+            .collect();
+        frames.sort();
+        frames.dedup();
+        let tracks = (recording.tracks.iter())
+            .map(|t| TrackLine {
+                joint: t.joint.clone(),
+                user: t.user.clone(),
+                episode: t.episode,
+                frame: t.frame_id.clone(),
+                samples: t.samples.len(),
+                tracked: (t.samples.iter())
+                    .filter(|s| tracking::tracked(s, zero_is_untracked).is_some())
+                    .count(),
+                start_s: secs(t.samples.first().map_or(0, |s| s.stamp_ns)),
+                end_s: secs(t.samples.last().map_or(0, |s| s.stamp_ns)),
+            })
+            .collect();
+        let topics = (recording.topics.iter())
+            .map(|(k, v)| {
+                let line = TopicLine {
+                    type_name: v.type_name.clone(),
+                    messages: v.messages,
+                };
+                (k.clone(), line)
+            })
+            .collect();
+        Listing {
+            input: path.display().to_string(),
+            format: recording.format,
+            dim: recording.dim,
+            duration_s: secs(end),
+            topics,
+            frames,
+            users: recording.users().into_iter().map(String::from).collect(),
+            joints: recording.joints().into_iter().map(String::from).collect(),
+            tracks,
+        }
+    }
+}
+
+impl fmt::Display for Listing {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let (format, dim, duration) = (self.format, self.dim, self.duration_s);
+        writeln!(f, "{}: {format} ({dim}-D), {duration:.3} s", self.input)?;
+        writeln!(f, "topics:")?;
+        for (name, info) in &self.topics {
+            let (kind, n) = (&info.type_name, info.messages);
+            writeln!(f, "  {name:<40} {kind:<40} {n:>8} messages")?;
+        }
+        writeln!(f, "frames: {}", self.frames.join(", "))?;
+        let users = if self.users.is_empty() {
+            "-".to_string()
+        } else {
+            self.users.join(", ")
+        };
+        writeln!(f, "users: {users}")?;
+        writeln!(f, "joints: {}", self.joints.join(", "))?;
+        write!(
+            f,
+            "{:<16} {:>6} {:>4} {:>8} {:>8} {:>9} {:>9}  frame",
+            "joint", "user", "ep", "samples", "tracked", "start_s", "end_s"
+        )?;
+        for t in &self.tracks {
+            write!(
+                f,
+                "\n{:<16} {:>6} {:>4} {:>8} {:>8} {:>9.3} {:>9.3}  {}",
+                t.joint,
+                t.user.as_deref().unwrap_or("-"),
+                t.episode,
+                t.samples,
+                t.tracked,
+                t.start_s,
+                t.end_s,
+                t.frame
+            )?;
+        }
+        Ok(())
+    }
+}

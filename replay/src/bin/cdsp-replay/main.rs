@@ -1,0 +1,220 @@
+//! `cdsp-replay`: generate motions from a learned model into MCAP (and a PNG, Baxter joint states, Rerun).
+//! Parsing arguments is here (`args`); the work and what is printed are the library's.
+// The doc comments of a CLI are its --help text (clap), written for a terminal, not rustdoc.
+#![allow(
+    rustdoc::broken_intra_doc_links,
+    rustdoc::invalid_html_tags,
+    rustdoc::bare_urls
+)]
+
+mod args;
+
+use anyhow::{anyhow, bail, Context, Result};
+use args::{Args, Command};
+use clap::Parser;
+use replay::generate::{Provenance, Replay, Request};
+use replay::obstacles::Scene;
+use replay::record::{RolloutsInfo, RunSummary};
+use replay::robot_sink::{self, RobotRun, RobotSetup};
+use replay::{mcap_sink, plot};
+use std::path::Path;
+use tracing::info;
+
+fn main() -> std::process::ExitCode {
+    let args = Args::parse();
+    args.log.init();
+    cli::exit_status(run(args).map(|()| std::process::ExitCode::SUCCESS))
+}
+
+/// Prints the JSON object with `--json`, else the text.
+fn print(json: bool, object: &serde_json::Value, text: &dyn std::fmt::Display) -> Result<()> {
+    if json {
+        println!("{}", serde_json::to_string_pretty(object)?);
+    } else {
+        println!("{text}");
+    }
+    Ok(())
+}
+
+fn robot_setup(args: &Args) -> Result<Option<RobotSetup>> {
+    let Some(name) = args.robot.as_deref() else {
+        return Ok(None);
+    };
+    let timing = if args.keep_rollout_timing {
+        robot_sink::Timing::AsGenerated
+    } else {
+        robot_sink::Timing::WithinLimits
+    };
+    let (arm, urdf, frame) = (
+        args.arm.as_deref(),
+        args.urdf.as_deref(),
+        args.frame.as_deref(),
+    );
+    let setup = RobotSetup::load(
+        name,
+        arm,
+        urdf,
+        frame,
+        &args.initial,
+        args.pointing_down,
+        timing,
+    )?;
+    Ok(Some(setup))
+}
+
+fn run(args: Args) -> Result<()> {
+    if let Some(Command::Info { rollouts, json }) = &args.command {
+        let info = RolloutsInfo::read(rollouts)?;
+        return print(*json, &serde_json::to_value(&info)?, &info);
+    }
+    let model_path = (args.model.clone())
+        .ok_or_else(|| anyhow!("usage: cdsp-replay MODEL -o OUT.mcap (see --help)"))?;
+    let outputs = contract::RunOutputs::hold();
+    if args.output.is_none()
+        && args.plot.is_none()
+        && args.joints_plot.is_none()
+        && args.viewer.target().is_none()
+    {
+        bail!("nothing to write: give -o OUT.mcap, --plot OUT.png, --joints-plot OUT.png and/or --rrd/--spawn/--connect");
+    }
+    let robot_setup = robot_setup(&args)?;
+    let loaded = model::load(&model_path, args.allow_uncertified)?;
+    let inputs: Vec<&Path> = [
+        Some(model_path.as_path()),
+        args.task.as_deref(),
+        args.obstacles.as_deref(),
+        args.urdf.as_deref(),
+        args.frame.as_deref(),
+    ]
+    .into_iter()
+    .flatten()
+    .collect();
+    // The recording must not replace an input nor another output of this run.
+    let not_these: Vec<&Path> = (inputs.iter().copied())
+        .chain(args.output.as_deref())
+        .chain(args.plot.as_deref())
+        .chain(args.joints_plot.as_deref())
+        .collect();
+    let layout = match robot_setup {
+        Some(_) => viewer_blueprints::Layout::Baxter,
+        None => viewer_blueprints::Layout::Replay,
+    };
+    let name = viewer_blueprints::RecordingName::of_inputs(
+        layout,
+        &[(model_path.as_path(), loaded.sha256.as_str())],
+    );
+    let viewer = args.viewer.open(layout, &name, &not_these)?;
+    if !loaded.certification.is_certified() {
+        tracing::warn!(
+            "model is not certified; rollouts may not converge (output marked uncertified)"
+        );
+    }
+    let demos = loaded.demos.demos.clone();
+    let settings = args.settings(&loaded.model, &demos)?;
+    let frame_id = (demos.first())
+        .map(|d| d.frame_id.clone())
+        .unwrap_or_else(|| loaded.demos.record.frame_id.clone());
+    let request = Request {
+        field: &loaded.model,
+        demos,
+        frame_id,
+        scene: args.obstacles.as_deref().map(Scene::load).transpose()?,
+        settings,
+        provenance: Provenance {
+            model_path: Some(model_path.display().to_string()),
+            model_sha256: Some(loaded.sha256.clone()),
+            certification: loaded.certification.clone(),
+            lineage: Some(loaded.lineage.clone()),
+        },
+    };
+    let bar = cli::progress::spinner("{spinner} {pos} rollouts ({per_sec})");
+    let replay = request.generate(&|| bar.inc(1))?;
+    bar.finish_and_clear();
+    info!("{}", replay.summary.line());
+    let robot_run = (robot_setup.map(|setup| robot_sink::solve(&replay, &setup))).transpose()?;
+    if let Some(run) = &robot_run {
+        log_robot(run);
+    }
+    write(&args, &replay, robot_run.as_ref(), &loaded.model, &inputs)?;
+    if let Some(viewer) = viewer {
+        replay::viewer::log_replay(viewer.stream(), &replay)?;
+        if let Some(run) = &robot_run {
+            robot_sink::viewer::log_robot(viewer.stream(), run)?;
+        }
+        viewer.finish()?;
+        info!("sent the Rerun recording");
+    }
+    // The rollouts, pictures and .rrd appear together, once every one is complete.
+    outputs.commit()?;
+    for out in [&args.output, &args.joints_plot, &args.plot]
+        .into_iter()
+        .flatten()
+    {
+        info!("wrote {}", out.display());
+    }
+    let rollouts_sha256 = (args.output.as_ref())
+        .map(|out| contract::sha256_file(out).with_context(|| format!("hashing {}", out.display())))
+        .transpose()?;
+    let summary = RunSummary {
+        mcap: args.output.as_deref(),
+        plot: args.plot.as_deref(),
+        joints_plot: args.joints_plot.as_deref(),
+        model_path: &model_path,
+        model: &loaded,
+        replay: &replay,
+        rollouts_sha256,
+    };
+    print(args.json, &summary.json(), &summary)
+}
+
+/// The files of the run, under their temporary names until the run's outputs are committed.
+fn write(
+    args: &Args,
+    replay: &Replay,
+    robot_run: Option<&RobotRun>,
+    model: &model::Model,
+    inputs: &[&Path],
+) -> Result<()> {
+    if let Some(out) = &args.output {
+        match robot_run {
+            Some(run) => robot_sink::save(replay, run, out, inputs)?,
+            None => mcap_sink::save(replay, out, inputs)?,
+        }
+    }
+    if let (Some(png), Some(run)) = (&args.joints_plot, robot_run) {
+        robot_sink::plot::save(run, png, inputs)?;
+    }
+    if let Some(png) = &args.plot {
+        plot::save(replay, Some(model), png, inputs)?;
+    }
+    Ok(())
+}
+
+/// What the robot run did, and where it strains the robot.
+fn log_robot(run: &RobotRun) {
+    info!(
+        "robot: {:.2} s approach from the initial configuration to the paths' first points, then the task",
+        run.approach.duration_s
+    );
+    for m in &run.motions {
+        info!("{}", m.line());
+        for s in m.path.report.too_fast() {
+            tracing::warn!(
+                "{}: joint {} peaks at {:.2} rad/s, beyond its {:.2} rad/s limit",
+                m.label,
+                s.joint,
+                s.peak,
+                s.limit
+            );
+        }
+        if !m.reach.outside_box.is_empty() {
+            tracing::warn!(
+                "{}: {} of {} points lie outside the {} arm's comfortable working box",
+                m.label,
+                m.reach.outside_box.len(),
+                m.reach.points,
+                m.side
+            );
+        }
+    }
+}

@@ -270,19 +270,7 @@ impl Stepper {
             }
             match self.method {
                 Method::Rk4 { .. } => {
-                    let k2 = eval(field, &axpy(x, &[(h / 2.0, &k1)], n));
-                    let k3 = eval(field, &axpy(x, &[(h / 2.0, &k2)], n));
-                    let k4 = eval(field, &axpy(x, &[(h, &k3)], n));
-                    let x_new = axpy(
-                        x,
-                        &[
-                            (h / 6.0, &k1),
-                            (h / 3.0, &k2),
-                            (h / 3.0, &k3),
-                            (h / 6.0, &k4),
-                        ],
-                        n,
-                    );
+                    let x_new = rk4(field, x, &k1, h);
                     if guard.admissible(&x[..n], &x_new[..n]) || !finite(&x_new) {
                         // After a refusal, grow back towards the nominal step.
                         self.h = (2.0 * h).min(nominal);
@@ -295,64 +283,7 @@ impl Stepper {
                     atol,
                     max_step_s,
                 } => {
-                    let k2 = eval(field, &axpy(x, &[(h * A21, &k1)], n));
-                    let k3 = eval(field, &axpy(x, &[(h * A31, &k1), (h * A32, &k2)], n));
-                    let k4 = eval(
-                        field,
-                        &axpy(x, &[(h * A41, &k1), (h * A42, &k2), (h * A43, &k3)], n),
-                    );
-                    let k5 = eval(
-                        field,
-                        &axpy(
-                            x,
-                            &[
-                                (h * A51, &k1),
-                                (h * A52, &k2),
-                                (h * A53, &k3),
-                                (h * A54, &k4),
-                            ],
-                            n,
-                        ),
-                    );
-                    let k6 = eval(
-                        field,
-                        &axpy(
-                            x,
-                            &[
-                                (h * A61, &k1),
-                                (h * A62, &k2),
-                                (h * A63, &k3),
-                                (h * A64, &k4),
-                                (h * A65, &k5),
-                            ],
-                            n,
-                        ),
-                    );
-                    let x_new = axpy(
-                        x,
-                        &[
-                            (h * B1, &k1),
-                            (h * B3, &k3),
-                            (h * B4, &k4),
-                            (h * B5, &k5),
-                            (h * B6, &k6),
-                        ],
-                        n,
-                    );
-                    let k7 = eval(field, &x_new);
-                    let mut err2 = 0.0;
-                    for i in 0..n {
-                        let e = h
-                            * (E1 * k1[i]
-                                + E3 * k3[i]
-                                + E4 * k4[i]
-                                + E5 * k5[i]
-                                + E6 * k6[i]
-                                + E7 * k7[i]);
-                        let sc = atol + rtol * x[i].abs().max(x_new[i].abs());
-                        err2 += (e / sc).powi(2);
-                    }
-                    let err = (err2 / n as f64).sqrt();
+                    let (x_new, k7, err) = dopri5(field, x, &k1, h, rtol, atol);
                     if !err.is_finite() {
                         if !finite(&x_new) && h <= floor * 2.0 {
                             return Some((x_new, h));
@@ -375,6 +306,82 @@ impl Stepper {
             }
         }
     }
+}
+
+/// One classical Runge–Kutta step of `h` from `x`, whose derivative is `k1`.
+fn rk4(field: &dyn VectorField, x: &V, k1: &V, h: f64) -> V {
+    let n = field.dim();
+    let k2 = eval(field, &axpy(x, &[(h / 2.0, k1)], n));
+    let k3 = eval(field, &axpy(x, &[(h / 2.0, &k2)], n));
+    let k4 = eval(field, &axpy(x, &[(h, &k3)], n));
+    axpy(
+        x,
+        &[
+            (h / 6.0, k1),
+            (h / 3.0, &k2),
+            (h / 3.0, &k3),
+            (h / 6.0, &k4),
+        ],
+        n,
+    )
+}
+
+/// One Dormand–Prince 5(4) trial step of `h` from `x`, whose derivative is `k1`: the 5th-order state, its
+/// derivative (the next step's first stage) and the RMS of the embedded error scaled by `atol + rtol |x|`.
+fn dopri5(field: &dyn VectorField, x: &V, k1: &V, h: f64, rtol: f64, atol: f64) -> (V, V, f64) {
+    let n = field.dim();
+    let k2 = eval(field, &axpy(x, &[(h * A21, k1)], n));
+    let k3 = eval(field, &axpy(x, &[(h * A31, k1), (h * A32, &k2)], n));
+    let k4 = eval(
+        field,
+        &axpy(x, &[(h * A41, k1), (h * A42, &k2), (h * A43, &k3)], n),
+    );
+    let k5 = eval(
+        field,
+        &axpy(
+            x,
+            &[
+                (h * A51, k1),
+                (h * A52, &k2),
+                (h * A53, &k3),
+                (h * A54, &k4),
+            ],
+            n,
+        ),
+    );
+    let k6 = eval(
+        field,
+        &axpy(
+            x,
+            &[
+                (h * A61, k1),
+                (h * A62, &k2),
+                (h * A63, &k3),
+                (h * A64, &k4),
+                (h * A65, &k5),
+            ],
+            n,
+        ),
+    );
+    let x_new = axpy(
+        x,
+        &[
+            (h * B1, k1),
+            (h * B3, &k3),
+            (h * B4, &k4),
+            (h * B5, &k5),
+            (h * B6, &k6),
+        ],
+        n,
+    );
+    let k7 = eval(field, &x_new);
+    let mut err2 = 0.0;
+    for i in 0..n {
+        let e = h * (E1 * k1[i] + E3 * k3[i] + E4 * k4[i] + E5 * k5[i] + E6 * k6[i] + E7 * k7[i]);
+        let sc = atol + rtol * x[i].abs().max(x_new[i].abs());
+        err2 += (e / sc).powi(2);
+    }
+    (x_new, k7, (err2 / n as f64).sqrt())
 }
 
 #[cfg(test)]

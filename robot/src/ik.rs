@@ -255,6 +255,47 @@ impl ArmSolver {
     /// Moves `q` (the warm start, clamped into the limits first) to a configuration whose tip reaches `target`.
     /// Never allocates; an unreachable target is reported in the solution (closest approach), not as an error.
     pub fn solve(&mut self, target: &Point3<f64>, q: &mut [f64]) -> Result<IkSolution, IkError> {
+        self.check_start(target, q)?;
+        self.chain.clamp(q);
+        let mut iterations = 0;
+        loop {
+            let tip = self.chain.axes_and_tip(q, &mut self.axes);
+            let p = Point3::from(tip.translation.vector);
+            let e_p = target - p;
+            let (tool, e_a) = match self.options.orientation {
+                Some(task) => {
+                    let a = tip.rotation * task.tool_axis.into_inner();
+                    (a, task.direction.into_inner() - a)
+                }
+                None => (Vector3::zeros(), Vector3::zeros()),
+            };
+            let o = &self.options;
+            let converged = e_p.norm() < o.tolerance && e_a.norm() < 0.1 * o.axis_accept;
+            if converged || iterations == o.max_iterations {
+                let position_error = e_p.norm();
+                let axis_error = e_a.norm();
+                return Ok(IkSolution {
+                    position_error,
+                    axis_error,
+                    iterations,
+                    reached: p,
+                    reachable: position_error <= o.accept && axis_error <= o.axis_accept,
+                });
+            }
+            iterations += 1;
+            self.jacobian_columns(&p, &tool);
+            self.rest_pull(q, e_p.norm());
+            // First pass unweighted to see which way each joint wants to go; second pass with the limit weights.
+            self.winv.fill(1.0);
+            self.damped_step(&e_p, &e_a);
+            self.limit_weights(q);
+            self.damped_step(&e_p, &e_a);
+            self.take_step(q);
+        }
+    }
+
+    /// A finite target, and a start with one finite value per joint.
+    fn check_start(&self, target: &Point3<f64>, q: &[f64]) -> Result<(), IkError> {
         self.chain.check(q)?;
         if !target.iter().all(|c| c.is_finite()) {
             return Err(IkError::NonFiniteTarget {
@@ -277,109 +318,92 @@ impl ArmSolver {
                 why: "is not a finite number".into(),
             });
         }
-        self.chain.clamp(q);
-        let o = &self.options;
-        let lambda2 = o.damping * o.damping;
-        let mut iterations = 0;
-        loop {
-            let tip = self.chain.axes_and_tip(q, &mut self.axes);
-            let p = Point3::from(tip.translation.vector);
-            let e_p = target - p;
-            let (tool, e_a) = match o.orientation {
-                Some(task) => {
-                    let a = tip.rotation * task.tool_axis.into_inner();
-                    (a, task.direction.into_inner() - a)
-                }
-                None => (Vector3::zeros(), Vector3::zeros()),
+        Ok(())
+    }
+
+    /// The Jacobian's columns at tip position `p` with tool axis `tool`, from the axes of the last forward pass.
+    fn jacobian_columns(&mut self, p: &Point3<f64>, tool: &Vector3<f64>) {
+        for (i, axis) in self.axes.iter().enumerate() {
+            // Column of the position Jacobian, and of d(tool axis)/dq = ω × a.
+            let (jp, ja) = match axis.kind {
+                JointKind::Revolute => (
+                    axis.direction.cross(&(p - axis.origin)),
+                    axis.direction.cross(tool),
+                ),
+                JointKind::Prismatic => (axis.direction, Vector3::zeros()),
             };
-            let converged = e_p.norm() < o.tolerance && e_a.norm() < 0.1 * o.axis_accept;
-            if converged || iterations == o.max_iterations {
-                let position_error = e_p.norm();
-                let axis_error = e_a.norm();
-                return Ok(IkSolution {
-                    position_error,
-                    axis_error,
-                    iterations,
-                    reached: p,
-                    reachable: position_error <= o.accept && axis_error <= o.axis_accept,
-                });
+            self.cols3[i] = jp;
+            if let Some(task) = self.options.orientation {
+                let ja = ja * task.weight;
+                self.cols6[i] = SVector::<f64, 6>::new(jp.x, jp.y, jp.z, ja.x, ja.y, ja.z);
             }
-            iterations += 1;
-            for (i, axis) in self.axes.iter().enumerate() {
-                // Column of the position Jacobian, and of d(tool axis)/dq = ω × a.
-                let (jp, ja) = match axis.kind {
-                    JointKind::Revolute => (
-                        axis.direction.cross(&(p - axis.origin)),
-                        axis.direction.cross(&tool),
-                    ),
-                    JointKind::Prismatic => (axis.direction, Vector3::zeros()),
-                };
-                self.cols3[i] = jp;
-                if let Some(task) = o.orientation {
-                    let ja = ja * task.weight;
-                    self.cols6[i] = SVector::<f64, 6>::new(jp.x, jp.y, jp.z, ja.x, ja.y, ja.z);
-                }
-            }
-            // The pull fades out as the target is approached: with damping, a null-space term leaks into the task
-            // by about λ²/σ² of its size, which would otherwise keep the last millimetre from converging.
-            let fade = (e_p.norm() / REST_FADE).min(1.0);
-            for (zi, (qi, ri)) in self.z.iter_mut().zip(q.iter().zip(&self.rest)) {
-                *zi = -o.rest_gain * fade * (qi - ri);
-            }
-            // First pass unweighted to see which way each joint wants to go; second pass with the limit weights.
-            self.winv.fill(1.0);
-            for pass in 0..2 {
-                if pass == 1 {
-                    for ((w, joint), (&qi, &dqi)) in self
-                        .winv
-                        .iter_mut()
-                        .zip(self.chain.joints())
-                        .zip(q.iter().zip(&self.dq))
-                    {
-                        let grad = limit_gradient(joint.limits.lower, joint.limits.upper, qi);
-                        *w = if grad * dqi > 0.0 || grad.is_nan() {
-                            1.0 / (1.0 + grad.abs())
-                        } else {
-                            1.0
-                        };
-                        if !w.is_finite() {
-                            *w = 0.0;
-                        }
-                    }
-                }
-                match o.orientation {
-                    Some(task) => {
-                        let e = SVector::<f64, 6>::new(
-                            e_p.x,
-                            e_p.y,
-                            e_p.z,
-                            e_a.x * task.weight,
-                            e_a.y * task.weight,
-                            e_a.z * task.weight,
-                        );
-                        dls_step(&self.cols6, &self.winv, &e, &self.z, lambda2, &mut self.dq);
-                    }
-                    None => dls_step(
-                        &self.cols3,
-                        &self.winv,
-                        &e_p,
-                        &self.z,
-                        lambda2,
-                        &mut self.dq,
-                    ),
-                }
-            }
-            let largest = self.dq.iter().fold(0.0_f64, |m, d| m.max(d.abs()));
-            let scale = if largest > o.max_step {
-                o.max_step / largest
+        }
+    }
+
+    /// The null-space pull towards the rest posture, `position_error` away from the target.
+    fn rest_pull(&mut self, q: &[f64], position_error: f64) {
+        // The pull fades out as the target is approached: with damping, a null-space term leaks into the task
+        // by about λ²/σ² of its size, which would otherwise keep the last millimetre from converging.
+        let fade = (position_error / REST_FADE).min(1.0);
+        let gain = self.options.rest_gain;
+        for (zi, (qi, ri)) in self.z.iter_mut().zip(q.iter().zip(&self.rest)) {
+            *zi = -gain * fade * (qi - ri);
+        }
+    }
+
+    /// Slows the joints that the last step drives towards a limit (weights from the limit potential's gradient).
+    fn limit_weights(&mut self, q: &[f64]) {
+        for ((w, joint), (&qi, &dqi)) in self
+            .winv
+            .iter_mut()
+            .zip(self.chain.joints())
+            .zip(q.iter().zip(&self.dq))
+        {
+            let grad = limit_gradient(joint.limits.lower, joint.limits.upper, qi);
+            *w = if grad * dqi > 0.0 || grad.is_nan() {
+                1.0 / (1.0 + grad.abs())
             } else {
                 1.0
             };
-            for (qi, dqi) in q.iter_mut().zip(&self.dq) {
-                *qi += scale * dqi;
+            if !w.is_finite() {
+                *w = 0.0;
             }
-            self.chain.clamp(q);
         }
+    }
+
+    /// The damped least-squares step for the position error (and the weighted axis error, with an
+    /// orientation task) into `dq`.
+    fn damped_step(&mut self, e_p: &Vector3<f64>, e_a: &Vector3<f64>) {
+        let lambda2 = self.options.damping * self.options.damping;
+        match self.options.orientation {
+            Some(task) => {
+                let e = SVector::<f64, 6>::new(
+                    e_p.x,
+                    e_p.y,
+                    e_p.z,
+                    e_a.x * task.weight,
+                    e_a.y * task.weight,
+                    e_a.z * task.weight,
+                );
+                dls_step(&self.cols6, &self.winv, &e, &self.z, lambda2, &mut self.dq);
+            }
+            None => dls_step(&self.cols3, &self.winv, e_p, &self.z, lambda2, &mut self.dq),
+        }
+    }
+
+    /// Adds `dq` to `q`, scaled down so no joint moves more than `max_step`, and clamps into the limits.
+    fn take_step(&mut self, q: &mut [f64]) {
+        let max_step = self.options.max_step;
+        let largest = self.dq.iter().fold(0.0_f64, |m, d| m.max(d.abs()));
+        let scale = if largest > max_step {
+            max_step / largest
+        } else {
+            1.0
+        };
+        for (qi, dqi) in q.iter_mut().zip(&self.dq) {
+            *qi += scale * dqi;
+        }
+        self.chain.clamp(q);
     }
 }
 

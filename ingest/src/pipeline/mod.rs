@@ -9,6 +9,7 @@
 //! Velocities of a demonstration are the central differences of *its own* smoothed positions (one-sided
 //! at its first and last sample), so a demonstration read back from demos.mcap is self-consistent.
 
+mod cut;
 pub mod derivative;
 pub mod error;
 pub mod goal;
@@ -28,10 +29,10 @@ pub use savgol::SavitzkyGolay;
 pub use segment::{RestThresholds, Window};
 
 use crate::{Demonstration, NaturalSegmentation, Recording};
+use cut::{Cut, MinSamples, Smoothed};
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 use std::fmt;
-use std::ops::Range;
 use std::str::FromStr;
 use tracking::{Limits, Piece};
 
@@ -140,38 +141,8 @@ pub struct Outcome {
     pub report: Report,
 }
 
-/// A piece of tracking with its sample times (seconds since the recording start) and smoothed positions.
-struct Smoothed {
-    piece: Piece,
-    times_s: Vec<f64>,
-    positions: Vec<Vector3<f64>>,
-}
-
-impl Smoothed {
-    fn dropped(&self, range: Range<usize>, reason: DropReason) -> DroppedSegment {
-        DroppedSegment {
-            episode: self.piece.episode,
-            start_s: self.times_s[range.start],
-            end_s: self.times_s[range.end - 1],
-            samples: range.len(),
-            end: self.positions[range.end - 1].into(),
-            reason,
-        }
-    }
-}
-
-/// A demonstration to be: a sample range of a smoothed piece.
-struct Cut {
-    piece: usize,
-    range: Range<usize>,
-}
-
-/// `first-last` of non-empty sample times, for messages.
-fn interval(times: &[f64]) -> String {
-    format!("{:.3}-{:.3}", times[0], times[times.len() - 1])
-}
-
-/// Runs the whole pipeline on one recording.
+/// Runs the whole pipeline on one recording: choose the track, clean it (stamps, tracking loss, fragments),
+/// smooth and cut it into motions, keep those that end at the goal, differentiate them, and report.
 pub fn run(recording: &Recording, settings: &Settings) -> Result<Outcome, PipelineError> {
     let chosen = select::select(
         recording,
@@ -179,12 +150,67 @@ pub fn run(recording: &Recording, settings: &Settings) -> Result<Outcome, Pipeli
         settings.user.as_deref(),
         settings.zero_is_untracked,
     )?;
-    let episodes = chosen
+    let frame_id = single_frame(&chosen)?;
+    // Times in the report count from the recording's first stamp, whichever track it belongs to.
+    let origin_ns = recording
         .tracks
         .iter()
-        .map(|t| t.episode)
-        .max()
-        .map_or(0, |e| e + 1);
+        .flat_map(|t| t.samples.iter().map(|s| s.stamp_ns))
+        .min()
+        .unwrap_or(0);
+    let segmentation = segmentation(recording, settings);
+    let minimum = MinSamples::of(&settings.smoothing);
+    let clean = clean(&chosen, settings, origin_ns)?;
+    let mut dropped = Vec::new();
+    let pieces = drop_fragments(
+        clean.pieces,
+        segmentation,
+        &minimum,
+        origin_ns,
+        &mut dropped,
+    )?;
+    let smoothed = cut::smooth(pieces, &settings.smoothing, minimum.needed, origin_ns);
+    let cuts = cut::cut(&smoothed, segmentation, settings, &minimum, &mut dropped)?;
+    if cuts.is_empty() {
+        return Err(PipelineError::NothingLeft(Dropped {
+            segments: dropped,
+            move_speed: settings.rest.move_speed,
+        }));
+    }
+    let goal = Goal::of(&smoothed, &cuts, segmentation, settings.goal_radius);
+    let kept = keep_at_goal(&smoothed, cuts, &goal, settings, &mut dropped);
+    let (demos, summaries) = differentiate(&smoothed, &kept, &frame_id, recording.dim);
+    dropped.sort_by(|a, b| {
+        (a.episode, a.start_s)
+            .partial_cmp(&(b.episode, b.start_s))
+            .unwrap_or(std::cmp::Ordering::Equal)
+    });
+    let report = Report {
+        joint: chosen.joint,
+        user: chosen.user,
+        user_choice: chosen.how,
+        frame_id,
+        dim: recording.dim,
+        recording_start_ns: origin_ns,
+        segmentation,
+        samples: clean.counts,
+        demos: summaries,
+        dropped,
+        gaps: clean.gaps,
+        goal: goal.centre.into(),
+        spread: goal.spread,
+    };
+    tracing::debug!(
+        demos = demos.len(),
+        dropped = report.dropped.len(),
+        gaps = report.gaps.len(),
+        "pipeline done"
+    );
+    Ok(Outcome { demos, report })
+}
+
+/// The one frame all the chosen tracks are in: positions in two frames cannot be one demonstration set.
+fn single_frame(chosen: &select::Selection) -> Result<String, PipelineError> {
     let mut frames: Vec<String> = chosen.tracks.iter().map(|t| t.frame_id.clone()).collect();
     frames.sort();
     frames.dedup();
@@ -194,68 +220,89 @@ pub fn run(recording: &Recording, settings: &Settings) -> Result<Outcome, Pipeli
             frames,
         });
     }
-    let origin_ns = recording
-        .tracks
-        .iter()
-        .flat_map(|t| t.samples.iter().map(|s| s.stamp_ns))
-        .min()
-        .unwrap_or(0);
-    let limits = Limits {
-        max_speed: settings.max_speed,
-        max_gap_s: settings.max_gap_s,
-        zero_is_untracked: settings.zero_is_untracked,
-    };
-    let min_samples = settings.smoothing.min_samples();
-    let window_text = settings.smoothing.to_string();
+    Ok(frames.swap_remove(0))
+}
 
-    // Stamps and tracking loss, per track.
-    let mut counts = SampleCounts::default();
-    let mut gaps = Vec::new();
-    let mut pieces = Vec::new();
-    for track in &chosen.tracks {
-        let label = select::label(track, episodes);
-        let (samples, duplicates) = stamps::validate(&label, &track.samples)?;
-        let split = tracking::split(&samples, track.episode, &limits, origin_ns);
-        counts.total += track.samples.len();
-        counts.duplicates += duplicates;
-        counts.untracked += split.untracked;
-        counts.outliers += split.outliers;
-        gaps.extend(split.gaps);
-        pieces.extend(split.pieces);
-    }
-    if pieces.is_empty() {
-        let track = select::label(chosen.tracks[0], 1);
-        return Err(PipelineError::NothingTracked {
-            track,
-            samples: counts.total,
-        });
-    }
-
-    let segmentation = if !settings.windows.is_empty() {
+/// Explicit windows win; otherwise the recording's natural segmentation.
+fn segmentation(recording: &Recording, settings: &Settings) -> Segmentation {
+    if !settings.windows.is_empty() {
         Segmentation::Windows
     } else {
         match recording.segmentation {
             NaturalSegmentation::Continuous => Segmentation::RestToRest,
             NaturalSegmentation::OnePerEpisode => Segmentation::OnePerEpisode,
         }
+    }
+}
+
+/// The chosen tracks with bad stamps refused and tracking loss cut out.
+struct Clean {
+    counts: SampleCounts,
+    gaps: Vec<Gap>,
+    /// Stretches of continuous tracking, in recording order.
+    pieces: Vec<Piece>,
+}
+
+/// Validates each track's stamps and splits it at tracking loss; fails if nothing was tracked at all.
+fn clean(
+    chosen: &select::Selection,
+    settings: &Settings,
+    origin_ns: u64,
+) -> Result<Clean, PipelineError> {
+    let episodes = chosen
+        .tracks
+        .iter()
+        .map(|t| t.episode)
+        .max()
+        .map_or(0, |e| e + 1);
+    let limits = Limits {
+        max_speed: settings.max_speed,
+        max_gap_s: settings.max_gap_s,
+        zero_is_untracked: settings.zero_is_untracked,
     };
-    let mut dropped = Vec::new();
-    let too_short = |what: String, samples: usize| PipelineError::TooShort {
-        what,
-        samples,
-        needed: min_samples,
-        window: window_text.clone(),
+    let mut clean = Clean {
+        counts: SampleCounts::default(),
+        gaps: Vec::new(),
+        pieces: Vec::new(),
     };
+    for track in &chosen.tracks {
+        let label = select::label(track, episodes);
+        let (samples, duplicates) = stamps::validate(&label, &track.samples)?;
+        let split = tracking::split(&samples, track.episode, &limits, origin_ns);
+        clean.counts.total += track.samples.len();
+        clean.counts.duplicates += duplicates;
+        clean.counts.untracked += split.untracked;
+        clean.counts.outliers += split.outliers;
+        clean.gaps.extend(split.gaps);
+        clean.pieces.extend(split.pieces);
+    }
+    if clean.pieces.is_empty() {
+        let track = select::label(chosen.tracks[0], 1);
+        return Err(PipelineError::NothingTracked {
+            track,
+            samples: clean.counts.total,
+        });
+    }
+    Ok(clean)
+}
+
+/// Pieces too short to smooth: in a continuous recording they are fragments between gaps and are dropped
+/// (unless nothing else is left); an episode that short is an error, since the user asked for it whole.
+fn drop_fragments(
+    mut pieces: Vec<Piece>,
+    segmentation: Segmentation,
+    minimum: &MinSamples,
+    origin_ns: u64,
+    dropped: &mut Vec<DroppedSegment>,
+) -> Result<Vec<Piece>, PipelineError> {
+    let needed = minimum.needed;
     if segmentation == Segmentation::RestToRest {
-        // Fragments between gaps cannot be smoothed; they are dropped, unless nothing else is left.
-        if pieces.iter().all(|p| p.samples() < min_samples) {
+        if pieces.iter().all(|p| p.samples() < needed) {
             let longest = pieces.iter().map(Piece::samples).max().unwrap_or(0);
-            return Err(too_short(
-                "the longest stretch of continuous tracking".into(),
-                longest,
-            ));
+            let what = "the longest stretch of continuous tracking".into();
+            return Err(minimum.too_short(what, longest));
         }
-        for p in pieces.iter().filter(|p| p.samples() < min_samples) {
+        for p in pieces.iter().filter(|p| p.samples() < needed) {
             let times = p.times_s(origin_ns);
             dropped.push(DroppedSegment {
                 episode: p.episode,
@@ -263,155 +310,111 @@ pub fn run(recording: &Recording, settings: &Settings) -> Result<Outcome, Pipeli
                 end_s: times[times.len() - 1],
                 samples: p.samples(),
                 end: p.positions[p.samples() - 1].into(),
-                reason: DropReason::Fragment {
-                    needed: min_samples,
-                },
+                reason: DropReason::Fragment { needed },
             });
         }
-        pieces.retain(|p| p.samples() >= min_samples);
+        pieces.retain(|p| p.samples() >= needed);
     } else if segmentation == Segmentation::OnePerEpisode {
-        if let Some(p) = pieces.iter().find(|p| p.samples() < min_samples) {
+        if let Some(p) = pieces.iter().find(|p| p.samples() < needed) {
             let what = format!(
                 "episode {} from {} s",
                 p.episode,
-                interval(&p.times_s(origin_ns))
+                cut::interval(&p.times_s(origin_ns))
             );
-            return Err(too_short(what, p.samples()));
+            return Err(minimum.too_short(what, p.samples()));
         }
     }
+    Ok(pieces)
+}
 
-    let smoothed: Vec<Smoothed> = pieces
-        .into_iter()
-        .map(|piece| {
-            let times_s = piece.times_s(origin_ns);
-            let positions = if piece.samples() >= min_samples {
-                settings.smoothing.apply(&times_s, &piece.positions)
-            } else {
-                piece.positions.clone()
-            };
-            Smoothed {
-                piece,
-                times_s,
-                positions,
-            }
-        })
-        .collect();
+/// Where the motions end and which of them end at the goal.
+struct Goal {
+    centre: Vector3<f64>,
+    /// The end point of each cut, and whether it is at the goal.
+    ends: Vec<Vector3<f64>>,
+    at_goal: Vec<bool>,
+    spread: Spread,
+}
 
-    let mut cuts = Vec::new();
-    match segmentation {
-        Segmentation::Windows => {
-            let tracked: Vec<String> = smoothed.iter().map(|s| interval(&s.times_s)).collect();
-            for w in &settings.windows {
-                let hits: Vec<(usize, Range<usize>)> = smoothed
-                    .iter()
-                    .enumerate()
-                    .map(|(i, s)| (i, w.range(&s.times_s)))
-                    .filter(|(_, r)| !r.is_empty())
-                    .collect();
-                match hits.as_slice() {
-                    [] => {
-                        return Err(PipelineError::EmptyWindow {
-                            window: w.to_string(),
-                            tracked,
-                        })
-                    }
-                    [(piece, range)] => {
-                        if range.len() < min_samples {
-                            return Err(too_short(format!("segment window {w}"), range.len()));
-                        }
-                        cuts.push(Cut {
-                            piece: *piece,
-                            range: range.clone(),
-                        });
-                    }
-                    [(a, _), (b, _), ..] => {
-                        let gap = format!(
-                            "{:.3}-{:.3} s",
-                            smoothed[*a].times_s.last().copied().unwrap_or(0.0),
-                            smoothed[*b].times_s[0]
-                        );
-                        return Err(PipelineError::WindowCrossesGap {
-                            window: w.to_string(),
-                            gap,
-                            tracked,
-                        });
-                    }
-                }
-            }
-        }
-        Segmentation::OnePerEpisode => {
-            cuts.extend(smoothed.iter().enumerate().map(|(piece, s)| Cut {
-                piece,
-                range: 0..s.piece.samples(),
-            }))
-        }
-        Segmentation::RestToRest => {
-            for (piece, s) in smoothed.iter().enumerate() {
-                let v = derivative::central_differences(&s.times_s, &s.positions);
-                for m in segment::rest_to_rest(&s.times_s, &v, &settings.rest) {
-                    let reason = m.dropped.or_else(|| {
-                        (m.range.len() < min_samples).then_some(DropReason::Fragment {
-                            needed: min_samples,
-                        })
-                    });
-                    match reason {
-                        Some(reason) => dropped.push(s.dropped(m.range, reason)),
-                        None => cuts.push(Cut {
-                            piece,
-                            range: m.range,
-                        }),
-                    }
-                }
-            }
+impl Goal {
+    /// From rest to rest the goal is the dominant cluster of end points (a continuous recording also holds
+    /// motions back to the start); windows and episodes are all taken to end at the goal.
+    fn of(smoothed: &[Smoothed], cuts: &[Cut], segmentation: Segmentation, radius: f64) -> Self {
+        let ends: Vec<Vector3<f64>> = cuts
+            .iter()
+            .map(|c| smoothed[c.piece].positions[c.range.end - 1])
+            .collect();
+        let (centre, at_goal) = if segmentation == Segmentation::RestToRest {
+            goal::dominant_cluster(&ends, radius)
+        } else {
+            let all = vec![true; ends.len()];
+            (goal::mean(&ends, &all), all)
+        };
+        let goal_ends: Vec<Vector3<f64>> = ends
+            .iter()
+            .zip(&at_goal)
+            .filter(|(_, &g)| g)
+            .map(|(e, _)| *e)
+            .collect();
+        let spread = Spread::of(&goal_ends, &centre);
+        Self {
+            centre,
+            ends,
+            at_goal,
+            spread,
         }
     }
-    if cuts.is_empty() {
-        return Err(PipelineError::NothingLeft(Dropped {
-            segments: dropped,
-            move_speed: settings.rest.move_speed,
-        }));
-    }
+}
 
-    // The goal.
-    let ends: Vec<Vector3<f64>> = cuts
-        .iter()
-        .map(|c| smoothed[c.piece].positions[c.range.end - 1])
-        .collect();
-    let (goal, at_goal) = if segmentation == Segmentation::RestToRest {
-        goal::dominant_cluster(&ends, settings.goal_radius)
-    } else {
-        let all = vec![true; ends.len()];
-        (goal::mean(&ends, &all), all)
-    };
-    let goal_ends: Vec<Vector3<f64>> = ends
-        .iter()
-        .zip(&at_goal)
-        .filter(|(_, &g)| g)
-        .map(|(e, _)| *e)
-        .collect();
-    let spread = Spread::of(&goal_ends, &goal);
+/// A cut that becomes a demonstration, with its end point's distance to the goal.
+struct Kept {
+    cut: Cut,
+    end: Vector3<f64>,
+    distance: f64,
+}
 
-    let mut demos = Vec::new();
-    let mut summaries = Vec::new();
-    for (cut, (&end, &reached)) in cuts.iter().zip(ends.iter().zip(&at_goal)) {
-        let s = &smoothed[cut.piece];
-        let distance = (end - goal).norm();
+/// The cuts that end at the goal (all of them with `keep_all`); the others go to `dropped`.
+fn keep_at_goal(
+    smoothed: &[Smoothed],
+    cuts: Vec<Cut>,
+    goal: &Goal,
+    settings: &Settings,
+    dropped: &mut Vec<DroppedSegment>,
+) -> Vec<Kept> {
+    let mut kept = Vec::new();
+    for (cut, (&end, &reached)) in cuts.into_iter().zip(goal.ends.iter().zip(&goal.at_goal)) {
+        let distance = (end - goal.centre).norm();
         if !reached && !settings.keep_all {
-            dropped.push(s.dropped(
-                cut.range.clone(),
-                DropReason::AwayFromGoal {
-                    distance,
-                    radius: settings.goal_radius,
-                },
-            ));
+            let reason = DropReason::AwayFromGoal {
+                distance,
+                radius: settings.goal_radius,
+            };
+            dropped.push(smoothed[cut.piece].dropped(cut.range, reason));
             continue;
         }
-        let times = &s.times_s[cut.range.clone()];
-        let positions = s.positions[cut.range.clone()].to_vec();
+        kept.push(Kept { cut, end, distance });
+    }
+    kept
+}
+
+/// The demonstrations: each kept cut's smoothed positions and their velocities, with its summary.
+fn differentiate(
+    smoothed: &[Smoothed],
+    kept: &[Kept],
+    frame_id: &str,
+    dim: usize,
+) -> (Vec<Demonstration>, Vec<DemoSummary>) {
+    let mut demos = Vec::new();
+    let mut summaries = Vec::new();
+    for k in kept {
+        let s = &smoothed[k.cut.piece];
+        let range = k.cut.range.clone();
+        let times = &s.times_s[range.clone()];
+        let positions = s.positions[range.clone()].to_vec();
         let demo = Demonstration {
-            frame_id: frames[0].clone(),
-            dim: recording.dim,
-            stamps_ns: s.piece.stamps_ns[cut.range.clone()].to_vec(),
+            frame_id: frame_id.to_string(),
+            dim,
+            stamps_ns: s.piece.stamps_ns[range].to_vec(),
             velocities: derivative::central_differences(times, &positions),
             positions,
         };
@@ -423,37 +426,10 @@ pub fn run(recording: &Recording, settings: &Settings) -> Result<Outcome, Pipeli
             duration_s: demo.duration_s(),
             samples: demo.len(),
             start: demo.positions[0].into(),
-            end: end.into(),
-            distance_to_goal: distance,
+            end: k.end.into(),
+            distance_to_goal: k.distance,
         });
         demos.push(demo);
     }
-    dropped.sort_by(|a, b| {
-        (a.episode, a.start_s)
-            .partial_cmp(&(b.episode, b.start_s))
-            .unwrap_or(std::cmp::Ordering::Equal)
-    });
-
-    let report = Report {
-        joint: chosen.joint,
-        user: chosen.user,
-        user_choice: chosen.how,
-        frame_id: frames[0].clone(),
-        dim: recording.dim,
-        recording_start_ns: origin_ns,
-        segmentation,
-        samples: counts,
-        demos: summaries,
-        dropped,
-        gaps,
-        goal: goal.into(),
-        spread,
-    };
-    tracing::debug!(
-        demos = demos.len(),
-        dropped = report.dropped.len(),
-        gaps = report.gaps.len(),
-        "pipeline done"
-    );
-    Ok(Outcome { demos, report })
+    (demos, summaries)
 }

@@ -160,6 +160,15 @@ pub fn read(path: &Path) -> Result<Recording, SourceError> {
     Ok(tracks.finish(Format::KinectV2Csv, topics))
 }
 
+/// Every column the header names, before checking that they make one layout.
+struct Found {
+    time: Vec<(usize, TimeUnit)>,
+    body: Vec<usize>,
+    joints: Vec<JointColumns>,
+}
+
+/// The layout the header describes: exactly one time column, at most one body column, and X, Y, Z for
+/// every joint named.
 fn layout(headers: &csv::StringRecord) -> Result<Layout, String> {
     let columns = || {
         headers
@@ -168,61 +177,7 @@ fn layout(headers: &csv::StringRecord) -> Result<Layout, String> {
             .collect::<Vec<_>>()
             .join(", ")
     };
-    let mut time = Vec::new();
-    let mut body = Vec::new();
-    let mut joints: Vec<JointColumns> = Vec::new();
-    for (c, header) in headers.iter().enumerate() {
-        let lower = header.to_ascii_lowercase();
-        if let Some(&(_, unit)) = TIME_COLUMNS.iter().find(|(n, _)| *n == lower) {
-            time.push((c, unit));
-            continue;
-        }
-        if BODY_COLUMNS.contains(&lower.as_str()) {
-            body.push(c);
-            continue;
-        }
-        let Some(split) = lower.rfind(['_', '.']) else {
-            continue;
-        };
-        let slot = match &lower[split + 1..] {
-            "x" => Some(0),
-            "y" => Some(1),
-            "z" => Some(2),
-            "state" => None,
-            _ => continue,
-        };
-        let base = &header[..split];
-        let Some(joint) = joints::canonical_name(base) else {
-            // Exports carry other per-axis values too (body lean, floor plane): not a joint, not an error.
-            tracing::warn!(
-                "column {} (`{header}`): `{base}` is not a Kinect v2 joint; column ignored",
-                c + 1
-            );
-            continue;
-        };
-        let i = match joints.iter().position(|j| j.joint == joint) {
-            Some(i) => i,
-            None => {
-                joints.push(JointColumns {
-                    joint,
-                    xyz: [None; 3],
-                    state: None,
-                });
-                joints.len() - 1
-            }
-        };
-        let target = match slot {
-            Some(k) => &mut joints[i].xyz[k],
-            None => &mut joints[i].state,
-        };
-        if target.is_some() {
-            return Err(format!(
-                "column {} (`{header}`): a second column for the same coordinate of {joint}",
-                c + 1
-            ));
-        }
-        *target = Some(c);
-    }
+    let Found { time, body, joints } = find_columns(headers)?;
     let time = match time.as_slice() {
         [t] => *t,
         [] => {
@@ -277,6 +232,83 @@ fn layout(headers: &csv::StringRecord) -> Result<Layout, String> {
         body: body.first().copied(),
         joints,
     })
+}
+
+/// Sorts the columns into time, body and joint coordinates (`<Joint>_X`/`_Y`/`_Z`/`_State`, or with a
+/// dot); other columns are ignored. Only a coordinate given twice is an error here.
+fn find_columns(headers: &csv::StringRecord) -> Result<Found, String> {
+    let mut found = Found {
+        time: Vec::new(),
+        body: Vec::new(),
+        joints: Vec::new(),
+    };
+    for (c, header) in headers.iter().enumerate() {
+        let lower = header.to_ascii_lowercase();
+        if let Some(&(_, unit)) = TIME_COLUMNS.iter().find(|(n, _)| *n == lower) {
+            found.time.push((c, unit));
+            continue;
+        }
+        if BODY_COLUMNS.contains(&lower.as_str()) {
+            found.body.push(c);
+            continue;
+        }
+        let Some(split) = lower.rfind(['_', '.']) else {
+            continue;
+        };
+        let slot = match &lower[split + 1..] {
+            "x" => Some(0),
+            "y" => Some(1),
+            "z" => Some(2),
+            "state" => None,
+            _ => continue,
+        };
+        let base = &header[..split];
+        let Some(joint) = joints::canonical_name(base) else {
+            // Exports carry other per-axis values too (body lean, floor plane): not a joint, not an error.
+            tracing::warn!(
+                "column {} (`{header}`): `{base}` is not a Kinect v2 joint; column ignored",
+                c + 1
+            );
+            continue;
+        };
+        add_joint_column(&mut found.joints, joint, slot, c).map_err(|()| {
+            format!(
+                "column {} (`{header}`): a second column for the same coordinate of {joint}",
+                c + 1
+            )
+        })?;
+    }
+    Ok(found)
+}
+
+/// Column `c` as coordinate `slot` (0-2; `None`: the tracking state) of `joint`; `Err` if that
+/// coordinate already has a column.
+fn add_joint_column(
+    joints: &mut Vec<JointColumns>,
+    joint: &'static str,
+    slot: Option<usize>,
+    c: usize,
+) -> Result<(), ()> {
+    let i = match joints.iter().position(|j| j.joint == joint) {
+        Some(i) => i,
+        None => {
+            joints.push(JointColumns {
+                joint,
+                xyz: [None; 3],
+                state: None,
+            });
+            joints.len() - 1
+        }
+    };
+    let target = match slot {
+        Some(k) => &mut joints[i].xyz[k],
+        None => &mut joints[i].state,
+    };
+    if target.is_some() {
+        return Err(());
+    }
+    *target = Some(c);
+    Ok(())
 }
 
 fn parse_time(s: &str, unit: TimeUnit) -> Result<u64, String> {

@@ -3,11 +3,12 @@
 //! binary (plotters' ab_glyph backend), so no system fonts are needed at run time.
 
 use crate::generate::{Event, Replay};
-use crate::obstacles::{Avoiding, Body, Shape};
+use crate::obstacles::{Avoiding, Body, Scene, Shape};
 use crate::GoalField;
 use contract::AtomicOutput;
 use model::field::{Towards, VectorField, MAX_DIM};
 use model::integrate::{integrate, Method, StopRule, Unguarded};
+use plotters::coord::types::RangedCoordf64;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::path::Path;
@@ -43,6 +44,8 @@ pub(crate) fn register_font() -> Result<(), PlotError> {
 }
 
 type Area<'a> = DrawingArea<BitMapBackend<'a>, Shift>;
+type Chart<'c, 'a> =
+    ChartContext<'c, BitMapBackend<'a>, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
 
 /// Size of the picture in pixels.
 pub const SIZE_2D: (u32, u32) = (1000, 900);
@@ -287,36 +290,58 @@ fn draw_view(
         }
     }
     if let Some(scene) = &replay.scene {
-        for o in &scene.obstacles {
-            for part in outline(&o.body, o.influence, axes) {
-                if matches!(o.shape, Shape::Point { .. }) {
-                    chart
-                        .draw_series(LineSeries::new(part, RED.mix(0.6).stroke_width(1)))
-                        .map_err(draw_err)?;
-                } else if matches!(o.shape, Shape::Sphere { .. }) {
-                    chart
-                        .draw_series(std::iter::once(Polygon::new(part.clone(), RED.mix(0.3))))
-                        .map_err(draw_err)?;
-                    chart
-                        .draw_series(LineSeries::new(part, RED.stroke_width(2)))
-                        .map_err(draw_err)?;
-                } else {
-                    chart
-                        .draw_series(LineSeries::new(part, RED.stroke_width(2)))
-                        .map_err(draw_err)?;
-                }
-            }
-            if let Shape::Point { center } = o.shape {
+        draw_obstacles(&mut chart, scene, axes)?;
+    }
+    draw_rollouts(&mut chart, replay, axes)?;
+    // Demonstrations and goals on top of the rollouts, so they stay visible among many.
+    draw_demos_and_goals(&mut chart, replay, axes)
+}
+
+/// Each obstacle's outline in the view: points as their influence circle and a cross, bodies outlined
+/// (spheres also filled).
+fn draw_obstacles(
+    chart: &mut Chart<'_, '_>,
+    scene: &Scene,
+    axes: (usize, usize),
+) -> Result<(), PlotError> {
+    for o in &scene.obstacles {
+        for part in outline(&o.body, o.influence, axes) {
+            if matches!(o.shape, Shape::Point { .. }) {
                 chart
-                    .draw_series(std::iter::once(Cross::new(
-                        (center[axes.0], center[axes.1]),
-                        6,
-                        RED.stroke_width(2),
-                    )))
+                    .draw_series(LineSeries::new(part, RED.mix(0.6).stroke_width(1)))
+                    .map_err(draw_err)?;
+            } else if matches!(o.shape, Shape::Sphere { .. }) {
+                chart
+                    .draw_series(std::iter::once(Polygon::new(part.clone(), RED.mix(0.3))))
+                    .map_err(draw_err)?;
+                chart
+                    .draw_series(LineSeries::new(part, RED.stroke_width(2)))
+                    .map_err(draw_err)?;
+            } else {
+                chart
+                    .draw_series(LineSeries::new(part, RED.stroke_width(2)))
                     .map_err(draw_err)?;
             }
         }
+        if let Shape::Point { center } = o.shape {
+            chart
+                .draw_series(std::iter::once(Cross::new(
+                    (center[axes.0], center[axes.1]),
+                    6,
+                    RED.stroke_width(2),
+                )))
+                .map_err(draw_err)?;
+        }
     }
+    Ok(())
+}
+
+/// Each rollout (red if it did not converge), its perturbation jumps in orange, its start as a dot.
+fn draw_rollouts(
+    chart: &mut Chart<'_, '_>,
+    replay: &Replay,
+    axes: (usize, usize),
+) -> Result<(), PlotError> {
     let pick = |p: &[f64; MAX_DIM]| (p[axes.0], p[axes.1]);
     let many = replay.rollouts.len() > 200;
     for (k, r) in replay.rollouts.iter().enumerate() {
@@ -364,7 +389,15 @@ fn draw_view(
                 .map_err(draw_err)?;
         }
     }
-    // Demonstrations on top of the rollouts, so they stay visible among many.
+    Ok(())
+}
+
+fn draw_demos_and_goals(
+    chart: &mut Chart<'_, '_>,
+    replay: &Replay,
+    axes: (usize, usize),
+) -> Result<(), PlotError> {
+    let pick = |p: &[f64; MAX_DIM]| (p[axes.0], p[axes.1]);
     for d in &replay.demos {
         let pts: Vec<(f64, f64)> = d.positions.iter().map(|p| pick(&[p.x, p.y, p.z])).collect();
         chart

@@ -146,134 +146,20 @@ impl Task {
             path: path.into(),
             message: e.to_string(),
         })?;
-        let invalid = |line: usize, what: &str, field: &str, problem: String| TaskError::Invalid {
-            path: path.into(),
-            line,
-            what: what.into(),
-            field: field.into(),
-            problem,
-        };
-        let point = |line: usize,
-                     what: &str,
-                     field: &str,
-                     v: &[f64]|
-         -> Result<[f64; MAX_DIM], TaskError> {
-            if v.len() != dim {
-                return Err(invalid(
-                    line,
-                    what,
-                    field,
-                    format!(
-                        "needs {dim} numbers (the model is {dim}-D), got {}",
-                        v.len()
-                    ),
-                ));
-            }
-            if v.iter().any(|x| !x.is_finite()) {
-                return Err(invalid(
-                    line,
-                    what,
-                    field,
-                    format!("needs finite numbers, got {v:?}"),
-                ));
-            }
-            let mut p = [0.0; MAX_DIM];
-            p[..dim].copy_from_slice(v);
-            Ok(p)
-        };
-        let workspace = match file.workspace {
-            None => None,
-            Some(spanned) => {
-                let line = line_of(text, spanned.span().start);
-                let b = spanned.into_inner();
-                let (min, max) = (
-                    point(line, "workspace", "min", &b.min)?,
-                    point(line, "workspace", "max", &b.max)?,
-                );
-                if (0..dim).any(|i| min[i] >= max[i]) {
-                    return Err(invalid(
-                        line,
-                        "workspace",
-                        "max",
-                        format!("must exceed min in every coordinate ({min:?} .. {max:?})"),
-                    ));
-                }
-                Some(Aabb { min, max })
-            }
-        };
-        let home_line = text
-            .lines()
-            .position(|l| l.trim() == "[home]")
-            .map(|i| i + 1)
-            .unwrap_or(1);
-        let home_left = file
-            .home
-            .left
-            .as_deref()
-            .map(|v| point(home_line, "home", "left", v))
-            .transpose()?;
-        let home_right = file
-            .home
-            .right
-            .as_deref()
-            .map(|v| point(home_line, "home", "right", v))
-            .transpose()?;
+        let check = Check { text, path, dim };
+        let workspace = file.workspace.map(|b| check.workspace(b)).transpose()?;
+        let [home_left, home_right] = check.home(&file.home)?;
         if file.segment.is_empty() {
             return Err(TaskError::Empty { path: path.into() });
         }
-        let mut segments = Vec::with_capacity(file.segment.len());
+        // Whether each arm (left, right) has a position to start its next segment from.
         let mut has_start = [home_left.is_some(), home_right.is_some()];
-        for (k, spanned) in file.segment.into_iter().enumerate() {
-            let line = line_of(text, spanned.span().start);
-            let s = spanned.into_inner();
-            let what = format!("segment {k} ({})", s.name);
-            let goal = point(line, &what, "goal", &s.goal)?;
-            let start = s
-                .start
-                .as_deref()
-                .map(|v| point(line, &what, "start", v))
-                .transpose()?;
-            let slot = &mut has_start[s.arm as usize];
-            if start.is_none() && !*slot {
-                return Err(invalid(
-                    line,
-                    &what,
-                    "start",
-                    format!(
-                        "is needed: this is the {} arm's first segment and [home] has no {} entry",
-                        s.arm.name(),
-                        s.arm.name()
-                    ),
-                ));
-            }
-            *slot = true;
-            let dwell_s = s.dwell_s.unwrap_or(0.0);
-            if !(dwell_s.is_finite() && dwell_s >= 0.0) {
-                return Err(invalid(
-                    line,
-                    &what,
-                    "dwell_s",
-                    format!("must be a number >= 0, got {dwell_s}"),
-                ));
-            }
-            if let Some(t) = s.time_limit_s.filter(|t| !(t.is_finite() && *t > 0.0)) {
-                return Err(invalid(
-                    line,
-                    &what,
-                    "time_limit_s",
-                    format!("must be a positive number, got {t}"),
-                ));
-            }
-            segments.push(Segment {
-                name: s.name,
-                arm: s.arm,
-                goal,
-                start,
-                dwell_s,
-                time_limit_s: s.time_limit_s,
-                line,
-            });
-        }
+        let segments = file
+            .segment
+            .into_iter()
+            .enumerate()
+            .map(|(k, spanned)| check.segment(k, spanned, &mut has_start))
+            .collect::<Result<Vec<_>, _>>()?;
         let name = file.name.unwrap_or_else(|| {
             path.file_stem()
                 .map(|s| s.to_string_lossy().into_owned())
@@ -293,6 +179,151 @@ impl Task {
             Arm::Left => self.home_left,
             Arm::Right => self.home_right,
         }
+    }
+}
+
+/// Checks the values of a task file against a `dim`-D model; messages name `path` and the line.
+struct Check<'a> {
+    text: &'a str,
+    path: &'a Path,
+    dim: usize,
+}
+
+impl Check<'_> {
+    fn invalid(&self, line: usize, what: &str, field: &str, problem: String) -> TaskError {
+        TaskError::Invalid {
+            path: self.path.into(),
+            line,
+            what: what.into(),
+            field: field.into(),
+            problem,
+        }
+    }
+
+    /// `dim` finite numbers, padded to a point.
+    fn point(
+        &self,
+        line: usize,
+        what: &str,
+        field: &str,
+        v: &[f64],
+    ) -> Result<[f64; MAX_DIM], TaskError> {
+        let dim = self.dim;
+        if v.len() != dim {
+            return Err(self.invalid(
+                line,
+                what,
+                field,
+                format!(
+                    "needs {dim} numbers (the model is {dim}-D), got {}",
+                    v.len()
+                ),
+            ));
+        }
+        if v.iter().any(|x| !x.is_finite()) {
+            return Err(self.invalid(
+                line,
+                what,
+                field,
+                format!("needs finite numbers, got {v:?}"),
+            ));
+        }
+        let mut p = [0.0; MAX_DIM];
+        p[..dim].copy_from_slice(v);
+        Ok(p)
+    }
+
+    fn workspace(&self, spanned: toml::Spanned<BoxEntry>) -> Result<Aabb, TaskError> {
+        let line = line_of(self.text, spanned.span().start);
+        let b = spanned.into_inner();
+        let (min, max) = (
+            self.point(line, "workspace", "min", &b.min)?,
+            self.point(line, "workspace", "max", &b.max)?,
+        );
+        if (0..self.dim).any(|i| min[i] >= max[i]) {
+            return Err(self.invalid(
+                line,
+                "workspace",
+                "max",
+                format!("must exceed min in every coordinate ({min:?} .. {max:?})"),
+            ));
+        }
+        Ok(Aabb { min, max })
+    }
+
+    /// The left and the right arm's home, if given.
+    fn home(&self, home: &HomeEntry) -> Result<[Option<[f64; MAX_DIM]>; 2], TaskError> {
+        // `[home]` is read without a span (it may be absent), so messages find its line by its header.
+        let line = self
+            .text
+            .lines()
+            .position(|l| l.trim() == "[home]")
+            .map(|i| i + 1)
+            .unwrap_or(1);
+        let arm = |field: &str, v: &Option<Vec<f64>>| {
+            v.as_deref()
+                .map(|v| self.point(line, "home", field, v))
+                .transpose()
+        };
+        Ok([arm("left", &home.left)?, arm("right", &home.right)?])
+    }
+
+    /// Segment `k`; an arm's first segment needs a start unless the arm has a home (`has_start`).
+    fn segment(
+        &self,
+        k: usize,
+        spanned: toml::Spanned<SegmentEntry>,
+        has_start: &mut [bool; 2],
+    ) -> Result<Segment, TaskError> {
+        let line = line_of(self.text, spanned.span().start);
+        let s = spanned.into_inner();
+        let what = format!("segment {k} ({})", s.name);
+        let goal = self.point(line, &what, "goal", &s.goal)?;
+        let start = s
+            .start
+            .as_deref()
+            .map(|v| self.point(line, &what, "start", v))
+            .transpose()?;
+        let slot = &mut has_start[s.arm as usize];
+        if start.is_none() && !*slot {
+            return Err(self.invalid(
+                line,
+                &what,
+                "start",
+                format!(
+                    "is needed: this is the {} arm's first segment and [home] has no {} entry",
+                    s.arm.name(),
+                    s.arm.name()
+                ),
+            ));
+        }
+        *slot = true;
+        let dwell_s = s.dwell_s.unwrap_or(0.0);
+        if !(dwell_s.is_finite() && dwell_s >= 0.0) {
+            return Err(self.invalid(
+                line,
+                &what,
+                "dwell_s",
+                format!("must be a number >= 0, got {dwell_s}"),
+            ));
+        }
+        if let Some(t) = s.time_limit_s.filter(|t| !(t.is_finite() && *t > 0.0)) {
+            return Err(self.invalid(
+                line,
+                &what,
+                "time_limit_s",
+                format!("must be a positive number, got {t}"),
+            ));
+        }
+        Ok(Segment {
+            name: s.name,
+            arm: s.arm,
+            goal,
+            start,
+            dwell_s,
+            time_limit_s: s.time_limit_s,
+            line,
+        })
     }
 }
 

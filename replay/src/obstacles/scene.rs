@@ -115,36 +115,12 @@ impl Scene {
             path: path.into(),
             message: e.to_string(),
         })?;
-        let top = |field: &str, problem: String| SceneError::Invalid {
-            path: path.into(),
-            line: text
-                .lines()
-                .position(|l| l.trim_start().starts_with(field))
-                .map(|i| i + 1)
-                .unwrap_or(1),
-            what: "scene".into(),
-            field: field.into(),
-            problem,
+        let top = |field: &str, value: Option<f64>, default: f64| {
+            positive_top_level(text, path, field, value.unwrap_or(default))
         };
-        let positive = |v: f64| v.is_finite() && v > 0.0;
-        let eta = file.eta.unwrap_or(DEFAULT_ETA);
-        if !positive(eta) {
-            return Err(top("eta", format!("must be a positive number, got {eta}")));
-        }
-        let default_influence = file.influence.unwrap_or(DEFAULT_INFLUENCE);
-        if !positive(default_influence) {
-            return Err(top(
-                "influence",
-                format!("must be a positive number, got {default_influence}"),
-            ));
-        }
-        let reactivity = file.reactivity.unwrap_or(1.0);
-        if !positive(reactivity) {
-            return Err(top(
-                "reactivity",
-                format!("must be a positive number, got {reactivity}"),
-            ));
-        }
+        let eta = top("eta", file.eta, DEFAULT_ETA)?;
+        let default_influence = top("influence", file.influence, DEFAULT_INFLUENCE)?;
+        let reactivity = top("reactivity", file.reactivity, 1.0)?;
         let method = match file.method {
             MethodName::Potential => AvoidanceMethod::Potential { eta },
             MethodName::Modulation => AvoidanceMethod::Modulation { reactivity },
@@ -152,130 +128,20 @@ impl Scene {
         if file.obstacle.is_empty() {
             return Err(SceneError::Empty { path: path.into() });
         }
-        let mut obstacles = Vec::with_capacity(file.obstacle.len());
-        for (k, spanned) in file.obstacle.into_iter().enumerate() {
-            let line = line_of(text, spanned.span().start);
-            let entry = spanned.into_inner();
-            let kind = match entry.kind {
-                Kind::Point => "point",
-                Kind::Sphere => "sphere",
-                Kind::Box => "box",
-            };
-            let name = &entry.name;
-            let name = name.clone().unwrap_or_else(|| format!("{kind}{k}"));
-            let what = format!("obstacle {k} ({name}, {kind})");
-            let bad = |field: &str, problem: String| SceneError::Invalid {
-                path: path.into(),
-                line,
-                what: what.clone(),
-                field: field.into(),
-                problem,
-            };
-            let xyz =
-                |field: &str, v: &[f64], positive_only: bool| -> Result<[f64; 3], SceneError> {
-                    if v.len() != 2 && v.len() != 3 {
-                        return Err(bad(field, format!("needs 2 or 3 numbers, got {}", v.len())));
-                    }
-                    if let Some(x) = v
-                        .iter()
-                        .find(|x| !x.is_finite() || (positive_only && **x <= 0.0))
-                    {
-                        let need = if positive_only {
-                            "positive numbers"
-                        } else {
-                            "finite numbers"
-                        };
-                        return Err(bad(field, format!("needs {need}, got {x}")));
-                    }
-                    // A 2-D scene's boxes are prisms through the plane.
-                    Ok([
-                        v[0],
-                        v[1],
-                        v.get(2)
-                            .copied()
-                            .unwrap_or(if positive_only { 1.0 } else { 0.0 }),
-                    ])
-                };
-            let influence_of = |v: Option<f64>| -> Result<f64, SceneError> {
-                let d = v.unwrap_or(default_influence);
-                if positive(d) {
-                    Ok(d)
-                } else {
-                    Err(bad(
-                        "influence",
-                        format!("must be a positive number, got {d}"),
-                    ))
-                }
-            };
-            let unused = |field: &str, present: bool| -> Result<(), SceneError> {
-                if present {
-                    Err(bad(field, format!("does not apply to a {kind}")))
-                } else {
-                    Ok(())
-                }
-            };
-            let center = xyz("center", &entry.center, false)?;
-            let influence = influence_of(entry.influence)?;
-            let shape = match entry.kind {
-                Kind::Point => {
-                    if matches!(method, AvoidanceMethod::Modulation { .. }) {
-                        return Err(SceneError::PointForModulation {
-                            path: path.into(),
-                            line,
-                            what,
-                        });
-                    }
-                    unused("radius", entry.radius.is_some())?;
-                    unused("half_size", entry.half_size.is_some())?;
-                    unused("rpy", entry.rpy.is_some())?;
-                    Shape::Point { center }
-                }
-                Kind::Sphere => {
-                    let radius = entry.radius.ok_or_else(|| {
-                        bad("radius", "is missing (a sphere needs a radius)".into())
-                    })?;
-                    if !positive(radius) {
-                        return Err(bad(
-                            "radius",
-                            format!("must be a positive number, got {radius}"),
-                        ));
-                    }
-                    unused("half_size", entry.half_size.is_some())?;
-                    unused("rpy", entry.rpy.is_some())?;
-                    Shape::Sphere { center, radius }
-                }
-                Kind::Box => {
-                    unused("radius", entry.radius.is_some())?;
-                    let half = entry.half_size.as_deref().ok_or_else(|| {
-                        bad("half_size", "is missing (a box needs half_size)".into())
-                    })?;
-                    let rpy = match &entry.rpy {
-                        None => [0.0; 3],
-                        Some(v) if v.len() == 3 && v.iter().all(|x| x.is_finite()) => {
-                            [v[0], v[1], v[2]]
-                        }
-                        Some(v) => {
-                            return Err(bad(
-                                "rpy",
-                                format!("needs 3 finite angles (radians), got {v:?}"),
-                            ))
-                        }
-                    };
-                    Shape::Box {
-                        center,
-                        half_size: xyz("half_size", half, true)?,
-                        rpy,
-                    }
-                }
-            };
-            obstacles.push(Obstacle {
-                name,
-                body: Body::new(shape.clone()),
-                shape,
-                influence,
-                line,
-            });
-        }
+        let obstacles = file
+            .obstacle
+            .into_iter()
+            .enumerate()
+            .map(|(k, spanned)| {
+                let at = Table::new(
+                    path,
+                    line_of(text, spanned.span().start),
+                    k,
+                    spanned.get_ref(),
+                );
+                at.obstacle(spanned.into_inner(), &method, default_influence)
+            })
+            .collect::<Result<Vec<_>, _>>()?;
         Ok(Scene { method, obstacles })
     }
 
@@ -283,6 +149,182 @@ impl Scene {
     pub fn containing(&self, x: &[f64]) -> Option<&Obstacle> {
         let p = super::pad(x);
         self.obstacles.iter().find(|o| o.body.distance(&p).0 <= 0.0)
+    }
+}
+
+fn positive(v: f64) -> bool {
+    v.is_finite() && v > 0.0
+}
+
+/// `value` of a top-level `field`, which must be positive; an error names the field's line (toml's values
+/// carry no span here, so the line is found by its key).
+fn positive_top_level(text: &str, path: &Path, field: &str, value: f64) -> Result<f64, SceneError> {
+    if positive(value) {
+        return Ok(value);
+    }
+    Err(SceneError::Invalid {
+        path: path.into(),
+        line: text
+            .lines()
+            .position(|l| l.trim_start().starts_with(field))
+            .map(|i| i + 1)
+            .unwrap_or(1),
+        what: "scene".into(),
+        field: field.into(),
+        problem: format!("must be a positive number, got {value}"),
+    })
+}
+
+/// One `[[obstacle]]` table being checked, and how messages name it.
+struct Table<'a> {
+    path: &'a Path,
+    line: usize,
+    name: String,
+    kind: &'static str,
+    /// `obstacle k (name, kind)`.
+    what: String,
+}
+
+impl<'a> Table<'a> {
+    fn new(path: &'a Path, line: usize, k: usize, entry: &ObstacleEntry) -> Self {
+        let kind = match entry.kind {
+            Kind::Point => "point",
+            Kind::Sphere => "sphere",
+            Kind::Box => "box",
+        };
+        let name = entry.name.clone().unwrap_or_else(|| format!("{kind}{k}"));
+        let what = format!("obstacle {k} ({name}, {kind})");
+        Self {
+            path,
+            line,
+            name,
+            kind,
+            what,
+        }
+    }
+
+    fn bad(&self, field: &str, problem: String) -> SceneError {
+        SceneError::Invalid {
+            path: self.path.into(),
+            line: self.line,
+            what: self.what.clone(),
+            field: field.into(),
+            problem,
+        }
+    }
+
+    fn obstacle(
+        self,
+        entry: ObstacleEntry,
+        method: &AvoidanceMethod,
+        default_influence: f64,
+    ) -> Result<Obstacle, SceneError> {
+        let center = self.xyz("center", &entry.center, false)?;
+        let influence = self.positive("influence", entry.influence.unwrap_or(default_influence))?;
+        let shape = match entry.kind {
+            Kind::Point => self.point(&entry, center, method)?,
+            Kind::Sphere => self.sphere(&entry, center)?,
+            Kind::Box => self.cuboid(&entry, center)?,
+        };
+        Ok(Obstacle {
+            name: self.name,
+            body: Body::new(shape.clone()),
+            shape,
+            influence,
+            line: self.line,
+        })
+    }
+
+    fn point(
+        &self,
+        entry: &ObstacleEntry,
+        center: [f64; 3],
+        method: &AvoidanceMethod,
+    ) -> Result<Shape, SceneError> {
+        // Modulation deflects around a body's surface; a point has none.
+        if matches!(method, AvoidanceMethod::Modulation { .. }) {
+            return Err(SceneError::PointForModulation {
+                path: self.path.into(),
+                line: self.line,
+                what: self.what.clone(),
+            });
+        }
+        self.unused("radius", entry.radius.is_some())?;
+        self.unused("half_size", entry.half_size.is_some())?;
+        self.unused("rpy", entry.rpy.is_some())?;
+        Ok(Shape::Point { center })
+    }
+
+    fn sphere(&self, entry: &ObstacleEntry, center: [f64; 3]) -> Result<Shape, SceneError> {
+        let radius = entry
+            .radius
+            .ok_or_else(|| self.bad("radius", "is missing (a sphere needs a radius)".into()))?;
+        let radius = self.positive("radius", radius)?;
+        self.unused("half_size", entry.half_size.is_some())?;
+        self.unused("rpy", entry.rpy.is_some())?;
+        Ok(Shape::Sphere { center, radius })
+    }
+
+    fn cuboid(&self, entry: &ObstacleEntry, center: [f64; 3]) -> Result<Shape, SceneError> {
+        self.unused("radius", entry.radius.is_some())?;
+        let half = entry
+            .half_size
+            .as_deref()
+            .ok_or_else(|| self.bad("half_size", "is missing (a box needs half_size)".into()))?;
+        let rpy = match &entry.rpy {
+            None => [0.0; 3],
+            Some(v) if v.len() == 3 && v.iter().all(|x| x.is_finite()) => [v[0], v[1], v[2]],
+            Some(v) => {
+                return Err(self.bad("rpy", format!("needs 3 finite angles (radians), got {v:?}")))
+            }
+        };
+        Ok(Shape::Box {
+            center,
+            half_size: self.xyz("half_size", half, true)?,
+            rpy,
+        })
+    }
+
+    fn positive(&self, field: &str, v: f64) -> Result<f64, SceneError> {
+        if positive(v) {
+            Ok(v)
+        } else {
+            Err(self.bad(field, format!("must be a positive number, got {v}")))
+        }
+    }
+
+    fn unused(&self, field: &str, present: bool) -> Result<(), SceneError> {
+        if present {
+            Err(self.bad(field, format!("does not apply to a {}", self.kind)))
+        } else {
+            Ok(())
+        }
+    }
+
+    /// 2 or 3 finite numbers (positive ones if `positive_only`) as a 3-vector.
+    fn xyz(&self, field: &str, v: &[f64], positive_only: bool) -> Result<[f64; 3], SceneError> {
+        if v.len() != 2 && v.len() != 3 {
+            return Err(self.bad(field, format!("needs 2 or 3 numbers, got {}", v.len())));
+        }
+        if let Some(x) = v
+            .iter()
+            .find(|x| !x.is_finite() || (positive_only && **x <= 0.0))
+        {
+            let need = if positive_only {
+                "positive numbers"
+            } else {
+                "finite numbers"
+            };
+            return Err(self.bad(field, format!("needs {need}, got {x}")));
+        }
+        // A 2-D scene's boxes are prisms through the plane.
+        Ok([
+            v[0],
+            v[1],
+            v.get(2)
+                .copied()
+                .unwrap_or(if positive_only { 1.0 } else { 0.0 }),
+        ])
     }
 }
 

@@ -13,8 +13,8 @@
 //!
 //! The steps, one module each: `setup` ([`RobotSetup::load`]: robot, arm, URDF, frame, initial
 //! configuration), `solve` ([`solve`]: rollouts to [`ArmMotion`]s), `approach` ([`Approach`]: onto the paths
-//! before the task), `write` ([`write_robot`], [`save`]: the MCAP channels and the `robot` record); [`plot`]
-//! draws the run, [`viewer`] logs it to Rerun. This file holds the types they share.
+//! before the task) and `write` ([`write_robot`], [`save`]: the MCAP channels and the `robot` record), beside
+//! [`plot`], [`timing`] and `viewer`. This file holds the types they share.
 
 mod approach;
 pub mod plot;

@@ -4,7 +4,8 @@
 //! Each step lives in its own module and documents its exact rule there:
 //! [`select`] (joint and user), [`stamps`] (ordering and duplicates), [`tracking`] (gaps, zeros, jumps),
 //! [`savgol`] (smoothing on uneven stamps), [`segment`] (rest to rest, windows), [`goal`] (end-point
-//! cluster), [`derivative`] (central differences on uneven stamps), [`report`] (what happened).
+//! cluster), [`derivative`] (central differences on uneven stamps), [`report`] (what happened); `cut` applies
+//! the segmentation to the tracked pieces. [`run`] reads as the list of steps, each a function below it.
 //!
 //! Velocities of a demonstration are the central differences of *its own* smoothed positions (one-sided
 //! at its first and last sample), so a demonstration read back from demos.mcap is self-consistent.

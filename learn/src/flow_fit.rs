@@ -35,7 +35,9 @@ use crate::objective::GaussNewton;
 use crate::training::Trajectory;
 use model::flow::{LayerTrace, ShearFlow, ShearLayer};
 use model::net::ContractingNet;
-pub use model::settings::{FlowSettings, FlowSettingsError};
+pub use model::settings::FlowSettings;
+#[cfg(test)]
+use model::settings::FlowSettingsError;
 use model::spline::Knots;
 use nalgebra::{DMatrix, DVector, Matrix2, Matrix3, Matrix4, Matrix6};
 use std::cell::Cell;
@@ -49,8 +51,6 @@ pub struct FlowFit {
     pub flow: ShearFlow,
     /// `g(y) = −K y` as a network without hidden units.
     pub latent: ContractingNet,
-    /// The lower bound k₀ of `λ_min(sym K)` the parameterisation guarantees (1/s).
-    pub rate_floor: f64,
     pub objective: f64,
     /// mean |ẑ − z|² over all samples (scaled units).
     pub trajectory_mse: f64,
@@ -1083,7 +1083,6 @@ pub fn fit_flow(
     FlowFit {
         flow,
         latent: ContractingNet::linear(n, k[..n * n].to_vec()).expect("finite K"),
-        rate_floor: data.k0,
         objective,
         trajectory_mse: mse,
         iterations,

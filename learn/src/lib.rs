@@ -2,8 +2,9 @@
 //!
 //! Two certified families, both defined (with their certificates) in `cdsp-model`: the default flow
 //! (`model::ShearFlow`: a linear contracting field seen through a global diffeomorphism, fitted end to end by
-//! [`flow_fit`]) and the paper's network (`model::ContractingNet`, optionally behind a `model::Warp`), fitted
-//! with Levenberg–Marquardt ([`lm`]) and sequential semidefinite programs ([`scp`], [`sdp`]) solved by Clarabel.
+//! `flow_fit`) and the paper's network (`model::ContractingNet`, optionally behind a `model::Warp`), fitted
+//! with Levenberg–Marquardt (`lm`) and sequential semidefinite programs (`scp`, `sdp`) solved by Clarabel;
+//! those fitting modules are the crate's own.
 //! [`learn_model`] runs a whole fit: which samples ([`training`]), the fit of either family ([`mod@fit`]), the
 //! statistics and the provenance; [`write_learned`] writes `model.mcap`.
 //!
@@ -48,22 +49,22 @@
 extern crate openblas_src;
 
 pub mod fit;
-pub mod flow_fit;
+mod flow_fit;
 pub mod inputs;
-pub mod lm;
-pub mod metric;
+mod lm;
+mod metric;
 pub mod metrics;
-pub mod objective;
+mod objective;
 pub mod pipeline;
 pub mod report;
 pub mod rollout;
-pub mod scp;
-pub mod sdp;
-pub mod selection;
+mod scp;
+mod sdp;
+mod selection;
 pub mod training;
 #[cfg(feature = "viewer")]
 pub mod viewer;
-pub mod warp_fit;
+mod warp_fit;
 
 pub use fit::{fit, Family, FitError, FitOutcome, FitSettings, MetricMode, StopReason};
 pub use pipeline::{learn_model, write_learned, LearnError, Learned};

@@ -67,8 +67,6 @@ pub struct MetricStep {
     pub metric: Vec<f64>,
     /// The P_i certifying `current` in the new metric (empty when there is no current iterate).
     pub p: Vec<Vec<f64>>,
-    /// Margin with which the target would be certified (negative: the target is not certifiable yet).
-    pub target_margin: f64,
 }
 
 /// Chooses M. `current` (if any) must stay certified with margin δ; `target` is what M should favour.
@@ -119,10 +117,10 @@ pub fn metric_step(
     Ok(MetricStep {
         metric: symmetric(m.value(&x), n),
         p: ps.iter().map(|p| symmetric(p.value(&x), n)).collect(),
-        target_margin: x[t],
     })
 }
 
+#[cfg(test)]
 /// Searches a metric certifying a fixed network at `rate` (margin δ); infeasible means no constant
 /// metric with `M ⪰ I/MAX_CONDITION` certifies it by the polynomial certificate.
 pub fn certify_fixed(net: &ContractingNet, rate: f64, margin: f64) -> Result<MetricStep, SdpError> {

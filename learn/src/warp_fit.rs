@@ -34,11 +34,10 @@ pub struct WarpSettings {
     pub weights: Weights,
 }
 
-/// The fitted warp and the linear field it was fitted with.
+/// The fitted warp (step A: fitted together with a linear field, which the network then replaces).
 #[derive(Debug, Clone)]
 pub struct WarpFit {
     pub warp: Warp,
-    pub linear: ContractingNet,
     pub objective: f64,
     /// mean_j |ż_j − f(z_j)|² of the warped linear field (scaled units).
     pub data_mse: f64,
@@ -248,13 +247,12 @@ pub fn fit_warp(samples: &Samples, s: WarpSettings) -> WarpFit {
         Stopping::iterations(s.iterations),
         &mut |_, _| {},
     );
-    let (warp, linear) = problem.decode(&m.theta).expect("accepted iterates decode");
+    let (warp, _linear) = problem.decode(&m.theta).expect("accepted iterates decode");
     let (objective, data_mse) = problem
         .evaluate(&m.theta)
         .expect("accepted iterates evaluate");
     WarpFit {
         warp,
-        linear,
         objective,
         data_mse,
         iterations: m.iterations,

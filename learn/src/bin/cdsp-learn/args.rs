@@ -2,8 +2,8 @@
 
 use clap::{Args, Parser, Subcommand, ValueEnum};
 use learn::fit::{Family, FitSettings, MetricMode};
-use learn::flow_fit::FlowSettings;
 use learn::training::DataOptions;
+use model::settings::FlowSettings;
 use std::path::PathBuf;
 
 #[derive(Parser)]

@@ -40,11 +40,7 @@ fn run(cli: &Cli) -> Result<ExitCode> {
         };
         let recording = read(input, &cli.source_options())?;
         let listing = Listing::of(input, &recording);
-        if cli.json {
-            println!("{}", serde_json::to_string_pretty(&listing)?);
-        } else {
-            println!("{listing}");
-        }
+        cli::print(cli.json, &serde_json::to_value(&listing)?, &listing)?;
         return Ok(ExitCode::SUCCESS);
     }
     match cli.mode()? {

@@ -112,17 +112,7 @@ fn run_fit(args: FitArgs) -> Result<()> {
         sha256: &sha256,
         model: &learned.model,
     };
-    print(args.json, &report.json(), &report)
-}
-
-/// Prints the JSON object with `--json`, else the text.
-fn print(json: bool, object: &serde_json::Value, text: &dyn std::fmt::Display) -> Result<()> {
-    if json {
-        println!("{}", serde_json::to_string_pretty(object)?);
-    } else {
-        println!("{text}");
-    }
-    Ok(())
+    cli::print(args.json, &report.json(), &report)
 }
 
 fn certify(path: &Path, as_json: bool) -> Result<()> {
@@ -131,7 +121,7 @@ fn certify(path: &Path, as_json: bool) -> Result<()> {
         Ok(audit) => audit,
         Err(e) => {
             if as_json {
-                print(true, &CertifyReport::failed_json(path, &e), &"")?;
+                cli::print(true, &CertifyReport::failed_json(path, &e), &"")?;
             }
             return Err(e)
                 .with_context(|| format!("{} is not certified as contracting", path.display()));
@@ -142,7 +132,7 @@ fn certify(path: &Path, as_json: bool) -> Result<()> {
         model: &model,
         audit,
     };
-    print(as_json, &report.json(), &report)
+    cli::print(as_json, &report.json(), &report)
 }
 
 fn info(path: &Path, as_json: bool) -> Result<()> {
@@ -154,7 +144,7 @@ fn info(path: &Path, as_json: bool) -> Result<()> {
         sha256: &sha256,
         model: &model,
     };
-    print(as_json, &info.json(), &info)
+    cli::print(as_json, &info.json(), &info)
 }
 
 fn eval(
@@ -185,7 +175,7 @@ fn eval(
         model: &model,
         evaluation: &e,
     };
-    print(to_stdout, &serde_json::to_value(&e)?, &report)?;
+    cli::print(to_stdout, &serde_json::to_value(&e)?, &report)?;
     if let Some(path) = json.filter(|_| !to_stdout) {
         let mut out = contract::AtomicOutput::create(path, &[model_path, demos_path])?;
         serde_json::to_writer_pretty(&mut out, &e)?;

@@ -26,16 +26,6 @@ fn main() -> std::process::ExitCode {
     cli::exit_status(run(args).map(|()| std::process::ExitCode::SUCCESS))
 }
 
-/// Prints the JSON object with `--json`, else the text.
-fn print(json: bool, object: &serde_json::Value, text: &dyn std::fmt::Display) -> Result<()> {
-    if json {
-        println!("{}", serde_json::to_string_pretty(object)?);
-    } else {
-        println!("{text}");
-    }
-    Ok(())
-}
-
 fn robot_setup(args: &Args) -> Result<Option<RobotSetup>> {
     let Some(name) = args.robot.as_deref() else {
         return Ok(None);
@@ -65,7 +55,7 @@ fn robot_setup(args: &Args) -> Result<Option<RobotSetup>> {
 fn run(args: Args) -> Result<()> {
     if let Some(Command::Info { rollouts, json }) = &args.command {
         let info = RolloutsInfo::read(rollouts)?;
-        return print(*json, &serde_json::to_value(&info)?, &info);
+        return cli::print(*json, &serde_json::to_value(&info)?, &info);
     }
     let model_path = (args.model.clone())
         .ok_or_else(|| anyhow!("usage: cdsp-replay MODEL -o OUT.mcap (see --help)"))?;
@@ -164,7 +154,7 @@ fn run(args: Args) -> Result<()> {
         replay: &replay,
         rollouts_sha256,
     };
-    print(args.json, &summary.json(), &summary)
+    cli::print(args.json, &summary.json(), &summary)
 }
 
 /// The files of the run, under their temporary names until the run's outputs are committed.

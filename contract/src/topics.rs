@@ -12,6 +12,11 @@ pub fn demo_velocity(k: usize) -> String {
 pub fn rollout_position(k: usize) -> String {
     format!("/cdsp/rollouts/{k}/position")
 }
+/// Parses `/cdsp/rollouts/<k>/position` into `k`.
+pub fn parse_rollout_topic(topic: &str) -> Option<usize> {
+    let rest = topic.strip_prefix("/cdsp/rollouts/")?;
+    rest.strip_suffix("/position")?.parse().ok()
+}
 /// Parses `/cdsp/demos/<k>/<what>` into `(k, what)`.
 pub fn parse_demo_topic(topic: &str) -> Option<(usize, &str)> {
     let rest = topic.strip_prefix("/cdsp/demos/")?;
@@ -21,6 +26,10 @@ pub fn parse_demo_topic(topic: &str) -> Option<(usize, &str)> {
 
 pub const TF: &str = "/tf";
 pub const OBSTACLES: &str = "/cdsp/obstacles";
+/// Goal markers of a replay (`visualization_msgs/msg/MarkerArray`).
+pub const GOALS: &str = "/cdsp/goals";
+/// Perturbations and dwell times of the rollouts (`cdsp_msgs/msg/ReplayEvent`).
+pub const EVENTS: &str = "/cdsp/replay/events";
 pub const JOINT_STATES: &str = "/robot/joint_states";
 pub const ROBOT_DESCRIPTION: &str = "/robot_description";
 pub const TRAINING_PROGRESS: &str = "/cdsp/learn/progress";

@@ -127,7 +127,7 @@ fn rosbags_deserialises_every_message_of_every_file_the_tools_write() {
     let mut events = Vec::new();
     rollouts
         .for_each_message(|topic, _, data| {
-            if topic == replay::mcap_sink::EVENTS {
+            if topic == contract::topics::EVENTS {
                 events.push(rollouts.decode::<ReplayEvent>(topic, data)?);
             }
             Ok(())

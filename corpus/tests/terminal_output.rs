@@ -220,3 +220,28 @@ fn on_a_terminal_log_lines_are_coloured_unless_no_color() {
     assert!(plain.contains("INFO"), "{plain:?}");
     assert!(!has_colour(&plain), "{plain:?}");
 }
+
+/// A reader that closes the pipe after the first bytes (`cdsp-learn info --json model.mcap | head -c 1`): the
+/// tool stops quietly with status 0 instead of panicking on the broken pipe.
+#[test]
+fn a_closed_pipe_ends_the_output_quietly() {
+    let s = sample();
+    for (tool, args) in [
+        ("cdsp-learn", vec!["info", "--json"]),
+        ("cdsp-learn", vec!["certify"]),
+    ] {
+        let mut child = Command::new(s.tools.join(tool))
+            .args(&args)
+            .arg(&s.model)
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .expect("tool starts");
+        // Closing our end at once: the tool's first write fails with EPIPE.
+        drop(child.stdout.take());
+        let out = child.wait_with_output().unwrap();
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(out.status.success(), "{tool} {args:?}: {stderr}");
+        assert!(!stderr.contains("panicked"), "{tool} {args:?}: {stderr}");
+    }
+}

@@ -23,6 +23,7 @@ pub mod demos_file;
 pub mod dim;
 pub mod merge;
 pub mod record;
+pub mod rollouts_file;
 pub mod source;
 
 pub use demonstration::Demonstration;

@@ -3,7 +3,7 @@
 
 use crate::convert;
 use crate::errors;
-use crate::rollouts_file::{self, StoredRollout};
+use formats::rollouts_file::{self, StoredRollout};
 use model::field::MAX_DIM;
 use numpy::{PyArray1, PyArrayDyn, PyUntypedArrayMethods};
 use pyo3::prelude::*;

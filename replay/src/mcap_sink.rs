@@ -14,10 +14,7 @@ use std::io::{Seek, Write};
 use std::path::Path;
 use thiserror::Error;
 
-/// Goal markers (`visualization_msgs/msg/MarkerArray`).
-pub const GOALS: &str = "/cdsp/goals";
-/// Perturbations and dwell times of the rollouts (`cdsp_msgs/msg/ReplayEvent`).
-pub const EVENTS: &str = "/cdsp/replay/events";
+use contract::topics::{EVENTS, GOALS};
 
 #[derive(Debug, Error)]
 pub enum SinkError {

@@ -1,7 +1,39 @@
 //! Reading `rollouts.mcap` (written by `cdsp-replay`, `replay::mcap_sink`; `docs/contract.md`): every
 //! rollout's positions and events with its row of the `cdsp.replay` record.
 //!
-//! Plain Rust on `contract` alone, so that it can move below the stages with the other file formats.
+//! Below the stages with the other file formats (the Python package reads rollouts with it).
+//!
+//! ```
+//! use contract::msgs::{Header, PointStamped};
+//! use contract::{topics, Ros2McapWriter};
+//! use std::collections::BTreeMap;
+//!
+//! // A rollouts file as cdsp-replay writes one (docs/contract.md): a position channel per rollout and the
+//! // `cdsp.replay` record, every value JSON text.
+//! let path = std::env::temp_dir().join(format!("cdsp-formats-doctest-{}.mcap", std::process::id()));
+//! let mut w = Ros2McapWriter::new(std::fs::File::create(&path)?)?;
+//! w.declare::<PointStamped>(&topics::rollout_position(0))?;
+//! for (i, x) in [0.5, 0.25, 0.125].into_iter().enumerate() {
+//!     let stamp = i as u64 * 10_000_000;
+//!     w.write(&topics::rollout_position(0), stamp, &PointStamped { header: Header::new(stamp, "world"), point: [x, 0.0, 0.0] })?;
+//! }
+//! let record = BTreeMap::from([
+//!     ("dim".to_string(), "2".to_string()),
+//!     ("frame_id".to_string(), "\"world\"".to_string()),
+//!     ("rollouts".to_string(), r#"[{"rollout": 0, "label": "start 0", "end": "converged"}]"#.to_string()),
+//! ]);
+//! w.metadata(topics::METADATA_REPLAY, record)?;
+//! w.finish()?;
+//!
+//! let file = formats::rollouts_file::read_rollouts(&path)?;
+//! std::fs::remove_file(&path)?;
+//! assert_eq!((file.dim, file.frame_id.as_str()), (2, "world"));
+//! let r = &file.rollouts[0];
+//! assert_eq!((r.label.as_str(), r.row["end"].as_str()), ("start 0", Some("converged")));
+//! assert_eq!(r.stamps_ns, [0, 10_000_000, 20_000_000]);
+//! assert_eq!(r.positions.last(), Some(&[0.125, 0.0, 0.0]));
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
 
 use contract::msgs::cdsp::ReplayEvent;
 use contract::msgs::PointStamped;
@@ -9,9 +41,6 @@ use contract::{topics, McapFile, ReadError};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use thiserror::Error;
-
-/// The events channel of a rollouts file (`replay::mcap_sink::EVENTS`; replay is a stage above this reader).
-const EVENTS: &str = "/cdsp/replay/events";
 
 #[derive(Debug, Error)]
 pub enum RolloutsFileError {
@@ -57,15 +86,6 @@ pub struct RolloutsFile {
     pub rollouts: Vec<StoredRollout>,
 }
 
-/// `/cdsp/rollouts/<k>/position` → `k`.
-fn parse_rollout_topic(topic: &str) -> Option<usize> {
-    topic
-        .strip_prefix("/cdsp/rollouts/")?
-        .strip_suffix("/position")?
-        .parse()
-        .ok()
-}
-
 /// Reads a rollouts file written by `cdsp-replay`.
 pub fn read_rollouts(path: &Path) -> Result<RolloutsFile, RolloutsFileError> {
     let file = McapFile::open(path)?;
@@ -100,7 +120,7 @@ pub fn read_rollouts(path: &Path) -> Result<RolloutsFile, RolloutsFileError> {
 
     let mut samples: BTreeMap<usize, Vec<PointStamped>> = BTreeMap::new();
     for topic in file.topics().keys() {
-        if let Some(k) = parse_rollout_topic(topic) {
+        if let Some(k) = topics::parse_rollout_topic(topic) {
             file.expect_type::<PointStamped>(topic)?;
             samples.insert(k, Vec::new());
         }
@@ -108,18 +128,18 @@ pub fn read_rollouts(path: &Path) -> Result<RolloutsFile, RolloutsFileError> {
     if samples.is_empty() {
         return Err(RolloutsFileError::Empty { path: path.into() });
     }
-    let has_events = file.topics().contains_key(EVENTS);
+    let has_events = file.topics().contains_key(topics::EVENTS);
     if has_events {
-        file.expect_type::<ReplayEvent>(EVENTS)?;
+        file.expect_type::<ReplayEvent>(topics::EVENTS)?;
     }
     let mut events: BTreeMap<usize, Vec<ReplayEvent>> = BTreeMap::new();
     file.for_each_message(|topic, _, data| {
-        if let Some(k) = parse_rollout_topic(topic) {
+        if let Some(k) = topics::parse_rollout_topic(topic) {
             samples
                 .entry(k)
                 .or_default()
                 .push(file.decode(topic, data)?);
-        } else if has_events && topic == EVENTS {
+        } else if has_events && topic == topics::EVENTS {
             let e: ReplayEvent = file.decode(topic, data)?;
             events.entry(e.rollout as usize).or_default().push(e);
         }

@@ -5,7 +5,7 @@
 //!   `RUST_LOG` overrides both;
 //! - log lines are coloured only when stderr is a terminal (and `NO_COLOR` is unset), and progress bars
 //!   ([`progress`]) are drawn only on a terminal, so a log file or a pipe gets plain text;
-//! - [`print`]: stdout holds either the text lines or, with `--json`, exactly one JSON object;
+//! - [`print()`]: stdout holds either the text lines or, with `--json`, exactly one JSON object;
 //! - [`exit_status`]: an error is printed once, as `error: ` and its causes, each named once ([`error_text`]),
 //!   and gives exit status 1; clap's usage errors give 2, an interrupt 130 (`contract::output`).
 

@@ -9,26 +9,39 @@ use thiserror::Error;
 
 const HEADER_LE: [u8; 4] = [0x00, 0x01, 0x00, 0x00];
 
+/// Why a CDR message could not be decoded; offsets count bytes from the start of the message,
+/// header included.
 #[derive(Debug, Error, PartialEq, Eq)]
 pub enum CdrError {
+    /// The message has fewer than 4 bytes.
     #[error("CDR message is shorter than its 4-byte encapsulation header")]
     MissingHeader,
+    /// The header names another encapsulation (e.g. big-endian or XCDR2); holds its first two bytes.
     #[error("unsupported CDR encapsulation {0:02x?} (only little-endian plain CDR 00 01 is read)")]
     UnsupportedEncapsulation([u8; 2]),
+    /// A field needs more bytes than the message has left.
     #[error("CDR message ends early: needed {needed} bytes at offset {offset}, {available} left")]
     UnexpectedEnd {
+        /// Where the field (or its alignment padding) starts.
         offset: usize,
+        /// Bytes the field needs.
         needed: usize,
+        /// Bytes left in the message.
         available: usize,
     },
+    /// A string's bytes lack the NUL terminator or are not UTF-8; holds the offset of its bytes.
     #[error("CDR string at offset {0} is not NUL-terminated UTF-8")]
     BadString(usize),
+    /// A sequence's element count cannot fit in the bytes that remain (checked before allocating).
     #[error(
         "CDR sequence at offset {offset} claims {count} elements but only {available} bytes remain"
     )]
     SequenceTooLong {
+        /// Where the sequence's elements start.
         offset: usize,
+        /// The element count the data claims.
         count: u64,
+        /// Bytes left in the message.
         available: usize,
     },
 }
@@ -45,6 +58,7 @@ impl Default for CdrWriter {
 }
 
 impl CdrWriter {
+    /// An empty message: just the little-endian encapsulation header.
     pub fn new() -> Self {
         Self::reusing(Vec::new())
     }
@@ -63,28 +77,35 @@ impl CdrWriter {
         self.buf.extend(std::iter::repeat_n(0u8, pad));
     }
 
+    /// Writes one byte.
     pub fn u8(&mut self, v: u8) {
         self.buf.push(v);
     }
+    /// Writes a bool as one byte, 0 or 1.
     pub fn bool(&mut self, v: bool) {
         self.buf.push(v as u8);
     }
+    /// Writes a 4-byte-aligned little-endian `int32`.
     pub fn i32(&mut self, v: i32) {
         self.align(4);
         self.buf.extend_from_slice(&v.to_le_bytes());
     }
+    /// Writes a 4-byte-aligned little-endian `uint32`.
     pub fn u32(&mut self, v: u32) {
         self.align(4);
         self.buf.extend_from_slice(&v.to_le_bytes());
     }
+    /// Writes a 4-byte-aligned little-endian `float32`.
     pub fn f32(&mut self, v: f32) {
         self.align(4);
         self.buf.extend_from_slice(&v.to_le_bytes());
     }
+    /// Writes an 8-byte-aligned little-endian `float64`.
     pub fn f64(&mut self, v: f64) {
         self.align(8);
         self.buf.extend_from_slice(&v.to_le_bytes());
     }
+    /// Writes a CDR string: `uint32` length including the NUL, the UTF-8 bytes, then NUL.
     pub fn string(&mut self, s: &str) {
         self.u32(s.len() as u32 + 1);
         self.buf.extend_from_slice(s.as_bytes());
@@ -94,12 +115,14 @@ impl CdrWriter {
     pub fn seq_len(&mut self, n: usize) {
         self.u32(n as u32);
     }
+    /// Writes a `float64[]`: its length, then the elements.
     pub fn f64_seq(&mut self, v: &[f64]) {
         self.seq_len(v.len());
         for &x in v {
             self.f64(x);
         }
     }
+    /// The encoded message, header included.
     pub fn finish(self) -> Vec<u8> {
         self.buf
     }
@@ -112,6 +135,7 @@ pub struct CdrReader<'a> {
 }
 
 impl<'a> CdrReader<'a> {
+    /// A reader over `data`, which must start with the little-endian plain CDR header.
     pub fn new(data: &'a [u8]) -> Result<Self, CdrError> {
         if data.len() < 4 {
             return Err(CdrError::MissingHeader);
@@ -144,40 +168,48 @@ impl<'a> CdrReader<'a> {
         self.take(pad).map(|_| ())
     }
 
+    /// Bytes of the body not yet read.
     pub fn remaining(&self) -> usize {
         self.body.len() - self.pos
     }
 
+    /// Reads one byte.
     pub fn u8(&mut self) -> Result<u8, CdrError> {
         Ok(self.take(1)?[0])
     }
+    /// Reads a bool; any non-zero byte is `true`.
     pub fn bool(&mut self) -> Result<bool, CdrError> {
         Ok(self.u8()? != 0)
     }
+    /// Reads a 4-byte-aligned little-endian `int32`.
     pub fn i32(&mut self) -> Result<i32, CdrError> {
         self.align(4)?;
         Ok(i32::from_le_bytes(
             self.take(4)?.try_into().expect("4 bytes"),
         ))
     }
+    /// Reads a 4-byte-aligned little-endian `uint32`.
     pub fn u32(&mut self) -> Result<u32, CdrError> {
         self.align(4)?;
         Ok(u32::from_le_bytes(
             self.take(4)?.try_into().expect("4 bytes"),
         ))
     }
+    /// Reads a 4-byte-aligned little-endian `float32`.
     pub fn f32(&mut self) -> Result<f32, CdrError> {
         self.align(4)?;
         Ok(f32::from_le_bytes(
             self.take(4)?.try_into().expect("4 bytes"),
         ))
     }
+    /// Reads an 8-byte-aligned little-endian `float64`.
     pub fn f64(&mut self) -> Result<f64, CdrError> {
         self.align(8)?;
         Ok(f64::from_le_bytes(
             self.take(8)?.try_into().expect("8 bytes"),
         ))
     }
+    /// Reads a NUL-terminated UTF-8 string (length 0 is read as the empty string).
     pub fn string(&mut self) -> Result<String, CdrError> {
         let len = self.u32()? as usize;
         let offset = self.pos + 4;
@@ -204,6 +236,7 @@ impl<'a> CdrReader<'a> {
         }
         Ok(count as usize)
     }
+    /// Reads a `float64[]`, checking its length against the bytes that remain.
     pub fn f64_seq(&mut self) -> Result<Vec<f64>, CdrError> {
         let n = self.seq_len(8)?;
         (0..n).map(|_| self.f64()).collect()

@@ -15,14 +15,18 @@ pub trait RosMessage: Sized {
     const TYPE_NAME: &'static str;
     /// `ros2msg` schema text including dependencies.
     const DEFINITION: &'static str;
+    /// Appends the message's fields to `w` (the header is already there).
     fn write_cdr(&self, w: &mut CdrWriter);
+    /// Reads the message's fields from `r`, checking every length against the bytes left.
     fn read_cdr(r: &mut CdrReader<'_>) -> Result<Self, CdrError>;
 
+    /// The message as a complete CDR payload, header included.
     fn to_cdr(&self) -> Vec<u8> {
         let mut w = CdrWriter::new();
         self.write_cdr(&mut w);
         w.finish()
     }
+    /// Decodes a complete CDR payload (header included).
     fn from_cdr(data: &[u8]) -> Result<Self, CdrError> {
         Self::read_cdr(&mut CdrReader::new(data)?)
     }
@@ -101,11 +105,14 @@ macro_rules! msg_dep {
 /// ROS time: nanoseconds since the epoch (or since the start of a recording without wall time).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Default)]
 pub struct Time {
+    /// Whole seconds.
     pub sec: i32,
+    /// Nanoseconds within the second (below 1 000 000 000).
     pub nanosec: u32,
 }
 
 impl Time {
+    /// The time `ns` nanoseconds after the epoch.
     pub fn from_nanos(ns: u64) -> Self {
         Self {
             sec: (ns / 1_000_000_000) as i32,
@@ -130,13 +137,17 @@ impl Time {
     }
 }
 
+/// `std_msgs/msg/Header`: when a sample was taken and in which frame.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct Header {
+    /// When the sample was taken.
     pub stamp: Time,
+    /// The coordinate frame the message's geometry is expressed in (e.g. `openni_depth_frame`).
     pub frame_id: String,
 }
 
 impl Header {
+    /// A header stamped `stamp_ns` nanoseconds after the epoch, in `frame_id`.
     pub fn new(stamp_ns: u64, frame_id: &str) -> Self {
         Self {
             stamp: Time::from_nanos(stamp_ns),
@@ -165,7 +176,9 @@ fn read_xyz(r: &mut CdrReader<'_>) -> Result<[f64; 3], CdrError> {
 /// `geometry_msgs/msg/PointStamped`.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct PointStamped {
+    /// Stamp and frame of the point.
     pub header: Header,
+    /// The point (x, y, z) in `header.frame_id`'s units.
     pub point: [f64; 3],
 }
 
@@ -192,7 +205,9 @@ impl RosMessage for PointStamped {
 /// `geometry_msgs/msg/Vector3Stamped`.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct Vector3Stamped {
+    /// Stamp and frame of the vector.
     pub header: Header,
+    /// The vector (x, y, z) in `header.frame_id`'s axes.
     pub vector: [f64; 3],
 }
 
@@ -219,7 +234,9 @@ impl RosMessage for Vector3Stamped {
 /// `geometry_msgs/msg/Pose` (position, orientation as x, y, z, w).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Pose {
+    /// Position (x, y, z).
     pub position: [f64; 3],
+    /// Orientation as a unit quaternion (x, y, z, w); identity by default.
     pub orientation: [f64; 4],
 }
 
@@ -248,7 +265,9 @@ impl Pose {
 /// `geometry_msgs/msg/PoseStamped`.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct PoseStamped {
+    /// Stamp and frame the pose is expressed in.
     pub header: Header,
+    /// The pose.
     pub pose: Pose,
 }
 
@@ -277,8 +296,11 @@ impl RosMessage for PoseStamped {
 /// `geometry_msgs/msg/TransformStamped`: the pose of `child_frame_id` in `header.frame_id`.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct TransformStamped {
+    /// Stamp and the parent frame.
     pub header: Header,
+    /// The frame whose pose this transform gives.
     pub child_frame_id: String,
+    /// Position of the child frame's origin (x, y, z) in the parent frame.
     pub translation: [f64; 3],
     /// x, y, z, w
     pub rotation: [f64; 4],
@@ -322,6 +344,7 @@ impl RosMessage for TransformStamped {
 /// `tf2_msgs/msg/TFMessage`.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct TfMessage {
+    /// The transforms, each with its own stamp.
     pub transforms: Vec<TransformStamped>,
 }
 
@@ -354,10 +377,15 @@ impl RosMessage for TfMessage {
 /// `sensor_msgs/msg/JointState`.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct JointState {
+    /// Stamp and frame of the joint readings.
     pub header: Header,
+    /// Joint names; `position`, `velocity`, `effort` are indexed alike (or empty).
     pub name: Vec<String>,
+    /// Joint positions (rad for revolute, m for prismatic joints).
     pub position: Vec<f64>,
+    /// Joint velocities (rad/s or m/s), or empty.
     pub velocity: Vec<f64>,
+    /// Joint efforts (N·m or N), or empty.
     pub effort: Vec<f64>,
 }
 
@@ -393,6 +421,7 @@ impl RosMessage for JointState {
 /// `std_msgs/msg/String` (used for `/robot_description`).
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct StringMsg {
+    /// The text.
     pub data: String,
 }
 

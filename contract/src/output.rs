@@ -49,17 +49,37 @@ fn forget_temp(path: &Path) {
     live_temps().retain(|p| p != path);
 }
 
+/// Why an output could not be written; no file appears at its path.
 #[derive(Debug, Error)]
 pub enum OutputError {
+    /// The output path names (after resolving links) one of the run's inputs.
     #[error("output {output} is the same file as the input {input}; choose another output path")]
-    SameAsInput { output: PathBuf, input: PathBuf },
+    SameAsInput {
+        /// The output path as given.
+        output: PathBuf,
+        /// The input it would overwrite.
+        input: PathBuf,
+    },
+    /// The output's directory does not exist (cdsp does not create it).
     #[error("cannot write {path}: the directory {dir} does not exist")]
-    NoDirectory { path: PathBuf, dir: PathBuf },
+    NoDirectory {
+        /// The output path.
+        path: PathBuf,
+        /// Its missing directory.
+        dir: PathBuf,
+    },
+    /// The output path is an existing directory.
     #[error("cannot write {path}: it is a directory")]
-    IsDirectory { path: PathBuf },
+    IsDirectory {
+        /// The output path.
+        path: PathBuf,
+    },
+    /// Creating, writing, syncing or renaming the file failed.
     #[error("cannot write {path}: {source}")]
     Io {
+        /// The output path.
         path: PathBuf,
+        /// The operating system's error.
         source: std::io::Error,
     },
 }
@@ -126,6 +146,7 @@ impl AtomicOutput {
         })
     }
 
+    /// The path the file appears at once committed.
     pub fn path(&self) -> &Path {
         &self.target
     }
@@ -229,6 +250,11 @@ fn held() -> MutexGuard<'static, Option<Vec<Complete>>> {
 pub struct RunOutputs(());
 
 impl RunOutputs {
+    /// Starts holding this run's outputs: until [`RunOutputs::commit`], [`AtomicOutput::commit`] only
+    /// completes a file and keeps it back.
+    ///
+    /// # Panics
+    /// If another `RunOutputs` of this process is still holding (a bug of the caller, not of the data).
     pub fn hold() -> Self {
         let previous = held().replace(Vec::new());
         assert!(previous.is_none(), "a run's outputs are already held");

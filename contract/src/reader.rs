@@ -12,41 +12,78 @@ pub const MAX_CHUNK_UNCOMPRESSED: u64 = 256 << 20;
 
 const MAGIC: &[u8] = b"\x89MCAP0\r\n";
 
+/// Why a cdsp MCAP file could not be read; each variant names the file.
 #[derive(Debug, Error)]
 pub enum ReadError {
+    /// The file could not be read from disk.
     #[error("cannot read {path}: {source}")]
     Io {
+        /// The file.
         path: PathBuf,
+        /// The operating system's error.
         source: std::io::Error,
     },
+    /// The `mcap` crate rejected the file (bad magic, a malformed record, …).
     #[error("{path} is not a readable MCAP file: {source}")]
     Mcap {
+        /// The file.
         path: PathBuf,
+        /// What `mcap` found wrong.
         source: mcap::McapError,
     },
+    /// A record or summary index runs past the end of the file, or a chunk claims more than
+    /// [`MAX_CHUNK_UNCOMPRESSED`] bytes uncompressed.
     #[error("{path} is a damaged MCAP file: {detail}")]
-    Damaged { path: PathBuf, detail: String },
+    Damaged {
+        /// The file.
+        path: PathBuf,
+        /// What is out of bounds, with the numbers.
+        detail: String,
+    },
+    /// The file has no summary section, as when its writer was interrupted.
     #[error("{path} has no summary section (was it written completely?)")]
-    NoSummary { path: PathBuf },
+    NoSummary {
+        /// The file.
+        path: PathBuf,
+    },
+    /// The metadata record a stage needs is absent: usually the wrong kind of file.
     #[error("{path} has no metadata record named {name}; is it a file written by {writer}?")]
     MissingMetadata {
+        /// The file.
         path: PathBuf,
+        /// The record's name, e.g. `cdsp.ingest`.
         name: String,
+        /// The tool that writes that record, named in the message.
         writer: String,
     },
+    /// The attachment a stage needs (e.g. `cdsp-model.json`) is absent.
     #[error("{path} has no attachment named {name}")]
-    MissingAttachment { path: PathBuf, name: String },
+    MissingAttachment {
+        /// The file.
+        path: PathBuf,
+        /// The attachment's name.
+        name: String,
+    },
+    /// A message on a known topic is not valid CDR of its type.
     #[error("{path}: message on {topic} cannot be decoded: {source}")]
     Decode {
+        /// The file.
         path: PathBuf,
+        /// The message's topic.
         topic: String,
+        /// What the CDR reader found wrong.
         source: CdrError,
     },
+    /// A topic is missing or carries another message type than the stage reads.
     #[error("{path}: topic {topic} has type {found}, expected {expected}")]
     WrongType {
+        /// The file.
         path: PathBuf,
+        /// The topic.
         topic: String,
+        /// The type recorded for the topic (empty when the topic is absent).
         found: String,
+        /// The type the stage reads, e.g. `geometry_msgs/msg/PointStamped`.
         expected: String,
     },
 }
@@ -59,6 +96,7 @@ pub struct McapFile {
 }
 
 impl McapFile {
+    /// Reads the whole file into memory, checks its chunk headers, and reads its summary.
     pub fn open(path: &Path) -> Result<Self, ReadError> {
         let data = std::fs::read(path).map_err(|source| ReadError::Io {
             path: path.into(),
@@ -84,6 +122,7 @@ impl McapFile {
         })
     }
 
+    /// The path the file was opened from.
     pub fn path(&self) -> &Path {
         &self.path
     }
@@ -93,6 +132,7 @@ impl McapFile {
         crate::provenance::sha256_bytes(&self.data)
     }
 
+    /// The file's summary section (schemas, channels, indexes, statistics).
     pub fn summary(&self) -> &mcap::Summary {
         &self.summary
     }

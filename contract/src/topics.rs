@@ -24,19 +24,29 @@ pub fn parse_demo_topic(topic: &str) -> Option<(usize, &str)> {
     Some((k.parse().ok()?, what))
 }
 
+/// Transforms (`tf2_msgs/msg/TFMessage`): the raw skeleton of demos.mcap (`--skeleton`), the robot's links in
+/// rollouts.mcap.
 pub const TF: &str = "/tf";
+/// Obstacle markers of a replay (`visualization_msgs/msg/MarkerArray`), written only when there are obstacles.
 pub const OBSTACLES: &str = "/cdsp/obstacles";
 /// Goal markers of a replay (`visualization_msgs/msg/MarkerArray`).
 pub const GOALS: &str = "/cdsp/goals";
 /// Perturbations and dwell times of the rollouts (`cdsp_msgs/msg/ReplayEvent`).
 pub const EVENTS: &str = "/cdsp/replay/events";
+/// The robot's joint angles along the rollouts (`sensor_msgs/msg/JointState`).
 pub const JOINT_STATES: &str = "/robot/joint_states";
+/// The robot's URDF (`std_msgs/msg/String`).
 pub const ROBOT_DESCRIPTION: &str = "/robot_description";
+/// One message per fit iteration in model.mcap (`cdsp_msgs/msg/TrainingProgress`).
 pub const TRAINING_PROGRESS: &str = "/cdsp/learn/progress";
 
+/// Metadata record of demos.mcap: source, options and report of `cdsp-ingest`.
 pub const METADATA_INGEST: &str = "cdsp.ingest";
+/// Metadata record of model.mcap: inputs, settings and certificate summary of `cdsp-learn`.
 pub const METADATA_LEARN: &str = "cdsp.learn";
+/// Metadata record of rollouts.mcap, written by `cdsp-replay`.
 pub const METADATA_REPLAY: &str = "cdsp.replay";
+/// Attachment of model.mcap holding the model as JSON.
 pub const MODEL_ATTACHMENT: &str = "cdsp-model.json";
 
 #[cfg(test)]

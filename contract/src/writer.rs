@@ -10,17 +10,23 @@ use std::collections::{BTreeMap, HashMap};
 use std::io::Write;
 use thiserror::Error;
 
+/// Why writing an MCAP file failed.
 #[derive(Debug, Error)]
 pub enum WriterError {
+    /// The underlying writer failed (disk full, closed pipe, …).
     #[error("MCAP write failed: {0}")]
     Io(#[from] std::io::Error),
     /// Encoding a metadata record's values (every value is JSON text).
     #[error("JSON encoding failed: {0}")]
     Json(#[from] serde_json::Error),
+    /// A topic was declared or written with a message type other than the one it was opened with.
     #[error("topic {topic} was opened with type {existing}, not {requested}")]
     TypeMismatch {
+        /// The topic.
         topic: String,
+        /// The type the topic was opened with.
         existing: String,
+        /// The type of the rejected message.
         requested: String,
     },
 }
@@ -53,6 +59,7 @@ pub struct Ros2McapWriter<W: Write> {
 }
 
 impl<W: Write> Ros2McapWriter<W> {
+    /// Starts a rosbag2 MCAP file (profile `ros2`) on `w`, writing its header.
     pub fn new(w: W) -> Result<Self, WriterError> {
         let library = format!("cdsp {}", crate::TOOL_VERSION);
         Ok(Self {

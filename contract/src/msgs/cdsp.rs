@@ -11,13 +11,21 @@ use crate::cdr::{CdrError, CdrReader, CdrWriter};
 /// `cdsp_msgs/msg/TrainingProgress`: one iteration of a `cdsp-learn` fit.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct TrainingProgress {
+    /// The fit phase: `lm`, `feasible`, `step` or `metric`.
     pub phase: String,
+    /// The phase's own iteration number.
     pub iteration: u32,
+    /// The value the phase minimises at this iterate.
     pub objective: f64,
+    /// Training velocity RMSE in scaled units (1/s).
     pub data_error: f64,
+    /// Verified certificate margin, negative = certified; NaN for unconstrained iterates.
     pub constraint_margin: f64,
+    /// Largest change of a network parameter in this step.
     pub step_size: f64,
+    /// Trust-region radius; NaN where the phase has none.
     pub trust_radius: f64,
+    /// Whether the step was kept.
     pub accepted: bool,
 }
 
@@ -57,6 +65,7 @@ impl RosMessage for TrainingProgress {
 pub struct ReplayEvent {
     /// `k` of `/cdsp/rollouts/<k>/position`.
     pub rollout: u32,
+    /// The rollout's label: `start 3` or a task segment's name.
     pub label: String,
     /// [`ReplayEvent::PERTURBATION`] or [`ReplayEvent::DWELL`].
     pub kind: u8,
@@ -71,7 +80,9 @@ pub struct ReplayEvent {
 }
 
 impl ReplayEvent {
+    /// `kind` of an instant jump of the state.
     pub const PERTURBATION: u8 = 0;
+    /// `kind` of a pause during which the state is held.
     pub const DWELL: u8 = 1;
 }
 

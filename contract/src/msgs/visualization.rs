@@ -8,9 +8,13 @@ use crate::msg_sep;
 /// `std_msgs/msg/ColorRGBA`.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct ColorRgba {
+    /// Red, 0 to 1.
     pub r: f32,
+    /// Green, 0 to 1.
     pub g: f32,
+    /// Blue, 0 to 1.
     pub b: f32,
+    /// Opacity, 0 (transparent) to 1.
     pub a: f32,
 }
 
@@ -32,20 +36,31 @@ impl ColorRgba {
 
 /// Marker types (`Marker.type`).
 pub mod marker_type {
+    /// An arrow along the pose's x axis.
     pub const ARROW: i32 = 0;
+    /// A box of size `scale`.
     pub const CUBE: i32 = 1;
+    /// An ellipsoid of diameters `scale`.
     pub const SPHERE: i32 = 2;
+    /// A cylinder along z, diameters `scale.x`, `scale.y`, height `scale.z`.
     pub const CYLINDER: i32 = 3;
+    /// A polyline through `points`, `scale.x` wide.
     pub const LINE_STRIP: i32 = 4;
+    /// A sphere of diameter `scale` at each of `points`.
     pub const SPHERE_LIST: i32 = 7;
+    /// A square point of size `scale.x` × `scale.y` at each of `points`.
     pub const POINTS: i32 = 8;
+    /// `text` at the pose, always facing the viewer, `scale.z` high.
     pub const TEXT_VIEW_FACING: i32 = 9;
 }
 
 /// Marker actions (`Marker.action`).
 pub mod marker_action {
+    /// Create or replace the marker `(ns, id)`.
     pub const ADD: i32 = 0;
+    /// Remove the marker `(ns, id)`.
     pub const DELETE: i32 = 2;
+    /// Remove every marker.
     pub const DELETEALL: i32 = 3;
 }
 
@@ -53,21 +68,35 @@ pub mod marker_action {
 /// are written empty (cdsp never uses them); a reader skips whatever they hold.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct Marker {
+    /// Stamp and frame of the pose and points.
     pub header: Header,
+    /// Namespace; with `id` it names the marker.
     pub ns: String,
+    /// Identifier within `ns`.
     pub id: i32,
+    /// What to draw, one of [`marker_type`].
     pub marker_type: i32,
+    /// What to do, one of [`marker_action`].
     pub action: i32,
+    /// Where the marker is, in `header.frame_id`.
     pub pose: Pose,
+    /// Size along the marker's x, y, z; meaning depends on `marker_type`.
     pub scale: [f64; 3],
+    /// Colour of the whole marker (used where `colors` is empty).
     pub color: ColorRgba,
     /// `builtin_interfaces/Duration` in nanoseconds; 0 = forever.
     pub lifetime_ns: u64,
+    /// Whether the marker follows its frame when the frame moves after it was drawn.
     pub frame_locked: bool,
+    /// Points of line strips, point and sphere lists, in the marker's frame.
     pub points: Vec<[f64; 3]>,
+    /// Per-point colours, as many as `points` or none.
     pub colors: Vec<ColorRgba>,
+    /// The text of a `TEXT_VIEW_FACING` marker.
     pub text: String,
+    /// Mesh file of a mesh marker; cdsp writes it empty.
     pub mesh_resource: String,
+    /// Whether a mesh marker uses its file's own materials.
     pub mesh_use_embedded_materials: bool,
 }
 
@@ -212,6 +241,7 @@ impl RosMessage for Marker {
 /// `visualization_msgs/msg/MarkerArray`.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct MarkerArray {
+    /// The markers, handled in order.
     pub markers: Vec<Marker>,
 }
 

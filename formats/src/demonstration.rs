@@ -15,15 +15,19 @@ pub struct Demonstration {
     pub dim: usize,
     /// Sample times in nanoseconds (ROS time of the source, or since its start when it has none).
     pub stamps_ns: Vec<u64>,
+    /// Position at each stamp.
     pub positions: Vec<Vector3<f64>>,
+    /// Velocity at each stamp, in position units per second.
     pub velocities: Vec<Vector3<f64>>,
 }
 
 impl Demonstration {
+    /// Number of samples.
     pub fn len(&self) -> usize {
         self.stamps_ns.len()
     }
 
+    /// Whether there are no samples.
     pub fn is_empty(&self) -> bool {
         self.stamps_ns.is_empty()
     }
@@ -37,6 +41,7 @@ impl Demonstration {
             .collect()
     }
 
+    /// Time from the first to the last sample, in seconds (0 when empty).
     pub fn duration_s(&self) -> f64 {
         match (self.stamps_ns.first(), self.stamps_ns.last()) {
             (Some(a), Some(b)) => (b - a) as f64 * 1e-9,
@@ -53,10 +58,12 @@ impl Demonstration {
         }
     }
 
+    /// The first position, `None` when empty.
     pub fn start(&self) -> Option<Vector3<f64>> {
         self.positions.first().copied()
     }
 
+    /// The last position (where the motion ends), `None` when empty.
     pub fn end(&self) -> Option<Vector3<f64>> {
         self.positions.last().copied()
     }

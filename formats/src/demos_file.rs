@@ -17,11 +17,17 @@ use thiserror::Error;
 /// In the MCAP metadata map every field is stored under its own key as JSON text.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct IngestRecord {
+    /// The cdsp version that wrote the record.
     pub tool_version: String,
+    /// Every recording the demonstrations come from, in order.
     pub sources: Vec<SourceRef>,
+    /// The joint used, canonical name (`right_hand`; `pen` for LASA).
     pub joint: String,
+    /// The person chosen, or `None` for single-person sources (and merges of several people).
     pub user: Option<String>,
+    /// The frame of every position.
     pub frame_id: String,
+    /// 2 for planar benchmarks, 3 otherwise.
     pub dim: usize,
     /// Every option of the run (smoothing, segmentation, outlier thresholds, ...).
     pub settings: serde_json::Value,
@@ -32,43 +38,73 @@ pub struct IngestRecord {
 /// Demonstrations with the record of how they were made.
 #[derive(Debug, Clone, PartialEq)]
 pub struct DemoSet {
+    /// The demonstrations in `k` order.
     pub demos: Vec<Demonstration>,
+    /// How they were made.
     pub record: IngestRecord,
     /// SHA-256 of the demos file itself, when read from disk (the next stage's provenance).
     pub file_sha256: Option<String>,
 }
 
+/// Why a demos file could not be read or written.
 #[derive(Debug, Error)]
 pub enum DemosFileError {
+    /// The file could not be read as a cdsp MCAP file, has no `cdsp.ingest` record, or a demonstration
+    /// channel has the wrong type or undecodable messages.
     #[error(transparent)]
     Read(#[from] ReadError),
+    /// Writing the file failed.
     #[error(transparent)]
     Write(#[from] WriterError),
+    /// The `cdsp.ingest` record does not parse, or its `dim` is not 2 or 3.
     #[error("{path}: metadata record {record} is malformed: {detail}")]
     BadRecord {
+        /// The file.
         path: PathBuf,
+        /// The record's name.
         record: String,
+        /// What is wrong with it.
         detail: String,
     },
+    /// A demonstration's position and velocity channels hold different numbers of messages.
     #[error("{path}: demonstration {k} has {positions} positions but {velocities} velocities")]
     Mismatch {
+        /// The file.
         path: PathBuf,
+        /// The demonstration.
         k: usize,
+        /// Messages on its position channel.
         positions: usize,
+        /// Messages on its velocity channel.
         velocities: usize,
     },
+    /// A demonstration's velocity is stamped at another time than the position it pairs with.
     #[error("{path}: demonstration {k}: velocity stamp {velocity_ns} does not match position stamp {position_ns}")]
     StampMismatch {
+        /// The file.
         path: PathBuf,
+        /// The demonstration.
         k: usize,
+        /// The position's stamp (ns).
         position_ns: u64,
+        /// The velocity's stamp (ns).
         velocity_ns: u64,
     },
+    /// The file has no demonstration channels.
     #[error("{path} holds no demonstrations (no /cdsp/demos/<k>/position topics)")]
-    Empty { path: PathBuf },
-    /// ingest never writes a demonstration without samples; learning and scoring need at least one.
+    Empty {
+        /// The file.
+        path: PathBuf,
+    },
+    /// A demonstration's channels are declared but empty. ingest never writes a demonstration without
+    /// samples; learning and scoring need at least one.
     #[error("{path}: demonstration {k} has no samples (its topics exist but carry no messages)")]
-    EmptyDemo { path: PathBuf, k: usize },
+    EmptyDemo {
+        /// The file.
+        path: PathBuf,
+        /// The demonstration.
+        k: usize,
+    },
 }
 
 /// Writes every demonstration's position and velocity channel and the `cdsp.ingest` record.

@@ -12,6 +12,7 @@ pub const MAX_DIM: usize = 3;
 #[serde(try_from = "usize", into = "usize")]
 pub struct Dim(usize);
 
+/// A dimension cdsp does not handle; holds the number found.
 #[derive(Debug, Error, PartialEq, Eq)]
 #[error("dim is {0}, expected 2 or 3")]
 pub struct DimError(pub usize);
@@ -33,6 +34,7 @@ impl From<Dim> for usize {
 }
 
 impl Dim {
+    /// The dimension as a number (2 or 3).
     pub fn get(self) -> usize {
         self.0
     }

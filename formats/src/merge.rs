@@ -13,14 +13,22 @@ pub enum Origin {
     Recording(SourceRef),
     /// A demos file read as it was.
     #[serde(rename = "demos_file")]
-    DemosFile { path: String, sha256: String },
+    DemosFile {
+        /// The file's path as given.
+        path: String,
+        /// SHA-256 of the file, lower-case hex.
+        sha256: String,
+    },
 }
 
 /// One part: its origin, how many demonstrations it gives, and its own record.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Part<'a> {
+    /// Where the part came from.
     pub origin: Origin,
+    /// How many demonstrations the part gives.
     pub demos: usize,
+    /// The part's own `cdsp.ingest` record.
     pub record: &'a IngestRecord,
 }
 

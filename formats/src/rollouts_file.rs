@@ -42,20 +42,38 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use thiserror::Error;
 
+/// Why a rollouts file could not be read.
 #[derive(Debug, Error)]
 pub enum RolloutsFileError {
+    /// The file could not be read as a cdsp MCAP file, has no `cdsp.replay` record, or a channel has the
+    /// wrong type or undecodable messages.
     #[error(transparent)]
     Read(#[from] ReadError),
+    /// A value of the `cdsp.replay` record is not JSON text, or `dim`, `frame_id` or `rollouts` is missing
+    /// or malformed.
     #[error("{path}: metadata record {record} is malformed: {detail}")]
     BadRecord {
+        /// The file.
         path: PathBuf,
+        /// The record's name.
         record: String,
+        /// What is wrong with it.
         detail: String,
     },
+    /// The file has no rollout channels.
     #[error("{path} holds no rollouts (no /cdsp/rollouts/<k>/position topics)")]
-    Empty { path: PathBuf },
+    Empty {
+        /// The file.
+        path: PathBuf,
+    },
+    /// A rollout's channel is declared but empty.
     #[error("{path}: rollout {k} has no samples (its topic exists but carries no messages)")]
-    EmptyRollout { path: PathBuf, k: usize },
+    EmptyRollout {
+        /// The file.
+        path: PathBuf,
+        /// The rollout.
+        k: usize,
+    },
 }
 
 /// One rollout as stored: the samples of `/cdsp/rollouts/<k>/position` and its row of the record.
@@ -78,7 +96,9 @@ pub struct StoredRollout {
 /// A whole rollouts file.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RolloutsFile {
+    /// 2 for planar models, 3 otherwise (checked to be one of them).
     pub dim: usize,
+    /// The frame of every position.
     pub frame_id: String,
     /// The `cdsp.replay` record, every value parsed from its JSON text.
     pub record: BTreeMap<String, serde_json::Value>,

@@ -107,7 +107,7 @@ macro_rules! msg_dep {
 pub struct Time {
     /// Whole seconds.
     pub sec: i32,
-    /// Nanoseconds within the second (below 1 000 000 000).
+    /// Nanoseconds added to `sec` (below 10⁹ as cdsp writes it).
     pub nanosec: u32,
 }
 

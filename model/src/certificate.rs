@@ -44,7 +44,10 @@ pub enum CertificateMethod {
     /// Check every vertex `d ∈ {0, 1/4}^h` (exact: the condition is affine in `d`, so convex in it).
     Vertex,
     /// Matrices `P_i ⪰ 0`, `P_i ⪰ ¼ sym(M w_i u_iᵀ)` with `sym(−MK) + Σ P_i ⪯ −λM` (row-major n×n each).
-    Polynomial { p: Vec<Vec<f64>> },
+    Polynomial {
+        /// `P_i` for each hidden unit `i`, row-major n×n, in scaled coordinates.
+        p: Vec<Vec<f64>>,
+    },
 }
 
 /// Which kind of [`CertificateMethod`] a report or an error is about (serialised and printed as `vertex` or
@@ -52,7 +55,9 @@ pub enum CertificateMethod {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum MethodKind {
+    /// Every vertex of the slope box checked.
     Vertex,
+    /// Matrices `P_i` that bound each hidden unit's term.
     Polynomial,
 }
 
@@ -66,6 +71,7 @@ impl std::fmt::Display for MethodKind {
 }
 
 impl CertificateMethod {
+    /// Which kind of method this is, without its data.
     pub fn kind(&self) -> MethodKind {
         match self {
             CertificateMethod::Vertex => MethodKind::Vertex,
@@ -81,6 +87,7 @@ pub struct Certificate {
     pub metric: Vec<f64>,
     /// λ in 1/s: `|z(t)|_M ≤ exp(−λ t) |z(0)|_M`.
     pub rate: f64,
+    /// How the slope box is covered (`method` plus its data, flattened into this object).
     #[serde(flatten)]
     pub method: CertificateMethod,
 }
@@ -88,9 +95,11 @@ pub struct Certificate {
 /// The result of a successful verification.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct CertificateReport {
+    /// λ in 1/s, as certified.
     pub rate: f64,
     /// Largest eigenvalue that had to be negative (negative: contracting with room to spare).
     pub margin: f64,
+    /// The method that verified.
     pub method: MethodKind,
     /// M, row-major.
     pub metric: Vec<f64>,
@@ -222,12 +231,16 @@ pub enum Coordinates<'a> {
     Identity,
     /// Invertible residual layers.
     Residual {
+        /// The warp.
         warp: &'a Warp,
+        /// The bounds the model file stores for it (`None` if it stores none).
         stored: Option<&'a WarpBounds>,
     },
     /// Ridge shears.
     Shear {
+        /// The flow.
         flow: &'a ShearFlow,
+        /// The bounds the model file stores for it (`None` if it stores none).
         stored: Option<&'a FlowBounds>,
     },
 }
@@ -320,35 +333,71 @@ fn range_claims<B: MetricRange>(stored: &B, recomputed: &B) -> Vec<Claim> {
     ]
 }
 
+/// Why a certificate does not verify; the model then has no guarantee of convergence.
 #[derive(Debug, Error, PartialEq)]
 pub enum CertificateError {
+    /// The model was fitted without the constraint and carries no certificate.
     #[error("the model carries no contraction certificate (it was fitted with --unconstrained)")]
     Missing,
+    /// A matrix has the wrong size, a non-finite or asymmetric entry, the rate is not positive and finite, or
+    /// the stored bounds do not match the model's layers.
     #[error("malformed certificate: {0}")]
     Malformed(String),
+    /// The metric `M` is not positive definite beyond round-off.
     #[error("the metric M is not positive definite (smallest eigenvalue {min_eigenvalue:e}, tolerance {tolerance:e})")]
-    MetricNotPositiveDefinite { min_eigenvalue: f64, tolerance: f64 },
+    MetricNotPositiveDefinite {
+        /// The smallest eigenvalue of `M`.
+        min_eigenvalue: f64,
+        /// Round-off tolerance it had to exceed.
+        tolerance: f64,
+    },
+    /// The certified condition fails: its margin is not below `−tolerance`.
     #[error("the {method} certificate does not hold: margin {margin:e} is not below −{tolerance:e} (rate {rate})")]
     NotContracting {
+        /// The method checked.
         method: MethodKind,
+        /// Largest eigenvalue of the matrix that had to be negative definite.
         margin: f64,
+        /// Round-off tolerance the margin had to clear.
         tolerance: f64,
+        /// λ in 1/s, as claimed.
         rate: f64,
     },
+    /// A warp layer is not certified invertible: its Lipschitz bound exceeds [`MAX_LAYER_LIPSCHITZ`].
     #[error("warp layer {layer} is not certified invertible: ‖V‖₂‖A‖₂ ≤ {lipschitz} is not at most {MAX_LAYER_LIPSCHITZ}")]
-    WarpNotInvertible { layer: usize, lipschitz: f64 },
+    WarpNotInvertible {
+        /// Index of the layer.
+        layer: usize,
+        /// Its bound `‖V‖₂‖A‖₂`, round-off charged.
+        lipschitz: f64,
+    },
+    /// A change of coordinates without stored bounds, or stored bounds without a change of coordinates.
     #[error("the model has a change of coordinates (warp or flow) but no stored bounds for it, or bounds without one")]
     WarpBoundsMissing,
+    /// A flow layer is not certified invertible: its skew exceeds [`MAX_FLOW_SKEW`].
     #[error("flow layer {layer} is not certified invertible: its skew {skew} is not at most {MAX_FLOW_SKEW}")]
-    FlowNotInvertible { layer: usize, skew: f64 },
+    FlowNotInvertible {
+        /// Index of the layer.
+        layer: usize,
+        /// Its skew `Σ_j |aᵀv_j| γ_j`, round-off charged.
+        skew: f64,
+    },
+    /// A stored bound is tighter than the one recomputed from the parameters (beyond a relative 1e-9).
     #[error("stored bound {name} = {stored} is better than the recomputed {recomputed}")]
     WarpBoundsMismatch {
+        /// Name of the bound, e.g. `metric_condition`.
         name: String,
+        /// The value in the model file.
         stored: f64,
+        /// The value recomputed from the parameters.
         recomputed: f64,
     },
+    /// The vertex method was asked for a network with more than [`MAX_VERTEX_HIDDEN`] hidden units.
     #[error("the vertex check enumerates 2^h vertices and is limited to h ≤ {MAX_VERTEX_HIDDEN}; this network has h = {hidden}")]
-    TooManyVertices { hidden: usize },
+    TooManyVertices {
+        /// Hidden units of the network.
+        hidden: usize,
+    },
 }
 
 fn mat(n: usize, data: &[f64]) -> DMatrix<f64> {
@@ -359,10 +408,12 @@ fn sym(a: &DMatrix<f64>) -> DMatrix<f64> {
     (a + a.transpose()) * 0.5
 }
 
+/// Largest eigenvalue of the symmetric matrix `a`.
 pub fn max_eigenvalue(a: &DMatrix<f64>) -> f64 {
     SymmetricEigen::new(a.clone()).eigenvalues.max()
 }
 
+/// Smallest eigenvalue of the symmetric matrix `a`.
 pub fn min_eigenvalue(a: &DMatrix<f64>) -> f64 {
     SymmetricEigen::new(a.clone()).eigenvalues.min()
 }

@@ -34,6 +34,7 @@ impl<F: VectorField + ?Sized> VectorField for Box<F> {
 
 /// A goal-relative field family: one learned model serves any goal (docs/replay.md; Experiment 4).
 pub trait GoalField: Send + Sync {
+    /// The state dimension n.
     fn dim(&self) -> usize;
     /// The goal the model was trained for (world units).
     fn training_goal(&self) -> &[f64];

@@ -26,32 +26,59 @@ use thiserror::Error;
 /// models without them.
 pub const FORMAT_VERSION: u32 = 3;
 
+/// Why a model file could not be read or written.
 #[derive(Debug, Error)]
 pub enum ModelError {
+    /// The file could not be read as a cdsp MCAP file, or has no `cdsp-model.json` attachment.
     #[error(transparent)]
     Read(#[from] ReadError),
+    /// The model attachment is not JSON, or not the JSON of a model.
     #[error("{path}: {name} is not valid JSON for a cdsp model: {detail}")]
     Json {
+        /// The model file.
         path: PathBuf,
+        /// The attachment's name.
         name: String,
+        /// What serde found wrong.
         detail: String,
     },
+    /// The model was written by a newer cdsp with a layout this build does not know.
     #[error("{path}: {name} has format_version {found}, newer than this cdsp-learn reads ({FORMAT_VERSION}); update cdsp")]
     NewerFormat {
+        /// The model file.
         path: PathBuf,
+        /// The attachment's name.
         name: String,
+        /// Its `format_version`.
         found: u64,
     },
+    /// The model attachment has no `format_version`: not a model cdsp wrote.
     #[error("{path}: {name} has no format_version field; it was not written by cdsp-learn")]
-    NoVersion { path: PathBuf, name: String },
+    NoVersion {
+        /// The model file.
+        path: PathBuf,
+        /// The attachment's name.
+        name: String,
+    },
+    /// The model's parts do not fit together (dimensions, both a warp and a flow) or its scale or goal is
+    /// not a usable number.
     #[error("{path}: inconsistent model: {detail}")]
-    Inconsistent { path: PathBuf, detail: String },
+    Inconsistent {
+        /// The model file.
+        path: PathBuf,
+        /// What does not fit.
+        detail: String,
+    },
+    /// The demonstrations the model file carries cannot be read.
     #[error(transparent)]
     Demos(#[from] DemosFileError),
+    /// The output file could not be created, written or renamed into place.
     #[error(transparent)]
     Output(#[from] OutputError),
+    /// Writing the MCAP records failed.
     #[error(transparent)]
     Write(#[from] WriterError),
+    /// The model could not be serialised to JSON.
     #[error("cannot encode the model: {0}")]
     Encode(#[from] serde_json::Error),
 }
@@ -59,17 +86,24 @@ pub enum ModelError {
 /// Summary numbers of the fit.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct FitStats {
+    /// Why the certified iterations stopped.
     pub stop: StopReason,
+    /// Final objective of the fit.
     pub objective: f64,
+    /// Objective of the unconstrained warm start (a lower bound of what the certified fit can reach).
     pub unconstrained_objective: f64,
+    /// Number of certified steps taken.
     pub certified_steps: usize,
+    /// Samples the fit was run on (at most `max_train_samples`).
     pub train_samples: usize,
+    /// Samples of the used demonstrations in all.
     pub total_samples: usize,
     /// Velocity RMSE over every sample of the used demonstrations, world units per second.
     pub vrmse: f64,
     /// Largest distance of a demonstration's end point from their mean, world units.
     pub goal_spread: f64,
-    /// Training time in seconds is deliberately absent: outputs must be byte-identical across runs.
+    /// Number of seeded random restarts of the warm start. (Training time in seconds is deliberately
+    /// absent: outputs must be byte-identical across runs.)
     pub lm_restarts: usize,
     /// How `--model auto` chose the flow (absent for other models and files before format 3).
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -79,6 +113,7 @@ pub struct FitStats {
 /// Where the model came from.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Provenance {
+    /// The cdsp version that fitted the model.
     pub tool_version: String,
     /// SHA-256 of the demos file the fit read (none when it read several: see `inputs`).
     pub demos_sha256: Option<String>,
@@ -96,7 +131,9 @@ pub struct Provenance {
 /// warp, `f(z) = Jφ(z)⁻¹ g(φ(z) − φ(0))` with one.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Model {
+    /// The `cdsp-model.json` layout version the model was written with ([`FORMAT_VERSION`] when made).
     pub format_version: u32,
+    /// State dimension n, 2 or 3.
     pub dim: usize,
     /// Training goal, world units.
     pub goal: Vec<f64>,
@@ -122,9 +159,13 @@ pub struct Model {
     pub rate: f64,
     /// Absent for `--unconstrained` models.
     pub certificate: Option<Certificate>,
+    /// Every setting of the fit.
     pub settings: FitSettings,
+    /// How the training set was chosen.
     pub data: DataOptions,
+    /// Summary numbers of the fit.
     pub fit: FitStats,
+    /// Where the model came from.
     pub provenance: Provenance,
     /// Mean sampling period of the demonstrations, seconds (replay's default RK4 step).
     pub sample_period_s: f64,
@@ -211,10 +252,12 @@ impl Model {
         Ok(())
     }
 
+    /// The state dimension n.
     pub fn dim(&self) -> usize {
         self.dim
     }
 
+    /// The training goal (world units).
     pub fn goal(&self) -> &[f64] {
         &self.goal
     }
@@ -285,6 +328,7 @@ impl Model {
         }
     }
 
+    /// Mean sampling period of the demonstrations, seconds (replay's default RK4 step).
     pub fn sample_period_s(&self) -> f64 {
         self.sample_period_s
     }
@@ -343,11 +387,13 @@ impl Model {
 /// What `cdsp-learn certify` checks beyond the certificate itself.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Audit {
+    /// The certificate as recomputed by [`Model::verify`].
     pub report: CertificateReport,
     /// The exact margin over the 2^h slope vertices (h ≤ 16).
     pub vertex_margin: Option<f64>,
     /// The sampled witness (a valid certificate implies witness ≤ margin; positive refutes contraction).
     pub witness_margin: f64,
+    /// Number of sampled points the witness was evaluated at.
     pub witness_points: usize,
 }
 
@@ -357,9 +403,11 @@ pub struct Audit {
 /// from the model ([`LearnRecord::of`]).
 #[derive(Debug, Clone, PartialEq)]
 pub struct ModelFile {
+    /// The model.
     pub model: Model,
     /// The demonstrations used; `file_sha256` is the model file's own when read from disk.
     pub demos: DemoSet,
+    /// The training-progress records, in fit order.
     pub progress: Vec<ProgressRecord>,
 }
 
@@ -397,14 +445,22 @@ impl ModelFile {
 /// `demos_sha256` were written raw (they still read, see `formats::record`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct LearnRecord {
+    /// The cdsp version that wrote the file.
     pub tool_version: String,
+    /// The `cdsp-model.json` layout version.
     pub format_version: u32,
+    /// SHA-256 of the demos file fitted on; `None` when the fit read several (see `inputs`).
     pub demos_sha256: Option<String>,
+    /// Indices of the used demonstrations, through the input files in order.
     pub demos_used: Vec<usize>,
+    /// Every demos file the fit read, in order (empty in models written before it).
     #[serde(default)]
     pub inputs: Vec<DemosInput>,
+    /// Every setting of the fit.
     pub settings: FitSettings,
+    /// How the training set was chosen.
     pub data: DataOptions,
+    /// Why the certified iterations stopped.
     pub stop: StopReason,
     /// Whether the certificate verified when the file was written (a reader verifies again).
     pub certified: bool,

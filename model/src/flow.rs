@@ -23,12 +23,18 @@ pub const MAX_LAYERS: usize = 32;
 
 type Vec3 = [f64; MAX_DIM];
 
+/// Why a flow's parameters were rejected (on construction and when read from a file).
 #[derive(Debug, Error, PartialEq)]
 pub enum FlowError {
+    /// The dimension, knot grid, layer count or a layer's shape is not what a flow needs.
     #[error("flow dimensions are inconsistent: {0}")]
     Shape(String),
+    /// A layer holds a NaN or infinite number.
     #[error("flow layer {layer} has a non-finite parameter")]
-    NonFinite { layer: usize },
+    NonFinite {
+        /// Index of the layer.
+        layer: usize,
+    },
 }
 
 /// One ridge shear `z ↦ z + Σ_j v_j t_j(aᵀz)`.
@@ -87,12 +93,15 @@ impl From<ShearFlow> for FlowParams {
 /// What one layer did to a point: the spline pieces and the Jacobian's rank-one part `w`.
 #[derive(Debug, Clone, Copy)]
 pub struct LayerTrace {
+    /// The four B-splines at the point's ridge coordinate.
     pub local: Local,
     /// `w = Σ_j v_j t_j'(s)`: the layer's Jacobian is `I + w aᵀ`.
     pub w: Vec3,
 }
 
 impl ShearFlow {
+    /// A flow of `layers` on the knot grid `knots` in dimension `n` (2 or 3), checked for shape and finite
+    /// parameters.
     pub fn new(n: usize, knots: Knots, layers: Vec<ShearLayer>) -> Result<Self, FlowError> {
         if !(2..=MAX_DIM).contains(&n) {
             return Err(FlowError::Shape(format!(
@@ -192,15 +201,19 @@ impl ShearFlow {
             .collect()
     }
 
+    /// The state dimension n.
     pub fn dim(&self) -> usize {
         self.n
     }
+    /// The knot grid shared by every profile.
     pub fn knots(&self) -> Knots {
         self.knots
     }
+    /// The layers, first applied first.
     pub fn layers(&self) -> &[ShearLayer] {
         &self.layers
     }
+    /// `φ(0)`, subtracted so that the goal maps to 0.
     pub fn origin(&self) -> &[f64] {
         &self.origin[..self.n]
     }
@@ -212,9 +225,11 @@ impl ShearFlow {
         let at = (k * (self.n - 1) + j) * c;
         &self.coef[at..at + c]
     }
+    /// The ridge direction `a_k` of layer `k` (unused coordinates 0).
     pub fn direction(&self, k: usize) -> &Vec3 {
         &self.dirs[k]
     }
+    /// Shear direction `v_j` of layer `k` (unused coordinates 0).
     pub fn shear(&self, k: usize, j: usize) -> &Vec3 {
         &self.vecs[k][j]
     }

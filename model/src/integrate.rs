@@ -12,11 +12,17 @@ type V = [f64; MAX_DIM];
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum Method {
     /// Classic RK4 with a fixed step (seconds); steps are halved only when the guard refuses one.
-    Rk4 { step_s: f64 },
+    Rk4 {
+        /// The step (seconds).
+        step_s: f64,
+    },
     /// Dormand–Prince 5(4) with error control; `max_step_s` also sets the first trial step.
     DormandPrince {
+        /// Relative tolerance of the local error estimate.
         rtol: f64,
+        /// Absolute tolerance of the local error estimate (world units).
         atol: f64,
+        /// Largest step (seconds).
         max_step_s: f64,
     },
 }
@@ -42,6 +48,7 @@ pub struct StopRule {
 
 /// Decides whether a proposed step is acceptable (e.g. does not cross into an obstacle).
 pub trait StepGuard: Sync {
+    /// Whether the step from `from` to `to` may be taken.
     fn admissible(&self, from: &[f64], to: &[f64]) -> bool;
 }
 
@@ -57,7 +64,9 @@ impl StepGuard for Unguarded {
 /// A translation of the state applied right after the given number of accepted steps.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Kick {
+    /// Number of accepted steps after which the state jumps.
     pub after_step: usize,
+    /// The jump added to the state (world units, unused coordinates 0).
     pub delta: V,
 }
 
@@ -78,10 +87,13 @@ pub enum EndReason {
 /// One integrated path: sample times from 0, positions (unused coordinates are 0), applied kicks.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Path {
+    /// Sample times in seconds from the start.
     pub times_s: Vec<f64>,
+    /// State at each sample time.
     pub positions: Vec<V>,
     /// `(sample index after the kick, kick)` for every kick that happened before the end.
     pub kicks: Vec<(usize, Kick)>,
+    /// Why the path ended.
     pub end: EndReason,
 }
 

@@ -12,6 +12,7 @@ use std::fmt;
 pub struct DemosInput {
     /// The path as given on the command line.
     pub path: String,
+    /// SHA-256 of the file, lower-case hex.
     pub sha256: String,
     /// How many demonstrations the file holds; file `i`'s come after those of files `0..i`.
     pub demos: usize,
@@ -23,14 +24,18 @@ pub struct FileRef {
     /// As given to the tool that read it; absent when no record names it (a model's single demos file was
     /// recorded by sha256 only before models listed their inputs).
     pub path: Option<String>,
+    /// SHA-256 of the file, lower-case hex.
     pub sha256: String,
 }
 
 /// Where a model (and what was made from it) came from.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Lineage {
+    /// Every recording the demonstrations came from.
     pub recordings: Vec<SourceRef>,
+    /// The demos file(s) the model was fitted on, in order.
     pub demos: Vec<FileRef>,
+    /// The model file.
     pub model: FileRef,
 }
 

@@ -7,21 +7,31 @@ use serde::Serialize;
 use std::path::{Path, PathBuf};
 use thiserror::Error;
 
+/// Why a model could not be loaded for running.
 #[derive(Debug, Error)]
 pub enum LoadError {
     /// Names the file itself.
     #[error(transparent)]
     Model(#[from] ModelError),
+    /// The demonstrations the model file carries cannot be read.
     #[error("cannot read the demonstrations stored in model {path}: {source}")]
     Demos {
+        /// The model file.
         path: PathBuf,
+        /// What is wrong with them.
         source: formats::DemosFileError,
     },
+    /// The certificate does not verify and uncertified models were not allowed.
     #[error(
         "model {path} is not certified as contracting: {reason}. Its rollouts may not converge; \
          pass --allow-uncertified to replay it anyway (the output is then marked uncertified)"
     )]
-    Uncertified { path: PathBuf, reason: String },
+    Uncertified {
+        /// The model file.
+        path: PathBuf,
+        /// Why the certificate does not verify.
+        reason: String,
+    },
 }
 
 /// Whether the model carries a valid contraction certificate.
@@ -29,14 +39,24 @@ pub enum LoadError {
 #[serde(tag = "status", rename_all = "snake_case")]
 pub enum Certification {
     /// `verify()` recomputed the certificate from the parameters.
-    Certified { detail: serde_json::Value },
+    Certified {
+        /// Method, rate (1/s), margin and metric of the verified certificate, as JSON.
+        detail: serde_json::Value,
+    },
     /// Used only with `--allow-uncertified`: convergence is not guaranteed.
-    Uncertified { reason: String },
+    Uncertified {
+        /// Why the certificate does not verify.
+        reason: String,
+    },
     /// An analytic field (tests, benchmarks), not a learned model.
-    Analytic { description: String },
+    Analytic {
+        /// What the field is, e.g. `linear test field`.
+        description: String,
+    },
 }
 
 impl Certification {
+    /// `false` only for [`Certification::Uncertified`].
     pub fn is_certified(&self) -> bool {
         !matches!(self, Certification::Uncertified { .. })
     }
@@ -44,9 +64,13 @@ impl Certification {
 
 /// A model with what replay records about it.
 pub struct LoadedModel {
+    /// The model.
     pub model: Model,
+    /// The demonstrations stored in the model file, with their `cdsp.ingest` record.
     pub demos: DemoSet,
+    /// SHA-256 of the model file, lower-case hex.
     pub sha256: String,
+    /// Whether the certificate verified.
     pub certification: Certification,
     /// The `cdsp.learn` and `cdsp.ingest` records and the model's provenance.
     pub lineage: ModelLineage,
@@ -61,6 +85,7 @@ pub struct ModelLineage {
     /// The `cdsp.ingest` record of the demonstrations it was fitted on.
     #[serde(rename = "cdsp.ingest")]
     pub ingest: IngestRecord,
+    /// The model's provenance (the files it was fitted on).
     pub model_provenance: Provenance,
 }
 

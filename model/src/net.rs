@@ -13,12 +13,18 @@ pub fn sigmoid(x: f64) -> f64 {
     1.0 / (1.0 + (-x).exp())
 }
 
+/// Why network parameters were rejected (on construction and when read from a file).
 #[derive(Debug, Error, PartialEq)]
 pub enum NetError {
+    /// The dimension or a parameter block's length is wrong; the text says which.
     #[error("network dimensions are inconsistent: {0}")]
     Shape(String),
+    /// A parameter block holds a NaN or infinite number.
     #[error("network parameter {name} is not finite")]
-    NonFinite { name: &'static str },
+    NonFinite {
+        /// The block: `K`, `W`, `U` or `b`.
+        name: &'static str,
+    },
 }
 
 /// The parameters as stored in a model file (row-major; `u_t` holds Uᵀ, i.e. row `i` is `u_i`).
@@ -118,9 +124,11 @@ impl ContractingNet {
         Self::new(n, 0, k, vec![], vec![], vec![])
     }
 
+    /// The state dimension n.
     pub fn dim(&self) -> usize {
         self.n
     }
+    /// Number of hidden units h.
     pub fn hidden(&self) -> usize {
         self.h
     }
@@ -136,6 +144,7 @@ impl ContractingNet {
     pub fn u_col(&self, i: usize) -> &[f64] {
         &self.u_t[i * self.n..(i + 1) * self.n]
     }
+    /// The biases `b` of the hidden units (length h).
     pub fn bias(&self) -> &[f64] {
         &self.b
     }
@@ -230,6 +239,7 @@ impl ContractingNet {
     pub fn param_count(&self) -> usize {
         Self::param_count_for(self.n, self.h)
     }
+    /// [`ContractingNet::param_count`] for a network of dimension `n` with `h` hidden units.
     pub fn param_count_for(n: usize, h: usize) -> usize {
         n * n + 2 * h * n + h
     }
@@ -268,20 +278,26 @@ impl ContractingNet {
 /// Where each block lives in `θ = [K, W, Uᵀ, b]`.
 #[derive(Debug, Clone, Copy)]
 pub struct ParamLayout {
+    /// State dimension n.
     pub n: usize,
+    /// Hidden units h.
     pub h: usize,
 }
 
 impl ParamLayout {
+    /// Index of `K[r][c]`.
     pub fn k(&self, r: usize, c: usize) -> usize {
         r * self.n + c
     }
+    /// Index of entry `r` of `w_i`.
     pub fn w(&self, i: usize, r: usize) -> usize {
         self.n * self.n + i * self.n + r
     }
+    /// Index of entry `c` of `u_i`.
     pub fn u(&self, i: usize, c: usize) -> usize {
         self.n * self.n + self.h * self.n + i * self.n + c
     }
+    /// Index of `b_i`.
     pub fn b(&self, i: usize) -> usize {
         self.n * self.n + 2 * self.h * self.n + i
     }
@@ -289,9 +305,11 @@ impl ParamLayout {
     pub fn network_start(&self) -> usize {
         self.n * self.n
     }
+    /// Length of `θ`: [`ContractingNet::param_count_for`] of n and h.
     pub fn len(&self) -> usize {
         ContractingNet::param_count_for(self.n, self.h)
     }
+    /// Whether `θ` is empty (only for n = 0 and h = 0).
     pub fn is_empty(&self) -> bool {
         self.len() == 0
     }

@@ -10,18 +10,31 @@ use thiserror::Error;
 /// A setting a fit cannot run with.
 #[derive(Debug, Error, PartialEq)]
 pub enum SettingsError {
+    /// A flow setting is out of range (only checked for [`Family::Flow`]).
     #[error("invalid flow settings: {0}")]
     Flow(FlowSettingsError),
+    /// A rate, weight or option combination no fit can run with; the text says which.
     #[error("invalid settings: {0}")]
     Invalid(String),
+    /// More than 64 hidden units in the network.
     #[error("the network must have at most 64 hidden units for a practical fit; got {0}")]
     TooManyHidden(usize),
+    /// The warp's per-layer Lipschitz bound is not in `(0, max]`.
     #[error("the warp's Lipschitz bound per layer must be in (0, {max}]; got {got}")]
-    WarpLipschitz { got: f64, max: f64 },
+    WarpLipschitz {
+        /// The bound asked for.
+        got: f64,
+        /// The largest bound a fit accepts (below [`crate::certificate::MAX_LAYER_LIPSCHITZ`]).
+        max: f64,
+    },
+    /// The warp has no hidden units per layer, or more than [`MAX_WARP_UNITS`] in all.
     #[error("a warp needs at least one hidden unit per layer and at most {max} in all; got {layers} layers of {hidden}")]
     WarpSize {
+        /// Warp layers asked for.
         layers: usize,
+        /// Hidden units per warp layer asked for.
         hidden: usize,
+        /// The largest total ([`MAX_WARP_UNITS`]).
         max: usize,
     },
 }
@@ -65,16 +78,23 @@ pub struct FitSettings {
     /// Settings of the flow family.
     #[serde(default)]
     pub flow: FlowSettings,
+    /// Number of hidden sigmoid units h of the network.
     pub hidden: usize,
+    /// Weight α of the (normalised) velocity error.
     pub alpha: f64,
+    /// Weight β of the regulariser `|W|² + |U|² + |b|²`.
     pub beta: f64,
     /// Certified contraction rate λ (1/s).
     pub rate: f64,
     /// Maximum number of certified steps (over all metric rounds).
     pub iterations: usize,
+    /// Maximum Levenberg–Marquardt iterations per restart of the warm start.
     pub lm_iterations: usize,
+    /// Number of seeded random restarts of the warm start.
     pub restarts: usize,
+    /// Seed of the warm start's random restarts.
     pub seed: u64,
+    /// Which metric the certificate uses.
     pub metric: MetricMode,
     /// Levenberg–Marquardt only: no certificate.
     pub unconstrained: bool,
@@ -141,11 +161,13 @@ impl Default for FitSettings {
 pub enum StopReason {
     /// The relative decrease of the objective fell below 1e-5 (or the model predicted none).
     Converged,
+    /// The certified steps reached [`FitSettings::iterations`].
     MaxIterations,
     /// The trust region shrank below 1e-6 without an acceptable step.
     NoProgress,
     /// A step subproblem failed in the solver; the model is the last certified iterate.
     SolverFailure {
+        /// The solver's message.
         detail: String,
     },
     /// `--unconstrained`: Levenberg–Marquardt only.
@@ -171,7 +193,9 @@ impl std::fmt::Display for StopReason {
 pub struct ProgressRecord {
     /// `lm`, `feasible`, `step` or `metric`.
     pub phase: String,
+    /// The phase's own iteration number.
     pub iteration: usize,
+    /// The value the phase minimises at this iterate.
     pub objective: f64,
     /// Training velocity RMSE in scaled units (1/s).
     pub data_error: f64,
@@ -179,7 +203,9 @@ pub struct ProgressRecord {
     pub constraint_margin: Option<f64>,
     /// Largest change of a network parameter in this step.
     pub step_size: f64,
+    /// Trust-region radius; absent where the phase has none.
     pub trust_radius: Option<f64>,
+    /// Whether the step was kept.
     pub accepted: bool,
 }
 
@@ -306,14 +332,33 @@ impl Default for FlowSettings {
     }
 }
 
+/// A flow setting a fit cannot run with.
 #[derive(Debug, Error, PartialEq)]
 pub enum FlowSettingsError {
+    /// No layers, or more than a flow can hold.
     #[error("a flow needs 1..={max} layers; got {got}")]
-    Layers { got: usize, max: usize },
+    Layers {
+        /// Layers asked for.
+        got: usize,
+        /// The largest number ([`crate::flow::MAX_LAYERS`]).
+        max: usize,
+    },
+    /// `segments` does not halve `levels − 1` times into whole pieces, at least 2 on the coarsest level.
     #[error("{segments} spline pieces cannot be halved {halvings} times into whole pieces (at least 2 on the coarsest level)")]
-    Segments { segments: usize, halvings: usize },
+    Segments {
+        /// Pieces on the finest level.
+        segments: usize,
+        /// Halvings to the coarsest level (`levels − 1`).
+        halvings: usize,
+    },
+    /// `radius` or `rate_floor` is not positive and finite, or `smoothing` is infinite.
     #[error("flow setting {name} must be positive and finite; got {value}")]
-    NotPositive { name: &'static str, value: f64 },
+    NotPositive {
+        /// The setting's name, e.g. `radius`.
+        name: &'static str,
+        /// Its value.
+        value: f64,
+    },
 }
 
 impl FlowSettings {
@@ -410,6 +455,7 @@ impl Default for DataOptions {
 pub struct CandidateScore {
     /// `detailed` or `smooth`.
     pub name: String,
+    /// Its flow settings.
     pub settings: FlowSettings,
     /// Mean held-out DTW distance, world units (`None`: its rollouts failed at the data's rate).
     pub held_out_dtwd: Option<f64>,
@@ -420,6 +466,7 @@ pub struct CandidateScore {
 pub struct Selection {
     /// Indices (among the used demonstrations) held out for the choice; empty without a choice.
     pub held_out: Vec<usize>,
+    /// Every candidate, with its held-out score.
     pub candidates: Vec<CandidateScore>,
     /// The name of the chosen candidate.
     pub chosen: String,

@@ -27,8 +27,11 @@ pub struct Knots {
 pub struct Local {
     /// Index of the first of the four coefficients that act here.
     pub first: usize,
+    /// `B_{first+q}(s)` for `q = 0..4`.
     pub value: [f64; 4],
+    /// `B'_{first+q}(s)`.
     pub slope: [f64; 4],
+    /// `B''_{first+q}(s)`.
     pub curvature: [f64; 4],
     /// `s − clamp(s)`: zero on the grid.
     pub beyond: f64,
@@ -85,6 +88,7 @@ impl Knots {
         self.lo + self.step * self.segments as f64
     }
 
+    /// Whether the grid has at least one piece and a finite left end and positive finite step.
     pub fn is_valid(&self) -> bool {
         self.segments >= 1 && self.step > 0.0 && self.step.is_finite() && self.lo.is_finite()
     }

@@ -17,20 +17,30 @@ use thiserror::Error;
 
 use formats::MAX_DIM;
 
+/// Why a warp's parameters were rejected (on construction and when read from a file).
 #[derive(Debug, Error, PartialEq)]
 pub enum WarpError {
+    /// The dimension or a layer's sizes are wrong; the text says which.
     #[error("warp dimensions are inconsistent: {0}")]
     Shape(String),
+    /// A layer holds a NaN or infinite number.
     #[error("warp layer {layer} has a non-finite parameter")]
-    NonFinite { layer: usize },
+    NonFinite {
+        /// Index of the layer.
+        layer: usize,
+    },
 }
 
 /// One residual layer `z ↦ z + Vᵀ tanh(A z + c)`; `A` and `V` are hidden×n, row-major.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct WarpLayer {
+    /// Number of tanh units.
     pub hidden: usize,
+    /// `A`, hidden×n row-major: row `j` is `a_j`.
     pub a: Vec<f64>,
+    /// The offsets `c_j` (length hidden).
     pub c: Vec<f64>,
+    /// `V`, hidden×n row-major: row `j` is `v_j`.
     pub v: Vec<f64>,
 }
 
@@ -74,11 +84,13 @@ impl From<Warp> for WarpParams {
     }
 }
 
-/// A point and a Jacobian on the stack (the first n, resp. n², entries are used).
+/// A point on the stack (the first n entries are used).
 pub type Vec3 = [f64; MAX_DIM];
+/// A Jacobian on the stack, row-major n×n in the first n² entries.
 pub type Mat3 = [f64; MAX_DIM * MAX_DIM];
 
 impl Warp {
+    /// A warp of `layers` in dimension `n` (1 to [`MAX_DIM`]), checked for sizes and finite parameters.
     pub fn new(n: usize, layers: Vec<WarpLayer>) -> Result<Self, WarpError> {
         if n == 0 || n > MAX_DIM {
             return Err(WarpError::Shape(format!(
@@ -110,9 +122,11 @@ impl Warp {
         Ok(warp)
     }
 
+    /// The state dimension n.
     pub fn dim(&self) -> usize {
         self.n
     }
+    /// The layers, first applied first.
     pub fn layers(&self) -> &[WarpLayer] {
         &self.layers
     }
@@ -310,6 +324,7 @@ fn tanh(x: f64) -> f64 {
     (e - 1.0) / (e + 1.0)
 }
 
+/// The n×n identity as a [`Mat3`].
 pub fn identity(n: usize) -> Mat3 {
     let mut m = [0.0; MAX_DIM * MAX_DIM];
     for i in 0..n {

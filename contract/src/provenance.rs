@@ -9,11 +9,6 @@ pub fn sha256_hex(data: &[u8]) -> String {
     hex::encode(Sha256::digest(data))
 }
 
-/// The SHA-256 of bytes already in memory, as lowercase hex (the same text as [`sha256_file`]).
-pub fn sha256_bytes(data: &[u8]) -> String {
-    hex::encode(Sha256::digest(data))
-}
-
 /// Lower-case hex SHA-256 of a file, streamed (inputs may be larger than memory).
 pub fn sha256_file(path: &Path) -> std::io::Result<String> {
     let mut file = std::fs::File::open(path)?;

@@ -351,10 +351,19 @@ pub enum FlowSettingsError {
         /// Halvings to the coarsest level (`levels − 1`).
         halvings: usize,
     },
-    /// `radius` or `rate_floor` is not positive and finite, or `smoothing` is infinite.
+    /// `radius` or `rate_floor` is not positive and finite.
     #[error("flow setting {name} must be positive and finite; got {value}")]
     NotPositive {
         /// The setting's name, e.g. `radius`.
+        name: &'static str,
+        /// Its value.
+        value: f64,
+    },
+    /// A penalty weight or fraction (`smoothing`, `shear`, `shooting`, `tolerance`, `shift_penalty`,
+    /// `pace_penalty`) is negative, NaN or infinite.
+    #[error("flow setting {name} must be zero or positive and finite; got {value}")]
+    Negative {
+        /// The setting's name, e.g. `shear`.
         name: &'static str,
         /// Its value.
         value: f64,
@@ -405,13 +414,21 @@ impl FlowSettings {
                 halvings,
             });
         }
-        for (name, value) in [
-            ("radius", self.radius),
-            ("rate_floor", self.rate_floor),
-            ("smoothing", self.smoothing.max(f64::MIN_POSITIVE)),
-        ] {
+        for (name, value) in [("radius", self.radius), ("rate_floor", self.rate_floor)] {
             if !(value > 0.0 && value.is_finite()) {
                 return Err(FlowSettingsError::NotPositive { name, value });
+            }
+        }
+        for (name, value) in [
+            ("smoothing", self.smoothing),
+            ("shear", self.shear),
+            ("shooting", self.shooting),
+            ("tolerance", self.tolerance),
+            ("shift_penalty", self.shift_penalty),
+            ("pace_penalty", self.pace_penalty),
+        ] {
+            if !(value >= 0.0 && value.is_finite()) {
+                return Err(FlowSettingsError::Negative { name, value });
             }
         }
         Ok(())
@@ -470,4 +487,43 @@ pub struct Selection {
     pub candidates: Vec<CandidateScore>,
     /// The name of the chosen candidate.
     pub chosen: String,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn flow_weights_must_be_non_negative_and_finite() {
+        assert_eq!(FlowSettings::default().validate(), Ok(()));
+        let zero = FlowSettings {
+            smoothing: 0.0,
+            shear: 0.0,
+            ..FlowSettings::default()
+        };
+        assert_eq!(zero.validate(), Ok(()));
+        for bad in [-1e-3, f64::NAN, f64::INFINITY] {
+            for s in [
+                FlowSettings {
+                    shear: bad,
+                    ..FlowSettings::default()
+                },
+                FlowSettings {
+                    smoothing: bad,
+                    ..FlowSettings::default()
+                },
+            ] {
+                let err = s.validate().unwrap_err();
+                assert!(matches!(err, FlowSettingsError::Negative { .. }), "{err}");
+            }
+        }
+        let radius = FlowSettings {
+            radius: 0.0,
+            ..FlowSettings::default()
+        };
+        assert!(matches!(
+            radius.validate(),
+            Err(FlowSettingsError::NotPositive { name: "radius", .. })
+        ));
+    }
 }

@@ -11,25 +11,43 @@ use thiserror::Error;
 /// What batch ingest names its outputs.
 pub const OUTPUT_SUFFIX: &str = ".demos.mcap";
 
+/// Why a batch's inputs or outputs cannot be worked out.
 #[derive(Debug, Error)]
 pub enum BatchError {
+    /// A directory being searched could not be listed.
     #[error("cannot read directory {path}: {source}")]
     ReadDir {
+        /// The directory.
         path: PathBuf,
+        /// What the operating system said.
         source: std::io::Error,
     },
+    /// A directory given as input holds no file of a detected format and no rosbag2 bag.
     #[error("{0} holds no recording of a known format (ROS 1 bag, rosbag2 bag, Kinect CSV/JSON/.skeleton export, LASA .mat)")]
     NoRecording(PathBuf),
+    /// An input path does not exist.
     #[error("{0} does not exist")]
     Missing(PathBuf),
+    /// The same file is named twice (directly or found in a searched directory), after resolving links
+    /// and relative paths.
     #[error("{first} and {second} are the same recording; name it once")]
-    Twice { first: PathBuf, second: PathBuf },
+    Twice {
+        /// The path it was first named by.
+        first: PathBuf,
+        /// The path it was named by again.
+        second: PathBuf,
+    },
+    /// An input's file name gives no UTF-8 stem to name its output after.
     #[error("cannot name an output after {0}")]
     Unnamed(PathBuf),
+    /// Two recordings would have the same output file (they have the same stem).
     #[error("{first} and {second} would both be written to {output}; ingest them into different directories or rename one")]
     SameOutput {
+        /// The first input.
         first: PathBuf,
+        /// The second input.
         second: PathBuf,
+        /// The output both would be written to.
         output: PathBuf,
     },
 }

@@ -10,13 +10,21 @@ use std::path::Path;
 /// One track of the listing.
 #[derive(Debug, Clone, Serialize)]
 pub struct TrackLine {
+    /// The joint (canonical name).
     pub joint: String,
+    /// The person; `None` for single-person sources.
     pub user: Option<String>,
+    /// The episode (0 in single-episode files).
     pub episode: usize,
+    /// The frame its positions are in.
     pub frame: String,
+    /// All its samples.
     pub samples: usize,
+    /// The samples that are tracked, by the rule the pipeline's defaults for this dimension apply.
     pub tracked: usize,
+    /// Its first sample's stamp, seconds since the recording's first sample.
     pub start_s: f64,
+    /// Its last sample's stamp, likewise.
     pub end_s: f64,
 }
 
@@ -24,21 +32,32 @@ pub struct TrackLine {
 #[derive(Debug, Clone, Serialize)]
 pub struct TopicLine {
     #[serde(rename = "type")]
+    /// The message type (JSON key `type`).
     pub type_name: String,
+    /// How many messages.
     pub messages: u64,
 }
 
 /// The listing of one recording.
 #[derive(Debug, Clone, Serialize)]
 pub struct Listing {
+    /// The path as given.
     pub input: String,
+    /// The detected format.
     pub format: formats::Format,
+    /// 2 for planar data, else 3.
     pub dim: usize,
+    /// From the first sample to the last of any track, seconds.
     pub duration_s: f64,
+    /// Every topic (or table/section) by name.
     pub topics: std::collections::BTreeMap<String, TopicLine>,
+    /// The distinct frames of the tracks, sorted.
     pub frames: Vec<String>,
+    /// The distinct people, sorted.
     pub users: Vec<String>,
+    /// The distinct joints, sorted.
     pub joints: Vec<String>,
+    /// Every track, in recording order.
     pub tracks: Vec<TrackLine>,
 }
 

@@ -11,7 +11,10 @@ pub use formats::Format;
 /// (tracking state 0, a missing transform, an all-zero position); it is kept so that gaps stay visible.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TrackSample {
+    /// When the sample was taken, in nanoseconds (the source's clock: message stamp or frame time).
     pub stamp_ns: u64,
+    /// The joint's position in the track's frame (metres for skeleton trackers, LASA's own units for
+    /// LASA); `None` when not tracked.
     pub position: Option<Vector3<f64>>,
 }
 
@@ -28,6 +31,7 @@ pub struct Track {
     pub frame_id: String,
     /// Index of the episode in files that hold several separate recordings (LASA's 7 demos); 0 otherwise.
     pub episode: usize,
+    /// The samples, in the order the source gave them.
     pub samples: Vec<TrackSample>,
 }
 
@@ -47,7 +51,9 @@ pub struct Recording {
     pub format: Format,
     /// 2 for planar data (z is 0), else 3.
     pub dim: usize,
+    /// Every joint track of every person in the file.
     pub tracks: Vec<Track>,
+    /// How the recording divides into demonstrations.
     pub segmentation: NaturalSegmentation,
     /// Topics (or tables/sections) in the file with their type and message count, for `--list`.
     pub topics: BTreeMap<String, TopicInfo>,
@@ -55,9 +61,12 @@ pub struct Recording {
     pub bones: Vec<(String, String)>,
 }
 
+/// One topic (or table/section) of a file, as `--list` shows it.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct TopicInfo {
+    /// The message type (e.g. `tf2_msgs/TFMessage`), or for exports a description of the content.
     pub type_name: String,
+    /// How many messages the topic holds.
     pub messages: u64,
 }
 

@@ -3,56 +3,101 @@
 use super::report::Dropped;
 use thiserror::Error;
 
+/// Why the pipeline refused a recording.
 #[derive(Debug, Error, PartialEq)]
 pub enum PipelineError {
+    /// The recording has no joint tracks at all.
     #[error("the recording holds no joint tracks (no skeleton data was found)")]
     NoTracks,
+    /// The joint asked for (`--joint`) is not in the recording.
     #[error("no joint {joint:?} in the recording; joints that exist: {}", .available.join(", "))]
     NoSuchJoint {
+        /// The joint asked for (canonical name).
         joint: String,
+        /// The joints the recording has.
         available: Vec<String>,
     },
+    /// The user asked for (`--user`) has no track of the chosen joint.
     #[error("no user {user:?} with joint {joint:?}; users that exist: {}", list_or_none(.available))]
     NoSuchUser {
+        /// The user asked for.
         user: String,
+        /// The chosen joint.
         joint: String,
+        /// The users that have that joint.
         available: Vec<String>,
     },
+    /// The chosen tracks are in more than one frame, so their positions cannot form one demonstration set.
     #[error("{track}: tracks of the chosen joint are in different frames ({})", .frames.join(", "))]
-    MixedFrames { track: String, frames: Vec<String> },
+    MixedFrames {
+        /// The first chosen track, for the message.
+        track: String,
+        /// The frames the tracks are in.
+        frames: Vec<String>,
+    },
+    /// A track's stamps decrease: the source is out of order (sources do not sort).
     #[error("{track}: time stamps go backwards at sample {index}: {} s follows {} s; the source is out of order", secs(*.stamp_ns), secs(*.previous_ns))]
     BackwardsStamp {
+        /// The track.
         track: String,
+        /// The sample whose stamp is earlier than the one before.
         index: usize,
+        /// That sample's stamp, nanoseconds.
         stamp_ns: u64,
+        /// The stamp before it, nanoseconds.
         previous_ns: u64,
     },
+    /// Two consecutive samples have the same stamp but different positions (identical duplicates are
+    /// dropped instead).
     #[error("{track}: samples {} and {index} share the time stamp {} s but differ in position (duplicate stamps)", .index - 1, secs(*.stamp_ns))]
     ConflictingDuplicate {
+        /// The track.
         track: String,
+        /// The second of the two samples.
         index: usize,
+        /// The shared stamp, nanoseconds.
         stamp_ns: u64,
     },
+    /// A chosen track has samples but none of them is tracked.
     #[error("{track}: none of its {samples} samples is tracked (all missing, NaN or zero)")]
-    NothingTracked { track: String, samples: usize },
+    NothingTracked {
+        /// The track.
+        track: String,
+        /// How many samples it has.
+        samples: usize,
+    },
+    /// A window or episode has fewer samples than the smoothing needs.
     #[error("{what} has {samples} samples, fewer than the {needed} that smoothing and differentiation need (smoothing window {window}); use a shorter --smooth window or a longer segment")]
     TooShort {
+        /// What is too short (a segment window, an episode, ...).
         what: String,
+        /// The samples it has.
         samples: usize,
+        /// The fewest the smoothing needs.
         needed: usize,
+        /// The smoothing, as `--smooth` spells it.
         window: String,
     },
+    /// A segment window (`--segment`) covers no tracked sample.
     #[error("segment window {window} holds no tracked samples; tracked intervals (s): {}", list_or_none(.tracked))]
     EmptyWindow {
+        /// The window.
         window: String,
+        /// The tracked intervals, in seconds, to choose from.
         tracked: Vec<String>,
     },
+    /// A segment window spans a tracking gap, so it would join two separately tracked pieces.
     #[error("segment window {window} crosses a tracking gap at {gap}; choose windows inside continuous tracking: {}", .tracked.join(", "))]
     WindowCrossesGap {
+        /// The window.
         window: String,
+        /// The first gap inside it, in seconds.
         gap: String,
+        /// The tracked intervals, in seconds, to choose from.
         tracked: Vec<String>,
     },
+    /// No demonstration is left: every segment was dropped (fragments, twitches, away from the goal, ...)
+    /// or the joint never moved; the summary says which.
     #[error("no demonstration left after filtering: {0}")]
     NothingLeft(Dropped),
 }

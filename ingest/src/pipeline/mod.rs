@@ -41,8 +41,15 @@ use tracking::{Limits, Piece};
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum Smoothing {
+    /// The raw positions are differentiated.
     None,
-    SavitzkyGolay { window: usize, order: usize },
+    /// A Savitzky–Golay filter over the sample times ([`SavitzkyGolay`]).
+    SavitzkyGolay {
+        /// Samples in the window (odd).
+        window: usize,
+        /// Degree of the local polynomial.
+        order: usize,
+    },
 }
 
 impl Smoothing {
@@ -95,6 +102,7 @@ pub struct Settings {
     pub joint: Option<String>,
     /// `None`: the only user, or the one tracked longest.
     pub user: Option<String>,
+    /// How positions are smoothed before differentiation.
     pub smoothing: Smoothing,
     /// Fastest believable joint speed in position units per second; `None` disables jump detection.
     pub max_speed: Option<f64>,
@@ -105,6 +113,7 @@ pub struct Settings {
     /// Explicit windows; empty means the recording's natural segmentation (rest to rest, or one
     /// demonstration per episode).
     pub windows: Vec<Window>,
+    /// The speeds that tell rest from motion in rest-to-rest segmentation.
     pub rest: RestThresholds,
     /// End points within this distance of the goal cluster's centre count as reaching the goal.
     pub goal_radius: f64,
@@ -138,7 +147,9 @@ impl Settings {
 /// The demonstrations and how they were obtained.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Outcome {
+    /// The demonstrations, in the order of [`Report::demos`].
     pub demos: Vec<Demonstration>,
+    /// What was kept, dropped and cut, and the goal.
     pub report: Report,
 }
 

@@ -11,24 +11,35 @@ pub(crate) fn seconds_since(origin_ns: u64, stamp_ns: u64) -> f64 {
     stamp_ns.saturating_sub(origin_ns) as f64 * 1e-9
 }
 
+/// What the pipeline made of one recording.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Report {
+    /// The joint the demonstrations follow (canonical name).
     pub joint: String,
+    /// The person they are of; `None` for single-person sources.
     pub user: Option<String>,
     /// How the user was chosen (given, the only one, or tracked longest among several).
     pub user_choice: String,
+    /// The frame the positions are in.
     pub frame_id: String,
+    /// 2 for planar data, else 3 (positions here carry a zero third coordinate when planar).
     pub dim: usize,
     /// Stamp of the recording's first sample, the zero of every `*_s` time here.
     pub recording_start_ns: u64,
+    /// How the recording was cut.
     pub segmentation: Segmentation,
+    /// What happened to the chosen tracks' samples.
     pub samples: SampleCounts,
+    /// Every demonstration, in output order.
     pub demos: Vec<DemoSummary>,
+    /// Every segment that became no demonstration, and why.
     pub dropped: Vec<DroppedSegment>,
+    /// Every place tracking was cut.
     pub gaps: Vec<Gap>,
     /// Mean end point of the demonstrations at the goal (the dominant cluster for rest-to-rest
     /// segmentation, every demonstration otherwise).
     pub goal: [f64; 3],
+    /// How far the end points that define the goal lie from it.
     pub spread: Spread,
 }
 
@@ -57,6 +68,7 @@ impl fmt::Display for Segmentation {
 /// Sample bookkeeping of the chosen tracks.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 pub struct SampleCounts {
+    /// Every sample of the chosen tracks.
     pub total: usize,
     /// Reported as not tracked, NaN, or exactly zero.
     pub untracked: usize,
@@ -66,42 +78,71 @@ pub struct SampleCounts {
     pub outliers: usize,
 }
 
+/// One demonstration the pipeline produced.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct DemoSummary {
+    /// Its position among the demonstrations, from 0.
     pub index: usize,
+    /// The episode it was cut from (0 for single-episode recordings).
     pub episode: usize,
+    /// Time of its first sample, seconds since the recording's first sample.
     pub start_s: f64,
+    /// Time of its last sample, likewise.
     pub end_s: f64,
+    /// `end_s - start_s`, from the stamps.
     pub duration_s: f64,
+    /// How many samples it has.
     pub samples: usize,
+    /// Its first (smoothed) position, in the recording's units.
     pub start: [f64; 3],
+    /// Its end point.
     pub end: [f64; 3],
+    /// Distance of the end point to [`Report::goal`].
     pub distance_to_goal: f64,
 }
 
+/// A segment that yielded no demonstration.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct DroppedSegment {
+    /// The episode it is in.
     pub episode: usize,
+    /// Time of its first sample, seconds since the recording's first sample.
     pub start_s: f64,
+    /// Time of its last sample, likewise.
     pub end_s: f64,
+    /// How many samples it has.
     pub samples: usize,
+    /// Its last position.
     pub end: [f64; 3],
+    /// Why it was dropped.
     pub reason: DropReason,
 }
 
+/// Why a segment yielded no demonstration.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum DropReason {
     /// A stretch of tracking between gaps too short to smooth and differentiate.
-    Fragment { needed: usize },
+    Fragment {
+        /// The fewest samples the smoothing needs.
+        needed: usize,
+    },
     /// A motion shorter than the minimum duration (a twitch, not a reach).
-    TooBrief { min_duration_s: f64 },
+    TooBrief {
+        /// The minimum duration, seconds.
+        min_duration_s: f64,
+    },
     /// Tracking begins (recording start or after a gap) while the hand is already moving.
     StartsInMotion,
     /// Tracking ends (recording end or a gap) before the hand comes to rest.
     EndsInMotion,
     /// Ends away from the common goal: typically the stroke back to the next start.
-    AwayFromGoal { distance: f64, radius: f64 },
+    AwayFromGoal {
+        /// Distance of its end point to the goal.
+        distance: f64,
+        /// The goal radius it is outside of.
+        radius: f64,
+    },
 }
 
 impl DropReason {
@@ -145,6 +186,7 @@ impl fmt::Display for DropReason {
 /// (all of them are in the list, which `cdsp-ingest --json` prints).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Dropped {
+    /// The dropped segments, in order.
     pub segments: Vec<DroppedSegment>,
     /// The speed the joint had to exceed somewhere to count as moving (for the "never moved" case).
     pub move_speed: f64,
@@ -196,23 +238,33 @@ impl fmt::Display for Dropped {
     }
 }
 
+/// A place where tracking was cut: the samples on either side go to different pieces.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Gap {
+    /// The episode it is in.
     pub episode: usize,
     /// Time of the last sample before the gap.
     pub start_s: f64,
     /// Time of the first sample after it.
     pub end_s: f64,
+    /// Why tracking was cut there.
     pub cause: GapCause,
 }
 
+/// Why tracking was cut.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum GapCause {
     /// Longer than the gap limit without a tracked sample (`untracked_samples` reported as lost).
-    TimeGap { untracked_samples: usize },
+    TimeGap {
+        /// Samples in the gap the source reported as not tracked.
+        untracked_samples: usize,
+    },
     /// The joint moved faster than the speed limit and did not come back: the tracker jumped.
-    Jump { speed: f64 },
+    Jump {
+        /// The speed of the jump, recording units per second.
+        speed: f64,
+    },
 }
 
 impl fmt::Display for GapCause {
@@ -229,12 +281,16 @@ impl fmt::Display for GapCause {
 /// Distances of the end points that define the goal to their mean.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Spread {
+    /// How many end points.
     pub count: usize,
+    /// The largest distance (0 without points).
     pub max: f64,
+    /// The root mean square distance (0 without points).
     pub rms: f64,
 }
 
 impl Spread {
+    /// The spread of `points` around `goal`.
     pub fn of(points: &[Vector3<f64>], goal: &Vector3<f64>) -> Self {
         let d: Vec<f64> = points.iter().map(|p| (p - goal).norm()).collect();
         let max = d.iter().copied().fold(0.0, f64::max);

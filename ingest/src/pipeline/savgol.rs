@@ -18,7 +18,9 @@ pub const MAX_ORDER: usize = 8;
 /// A Savitzky–Golay window: `window` samples (odd, at least 3), polynomial degree `order < window`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub struct SavitzkyGolay {
+    /// Samples in the window.
     pub window: usize,
+    /// Degree of the fitted polynomial.
     pub order: usize,
 }
 

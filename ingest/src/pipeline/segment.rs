@@ -20,6 +20,7 @@ pub struct RestThresholds {
     pub rest_speed: f64,
     /// A motion must reach this speed; must be at least `rest_speed`.
     pub move_speed: f64,
+    /// Shorter motions are dropped as twitches, in seconds.
     pub min_duration_s: f64,
 }
 
@@ -36,7 +37,9 @@ impl Default for RestThresholds {
 /// A motion found in a piece: its sample range, and why it is dropped, if it is.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Motion {
+    /// The motion's samples in the piece.
     pub range: Range<usize>,
+    /// Why it is dropped; `None` if it is kept.
     pub dropped: Option<DropReason>,
 }
 
@@ -83,7 +86,9 @@ pub fn rest_to_rest(
 /// An explicit `--segment` window in seconds since the recording's first sample, both ends included.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Window {
+    /// Start, seconds.
     pub start_s: f64,
+    /// End, seconds.
     pub end_s: f64,
 }
 

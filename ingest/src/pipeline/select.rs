@@ -11,11 +11,14 @@ use super::tracking::tracked;
 use super::PipelineError;
 use crate::{Recording, Track};
 
+/// The tracks chosen to learn from.
 #[derive(Debug)]
 pub struct Selection<'a> {
+    /// The chosen joint (canonical name).
     pub joint: String,
     /// The chosen joint's tracks (one per episode), in recording order.
     pub tracks: Vec<&'a Track>,
+    /// The chosen person; `None` for single-person sources.
     pub user: Option<String>,
     /// How the user was chosen, for the report.
     pub how: String,
@@ -24,7 +27,8 @@ pub struct Selection<'a> {
 /// The joint learnt from when none is named: reaching is demonstrated with the right hand.
 pub const DEFAULT_JOINT: &str = "right_hand";
 
-/// `zero_is_untracked` as in [`super::tracking::Limits`], for counting tracked samples.
+/// Chooses the joint and the user (module rules); fails when the recording has no tracks or the
+/// joint or user asked for is not in it. `zero_is_untracked` as in [`super::tracking::Limits`], for counting tracked samples.
 pub fn select<'a>(
     recording: &'a Recording,
     joint: Option<&str>,

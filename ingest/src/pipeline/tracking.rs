@@ -22,12 +22,16 @@ use nalgebra::Vector3;
 /// A stretch of continuous tracking: strictly increasing stamps and finite positions.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Piece {
+    /// The episode of the track it came from.
     pub episode: usize,
+    /// Sample stamps, nanoseconds.
     pub stamps_ns: Vec<u64>,
+    /// Sample positions, one per stamp.
     pub positions: Vec<Vector3<f64>>,
 }
 
 impl Piece {
+    /// How many samples the piece has.
     pub fn samples(&self) -> usize {
         self.stamps_ns.len()
     }
@@ -55,9 +59,13 @@ pub struct Limits {
 /// The pieces of one track plus what was lost between them.
 #[derive(Debug, Default)]
 pub struct Split {
+    /// The stretches of continuous tracking, in time order.
     pub pieces: Vec<Piece>,
+    /// Where and why the track was cut between them.
     pub gaps: Vec<Gap>,
+    /// Samples reported as not tracked (or NaN, or zero with `zero_is_untracked`).
     pub untracked: usize,
+    /// Samples dropped as spikes (a jump that came back within `max_gap_s`).
     pub outliers: usize,
 }
 

@@ -54,6 +54,7 @@ impl BodyId {
     }
 }
 
+/// Reads an Azure Kinect body tracking JSON file: one track per body and joint, in [`FRAME`].
 pub fn read(path: &Path) -> Result<Recording, SourceError> {
     let corrupt = |detail: String| SourceError::Corrupt {
         path: path.into(),

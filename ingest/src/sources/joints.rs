@@ -23,10 +23,12 @@ pub struct JointTable {
 }
 
 impl JointTable {
+    /// How many joints the tracker has.
     pub fn len(&self) -> usize {
         self.joints.len()
     }
 
+    /// Whether the table has no joints.
     pub fn is_empty(&self) -> bool {
         self.joints.is_empty()
     }
@@ -240,6 +242,7 @@ pub struct SkeletonTracks<'t> {
 }
 
 impl<'t> SkeletonTracks<'t> {
+    /// An empty collector for a tracker's joints, every track in `frame_id`.
     pub fn new(table: &'t JointTable, frame_id: &'static str) -> Self {
         Self {
             table,

@@ -65,6 +65,7 @@ struct Layout {
     joints: Vec<JointColumns>,
 }
 
+/// Reads a Kinect v2 skeleton CSV export: one track per body and joint, in [`FRAME`].
 pub fn read(path: &Path) -> Result<Recording, SourceError> {
     let corrupt = |detail: String| SourceError::Corrupt {
         path: path.into(),

@@ -18,6 +18,7 @@ pub const JOINT: &str = "pen";
 /// The frame of LASA positions (the tablet plane).
 pub const FRAME: &str = "lasa";
 
+/// Reads a LASA MAT-file: one track (episode) per demo in `demos`.
 pub fn read(path: &Path) -> Result<Recording, SourceError> {
     let bytes = std::fs::read(path).map_err(|source| SourceError::Io {
         path: path.into(),

@@ -11,52 +11,84 @@ use flate2::read::ZlibDecoder;
 use std::io::Read;
 use thiserror::Error;
 
+/// Why bytes are not a MAT-file this reader can parse.
 #[derive(Debug, Error, PartialEq)]
 pub enum MatError {
+    /// The header is not that of a level-5 MAT-file (no text header, a bad endian indicator, ...); says
+    /// why.
     #[error("not a MATLAB level-5 MAT-file: {0}")]
     NotMat5(String),
+    /// The file is a MAT-file of another version: 7.3 (HDF5, reported as 0x0200) or a version field
+    /// other than 0x0100.
     #[error("MAT-file version 0x{0:04x} is not supported (only level 5, version 0x0100; save with `-v7` or `-v6`, not `-v7.3`)")]
     UnsupportedVersion(u16),
     #[error("truncated at byte {offset}: {what} needs {needed} bytes but only {available} remain")]
+    /// A length field asks for more bytes than remain.
     Truncated {
+        /// Byte offset in the file (inside a compressed element: the element's start plus the offset in its
+        /// decompressed bytes).
         offset: usize,
+        /// What was being read.
         what: &'static str,
+        /// The bytes it needs.
         needed: usize,
+        /// The bytes that remain.
         available: usize,
     },
+    /// An element's content is inconsistent (wrong tag, sizes that do not match its dimensions, ...).
     #[error("malformed element at byte {offset}: {detail}")]
-    Malformed { offset: usize, detail: String },
+    Malformed {
+        /// Byte offset, as for [`MatError::Truncated`].
+        offset: usize,
+        /// What is wrong.
+        detail: String,
+    },
+    /// A `miCOMPRESSED` element's zlib stream is broken.
     #[error("compressed element at byte {offset} does not decompress: {detail}")]
-    Decompress { offset: usize, detail: String },
+    Decompress {
+        /// Byte offset of the element in the file.
+        offset: usize,
+        /// What zlib said.
+        detail: String,
+    },
 }
 
 /// One named array (a top-level variable, a struct field or a cell element, whose name is empty).
 #[derive(Debug, Clone, PartialEq)]
 pub struct MatArray {
+    /// The variable or field name; empty for cell elements.
     pub name: String,
     /// Dimensions as MATLAB reports them (at least two).
     pub dims: Vec<usize>,
+    /// The data.
     pub value: MatValue,
 }
 
+/// The data of a [`MatArray`], by MATLAB class.
 #[derive(Debug, Clone, PartialEq)]
 pub enum MatValue {
     /// Any numeric class, converted to `f64`, in column-major order.
     Numeric {
+        /// The real parts.
         real: Vec<f64>,
+        /// The imaginary parts of a complex array.
         imag: Option<Vec<f64>>,
     },
+    /// A char array as text.
     Char(String),
     /// Cell elements in column-major order.
     Cell(Vec<MatArray>),
     /// Field names and, per struct element (column-major), one array per field in field order
     /// (no elements when there are no fields).
     Struct {
+        /// The field names.
         fields: Vec<String>,
+        /// Per element, its fields' arrays.
         elements: Vec<Vec<MatArray>>,
     },
     /// A class this reader does not decode (sparse, object, function handle, ...): its MATLAB class number.
     Unsupported {
+        /// The MATLAB class number (`mxCLASS`).
         class: u8,
     },
 }

@@ -29,36 +29,69 @@ pub struct SourceOptions {
     pub only_joint: Option<String>,
 }
 
+/// Why a file could not be read into a [`Recording`].
 #[derive(Debug, Error)]
 pub enum SourceError {
+    /// The file (or directory) could not be opened or read.
     #[error("cannot read {path}: {source}")]
     Io {
+        /// The file.
         path: PathBuf,
+        /// What the operating system said.
         source: std::io::Error,
     },
+    /// Neither the first bytes nor the extension name a format cdsp reads (or a rosbag2 directory holds
+    /// no storage file).
     #[error("{path}: unrecognised file format (expected a ROS 1 bag, a rosbag2 MCAP or .db3, a Kinect CSV/JSON/.skeleton export or a LASA .mat)")]
-    UnknownFormat { path: PathBuf },
+    UnknownFormat {
+        /// The file.
+        path: PathBuf,
+    },
+    /// The file is of a known format but its content is broken or inconsistent; the detail says where.
     #[error("{path}: {detail}")]
-    Corrupt { path: PathBuf, detail: String },
+    Corrupt {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong.
+        detail: String,
+    },
+    /// The topic asked for (`--topic`) is not in the bag.
     #[error("{path}: no topic {topic}; topics in the file: {available}")]
     NoSuchTopic {
+        /// The bag.
         path: PathBuf,
+        /// The topic asked for.
         topic: String,
+        /// The topics the bag has, for the message.
         available: String,
     },
+    /// The file is valid but uses something cdsp does not read (a split bag, a MAT-file version, a
+    /// topic chosen in a file without topics, ...).
     #[error("{path}: {detail}")]
-    Unsupported { path: PathBuf, detail: String },
+    Unsupported {
+        /// The file.
+        path: PathBuf,
+        /// What is not supported.
+        detail: String,
+    },
 }
 
 /// The formats cdsp reads.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Format {
+    /// A ROS 1 bag (`#ROSBAG V2.0`).
     Ros1Bag,
+    /// A rosbag2 bag in MCAP storage.
     Rosbag2Mcap,
+    /// A rosbag2 bag in sqlite3 (`.db3`) storage.
     Rosbag2Sqlite,
+    /// A Kinect v2 skeleton CSV export.
     KinectCsv,
+    /// An Azure Kinect body-tracking JSON export.
     AzureKinectJson,
+    /// An NTU RGB+D `.skeleton` file.
     NtuSkeleton,
+    /// A LASA handwriting dataset `.mat` file (MATLAB level 5).
     LasaMat,
 }
 
@@ -104,7 +137,6 @@ pub fn detect(path: &Path) -> Result<Format, SourceError> {
     Ok(format)
 }
 
-/// A rosbag2 bag is a directory with `metadata.yaml` and one storage file; accept the directory.
 /// The file whose bytes a recording is (what its SHA-256 is taken of): the path itself, or a rosbag2
 /// directory's storage file.
 pub fn content_file(path: &Path) -> Result<PathBuf, SourceError> {
@@ -115,6 +147,9 @@ pub fn content_file(path: &Path) -> Result<PathBuf, SourceError> {
     }
 }
 
+/// A rosbag2 bag is a directory with `metadata.yaml` and one storage file; accept the directory.
+/// Finds that storage file (`.mcap` or `.db3`); none is [`SourceError::UnknownFormat`], several are
+/// [`SourceError::Unsupported`] (split bags).
 pub fn find_rosbag2_storage(dir: &Path) -> Result<PathBuf, SourceError> {
     let entries = std::fs::read_dir(dir).map_err(|source| SourceError::Io {
         path: dir.into(),

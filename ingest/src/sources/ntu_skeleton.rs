@@ -88,6 +88,7 @@ impl<R: BufRead> Lines<R> {
     }
 }
 
+/// Reads an NTU RGB+D `.skeleton` file: one track per body and joint, stamped at [`FRAME_RATE_HZ`].
 pub fn read(path: &Path) -> Result<Recording, SourceError> {
     let file = std::fs::File::open(path).map_err(|source| SourceError::Io {
         path: path.into(),

@@ -48,9 +48,13 @@ impl MessageKind {
 /// `stamp_ns` is the header stamp (0 when the publisher left it unset).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Transform<F> {
+    /// The header stamp, nanoseconds.
     pub stamp_ns: u64,
+    /// The parent frame (`header.frame_id`).
     pub parent: F,
+    /// The child frame (`child_frame_id`).
     pub child: F,
+    /// The child frame's origin in the parent frame, metres.
     pub translation: [f64; 3],
     /// x, y, z, w
     pub rotation: [f64; 4],
@@ -62,8 +66,11 @@ pub type StampedTransform<'a> = Transform<&'a str>;
 /// A stamped position (PointStamped, the position of a PoseStamped, the translation of a TransformStamped).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct StampedPoint<'a> {
+    /// The header stamp, nanoseconds (0 when the publisher left it unset).
     pub stamp_ns: u64,
+    /// The header frame the position is in.
     pub frame: &'a str,
+    /// The position, metres.
     pub position: [f64; 3],
 }
 
@@ -73,6 +80,7 @@ pub struct StampedPoint<'a> {
 pub struct WantedTopic(String);
 
 impl WantedTopic {
+    /// The topic of `options`, or [`DEFAULT_TOPIC`].
     pub fn new(options: &SourceOptions) -> Self {
         Self(
             options
@@ -82,6 +90,7 @@ impl WantedTopic {
         )
     }
 
+    /// Whether `topic` is the wanted one (with or without a leading `/`).
     pub fn matches(&self, topic: &str) -> bool {
         strip_slash(topic) == strip_slash(&self.0)
     }
@@ -152,6 +161,7 @@ impl FrameTable {
         id
     }
 
+    /// The name numbered `id` (an id this table gave out).
     pub fn name(&self, id: u32) -> &str {
         &self.names[id as usize]
     }
@@ -172,11 +182,14 @@ impl FrameTable {
 /// stamps ([`effective_stamp`]).
 #[derive(Debug, Default)]
 pub struct Batch {
+    /// The frame names the numbers in this batch refer to.
     pub frames: FrameTable,
+    /// Transforms whose samples are kept, in file order.
     pub transforms: Vec<Transform<u32>>,
     /// Transforms whose samples are left out ([`super::SourceOptions::only_joint`]): the earliest of
     /// each (child, parent).
     pub left_out: Earliest,
+    /// Point-like samples with their header frame's number, in file order.
     pub points: Vec<(u32, TrackSample)>,
 }
 
@@ -185,6 +198,7 @@ pub struct Batch {
 pub struct Earliest(Vec<Vec<Transform<u32>>>);
 
 impl Earliest {
+    /// Keeps `t` if it is earlier than the transform kept for its (child, parent) pair, or the first.
     pub fn note(&mut self, t: Transform<u32>) {
         let child = t.child as usize;
         if self.0.len() <= child {
@@ -247,6 +261,7 @@ pub struct TopicCollector {
 }
 
 impl TopicCollector {
+    /// A collector for the topic `options` select, before any topic is registered.
     pub fn new(options: &SourceOptions) -> Self {
         Self {
             wanted: WantedTopic::new(options),
@@ -263,6 +278,7 @@ impl TopicCollector {
         self.left_out
     }
 
+    /// The topic being read.
     pub fn wanted(&self) -> &WantedTopic {
         &self.wanted
     }
@@ -301,10 +317,12 @@ impl TopicCollector {
         }
     }
 
+    /// Adds a transform received at `bag_ns` (the bag time, used when the header stamp is 0).
     pub fn transform(&mut self, bag_ns: u64, t: &StampedTransform<'_>) {
         self.skeleton.push(effective_stamp(t.stamp_ns, bag_ns), t);
     }
 
+    /// Adds a point received at `bag_ns` (the bag time, used when the header stamp is 0).
     pub fn point(&mut self, bag_ns: u64, p: &StampedPoint<'_>) {
         self.push_point(p.frame, sample(bag_ns, p));
     }

@@ -184,6 +184,8 @@ pub struct SkeletonBuilder {
 pub struct Skeleton {
     /// Sorted by (user, joint, frame).
     pub tracks: Vec<Track>,
+    /// Bones between joints (canonical names): the tf tree's parent-child links of kinect2 skeletons,
+    /// and openni's fixed skeleton when openni joints were seen.
     pub bones: Vec<(String, String)>,
     /// Child frames that are not skeleton joints (sorted), for the error when there is no skeleton.
     pub other_frames: Vec<String>,
@@ -405,6 +407,7 @@ impl SkeletonBuilder {
         None
     }
 
+    /// The tracks, bones and non-joint frames of everything pushed.
     pub fn finish(mut self) -> Skeleton {
         self.tracks.sort_by(|a, b| a.0.cmp(&b.0));
         let other_frames: BTreeSet<&str> = self

@@ -27,37 +27,73 @@ const OP_CONNECTION: u8 = 0x07;
 /// chunk is 768 KiB; larger chunks grow the buffer as they decompress).
 const CHUNK_RESERVE: usize = 4 << 20;
 
+/// Why bytes are not a ROS 1 bag this reader can read.
 #[derive(Debug, Error, PartialEq, Eq)]
 pub enum BagError {
+    /// The file does not start with the bag v2.0 magic line.
     #[error("not a ROS 1 bag v2.0 (the file does not start with `#ROSBAG V2.0`)")]
     NotABag,
+    /// A length read from the file asks for more bytes than remain.
     #[error("truncated: {what} at byte {offset} needs {needed} bytes but only {available} remain")]
     Truncated {
+        /// What was being read.
         what: &'static str,
+        /// Where it starts (in the file, or in the decompressed chunk).
         offset: u64,
+        /// The bytes it needs.
         needed: u64,
+        /// The bytes that remain.
         available: u64,
     },
+    /// A record's header is malformed or lacks a field its type needs, or a record is of a type not
+    /// expected where it is.
     #[error("corrupt record at byte {offset}: {detail}")]
-    BadRecord { offset: u64, detail: String },
+    BadRecord {
+        /// Where the record starts.
+        offset: u64,
+        /// What is wrong.
+        detail: String,
+    },
+    /// A chunk is compressed with something other than none, bz2 or lz4.
     #[error(
         "chunk at byte {offset} uses compression `{compression}`; cdsp reads none, bz2 and lz4"
     )]
-    UnknownCompression { offset: u64, compression: String },
+    UnknownCompression {
+        /// Where the chunk starts in the file.
+        offset: u64,
+        /// The chunk's `compression` field.
+        compression: String,
+    },
+    /// A chunk does not decompress to its announced size, or a record inside it is broken.
     #[error("corrupt {compression} chunk at byte {offset}: {detail}")]
     BadChunk {
+        /// Where the chunk starts in the file.
         offset: u64,
+        /// The chunk's compression.
         compression: String,
+        /// What is wrong (with offsets inside the decompressed chunk).
         detail: String,
     },
+    /// The bag header has no index position: the recorder did not close the bag.
     #[error("the bag was not closed (its header has no index position); `rosbag reindex` repairs such bags")]
     Unindexed,
+    /// The bag header's index position lies beyond the end of the file (a truncated copy).
     #[error("truncated: the bag header puts the index at byte {index_pos} but the file ends at byte {len}")]
-    IndexPastEnd { index_pos: u64, len: u64 },
+    IndexPastEnd {
+        /// The index position the header gives.
+        index_pos: u64,
+        /// The file's length.
+        len: u64,
+    },
+    /// The file holds another number of chunks, chunk index records or index connections than the bag
+    /// header announces.
     #[error("incomplete: the bag header announces {expected} {what} but the file holds {found}")]
     Incomplete {
+        /// What was counted.
         what: &'static str,
+        /// The count the header announces.
         expected: u64,
+        /// The count found.
         found: u64,
     },
 }
@@ -65,11 +101,15 @@ pub enum BagError {
 /// A connection: one publisher's topic with its message type.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Connection {
+    /// The connection id message records refer to.
     pub id: u32,
+    /// The topic.
     pub topic: String,
     /// ROS 1 spelling, e.g. `tf2_msgs/TFMessage`.
     pub type_name: String,
+    /// The message type's MD5 sum (how ROS checks that both ends agree on the type).
     pub md5sum: String,
+    /// The full message definition text.
     pub message_definition: String,
 }
 
@@ -251,25 +291,34 @@ impl<'a> Iterator for Records<'a> {
 
 /// One piece of decoding work, in file order: a chunk, or a connection or message record outside chunks.
 pub enum Unit<'a> {
+    /// A chunk record, its records still compressed.
     Chunk(Record<'a>),
+    /// A connection or message record outside any chunk.
     Plain(Record<'a>),
 }
 
 /// A record inside a unit, its header parsed.
 #[derive(Debug, PartialEq)]
 pub enum Inner<'a> {
+    /// A message record.
     Message {
         /// The record's offset, for errors.
         offset: u64,
+        /// The connection it was published on.
         conn: u32,
+        /// The time the recorder received it, nanoseconds.
         time_ns: u64,
+        /// The serialized message.
         data: &'a [u8],
     },
     /// A connection record. Only its id is checked here: a record repeating a known connection is not
     /// read further (the first record of a connection is the one that counts).
     Connection {
+        /// The record's offset, for errors.
         offset: u64,
+        /// The connection id.
         id: u32,
+        /// The connection, or why it could not be read.
         connection: Result<Connection, BagError>,
     },
 }

@@ -22,7 +22,9 @@ pub trait Decoder: Sync {
     type Conn: Clone + Send + Sync;
     /// The decoded messages of one unit, in file order.
     type Batch: Default + Send;
+    /// Why a message does not decode.
     type Error: Send;
+    /// Works out what decoding the messages of `connection` needs (e.g. whether to decode them at all).
     fn conn(&self, connection: &Connection) -> Self::Conn;
     /// A message on `conn` received at `time_ns`.
     fn message(
@@ -36,10 +38,13 @@ pub trait Decoder: Sync {
 
 /// Receives, in file order, each connection (its first record) and each unit's batch.
 pub trait Sink<D: Decoder>: Send {
+    /// What stops the reading: a bag, decoding or sink error.
     type Error: From<BagError> + From<D::Error> + Send;
+    /// A connection, at its first record; an error stops the reading.
     fn connection(&mut self, connection: &Connection) -> Result<(), Self::Error>;
     /// `messages` more messages on connection `conn` (decoded or not).
     fn count(&mut self, conn: u32, messages: u64);
+    /// The decoded messages of the next unit.
     fn batch(&mut self, batch: D::Batch);
     /// The bytes in `span` (offsets in the bag) are not needed for now: read already, or touched by the
     /// walk only (a later read finds them in the file again).

@@ -6,23 +6,32 @@
 use crate::sources::ros_topics::{FrameTable, StampedPoint, StampedTransform, Transform};
 use thiserror::Error;
 
+/// Why a message's bytes do not decode as the type its connection names.
 #[derive(Debug, Error, PartialEq, Eq)]
 pub enum WireError {
+    /// A field or count asks for more bytes than the message has left.
     #[error("message ends early: {what} at byte {offset} needs {needed} bytes, {available} left")]
     UnexpectedEnd {
+        /// The field being read.
         what: &'static str,
+        /// Where it starts in the message.
         offset: usize,
+        /// The bytes it needs.
         needed: usize,
+        /// The bytes left.
         available: usize,
     },
+    /// A string field (a frame name) is not UTF-8; the byte offset where it starts.
     #[error("string at byte {0} is not UTF-8")]
     BadString(usize),
+    /// Bytes remain after the last field: the message is probably of another type.
     #[error("message has {0} bytes left over after the last field (is the type right?)")]
     TrailingBytes(usize),
 }
 
 /// What a decoder keeps of a frame name: the name itself, or a number standing for it.
 pub trait FrameNames<'a> {
+    /// What stands for a name.
     type Id: Copy;
     /// The name found in `field`; `None` when it is not UTF-8.
     fn id(&mut self, name: &'a [u8], field: Field) -> Option<Self::Id>;
@@ -33,6 +42,7 @@ pub trait FrameNames<'a> {
 pub enum Field {
     /// The header's `frame_id` (a transform's parent).
     Header,
+    /// A transform's `child_frame_id`.
     Child,
 }
 

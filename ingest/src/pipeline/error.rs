@@ -9,7 +9,8 @@ pub enum PipelineError {
     /// The recording has no joint tracks at all.
     #[error("the recording holds no joint tracks (no skeleton data was found)")]
     NoTracks,
-    /// The joint asked for (`--joint`) is not in the recording.
+    /// The joint asked for (`--joint`, else [`crate::pipeline::select::DEFAULT_JOINT`]) is not in the
+    /// recording.
     #[error("no joint {joint:?} in the recording; joints that exist: {}", .available.join(", "))]
     NoSuchJoint {
         /// The joint asked for (canonical name).

@@ -28,7 +28,7 @@ pub struct Selection<'a> {
 pub const DEFAULT_JOINT: &str = "right_hand";
 
 /// Chooses the joint and the user (module rules); fails when the recording has no tracks or the
-/// joint or user asked for is not in it. `zero_is_untracked` as in [`super::tracking::Limits`], for counting tracked samples.
+/// joint (asked for or the default) or the user asked for is not in it. `zero_is_untracked` as in [`super::tracking::Limits`], for counting tracked samples.
 pub fn select<'a>(
     recording: &'a Recording,
     joint: Option<&str>,

@@ -5,6 +5,7 @@ use crate::name::RecordingName;
 use crate::viewer::{Target, Viewer, ViewerError};
 use std::path::{Path, PathBuf};
 
+/// Where a tool sends a Rerun recording of its run; at most one of the options.
 #[derive(Debug, Clone, Default, clap::Args)]
 #[group(multiple = false)]
 pub struct ViewerArgs {

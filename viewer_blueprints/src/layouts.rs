@@ -18,13 +18,19 @@ use rerun::{TimePoint, Timeline};
 /// One layout per stage, plus the robot view of a replay.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub enum Layout {
+    /// `cdsp-ingest`: the skeleton, the chosen joint and the demonstrations cut from it.
     Ingest,
+    /// `cdsp-learn`: the fit's objective, data error and constraint margin per iteration, the vector
+    /// field and the certificate.
     Learn,
+    /// `cdsp-replay`: the scene of rollouts, their summary and the events log.
     Replay,
+    /// A replay's robot run: the Baxter arm with the rollouts and the goal, its joint angles and report.
     Baxter,
 }
 
 impl Layout {
+    /// Every layout, in declaration order.
     pub const ALL: [Layout; 4] = [
         Layout::Ingest,
         Layout::Learn,
@@ -42,6 +48,7 @@ impl Layout {
         }
     }
 
+    /// The `.rbl` file name `write-blueprints` saves the layout as.
     pub fn file_name(self) -> String {
         format!("{}.rbl", self.name())
     }

@@ -12,11 +12,14 @@ const NAMED_FILES: usize = 2;
 /// every run on the same inputs, on any machine, and differs between inputs that only share a file name.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct RecordingName {
+    /// The name shown in the viewer's sources panel.
     pub name: String,
+    /// The recording id; recordings with the same id are merged by the viewer.
     pub id: String,
 }
 
 impl RecordingName {
+    /// A name and id as given.
     pub fn new(name: impl Into<String>, id: impl Into<String>) -> Self {
         Self {
             name: name.into(),

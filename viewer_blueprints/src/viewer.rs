@@ -30,25 +30,49 @@ pub enum Target {
     Stdout,
 }
 
+/// Why a recording could not be opened, sent or written.
 #[derive(Debug, Error)]
 pub enum ViewerError {
+    /// The `.rrd` path cannot be written (it is an input, a directory, ...).
     #[error(transparent)]
     Output(#[from] OutputError),
+    /// `--spawn` was asked for but there is no `rerun` executable on PATH.
     #[error("cannot start the Rerun viewer: `rerun` is not on PATH. Install the matching viewer with `{RERUN_SDK_PIP}`")]
     RerunNotInstalled,
+    /// `rerun` is on PATH but could not be started.
     #[error("cannot start the Rerun viewer: {0}")]
     Spawn(SpawnError),
+    /// The `--connect` URL is not a Rerun proxy address, or its host does not resolve.
     #[error(
         "`{url}` is not a Rerun viewer address (expected e.g. `{}`): {reason}",
         rerun::DEFAULT_CONNECT_URL
     )]
-    BadUrl { url: String, reason: String },
+    BadUrl {
+        /// The URL given.
+        url: String,
+        /// Why it is not usable.
+        reason: String,
+    },
+    /// Nothing accepts a connection at the `--connect` address (checked before any work is done).
     #[error("no Rerun viewer is listening at {url} ({reason}); start one with `rerun` (install: `{RERUN_SDK_PIP}`)")]
-    NoViewer { url: String, reason: String },
+    NoViewer {
+        /// The URL given.
+        url: String,
+        /// The last connection error.
+        reason: String,
+    },
+    /// The Rerun SDK could not set up or log to the recording stream.
     #[error("cannot set up the Rerun recording: {0}")]
     Recording(#[from] RecordingStreamError),
+    /// Encoding the `.rrd` file failed; the file does not appear.
     #[error("cannot write the Rerun recording {path}: {source}")]
-    Encode { path: PathBuf, source: EncodeError },
+    Encode {
+        /// The `.rrd` path.
+        path: PathBuf,
+        /// What the encoder said.
+        source: EncodeError,
+    },
+    /// Flushing the stream at the end failed: a viewer did not receive everything.
     #[error("the Rerun viewer did not receive all data: {0}")]
     Flush(SinkFlushError),
 }
@@ -104,6 +128,7 @@ impl Viewer {
         Ok(Self { stream, file })
     }
 
+    /// The stream to log the recording's data to.
     pub fn stream(&self) -> &RecordingStream {
         &self.stream
     }

@@ -11,23 +11,43 @@ use thiserror::Error;
 /// The integrator, without its step.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Integrator {
+    /// Classic fourth-order Runge–Kutta at a fixed step (the default).
     Rk4,
-    DormandPrince { rtol: f64, atol: f64 },
+    /// Adaptive Dormand–Prince 5(4); the step becomes its largest step.
+    DormandPrince {
+        /// Relative error tolerance per step.
+        rtol: f64,
+        /// Absolute error tolerance per step, in the model's units.
+        atol: f64,
+    },
 }
 
 /// What the user chose; `None` leaves it to the model.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Choices {
+    /// Which integrator runs the field.
     pub integrator: Integrator,
+    /// Integration step (RK4) or largest step (Dormand–Prince), in seconds; default the model's sample
+    /// period.
     pub step_s: Option<f64>,
+    /// Distance from the goal at which a rollout counts as arrived, in the model's units; default 1 % of
+    /// the largest distance of a demonstration's start from the goal.
     pub goal_tolerance: Option<f64>,
+    /// Longest a rollout may run, in seconds; default 5 × the longest demonstration, at least 10 s.
     pub time_limit_s: Option<f64>,
 }
 
+/// A choice (given or taken from the model) that cannot be integrated with.
 #[derive(Debug, Error, PartialEq)]
 pub enum ChoiceError {
+    /// The tolerance, time limit or step is zero, negative or not finite.
     #[error("{what} must be a positive number, got {value}")]
-    NotPositive { what: &'static str, value: f64 },
+    NotPositive {
+        /// The option it came from (`--tol`, `--time-limit`, `--step`).
+        what: &'static str,
+        /// The value found.
+        value: f64,
+    },
 }
 
 /// How to integrate and when to stop, for `model` and its demonstrations.

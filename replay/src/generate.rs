@@ -15,37 +15,62 @@ use rayon::prelude::*;
 use serde::Serialize;
 use thiserror::Error;
 
+/// A request that cannot be generated; nothing is generated then.
 #[derive(Debug, Error)]
 pub enum GenerateError {
+    /// The starts could not be made (bad CSV, grid, box or a non-finite point).
     #[error(transparent)]
     Starts(#[from] StartsError),
+    /// Starts from the demonstrations, or a box around them, were asked for but there are none.
     #[error("{what} needs demonstrations, but the model carries none; give --starts as a CSV file or a box (--start-box)")]
-    NoDemos { what: String },
+    NoDemos {
+        /// The option that needed them (`--starts demos`, `--starts random`, ...).
+        what: String,
+    },
+    /// A goal lies outside the workspace box.
     #[error("goal {goal:?} of {what} is outside the workspace {min:?} .. {max:?}")]
     GoalOutsideWorkspace {
+        /// Whose goal (`the run`, or a task segment with its line).
         what: String,
+        /// The goal.
         goal: Vec<f64>,
+        /// The workspace's lower corner.
         min: Vec<f64>,
+        /// The workspace's upper corner.
         max: Vec<f64>,
     },
+    /// A start lies inside an obstacle of the scene.
     #[error("start {index} {start:?} is inside obstacle {obstacle} (scene line {line}); move the start or the obstacle")]
     StartInsideObstacle {
+        /// Index of the start (or of the task segment).
         index: usize,
+        /// The start.
         start: Vec<f64>,
+        /// The obstacle's name.
         obstacle: String,
+        /// The scene file line of the obstacle.
         line: usize,
     },
+    /// A goal lies inside an obstacle of the scene.
     #[error("goal {goal:?} of {what} is inside obstacle {obstacle} (scene line {line}); no motion can reach it")]
     GoalInsideObstacle {
+        /// Whose goal (`the run`, or a task segment with its line).
         what: String,
+        /// The goal.
         goal: Vec<f64>,
+        /// The obstacle's name.
         obstacle: String,
+        /// The scene file line of the obstacle.
         line: usize,
     },
+    /// A goal has a different number of coordinates than the model.
     #[error("{what} has {got} coordinates but the model is {dim}-D")]
     Dimension {
+        /// Which point (`--goal`, `the model's goal`).
         what: String,
+        /// Its number of coordinates.
         got: usize,
+        /// The model's dimension.
         dim: usize,
     },
 }
@@ -54,11 +79,16 @@ pub enum GenerateError {
 #[derive(Debug, Clone, Serialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum Plan {
+    /// One rollout from each start, all towards one goal.
     Starts {
+        /// Where the rollouts start.
         starts: StartSpec,
+        /// The goal; `None` is the model's training goal.
         goal: Option<Vec<f64>>,
     },
+    /// A task's segments, one after another on one clock.
     Task {
+        /// The parsed task file.
         task: Task,
     },
 }
@@ -66,15 +96,21 @@ pub enum Plan {
 /// Every setting of a run (recorded verbatim in the output metadata).
 #[derive(Debug, Clone, Serialize)]
 pub struct Settings {
+    /// What to generate.
     pub plan: Plan,
+    /// The integrator and its step.
     pub method: Method,
+    /// When a rollout ends (a task segment may set its own time limit).
     pub stop: StopRule,
+    /// Seed of the random starts and of each rollout's perturbation stream.
     pub seed: u64,
+    /// The perturbations applied to every rollout.
     pub perturbations: Vec<PerturbSpec>,
     /// Goals must lie inside this box (from the task file or the command line).
     pub workspace: Option<Aabb>,
     /// The box for random and grid starts; by default the demonstrations' box grown by `start_margin`.
     pub start_box: Option<Aabb>,
+    /// How far the demonstrations' box is grown on every side, as a fraction of its largest side.
     pub start_margin: f64,
 }
 
@@ -84,14 +120,20 @@ pub struct Settings {
 pub enum Event {
     /// The state was translated by `delta`; `sample` is the first sample after the jump.
     Perturbation {
+        /// The first sample after the jump.
         sample: usize,
+        /// Time of that sample, relative to the rollout's start (seconds).
         time_s: f64,
+        /// The translation, in the model's units.
         delta: Vec<f64>,
     },
     /// The arm held still at the goal from the sample before `sample` until `sample`.
     Dwell {
+        /// The sample at the end of the dwell.
         sample: usize,
+        /// When the dwell began, relative to the rollout's start (seconds).
         from_s: f64,
+        /// When it ended, relative to the rollout's start (seconds).
         to_s: f64,
     },
 }
@@ -101,15 +143,21 @@ pub enum Event {
 pub struct Rollout {
     /// `start 3`, or a task segment's name.
     pub label: String,
+    /// The arm of a task segment; `None` for rollouts from starts.
     pub arm: Option<Arm>,
+    /// The first position (coordinates past the model's dimension are 0).
     pub start: [f64; MAX_DIM],
+    /// The goal it was run towards (coordinates past the model's dimension are 0).
     pub goal: [f64; MAX_DIM],
     /// Start time on the run's clock (task segments follow each other).
     pub t0_s: f64,
     /// Sample times relative to `t0_s`.
     pub times_s: Vec<f64>,
+    /// The position at each sample time.
     pub positions: Vec<[f64; MAX_DIM]>,
+    /// Perturbations and dwells, in sample order.
     pub events: Vec<Event>,
+    /// How the rollout ended and how close it came to obstacles.
     pub report: RolloutReport,
 }
 
@@ -123,8 +171,11 @@ impl Rollout {
 /// Where the field came from.
 #[derive(Debug, Clone, Serialize)]
 pub struct Provenance {
+    /// The model file, if the field came from one.
     pub model_path: Option<String>,
+    /// SHA-256 of the model file's bytes (hex), if it came from one.
     pub model_sha256: Option<String>,
+    /// Whether the model's certificate was verified, and its details or why it failed.
     pub certification: Certification,
     /// The model's own records (`cdsp.learn`, and the `cdsp.ingest` record of its demonstrations).
     pub lineage: Option<model::ModelLineage>,
@@ -133,14 +184,22 @@ pub struct Provenance {
 /// The generated result; sinks (MCAP, PNG, Rerun, robot joint states) only read it.
 #[derive(Debug, Clone, Serialize)]
 pub struct Replay {
+    /// The model's dimension (2 or 3).
     pub dim: usize,
+    /// The coordinate frame of every position (the demonstrations').
     pub frame_id: String,
+    /// The settings it was generated with.
     pub settings: Settings,
+    /// Where the field came from.
     pub provenance: Provenance,
+    /// The model's training demonstrations, written beside the rollouts for comparison.
     #[serde(skip)]
     pub demos: Vec<Demonstration>,
+    /// The obstacles the rollouts avoided, if any.
     pub scene: Option<Scene>,
+    /// The generated motions, in start (or segment) order.
     pub rollouts: Vec<Rollout>,
+    /// Counts and extremes over all rollouts' reports.
     pub summary: Summary,
 }
 
@@ -159,11 +218,17 @@ impl Replay {
 
 /// Everything needed to generate a [`Replay`].
 pub struct Request<'a> {
+    /// The field that is integrated, steered towards each rollout's goal.
     pub field: &'a dyn GoalField,
+    /// The model's demonstrations (starts for `--starts demos`, the default start box).
     pub demos: Vec<Demonstration>,
+    /// The coordinate frame of the positions.
     pub frame_id: String,
+    /// Obstacles to avoid, if any.
     pub scene: Option<Scene>,
+    /// Every setting of the run.
     pub settings: Settings,
+    /// Where the field came from.
     pub provenance: Provenance,
 }
 

@@ -16,12 +16,16 @@ use thiserror::Error;
 
 use contract::topics::{EVENTS, GOALS};
 
+/// Why a replay could not be written; no file appears at the output path.
 #[derive(Debug, Error)]
 pub enum SinkError {
+    /// Writing the MCAP file failed (disk full, closed pipe, …).
     #[error(transparent)]
     Write(#[from] WriterError),
+    /// The output cannot be created or committed (it names an input, its directory is missing, …).
     #[error(transparent)]
     Output(#[from] contract::OutputError),
+    /// An event or a metadata value could not be encoded as JSON.
     #[error("JSON encoding failed: {0}")]
     Json(#[from] serde_json::Error),
 }

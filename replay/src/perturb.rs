@@ -10,6 +10,7 @@ use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
 use thiserror::Error;
 
+/// A `--perturb` text that is not `step=N,max=M`; the message says what is wrong.
 #[derive(Debug, Error, PartialEq)]
 #[error("--perturb {spec:?}: {problem} (expected e.g. step=50,max=1.0)")]
 pub struct PerturbError {
@@ -20,7 +21,9 @@ pub struct PerturbError {
 /// One scheduled perturbation: after `step` integration steps, a kick of length up to `max`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct PerturbSpec {
+    /// Integration steps before the kick.
     pub step: usize,
+    /// Largest kick length, in the model's units (finite, ≥ 0).
     pub max: f64,
 }
 

@@ -16,17 +16,29 @@ use thiserror::Error;
 /// The record as written (`mcap_sink::metadata`).
 #[derive(Serialize)]
 pub struct ReplayRecord<'a> {
+    /// The version of the tools that wrote it.
     pub tool_version: &'a str,
+    /// The model file the field came from, if any.
     pub model_path: &'a Option<String>,
+    /// SHA-256 of the model file (hex), if any.
     pub model_sha256: &'a Option<String>,
+    /// Whether the model's certificate was verified.
     pub certified: bool,
+    /// The verified certificate's details, or why it failed.
     pub certification: &'a Certification,
+    /// The model's `cdsp.learn` record, its demonstrations' `cdsp.ingest` record and its provenance.
     pub lineage: &'a Option<ModelLineage>,
+    /// The model's dimension.
     pub dim: usize,
+    /// The coordinate frame of the positions.
     pub frame_id: &'a str,
+    /// Every setting of the run.
     pub settings: &'a Settings,
+    /// The obstacles, if any.
     pub scene: &'a Option<Scene>,
+    /// Totals over the rollouts.
     pub summary: &'a Summary,
+    /// One row per rollout, in rollout order.
     pub rollouts: Vec<TableRow<'a>>,
 }
 
@@ -94,19 +106,29 @@ struct StoredLineage {
     model_provenance: Provenance,
 }
 
+/// Why `cdsp-replay info` cannot read a rollouts file.
 #[derive(Debug, Error)]
 pub enum InfoError {
+    /// The file is not a readable MCAP file, or has no `cdsp.replay` record.
     #[error(transparent)]
     Read(#[from] ReadError),
+    /// The record is there but its values do not parse.
     #[error("{path}: the cdsp.replay record is not readable: {detail}")]
-    Record { path: PathBuf, detail: String },
+    Record {
+        /// The file.
+        path: PathBuf,
+        /// What did not parse.
+        detail: String,
+    },
 }
 
 /// A model's lineage followed by the rollouts made from it (`lineage` keys plus `rollouts`).
 #[derive(Debug, Clone, Serialize)]
 pub struct RolloutLineage {
+    /// The model's lineage (recording, demonstrations, model).
     #[serde(flatten)]
     pub model: Lineage,
+    /// The rollouts file and its SHA-256, if one was written.
     pub rollouts: Option<FileRef>,
 }
 
@@ -123,10 +145,15 @@ impl fmt::Display for RolloutLineage {
 /// `cdsp-replay info`: what a rollouts file was made from (`--json` prints it as is).
 #[derive(Debug, Clone, Serialize)]
 pub struct RolloutsInfo {
+    /// The rollouts file's path.
     pub rollouts: String,
+    /// Whether the model's certificate was verified when the rollouts were made.
     pub certified: bool,
+    /// The record's `summary`, as stored.
     pub summary: serde_json::Value,
+    /// The record's `settings`, as stored.
     pub settings: serde_json::Value,
+    /// What the rollouts were made from.
     pub lineage: RolloutLineage,
 }
 
@@ -183,11 +210,17 @@ impl fmt::Display for RolloutsInfo {
 
 /// What `cdsp-replay` prints after a run (`--json`: the object of `docs/pipeline.md`).
 pub struct RunSummary<'a> {
+    /// The rollouts file written, if any.
     pub mcap: Option<&'a Path>,
+    /// The PNG of the rollouts written, if any.
     pub plot: Option<&'a Path>,
+    /// The PNG of the robot's joint angles written, if any.
     pub joints_plot: Option<&'a Path>,
+    /// The model file.
     pub model_path: &'a Path,
+    /// The loaded model (its hash, certification and provenance).
     pub model: &'a model::LoadedModel,
+    /// What was generated.
     pub replay: &'a Replay,
     /// The SHA-256 of the rollouts file written (`mcap`).
     pub rollouts_sha256: Option<String>,
@@ -207,6 +240,7 @@ impl RunSummary<'_> {
         RolloutLineage { model, rollouts }
     }
 
+    /// The `--json` object: outputs, model, summary and lineage.
     pub fn json(&self) -> serde_json::Value {
         let path = |p: Option<&Path>| p.map(|p| p.display().to_string());
         serde_json::json!({

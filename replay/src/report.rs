@@ -9,12 +9,15 @@ use serde::Serialize;
 /// What happened to one rollout.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct RolloutReport {
+    /// Why the integration stopped.
     pub end: EndReason,
+    /// It stopped within the goal tolerance.
     pub converged: bool,
     /// Distance from the goal at the last sample.
     pub final_error: f64,
     /// First time within the goal tolerance (seconds since the rollout's start).
     pub time_to_goal_s: Option<f64>,
+    /// Length of the polyline through the samples, in the model's units.
     pub path_length: f64,
     /// Smallest distance to any obstacle surface over the samples (`None` without obstacles).
     pub min_clearance: Option<f64>,
@@ -23,6 +26,7 @@ pub struct RolloutReport {
     /// Not converged and not moving: blocked by the step guard, or it covered less than the goal
     /// tolerance over the last tenth of the time limit (a spurious equilibrium, e.g. a potential's saddle).
     pub stuck: bool,
+    /// Number of samples.
     pub samples: usize,
 }
 
@@ -84,20 +88,32 @@ pub fn assess(
 /// Totals over all rollouts.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Summary {
+    /// Number of rollouts.
     pub rollouts: usize,
+    /// Rollouts that converged.
     pub converged: usize,
+    /// `converged / rollouts` (0 without rollouts).
     pub converged_share: f64,
+    /// Rollouts with a sample inside an obstacle.
     pub penetrating: usize,
+    /// Rollouts reported stuck.
     pub stuck: usize,
+    /// Rollouts whose integration diverged.
     pub diverged: usize,
+    /// Rollouts stopped by the time limit.
     pub time_limit: usize,
+    /// Smallest clearance over all rollouts (`None` without obstacles).
     pub min_clearance: Option<f64>,
+    /// Mean time to goal of the converged rollouts, in seconds (`None` if none converged).
     pub mean_time_to_goal_s: Option<f64>,
+    /// Longest time to goal of the converged rollouts, in seconds (`None` if none converged).
     pub max_time_to_goal_s: Option<f64>,
+    /// Mean path length over all rollouts (0 without rollouts).
     pub mean_path_length: f64,
 }
 
 impl Summary {
+    /// The totals of `reports`.
     pub fn of<'a>(reports: impl IntoIterator<Item = &'a RolloutReport>) -> Self {
         let reports: Vec<&RolloutReport> = reports.into_iter().collect();
         let n = reports.len();

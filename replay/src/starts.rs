@@ -9,29 +9,51 @@ use serde::Serialize;
 use std::path::{Path, PathBuf};
 use thiserror::Error;
 
+/// Starts that cannot be made.
 #[derive(Debug, Error)]
 pub enum StartsError {
+    /// The `--starts` text is none of the known forms (and not an existing file); holds the text.
     #[error(
         "--starts {0:?} is not understood: use demos, random:N, grid:NxN[xN] or a CSV file path"
     )]
     Unknown(String),
+    /// A `random:N` or `grid:` spec with a bad count, too many rollouts or the wrong number of axes.
     #[error("--starts {spec:?}: {problem}")]
-    BadSpec { spec: String, problem: String },
-    #[error("cannot read starts file {path}: {source}")]
-    Io {
-        path: PathBuf,
-        source: std::io::Error,
-    },
-    #[error("starts file {path}, line {line}: {problem}")]
-    BadLine {
-        path: PathBuf,
-        line: usize,
+    BadSpec {
+        /// The spec as given.
+        spec: String,
+        /// What is wrong with it.
         problem: String,
     },
+    /// The starts file cannot be opened.
+    #[error("cannot read starts file {path}: {source}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The error opening it.
+        source: std::io::Error,
+    },
+    /// A line of the starts file is not `dim` numbers (or the CSV cannot be read there).
+    #[error("starts file {path}, line {line}: {problem}")]
+    BadLine {
+        /// The file.
+        path: PathBuf,
+        /// The line (1-based; 0 if the reader did not know it).
+        line: usize,
+        /// What is wrong with it.
+        problem: String,
+    },
+    /// A start has a NaN or infinite coordinate.
     #[error(
         "start {index} is not finite: {point:?} (NaN or infinite coordinates cannot be integrated)"
     )]
-    NotFinite { index: usize, point: Vec<f64> },
+    NotFinite {
+        /// Index of the start.
+        index: usize,
+        /// Its coordinates.
+        point: Vec<f64>,
+    },
+    /// There are no starts (an empty file or list); the text says where.
     #[error("no starts: {0}")]
     Empty(String),
 }
@@ -39,24 +61,42 @@ pub enum StartsError {
 /// A list of numbers or a box given as text (`--goal`, `--workspace`, `--start-box`); `what` names the option.
 #[derive(Debug, Error)]
 pub enum ParseError {
+    /// An item between commas is not a number.
     #[error("{what}: {text:?} is not a number")]
     NotANumber {
+        /// The option.
         what: String,
+        /// The item.
         text: String,
+        /// Why it does not parse.
         source: std::num::ParseFloatError,
     },
+    /// A number is NaN or infinite.
     #[error("{what}: {value} is not a finite number")]
-    NotFinite { what: String, value: f64 },
+    NotFinite {
+        /// The option.
+        what: String,
+        /// The number.
+        value: f64,
+    },
+    /// A box has other than `2 × dim` numbers.
     #[error("{what} needs {} numbers for a {dim}-D model (min then max), got {got}", 2 * dim)]
     BoxSize {
+        /// The option.
         what: String,
+        /// The model's dimension.
         dim: usize,
+        /// How many numbers were given.
         got: usize,
     },
+    /// A box's max is not above its min on some axis.
     #[error("{what}: every max must exceed its min ({min:?} .. {max:?})")]
     BoxInverted {
+        /// The option.
         what: String,
+        /// The lower corner given.
         min: Vec<f64>,
+        /// The upper corner given.
         max: Vec<f64>,
     },
 }
@@ -92,14 +132,21 @@ pub const MAX_STARTS: usize = 100_000;
 #[derive(Debug, Clone, PartialEq, Serialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum StartSpec {
+    /// Each demonstration's first sample (`demos`, the default).
     Demos,
+    /// `random:N`: points uniform in the start box, from the run's seed.
     Random {
+        /// Number of starts (1 ..= [`MAX_STARTS`]).
         count: usize,
     },
+    /// `grid:NxN[xN]`: a regular grid over the start box.
     Grid {
+        /// Points per axis, one count per dimension.
         counts: Vec<usize>,
     },
+    /// A CSV file of `x,y[,z]` lines.
     File {
+        /// The file.
         path: PathBuf,
     },
     /// Points given by a program (the first `dim` coordinates of each are used); the CLI reads them from a file.
@@ -163,7 +210,9 @@ impl std::str::FromStr for StartSpec {
 /// An axis-aligned box (used for random and grid starts and for the goal workspace).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct Aabb {
+    /// The lower corner (coordinates past the data's dimension are 0).
     pub min: [f64; MAX_DIM],
+    /// The upper corner (coordinates past the data's dimension are 0).
     pub max: [f64; MAX_DIM],
 }
 
@@ -216,6 +265,7 @@ impl Aabb {
         Some(Self { min, max })
     }
 
+    /// Whether `x` (its coordinates, up to `MAX_DIM`) lies in the box, faces included.
     pub fn contains(&self, x: &[f64]) -> bool {
         x.iter()
             .enumerate()

@@ -24,36 +24,60 @@ use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use thiserror::Error;
 
+/// A task file that cannot be used.
 #[derive(Debug, Error)]
 pub enum TaskError {
+    /// The file cannot be read.
     #[error("cannot read task file {path}: {source}")]
     Io {
+        /// The file.
         path: PathBuf,
+        /// The error reading it.
         source: std::io::Error,
     },
+    /// Not valid TOML, or a key or type the format does not have.
     #[error("task file {path}: {message}")]
-    Syntax { path: PathBuf, message: String },
+    Syntax {
+        /// The file.
+        path: PathBuf,
+        /// toml's message (with line, column and the offending line).
+        message: String,
+    },
+    /// A value is wrong: a point of the wrong length or not finite, an inverted workspace, a negative
+    /// dwell, a time limit that is not positive, or an arm's first segment without a start or home.
     #[error("task file {path}, line {line}: {what}: field `{field}` {problem}")]
     Invalid {
+        /// The file.
         path: PathBuf,
+        /// The line of the table the value is in.
         line: usize,
+        /// The table (`workspace`, `home`, `segment 2 (pick)`).
         what: String,
+        /// The field.
         field: String,
+        /// What is wrong with it.
         problem: String,
     },
+    /// The file has no segments.
     #[error("task file {path} has no [[segment]] tables")]
-    Empty { path: PathBuf },
+    Empty {
+        /// The file.
+        path: PathBuf,
+    },
 }
 
 /// Which arm a segment moves.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Arm {
+    /// The left arm (`left`).
     Left,
+    /// The right arm (`right`).
     Right,
 }
 
 impl Arm {
+    /// The name used in task files and messages: `left` or `right`.
     pub fn name(self) -> &'static str {
         match self {
             Arm::Left => "left",
@@ -101,14 +125,19 @@ struct SegmentEntry {
 /// One reaching motion of a task.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Segment {
+    /// The segment's name (used as the rollout's label).
     pub name: String,
+    /// The arm that moves.
     pub arm: Arm,
+    /// Where it goes, in the model's frame (coordinates past the model's dimension are 0).
     pub goal: [f64; MAX_DIM],
     /// `None`: continue from where this arm's previous segment ended (or from its home).
     pub start: Option<[f64; MAX_DIM]>,
+    /// How long the arm holds still at the end, in seconds (0 for none).
     pub dwell_s: f64,
     /// Overrides the run's time limit for this segment.
     pub time_limit_s: Option<f64>,
+    /// The task file line of the segment's table, for messages.
     #[serde(skip)]
     pub line: usize,
 }
@@ -116,10 +145,15 @@ pub struct Segment {
 /// A parsed task.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Task {
+    /// The file's `name`, or else its file stem.
     pub name: String,
+    /// The box every goal must lie in, if the file has `[workspace]`.
     pub workspace: Option<Aabb>,
+    /// Where the left arm starts if its first segment has no start.
     pub home_left: Option<[f64; MAX_DIM]>,
+    /// Where the right arm starts if its first segment has no start.
     pub home_right: Option<[f64; MAX_DIM]>,
+    /// The segments, in the order they run.
     pub segments: Vec<Segment>,
 }
 
@@ -132,6 +166,7 @@ fn line_of(text: &str, offset: usize) -> usize {
 }
 
 impl Task {
+    /// Reads and parses the task file at `path` for a `dim`-D model.
     pub fn load(path: &Path, dim: usize) -> Result<Self, TaskError> {
         let text = std::fs::read_to_string(path).map_err(|source| TaskError::Io {
             path: path.into(),
@@ -174,6 +209,7 @@ impl Task {
         })
     }
 
+    /// The home of `arm`, if the file gives one.
     pub fn home(&self, arm: Arm) -> Option<[f64; MAX_DIM]> {
         match arm {
             Arm::Left => self.home_left,

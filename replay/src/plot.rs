@@ -15,14 +15,19 @@ use std::path::Path;
 use std::sync::OnceLock;
 use thiserror::Error;
 
+/// Why a picture could not be made; no file appears at its path.
 #[derive(Debug, Error)]
 pub enum PlotError {
+    /// plotters failed to draw; holds its error.
     #[error("drawing failed: {0}")]
     Draw(String),
+    /// The font compiled into the binary could not be registered.
     #[error("cannot register the built-in font: {0}")]
     Font(String),
+    /// The output cannot be created or committed (it names an input, its directory is missing, …).
     #[error(transparent)]
     Output(#[from] contract::OutputError),
+    /// The pixels could not be encoded or written as a PNG.
     #[error("PNG encoding failed: {0}")]
     Encode(#[from] image::ImageError),
 }
@@ -47,8 +52,9 @@ type Area<'a> = DrawingArea<BitMapBackend<'a>, Shift>;
 type Chart<'c, 'a> =
     ChartContext<'c, BitMapBackend<'a>, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
 
-/// Size of the picture in pixels.
+/// Size of a 2-D model's picture in pixels (width, height).
 pub const SIZE_2D: (u32, u32) = (1000, 900);
+/// Size of a 3-D model's picture (three views side by side) in pixels (width, height).
 pub const SIZE_3D: (u32, u32) = (1800, 700);
 /// Streamline seeds per axis (2-D).
 const STREAM_SEEDS: usize = 18;

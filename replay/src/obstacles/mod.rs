@@ -13,8 +13,9 @@ pub use scene::{Scene, SceneError};
 use serde::Serialize;
 pub use shape::{Body, Shape};
 
-/// The paper's defaults (Experiment 5).
+/// The potential's default strength `eta`: the paper's (Experiment 5).
 pub const DEFAULT_ETA: f64 = 0.01;
+/// The potential's default range of influence `D` in world units: the paper's 0.1 m (Experiment 5).
 pub const DEFAULT_INFLUENCE: f64 = 0.1;
 
 /// How obstacles change the field.
@@ -22,21 +23,30 @@ pub const DEFAULT_INFLUENCE: f64 = 0.1;
 #[serde(tag = "method", rename_all = "snake_case")]
 pub enum AvoidanceMethod {
     /// `x_dot = f(x) - sum_i grad V_i(x)`, `V_i = eta/2 (1/d_i - 1/D_i)^2` within `D_i` (docs/replay.md, "Scene files").
-    Potential { eta: f64 },
+    Potential {
+        /// The potential's strength (positive).
+        eta: f64,
+    },
     /// `x_dot = M(x) f(x)` (Khansari-Zadeh & Billard 2012); `reactivity` is their rho.
-    Modulation { reactivity: f64 },
+    Modulation {
+        /// The paper's rho (positive): larger values start turning the flow farther from a surface.
+        reactivity: f64,
+    },
 }
 
 /// One obstacle of a scene.
 #[derive(Debug, Clone, Serialize)]
 pub struct Obstacle {
+    /// The scene file's `name`, or `<kind><k>` (e.g. `sphere0`) without one.
     pub name: String,
+    /// Its geometry.
     pub shape: Shape,
     /// The potential's range of influence `D_i` (unused by modulation).
     pub influence: f64,
     /// Line of the obstacle's table in the scene file (for messages).
     #[serde(skip)]
     pub line: usize,
+    /// The shape ready for distance queries.
     #[serde(skip)]
     pub body: Body,
 }
@@ -64,6 +74,7 @@ pub struct Avoiding<'a> {
 }
 
 impl<'a> Avoiding<'a> {
+    /// `field` with the obstacles of `scene` applied by its method.
     pub fn new(field: &'a dyn VectorField, scene: &'a Scene) -> Self {
         Self { field, scene }
     }

@@ -18,31 +18,56 @@ use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use thiserror::Error;
 
+/// A scene file that cannot be used.
 #[derive(Debug, Error)]
 pub enum SceneError {
+    /// The file cannot be read.
     #[error("cannot read scene file {path}: {source}")]
     Io {
+        /// The file.
         path: PathBuf,
+        /// The error reading it.
         source: std::io::Error,
     },
+    /// Not valid TOML, or a key or type the format does not have.
     #[error("scene file {path}: {message}")]
-    Syntax { path: PathBuf, message: String },
+    Syntax {
+        /// The file.
+        path: PathBuf,
+        /// toml's message (with line, column and the offending line).
+        message: String,
+    },
+    /// A value is wrong: not positive or not finite, a centre of other than 2 or 3 numbers, a field
+    /// the obstacle's kind needs is missing.
     #[error("scene file {path}, line {line}: {what}: field `{field}` {problem}")]
     Invalid {
+        /// The file.
         path: PathBuf,
+        /// The line of the obstacle's table (or of a top-level field).
         line: usize,
+        /// The obstacle (`obstacle 1 (cup, sphere)`) or `scene`.
         what: String,
+        /// The field.
         field: String,
+        /// What is wrong with it.
         problem: String,
     },
+    /// A point obstacle in a modulation scene: modulation needs a body with a surface.
     #[error("scene file {path}: modulation needs bodies, but obstacle {what} (line {line}) is a point; use a sphere")]
     PointForModulation {
+        /// The file.
         path: PathBuf,
+        /// The line of the obstacle's table.
         line: usize,
+        /// The obstacle (`obstacle 1 (p, point)`).
         what: String,
     },
+    /// The file has no obstacles.
     #[error("scene file {path} lists no obstacles (add [[obstacle]] tables)")]
-    Empty { path: PathBuf },
+    Empty {
+        /// The file.
+        path: PathBuf,
+    },
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize)]
@@ -88,7 +113,9 @@ struct ObstacleEntry {
 /// The obstacles and the method that avoids them.
 #[derive(Debug, Clone, Serialize)]
 pub struct Scene {
+    /// How the obstacles change the field, with its parameters.
     pub method: AvoidanceMethod,
+    /// The obstacles, in file order.
     pub obstacles: Vec<Obstacle>,
 }
 
@@ -101,6 +128,7 @@ fn line_of(text: &str, offset: usize) -> usize {
 }
 
 impl Scene {
+    /// Reads and parses the scene file at `path`.
     pub fn load(path: &Path) -> Result<Self, SceneError> {
         let text = std::fs::read_to_string(path).map_err(|source| SceneError::Io {
             path: path.into(),

@@ -10,17 +10,24 @@ use serde::{Deserialize, Serialize};
 pub enum Shape {
     /// The paper's point obstacle: distance is `|x - o|`.
     Point {
+        /// The point (z is 0 in a 2-D scene).
         center: [f64; 3],
     },
+    /// A ball.
     Sphere {
+        /// Its centre (z is 0 in a 2-D scene).
         center: [f64; 3],
+        /// Its radius (positive).
         radius: f64,
     },
     /// A box with half extents along its own axes, turned by roll, pitch, yaw (ROS convention:
     /// `R = Rz(yaw) Ry(pitch) Rx(roll)`, mapping box axes into the world).
     Box {
+        /// Its centre (z is 0 in a 2-D scene).
         center: [f64; 3],
+        /// Half its extent along each of its own axes (positive; z is 1 in a 2-D scene).
         half_size: [f64; 3],
+        /// Roll, pitch and yaw in radians.
         rpy: [f64; 3],
     },
 }
@@ -28,6 +35,7 @@ pub enum Shape {
 /// A shape with its rotation precomputed, ready for millions of distance queries.
 #[derive(Debug, Clone)]
 pub struct Body {
+    /// The shape.
     pub shape: Shape,
     center: Vector3<f64>,
     /// World-from-box rotation (identity for points and spheres).
@@ -35,6 +43,7 @@ pub struct Body {
 }
 
 impl Body {
+    /// `shape` with its rotation computed.
     pub fn new(shape: Shape) -> Self {
         let (center, rotation) = match &shape {
             Shape::Point { center } | Shape::Sphere { center, .. } => {

@@ -45,37 +45,62 @@ pub fn gripper_topic(side: Side) -> String {
     format!("/robot/{side}/gripper")
 }
 
+/// Why the replay's motions cannot be turned into joint trajectories.
 #[derive(Debug, Error)]
 pub enum RobotError {
+    /// The URDF has no chain with Baxter's joints for an arm.
     #[error(transparent)]
     Arm(#[from] ArmError),
+    /// The IK options are rejected by the solver.
     #[error("IK settings: {0}")]
     Options(IkError),
+    /// The model is not 3-D.
     #[error("the robot follows 3-D paths, but the model is {dim}-D")]
-    NotThreeD { dim: usize },
+    NotThreeD {
+        /// The model's dimension.
+        dim: usize,
+    },
+    /// No rollout moves an arm the setup allows (e.g. `--arm right` with a task for the left arm only).
     #[error("nothing for the robot to do: the replay has no motion for the {arms} arm")]
-    NoMotion { arms: String },
+    NoMotion {
+        /// The arm asked for (`left`, `right`, or `left or right`).
+        arms: String,
+    },
+    /// Two rollouts would move one arm at the same time.
     #[error(
         "rollouts {earlier} ({earlier_label}) and {later} ({later_label}) both move the {side} arm over the same \
          time; one arm follows one motion at a time: give a --task, or a single start"
     )]
     Overlap {
+        /// The arm.
         side: Side,
+        /// Index of the rollout that moves it first.
         earlier: usize,
+        /// Its label.
         earlier_label: String,
+        /// Index of the rollout that starts before the earlier one has ended.
         later: usize,
+        /// Its label.
         later_label: String,
     },
+    /// A point of a rollout, mapped into the base frame, is out of the arm's reach.
     #[error("segment {label} ({side} arm), mapped into the robot base frame: {error}")]
     Reach {
+        /// The rollout's label.
         label: String,
+        /// The arm.
         side: Side,
+        /// Which point and how far out.
         error: Box<OutOfReach>,
     },
+    /// Inverse kinematics failed along a rollout's path (or its retimed path is not valid).
     #[error("segment {label} ({side} arm): {error}")]
     Ik {
+        /// The rollout's label.
         label: String,
+        /// The arm.
         side: Side,
+        /// The solver's error.
         error: IkError,
     },
 }
@@ -85,11 +110,15 @@ pub enum RobotError {
 pub struct ArmMotion {
     /// Index into `Replay::rollouts`.
     pub rollout: usize,
+    /// The rollout's label.
     pub label: String,
+    /// The arm that follows it.
     pub side: Side,
     /// Stamps of the samples on the robot's clock (ns): the rollout's stamps shifted by the approach.
     pub stamps_ns: Vec<u64>,
+    /// The joint positions and velocities at those stamps, with the IK and speed report.
     pub path: JointPath,
+    /// How close the path's targets came to the limits of the arm's reach.
     pub reach: ReachReport,
     /// How much longer the motion takes than the rollout (1: at the rollout's own pace; see [`timing`]).
     pub slowed_by: f64,
@@ -132,14 +161,19 @@ impl ArmMotion {
 /// Joint trajectories of both arms over a replay.
 #[derive(Debug, Clone)]
 pub struct RobotRun {
+    /// The robot's URDF.
     pub urdf: Urdf,
+    /// Person (model) frame → robot base frame.
     pub frame: Frame,
+    /// Both arms' configurations before the approach.
     pub initial: Initial,
     /// The base → gripper chain of the left and the right arm.
     pub chains: [Chain; 2],
+    /// The move onto the paths before the first motion.
     pub approach: Approach,
     /// In time order.
     pub motions: Vec<ArmMotion>,
+    /// Whether motions were slowed to the joint speed limits.
     pub timing: Timing,
 }
 
@@ -154,9 +188,11 @@ fn index(side: Side) -> usize {
 /// One published robot state: both arms' joints at a stamp, and which motion sample moved an arm there.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RobotState {
+    /// The stamp on the robot's clock (ns).
     pub stamp_ns: u64,
     /// Left arm then right arm, SDK order ([`all_joint_names`](robot::baxter::all_joint_names)).
     pub positions: [f64; 14],
+    /// Joint velocities (rad/s), same order; the arm that holds still has 0.
     pub velocities: [f64; 14],
     /// `(motion, sample)` of the arm that moves at this stamp (`None` during the approach).
     pub sample: Option<(usize, usize)>,

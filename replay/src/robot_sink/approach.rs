@@ -12,8 +12,11 @@ use super::{Initial, RobotState};
 /// would jump from the initial configuration to the path. The task's clock starts when it ends.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Approach {
+    /// Where both arms start: the initial configuration.
     pub from: Initial,
+    /// Where they end: the configurations on the paths' first points.
     pub to: Initial,
+    /// How long the move takes, in seconds (at least [`MIN_APPROACH_S`]).
     pub duration_s: f64,
     /// Sample period of the approach states (the first motion's first step, i.e. the rollout rate).
     pub period_s: f64,
@@ -53,6 +56,7 @@ impl Approach {
             period_s,
         }
     }
+    /// The approach's duration in whole nanoseconds: how much later the task's stamps are published.
     pub fn offset_ns(&self) -> u64 {
         (self.duration_s * 1e9).round() as u64
     }

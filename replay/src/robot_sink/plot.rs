@@ -8,6 +8,7 @@ use plotters::prelude::*;
 use robot::baxter::{self, Side};
 use std::path::Path;
 
+/// Size of the picture in pixels (width, height).
 pub const SIZE: (u32, u32) = (1600, 1500);
 
 const LIMIT_COLOR: RGBColor = RGBColor(215, 60, 50);

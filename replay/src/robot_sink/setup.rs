@@ -13,7 +13,9 @@ use super::Timing;
 /// Both arms' configurations before the first motion.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct Initial {
+    /// The left arm's joint positions (rad), SDK order s0, s1, e0, e1, w0, w1, w2.
     pub left: [f64; 7],
+    /// The right arm's joint positions (rad), same order.
     pub right: [f64; 7],
 }
 
@@ -21,7 +23,9 @@ pub struct Initial {
 #[derive(Debug, Clone, PartialEq, Eq, Error)]
 #[error("initial configuration `{given}`: {why}; give `neutral`, 7 numbers (left arm, in SDK order s0,s1,e0,e1,w0,w1,w2; the right arm mirrors it) or 14 (left then right)")]
 pub struct BadInitial {
+    /// The value as given.
     pub given: String,
+    /// What is wrong with it.
     pub why: String,
 }
 
@@ -37,6 +41,7 @@ impl Initial {
             right: baxter::mirror(&left),
         }
     }
+    /// The configuration of the `side` arm.
     pub fn of(&self, side: Side) -> [f64; 7] {
         match side {
             Side::Left => self.left,
@@ -80,14 +85,18 @@ impl FromStr for Initial {
 /// How the robot follows the replay.
 #[derive(Debug, Clone)]
 pub struct RobotSetup {
+    /// The robot's URDF (the bundled Baxter one unless a file is given).
     pub urdf: Urdf,
     /// Person (model) frame → robot base frame.
     pub frame: Frame,
     /// Only this arm moves (task segments of the other arm are left out); rollouts that name no arm move it.
     /// `None`: each task segment moves its own arm, and rollouts without an arm move the left one.
     pub arm: Option<Side>,
+    /// Both arms' configurations before the approach.
     pub initial: Initial,
+    /// The inverse kinematics options (with a pointing-down gripper task if asked for).
     pub ik: IkOptions,
+    /// Whether motions are slowed to the joint speed limits.
     pub timing: Timing,
 }
 
@@ -97,18 +106,34 @@ pub const SAMPLE_FRAME: &str = include_str!("../../../sample_logs/robot_from_per
 /// Why the robot could not be set up from the command line's choices.
 #[derive(Debug, Error)]
 pub enum SetupError {
+    /// The robot name is not one cdsp knows (only `baxter`).
     #[error(transparent)]
     Robot(#[from] UnknownRobot),
+    /// The arm name is neither `left` nor `right`.
     #[error(transparent)]
     Arm(#[from] UnknownArm),
+    /// The URDF file cannot be read or parsed.
     #[error("URDF {path}: {error}")]
-    Urdf { path: String, error: UrdfError },
+    Urdf {
+        /// The URDF file.
+        path: String,
+        /// What went wrong.
+        error: UrdfError,
+    },
+    /// The frame file cannot be read or parsed, or is not a rigid transform.
     #[error(transparent)]
     Frame(#[from] FrameError),
+    /// The `--initial` value is not understood.
     #[error(transparent)]
     Initial(#[from] BadInitial),
+    /// The URDF lacks one of Baxter's arm chains.
     #[error("URDF {path}: {error}")]
-    Chain { path: String, error: ArmError },
+    Chain {
+        /// The URDF file, or `(bundled Baxter)`.
+        path: String,
+        /// Which chain is wrong.
+        error: ArmError,
+    },
 }
 
 impl RobotSetup {

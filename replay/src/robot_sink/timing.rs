@@ -76,6 +76,7 @@ impl TimeWarp {
         self.knots.iter().all(|&(_, slope)| slope == 1.0)
     }
 
+    /// The warped time of `t` (nanoseconds, as `f64`).
     pub fn apply(&self, t: f64) -> f64 {
         // The last breakpoint at or before t.
         let i = self.knots.partition_point(|&(p, _)| p <= t);

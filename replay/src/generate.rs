@@ -145,9 +145,9 @@ pub struct Rollout {
     pub label: String,
     /// The arm of a task segment; `None` for rollouts from starts.
     pub arm: Option<Arm>,
-    /// The first position (coordinates past the model's dimension are 0).
+    /// The first position (only the first `dim` coordinates count).
     pub start: [f64; MAX_DIM],
-    /// The goal it was run towards (coordinates past the model's dimension are 0).
+    /// The goal it was run towards (only the first `dim` coordinates count).
     pub goal: [f64; MAX_DIM],
     /// Start time on the run's clock (task segments follow each other).
     pub t0_s: f64,

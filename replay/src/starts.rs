@@ -210,9 +210,9 @@ impl std::str::FromStr for StartSpec {
 /// An axis-aligned box (used for random and grid starts and for the goal workspace).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct Aabb {
-    /// The lower corner (coordinates past the data's dimension are 0).
+    /// The lower corner (only the first `dim` coordinates count).
     pub min: [f64; MAX_DIM],
-    /// The upper corner (coordinates past the data's dimension are 0).
+    /// The upper corner (only the first `dim` coordinates count).
     pub max: [f64; MAX_DIM],
 }
 

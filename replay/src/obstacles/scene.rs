@@ -37,8 +37,8 @@ pub enum SceneError {
         /// toml's message (with line, column and the offending line).
         message: String,
     },
-    /// A value is wrong: not positive or not finite, a centre of other than 2 or 3 numbers, a field
-    /// the obstacle's kind needs is missing.
+    /// A value is wrong: not positive or not finite, a centre of other than 2 or 3 numbers, or a field
+    /// the obstacle's kind needs is missing (or one it does not take is given).
     #[error("scene file {path}, line {line}: {what}: field `{field}` {problem}")]
     Invalid {
         /// The file.

@@ -10,12 +10,12 @@ use serde::{Deserialize, Serialize};
 pub enum Shape {
     /// The paper's point obstacle: distance is `|x - o|`.
     Point {
-        /// The point (z is 0 in a 2-D scene).
+        /// The point (a 2-number centre gets z = 0).
         center: [f64; 3],
     },
     /// A ball.
     Sphere {
-        /// Its centre (z is 0 in a 2-D scene).
+        /// Its centre (a 2-number centre gets z = 0).
         center: [f64; 3],
         /// Its radius (positive).
         radius: f64,
@@ -23,9 +23,10 @@ pub enum Shape {
     /// A box with half extents along its own axes, turned by roll, pitch, yaw (ROS convention:
     /// `R = Rz(yaw) Ry(pitch) Rx(roll)`, mapping box axes into the world).
     Box {
-        /// Its centre (z is 0 in a 2-D scene).
+        /// Its centre (a 2-number centre gets z = 0).
         center: [f64; 3],
-        /// Half its extent along each of its own axes (positive; z is 1 in a 2-D scene).
+        /// Half its extent along each of its own axes (positive; 2 numbers get z = 1, a prism through the
+        /// plane).
         half_size: [f64; 3],
         /// Roll, pitch and yaw in radians.
         rpy: [f64; 3],

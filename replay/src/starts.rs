@@ -151,6 +151,7 @@ pub enum StartSpec {
     },
     /// Points given by a program (the first `dim` coordinates of each are used); the CLI reads them from a file.
     Points {
+        /// The starts (must not be empty).
         points: Vec<[f64; MAX_DIM]>,
     },
 }

@@ -26,7 +26,9 @@ pub const NEUTRAL: [f64; 7] = [0.0, -0.55, 0.0, 0.75, 0.0, 1.26, 0.0];
 /// An arm.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum Side {
+    /// The left arm (joints `left_*`, +y side of the base).
     Left,
+    /// The right arm (joints `right_*`, −y side of the base).
     Right,
 }
 
@@ -53,14 +55,17 @@ impl fmt::Display for Side {
 }
 
 impl Side {
+    /// Both arms, left first (the order of [`all_joint_names`]).
     pub const BOTH: [Side; 2] = [Side::Left, Side::Right];
 
+    /// `left` or `right`: the arm's name and the prefix of its joint and link names.
     pub fn prefix(self) -> &'static str {
         match self {
             Side::Left => "left",
             Side::Right => "right",
         }
     }
+    /// The opposite arm.
     pub fn other(self) -> Side {
         match self {
             Side::Left => Side::Right,
@@ -106,15 +111,20 @@ pub fn mirror(q: &[f64; 7]) -> [f64; 7] {
 /// A URDF whose chain for an arm does not have Baxter's seven joints.
 #[derive(Debug, thiserror::Error)]
 pub enum ArmError {
+    /// The URDF has no chain from the base to the arm's tip link.
     #[error(transparent)]
     Urdf(#[from] UrdfError),
+    /// The chain exists but its actuated joints are not the arm's seven, in SDK order.
     #[error(
         "the chain `{BASE_LINK}` -> `{tip}` does not have Baxter's {side} arm joints {:?} in order; it has {found:?}",
         side.joint_names()
     )]
     WrongJoints {
+        /// The arm asked for.
         side: Side,
+        /// The chain's tip link.
         tip: String,
+        /// The actuated joints the chain has, base to tip.
         found: Vec<String>,
     },
 }

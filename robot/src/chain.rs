@@ -17,16 +17,20 @@ pub enum JointKind {
 /// Position and velocity limits of an actuated joint; infinite where the URDF gives none.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct JointLimits {
+    /// Lowest joint value, in rad (m for a prismatic joint); `-inf` for a continuous joint.
     pub lower: f64,
+    /// Highest joint value, in rad (m for a prismatic joint); `+inf` for a continuous joint.
     pub upper: f64,
     /// Speed limit in rad/s (or m/s).
     pub velocity: f64,
 }
 
 impl JointLimits {
+    /// True if `q` lies in `[lower, upper]` (limits included).
     pub fn contains(&self, q: f64) -> bool {
         (self.lower..=self.upper).contains(&q)
     }
+    /// `q` moved to the nearest value within `[lower, upper]`.
     pub fn clamp(&self, q: f64) -> f64 {
         q.clamp(self.lower, self.upper)
     }
@@ -35,10 +39,13 @@ impl JointLimits {
 /// An actuated joint of a chain.
 #[derive(Debug, Clone)]
 pub struct ChainJoint {
+    /// The URDF joint's name.
     pub name: String,
+    /// Whether it rotates or slides.
     pub kind: JointKind,
     /// Unit axis in the joint's own frame.
     pub axis: Unit<Vector3<f64>>,
+    /// Position and speed limits from the URDF.
     pub limits: JointLimits,
     /// From the frame after the previous actuated joint (or the chain base) to this joint's frame at q = 0,
     /// with any fixed joints in between folded in.
@@ -48,9 +55,11 @@ pub struct ChainJoint {
 /// A link on the chain's path (including links behind fixed joints), for publishing every frame on `/tf`.
 #[derive(Debug, Clone)]
 pub struct ChainLink {
+    /// The URDF link's name.
     pub name: String,
-    /// The link it hangs from, and the URDF joint between them.
+    /// The link it hangs from (the chain's base for the first link).
     pub parent: String,
+    /// The URDF joint between the parent and this link (fixed or actuated).
     pub joint: String,
     /// How many actuated joints lie between the base and this link.
     pub(crate) actuated_before: usize,
@@ -62,9 +71,13 @@ pub struct ChainLink {
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[error("chain `{base}` -> `{tip}` has {expected} actuated joints, got {got} joint values")]
 pub struct DofMismatch {
+    /// The chain's base link.
     pub base: String,
+    /// The chain's tip link.
     pub tip: String,
+    /// The chain's number of actuated joints.
     pub expected: usize,
+    /// The number of joint values given.
     pub got: usize,
 }
 
@@ -72,7 +85,9 @@ pub struct DofMismatch {
 /// of the links after the first joint, measured from that joint's origin (which no joint moves).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ReachBound {
+    /// The first actuated joint's origin in the base frame (the tip, for a chain without actuated joints).
     pub center: Point3<f64>,
+    /// The largest possible distance of the tip from `center`, in metres.
     pub radius: f64,
 }
 
@@ -111,9 +126,11 @@ impl Chain {
         }
     }
 
+    /// The base link's name: the frame poses are given in.
     pub fn base(&self) -> &str {
         &self.base
     }
+    /// The tip link's name: the frame [`Chain::tip_pose`] gives.
     pub fn tip(&self) -> &str {
         &self.tip
     }
@@ -121,9 +138,11 @@ impl Chain {
     pub fn dof(&self) -> usize {
         self.joints.len()
     }
+    /// The actuated joints from base to tip: the order of every joint vector `q`.
     pub fn joints(&self) -> &[ChainJoint] {
         &self.joints
     }
+    /// The actuated joints' names, in [`Chain::joints`] order.
     pub fn joint_names(&self) -> Vec<String> {
         self.joints.iter().map(|j| j.name.clone()).collect()
     }

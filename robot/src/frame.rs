@@ -22,24 +22,45 @@ use serde::Deserialize;
 /// How far from orthonormal (or unit) an entered rotation may be: a rotation typed with 6 decimals passes.
 const RIGID_TOLERANCE: f64 = 1e-5;
 
+/// Why a frame file could not be loaded.
 #[derive(Debug, thiserror::Error)]
 pub enum FrameError {
+    /// The file could not be read.
     #[error("cannot read frame file {path}: {source}")]
     Read {
+        /// The frame file.
         path: PathBuf,
+        /// What reading it reported.
         source: std::io::Error,
     },
+    /// The text is not valid frame TOML: a syntax error, an unknown or missing key, a non-finite number, or
+    /// not exactly one rotation form under `[rotation]`.
     #[error("frame file {path}: {message}")]
-    Parse { path: PathBuf, message: String },
+    Parse {
+        /// The frame file.
+        path: PathBuf,
+        /// What is wrong with it.
+        message: String,
+    },
+    /// The numbers do not describe a rotation and positive scale: a quaternion that is not unit, a matrix that
+    /// is not orthonormal or is a mirror, a scale that is not positive.
     #[error("frame file {path}: not a rigid transform: {reason}")]
-    NotRigid { path: PathBuf, reason: String },
+    NotRigid {
+        /// The frame file.
+        path: PathBuf,
+        /// Which value is off, and by how much.
+        reason: String,
+    },
 }
 
 /// `p ↦ scale · rotation · p + translation`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Frame {
+    /// Person frame axes to robot base frame axes.
     pub rotation: UnitQuaternion<f64>,
+    /// Added after rotating and scaling, in metres in the robot base frame.
     pub translation: Vector3<f64>,
+    /// Uniform scale applied to person-frame positions (positive; 1 keeps distances).
     pub scale: f64,
 }
 
@@ -72,6 +93,7 @@ struct RotationFile {
 }
 
 impl Frame {
+    /// The frame that maps every point to itself (no rotation, no translation, scale 1).
     pub fn identity() -> Self {
         Self {
             rotation: UnitQuaternion::identity(),

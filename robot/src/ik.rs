@@ -22,7 +22,9 @@ const REST_FADE: f64 = 0.01;
 /// axis pointing down. Rotation about that axis stays free.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct AxisTask {
+    /// The axis to steer, in the tip frame.
     pub tool_axis: Unit<Vector3<f64>>,
+    /// Where it should point, in the base frame.
     pub direction: Unit<Vector3<f64>>,
     /// How many metres of position error one unit of axis error (≈ radians) is worth.
     pub weight: f64,
@@ -48,6 +50,7 @@ pub struct IkOptions {
     pub accept: f64,
     /// Axis error (|a − d|, ≈ radians) tolerated with an [`AxisTask`]; above it the target is unreachable.
     pub axis_accept: f64,
+    /// Iterations per solve before giving up (the closest approach is then reported).
     pub max_iterations: usize,
     /// λ of the damped least squares (m).
     pub damping: f64,
@@ -57,6 +60,7 @@ pub struct IkOptions {
     pub rest_gain: f64,
     /// Posture the redundant freedom is pulled to; `None` means the middle of each joint's range.
     pub rest: Option<Vec<f64>>,
+    /// A tool axis direction to hold as well as the position; `None` solves for position only.
     pub orientation: Option<AxisTask>,
 }
 
@@ -79,37 +83,76 @@ impl Default for IkOptions {
 /// Why the solver could not be set up or run.
 #[derive(Debug, thiserror::Error)]
 pub enum IkError {
+    /// The start (or warm start) configuration does not have one value per actuated joint.
     #[error(transparent)]
     Dof(#[from] DofMismatch),
+    /// [`IkOptions::rest`] does not have one value per actuated joint.
     #[error("the rest posture has {got} values, the chain has {expected} joints")]
-    RestLength { expected: usize, got: usize },
+    RestLength {
+        /// The chain's number of actuated joints.
+        expected: usize,
+        /// The number of rest values given.
+        got: usize,
+    },
+    /// A tolerance, the damping or the step cap is not a positive number, or `rest_gain` is not in `[0, 1)`.
     #[error("IK option {name} = {value} is invalid: {why}")]
     BadOption {
+        /// The [`IkOptions`] field.
         name: &'static str,
+        /// Its value.
         value: f64,
+        /// The range it must be in.
         why: &'static str,
     },
+    /// A target has a NaN or infinite coordinate.
     #[error("target {index} ({x}, {y}, {z}) is not a finite point")]
     NonFiniteTarget {
+        /// The target's index in the path (0 for a single solve).
         index: usize,
+        /// Its x coordinate.
         x: f64,
+        /// Its y coordinate.
         y: f64,
+        /// Its z coordinate.
         z: f64,
     },
+    /// A path has not one time stamp per target (or, for [`crate::JointPath::retime`], per sample).
     #[error("{targets} targets but {stamps} time stamps")]
-    StampCount { targets: usize, stamps: usize },
+    StampCount {
+        /// How many targets (samples) there are.
+        targets: usize,
+        /// How many stamps were given.
+        stamps: usize,
+    },
+    /// A time stamp is not finite or not later than the one before.
     #[error("time stamps must increase strictly: stamp {index} is {at} s after {before} s")]
-    StampOrder { index: usize, before: f64, at: f64 },
+    StampOrder {
+        /// The index of the offending stamp.
+        index: usize,
+        /// The stamp before it, in seconds.
+        before: f64,
+        /// The offending stamp, in seconds.
+        at: f64,
+    },
+    /// A start joint value is not finite, or (for a path) lies outside its limits.
     #[error("start configuration: joint `{joint}` = {value} {why}")]
     BadStart {
+        /// The joint's name.
         joint: String,
+        /// Its start value.
         value: f64,
+        /// What is wrong with it.
         why: String,
     },
+    /// A path with no targets.
     #[error("the path has no targets")]
     EmptyPath,
+    /// Some targets of a path were missed by more than [`IkOptions::accept`] (or `axis_accept`).
     #[error("{}", crate::path::describe_unreachable(path))]
-    Unreachable { path: Box<crate::path::JointPath> },
+    Unreachable {
+        /// The whole solved path, its misses in [`crate::PathReport::unreachable`], for inspection and plots.
+        path: Box<crate::path::JointPath>,
+    },
 }
 
 /// The outcome of one solve.
@@ -119,6 +162,7 @@ pub struct IkSolution {
     pub position_error: f64,
     /// |tool axis − direction| with an axis task, else 0.
     pub axis_error: f64,
+    /// Iterations of the solve that produced this solution.
     pub iterations: usize,
     /// The tip position reached.
     pub reached: Point3<f64>,
@@ -141,6 +185,7 @@ pub struct ArmSolver {
 }
 
 impl ArmSolver {
+    /// A solver for `chain`; errors if an option is out of range or the rest posture has the wrong length.
     pub fn new(chain: Chain, options: IkOptions) -> Result<Self, IkError> {
         let n = chain.dof();
         for (name, value) in [
@@ -203,9 +248,11 @@ impl ArmSolver {
         })
     }
 
+    /// The chain it solves for.
     pub fn chain(&self) -> &Chain {
         &self.chain
     }
+    /// The settings it was built with.
     pub fn options(&self) -> &IkOptions {
         &self.options
     }

@@ -2,8 +2,10 @@
 
 use std::str::FromStr;
 
+/// A robot model built into cdsp; [`FromStr`] parses its `--robot` name.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum RobotModel {
+    /// Rethink's Baxter, two 7-joint arms (`robot::baxter`), named `baxter`.
     Baxter,
 }
 
@@ -13,6 +15,7 @@ pub enum RobotModel {
 pub struct UnknownRobot(pub String);
 
 impl RobotModel {
+    /// Every known robot's name, as `--robot` takes it.
     pub const NAMES: [&'static str; 1] = ["baxter"];
 }
 

@@ -15,7 +15,9 @@ const FIRST_POINT_RESTARTS: usize = 32;
 /// A run of consecutive path points the tip did not reach within the tolerance.
 #[derive(Debug, Clone, PartialEq)]
 pub struct UnreachableSegment {
+    /// Index of the run's first point.
     pub first: usize,
+    /// Index of the run's last point (inclusive).
     pub last: usize,
     /// Largest distance between target and reached position in the run (m).
     pub worst_error: f64,
@@ -24,6 +26,7 @@ pub struct UnreachableSegment {
 /// Peak speed of one joint along the path, against its URDF limit.
 #[derive(Debug, Clone, PartialEq)]
 pub struct JointSpeed {
+    /// The joint's name.
     pub joint: String,
     /// Largest |Δq/Δt| over consecutive samples (rad/s or m/s).
     pub peak: f64,
@@ -43,12 +46,17 @@ impl JointSpeed {
 /// What solving a path found.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PathReport {
+    /// Largest distance between a target and the tip position reached (m).
     pub worst_position_error: f64,
+    /// Index of the point with that error.
     pub worst_position_index: usize,
     /// Worst |tool axis − direction| when an axis task was set.
     pub worst_axis_error: Option<f64>,
+    /// Peak speed of every actuated joint, in chain order.
     pub speeds: Vec<JointSpeed>,
+    /// The runs of points missed by more than the accept tolerance, in path order (empty when all are reached).
     pub unreachable: Vec<UnreachableSegment>,
+    /// IK iterations over the whole path.
     pub iterations: usize,
 }
 
@@ -68,17 +76,21 @@ impl PathReport {
 /// A joint trajectory: one configuration per target, at the targets' time stamps.
 #[derive(Debug, Clone, PartialEq)]
 pub struct JointPath {
+    /// The actuated joints' names: the order of the values in `positions` and `velocities`.
     pub names: Vec<String>,
     /// Seconds, as given.
     pub stamps: Vec<f64>,
+    /// The joint configuration at each sample (rad or m).
     pub positions: Vec<Vec<f64>>,
     /// The speed of the step that starts at each sample, `(q[k+1] − q[k]) / (t[k+1] − t[k])` (zero at the last
     /// sample, where the motion ends): what a controller interpolating between the samples commands, and the
     /// quantity the speed report checks against the limits.
     pub velocities: Vec<Vec<f64>>,
+    /// The tip positions asked for, in the chain's base frame.
     pub targets: Vec<Point3<f64>>,
     /// Tip positions the configurations actually reach.
     pub reached: Vec<Point3<f64>>,
+    /// Errors, joint speeds and misses along the path.
     pub report: PathReport,
 }
 

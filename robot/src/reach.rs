@@ -10,14 +10,18 @@ use crate::chain::{Chain, ReachBound};
 /// An axis-aligned box in the robot base frame.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct WorkBox {
+    /// The corner with the smallest x, y and z, in metres.
     pub min: Point3<f64>,
+    /// The corner with the largest x, y and z, in metres.
     pub max: Point3<f64>,
 }
 
 impl WorkBox {
+    /// True if `p` lies in the box (faces included).
     pub fn contains(&self, p: &Point3<f64>) -> bool {
         (0..3).all(|i| (self.min[i]..=self.max[i]).contains(&p[i]))
     }
+    /// The box's centre.
     pub fn center(&self) -> Point3<f64> {
         nalgebra::center(&self.min, &self.max)
     }
@@ -34,21 +38,26 @@ impl WorkBox {
 pub struct OutOfReach {
     /// The chain's tip link.
     pub tip: String,
+    /// How many points the task has.
     pub points: usize,
+    /// The chain's reach bound the points were tested against.
     pub bound: ReachBound,
     /// Indices of the points beyond the bound (never empty).
     pub beyond: Vec<usize>,
+    /// The first point beyond the bound (index `beyond[0]`), in the robot base frame.
     pub first: Point3<f64>,
 }
 
 /// What a reach check found for a task that is not out of reach.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ReachReport {
+    /// How many points the task has.
     pub points: usize,
     /// Indices of points outside the comfortable working box.
     pub outside_box: Vec<usize>,
-    /// Largest distance of any point from the reach-bound centre, and the bound's radius.
+    /// Largest distance of any point from the reach-bound centre, in metres.
     pub farthest: f64,
+    /// The reach bound's radius, in metres.
     pub radius: f64,
 }
 

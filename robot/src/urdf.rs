@@ -15,34 +15,63 @@ use crate::chain::{Chain, ChainJoint, ChainLink, JointKind, JointLimits};
 /// Why a URDF could not be read or does not hold the requested chain.
 #[derive(Debug, thiserror::Error)]
 pub enum UrdfError {
+    /// The file could not be read.
     #[error("cannot read URDF {path}: {source}")]
     Read {
+        /// The URDF file.
         path: PathBuf,
+        /// What reading it reported.
         source: std::io::Error,
     },
+    /// `urdf-rs` rejected the XML; the text is its message.
     #[error("not a valid URDF: {0}")]
     Parse(String),
+    /// A base or tip link asked for is not in the description.
     #[error("URDF has no link `{link}`; links are: {}", available.join(", "))]
     MissingLink {
+        /// The link asked for.
         link: String,
+        /// Every link of the description, in file order.
         available: Vec<String>,
     },
+    /// A link is the child of two joints, or walking up from the tip does not end (a cycle).
     #[error("URDF is not a tree: link `{link}` is the child of several joints ({})", joints.join(", "))]
-    NotATree { link: String, joints: Vec<String> },
+    NotATree {
+        /// The link with more than one parent joint.
+        link: String,
+        /// The joints found with it as child.
+        joints: Vec<String>,
+    },
+    /// `base` is not an ancestor of `tip`, so no serial chain runs from one to the other.
     #[error(
         "no serial chain from `{base}` to `{tip}`: `{base}` is not an ancestor of `{tip}` (a chain must run from a \
          link down to one of its descendants); the ancestors of `{tip}` are: {}",
         if ancestors.is_empty() { "none (it is a root)".to_string() } else { ancestors.join(", ") }
     )]
     NoChain {
+        /// The base link asked for.
         base: String,
+        /// The tip link asked for.
         tip: String,
+        /// The tip's ancestors, from its parent up to the root.
         ancestors: Vec<String>,
     },
+    /// A joint on the chain is of a type other than revolute, continuous, prismatic or fixed (floating, planar).
     #[error("joint `{joint}` on the chain is {kind}, which serial-chain kinematics does not support (use revolute, continuous, prismatic or fixed)")]
-    UnsupportedJoint { joint: String, kind: String },
+    UnsupportedJoint {
+        /// The joint's name.
+        joint: String,
+        /// Its URDF type, in lower case.
+        kind: String,
+    },
+    /// A joint on the chain has a non-finite origin or axis, a zero axis, or limits that do not form a range.
     #[error("joint `{joint}`: {reason}")]
-    BadJoint { joint: String, reason: String },
+    BadJoint {
+        /// The joint's name.
+        joint: String,
+        /// What is wrong with it.
+        reason: String,
+    },
 }
 
 /// A parsed URDF together with its source text (replay publishes the text on `/robot_description`).

@@ -24,15 +24,23 @@ pub use model::settings::{
 use model::warp::Warp;
 use thiserror::Error;
 
+/// Why a fit produced no model.
 #[derive(Debug, Error)]
 pub enum FitError {
+    /// The settings are out of range ([`FitSettings::validate`]).
     #[error(transparent)]
     Settings(#[from] SettingsError),
+    /// A semidefinite subproblem the fit cannot go on without (a metric step or the feasible start) was
+    /// infeasible, failed or rejected in Clarabel, or gave an unusable solution. (A failed certified step only
+    /// ends the iterations: [`StopReason::SolverFailure`].)
     #[error("{0}")]
     Solver(#[from] SdpError),
+    /// A solution the fit would return does not pass `cdsp-model`'s independent verifier.
     #[error("the {phase} solution does not pass the independent certificate check: {source}")]
     NotCertified {
+        /// The stage whose solution failed: `flow`, `warp`, `feasibility` or `metric`.
         phase: String,
+        /// What the verifier found.
         source: CertificateError,
     },
 }
@@ -40,19 +48,27 @@ pub enum FitError {
 /// A finished fit.
 #[derive(Debug, Clone)]
 pub struct FitOutcome {
+    /// The contracting network g (the flow family's linear latent field `−K y`).
     pub net: ContractingNet,
     /// The warp φ (with `warp_layers > 0`) and its bounds in the certificate's metric.
     pub warp: Option<Warp>,
+    /// The warp's certified bounds (with a warp).
     pub warp_bounds: Option<WarpBounds>,
     /// The flow φ (flow family) and its bounds in the certificate's metric.
     pub flow: Option<ShearFlow>,
+    /// The flow's certified bounds (flow family).
     pub flow_bounds: Option<FlowBounds>,
+    /// The verified certificate of `net`; `None` for an `--unconstrained` fit.
     pub certificate: Option<Certificate>,
+    /// Why the iterations stopped.
     pub stop: StopReason,
+    /// Every progress record of the fit, in order (the ones `on_progress` saw).
     pub progress: Vec<ProgressRecord>,
     /// Objective of the unconstrained warm start (a lower bound of what the certified fit can reach).
     pub unconstrained_objective: f64,
+    /// Objective of the model returned.
     pub objective: f64,
+    /// Certified steps taken (for the flow family: the flow fit's iterations).
     pub certified_steps: usize,
     /// The settings the model was fitted with (`Auto` resolved to the chosen flow).
     pub settings: FitSettings,

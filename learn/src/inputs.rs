@@ -11,31 +11,52 @@ pub use model::lineage::DemosInput;
 use std::path::{Path, PathBuf};
 use thiserror::Error;
 
+/// Why demos files cannot be learned together.
 #[derive(Debug, Error)]
 pub enum CombineError {
+    /// The list of files is empty.
     #[error("no demos file given")]
     NoInput,
+    /// A set carries no file sha256 (it was not read from a file), so the provenance could not name it.
     #[error("{path} was read without its sha256; it cannot be named in the model's provenance")]
-    NoSha { path: PathBuf },
+    NoSha {
+        /// The file given for that set.
+        path: PathBuf,
+    },
+    /// Two files hold demonstrations of different dimensions.
     #[error("{first} holds {first_dim}-D demonstrations but {other} holds {other_dim}-D ones; they cannot be learned together")]
     MixedDims {
+        /// The first file.
         first: PathBuf,
+        /// Its dimension (2 or 3).
         first_dim: usize,
+        /// The file that differs.
         other: PathBuf,
+        /// Its dimension.
         other_dim: usize,
     },
+    /// Two files' positions are in different frames (`frame_id`).
     #[error("{first} is in frame {first_frame:?} but {other} in frame {other_frame:?}; positions in different frames cannot be learned together")]
     MixedFrames {
+        /// The first file.
         first: PathBuf,
+        /// Its frame.
         first_frame: String,
+        /// The file that differs.
         other: PathBuf,
+        /// Its frame.
         other_frame: String,
     },
+    /// A file's mean end point lies further from the mean over all files than `max_goal_spread` allows.
     #[error("the files' demonstrations end at different goals: mean end points {ends} lie up to {spread:.4} from their common mean, more than {threshold:.4} ({relative} of the motion size); a model reaches one goal, so learn each file on its own")]
     Goals {
+        /// Every file with its mean end point, as text.
         ends: String,
+        /// The largest distance of a file's mean end point from the common mean (the demos' units).
         spread: f64,
+        /// The largest distance allowed: `relative` times the motion size.
         threshold: f64,
+        /// The `max_goal_spread` fraction asked for.
         relative: f64,
     },
 }

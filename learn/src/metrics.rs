@@ -14,6 +14,7 @@ use formats::Demonstration;
 use model::file::Model;
 use serde::{Deserialize, Serialize};
 
+/// How [`evaluate`] scores a model: the convergence grid, the goal tolerance, the time limit and DTWD's stride.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct EvalOptions {
     /// Grid points per axis (2-D: squared, 3-D: cubed).
@@ -35,6 +36,8 @@ fn one() -> usize {
 }
 
 impl EvalOptions {
+    /// The defaults for `dim`-D models: a 20×20 grid in 2-D (8×8×8 in 3-D), the box enlarged twice, goal
+    /// tolerance 1 % of the scale, 10× the longest demonstration's duration, DTWD on every sample.
     pub fn for_dim(dim: usize) -> Self {
         EvalOptions {
             grid_per_axis: if dim == 2 { 20 } else { 8 },
@@ -46,12 +49,19 @@ impl EvalOptions {
     }
 }
 
+/// The scores of one demonstration.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct DemoScore {
+    /// The demonstration's label (its index in the demos file, as given to [`evaluate`]).
     pub demo: usize,
+    /// Velocity RMSE over its samples (world units per second).
     pub vrmse: f64,
+    /// Swept error area of the rollout from its start (2-D only; world units²).
     pub sea: Option<f64>,
+    /// DTW distance between it and that rollout, per demonstration point (world units).
     pub dtwd: f64,
+    /// Distance from the goal of the rollout from its start after the time limit, or when it first comes within
+    /// the tolerance (world units; infinite if the rollout diverges).
     pub final_distance: f64,
     /// Time the rollout from the demonstration's start takes to come within 2 % of its start distance
     /// from the goal, divided by the time the demonstration takes (none if either never does within the
@@ -60,19 +70,30 @@ pub struct DemoScore {
     pub time_to_goal_ratio: Option<f64>,
 }
 
+/// The scores of a model on a set of demonstrations (`docs/learning.md`, "Evaluation").
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Evaluation {
+    /// Velocity RMSE over every sample of every demonstration (world units per second).
     pub vrmse: f64,
-    /// Mean over demonstrations (2-D only).
+    /// Swept error area, mean over demonstrations (2-D only).
     pub sea: Option<f64>,
+    /// DTW distance, mean over demonstrations.
     pub dtwd: f64,
+    /// The largest [`DemoScore::final_distance`].
     pub max_final_distance: f64,
+    /// Starts on the convergence grid.
     pub grid_starts: usize,
+    /// Grid starts that ended within `tolerance` of the goal within the time limit.
     pub converged_starts: usize,
+    /// `converged_starts / grid_starts`.
     pub convergence: f64,
+    /// The goal tolerance used (world units): `tolerance_rel` times the model's scale.
     pub tolerance: f64,
+    /// The time limit of every rollout, in seconds.
     pub time_limit_s: f64,
+    /// The scores of each demonstration, in the order given.
     pub per_demo: Vec<DemoScore>,
+    /// The options it was scored with.
     pub options: EvalOptions,
 }
 

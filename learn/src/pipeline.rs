@@ -9,20 +9,27 @@ use model::file::{FitStats, Model, ModelError, ModelFile, Provenance, FORMAT_VER
 use std::path::Path;
 use thiserror::Error;
 
+/// Why [`learn_model`] produced no model.
 #[derive(Debug, Error)]
 pub enum LearnError {
+    /// The demonstrations cannot be made into a training set.
     #[error(transparent)]
     Data(#[from] DataError),
+    /// The fit failed: invalid settings, a solver failure or a solution that does not certify.
     #[error(transparent)]
     Fit(#[from] FitError),
+    /// A model-file error; [`learn_model`] reads and writes no file and never returns it (no code path builds it).
     #[error(transparent)]
     Model(#[from] ModelError),
 }
 
 /// A learned model with what is needed to write its file.
 pub struct Learned {
+    /// The fitted model, with its certificate, statistics and provenance.
     pub model: Model,
+    /// The samples it was fitted on (its demonstrations are the ones the model file stores).
     pub training: TrainingSet,
+    /// Every progress record of the fit, in order.
     pub progress: Vec<ProgressRecord>,
 }
 

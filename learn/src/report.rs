@@ -12,12 +12,16 @@ use std::path::Path;
 
 /// A model just written to `output` (its content hashing to `sha256`).
 pub struct FitReport<'a> {
+    /// The model file written.
     pub output: &'a Path,
+    /// The SHA-256 of its content, hex.
     pub sha256: &'a str,
+    /// The model it holds.
     pub model: &'a Model,
 }
 
 impl FitReport<'_> {
+    /// The `--json` object of the fit.
     pub fn json(&self) -> Value {
         let m = self.model;
         let certificate = m.verify().ok();
@@ -127,8 +131,11 @@ fn warp_bounds(f: &mut fmt::Formatter<'_>, b: &WarpBounds) -> fmt::Result {
 
 /// `cdsp-learn certify`: the certificate recomputed and audited ([`Model::audit`]).
 pub struct CertifyReport<'a> {
+    /// The model file checked.
     pub path: &'a Path,
+    /// The model it holds.
     pub model: &'a Model,
+    /// What recomputing its certificate found.
     pub audit: Audit,
 }
 
@@ -138,6 +145,7 @@ impl CertifyReport<'_> {
         json!({ "model": path.display().to_string(), "certified": false, "error": error.to_string() })
     }
 
+    /// The `--json` object of a model whose certificate verifies.
     pub fn json(&self) -> Value {
         let (audit, report) = (&self.audit, &self.audit.report);
         json!({
@@ -198,8 +206,11 @@ impl fmt::Display for CertifyReport<'_> {
 
 /// `cdsp-learn info`: everything a model file says about itself, with its lineage.
 pub struct ModelInfo<'a> {
+    /// The model file.
     pub path: &'a Path,
+    /// The SHA-256 of its content, hex (the lineage names the file by it).
     pub sha256: &'a str,
+    /// The model it holds.
     pub model: &'a Model,
 }
 
@@ -209,6 +220,7 @@ impl ModelInfo<'_> {
         Lineage::of_model(p, &self.path.display().to_string(), self.sha256)
     }
 
+    /// The `--json` object of `info`.
     pub fn json(&self) -> Value {
         let m = self.model;
         let certificate = m.verify();
@@ -319,7 +331,9 @@ impl fmt::Display for ModelInfo<'_> {
 
 /// `cdsp-learn eval`: the scores of a model on demonstrations.
 pub struct EvalReport<'a> {
+    /// The model scored.
     pub model: &'a Model,
+    /// Its scores.
     pub evaluation: &'a Evaluation,
 }
 

@@ -12,35 +12,75 @@ use thiserror::Error;
 /// Fewer samples than this cannot identify even the linear part of a 3-D model with any confidence.
 pub const MIN_SAMPLES: usize = 20;
 
+/// Why demonstrations cannot be made into a training set.
 #[derive(Debug, Error, PartialEq)]
 pub enum DataError {
+    /// The file holds no demonstrations, or the `--demos` selection is empty.
     #[error("no demonstrations to learn from")]
     NoDemos,
+    /// A selected demonstration index is not in the file.
     #[error(
         "demonstration index {index} does not exist; the file holds demonstrations 0..{count}"
     )]
-    BadIndex { index: usize, count: usize },
+    BadIndex {
+        /// The index asked for.
+        index: usize,
+        /// How many demonstrations the file holds.
+        count: usize,
+    },
+    /// The selected demonstrations are not all of one dimension.
     #[error("demonstrations mix dimensions {first} and {other}")]
-    MixedDims { first: usize, other: usize },
+    MixedDims {
+        /// The first selected demonstration's dimension.
+        first: usize,
+        /// The first dimension that differs from it.
+        other: usize,
+    },
+    /// A position or velocity holds NaN or infinity.
     #[error("demonstration {demo} sample {sample} is not finite (NaN or infinity in position or velocity)")]
-    NonFinite { demo: usize, sample: usize },
+    NonFinite {
+        /// The demonstration's index in the file.
+        demo: usize,
+        /// The sample's index in it.
+        sample: usize,
+    },
+    /// The selected demonstrations have fewer than [`MIN_SAMPLES`] samples together.
     #[error("only {count} samples in the chosen demonstrations; at least {min} are needed")]
-    TooFewSamples { count: usize, min: usize },
+    TooFewSamples {
+        /// Samples of the selected demonstrations.
+        count: usize,
+        /// The least a fit accepts ([`MIN_SAMPLES`]).
+        min: usize,
+    },
+    /// Every velocity of every selected demonstration is exactly zero.
     #[error(
         "every velocity is zero: the demonstrations do not move, so there is no motion to learn"
     )]
     ZeroVelocities,
+    /// No goal was given and the end points lie further from their mean than `max_goal_spread` allows.
     #[error("the demonstrations end at points up to {spread:.4} apart from their mean end point (more than {threshold:.4}, i.e. {relative} of the motion size); pass --goal X,Y[,Z] to choose the goal. End points: {ends}")]
     GoalSpread {
+        /// The largest distance of an end point from the mean end point (world units).
         spread: f64,
+        /// The largest distance allowed: `relative` times the motion size.
         threshold: f64,
+        /// The `max_goal_spread` fraction asked for.
         relative: f64,
+        /// Every end point with its demonstration's index, as text.
         ends: String,
     },
+    /// The given goal's number of coordinates is not the demonstrations' dimension.
     #[error("the goal has {got} coordinates but the demonstrations are {dim}-D")]
-    GoalDim { got: usize, dim: usize },
+    GoalDim {
+        /// Coordinates given.
+        got: usize,
+        /// The demonstrations' dimension.
+        dim: usize,
+    },
+    /// The given goal holds NaN or infinity.
     #[error("the goal is not finite")]
     GoalNonFinite,
+    /// Every sample is at the goal, so the scale would be zero.
     #[error("every sample sits at the goal; the motion has no extent to learn")]
     NoExtent,
 }
@@ -48,15 +88,20 @@ pub enum DataError {
 /// Samples in scaled coordinates, flat: sample `j` is `z[j*n..(j+1)*n]`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Samples {
+    /// The dimension (2 or 3).
     pub n: usize,
+    /// Positions `z = (x − goal)/s`, flat.
     pub z: Vec<f64>,
+    /// Velocities `ż = v/s` (1/s), flat like `z`.
     pub v: Vec<f64>,
 }
 
 impl Samples {
+    /// Number of samples.
     pub fn len(&self) -> usize {
         self.z.len() / self.n.max(1)
     }
+    /// True if there are no samples.
     pub fn is_empty(&self) -> bool {
         self.z.is_empty()
     }
@@ -65,9 +110,11 @@ impl Samples {
         let sum: f64 = self.v.iter().map(|x| x * x).sum();
         (sum / self.len().max(1) as f64).max(f64::MIN_POSITIVE)
     }
+    /// Sample `j`'s scaled position (panics if `j >= len()`).
     pub fn z(&self, j: usize) -> &[f64] {
         &self.z[j * self.n..(j + 1) * self.n]
     }
+    /// Sample `j`'s scaled velocity (panics if `j >= len()`).
     pub fn v(&self, j: usize) -> &[f64] {
         &self.v[j * self.n..(j + 1) * self.n]
     }
@@ -84,12 +131,15 @@ pub struct Trajectory {
 }
 
 impl Trajectory {
+    /// Number of samples.
     pub fn len(&self) -> usize {
         self.times.len()
     }
+    /// True if there are no samples.
     pub fn is_empty(&self) -> bool {
         self.times.is_empty()
     }
+    /// Time of the last sample, in seconds (0 when empty).
     pub fn duration(&self) -> f64 {
         self.times.last().copied().unwrap_or(0.0)
     }
@@ -98,8 +148,11 @@ impl Trajectory {
 /// The prepared data set.
 #[derive(Debug, Clone)]
 pub struct TrainingSet {
+    /// The demonstrations' dimension (2 or 3).
     pub dim: usize,
+    /// The goal the field converges to (world units): the one given, else the mean end point.
     pub goal: Vec<f64>,
+    /// Scale s: the largest distance of a used sample from the goal (world units).
     pub scale: f64,
     /// Indices (in the demos file) of the demonstrations used.
     pub used: Vec<usize>,

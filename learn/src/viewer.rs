@@ -16,8 +16,9 @@ use std::fmt::Write as _;
 use viewer_blueprints::entities::{self, timelines};
 use viewer_blueprints::logging::{f32x3, log_world_frame};
 
-/// Grid points per axis of the vector-field view (a plane for 2-D models, a cube for 3-D ones).
+/// Grid points per axis of the vector-field view of a 2-D model (a plane of arrows).
 pub const FIELD_GRID_2D: usize = 25;
+/// Grid points per axis of the vector-field view of a 3-D model (a cube of arrows).
 pub const FIELD_GRID_3D: usize = 9;
 
 /// A velocity field in world coordinates: `velocity(x, out)` writes `x_dot` at `x` (`dim` entries).

@@ -4,8 +4,6 @@
 //! The channel layout is documented in `docs/contract.md`; every tool writes through [`Ros2McapWriter`]
 //! so that all of cdsp's files are valid rosbag2 MCAP files.
 
-#![warn(missing_docs)]
-
 pub mod cdr;
 pub mod mcap_out;
 pub mod msgs;

@@ -166,5 +166,11 @@ fn rollouts(_c: &mut Criterion) {
     }
 }
 
-criterion_group!(benches, evaluations, rollouts);
+// criterion_group! defines `pub fn benches`, which cannot carry a doc comment.
+#[allow(missing_docs)]
+mod group {
+    use super::*;
+    criterion_group!(benches, evaluations, rollouts);
+}
+use group::benches;
 criterion_main!(benches);

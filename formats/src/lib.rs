@@ -18,8 +18,6 @@
 //! assert_eq!(Format::Ros1Bag.to_string(), "ros1-bag");
 //! ```
 
-#![warn(missing_docs)]
-
 pub mod demonstration;
 pub mod demos_file;
 pub mod dim;

@@ -4,8 +4,6 @@
 //! Data flows `sources` (file → [`Recording`]) → pipeline (cleaning, segmentation, smoothing,
 //! differentiation → [`Demonstration`]s) → `formats::demos_file` (the MCAP contract).
 
-#![warn(missing_docs)]
-
 pub mod batch;
 pub mod listing;
 pub mod pipeline;

@@ -45,8 +45,6 @@
 //! assert!(report.rate > 0.0);
 //! ```
 
-#![warn(missing_docs)]
-
 // Links the system OpenBLAS that Clarabel's PSD cone calls through LAPACK.
 extern crate openblas_src;
 

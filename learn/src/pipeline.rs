@@ -18,9 +18,6 @@ pub enum LearnError {
     /// The fit failed: invalid settings, a solver failure or a solution that does not certify.
     #[error(transparent)]
     Fit(#[from] FitError),
-    /// A model-file error; [`learn_model`] reads and writes no file and never returns it (no code path builds it).
-    #[error(transparent)]
-    Model(#[from] ModelError),
 }
 
 /// A learned model with what is needed to write its file.

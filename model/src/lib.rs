@@ -25,8 +25,6 @@
 //! // `Towards::new(&model, model.goal())` is the `VectorField` to integrate.
 //! ```
 
-#![warn(missing_docs)]
-
 pub mod certificate;
 pub mod field;
 pub mod file;

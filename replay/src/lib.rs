@@ -4,8 +4,6 @@
 //! summary) by [`Request::generate`], and written out by sinks that only read it: MCAP
 //! ([`mcap_sink`]), PNG ([`plot`]) and Baxter joint states ([`robot_sink`]) here, Rerun elsewhere.
 
-#![warn(missing_docs)]
-
 pub mod defaults;
 pub mod generate;
 pub mod mcap_sink;

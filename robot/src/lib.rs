@@ -7,8 +7,6 @@
 //! Frame (robot_from_person.toml) maps person-frame paths into the base frame; check_reach tests them first.
 //! ```
 
-#![warn(missing_docs)]
-
 pub mod baxter;
 mod chain;
 mod frame;

@@ -1,8 +1,6 @@
 //! Rerun viewer layouts (blueprints) for cdsp's recordings, the entity tree they point at, and the
 //! sinks the tools log through (`--rrd`, `--spawn`, `--connect`).
 
-#![warn(missing_docs)]
-
 pub mod cli;
 pub mod entities;
 pub mod layouts;

@@ -12,6 +12,16 @@ pub fn demo_velocity(k: usize) -> String {
 pub fn rollout_position(k: usize) -> String {
     format!("/cdsp/rollouts/{k}/position")
 }
+/// The generated path of a robot arm (`left` or `right`) mapped into the base frame: the IK targets
+/// (`geometry_msgs/msg/PointStamped`).
+pub fn robot_target(arm: &str) -> String {
+    format!("/robot/{arm}/target")
+}
+/// Where a robot arm's gripper is: forward kinematics of the published joint states
+/// (`geometry_msgs/msg/PointStamped`).
+pub fn robot_gripper(arm: &str) -> String {
+    format!("/robot/{arm}/gripper")
+}
 /// Parses `/cdsp/rollouts/<k>/position` into `k`.
 pub fn parse_rollout_topic(topic: &str) -> Option<usize> {
     let rest = topic.strip_prefix("/cdsp/rollouts/")?;

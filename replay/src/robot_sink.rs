@@ -35,14 +35,14 @@ use robot::baxter::{ArmError, Side};
 use robot::{Chain, Frame, IkError, JointPath, OutOfReach, ReachReport, Urdf};
 use thiserror::Error;
 
-/// The generated path of an arm mapped into the base frame (the IK targets).
+/// The generated path of an arm mapped into the base frame (the IK targets; `contract::topics`).
 pub fn target_topic(side: Side) -> String {
-    format!("/robot/{side}/target")
+    contract::topics::robot_target(side.prefix())
 }
 
 /// Where the arm's gripper actually is (forward kinematics of the published joint states).
 pub fn gripper_topic(side: Side) -> String {
-    format!("/robot/{side}/gripper")
+    contract::topics::robot_gripper(side.prefix())
 }
 
 /// Why the replay's motions cannot be turned into joint trajectories.

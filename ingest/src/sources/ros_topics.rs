@@ -15,7 +15,7 @@ use std::collections::{BTreeMap, HashMap};
 use std::path::Path;
 
 /// The topic read when `--topic` is not given.
-pub const DEFAULT_TOPIC: &str = "/tf";
+pub const DEFAULT_TOPIC: &str = contract::topics::TF;
 
 /// The message types cdsp reads from bags.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

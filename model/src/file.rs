@@ -433,7 +433,7 @@ impl ModelFile {
         crate::progress::write(&mut w, &self.progress)?;
         let bytes = serde_json::to_vec_pretty(&self.model)?;
         w.attach(topics::MODEL_ATTACHMENT, "application/json", &bytes)?;
-        let record = LearnRecord::of(&self.model);
+        let record = LearnRecord::of(&self.model, self.model.verify().is_ok());
         w.metadata(topics::METADATA_LEARN, formats::record::to_map(&record)?)?;
         w.finish()?.commit()?;
         Ok(())
@@ -467,8 +467,8 @@ pub struct LearnRecord {
 }
 
 impl LearnRecord {
-    /// The record of `model`.
-    pub fn of(model: &Model) -> LearnRecord {
+    /// The record of `model`; `certified`: whether its certificate verified (the caller has verified it).
+    pub fn of(model: &Model, certified: bool) -> LearnRecord {
         let p = &model.provenance;
         LearnRecord {
             tool_version: p.tool_version.clone(),
@@ -479,7 +479,7 @@ impl LearnRecord {
             settings: model.settings.clone(),
             data: model.data.clone(),
             stop: model.fit.stop.clone(),
-            certified: model.verify().is_ok(),
+            certified,
         }
     }
 }

@@ -119,7 +119,7 @@ pub fn load(path: &Path, allow_uncertified: bool) -> Result<LoadedModel, LoadErr
         }
     };
     let lineage = ModelLineage {
-        learn: LearnRecord::of(&model),
+        learn: LearnRecord::of(&model, certification.is_certified()),
         ingest: demos.record.clone(),
         model_provenance: model.provenance.clone(),
     };

@@ -2,7 +2,7 @@
 //! samples, how many are tracked and when), as text or as the JSON object of `--list --json`.
 
 use crate::pipeline::{tracking, Settings};
-use crate::recording::Recording;
+use crate::recording::{Recording, TrackSample};
 use serde::Serialize;
 use std::fmt;
 use std::path::Path;
@@ -64,12 +64,14 @@ pub struct Listing {
 impl Listing {
     /// The listing of `recording`, read from `path`; times are seconds from its first sample.
     pub fn of(path: &Path, recording: &Recording) -> Listing {
-        let stamps =
-            || (recording.tracks.iter()).flat_map(|t| t.samples.iter().map(|s| s.stamp_ns));
-        let origin = stamps().min().unwrap_or(0);
-        let end = stamps().max().unwrap_or(0);
-        let secs = |ns: u64| ns.saturating_sub(origin) as f64 * 1e-9;
         let zero_is_untracked = Settings::defaults_for(recording.dim).zero_is_untracked;
+        // One pass over each track's samples: a bag's tracks hold millions of them.
+        let spans: Vec<TrackSpan> = (recording.tracks.iter())
+            .map(|t| TrackSpan::of(&t.samples, zero_is_untracked))
+            .collect();
+        let origin = spans.iter().filter_map(|s| s.min_ns).min().unwrap_or(0);
+        let end = spans.iter().filter_map(|s| s.max_ns).max().unwrap_or(0);
+        let secs = |ns: u64| ns.saturating_sub(origin) as f64 * 1e-9;
         let mut frames: Vec<String> = recording
             .tracks
             .iter()
@@ -77,16 +79,14 @@ impl Listing {
             .collect();
         frames.sort();
         frames.dedup();
-        let tracks = (recording.tracks.iter())
-            .map(|t| TrackLine {
+        let tracks = (recording.tracks.iter().zip(&spans))
+            .map(|(t, span)| TrackLine {
                 joint: t.joint.clone(),
                 user: t.user.clone(),
                 episode: t.episode,
                 frame: t.frame_id.clone(),
                 samples: t.samples.len(),
-                tracked: (t.samples.iter())
-                    .filter(|s| tracking::tracked(s, zero_is_untracked).is_some())
-                    .count(),
+                tracked: span.tracked,
                 start_s: secs(t.samples.first().map_or(0, |s| s.stamp_ns)),
                 end_s: secs(t.samples.last().map_or(0, |s| s.stamp_ns)),
             })
@@ -111,6 +111,29 @@ impl Listing {
             joints: recording.joints().into_iter().map(String::from).collect(),
             tracks,
         }
+    }
+}
+
+/// What the listing needs of one track's samples.
+struct TrackSpan {
+    min_ns: Option<u64>,
+    max_ns: Option<u64>,
+    tracked: usize,
+}
+
+impl TrackSpan {
+    fn of(samples: &[TrackSample], zero_is_untracked: bool) -> Self {
+        let mut span = TrackSpan {
+            min_ns: None,
+            max_ns: None,
+            tracked: 0,
+        };
+        for s in samples {
+            span.min_ns = Some(span.min_ns.map_or(s.stamp_ns, |m| m.min(s.stamp_ns)));
+            span.max_ns = Some(span.max_ns.map_or(s.stamp_ns, |m| m.max(s.stamp_ns)));
+            span.tracked += usize::from(tracking::tracked(s, zero_is_untracked).is_some());
+        }
+        span
     }
 }
 

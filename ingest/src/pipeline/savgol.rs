@@ -8,6 +8,7 @@
 //! degree `<= order` is therefore reproduced exactly everywhere, whatever the spacing.
 
 use nalgebra::{DMatrix, Vector3};
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::fmt;
 use std::str::FromStr;
@@ -56,7 +57,10 @@ impl SavitzkyGolay {
         }
         let half = self.window / 2;
         let cols = self.order + 1;
+        // One least-squares fit per sample: the pipeline's largest cost on a long track, split over
+        // the cores (collected in order, so the result does not depend on how).
         (0..n)
+            .into_par_iter()
             .map(|i| {
                 let start = i.saturating_sub(half).min(n - self.window);
                 let idx = start..start + self.window;

@@ -146,16 +146,17 @@ impl decode::Decoder for TopicDecoder<'_> {
             return Ok(());
         };
         let decoded = match selected.kind {
-            MessageKind::Tf => wire::transforms(data, &mut batch.frames, |frames, t| {
-                let t = Transform {
-                    stamp_ns: effective_stamp(t.stamp_ns, time_ns),
-                    ..t
-                };
-                match &self.only_joint {
-                    Some(joint) if frames.is_other_joint(t.child, joint) => batch.left_out.note(t),
-                    _ => batch.transforms.push(t),
-                }
-            }),
+            MessageKind::Tf => {
+                let Batch { frames, tf, .. } = batch;
+                let only_joint = self.only_joint.as_deref();
+                wire::transforms(data, frames, |frames, t| {
+                    let t = Transform {
+                        stamp_ns: effective_stamp(t.stamp_ns, time_ns),
+                        ..t
+                    };
+                    tf.push(frames, t, only_joint);
+                })
+            }
             MessageKind::Point => wire::point_stamped(data).map(|p| batch.point(time_ns, &p)),
             MessageKind::Pose => wire::pose_stamped(data).map(|p| batch.point(time_ns, &p)),
             MessageKind::Transform => wire::transform_stamped(data).map(|t| {

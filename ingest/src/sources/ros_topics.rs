@@ -7,7 +7,7 @@
 //! decodes on worker threads fills a [`Batch`] per piece of the bag instead, which the collector absorbs
 //! in file order.
 
-use super::tf::{self, SkeletonBuilder};
+use super::tf::{self, OpenniJoint, Run, SkeletonBuilder};
 use super::{SourceError, SourceOptions};
 use crate::recording::{Format, NaturalSegmentation, Recording, TopicInfo, Track, TrackSample};
 use nalgebra::Vector3;
@@ -117,8 +117,8 @@ pub struct FrameTable {
     next: Vec<[Option<u32>; 2]>,
     /// Per field: the last frame in it.
     last: [Option<u32>; 2],
-    /// Per frame, once asked: whether it is an openni joint other than the one needed.
-    other_joint: Vec<Option<bool>>,
+    /// Per frame, once asked: the openni joint it is, if any.
+    openni: Vec<Option<Option<OpenniJoint>>>,
 }
 
 impl FrameTable {
@@ -135,7 +135,7 @@ impl FrameTable {
     pub fn id_in(&mut self, name: &[u8], field: usize) -> Option<u32> {
         let guess = self.last[field].and_then(|last| self.next[last as usize][field]);
         let id = match guess {
-            Some(guess) if self.names[guess as usize].as_bytes() == name => guess,
+            Some(guess) if same_name(self.names[guess as usize].as_bytes(), name) => guess,
             _ => self.id(name)?,
         };
         if let Some(last) = self.last[field] {
@@ -166,15 +166,33 @@ impl FrameTable {
         &self.names[id as usize]
     }
 
-    /// Whether frame `id` is an openni joint other than `joint` ([`tf::is_other_openni_joint`]).
-    pub fn is_other_joint(&mut self, id: u32, joint: &str) -> bool {
+    /// The openni joint frame `id` is, if any ([`tf::openni_joint`]).
+    pub fn openni_joint(&mut self, id: u32) -> Option<&OpenniJoint> {
         let id = id as usize;
-        if self.other_joint.len() <= id {
-            self.other_joint.resize(id + 1, None);
+        if self.openni.len() <= id {
+            self.openni.resize(id + 1, None);
         }
-        *self.other_joint[id]
-            .get_or_insert_with(|| tf::is_other_openni_joint(&self.names[id], joint))
+        self.openni[id]
+            .get_or_insert_with(|| tf::openni_joint(&self.names[id]))
+            .as_ref()
     }
+}
+
+/// `a == b` for short byte strings such as frame names, without a call to `memcmp`: two names are
+/// compared per transform, and the call costs more than comparing a few words.
+#[inline]
+fn same_name(a: &[u8], b: &[u8]) -> bool {
+    let n = a.len();
+    if n != b.len() {
+        return false;
+    }
+    if n < 8 {
+        return a.iter().zip(b).all(|(x, y)| x == y);
+    }
+    let word =
+        |s: &[u8], at: usize| u64::from_ne_bytes(s[at..at + 8].try_into().unwrap_or_default());
+    // Whole words, then the last eight bytes (which may overlap the words before).
+    (0..n - 8).step_by(8).all(|at| word(a, at) == word(b, at)) && word(a, n - 8) == word(b, n - 8)
 }
 
 /// Decoded messages of the selected topic from one piece of a bag, in file order, for
@@ -184,13 +202,104 @@ impl FrameTable {
 pub struct Batch {
     /// The frame names the numbers in this batch refer to.
     pub frames: FrameTable,
-    /// Transforms whose samples are kept, in file order.
-    pub transforms: Vec<Transform<u32>>,
-    /// Transforms whose samples are left out ([`super::SourceOptions::only_joint`]): the earliest of
-    /// each (child, parent).
-    pub left_out: Earliest,
+    /// The transforms of the batch.
+    pub tf: TfSamples,
     /// Point-like samples with their header frame's number, in file order.
     pub points: Vec<(u32, TrackSample)>,
+}
+
+/// The transforms of a [`Batch`], sorted on the worker as [`SkeletonBuilder`] would track them, so that
+/// absorbing a batch copies each joint's samples at once instead of looking up each one's track.
+#[derive(Debug, Default)]
+pub struct TfSamples {
+    /// The samples of each openni joint track (one run per track), in file order within each.
+    runs: Vec<Run>,
+    /// The other transforms whose samples are kept (kinect2_tracker chains, other frames), in file
+    /// order.
+    transforms: Vec<Transform<u32>>,
+    /// Transforms whose samples are left out ([`super::SourceOptions::only_joint`]): the earliest of
+    /// each (child, parent).
+    left_out: Earliest,
+    /// Per child frame number: the parent it was last seen with and where its transforms go.
+    routes: Vec<Option<(u32, Route)>>,
+}
+
+/// Where the transforms from one child frame to one parent frame go.
+#[derive(Debug, Clone, Copy)]
+enum Route {
+    /// Into this run.
+    Run(usize),
+    /// Into [`TfSamples::transforms`].
+    Keep,
+    /// Into [`TfSamples::left_out`].
+    LeftOut,
+}
+
+impl TfSamples {
+    /// Adds `t` (frame numbers of `frames`); with `only_joint`, the samples of other openni joints are
+    /// left out.
+    pub fn push(&mut self, frames: &mut FrameTable, t: Transform<u32>, only_joint: Option<&str>) {
+        let route = match self.routes.get(t.child as usize) {
+            Some(&Some((parent, route))) if parent == t.parent => route,
+            _ => self.route(frames, t.child, t.parent, only_joint),
+        };
+        match route {
+            Route::Run(i) => self.runs[i].samples.push(TrackSample {
+                stamp_ns: t.stamp_ns,
+                position: tracked(t.translation),
+            }),
+            Route::Keep => self.transforms.push(t),
+            Route::LeftOut => self.left_out.note(t),
+        }
+    }
+
+    /// Works out (and remembers) where the transforms from `child` to `parent` go.
+    fn route(
+        &mut self,
+        frames: &mut FrameTable,
+        child: u32,
+        parent: u32,
+        only_joint: Option<&str>,
+    ) -> Route {
+        let route = match frames.openni_joint(child).cloned() {
+            None => Route::Keep,
+            Some(joint) if only_joint.is_some_and(|j| j != joint.joint) => Route::LeftOut,
+            Some(joint) => {
+                // Frames that differ only by a leading `/` or a tf prefix are one track, as in
+                // `SkeletonBuilder`: their samples go into one run, in file order.
+                let parent_name = strip_slash(frames.name(parent)).to_owned();
+                let same = |run: &Run, frames: &mut FrameTable| {
+                    strip_slash(frames.name(run.parent)) == parent_name
+                        && frames.openni_joint(run.child) == Some(&joint)
+                };
+                match (0..self.runs.len()).find(|&i| same(&self.runs[i], frames)) {
+                    Some(i) => Route::Run(i),
+                    None => {
+                        self.runs.push(Run {
+                            child,
+                            parent,
+                            samples: Vec::new(),
+                        });
+                        Route::Run(self.runs.len() - 1)
+                    }
+                }
+            }
+        };
+        let child = child as usize;
+        if self.routes.len() <= child {
+            self.routes.resize(child + 1, None);
+        }
+        self.routes[child] = Some((parent, route));
+        route
+    }
+}
+
+impl Batch {
+    /// Adds a point received at `bag_ns`.
+    pub fn point(&mut self, bag_ns: u64, p: &StampedPoint<'_>) {
+        let frame = self.frames.text_id(p.frame);
+        self.points.push((frame, sample(bag_ns, p)));
+    }
 }
 
 /// The earliest transform of each (child, parent) frame pair, by child.
@@ -210,14 +319,6 @@ impl Earliest {
             Some(e) => *e = t,
             None => of_child.push(t),
         }
-    }
-}
-
-impl Batch {
-    /// Adds a point received at `bag_ns`.
-    pub fn point(&mut self, bag_ns: u64, p: &StampedPoint<'_>) {
-        let frame = self.frames.text_id(p.frame);
-        self.points.push((frame, sample(bag_ns, p)));
     }
 }
 
@@ -256,7 +357,7 @@ pub struct TopicCollector {
     skeleton: SkeletonBuilder,
     /// Point-like topics: one track per header frame (normally exactly one).
     points: BTreeMap<String, Vec<TrackSample>>,
-    /// Whether samples were left out ([`Batch::left_out`]).
+    /// Whether samples were left out ([`TfSamples`]).
     left_out: bool,
 }
 
@@ -329,13 +430,15 @@ impl TopicCollector {
 
     /// Adds the messages of a [`Batch`] (the next piece of the bag, in file order).
     pub fn absorb(&mut self, batch: Batch) {
-        let left_out = !batch.left_out.0.is_empty();
+        let tf = &batch.tf;
+        let left_out = !tf.left_out.0.is_empty();
         self.left_out |= left_out;
-        if !batch.transforms.is_empty() || left_out {
+        if !tf.runs.is_empty() || !tf.transforms.is_empty() || left_out {
             self.skeleton.push_numbered(
                 &batch.frames.names,
-                &batch.transforms,
-                batch.left_out.0.iter().flatten(),
+                &tf.runs,
+                &tf.transforms,
+                tf.left_out.0.iter().flatten(),
             );
         }
         for (frame, sample) in batch.points {
@@ -457,6 +560,119 @@ mod tests {
             assert_eq!(first[id as usize], name, "step {k}");
         }
         assert_eq!(table.id_in(b"\xff", 0), None, "not UTF-8");
+    }
+
+    /// A stream with every kind of frame: openni joints spelt with and without `/` and a tf prefix
+    /// (one track each way), interleaved people, a kinect2_tracker chain, a camera frame, lost joints
+    /// (zero) and stamps that go back.
+    fn mixed_stream() -> Vec<(String, String, u64, [f64; 3])> {
+        let mut out = Vec::new();
+        for k in 0..60u64 {
+            let depth = if k % 3 == 0 {
+                "/openni_depth_frame"
+            } else {
+                "openni_depth_frame"
+            };
+            let hand =
+                ["right_hand_1", "/right_hand_1", "tracker/right_hand_1"][(k % 4 % 3) as usize];
+            let stamp = 1_000 + k * 10 - if k % 7 == 3 { 25 } else { 0 };
+            let x = if k % 11 == 5 { 0.0 } else { k as f64 };
+            out.push((depth.to_owned(), hand.to_owned(), stamp, [x, 1.0, 2.0]));
+            out.push((
+                depth.to_owned(),
+                format!("left_elbow_{}", 1 + k % 2),
+                stamp + 1,
+                [x, 3.0, 4.0],
+            ));
+            out.push((
+                "cam".into(),
+                "k/user_1/torso".into(),
+                stamp,
+                [0.0, 0.0, 1.0],
+            ));
+            out.push((
+                "k/user_1/torso".into(),
+                "k/user_1/right_hand".into(),
+                stamp,
+                [x, 0.5, 0.0],
+            ));
+            out.push(("world".into(), "camera_link".into(), stamp, [1.0, 0.0, 0.0]));
+        }
+        out
+    }
+
+    /// The stream through worker batches of `size` transforms, as the bag reader absorbs them.
+    fn batched(size: usize, only_joint: Option<&str>) -> tf::Skeleton {
+        let mut collector = TopicCollector::new(&SourceOptions::default());
+        for piece in mixed_stream().chunks(size) {
+            let mut batch = Batch::default();
+            for (parent, child, stamp_ns, translation) in piece {
+                let t = Transform {
+                    stamp_ns: *stamp_ns,
+                    parent: batch.frames.text_id(parent),
+                    child: batch.frames.text_id(child),
+                    translation: *translation,
+                    rotation: [0.0, 0.0, 0.0, 1.0],
+                };
+                batch.tf.push(&mut batch.frames, t, only_joint);
+            }
+            collector.absorb(batch);
+        }
+        collector.skeleton.finish()
+    }
+
+    #[test]
+    fn batches_track_transforms_as_the_sequential_builder_does() {
+        let mut sequential = SkeletonBuilder::default();
+        for (parent, child, stamp_ns, translation) in &mixed_stream() {
+            let t = Transform {
+                stamp_ns: *stamp_ns,
+                parent: parent.as_str(),
+                child: child.as_str(),
+                translation: *translation,
+                rotation: [0.0, 0.0, 0.0, 1.0],
+            };
+            sequential.push(*stamp_ns, &t);
+        }
+        let want = sequential.finish();
+        // right_hand (three spellings), left_elbow of two people, the kinect2 torso and hand.
+        assert_eq!(want.tracks.len(), 5, "{:?}", want.tracks);
+        assert_eq!(want.other_frames, vec!["camera_link".to_owned()]);
+        for size in [1, 7, 64, 1000] {
+            let got = batched(size, None);
+            assert_eq!(got.tracks, want.tracks, "batches of {size}");
+            assert_eq!(
+                (&got.bones, &got.other_frames),
+                (&want.bones, &want.other_frames)
+            );
+            // Only the right hand: the other openni joints keep their earliest sample alone.
+            let only = batched(size, Some("right_hand"));
+            for (got, want) in only.tracks.iter().zip(&want.tracks) {
+                if want.joint == "left_elbow" {
+                    let earliest = want.samples.iter().min_by_key(|s| s.stamp_ns);
+                    assert_eq!(
+                        got.samples.iter().collect::<Vec<_>>(),
+                        Vec::from_iter(earliest)
+                    );
+                } else {
+                    assert_eq!(got, want, "batches of {size}, only the right hand");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn names_compare_as_bytes_at_every_length() {
+        let a: Vec<u8> = (0..40u8).map(|i| b'a' + i % 26).collect();
+        for n in 0..a.len() {
+            assert!(same_name(&a[..n], &a[..n]), "{n}");
+            assert!(!same_name(&a[..n], &a[..n + 1]), "{n}");
+            for at in 0..n {
+                let mut b = a[..n].to_vec();
+                b[at] ^= 1;
+                assert!(!same_name(&a[..n], &b), "{n} differs at {at}");
+            }
+        }
     }
 
     #[test]

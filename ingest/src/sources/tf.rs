@@ -127,11 +127,24 @@ fn role_of(frame: &str) -> Role {
     Role::Other
 }
 
-/// Whether `frame` is an openni_tracker joint other than `joint`: a transform whose samples a reader that
-/// needs only `joint` may leave out ([`super::SourceOptions::only_joint`]). kinect2_tracker joints are
-/// never left out, as they are links of the chains that place the others.
-pub fn is_other_openni_joint(frame: &str, joint: &str) -> bool {
-    matches!(role_of(strip_slash(frame)), Role::Openni { joint: j, .. } if j != joint)
+/// A frame that is an openni_tracker joint: which joint of which person.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct OpenniJoint {
+    /// The joint (canonical name).
+    pub joint: &'static str,
+    /// The person's number, as the frame spells it.
+    pub user: String,
+}
+
+/// The openni_tracker joint `frame` is (a leading `/` is ignored), if it is one. A reader decoding on
+/// worker threads uses it to gather each joint's samples ([`super::ros_topics::Batch`]) as
+/// [`SkeletonBuilder`] would track them; kinect2_tracker joints are not gathered, as they are links of
+/// the chains that place the others.
+pub fn openni_joint(frame: &str) -> Option<OpenniJoint> {
+    match role_of(strip_slash(frame)) {
+        Role::Openni { joint, user } => Some(OpenniJoint { joint, user }),
+        _ => None,
+    }
 }
 
 fn is_number(s: &str) -> bool {
@@ -157,6 +170,18 @@ struct Frame {
     /// openni joints: (parent frame, track) for each parent seen, so that the hot path neither builds
     /// track keys nor hashes (there is one parent in practice).
     routes: Vec<(usize, usize)>,
+}
+
+/// The samples of one openni joint track gathered from a piece of a bag, with the numbers of the track's
+/// child and parent frames in that piece ([`SkeletonBuilder::push_numbered`]).
+#[derive(Debug, Clone)]
+pub struct Run {
+    /// The joint's frame.
+    pub child: u32,
+    /// The frame its positions are in.
+    pub parent: u32,
+    /// In file order.
+    pub samples: Vec<TrackSample>,
 }
 
 /// A frame of a [`SkeletonBuilder`], from [`SkeletonBuilder::frame`].
@@ -294,43 +319,32 @@ impl SkeletonBuilder {
         }
     }
 
-    /// Adds `transforms` whose frames are numbered by their position in `names`, then of each left-out
-    /// transform its track's earliest sample, the only sample such a track has.
+    /// Adds the samples of one piece of a bag whose frames are numbered by their position in `names`:
+    /// `runs` (each the samples of one openni joint track, in file order), the other `transforms` in file
+    /// order, then of each left-out transform its track's earliest sample, the only sample such a track
+    /// has.
     pub fn push_numbered<'t>(
         &mut self,
         names: &[String],
+        runs: &[Run],
         transforms: &[Transform<u32>],
         left_out: impl Iterator<Item = &'t Transform<u32>>,
     ) {
         let frames: Vec<FrameId> = names.iter().map(|name| self.frame(name)).collect();
-        let ids = |t: &Transform<u32>| (frames[t.child as usize], frames[t.parent as usize]);
-        // Per numbered child: the numbered parent last seen with it and, for an openni joint, its track;
-        // the hot path of an openni bag is then a comparison and a push.
-        let mut routes: Vec<Option<(u32, Option<usize>)>> = vec![None; frames.len()];
-        for t in transforms {
-            let route = match routes[t.child as usize] {
-                Some((parent, route)) if parent == t.parent => route,
-                _ => {
-                    let (FrameId(child), FrameId(parent)) = ids(t);
-                    self.frames[child].is_child = true;
-                    let route = self.openni_track(child, parent);
-                    routes[t.child as usize] = Some((t.parent, route));
-                    route
-                }
-            };
-            match route {
-                Some(track) => self.tracks[track].1.push(TrackSample {
-                    stamp_ns: t.stamp_ns,
-                    position: tracked(t.translation),
-                }),
-                None => {
-                    let (child, parent) = ids(t);
-                    self.push_frames(t.stamp_ns, child, parent, t);
-                }
+        let ids = |child: u32, parent: u32| (frames[child as usize], frames[parent as usize]);
+        for run in runs {
+            let (FrameId(child), FrameId(parent)) = ids(run.child, run.parent);
+            self.frames[child].is_child = true;
+            if let Some(track) = self.openni_track(child, parent) {
+                self.tracks[track].1.extend_from_slice(&run.samples);
             }
         }
+        for t in transforms {
+            let (child, parent) = ids(t.child, t.parent);
+            self.push_frames(t.stamp_ns, child, parent, t);
+        }
         for t in left_out {
-            let (child, parent) = ids(t);
+            let (child, parent) = ids(t.child, t.parent);
             self.push_earliest(t.stamp_ns, child, parent, t);
         }
     }

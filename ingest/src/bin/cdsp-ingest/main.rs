@@ -27,6 +27,11 @@ use serde_json::json;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
+// Reading a bag allocates and frees each piece's samples on worker threads; glibc's allocator hands
+// such memory back to the kernel and faults it in again, window after window.
+#[global_allocator]
+static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     cli.log.init();

@@ -18,6 +18,7 @@ What is simulated (see sample_logs/README.md):
 
 import argparse
 import json
+import math
 import pathlib
 import shutil
 import tempfile
@@ -130,18 +131,28 @@ def hand_at(phases, t):
     return phases[-1][4]
 
 
+def dot(a, b):
+    """a · b in a fixed order of float operations: numpy's `@` and `linalg.norm` call BLAS, whose kernels
+    (chosen per CPU) round differently, and the files must be the same bytes on every machine."""
+    return float(a[0]) * float(b[0]) + float(a[1]) * float(b[1]) + float(a[2]) * float(b[2])
+
+
+def norm(v):
+    return math.sqrt(dot(v, v))
+
+
 def elbow_for(shoulder, hand):
     """Two-link arm: elbow on the circle of solutions, placed below the shoulder-hand line."""
     d = hand - shoulder
-    dist = min(np.linalg.norm(d), UPPER_ARM_M + FOREARM_M - 1e-3)
-    u = d / np.linalg.norm(d)
+    dist = min(norm(d), UPPER_ARM_M + FOREARM_M - 1e-3)
+    u = d / norm(d)
     a = (UPPER_ARM_M**2 - FOREARM_M**2 + dist**2) / (2 * dist)
     h = np.sqrt(max(UPPER_ARM_M**2 - a**2, 0.0))
     down = np.array([0.0, 0.0, -1.0])
-    perp = down - u * (down @ u)
-    if np.linalg.norm(perp) < 1e-6:
+    perp = down - u * dot(down, u)
+    if norm(perp) < 1e-6:
         perp = np.array([0.0, -1.0, 0.0])
-    perp /= np.linalg.norm(perp)
+    perp /= norm(perp)
     return shoulder + u * a + perp * h
 
 

@@ -349,8 +349,8 @@ impl SkeletonBuilder {
         }
     }
 
-    /// Of a transform whose samples are left out ([`is_other_openni_joint`]): keeps its track's earliest
-    /// sample, the only one such a track has.
+    /// Of a transform whose samples are left out (an openni joint other than the one needed,
+    /// [`super::ros_topics::TfSamples`]): keeps its track's earliest sample, the only one such a track has.
     fn push_earliest<F>(
         &mut self,
         stamp_ns: u64,

@@ -19,5 +19,5 @@ pub use formats::{
     SourceRef,
 };
 pub use pipeline::{run as run_pipeline, Outcome, PipelineError, Report, Settings, Smoothing};
-pub use recording::{NaturalSegmentation, Recording, Track, TrackSample};
+pub use recording::{NaturalSegmentation, Recording, SampleStore, Track, TrackSample};
 pub use skeleton_file::write_skeleton;

@@ -1,8 +1,9 @@
 //! `cdsp-ingest --list`: what a recording holds (format, topics, frames, people, joints, and per track its
-//! samples, how many are tracked and when), as text or as the JSON object of `--list --json`.
+//! samples, how many are tracked and when), as text or as the JSON object of `--list --json`. A bag is
+//! listed from [`TrackSummary`]s gathered as it is read, not from its samples.
 
 use crate::pipeline::{tracking, Settings};
-use crate::recording::{Recording, TrackSample};
+use crate::recording::{Recording, SampleStore, TrackSample};
 use serde::Serialize;
 use std::fmt;
 use std::path::Path;
@@ -63,32 +64,26 @@ pub struct Listing {
 
 impl Listing {
     /// The listing of `recording`, read from `path`; times are seconds from its first sample.
-    pub fn of(path: &Path, recording: &Recording) -> Listing {
+    pub fn of(path: &Path, recording: &Recording<TrackSummary>) -> Listing {
         let zero_is_untracked = Settings::defaults_for(recording.dim).zero_is_untracked;
-        // One pass over each track's samples: a bag's tracks hold millions of them.
-        let spans: Vec<TrackSpan> = (recording.tracks.iter())
-            .map(|t| TrackSpan::of(&t.samples, zero_is_untracked))
-            .collect();
-        let origin = spans.iter().filter_map(|s| s.min_ns).min().unwrap_or(0);
-        let end = spans.iter().filter_map(|s| s.max_ns).max().unwrap_or(0);
-        let secs = |ns: u64| ns.saturating_sub(origin) as f64 * 1e-9;
-        let mut frames: Vec<String> = recording
-            .tracks
-            .iter()
-            .map(|t| t.frame_id.clone())
-            .collect();
+        let tracks = &recording.tracks;
+        let origin = tracks.iter().filter_map(|t| t.samples.min_ns).min();
+        let end = tracks.iter().filter_map(|t| t.samples.max_ns).max();
+        let origin = origin.unwrap_or(0);
+        let secs = |ns: Option<u64>| ns.unwrap_or(0).saturating_sub(origin) as f64 * 1e-9;
+        let mut frames: Vec<String> = tracks.iter().map(|t| t.frame_id.clone()).collect();
         frames.sort();
         frames.dedup();
-        let tracks = (recording.tracks.iter().zip(&spans))
-            .map(|(t, span)| TrackLine {
+        let tracks = (tracks.iter())
+            .map(|t| TrackLine {
                 joint: t.joint.clone(),
                 user: t.user.clone(),
                 episode: t.episode,
                 frame: t.frame_id.clone(),
-                samples: t.samples.len(),
-                tracked: span.tracked,
-                start_s: secs(t.samples.first().map_or(0, |s| s.stamp_ns)),
-                end_s: secs(t.samples.last().map_or(0, |s| s.stamp_ns)),
+                samples: t.samples.samples,
+                tracked: t.samples.tracked(zero_is_untracked),
+                start_s: secs(t.samples.first_ns),
+                end_s: secs(t.samples.last_ns),
             })
             .collect();
         let topics = (recording.topics.iter())
@@ -114,26 +109,70 @@ impl Listing {
     }
 }
 
-/// What the listing needs of one track's samples.
-struct TrackSpan {
-    min_ns: Option<u64>,
-    max_ns: Option<u64>,
-    tracked: usize,
+/// What the listing shows of one track's samples, gathered as they are read ([`SampleStore`]): a
+/// bag's tracks hold millions of samples, which `--list` need not keep.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct TrackSummary {
+    /// How many samples.
+    pub samples: usize,
+    /// The stamp of the first sample (in file order).
+    pub first_ns: Option<u64>,
+    /// The stamp of the last sample.
+    pub last_ns: Option<u64>,
+    /// The earliest stamp.
+    pub min_ns: Option<u64>,
+    /// The latest stamp.
+    pub max_ns: Option<u64>,
+    /// Samples with a finite position other than zero.
+    pub nonzero: usize,
+    /// Samples at exactly zero (tracked or not, by [`Settings::zero_is_untracked`]).
+    pub zero: usize,
 }
 
-impl TrackSpan {
-    fn of(samples: &[TrackSample], zero_is_untracked: bool) -> Self {
-        let mut span = TrackSpan {
-            min_ns: None,
-            max_ns: None,
-            tracked: 0,
+impl TrackSummary {
+    /// How many samples are tracked, by the rule of [`tracking::tracked`].
+    pub fn tracked(&self, zero_is_untracked: bool) -> usize {
+        self.nonzero + if zero_is_untracked { 0 } else { self.zero }
+    }
+}
+
+impl SampleStore for TrackSummary {
+    fn push(&mut self, s: TrackSample) {
+        self.extend_from_slice(&[s]);
+    }
+
+    fn extend_from_slice(&mut self, samples: &[TrackSample]) {
+        let (Some(first), Some(last)) = (samples.first(), samples.last()) else {
+            return;
         };
+        self.samples += samples.len();
+        self.first_ns.get_or_insert(first.stamp_ns);
+        self.last_ns = Some(last.stamp_ns);
+        let (mut min, mut max) = (self.min_ns.unwrap_or(u64::MAX), self.max_ns.unwrap_or(0));
         for s in samples {
-            span.min_ns = Some(span.min_ns.map_or(s.stamp_ns, |m| m.min(s.stamp_ns)));
-            span.max_ns = Some(span.max_ns.map_or(s.stamp_ns, |m| m.max(s.stamp_ns)));
-            span.tracked += usize::from(tracking::tracked(s, zero_is_untracked).is_some());
+            (min, max) = (min.min(s.stamp_ns), max.max(s.stamp_ns));
+            if tracking::tracked(s, true).is_some() {
+                self.nonzero += 1;
+            } else if tracking::tracked(s, false).is_some() {
+                self.zero += 1;
+            }
         }
-        span
+        (self.min_ns, self.max_ns) = (Some(min), Some(max));
+    }
+
+    fn keep_earliest(&mut self, sample: TrackSample) {
+        if self.first_ns.is_none_or(|first| sample.stamp_ns < first) {
+            *self = TrackSummary::default();
+            self.push(sample);
+        }
+    }
+
+    fn reserve_for_the_rest(&mut self, _done: f64) {}
+
+    fn of_samples(samples: Vec<TrackSample>) -> Self {
+        let mut summary = TrackSummary::default();
+        summary.extend_from_slice(&samples);
+        summary
     }
 }
 
@@ -174,5 +213,77 @@ impl fmt::Display for Listing {
             )?;
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::Vector3;
+
+    fn sample(stamp_ns: u64, position: Option<[f64; 3]>) -> TrackSample {
+        TrackSample {
+            stamp_ns,
+            position: position.map(Vector3::from),
+        }
+    }
+
+    /// Stamps that go back and repeat; lost, zero, NaN and tracked positions.
+    fn samples() -> Vec<TrackSample> {
+        vec![
+            sample(50, Some([0.1, 0.2, 0.3])),
+            sample(20, None),
+            sample(70, Some([0.0; 3])),
+            sample(70, Some([f64::NAN, 0.0, 1.0])),
+            sample(10, Some([1.0, 0.0, 0.0])),
+            sample(60, Some([0.0; 3])),
+            sample(40, Some([0.5, 0.5, 0.5])),
+        ]
+    }
+
+    #[test]
+    fn a_summary_counts_what_the_samples_hold() {
+        let s = TrackSummary::of_samples(samples());
+        assert_eq!(s.samples, 7);
+        assert_eq!((s.first_ns, s.last_ns), (Some(50), Some(40)));
+        assert_eq!((s.min_ns, s.max_ns), (Some(10), Some(70)));
+        for zero_is_untracked in [false, true] {
+            let by_rule = (samples().iter())
+                .filter(|s| tracking::tracked(s, zero_is_untracked).is_some())
+                .count();
+            assert_eq!(s.tracked(zero_is_untracked), by_rule);
+        }
+        assert_eq!((s.tracked(true), s.tracked(false)), (3, 5));
+        assert_eq!(
+            TrackSummary::of_samples(Vec::new()),
+            TrackSummary::default()
+        );
+    }
+
+    #[test]
+    fn a_summary_does_not_depend_on_how_the_samples_arrive() {
+        let whole = TrackSummary::of_samples(samples());
+        for piece in 1..=7 {
+            let mut pieces = TrackSummary::default();
+            samples()
+                .chunks(piece)
+                .for_each(|c| pieces.extend_from_slice(c));
+            pieces.extend_from_slice(&[]);
+            assert_eq!(pieces, whole, "pieces of {piece}");
+        }
+        let mut one_by_one = TrackSummary::default();
+        samples().into_iter().for_each(|s| one_by_one.push(s));
+        assert_eq!(one_by_one, whole);
+    }
+
+    #[test]
+    fn keeping_the_earliest_sample_summarises_as_the_samples_do() {
+        let (mut kept, mut summary) = (Vec::new(), TrackSummary::default());
+        for s in samples() {
+            kept.keep_earliest(s);
+            summary.keep_earliest(s);
+            assert_eq!(summary, TrackSummary::of_samples(kept.clone()));
+        }
+        assert_eq!(kept, [sample(10, Some([1.0, 0.0, 0.0]))]);
     }
 }

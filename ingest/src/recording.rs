@@ -1,5 +1,6 @@
 //! [`Recording`]: what every source reader produces — time series of joint positions, per person,
 //! before demonstrations are cut out of them. Sources only parse; cleaning and segmentation happen later.
+//! A recording's tracks hold every sample, or for `--list` only a summary of them ([`SampleStore`]).
 
 use nalgebra::Vector3;
 use std::collections::BTreeMap;
@@ -18,10 +19,58 @@ pub struct TrackSample {
     pub position: Option<Vector3<f64>>,
 }
 
+/// Where a source puts each track's samples: all of them, in order (`Vec<TrackSample>`, what the
+/// pipeline needs), or only what `--list` shows of them ([`crate::listing::TrackSummary`]), so that
+/// listing a bag of gigabytes does not keep its samples.
+pub trait SampleStore: Default + std::fmt::Debug + Send {
+    /// Adds the next sample.
+    fn push(&mut self, sample: TrackSample);
+    /// Adds the next samples, in order.
+    fn extend_from_slice(&mut self, samples: &[TrackSample]);
+    /// For a track that keeps only its earliest sample (its joint's samples are left out,
+    /// [`crate::sources::SourceOptions::only_joint`]): keeps `sample` if it is the first or earlier
+    /// than the one kept.
+    fn keep_earliest(&mut self, sample: TrackSample);
+    /// Makes room for the samples still to come if the recording goes on as it did, `done` (a
+    /// fraction) of it having been read: growing by doubling would touch twice the memory.
+    fn reserve_for_the_rest(&mut self, done: f64);
+    /// The store of samples read into a `Vec` (by sources that read whole files at once).
+    fn of_samples(samples: Vec<TrackSample>) -> Self;
+}
+
+impl SampleStore for Vec<TrackSample> {
+    fn push(&mut self, sample: TrackSample) {
+        Vec::push(self, sample);
+    }
+
+    fn extend_from_slice(&mut self, samples: &[TrackSample]) {
+        Vec::extend_from_slice(self, samples);
+    }
+
+    fn keep_earliest(&mut self, sample: TrackSample) {
+        match self.first_mut() {
+            Some(first) if first.stamp_ns <= sample.stamp_ns => {}
+            Some(first) => *first = sample,
+            None => Vec::push(self, sample),
+        }
+    }
+
+    fn reserve_for_the_rest(&mut self, done: f64) {
+        if done > 0.0 && done < 1.0 {
+            let expected = (self.len() as f64 / done * 1.02) as usize;
+            self.reserve_exact(expected.saturating_sub(self.len()));
+        }
+    }
+
+    fn of_samples(samples: Vec<TrackSample>) -> Self {
+        samples
+    }
+}
+
 /// The positions of one joint of one person, in one frame, in time order as the source gave them
 /// (the pipeline checks ordering and duplicates; sources do not silently sort).
 #[derive(Debug, Clone, PartialEq)]
-pub struct Track {
+pub struct Track<S = Vec<TrackSample>> {
     /// Canonical joint name in openni_tracker style: `right_hand`, `left_elbow`, `head`, ...
     /// (sources map their own names, e.g. Kinect v2 `HandRight` or Azure `HAND_RIGHT`, to these).
     pub joint: String,
@@ -31,8 +80,8 @@ pub struct Track {
     pub frame_id: String,
     /// Index of the episode in files that hold several separate recordings (LASA's 7 demos); 0 otherwise.
     pub episode: usize,
-    /// The samples, in the order the source gave them.
-    pub samples: Vec<TrackSample>,
+    /// The samples, in the order the source gave them (or their summary).
+    pub samples: S,
 }
 
 /// How a source is naturally divided into demonstrations.
@@ -46,13 +95,13 @@ pub enum NaturalSegmentation {
 
 /// Everything one input file holds.
 #[derive(Debug, Clone, PartialEq)]
-pub struct Recording {
+pub struct Recording<S = Vec<TrackSample>> {
     /// Detected format.
     pub format: Format,
     /// 2 for planar data (z is 0), else 3.
     pub dim: usize,
     /// Every joint track of every person in the file.
-    pub tracks: Vec<Track>,
+    pub tracks: Vec<Track<S>>,
     /// How the recording divides into demonstrations.
     pub segmentation: NaturalSegmentation,
     /// Topics (or tables/sections) in the file with their type and message count, for `--list`.
@@ -71,12 +120,35 @@ pub struct TopicInfo {
 }
 
 impl Recording {
+    /// The same recording with its samples in another store.
+    pub fn into_store<T: SampleStore>(self) -> Recording<T> {
+        let tracks = (self.tracks.into_iter())
+            .map(|t| Track {
+                joint: t.joint,
+                user: t.user,
+                frame_id: t.frame_id,
+                episode: t.episode,
+                samples: T::of_samples(t.samples),
+            })
+            .collect();
+        Recording {
+            format: self.format,
+            dim: self.dim,
+            tracks,
+            segmentation: self.segmentation,
+            topics: self.topics,
+            bones: self.bones,
+        }
+    }
+}
+
+impl<S> Recording<S> {
     /// Tracks of `joint` for `user` (any user when `None`).
     pub fn tracks_of<'a>(
         &'a self,
         joint: &'a str,
         user: Option<&'a str>,
-    ) -> impl Iterator<Item = &'a Track> + 'a {
+    ) -> impl Iterator<Item = &'a Track<S>> + 'a {
         self.tracks
             .iter()
             .filter(move |t| t.joint == joint && (user.is_none() || t.user.as_deref() == user))

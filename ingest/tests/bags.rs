@@ -2,6 +2,7 @@
 //! `tests/py/make_bags.py` writes the bags and, beside them, the joint positions and stamps cdsp must read
 //! (kinect2 chains composed in Python). Bad-input tests damage copies of those bags.
 
+use ingest::listing::TrackSummary;
 use ingest::sources::{self, SourceError, SourceOptions};
 use ingest::{NaturalSegmentation, Recording};
 use serde_json::Value;
@@ -529,4 +530,50 @@ fn any_window_of_chunks_reads_the_same() {
         let one = sources::ros1::open_with(&path, &options, 1).unwrap();
         assert_eq!(one, open(&path, None).unwrap(), "{name}");
     }
+}
+
+#[test]
+fn summaries_gathered_while_reading_are_those_of_the_samples() {
+    // `--list` reads bags into summaries (`TrackSummary`) instead of keeping every sample: with every
+    // topic, with a joint's samples only, and (ROS 1) one chunk at a time, the summaries must be those
+    // of the samples the same reading keeps.
+    let fx = fixtures();
+    let paths = [
+        "openni_none.bag",
+        "openni_bz2.bag",
+        "kinect2_lz4.bag",
+        "openni_mcap",
+        "openni_sqlite3",
+        "kinect2_mcap",
+    ];
+    let mut listed = 0;
+    for name in paths {
+        let path = fx.dir.join(name);
+        let topics = fx.expected[name]["tracks"].as_object().unwrap();
+        for topic in topics.keys() {
+            for only_joint in [None, Some("left_hand")] {
+                let options = SourceOptions {
+                    topic: (topic != "/tf").then(|| topic.clone()),
+                    only_joint: only_joint.map(str::to_owned),
+                };
+                let what = format!("{name} {topic} {only_joint:?}");
+                let full = sources::open(&path, &options).unwrap_or_else(|e| panic!("{what}: {e}"));
+                let summarised: Recording<TrackSummary> =
+                    sources::open_into(&path, &options).unwrap();
+                let samples = full.tracks.iter().map(|t| t.samples.len()).sum::<usize>();
+                assert!(
+                    samples > full.tracks.len(),
+                    "{what}: too few samples to test"
+                );
+                assert_eq!(summarised, full.clone().into_store(), "{what}");
+                if name.ends_with(".bag") {
+                    let one_chunk: Recording<TrackSummary> =
+                        sources::ros1::open_with(&path, &options, 1).unwrap();
+                    assert_eq!(one_chunk, summarised, "{what}, one chunk at a time");
+                }
+                listed += 1;
+            }
+        }
+    }
+    assert!(listed >= 2 * paths.len());
 }

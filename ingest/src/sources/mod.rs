@@ -12,7 +12,7 @@ pub mod ros_topics;
 pub mod rosbag2;
 pub mod tf;
 
-use crate::recording::Recording;
+use crate::recording::{Recording, SampleStore};
 use std::path::{Path, PathBuf};
 use thiserror::Error;
 
@@ -169,6 +169,15 @@ pub fn find_rosbag2_storage(dir: &Path) -> Result<PathBuf, SourceError> {
 
 /// Reads a whole file into a [`Recording`].
 pub fn open(path: &Path, options: &SourceOptions) -> Result<Recording, SourceError> {
+    open_into(path, options)
+}
+
+/// Reads a whole file into a [`Recording`] whose samples are in `S`: bags put them there as they are
+/// read; the other formats, small enough to read at once, are read into a `Vec` first.
+pub fn open_into<S: SampleStore>(
+    path: &Path,
+    options: &SourceOptions,
+) -> Result<Recording<S>, SourceError> {
     let format = detect(path)?;
     // Skeleton exports and .mat files have no topics; a topic given for one is a mistake, not a no-op.
     let is_bag = matches!(
@@ -184,10 +193,10 @@ pub fn open(path: &Path, options: &SourceOptions) -> Result<Recording, SourceErr
         });
     }
     match format {
-        Format::KinectCsv => kinect_csv::read(path),
-        Format::AzureKinectJson => azure_json::read(path),
-        Format::NtuSkeleton => ntu_skeleton::read(path),
-        Format::LasaMat => lasa_mat::read(path),
+        Format::KinectCsv => kinect_csv::read(path).map(Recording::into_store),
+        Format::AzureKinectJson => azure_json::read(path).map(Recording::into_store),
+        Format::NtuSkeleton => ntu_skeleton::read(path).map(Recording::into_store),
+        Format::LasaMat => lasa_mat::read(path).map(Recording::into_store),
         Format::Ros1Bag => ros1::open(path, options),
         Format::Rosbag2Mcap => rosbag2::open_mcap(path, options),
         Format::Rosbag2Sqlite => rosbag2::open_sqlite(path, options),

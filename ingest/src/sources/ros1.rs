@@ -14,21 +14,24 @@ use super::ros_topics::{
     effective_stamp, Batch, MessageKind, StampedPoint, TopicCollector, Transform, WantedTopic,
 };
 use super::{SourceError, SourceOptions};
-use crate::recording::{Format, Recording};
+use crate::recording::{Format, Recording, SampleStore};
 use bag::{BagError, Connection};
 use std::path::Path;
 
 /// Reads the selected topic of a ROS 1 bag (see [`SourceOptions::topic`]; `/tf` by default).
-pub fn open(path: &Path, options: &SourceOptions) -> Result<Recording, SourceError> {
+pub fn open<S: SampleStore>(
+    path: &Path,
+    options: &SourceOptions,
+) -> Result<Recording<S>, SourceError> {
     open_with(path, options, decode::WINDOW)
 }
 
 /// [`open`], decoding `window` chunks at a time.
-pub fn open_with(
+pub fn open_with<S: SampleStore>(
     path: &Path,
     options: &SourceOptions,
     window: usize,
-) -> Result<Recording, SourceError> {
+) -> Result<Recording<S>, SourceError> {
     let io = |source| SourceError::Io {
         path: path.into(),
         source,
@@ -187,16 +190,16 @@ struct ConnectionState {
 }
 
 /// Registers connections and absorbs batches in file order.
-struct BagReader<'p> {
+struct BagReader<'p, S> {
     path: &'p Path,
     map: &'p memmap2::Mmap,
-    collector: TopicCollector,
+    collector: TopicCollector<S>,
     connections: Vec<ConnectionState>,
     /// Whether the tracks have been given room for the whole bag (after the first window).
     reserved: bool,
 }
 
-impl<'p> decode::Sink<TopicDecoder<'p>> for BagReader<'p> {
+impl<'p, S: SampleStore> decode::Sink<TopicDecoder<'p>> for BagReader<'p, S> {
     type Error = ReadError;
 
     fn connection(&mut self, c: &Connection) -> Result<(), ReadError> {

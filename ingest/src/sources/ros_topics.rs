@@ -9,7 +9,9 @@
 
 use super::tf::{self, OpenniJoint, Run, SkeletonBuilder};
 use super::{SourceError, SourceOptions};
-use crate::recording::{Format, NaturalSegmentation, Recording, TopicInfo, Track, TrackSample};
+use crate::recording::{
+    Format, NaturalSegmentation, Recording, SampleStore, TopicInfo, Track, TrackSample,
+};
 use nalgebra::Vector3;
 use std::collections::{BTreeMap, HashMap};
 use std::path::Path;
@@ -349,19 +351,19 @@ pub(crate) fn tracked(position: [f64; 3]) -> Option<Vector3<f64>> {
     (position != [0.0; 3]).then(|| Vector3::from(position))
 }
 
-/// Collects the selected topic of one bag into a [`Recording`].
-pub struct TopicCollector {
+/// Collects the selected topic of one bag into a [`Recording`] whose samples are in `S`.
+pub struct TopicCollector<S = Vec<TrackSample>> {
     wanted: WantedTopic,
     kind: Option<MessageKind>,
     topics: BTreeMap<String, TopicInfo>,
-    skeleton: SkeletonBuilder,
+    skeleton: SkeletonBuilder<S>,
     /// Point-like topics: one track per header frame (normally exactly one).
-    points: BTreeMap<String, Vec<TrackSample>>,
+    points: BTreeMap<String, S>,
     /// Whether samples were left out ([`TfSamples`]).
     left_out: bool,
 }
 
-impl TopicCollector {
+impl<S: SampleStore> TopicCollector<S> {
     /// A collector for the topic `options` select, before any topic is registered.
     pub fn new(options: &SourceOptions) -> Self {
         Self {
@@ -457,13 +459,15 @@ impl TopicCollector {
         match self.points.get_mut(frame) {
             Some(samples) => samples.push(sample),
             None => {
-                self.points.insert(frame.to_owned(), vec![sample]);
+                let mut samples = S::default();
+                samples.push(sample);
+                self.points.insert(frame.to_owned(), samples);
             }
         }
     }
 
     /// The recording, or why there is none (the selected topic is missing, or holds no skeleton).
-    pub fn finish(self, path: &Path, format: Format) -> Result<Recording, SourceError> {
+    pub fn finish(self, path: &Path, format: Format) -> Result<Recording<S>, SourceError> {
         let Some(kind) = self.kind else {
             return Err(SourceError::NoSuchTopic {
                 path: path.into(),
@@ -683,7 +687,7 @@ mod tests {
 
     #[test]
     fn missing_topic_lists_what_exists() {
-        let mut c = TopicCollector::new(&SourceOptions::default());
+        let mut c = TopicCollector::<Vec<TrackSample>>::new(&SourceOptions::default());
         let path = Path::new("x.bag");
         assert_eq!(
             c.select(path, "/hand", "geometry_msgs/PointStamped")

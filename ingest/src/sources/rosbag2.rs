@@ -10,7 +10,7 @@
 
 use super::ros_topics::{MessageKind, StampedPoint, StampedTransform, TopicCollector};
 use super::{find_rosbag2_storage, SourceError, SourceOptions};
-use crate::recording::{Format, Recording};
+use crate::recording::{Format, Recording, SampleStore};
 use contract::msgs::{PointStamped, PoseStamped, RosMessage, TfMessage, Time, TransformStamped};
 use contract::CdrError;
 use std::collections::HashMap;
@@ -26,7 +26,10 @@ fn storage(path: &Path) -> Result<PathBuf, SourceError> {
 }
 
 /// Reads the selected topic of a rosbag2 MCAP bag.
-pub fn open_mcap(path: &Path, options: &SourceOptions) -> Result<Recording, SourceError> {
+pub fn open_mcap<S: SampleStore>(
+    path: &Path,
+    options: &SourceOptions,
+) -> Result<Recording<S>, SourceError> {
     let file_path = storage(path)?;
     let io = |source| SourceError::Io {
         path: file_path.clone(),
@@ -44,7 +47,7 @@ pub fn open_mcap(path: &Path, options: &SourceOptions) -> Result<Recording, Sour
     let mut collector = TopicCollector::new(options);
     // Channel id → (topic, how to decode it, message count).
     let mut channels: HashMap<u16, (String, Option<MessageKind>, u64)> = HashMap::new();
-    let register = |collector: &mut TopicCollector,
+    let register = |collector: &mut TopicCollector<S>,
                     channel: &mcap::Channel<'_>|
      -> Result<Option<MessageKind>, SourceError> {
         let type_name = channel
@@ -94,7 +97,10 @@ pub fn open_mcap(path: &Path, options: &SourceOptions) -> Result<Recording, Sour
 }
 
 /// Reads the selected topic of a rosbag2 sqlite3 bag.
-pub fn open_sqlite(path: &Path, options: &SourceOptions) -> Result<Recording, SourceError> {
+pub fn open_sqlite<S: SampleStore>(
+    path: &Path,
+    options: &SourceOptions,
+) -> Result<Recording<S>, SourceError> {
     use rusqlite::{Connection, OpenFlags};
     let file_path = storage(path)?;
     let db_error = |e: rusqlite::Error| SourceError::Corrupt {
@@ -174,8 +180,8 @@ fn stamp(t: Time) -> Result<u64, DecodeError> {
     t.nanos().ok_or(DecodeError::NegativeStamp(t))
 }
 
-fn decode(
-    collector: &mut TopicCollector,
+fn decode<S: SampleStore>(
+    collector: &mut TopicCollector<S>,
     kind: MessageKind,
     bag_ns: u64,
     data: &[u8],

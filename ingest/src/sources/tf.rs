@@ -14,7 +14,7 @@
 //! skipped and reported if no skeleton is found at all.
 
 use super::ros_topics::{strip_slash, tracked, StampedTransform, Transform};
-use crate::recording::{Track, TrackSample};
+use crate::recording::{SampleStore, Track, TrackSample};
 use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion, Vector3};
 use std::collections::{BTreeSet, HashMap};
 
@@ -191,12 +191,13 @@ struct FrameId(usize);
 /// Track key: (user, joint, frame) — also the order of [`Skeleton::tracks`].
 type TrackKey = (String, &'static str, String);
 
-/// Builds joint tracks from the transforms of one `/tf` topic, in the order they arrive.
-#[derive(Debug, Default)]
-pub struct SkeletonBuilder {
+/// Builds joint tracks from the transforms of one `/tf` topic, in the order they arrive, with their
+/// samples in `S`.
+#[derive(Debug)]
+pub struct SkeletonBuilder<S = Vec<TrackSample>> {
     frames: Vec<Frame>,
     by_name: HashMap<String, usize>,
-    tracks: Vec<(TrackKey, Vec<TrackSample>)>,
+    tracks: Vec<(TrackKey, S)>,
     track_index: HashMap<TrackKey, usize>,
     /// kinect2 person (`<prefix>/user_<id>`) → the frame its chain hangs from (the camera frame).
     roots: HashMap<String, usize>,
@@ -204,11 +205,26 @@ pub struct SkeletonBuilder {
     openni_seen: bool,
 }
 
+// Derived, `Default` would ask `S: Default` of the store of no track.
+impl<S> Default for SkeletonBuilder<S> {
+    fn default() -> Self {
+        Self {
+            frames: Vec::new(),
+            by_name: HashMap::new(),
+            tracks: Vec::new(),
+            track_index: HashMap::new(),
+            roots: HashMap::new(),
+            kinect2_bones: BTreeSet::new(),
+            openni_seen: false,
+        }
+    }
+}
+
 /// What [`SkeletonBuilder::finish`] returns.
 #[derive(Debug)]
-pub struct Skeleton {
+pub struct Skeleton<S = Vec<TrackSample>> {
     /// Sorted by (user, joint, frame).
-    pub tracks: Vec<Track>,
+    pub tracks: Vec<Track<S>>,
     /// Bones between joints (canonical names): the tf tree's parent-child links of kinect2 skeletons,
     /// and openni's fixed skeleton when openni joints were seen.
     pub bones: Vec<(String, String)>,
@@ -216,7 +232,7 @@ pub struct Skeleton {
     pub other_frames: Vec<String>,
 }
 
-impl SkeletonBuilder {
+impl<S: SampleStore> SkeletonBuilder<S> {
     /// The frame named `name` (a leading `/` is ignored), added if new.
     fn frame(&mut self, name: &str) -> FrameId {
         let name = strip_slash(name);
@@ -308,14 +324,10 @@ impl SkeletonBuilder {
     }
 
     /// Reserves room in every track for the samples still to come if the recording goes on as it did:
-    /// `done` of it has been read. Growing the tracks by doubling would touch twice their memory.
+    /// `done` of it has been read ([`SampleStore::reserve_for_the_rest`]).
     pub fn reserve_for_the_rest(&mut self, done: f64) {
-        if !(done > 0.0 && done < 1.0) {
-            return;
-        }
         for (_, samples) in &mut self.tracks {
-            let expected = (samples.len() as f64 / done * 1.02) as usize;
-            samples.reserve_exact(expected.saturating_sub(samples.len()));
+            samples.reserve_for_the_rest(done);
         }
     }
 
@@ -362,16 +374,10 @@ impl SkeletonBuilder {
         let Some(track) = self.openni_track(child, parent) else {
             return;
         };
-        let sample = TrackSample {
+        self.tracks[track].1.keep_earliest(TrackSample {
             stamp_ns,
             position: tracked(t.translation),
-        };
-        let samples = &mut self.tracks[track].1;
-        match samples.first_mut() {
-            Some(first) if first.stamp_ns <= stamp_ns => {}
-            Some(first) => *first = sample,
-            None => samples.push(sample),
-        }
+        });
     }
 
     /// The track of an openni joint frame seen in `parent`; `None` for other frames.
@@ -393,7 +399,7 @@ impl SkeletonBuilder {
         if let Some(&i) = self.track_index.get(&key) {
             return i;
         }
-        self.tracks.push((key.clone(), Vec::new()));
+        self.tracks.push((key.clone(), S::default()));
         self.track_index.insert(key, self.tracks.len() - 1);
         self.tracks.len() - 1
     }
@@ -422,7 +428,7 @@ impl SkeletonBuilder {
     }
 
     /// The tracks, bones and non-joint frames of everything pushed.
-    pub fn finish(mut self) -> Skeleton {
+    pub fn finish(mut self) -> Skeleton<S> {
         self.tracks.sort_by(|a, b| a.0.cmp(&b.0));
         let other_frames: BTreeSet<&str> = self
             .frames
@@ -523,7 +529,7 @@ mod tests {
 
     #[test]
     fn kinect2_chain_composes_rotations_and_goes_stale() {
-        let mut b = SkeletonBuilder::default();
+        let mut b: SkeletonBuilder = SkeletonBuilder::default();
         let quarter_z = [
             0.0,
             0.0,
@@ -570,7 +576,7 @@ mod tests {
 
     #[test]
     fn openni_frames_keep_their_parent_and_zero_is_untracked() {
-        let mut b = SkeletonBuilder::default();
+        let mut b: SkeletonBuilder = SkeletonBuilder::default();
         b.push(
             5,
             &tf(

@@ -8,7 +8,7 @@ use contract::{AtomicOutput, Ros2McapWriter};
 use ingest::pipeline::select::DEFAULT_JOINT;
 use ingest::pipeline::Settings;
 use ingest::sources::{self, SourceOptions};
-use ingest::{IngestRecord, Outcome, Recording, SourceRef};
+use ingest::{IngestRecord, Outcome, Recording, SampleStore, SourceRef};
 use serde_json::json;
 use std::panic::AssertUnwindSafe;
 use std::path::Path;
@@ -198,7 +198,8 @@ pub fn merged_record(cli: &Cli, items: &[Ingested]) -> Result<IngestRecord> {
 
 /// Reads the recording on a worker thread, showing a spinner (on a terminal) if it takes over a second.
 /// The source readers report no byte progress, so the spinner shows the file size and elapsed time.
-pub fn read(path: &Path, options: &SourceOptions) -> Result<Recording> {
+/// The samples go into `S` (every sample, or for `--list` a summary of each track).
+pub fn read<S: SampleStore>(path: &Path, options: &SourceOptions) -> Result<Recording<S>> {
     let started = Instant::now();
     // The reading runs on this thread (its decoding on the thread pool); a second thread shows the
     // spinner if it takes over a second, and is told at once when the reading is done.
@@ -219,8 +220,9 @@ pub fn read(path: &Path, options: &SourceOptions) -> Result<Recording> {
                 bar.finish_and_clear();
             }
         });
-        let recording = std::panic::catch_unwind(AssertUnwindSafe(|| sources::open(path, options)))
-            .map_err(|_| anyhow!("the reader of {} crashed", path.display()));
+        let recording =
+            std::panic::catch_unwind(AssertUnwindSafe(|| sources::open_into(path, options)))
+                .map_err(|_| anyhow!("the reader of {} crashed", path.display()));
         drop(done);
         recording
     })??;

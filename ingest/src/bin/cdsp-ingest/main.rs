@@ -16,7 +16,7 @@ use args::{Cli, Mode};
 use clap::Parser;
 use contract::{AtomicOutput, Ros2McapWriter};
 use ingest::batch;
-use ingest::listing::Listing;
+use ingest::listing::{Listing, TrackSummary};
 use ingest::sources;
 use job::{
     batch_bar, failure, ingest_one, merged_record, nothing_left, print_merged, read, thread_pool,
@@ -43,7 +43,7 @@ fn run(cli: &Cli) -> Result<ExitCode> {
         let [input] = cli.inputs.as_slice() else {
             bail!("--list shows one recording; give just one");
         };
-        let recording = read(input, &cli.source_options())?;
+        let recording = read::<TrackSummary>(input, &cli.source_options())?;
         let listing = Listing::of(input, &recording);
         cli::print(cli.json, &serde_json::to_value(&listing)?, &listing)?;
         return Ok(ExitCode::SUCCESS);

@@ -107,14 +107,33 @@ pub enum DemosFileError {
     },
 }
 
-/// Writes every demonstration's position and velocity channel and the `cdsp.ingest` record.
-///
-/// Channels are declared in demonstration order and messages written demonstration by demonstration,
-/// so the same input always gives the same bytes.
+/// Writes every demonstration's position and velocity channel and the `cdsp.ingest` record:
+/// [`write_demo_messages`], then [`write_ingest_record`].
 pub fn write_demos<W: Write + Seek>(
     writer: &mut Ros2McapWriter<W>,
     demos: &[Demonstration],
     record: &IngestRecord,
+) -> Result<(), WriterError> {
+    write_demo_messages(writer, demos)?;
+    write_ingest_record(writer, record)
+}
+
+/// The `cdsp.ingest` record, after the demonstrations ([`write_demo_messages`]); it names the
+/// recording's hash, which a tool may still be computing while the messages are written.
+pub fn write_ingest_record<W: Write + Seek>(
+    writer: &mut Ros2McapWriter<W>,
+    record: &IngestRecord,
+) -> Result<(), WriterError> {
+    writer.metadata(topics::METADATA_INGEST, record::to_map(record)?)
+}
+
+/// Writes every demonstration's position and velocity channel.
+///
+/// Channels are declared in demonstration order and messages written demonstration by demonstration,
+/// so the same input always gives the same bytes.
+pub fn write_demo_messages<W: Write + Seek>(
+    writer: &mut Ros2McapWriter<W>,
+    demos: &[Demonstration],
 ) -> Result<(), WriterError> {
     for k in 0..demos.len() {
         writer.declare::<PointStamped>(&topics::demo_position(k))?;
@@ -145,7 +164,7 @@ pub fn write_demos<W: Write + Seek>(
             writer.write(&vel_topic, t, &velocity)?;
         }
     }
-    writer.metadata(topics::METADATA_INGEST, record::to_map(record)?)
+    Ok(())
 }
 
 /// Reads the demonstrations of a `demos.mcap` written by `cdsp-ingest` (or of any file that carries them, such

@@ -28,7 +28,8 @@ pub mod source;
 
 pub use demonstration::Demonstration;
 pub use demos_file::{
-    demos_from, read_demonstrations, write_demos, DemoSet, DemosFileError, IngestRecord,
+    demos_from, read_demonstrations, write_demo_messages, write_demos, write_ingest_record,
+    DemoSet, DemosFileError, IngestRecord,
 };
 pub use dim::{Dim, DimError, MAX_DIM};
 pub use source::{Format, SourceRef};

@@ -15,8 +15,8 @@ pub mod viewer;
 
 // What ingest produces is defined by the formats below the stages; re-exported for ingest's users.
 pub use formats::{
-    read_demonstrations, write_demos, DemoSet, Demonstration, DemosFileError, Format, IngestRecord,
-    SourceRef,
+    read_demonstrations, write_demo_messages, write_demos, write_ingest_record, DemoSet,
+    Demonstration, DemosFileError, Format, IngestRecord, SourceRef,
 };
 pub use pipeline::{run as run_pipeline, Outcome, PipelineError, Report, Settings, Smoothing};
 pub use recording::{NaturalSegmentation, Recording, SampleStore, Track, TrackSample};

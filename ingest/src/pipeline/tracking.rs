@@ -78,12 +78,13 @@ pub fn tracked(s: &TrackSample, zero_is_untracked: bool) -> Option<Vector3<f64>>
 
 /// Splits samples with strictly increasing stamps (see [`super::stamps::validate`]).
 pub fn split(samples: &[TrackSample], episode: usize, limits: &Limits, origin_ns: u64) -> Split {
-    // (index in `samples`, stamp, position) of every tracked sample.
-    let points: Vec<(usize, u64, Vector3<f64>)> = samples
-        .iter()
-        .enumerate()
-        .filter_map(|(i, s)| tracked(s, limits.zero_is_untracked).map(|p| (i, s.stamp_ns, p)))
-        .collect();
+    // (index in `samples`, stamp, position) of every tracked sample. Sized at once: growing a vector
+    // of a long track by doubling touches fresh memory at every step.
+    let mut points: Vec<(usize, u64, Vector3<f64>)> = Vec::with_capacity(samples.len());
+    points.extend(
+        (samples.iter().enumerate())
+            .filter_map(|(i, s)| tracked(s, limits.zero_is_untracked).map(|p| (i, s.stamp_ns, p))),
+    );
     let mut out = Split {
         untracked: samples.len() - points.len(),
         ..Split::default()

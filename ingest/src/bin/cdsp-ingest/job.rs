@@ -25,6 +25,10 @@ pub struct Ingested {
     pub recording: Option<Recording>,
 }
 
+/// A recording's demos file whose demonstrations are written, not yet its `cdsp.ingest` record
+/// ([`Ingested::finish`]).
+pub struct DemosOutput(Ros2McapWriter<AtomicOutput>);
+
 /// Reads `input`, cuts it into demonstrations and hashes it.
 pub fn ingest_one(
     cli: &Cli,
@@ -33,6 +37,35 @@ pub fn ingest_one(
     keep_recording: bool,
     spinner: bool,
 ) -> Result<Ingested> {
+    ingest_then(cli, input, content, keep_recording, spinner, |_| Ok(())).map(|(item, ())| item)
+}
+
+/// [`ingest_one`], writing the demonstrations to `output` while the input is still being hashed (the
+/// hash of a large bag takes longer than reading and cutting it); [`Ingested::finish`] completes it.
+pub fn ingest_into(
+    cli: &Cli,
+    input: &Path,
+    content: &Path,
+    keep_recording: bool,
+    spinner: bool,
+    output: AtomicOutput,
+) -> Result<(Ingested, DemosOutput)> {
+    ingest_then(cli, input, content, keep_recording, spinner, |outcome| {
+        let mut writer = Ros2McapWriter::new(output)?;
+        ingest::write_demo_messages(&mut writer, &outcome.demos)?;
+        Ok(DemosOutput(writer))
+    })
+}
+
+/// Reads, cuts and hashes `input`, doing `then` with the demonstrations beside the hashing.
+fn ingest_then<T: Send>(
+    cli: &Cli,
+    input: &Path,
+    content: &Path,
+    keep_recording: bool,
+    spinner: bool,
+    then: impl FnOnce(&Outcome) -> Result<T> + Send,
+) -> Result<(Ingested, T)> {
     let options = SourceOptions {
         // Without a skeleton to write or show, only the samples of the joint learnt from are needed.
         only_joint: (!keep_recording).then(|| {
@@ -57,12 +90,13 @@ pub fn ingest_one(
             // The pipeline's errors do not name the file (the source readers' do).
             let outcome = ingest::run_pipeline(&recording, &settings)
                 .with_context(|| input.display().to_string())?;
-            Ok((recording, settings, outcome))
+            let done = then(&outcome)?;
+            Ok((recording, settings, outcome, done))
         },
     );
-    let (recording, settings, outcome) = cut?;
+    let (recording, settings, outcome, done) = cut?;
     let sha256 = sha256.with_context(|| format!("hashing {}", content.display()))?;
-    Ok(Ingested {
+    let item = Ingested {
         source: SourceRef {
             path: input.display().to_string(),
             sha256,
@@ -72,7 +106,8 @@ pub fn ingest_one(
         settings,
         outcome,
         recording: keep_recording.then_some(recording),
-    })
+    };
+    Ok((item, done))
 }
 
 impl Ingested {
@@ -98,10 +133,11 @@ impl Ingested {
         })
     }
 
-    /// Writes the demonstrations (and with --skeleton the chosen person's raw skeleton) to `output`.
-    pub fn write(&self, cli: &Cli, output: AtomicOutput) -> Result<()> {
-        let mut writer = Ros2McapWriter::new(output)?;
-        ingest::write_demos(&mut writer, &self.outcome.demos, &self.record(cli)?)?;
+    /// Completes `output` ([`ingest_into`]): the record, and with --skeleton the chosen person's raw
+    /// skeleton.
+    pub fn finish(&self, cli: &Cli, output: DemosOutput) -> Result<()> {
+        let DemosOutput(mut writer) = output;
+        ingest::write_ingest_record(&mut writer, &self.record(cli)?)?;
         if let (true, Some(recording)) = (cli.skeleton, &self.recording) {
             let person: Vec<&ingest::Track> = recording
                 .tracks

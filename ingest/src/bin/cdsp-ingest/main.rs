@@ -19,8 +19,8 @@ use ingest::batch;
 use ingest::listing::{Listing, TrackSummary};
 use ingest::sources;
 use job::{
-    batch_bar, failure, ingest_one, merged_record, nothing_left, print_merged, read, thread_pool,
-    Ingested,
+    batch_bar, failure, ingest_into, ingest_one, merged_record, nothing_left, print_merged, read,
+    thread_pool, Ingested,
 };
 use rayon::prelude::*;
 use serde_json::json;
@@ -61,15 +61,22 @@ fn single(cli: &Cli, input: &Path, output_path: &Path) -> Result<()> {
     let run = contract::RunOutputs::hold();
     let output = AtomicOutput::create(output_path, &[input, content.as_path()])?;
     let with_viewer = cli.viewer.target().is_some();
-    let item = ingest_one(cli, input, &content, cli.skeleton || with_viewer, true)
-        .map_err(|e| nothing_left(cli, input, e))?;
+    let (item, demos) = ingest_into(
+        cli,
+        input,
+        &content,
+        cli.skeleton || with_viewer,
+        true,
+        output,
+    )
+    .map_err(|e| nothing_left(cli, input, e))?;
     // Opened once the input is hashed: the recording's id follows its contents (reading is quick).
     let layout = viewer_blueprints::Layout::Ingest;
     let name = viewer_blueprints::RecordingName::of_inputs(layout, &[(input, &item.source.sha256)]);
     let viewer = cli
         .viewer
         .open(layout, &name, &[input, content.as_path(), output_path])?;
-    item.write(cli, output)?;
+    item.finish(cli, demos)?;
     let outcome = &item.outcome;
     if let Some(viewer) = viewer {
         let recording = item.recording.as_ref().expect("kept for the viewer");
@@ -109,8 +116,9 @@ fn per_input(cli: &Cli, dir: &Path) -> Result<ExitCode> {
                 let result = (|| {
                     let content = sources::content_file(input)?;
                     let out = AtomicOutput::create(output, &[input.as_path(), content.as_path()])?;
-                    let item = ingest_one(cli, input, &content, cli.skeleton, false)?;
-                    item.write(cli, out)?;
+                    let (item, demos) =
+                        ingest_into(cli, input, &content, cli.skeleton, false, out)?;
+                    item.finish(cli, demos)?;
                     Ok(item)
                 })();
                 bar.inc(1);

@@ -10,39 +10,53 @@
 
 use super::PipelineError;
 use crate::TrackSample;
+use std::borrow::Cow;
 
 /// Returns the samples with strictly increasing stamps and the number of identical duplicates dropped.
-pub fn validate(
+/// Without duplicates (the usual case) the samples are not copied: a long track's copy is fresh memory.
+pub fn validate<'a>(
     track: &str,
-    samples: &[TrackSample],
-) -> Result<(Vec<TrackSample>, usize), PipelineError> {
-    let mut out: Vec<TrackSample> = Vec::with_capacity(samples.len());
+    samples: &'a [TrackSample],
+) -> Result<(Cow<'a, [TrackSample]>, usize), PipelineError> {
     let mut duplicates = 0;
-    for (index, s) in samples.iter().enumerate() {
-        if let Some(prev) = out.last() {
-            if s.stamp_ns < prev.stamp_ns {
-                return Err(PipelineError::BackwardsStamp {
-                    track: track.into(),
-                    index,
-                    stamp_ns: s.stamp_ns,
-                    previous_ns: prev.stamp_ns,
-                });
-            }
-            if s.stamp_ns == prev.stamp_ns {
-                if same_sample(s, prev) {
-                    duplicates += 1;
-                    continue;
-                }
-                return Err(PipelineError::ConflictingDuplicate {
-                    track: track.into(),
-                    index,
-                    stamp_ns: s.stamp_ns,
-                });
-            }
-        }
-        out.push(*s);
+    for (index, pair) in samples.windows(2).enumerate() {
+        duplicates += usize::from(check(track, index + 1, &pair[0], &pair[1])?);
     }
-    Ok((out, duplicates))
+    if duplicates == 0 {
+        return Ok((Cow::Borrowed(samples), 0));
+    }
+    let mut out: Vec<TrackSample> = Vec::with_capacity(samples.len() - duplicates);
+    for s in samples {
+        if out.last().is_none_or(|prev| prev.stamp_ns != s.stamp_ns) {
+            out.push(*s);
+        }
+    }
+    Ok((Cow::Owned(out), duplicates))
+}
+
+/// Whether sample `index` (`s`) repeats its predecessor `prev`, or why the two cannot follow each other.
+fn check(
+    track: &str,
+    index: usize,
+    prev: &TrackSample,
+    s: &TrackSample,
+) -> Result<bool, PipelineError> {
+    if s.stamp_ns < prev.stamp_ns {
+        return Err(PipelineError::BackwardsStamp {
+            track: track.into(),
+            index,
+            stamp_ns: s.stamp_ns,
+            previous_ns: prev.stamp_ns,
+        });
+    }
+    if s.stamp_ns > prev.stamp_ns || same_sample(s, prev) {
+        return Ok(s.stamp_ns == prev.stamp_ns);
+    }
+    Err(PipelineError::ConflictingDuplicate {
+        track: track.into(),
+        index,
+        stamp_ns: s.stamp_ns,
+    })
 }
 
 /// Equal positions, with NaN equal to NaN (a duplicated untracked sample is still a duplicate).
@@ -71,9 +85,21 @@ mod tests {
 
     #[test]
     fn identical_duplicates_are_dropped() {
-        let (out, dup) = validate("t", &[s(0, 1.0), s(10, 2.0), s(10, 2.0), s(20, 3.0)]).unwrap();
+        let samples = [s(0, 1.0), s(10, 2.0), s(10, 2.0), s(20, 3.0)];
+        let (out, dup) = validate("t", &samples).unwrap();
         assert_eq!(out, vec![s(0, 1.0), s(10, 2.0), s(20, 3.0)]);
         assert_eq!(dup, 1);
+        let samples = [s(0, 1.0), s(10, 2.0), s(10, 2.0), s(10, 2.0)];
+        let (out, dup) = validate("t", &samples).unwrap();
+        assert_eq!((out.as_ref(), dup), ([s(0, 1.0), s(10, 2.0)].as_slice(), 2));
+    }
+
+    #[test]
+    fn samples_without_duplicates_are_not_copied() {
+        let samples = [s(0, 1.0), s(10, 2.0), s(20, 3.0)];
+        let (out, dup) = validate("t", &samples).unwrap();
+        assert!(matches!(out, Cow::Borrowed(b) if std::ptr::eq(b, &samples[..])));
+        assert_eq!(dup, 0);
     }
 
     #[test]

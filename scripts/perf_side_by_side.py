@@ -6,10 +6,12 @@ libraries on the same work, checks that both did the same work, and prints the c
       x 15 joints, one transform per message as openni_tracker sends them; `grouped` is 3 people x 15
       joints in one TFMessage per frame. Every person's right hand reaches from a varied rest position to
       a common goal and back, again and again, so that cdsp-ingest finds demonstrations in it.
-  perf_side_by_side.py ingest BAG --layout L --bin-dir DIR --work DIR
+  perf_side_by_side.py ingest-cdsp BAG --layout L --bin-dir DIR --work DIR
       Times `cdsp-ingest BAG --list` (read and decode every message) and `cdsp-ingest BAG -o demos.mcap`
-      (the whole tool, with its peak memory), then Python rosbags reading and deserialising the same /tf
-      messages (scripts/bench_ingest.py read); prints one JSON object.
+      (the whole tool, with its peak memory); prints one JSON object.
+  perf_side_by_side.py ingest-python BAG --cdsp-json FILE
+      Times Python rosbags reading and deserialising the same /tf messages (scripts/bench_ingest.py read),
+      checks that it saw the messages cdsp saw, and prints FILE's object with its timing added.
   perf_side_by_side.py write-mcap --messages N --rust-json FILE --work DIR
       Writes the same N messages as contract/benches/mcap_write.rs with Python mcap + mcap-ros2-support,
       checks that both files hold byte-identical messages, and prints one JSON object with both timings.
@@ -184,7 +186,7 @@ def peak_memory(cmd, work):
     return int(report.read_text()) * 1024
 
 
-def ingest(bag, layout, bin_dir, work, runs):
+def ingest_cdsp(bag, layout, bin_dir, work, runs):
     exe = Path(bin_dir) / "cdsp-ingest"
     demos = Path(work) / "demos.mcap"
     listing, full = [], []
@@ -196,23 +198,24 @@ def ingest(bag, layout, bin_dir, work, runs):
         full.append(seconds)
     demos.unlink()
     peak = peak_memory([exe, bag, "-o", demos], work)
-    tf = json.loads(out)["topics"]["/tf"]
-    report = json.loads(summary)["report"]
-    _, py_out = timed([sys.executable, SCRIPTS / "bench_ingest.py", "read", bag])
-    py = json.loads(py_out)
-    if py["messages"] != tf["messages"]:
-        sys.exit(f"cdsp saw {tf['messages']} /tf messages, rosbags {py['messages']}: not the same work")
     print(json.dumps({
         "layout": layout,
         "bag_bytes": Path(bag).stat().st_size,
-        "messages": py["messages"],
-        "transforms": py["transforms"],
+        "messages": json.loads(out)["topics"]["/tf"]["messages"],
         "cdsp_list_seconds": sorted(listing),
         "cdsp_ingest_seconds": sorted(full),
         "cdsp_ingest_peak_bytes": peak,
-        "demonstrations": len(report["demos"]),
-        "python_rosbags_seconds": py["seconds"],
+        "demonstrations": len(json.loads(summary)["report"]["demos"]),
     }))
+
+
+def ingest_python(bag, cdsp_json):
+    cdsp = json.loads(Path(cdsp_json).read_text())
+    _, py_out = timed([sys.executable, SCRIPTS / "bench_ingest.py", "read", bag])
+    py = json.loads(py_out)
+    if py["messages"] != cdsp["messages"]:
+        sys.exit(f"cdsp saw {cdsp['messages']} /tf messages, rosbags {py['messages']}: not the same work")
+    print(json.dumps({**cdsp, "transforms": py["transforms"], "python_rosbags_seconds": py["seconds"]}))
 
 
 def write_python(path, messages):
@@ -322,12 +325,15 @@ def main():
     g.add_argument("out", type=Path)
     g.add_argument("--mb", type=float, default=200, help="minimum size in megabytes (default 200)")
     g.add_argument("--layout", choices=sorted(LAYOUTS), default="openni", help="see LAYOUTS (default openni)")
-    i = sub.add_parser("ingest", help="time cdsp-ingest and Python rosbags on a bag")
+    i = sub.add_parser("ingest-cdsp", help="time cdsp-ingest on a bag")
     i.add_argument("bag", type=Path)
     i.add_argument("--layout", choices=sorted(LAYOUTS), required=True, help="the bag's layout (for the table)")
     i.add_argument("--bin-dir", type=Path, required=True, help="directory holding cdsp-ingest")
     i.add_argument("--work", type=Path, required=True, help="scratch directory for demos.mcap")
     i.add_argument("--runs", type=int, default=3, help="cdsp runs (the median is reported)")
+    r = sub.add_parser("ingest-python", help="time Python rosbags on a bag ingest-cdsp timed")
+    r.add_argument("bag", type=Path)
+    r.add_argument("--cdsp-json", type=Path, required=True, help="what ingest-cdsp printed for this bag")
     w = sub.add_parser("write-mcap", help="time Python mcap writing what the Rust bench wrote")
     w.add_argument("--messages", type=int, required=True)
     w.add_argument("--rust-json", type=Path, required=True, help="the Rust bench's JSON line plus its path")
@@ -340,8 +346,10 @@ def main():
     a = p.parse_args()
     if a.command == "generate-bag":
         generate_bag(a.out, a.mb, a.layout)
-    elif a.command == "ingest":
-        ingest(a.bag, a.layout, a.bin_dir, a.work, a.runs)
+    elif a.command == "ingest-cdsp":
+        ingest_cdsp(a.bag, a.layout, a.bin_dir, a.work, a.runs)
+    elif a.command == "ingest-python":
+        ingest_python(a.bag, a.cdsp_json)
     elif a.command == "write-mcap":
         write_mcap(a.messages, a.rust_json, a.work)
     else:

@@ -66,18 +66,25 @@ machine="$work/machine.txt"
   echo "cdsp binaries: $bin_dir"
 } >"$machine"
 
+# cdsp is timed first (both layouts, then MCAP writing), the Python libraries after: on a virtual machine
+# a long Python run leaves the host busy for seconds once it ends (the memory it freed handed back), and
+# cdsp runs started right after one took 30-40 % longer than a few seconds later. cdsp frees little
+# memory, and each Python run lasts 15-20 s.
+size_of() { [[ $1 == openni ]] && echo "$mb" || echo "$grouped_mb"; }
+bag_of() { echo "$work/${1}_reaches_$(size_of "$1")mb.bag"; }
 # (a) The bags are made once per layout and size and kept: rosbags writes about 200 MB a minute.
 for layout in openni grouped; do
-  size=$([[ $layout == openni ]] && echo "$mb" || echo "$grouped_mb")
-  bag="$work/${layout}_reaches_${size}mb.bag"
+  bag="$(bag_of $layout)"
   if [[ ! -f "$bag" ]]; then
     echo "generating $bag with Python rosbags ..." >&2
-    "$python" "$helper" generate-bag "$bag.partial" --mb "$size" --layout "$layout" >&2
+    "$python" "$helper" generate-bag "$bag.partial" --mb "$(size_of $layout)" --layout "$layout" >&2
     mv "$bag.partial" "$bag"
   fi
-  echo "timing cdsp-ingest ($runs runs) and Python rosbags on $bag ..." >&2
-  "$python" "$helper" ingest "$bag" --layout "$layout" --bin-dir "$bin_dir" --work "$work" --runs "$runs" \
-    >"$work/ingest_$layout.json"
+done
+for layout in openni grouped; do
+  echo "timing cdsp-ingest ($runs runs) on $(bag_of $layout) ..." >&2
+  "$python" "$helper" ingest-cdsp "$(bag_of $layout)" --layout "$layout" --bin-dir "$bin_dir" --work "$work" \
+    --runs "$runs" >"$work/cdsp_ingest_$layout.json"
 done
 
 # (b) The Rust side prints {"seconds","messages","bytes"}; the path is added for the Python side's check.
@@ -86,6 +93,13 @@ rust_mcap="$work/cdsp.mcap"
 cargo bench --locked -q -p cdsp-contract --bench mcap_write -- --messages "$messages" --out "$rust_mcap" \
   | tail -n1 | "$python" -c 'import json, sys; d = json.load(sys.stdin); d["path"] = sys.argv[1]; print(json.dumps(d))' \
     "$rust_mcap" >"$work/rust_write.json"
+
+for layout in openni grouped; do
+  echo "timing Python rosbags on $(bag_of $layout) ..." >&2
+  "$python" "$helper" ingest-python "$(bag_of $layout)" --cdsp-json "$work/cdsp_ingest_$layout.json" \
+    >"$work/ingest_$layout.json"
+done
+echo "timing Python mcap writing of $messages messages ..." >&2
 "$python" "$helper" write-mcap --messages "$messages" --rust-json "$work/rust_write.json" --work "$work" \
   >"$work/write.json"
 

@@ -11,9 +11,10 @@ use contract::msgs::{
     Vector3Stamped,
 };
 use contract::topics;
+use ingest::listing::TrackSummary;
 use ingest::pipeline::Settings;
 use ingest::recording::{NaturalSegmentation, Recording, Track, TrackSample};
-use ingest::sources::{self, ros1, SourceOptions};
+use ingest::sources::{self, ros1, SourceError, SourceOptions};
 use nalgebra::Vector3;
 use std::cell::RefCell;
 use std::collections::BTreeMap;
@@ -46,9 +47,25 @@ fn with_file<T>(ext: &str, data: &[u8], f: impl FnOnce(&Path) -> T) -> T {
     out
 }
 
-/// A ROS 1 bag read like `cdsp-ingest` reads it (`/tf`, every message decoded).
+/// A ROS 1 bag read like `cdsp-ingest` reads it (`/tf`, every message decoded), and like `--list` does.
 pub fn ros1_bag(data: &[u8]) {
-    let _ = with_file("bag", data, |p| ros1::open(p, &SourceOptions::default()));
+    with_file("bag", data, |p| {
+        let options = SourceOptions::default();
+        summaries_agree(ros1::open(p, &options), ros1::open(p, &options));
+    });
+}
+
+/// A bag read with every sample and read into summaries (`--list`) must give the same tracks, or the
+/// same error.
+fn summaries_agree(
+    full: Result<Recording, SourceError>,
+    summarised: Result<Recording<TrackSummary>, SourceError>,
+) {
+    match (full, summarised) {
+        (Ok(full), Ok(summarised)) => assert_eq!(full.into_store::<TrackSummary>(), summarised),
+        (Err(a), Err(b)) => assert_eq!(a.to_string(), b.to_string()),
+        (a, b) => panic!("the two readings disagree: {:?} vs {:?}", a.err(), b.err()),
+    }
 }
 
 /// The ROS 1 message decoders; the first byte picks the type.
@@ -107,17 +124,22 @@ pub fn cdr_messages(data: &[u8]) {
     }
 }
 
-/// A rosbag2 MCAP storage file (`/tf`).
+/// A rosbag2 MCAP storage file (`/tf`), with every sample and into summaries.
 pub fn rosbag2_mcap(data: &[u8]) {
-    let _ = with_file("mcap", data, |p| {
-        sources::rosbag2::open_mcap(p, &SourceOptions::default())
+    with_file("mcap", data, |p| {
+        let options = SourceOptions::default();
+        let full = sources::rosbag2::open_mcap(p, &options);
+        summaries_agree(full, sources::rosbag2::open_mcap(p, &options));
     });
 }
 
-/// A whole rosbag2 sqlite3 storage file (`/tf`): damaged pages, schemas and rows.
+/// A whole rosbag2 sqlite3 storage file (`/tf`): damaged pages, schemas and rows; with every sample and
+/// into summaries.
 pub fn rosbag2_sqlite_file(data: &[u8]) {
-    let _ = with_file("db3", data, |p| {
-        sources::rosbag2::open_sqlite(p, &SourceOptions::default())
+    with_file("db3", data, |p| {
+        let options = SourceOptions::default();
+        let full = sources::rosbag2::open_sqlite(p, &options);
+        summaries_agree(full, sources::rosbag2::open_sqlite(p, &options));
     });
 }
 
@@ -179,7 +201,7 @@ pub fn rosbag2_sqlite_rows(data: &[u8]) {
         topic: Some(topic.to_string()),
         ..SourceOptions::default()
     };
-    let _ = sources::rosbag2::open_sqlite(&path, &options);
+    let _ = sources::rosbag2::open_sqlite::<Vec<TrackSample>>(&path, &options);
 }
 
 /// A Kinect for Windows v2 CSV export.

@@ -67,9 +67,12 @@ impl Listing {
     pub fn of(path: &Path, recording: &Recording<TrackSummary>) -> Listing {
         let zero_is_untracked = Settings::defaults_for(recording.dim).zero_is_untracked;
         let tracks = &recording.tracks;
-        let origin = tracks.iter().filter_map(|t| t.samples.min_ns).min();
+        let origin = tracks
+            .iter()
+            .filter_map(|t| t.samples.min_ns)
+            .min()
+            .unwrap_or(0);
         let end = tracks.iter().filter_map(|t| t.samples.max_ns).max();
-        let origin = origin.unwrap_or(0);
         let secs = |ns: Option<u64>| ns.unwrap_or(0).saturating_sub(origin) as f64 * 1e-9;
         let mut frames: Vec<String> = tracks.iter().map(|t| t.frame_id.clone()).collect();
         frames.sort();

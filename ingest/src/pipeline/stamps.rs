@@ -25,6 +25,7 @@ pub fn validate<'a>(
     if duplicates == 0 {
         return Ok((Cow::Borrowed(samples), 0));
     }
+    // Every repeated stamp was checked to repeat the same sample: keeping the first of each is enough.
     let mut out: Vec<TrackSample> = Vec::with_capacity(samples.len() - duplicates);
     for s in samples {
         if out.last().is_none_or(|prev| prev.stamp_ns != s.stamp_ns) {

@@ -14,16 +14,16 @@ const LIMIT_KB: u32 = 100;
 /// `tool args` under the file size limit, with SIGXFSZ ignored so that the write fails instead of the
 /// signal killing the process (which would leave its temporary files behind).
 fn limited(tool: &Path, args: &[&str], dir: &Path) -> Output {
-    Command::new("bash")
-        .arg("-c")
-        .arg(format!("ulimit -f {LIMIT_KB}; trap '' XFSZ; exec \"$@\""))
-        .arg("limited")
-        .arg(tool)
-        .args(args)
-        .current_dir(dir)
-        .env_remove("RUST_BACKTRACE")
-        .output()
-        .expect("bash starts")
+    testkit::output(
+        Command::new("bash")
+            .arg("-c")
+            .arg(format!("ulimit -f {LIMIT_KB}; trap '' XFSZ; exec \"$@\""))
+            .arg("limited")
+            .arg(tool)
+            .args(args)
+            .current_dir(dir)
+            .env_remove("RUST_BACKTRACE"),
+    )
 }
 
 fn files(dir: &Path) -> Vec<String> {
@@ -43,18 +43,12 @@ fn a_run_whose_last_output_fails_leaves_none_of_its_outputs() {
     let demos = inputs.path().join("demos.mcap");
     let model = inputs.path().join("model.mcap");
     let s = |p: &Path| p.to_str().unwrap().to_string();
-    succeeded(
-        Command::new(tools.join("cdsp-ingest"))
-            .args([&s(&bag), "-o", &s(&demos), "-q"])
-            .output()
-            .unwrap(),
-    );
-    succeeded(
-        Command::new(tools.join("cdsp-learn"))
-            .args([&s(&demos), "-o", &s(&model), "-q"])
-            .output()
-            .unwrap(),
-    );
+    succeeded(testkit::output(
+        Command::new(tools.join("cdsp-ingest")).args([&s(&bag), "-o", &s(&demos), "-q"]),
+    ));
+    succeeded(testkit::output(
+        Command::new(tools.join("cdsp-learn")).args([&s(&demos), "-o", &s(&model), "-q"]),
+    ));
 
     let replay = vec![
         s(&model),

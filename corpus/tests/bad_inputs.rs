@@ -11,7 +11,7 @@ use serde::Deserialize;
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 #[derive(Deserialize)]
 struct Manifest {
@@ -111,25 +111,19 @@ fn run_case(case: &Case, bin_dir: &Path, dirs: &BTreeMap<&str, PathBuf>) -> Resu
     let out_before = snapshot(out_dir.path());
 
     let tool = bin_dir.join(format!("cdsp-{}", case.tool));
-    let mut child = Command::new(&tool)
-        .args(&args)
-        .current_dir(out_dir.path())
-        // Backtraces would bury the message; panics print `panicked` either way.
-        .env_remove("RUST_BACKTRACE")
-        .env_remove("RUST_LIB_BACKTRACE")
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .map_err(|e| format!("cannot start {}: {e}", tool.display()))?;
-    let start = Instant::now();
-    while child.try_wait().unwrap().is_none() {
-        if start.elapsed() > CASE_TIMEOUT {
-            let _ = child.kill();
-            return Err(format!("still running after {CASE_TIMEOUT:?}"));
-        }
-        std::thread::sleep(Duration::from_millis(20));
-    }
-    let output = child.wait_with_output().unwrap();
+    let output = testkit::Child::spawn(
+        Command::new(&tool)
+            .args(&args)
+            .current_dir(out_dir.path())
+            // Backtraces would bury the message; panics print `panicked` either way.
+            .env_remove("RUST_BACKTRACE")
+            .env_remove("RUST_LIB_BACKTRACE")
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped()),
+        CASE_TIMEOUT,
+    )
+    .wait_or_stop()
+    .map_err(|e| e.to_string())?;
     let stderr = String::from_utf8_lossy(&output.stderr);
     let mut problems = Vec::new();
     if output.status.code() != Some(case.exit) {

@@ -4,17 +4,10 @@
 use std::path::PathBuf;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
+use testkit::{Child, Signal};
 
 fn tool(name: &str) -> PathBuf {
     testkit::build_tools().join(name)
-}
-
-fn sigint(pid: u32) {
-    let status = Command::new("kill")
-        .args(["-INT", &pid.to_string()])
-        .status()
-        .unwrap();
-    assert!(status.success());
 }
 
 #[test]
@@ -24,7 +17,7 @@ fn ctrl_c_while_writing_leaves_no_output() {
     let demos = work.path().join("demos.mcap");
     let model = work.path().join("model.mcap");
     let sample = testkit::workspace_root().join("sample_logs/kinect_reach.bag");
-    let ok = |c: &mut Command| assert!(c.stderr(Stdio::null()).status().unwrap().success());
+    let ok = |c: &mut Command| assert!(testkit::status(c.stderr(Stdio::null())).success());
     ok(Command::new(&ingest).arg(&sample).arg("-o").arg(&demos));
     ok(Command::new(&learn)
         .arg(&demos)
@@ -46,15 +39,16 @@ fn ctrl_c_while_writing_leaves_no_output() {
     // the signal lands while the `.partial` file is being written.
     let out_dir = tempfile::tempdir().unwrap();
     let out = out_dir.path().join("rollouts.mcap");
-    let mut child = Command::new(&replay)
-        .arg(&model)
-        .args(["--starts", "random:20000", "-o"])
-        .arg(&out)
-        .env_remove("RUST_BACKTRACE")
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
+    let mut child = Child::spawn(
+        Command::new(&replay)
+            .arg(&model)
+            .args(["--starts", "random:20000", "-o"])
+            .arg(&out)
+            .env_remove("RUST_BACKTRACE")
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped()),
+        Duration::from_secs(600),
+    );
     let start = Instant::now();
     let partial = || {
         std::fs::read_dir(out_dir.path()).unwrap().any(|e| {
@@ -66,7 +60,7 @@ fn ctrl_c_while_writing_leaves_no_output() {
     };
     while !partial() {
         assert!(
-            child.try_wait().unwrap().is_none(),
+            child.try_wait().is_none(),
             "replay finished before its output was being written"
         );
         assert!(
@@ -78,11 +72,11 @@ fn ctrl_c_while_writing_leaves_no_output() {
     // Let it write for a moment, so the temporary file holds data.
     std::thread::sleep(Duration::from_millis(300));
     assert!(
-        child.try_wait().unwrap().is_none(),
+        child.try_wait().is_none(),
         "replay finished too quickly for the test"
     );
-    sigint(child.id());
-    let output = child.wait_with_output().unwrap();
+    child.signal(Signal::SIGINT);
+    let output = child.wait();
     let stderr = String::from_utf8_lossy(&output.stderr);
     assert_eq!(output.status.code(), Some(130), "stderr:\n{stderr}");
     assert!(stderr.contains("interrupted"), "stderr:\n{stderr}");
@@ -91,4 +85,11 @@ fn ctrl_c_while_writing_leaves_no_output() {
         .map(|e| e.unwrap().file_name())
         .collect();
     assert!(left.is_empty(), "left behind after Ctrl-C: {left:?}");
+}
+
+/// As a background job of a non-interactive shell runs it (SIGINT ignored, inherited by every child): the
+/// signal still reaches the tool and still cleans up.
+#[test]
+fn ctrl_c_passes_with_sigint_ignored() {
+    testkit::process::passes_with_sigint_ignored("ctrl_c_while_writing_leaves_no_output");
 }

@@ -9,11 +9,11 @@ use std::path::Path;
 use std::process::Command;
 
 fn cdsp_learn(args: &[&str]) -> String {
-    let out = Command::new(testkit::build_tools().join("cdsp-learn"))
-        .args(args)
-        .env("RUST_LOG", "warn")
-        .output()
-        .expect("binary runs");
+    let out = testkit::output(
+        Command::new(testkit::build_tools().join("cdsp-learn"))
+            .args(args)
+            .env("RUST_LOG", "warn"),
+    );
     assert!(
         out.status.success(),
         "{args:?} failed:\n{}\n{}",

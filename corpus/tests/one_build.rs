@@ -18,12 +18,12 @@ const TOOLS: [&str; 4] = [
 /// `package version (source)` -> every feature set cargo resolves for it (a crate used both as a build
 /// or proc-macro dependency and as a normal one can have two).
 fn resolved(args: &[&str]) -> BTreeMap<String, BTreeSet<String>> {
-    let out = testkit::cargo()
-        .current_dir(testkit::workspace_root())
-        .args(["tree", "--locked", "--prefix", "none", "-f", "{p}|{f}"])
-        .args(args)
-        .output()
-        .expect("cargo starts");
+    let out = testkit::output(
+        testkit::cargo()
+            .current_dir(testkit::workspace_root())
+            .args(["tree", "--locked", "--prefix", "none", "-f", "{p}|{f}"])
+            .args(args),
+    );
     assert!(
         out.status.success(),
         "cargo tree {args:?}: {}",

@@ -9,15 +9,15 @@ use std::process::Command;
 fn perf_script_smoke_prints_ratios() {
     let bin = testkit::build_tools();
     let work = tempfile::tempdir().unwrap();
-    let out = Command::new(testkit::workspace_root().join("scripts/perf_side_by_side.sh"))
-        .arg("--smoke")
-        .arg("--bin-dir")
-        .arg(&bin)
-        .arg("--work")
-        .arg(work.path())
-        .env("CDSP_PYTHON", testkit::python())
-        .output()
-        .expect("bash starts");
+    let out = testkit::output(
+        Command::new(testkit::workspace_root().join("scripts/perf_side_by_side.sh"))
+            .arg("--smoke")
+            .arg("--bin-dir")
+            .arg(&bin)
+            .arg("--work")
+            .arg(work.path())
+            .env("CDSP_PYTHON", testkit::python()),
+    );
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert!(
         out.status.success(),

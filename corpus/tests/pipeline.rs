@@ -17,15 +17,16 @@ fn sample_bag() -> PathBuf {
 
 /// `make -f examples/pipeline/Makefile BIN=<test tools> OUT=<out> args...`; returns the exit code.
 fn make(bin: &Path, out: &Path, args: &[&str]) -> i32 {
-    let result = Command::new("make")
-        .arg("-f")
-        .arg(makefile())
-        .arg(format!("BIN={}", bin.display()))
-        .arg(format!("OUT={}", out.display()))
-        .args(args)
-        .env_remove("RUST_BACKTRACE")
-        .output()
-        .expect("make starts (GNU make is needed for the example pipeline)");
+    // GNU make is needed for the example pipeline.
+    let result = testkit::output(
+        Command::new("make")
+            .arg("-f")
+            .arg(makefile())
+            .arg(format!("BIN={}", bin.display()))
+            .arg(format!("OUT={}", out.display()))
+            .args(args)
+            .env_remove("RUST_BACKTRACE"),
+    );
     if result.status.code() != Some(0) && !args.contains(&"-q") {
         panic!(
             "make {args:?} failed ({}):\n{}\n{}",

@@ -6,19 +6,17 @@
 use serde_json::Value;
 use std::net::{TcpListener, TcpStream};
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Output};
+use std::process::{Command, Output};
 use std::time::{Duration, Instant};
 use testkit::succeeded as ok;
+use testkit::{Child, Signal};
 
 fn bag() -> PathBuf {
     testkit::workspace_root().join("sample_logs/kinect_reach.bag")
 }
 
 fn run(tools: &Path, tool: &str, args: &[&str]) -> Output {
-    Command::new(tools.join(tool))
-        .args(args)
-        .output()
-        .expect("tool starts")
+    testkit::output(Command::new(tools.join(tool)).args(args))
 }
 
 /// Every recording in an `.rrd`, read with rerun-sdk's `RrdReader`.
@@ -44,13 +42,21 @@ fn free_port() -> u16 {
         .port()
 }
 
+/// How long a `rerun` server of these tests may run: its start, a tool's run that streams to it, its stop.
+const SERVER_DEADLINE: Duration = Duration::from_secs(180);
+
 /// `rerun --save OUT --port P`: a headless gRPC server that writes what it receives to OUT (until it
 /// is interrupted: it keeps listening after a sender disconnects).
 fn save_server(port: u16, out: &Path) -> Child {
-    let child = Command::new(testkit::rerun_cli())
-        .args(["--port", &port.to_string(), "--save", out.to_str().unwrap()])
-        .spawn()
-        .expect("rerun starts");
+    let child = Child::spawn(
+        Command::new(testkit::rerun_cli()).args([
+            "--port",
+            &port.to_string(),
+            "--save",
+            out.to_str().unwrap(),
+        ]),
+        SERVER_DEADLINE,
+    );
     let deadline = Instant::now() + Duration::from_secs(60);
     while TcpStream::connect(("127.0.0.1", port)).is_err() {
         assert!(Instant::now() < deadline, "rerun never listened on {port}");
@@ -59,14 +65,10 @@ fn save_server(port: u16, out: &Path) -> Child {
     child
 }
 
-/// Ctrl-C for the server, which then closes its file.
-fn interrupt(mut child: Child) {
-    let status = Command::new("kill")
-        .args(["-INT", &child.id().to_string()])
-        .status()
-        .unwrap();
-    assert!(status.success());
-    child.wait().unwrap();
+/// Ctrl-C for the server, which then closes its file (SIGTERM would end it without closing it).
+fn interrupt(child: Child) {
+    child.signal(Signal::SIGINT);
+    child.wait();
 }
 
 /// Ingest → learn → replay, each with `--rrd`; every recording verifies, carries its stage's
@@ -182,6 +184,13 @@ fn connect_streams_to_a_running_viewer() {
     assert!(entities(&d).iter().any(|e| e == "/world/rollouts/heads"));
 }
 
+/// A background job of a non-interactive shell (`(setsid nohup scripts/test.sh &)`, some CI runners) starts
+/// with SIGINT ignored, and so would the server above, which then never stops: the test passes there too.
+#[test]
+fn connect_passes_with_sigint_ignored() {
+    testkit::process::passes_with_sigint_ignored("connect_streams_to_a_running_viewer");
+}
+
 /// No viewer at the address, or no `rerun` to spawn: a clear error before any work, and none of the
 /// run's outputs appear.
 #[test]
@@ -206,11 +215,11 @@ fn missing_viewer_is_a_clear_error_without_outputs() {
     assert!(err.contains("no Rerun viewer is listening"), "{err}");
     assert!(!Path::new(&p("demos.mcap")).exists());
 
-    let out = Command::new(tools.join("cdsp-ingest"))
-        .args([bag().to_str().unwrap(), "-o", &p("demos.mcap"), "--spawn"])
-        .env("PATH", dir.path())
-        .output()
-        .unwrap();
+    let out = testkit::output(
+        Command::new(tools.join("cdsp-ingest"))
+            .args([bag().to_str().unwrap(), "-o", &p("demos.mcap"), "--spawn"])
+            .env("PATH", dir.path()),
+    );
     assert!(!out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("pip install rerun-sdk==0.36.3"), "{err}");
@@ -241,17 +250,17 @@ fn rerun_with_importers(file: &Path, dirs: &[&Path], out: &Path) -> String {
         std::env::split_paths(&std::env::var_os("PATH").unwrap_or_default()),
     ))
     .unwrap();
-    let output = Command::new(testkit::rerun_cli())
-        .args([
-            "--port",
-            &free_port().to_string(),
-            "--save",
-            out.to_str().unwrap(),
-        ])
-        .arg(file)
-        .env("PATH", path)
-        .output()
-        .unwrap();
+    let output = testkit::output(
+        Command::new(testkit::rerun_cli())
+            .args([
+                "--port",
+                &free_port().to_string(),
+                "--save",
+                out.to_str().unwrap(),
+            ])
+            .arg(file)
+            .env("PATH", path),
+    );
     let stderr = String::from_utf8_lossy(&output.stderr).into_owned();
     assert!(output.status.success(), "{stderr}");
     stderr

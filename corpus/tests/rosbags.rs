@@ -10,7 +10,7 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 
 fn run(tool: &Path, args: &[&str]) {
-    testkit::succeeded(Command::new(tool).args(args).output().expect("tool starts"));
+    testkit::succeeded(testkit::output(Command::new(tool).args(args)));
 }
 
 /// `x` or JSON null for NaN, as the reader script prints an absent number.

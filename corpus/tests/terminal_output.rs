@@ -35,12 +35,12 @@ fn sample() -> Sample {
 impl Sample {
     /// `tool args` with stdout and stderr piped, as in a log file.
     fn run(&self, tool: &str, args: &[&Path], env: &[(&str, &str)]) -> Output {
-        Command::new(self.tools.join(tool))
-            .args(args)
-            .envs(env.iter().copied())
-            .env_remove("RUST_LOG")
-            .output()
-            .expect("tool starts")
+        testkit::output(
+            Command::new(self.tools.join(tool))
+                .args(args)
+                .envs(env.iter().copied())
+                .env_remove("RUST_LOG"),
+        )
     }
 
     /// `tool args` on a pseudo-terminal; returns what the terminal showed (stdout and stderr).
@@ -49,13 +49,14 @@ impl Sample {
             .chain(args.iter().map(|a| a.to_string()))
             .collect::<Vec<_>>()
             .join(" ");
-        let out = Command::new("script")
-            .args(["-qec", &command, "/dev/null"])
-            .env_remove("RUST_LOG")
-            .env_remove("NO_COLOR")
-            .envs(env.iter().copied())
-            .output()
-            .expect("util-linux `script` starts");
+        // util-linux `script`, in every Debian install.
+        let out = testkit::output(
+            Command::new("script")
+                .args(["-qec", &command, "/dev/null"])
+                .env_remove("RUST_LOG")
+                .env_remove("NO_COLOR")
+                .envs(env.iter().copied()),
+        );
         let shown = String::from_utf8_lossy(&out.stdout).into_owned();
         assert!(out.status.success(), "{command}: {shown}");
         shown
@@ -230,16 +231,18 @@ fn a_closed_pipe_ends_the_output_quietly() {
         ("cdsp-learn", vec!["info", "--json"]),
         ("cdsp-learn", vec!["certify"]),
     ] {
-        let mut child = Command::new(s.tools.join(tool))
-            .args(&args)
-            .arg(&s.model)
-            .stdout(std::process::Stdio::piped())
-            .stderr(std::process::Stdio::piped())
-            .spawn()
-            .expect("tool starts");
-        // Closing our end at once: the tool's first write fails with EPIPE.
-        drop(child.stdout.take());
-        let out = child.wait_with_output().unwrap();
+        // A pipe whose reading end is closed: the tool's first write fails with EPIPE.
+        let (reader, writer) = std::io::pipe().unwrap();
+        drop(reader);
+        let out = testkit::Child::spawn(
+            Command::new(s.tools.join(tool))
+                .args(&args)
+                .arg(&s.model)
+                .stdout(writer)
+                .stderr(std::process::Stdio::piped()),
+            testkit::process::DEADLINE,
+        )
+        .wait();
         let stderr = String::from_utf8_lossy(&out.stderr);
         assert!(out.status.success(), "{tool} {args:?}: {stderr}");
         assert!(!stderr.contains("panicked"), "{tool} {args:?}: {stderr}");

@@ -16,18 +16,14 @@ fn dump(rrd: &std::path::Path) -> serde_json::Value {
 #[test]
 fn kinect_bag_streams_an_ingest_recording() {
     let bag = testkit::workspace_root().join("sample_logs/kinect_reach.bag");
-    let out = importer()
-        .arg(&bag)
-        .args([
-            "--application-id",
-            "kinect_reach.bag",
-            "--recording-id",
-            "shared-id",
-            "--entity-path-prefix",
-            "x",
-        ])
-        .output()
-        .unwrap();
+    let out = testkit::output(importer().arg(&bag).args([
+        "--application-id",
+        "kinect_reach.bag",
+        "--recording-id",
+        "shared-id",
+        "--entity-path-prefix",
+        "x",
+    ]));
     let out = testkit::succeeded(out);
     assert!(out.stdout.starts_with(b"RRF2"), "an .rrd stream on stdout");
     let dir = tempfile::tempdir().unwrap();
@@ -65,11 +61,7 @@ fn other_files_are_not_ours() {
     let txt = dir.path().join("notes.txt");
     std::fs::write(&txt, "hello").unwrap();
     for file in [txt, testkit::workspace_root().join("Cargo.toml")] {
-        let out = importer()
-            .arg(&file)
-            .args(["--recording-id", "r"])
-            .output()
-            .unwrap();
+        let out = testkit::output(importer().arg(&file).args(["--recording-id", "r"]));
         assert_eq!(
             out.status.code(),
             Some(rerun::EXTERNAL_IMPORTER_INCOMPATIBLE_EXIT_CODE),
@@ -90,7 +82,7 @@ fn without_the_viewers_id_the_id_holds_no_path() {
     std::fs::copy(&bag, &copy).unwrap();
     let mut ids = Vec::new();
     for (k, file) in [&bag, &copy].into_iter().enumerate() {
-        let out = testkit::succeeded(importer().arg(file).output().unwrap());
+        let out = testkit::succeeded(testkit::output(importer().arg(file)));
         let rrd = dir.path().join(format!("{k}.rrd"));
         std::fs::write(&rrd, &out.stdout).unwrap();
         let d = dump(&rrd);

@@ -21,7 +21,7 @@ fn run(args: &[&dyn AsRef<std::ffi::OsStr>]) -> Output {
     for a in args {
         cmd.arg(a);
     }
-    cmd.output().expect("cdsp-ingest starts")
+    testkit::output(&mut cmd)
 }
 
 fn stdout(o: &Output) -> String {
@@ -487,12 +487,12 @@ fn a_lasa_file_gives_its_seven_demonstrations_with_the_source_positions() {
     assert_eq!((set.demos.len(), set.record.dim), (7, 2));
     // scipy reads the same file independently; positions must equal the source's.
     let script = "import json, sys\nfrom scipy.io import loadmat\nm = loadmat(sys.argv[1], simplify_cells=True)\nprint(json.dumps([d['pos'].T.tolist() for d in m['demos']]))";
-    let o = Command::new(testkit::python())
-        .arg("-c")
-        .arg(script)
-        .arg(&mat)
-        .output()
-        .unwrap();
+    let o = testkit::output(
+        Command::new(testkit::python())
+            .arg("-c")
+            .arg(script)
+            .arg(&mat),
+    );
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let scipy: Vec<Vec<[f64; 2]>> = serde_json::from_slice(&o.stdout).unwrap();
     for (demo, pos) in set.demos.iter().zip(&scipy) {

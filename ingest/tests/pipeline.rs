@@ -576,12 +576,12 @@ fn smoothing_equals_scipy_savgol_filter_on_uniform_stamps() {
         .unwrap()
         .apply(&times, &points);
     let script = "import json, sys\nfrom scipy.signal import savgol_filter\nx = json.loads(sys.argv[1])\nprint(json.dumps(savgol_filter(x, 9, 3, mode='interp').tolist()))";
-    let out = std::process::Command::new(testkit::python())
-        .arg("-c")
-        .arg(script)
-        .arg(serde_json::to_string(&values).unwrap())
-        .output()
-        .unwrap();
+    let out = testkit::output(
+        std::process::Command::new(testkit::python())
+            .arg("-c")
+            .arg(script)
+            .arg(serde_json::to_string(&values).unwrap()),
+    );
     assert!(
         out.status.success(),
         "{}",

@@ -68,11 +68,11 @@ fn write_demos_file(path: &Path, demos: &[Demonstration]) {
 }
 
 fn cdsp_learn(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_cdsp-learn"))
-        .args(args)
-        .env("RUST_LOG", "warn")
-        .output()
-        .expect("binary runs")
+    testkit::output(
+        Command::new(env!("CARGO_BIN_EXE_cdsp-learn"))
+            .args(args)
+            .env("RUST_LOG", "warn"),
+    )
 }
 
 fn ok(out: &Output) -> String {

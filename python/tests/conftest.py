@@ -6,6 +6,7 @@ A missing tool is an error with instructions, never a skip.
 """
 
 import os
+import signal
 import subprocess
 from pathlib import Path
 
@@ -27,13 +28,52 @@ def tool(name: str) -> Path:
     )
 
 
+# No test waits for a child forever: far longer than any run here takes, short enough that a hung one ends the run.
+DEADLINE_S = 600
+# Between SIGTERM and SIGKILL: time for a tool to remove its temporary outputs.
+GRACE_S = 5
+
+
+def run_within(argv: list[str], *, stdin: str | None = None, env: dict | None = None,
+               deadline_s: float = DEADLINE_S) -> subprocess.CompletedProcess:
+    """Runs `argv` to its end with text output captured, as `subprocess.run` does. A run past the deadline is
+    stopped — SIGTERM to its process group (it runs in a session of its own, so what it started stops too),
+    SIGKILL after GRACE_S — and fails the test (`subprocess.run(timeout=...)` would only SIGKILL the child)."""
+    with subprocess.Popen(
+        argv,
+        stdin=subprocess.DEVNULL if stdin is None else subprocess.PIPE,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=env,
+        start_new_session=True,
+    ) as proc:
+        try:
+            out, err = proc.communicate(stdin, timeout=deadline_s)
+        except subprocess.TimeoutExpired:
+            out, err = "", ""
+            for sig in (signal.SIGTERM, signal.SIGKILL):
+                try:
+                    os.killpg(proc.pid, sig)
+                except ProcessLookupError:
+                    pass
+                try:
+                    out, err = proc.communicate(timeout=GRACE_S)
+                    break
+                except subprocess.TimeoutExpired:
+                    continue
+            raise AssertionError(
+                f"{argv} was still running after {deadline_s} s and was stopped ({proc.returncode}):\n"
+                f"stdout:\n{out}\nstderr:\n{err}"
+            ) from None
+    return subprocess.CompletedProcess(argv, proc.returncode, out, err)
+
+
 def run(name: str, *args, check: bool = True, stdin: str | None = None) -> subprocess.CompletedProcess:
     """Runs a cdsp tool; `check` fails the test with its stderr when it does not succeed."""
-    done = subprocess.run(
+    done = run_within(
         [str(tool(name)), *map(str, args)],
-        input=stdin,
-        capture_output=True,
-        text=True,
+        stdin=stdin,
         env={**os.environ, "NO_COLOR": "1"},
     )
     if check and done.returncode != 0:

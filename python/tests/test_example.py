@@ -1,23 +1,20 @@
 """The closed-loop example runs headless on the sample model and its Rerun recording holds the run: read
 back with rerun-sdk's RrdReader, the hand is logged at every one of the 100 Hz ticks and ends at the goal."""
 
-import subprocess
 import sys
 
 import numpy as np
 from rerun.experimental import RrdReader
 
 import cdsp
-from conftest import ROOT
+from conftest import ROOT, run_within
 
 
 def test_closed_loop_example_reaches_the_moved_goal(sample, tmp_path):
     rrd = tmp_path / "closed_loop.rrd"
-    done = subprocess.run(
+    done = run_within(
         [sys.executable, str(ROOT / "examples/python/closed_loop.py"), str(sample.model), "--rrd", str(rrd),
          "--seconds", "4"],
-        capture_output=True,
-        text=True,
     )
     assert done.returncode == 0, done.stderr
     assert "certified at rate" in done.stdout

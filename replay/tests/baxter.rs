@@ -58,11 +58,11 @@ fn root(p: &str) -> String {
 }
 
 fn replay(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_cdsp-replay"))
-        .arg(model())
-        .args(args)
-        .output()
-        .expect("cdsp-replay starts")
+    testkit::output(
+        Command::new(env!("CARGO_BIN_EXE_cdsp-replay"))
+            .arg(model())
+            .args(args),
+    )
 }
 
 fn s(p: &Path) -> &str {
@@ -250,11 +250,11 @@ fn python_reads_the_joint_states_back_and_its_own_fk_reaches_the_targets() {
     assert!(v["checked"].as_u64().unwrap() > 150, "{v}");
     assert!(v["max_error"].as_f64().unwrap() < 1e-3, "{v}");
     // The check measures: at a tolerance below the IK's own (1 µm) it must fail.
-    let strict = Command::new(testkit::python())
-        .arg(&script)
-        .args([s(&out), "--tol", "1e-8"])
-        .output()
-        .unwrap();
+    let strict = testkit::output(Command::new(testkit::python()).arg(&script).args([
+        s(&out),
+        "--tol",
+        "1e-8",
+    ]));
     assert!(!strict.status.success(), "a 10 nm tolerance should fail");
 }
 

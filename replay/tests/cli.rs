@@ -62,10 +62,7 @@ fn models() -> &'static Models {
 }
 
 fn replay(args: &[&str]) -> Output {
-    Command::new(bin("cdsp-replay"))
-        .args(args)
-        .output()
-        .expect("cdsp-replay starts")
+    testkit::output(Command::new(bin("cdsp-replay")).args(args))
 }
 
 fn fails_with(args: &[&str], needle: &str, out_path: &Path) {

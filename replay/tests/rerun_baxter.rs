@@ -356,7 +356,7 @@ fn cli_writes_the_mcap_and_the_robot_recording() {
     let root = testkit::workspace_root();
     let (demos, model) = (dir.path().join("demos.mcap"), dir.path().join("model.mcap"));
     let ok = |cmd: &mut Command| {
-        let out = cmd.output().expect("tool starts");
+        let out = testkit::output(cmd);
         assert!(
             out.status.success(),
             "{cmd:?}: {}",

@@ -68,12 +68,12 @@ fn the_python_check_fails_on_a_wrong_position() {
     *q = json!(q.as_f64().unwrap() + 1e-3);
     let file = dir.path().join("bad.json");
     std::fs::write(&file, serde_json::to_string(&data).unwrap()).unwrap();
-    let out = Command::new(testkit::python())
-        .arg(script())
-        .arg(&file)
-        .args(["--tol", "1e-6"])
-        .output()
-        .unwrap();
+    let out = testkit::output(
+        Command::new(testkit::python())
+            .arg(script())
+            .arg(&file)
+            .args(["--tol", "1e-6"]),
+    );
     assert!(
         !out.status.success(),
         "the check passed a perturbed joint state: {}",

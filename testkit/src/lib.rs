@@ -1,11 +1,18 @@
 //! Helpers for tests that check cdsp against independent implementations (Python `rosbags`, `mcap`,
 //! `rerun-sdk`). The virtual environment is created by `scripts/setup.sh`; a missing environment is a
-//! test failure with instructions, never a silent skip.
+//! test failure with instructions, never a silent skip. Every child process of a test runs through
+//! [`process`], with a deadline.
+
+pub mod process;
+
+pub use nix::sys::signal::Signal;
+pub use process::{output, status, status_within, Child};
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::sync::OnceLock;
+use std::time::Duration;
 
 /// The workspace root (the directory holding the top-level `Cargo.toml`).
 pub fn workspace_root() -> PathBuf {
@@ -67,11 +74,7 @@ pub fn succeeded(out: std::process::Output) -> std::process::Output {
 
 /// Runs `python script args...`, panicking with its output if it fails; returns stdout.
 pub fn run_python(script: &Path, args: &[&str]) -> String {
-    let out = Command::new(python())
-        .arg(script)
-        .args(args)
-        .output()
-        .expect("python starts");
+    let out = output(Command::new(python()).arg(script).args(args));
     assert!(
         out.status.success(),
         "{} {:?} failed ({}):\nstdout:\n{}\nstderr:\n{}",
@@ -120,11 +123,11 @@ pub fn rerun_cli() -> PathBuf {
 
 /// Runs `rerun rrd verify` on `files`, panicking with its output if it rejects any.
 pub fn rerun_rrd_verify(files: &[&Path]) {
-    let out = Command::new(rerun_cli())
-        .args(["rrd", "verify"])
-        .args(files)
-        .output()
-        .expect("rerun starts");
+    let out = output(
+        Command::new(rerun_cli())
+            .args(["rrd", "verify"])
+            .args(files),
+    );
     assert!(
         out.status.success(),
         "rerun rrd verify {files:?} failed ({}):\nstdout:\n{}\nstderr:\n{}",
@@ -133,6 +136,10 @@ pub fn rerun_rrd_verify(files: &[&Path]) {
         String::from_utf8_lossy(&out.stderr)
     );
 }
+
+/// How long [`build_tools`] waits for cargo: a fresh clone's first build of the tools (the Rerun SDK and
+/// everything) takes about 20 minutes on two cores.
+pub const BUILD_DEADLINE: Duration = Duration::from_secs(3600);
 
 /// The cargo running this test, as a command without the variables cargo sets for the test process
 /// (`CARGO_MANIFEST_DIR`, `CARGO_PKG_*`, ...). Build scripts such as ring's ask to rerun when those change,
@@ -212,7 +219,7 @@ fn build_tools_now() -> PathBuf {
         cmd.env("CARGO_TARGET_DIR", target_dir);
     }
     assert!(
-        cmd.status().expect("cargo starts").success(),
+        status_within(&mut cmd, BUILD_DEADLINE).success(),
         "building the tools failed"
     );
     for tool in [

@@ -2,7 +2,7 @@
 //! and a missing viewer is a clear error.
 
 use std::net::TcpListener;
-use std::process::{Child, Command, Stdio};
+use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 use viewer_blueprints::{Layout, RecordingName, Target, Viewer, ViewerError};
 
@@ -142,14 +142,6 @@ fn connect_rejects_addresses_that_are_not_viewers() {
     }
 }
 
-struct Server(Child);
-impl Drop for Server {
-    fn drop(&mut self) {
-        let _ = self.0.kill();
-        let _ = self.0.wait();
-    }
-}
-
 #[test]
 fn connect_streams_to_a_running_server() {
     let port = TcpListener::bind("127.0.0.1:0")
@@ -157,13 +149,13 @@ fn connect_streams_to_a_running_server() {
         .local_addr()
         .unwrap()
         .port();
-    let _server = Server(
+    // Stopped (SIGTERM, then SIGKILL) when the test ends or fails.
+    let _server = testkit::Child::spawn(
         Command::new(testkit::rerun_cli())
             .args(["--serve-grpc", "--port", &port.to_string()])
             .stdout(Stdio::null())
-            .stderr(Stdio::null())
-            .spawn()
-            .unwrap(),
+            .stderr(Stdio::null()),
+        Duration::from_secs(120),
     );
     let url = format!("rerun+http://127.0.0.1:{port}/proxy");
     let deadline = Instant::now() + Duration::from_secs(30);
@@ -182,5 +174,9 @@ fn connect_streams_to_a_running_server() {
         }
     };
     log_something(&viewer);
-    viewer.finish().expect("the server received everything");
+    // The SDK's flush waits for the server's acknowledgement without a limit of its own.
+    testkit::process::finishes_within("flushing to the server", Duration::from_secs(60), || {
+        viewer.finish()
+    })
+    .expect("the server received everything");
 }

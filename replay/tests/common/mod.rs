@@ -67,7 +67,7 @@ pub fn cube(min: f64, max: f64, dim: usize) -> Aabb {
 
 /// Runs a command and returns its output, failing the test with its stderr if it did not succeed.
 pub fn run_ok(cmd: &mut Command) -> Output {
-    let out = cmd.output().expect("command starts");
+    let out = testkit::output(cmd);
     assert!(
         out.status.success(),
         "{cmd:?} failed:\n{}",

@@ -110,7 +110,7 @@ fn load_model(args: &Args, name: &RecordingName) -> anyhow::Result<()> {
     let path = &args.path;
     let file = model::ModelFile::read(path)?;
     let viewer = Viewer::open(&Target::Stdout, Layout::Learn, name, &[])?;
-    learn::viewer::log_model(
+    model_viewer::log_model(
         viewer.stream(),
         &file.model,
         &file.demos.demos,

@@ -55,6 +55,67 @@ fn kinect_bag_streams_an_ingest_recording() {
     assert_eq!(d["blueprints"], serde_json::json!(["cdsp-ingest"]));
 }
 
+/// `rerun model.mcap` shows what `cdsp-learn --rrd` showed of the same fit (both draw through
+/// `model_viewer::log_model`, learn from the fit in memory and the importer from the file): the same entities
+/// with the same contents — training curves, demonstrations, field arrows, certificate — under the learn layout.
+#[test]
+fn a_model_file_streams_what_cdsp_learn_drew() {
+    let tools = testkit::build_tools();
+    let dir = tempfile::tempdir().unwrap();
+    let file = |name: &str| dir.path().join(name);
+    let bag = testkit::workspace_root().join("sample_logs/kinect_reach.bag");
+    testkit::succeeded(testkit::output(
+        Command::new(tools.join("cdsp-ingest"))
+            .arg(&bag)
+            .arg("-o")
+            .arg(file("demos.mcap")),
+    ));
+    testkit::succeeded(testkit::output(
+        Command::new(tools.join("cdsp-learn"))
+            .arg(file("demos.mcap"))
+            .arg("-o")
+            .arg(file("model.mcap"))
+            .arg("--rrd")
+            .arg(file("train.rrd")),
+    ));
+    let out = testkit::succeeded(testkit::output(importer().arg(file("model.mcap"))));
+    std::fs::write(file("model.rrd"), &out.stdout).unwrap();
+    testkit::rerun_rrd_verify(&[&file("model.rrd")]);
+
+    let (fitted, imported) = (dump(&file("train.rrd")), dump(&file("model.rrd")));
+    assert_eq!(imported["blueprints"], serde_json::json!(["cdsp-learn"]));
+    let recording = &imported["recordings"][0];
+    assert_eq!(recording["application_id"], "cdsp-learn");
+    assert_eq!(recording["name"], "cdsp-learn model.mcap");
+    // The recording's name is a property of its own: the two name different files.
+    let drawn = |d: &serde_json::Value| {
+        let mut e = d["recordings"][0]["entities"].as_object().unwrap().clone();
+        e.remove("/__properties");
+        e
+    };
+    let (fitted, imported) = (drawn(&fitted), drawn(&imported));
+    for entity in [
+        "/training/objective",
+        "/world/field",
+        "/world/goal",
+        "/learn/certificate",
+        "/world/demos/0/path",
+    ] {
+        assert!(
+            imported.contains_key(entity),
+            "{entity}: {:?}",
+            imported.keys()
+        );
+    }
+    assert_eq!(
+        imported.keys().collect::<Vec<_>>(),
+        fitted.keys().collect::<Vec<_>>()
+    );
+    for (entity, drawn) in &imported {
+        assert!(drawn == &fitted[entity], "{entity} differs");
+    }
+}
+
 #[test]
 fn other_files_are_not_ours() {
     let dir = tempfile::tempdir().unwrap();

@@ -62,8 +62,6 @@ mod scp;
 mod sdp;
 mod selection;
 pub mod training;
-#[cfg(feature = "viewer")]
-pub mod viewer;
 mod warp_fit;
 
 pub use fit::{fit, Family, FitError, FitOutcome, FitSettings, MetricMode, StopReason};

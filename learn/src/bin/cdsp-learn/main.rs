@@ -99,7 +99,7 @@ fn run_fit(args: FitArgs) -> Result<()> {
     write_learned(output, &learned, &set, &input_paths)?;
     if let Some(viewer) = viewer {
         let (m, t) = (&learned.model, &learned.training);
-        learn::viewer::log_model(viewer.stream(), m, &t.demos, &learned.progress)?;
+        model_viewer::log_model(viewer.stream(), m, &t.demos, &learned.progress)?;
         viewer.finish()?;
         tracing::info!("sent the Rerun recording");
     }

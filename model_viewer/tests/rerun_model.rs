@@ -1,10 +1,10 @@
-//! Learn's Rerun logging, read back with rerun-sdk's own reader: training curves, the vector field
-//! on its grid, and the certificate text agree with what was logged.
+//! A model in Rerun, read back with rerun-sdk's own reader: training curves, the vector field on its grid,
+//! and the certificate text agree with what was logged.
 
-use learn::fit::ProgressRecord;
-use learn::viewer::{log_certificate, log_field, log_progress, FIELD_GRID_2D};
-use learn::ContractingNet;
 use model::certificate::{self, Certificate, CertificateMethod};
+use model::settings::ProgressRecord;
+use model::ContractingNet;
+use model_viewer::{log_certificate, log_field, log_progress, FIELD_GRID_2D};
 use nalgebra::Vector3;
 use serde_json::Value;
 use viewer_blueprints::{Layout, RecordingName, Target, Viewer};

@@ -92,7 +92,7 @@ fn leave_one_out(set: &DemoSet, settings: &FitSettings, goal: &[f64]) -> f64 {
             let learned = learn_model(set, &data, settings, &mut |_| {}).expect("fit on six");
             let path = positions(set, k);
             let dt = set.demos[k].mean_period_s();
-            let rollout = learn::rollout::rk4(&learned.model, &path[0], dt, path.len() - 1);
+            let rollout = learn::metrics::rollout(&learned.model, &path[0], dt, path.len() - 1);
             dtw_distance_every(&path, &rollout, 10)
         })
         .sum();

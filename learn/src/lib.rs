@@ -57,7 +57,6 @@ pub mod metrics;
 mod objective;
 pub mod pipeline;
 pub mod report;
-pub mod rollout;
 mod scp;
 mod sdp;
 mod selection;

@@ -9,9 +9,10 @@
 //! - **convergence**: share of starts on a grid over the demos' bounding box (with the goal) enlarged by
 //!   `enlarge` about its centre that end within `tolerance` of the goal within the time limit.
 
-use crate::rollout::{distance_after, rk4};
 use formats::Demonstration;
+use model::field::Towards;
 use model::file::Model;
+use model::integrate::{fixed_steps, rk4_steps};
 use serde::{Deserialize, Serialize};
 
 /// How [`evaluate`] scores a model: the convergence grid, the goal tolerance, the time limit and DTWD's stride.
@@ -109,6 +110,38 @@ fn dist(a: &[f64], b: &[f64]) -> f64 {
         .sqrt()
 }
 
+/// The rollout of `model` (towards its own goal) from `start` by `steps` fixed RK4 steps of `dt`, the way
+/// the scores compare it with a demonstration sampled every `dt`: `steps + 1` states, fewer when it leaves
+/// the finite numbers (world units, `model.dim()` coordinates each).
+pub fn rollout(model: &Model, start: &[f64], dt: f64, steps: usize) -> Vec<Vec<f64>> {
+    let n = model.dim();
+    fixed_steps(&Towards::new(model, model.goal()), start, dt, steps)
+        .iter()
+        .map(|x| x[..n].to_vec())
+        .collect()
+}
+
+/// Distance from the goal of the rollout from `start` by RK4 steps of `dt` once it comes within
+/// `tolerance`, or after the first step that reaches `max_time`; infinite if it leaves the finite numbers.
+fn distance_after(model: &Model, start: &[f64], dt: f64, max_time: f64, tolerance: f64) -> f64 {
+    let n = model.dim();
+    let goal = model.goal();
+    let field = Towards::new(model, goal);
+    let steps = (max_time / dt).ceil() as usize;
+    let mut d = f64::INFINITY;
+    for x in rk4_steps(&field, start, dt).take(steps + 1) {
+        d = dist(&x[..n], goal);
+        if d <= tolerance || !d.is_finite() {
+            break;
+        }
+    }
+    if d.is_finite() {
+        d
+    } else {
+        f64::INFINITY
+    }
+}
+
 fn triangle(a: &[f64], b: &[f64], c: &[f64]) -> f64 {
     0.5 * ((b[0] - a[0]) * (c[1] - a[1]) - (c[0] - a[0]) * (b[1] - a[1])).abs()
 }
@@ -201,7 +234,7 @@ pub fn evaluate(
         // One rollout serves both: the demonstration's length for SEA and DTWD, the time limit for the
         // time to the goal.
         let long = ((time_limit_s / dt).ceil() as usize).max(path.len() - 1);
-        let extended = rk4(model, &path[0], dt, long);
+        let extended = rollout(model, &path[0], dt, long);
         let rollout = &extended[..extended.len().min(path.len())];
         let time_to_goal_ratio = reach_index(&path, &goal, 0.02)
             .filter(|&i| i > 0)

@@ -13,8 +13,9 @@
 
 use crate::flow_fit::{closed_form_rollout, fit_flow, FlowFit, FlowSettings};
 use crate::metrics::dtw_distance;
-use crate::rollout::rk4_with;
 use crate::training::Trajectory;
+use model::field::VectorField;
+use model::integrate::fixed_steps;
 pub use model::settings::{CandidateScore, Selection};
 
 /// Fewer demonstrations than this leave none to hold out.
@@ -110,8 +111,7 @@ fn replays_at_data_rate(fitted: &FlowFit, path: &Trajectory, n: usize) -> bool {
         return true;
     }
     let dt = path.duration() / steps as f64;
-    let field = |z: &[f64], out: &mut [f64]| fitted.flow.field(&fitted.latent, z, out);
-    let states = rk4_with(&field, &path.z[..n], dt, steps);
+    let states = fixed_steps(&Candidate { fitted, n }, &path.z[..n], dt, steps);
     let Some(end) = states.last().filter(|_| states.len() == steps + 1) else {
         return false;
     };
@@ -123,4 +123,19 @@ fn replays_at_data_rate(fitted: &FlowFit, path: &Trajectory, n: usize) -> bool {
     );
     let gap: f64 = (0..n).map(|c| (end[c] - exact[0][c]).powi(2)).sum();
     gap.sqrt() <= 0.05
+}
+
+/// A candidate's field in scaled coordinates, as the integrator takes it.
+struct Candidate<'a> {
+    fitted: &'a FlowFit,
+    n: usize,
+}
+
+impl VectorField for Candidate<'_> {
+    fn dim(&self) -> usize {
+        self.n
+    }
+    fn eval(&self, z: &[f64], out: &mut [f64]) {
+        self.fitted.flow.field(&self.fitted.latent, z, out)
+    }
 }

@@ -129,7 +129,7 @@ fn goal_is_exact_jacobian_agrees_and_far_starts_converge() {
             goal[1] + radius * angle.sin(),
         ];
         let steps = 40_000;
-        let path = learn::rollout::rk4(&model, &start, time / steps as f64, steps);
+        let path = learn::metrics::rollout(&model, &start, time / steps as f64, steps);
         assert_eq!(path.len(), steps + 1, "the rollout stays finite");
         let end = path.last().unwrap();
         let d = ((end[0] - goal[0]).powi(2) + (end[1] - goal[1]).powi(2)).sqrt();

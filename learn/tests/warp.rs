@@ -221,8 +221,8 @@ fn the_sampled_witness_agrees_and_nearby_trajectories_contract_at_the_certified_
             [GOAL[0] - 2.0, GOAL[1] + 1.52],
         ),
     ] {
-        let ta = learn::rollout::rk4(&model, &a, dt, 800);
-        let tb = learn::rollout::rk4(&model, &b, dt, 800);
+        let ta = learn::metrics::rollout(&model, &a, dt, 800);
+        let tb = learn::metrics::rollout(&model, &b, dt, 800);
         let d0 = distance(&ta[0], &tb[0]);
         for (k, (xa, xb)) in ta.iter().zip(&tb).enumerate() {
             let bound = (-report.rate * dt * k as f64).exp() * d0;

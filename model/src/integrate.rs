@@ -1,6 +1,8 @@
 //! Integrating a [`VectorField`] from one start: fixed-step RK4 or adaptive Dormand–Prince 5(4),
 //! stopping at a goal tolerance or a time limit, with scheduled perturbations and a [`StepGuard`]
-//! that may refuse a step (obstacles).
+//! that may refuse a step (obstacles) ([`integrate`]: what a replay runs); and the same RK4 step alone,
+//! one state per step without a stop rule ([`rk4_steps`], [`fixed_steps`]: what scores a fit against
+//! demonstrations sampled at that step).
 
 use crate::field::{VectorField, MAX_DIM};
 use serde::{Deserialize, Serialize};
@@ -320,6 +322,37 @@ impl Stepper {
     }
 }
 
+/// Fixed-step RK4 and nothing else: `start` (its first `field.dim()` coordinates, the others 0) and the
+/// states after 1, 2, 3, … steps of `step_s`, without end, each computed when it is asked for (a state that
+/// is no longer finite stays in the sequence; the caller decides where to stop).
+///
+/// Unlike [`integrate`] there is no goal tolerance, divergence bound, guard or kick, and no last step cut
+/// short to meet a time limit: item `k` is at exactly `k` steps, so a rollout from a demonstration's start
+/// at the demonstration's sampling period has one state per sample of it. Each step is the step
+/// [`integrate`] takes with [`Method::Rk4`] when nothing refuses it, bit for bit.
+pub fn rk4_steps<'a>(
+    field: &'a dyn VectorField,
+    start: &[f64],
+    step_s: f64,
+) -> impl Iterator<Item = V> + 'a {
+    let n = field.dim();
+    let mut x: V = [0.0; MAX_DIM];
+    x[..n].copy_from_slice(&start[..n]);
+    std::iter::successors(Some(x), move |x| {
+        Some(rk4(field, x, &eval(field, x), step_s))
+    })
+}
+
+/// `start` and the states after each of `steps` fixed RK4 steps of `step_s` ([`rk4_steps`]): `steps + 1`
+/// states, or fewer when one stops being finite (the path ends before it).
+pub fn fixed_steps(field: &dyn VectorField, start: &[f64], step_s: f64, steps: usize) -> Vec<V> {
+    let mut states = rk4_steps(field, start, step_s);
+    let mut path = Vec::with_capacity(steps.min(1_000_000) + 1);
+    path.extend(states.next());
+    path.extend(states.take(steps).take_while(finite));
+    path
+}
+
 /// One classical Runge–Kutta step of `h` from `x`, whose derivative is `k1`.
 fn rk4(field: &dyn VectorField, x: &V, k1: &V, h: f64) -> V {
     let n = field.dim();
@@ -429,6 +462,37 @@ mod tests {
             "{last:?}"
         );
         assert!((p.times_s.last().unwrap() - 1.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn fixed_steps_are_the_steps_integrate_takes() {
+        // A rotating, contracting field; a step that is exact in binary, so that integrate's clock reaches the
+        // time limit without a shortened last step.
+        let f = LinearField::new(2, &[0.5, -3.0, 3.0, 0.5], &[0.1, -0.2]);
+        let p = integrate(
+            &f,
+            &Unguarded,
+            &Method::Rk4 { step_s: 0.125 },
+            &stop(0.0, 4.0),
+            &[1.0, 0.5],
+            &[0.1, -0.2],
+            &[],
+        );
+        assert_eq!(p.positions.len(), 33);
+        assert_eq!(fixed_steps(&f, &[1.0, 0.5], 0.125, 32), p.positions);
+        let lazily: Vec<V> = rk4_steps(&f, &[1.0, 0.5], 0.125).take(33).collect();
+        assert_eq!(lazily, p.positions);
+    }
+
+    #[test]
+    fn fixed_steps_end_before_the_first_state_that_is_not_finite() {
+        // x_dot = x with a step of 100 s: each step multiplies by about 4.6e6, past f64::MAX in 48 steps.
+        let f = LinearField::isotropic(1, -1.0, &[0.0]);
+        let path = fixed_steps(&f, &[1.0], 100.0, 1000);
+        assert!(path.len() > 10 && path.len() < 100, "{}", path.len());
+        assert!(path.iter().all(finite));
+        let next = rk4_steps(&f, &[1.0], 100.0).nth(path.len()).unwrap();
+        assert!(!finite(&next));
     }
 
     #[test]

@@ -58,7 +58,8 @@ fn save_server(port: u16, out: &Path) -> Child {
         SERVER_DEADLINE,
     );
     let deadline = Instant::now() + Duration::from_secs(60);
-    while TcpStream::connect(("127.0.0.1", port)).is_err() {
+    let address = std::net::SocketAddr::from(([127, 0, 0, 1], port));
+    while TcpStream::connect_timeout(&address, Duration::from_secs(1)).is_err() {
         assert!(Instant::now() < deadline, "rerun never listened on {port}");
         std::thread::sleep(Duration::from_millis(100));
     }

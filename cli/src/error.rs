@@ -1,5 +1,6 @@
 //! Printing an error and choosing the exit status.
 
+use crate::usage::USAGE;
 use std::process::ExitCode;
 
 /// Exit status of a run that failed on its input, its options' values or an output.
@@ -31,14 +32,34 @@ pub fn error_text(e: &anyhow::Error) -> String {
     text
 }
 
+/// `e` with the tool's own hint after its message (`what is wrong; hint`): what a library says is wrong,
+/// the tool says what to do about it, e.g. the option that allows what was refused. `e` stays the cause.
+pub fn with_hint<E>(e: E, hint: &str) -> anyhow::Error
+where
+    E: std::error::Error + Send + Sync + 'static,
+{
+    let text = format!("{e}; {hint}");
+    anyhow::Error::new(e).context(text)
+}
+
+/// The exit status an error gives: [`USAGE`] for a [`UsageError`](crate::UsageError) anywhere in its
+/// chain, else [`FAILURE`].
+pub fn exit_code(e: &anyhow::Error) -> u8 {
+    if e.chain().any(|c| c.is::<crate::UsageError>()) {
+        USAGE
+    } else {
+        FAILURE
+    }
+}
+
 /// The exit status of a tool's `main`: the run's own on success; on an error, prints `error: ` and
-/// [`error_text`] to stderr and returns [`FAILURE`].
+/// [`error_text`] to stderr and returns [`exit_code`].
 pub fn exit_status(result: anyhow::Result<ExitCode>) -> ExitCode {
     match result {
         Ok(code) => code,
         Err(e) => {
             eprintln!("error: {}", error_text(&e));
-            ExitCode::from(FAILURE)
+            ExitCode::from(exit_code(&e))
         }
     }
 }
@@ -87,6 +108,24 @@ mod tests {
             error_text(&e),
             "fitting: reading demos.mcap: entity not found"
         );
+    }
+
+    #[test]
+    fn usage_errors_exit_2_with_or_without_context_and_others_1() {
+        let e = crate::usage("--list shows one recording").context("ingesting");
+        assert_eq!(exit_code(&e), USAGE);
+        assert_eq!(error_text(&e), "ingesting: --list shows one recording");
+        assert_eq!(exit_code(&anyhow::Error::new(missing())), FAILURE);
+    }
+
+    #[test]
+    fn a_hint_follows_the_message_once() {
+        let e = with_hint(CannotRead(missing()), "give another file");
+        assert_eq!(
+            error_text(&e),
+            "cannot read missing.mcap: entity not found; give another file"
+        );
+        assert!(e.chain().any(|c| c.is::<CannotRead>()));
     }
 
     #[test]

@@ -17,7 +17,7 @@ pub use cdr::{CdrError, CdrReader, CdrWriter};
 pub use msgs::RosMessage;
 pub use output::{AtomicOutput, OutputError, RunOutputs};
 pub use provenance::{sha256_file, sha256_hex};
-pub use reader::{McapFile, ReadError};
+pub use reader::{Damage, McapFile, ReadError};
 pub use writer::{Ros2McapWriter, WriterError};
 
 /// The version of cdsp that wrote a file; recorded in every metadata record.

@@ -6,43 +6,51 @@
 use std::fs::File;
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
-use std::sync::{Mutex, MutexGuard, Once};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Mutex, MutexGuard};
 use thiserror::Error;
 
-/// Exit status after an interrupt (128 + SIGINT), what shells report for a process killed by Ctrl-C.
-pub const INTERRUPTED_EXIT_CODE: i32 = 130;
-
-/// Temporary files of the outputs being written in this process. Ctrl-C (SIGINT) or SIGTERM would kill
-/// the process without running destructors, leaving `.partial` files behind; the handler installed by
-/// the first [`AtomicOutput::create`] removes every file listed here and exits with
-/// [`INTERRUPTED_EXIT_CODE`]. Commit renames while holding the lock, so an interrupt either removes the
-/// temporary file or finds the output complete in place, never half of each.
+/// Temporary files of the outputs being written in this process. Ctrl-C (SIGINT) or SIGTERM kills the
+/// process without running destructors, leaving `.partial` files behind; a program that handles the
+/// signal (cdsp's tools do, through `cdsp-cli`) calls [`remove_partial_outputs`] before it exits. Commit
+/// renames while holding the lock, so an interrupt either removes the temporary file or finds the output
+/// complete in place, never half of each.
 static LIVE_TEMPS: Mutex<Vec<PathBuf>> = Mutex::new(Vec::new());
-static INSTALL_HANDLER: Once = Once::new();
 /// Set once outputs have been renamed into place, so that a late interrupt does not claim none was written.
-static RENAMED_ANY: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+static RENAMED_ANY: AtomicBool = AtomicBool::new(false);
 
 fn live_temps() -> MutexGuard<'static, Vec<PathBuf>> {
     // A panic while holding the lock leaves the list itself intact.
     LIVE_TEMPS.lock().unwrap_or_else(|e| e.into_inner())
 }
 
-fn install_interrupt_handler() {
-    INSTALL_HANDLER.call_once(|| {
-        // Fails only if the program installed its own handler; then that handler is in charge.
-        let _ = ctrlc::set_handler(|| {
-            let temps = live_temps();
-            for path in temps.iter() {
-                let _ = std::fs::remove_file(path);
-            }
-            if RENAMED_ANY.load(std::sync::atomic::Ordering::SeqCst) {
-                eprintln!("interrupted: the outputs completed before it stay, unfinished ones were removed");
-            } else {
-                eprintln!("interrupted: no output was written");
-            }
-            std::process::exit(INTERRUPTED_EXIT_CODE);
-        });
-    });
+/// What [`remove_partial_outputs`] left: the outputs of this process are frozen while it is held.
+#[must_use = "outputs stay frozen only while this is held; an interrupt handler exits holding it"]
+pub struct PartialOutputsRemoved {
+    _frozen: MutexGuard<'static, Vec<PathBuf>>,
+    completed_any: bool,
+}
+
+impl PartialOutputsRemoved {
+    /// Whether some outputs of this process had been renamed into place before (they stay: they are
+    /// complete).
+    pub fn completed_any(&self) -> bool {
+        self.completed_any
+    }
+}
+
+/// Removes the temporary file of every output this process is writing, for a handler of SIGINT/SIGTERM
+/// about to exit. Until the returned value is dropped, no output is renamed into place and no new one
+/// starts, so a handler that exits while holding it leaves each output either complete or absent.
+pub fn remove_partial_outputs() -> PartialOutputsRemoved {
+    let temps = live_temps();
+    for path in temps.iter() {
+        let _ = std::fs::remove_file(path);
+    }
+    PartialOutputsRemoved {
+        _frozen: temps,
+        completed_any: RENAMED_ANY.load(Ordering::SeqCst),
+    }
 }
 
 fn forget_temp(path: &Path) {
@@ -128,6 +136,8 @@ impl AtomicOutput {
             .file_name()
             .map(|n| n.to_string_lossy().into_owned())
             .unwrap_or_default();
+        // Listed while the list is locked, so that an interrupt removes the file or comes before it exists.
+        let mut temps = live_temps();
         let tmp = tempfile::Builder::new()
             .prefix(&format!(".{name}."))
             .suffix(".partial")
@@ -136,8 +146,8 @@ impl AtomicOutput {
                 path: target.into(),
                 source,
             })?;
-        install_interrupt_handler();
-        live_temps().push(tmp.path().to_path_buf());
+        temps.push(tmp.path().to_path_buf());
+        drop(temps);
         let live = LiveTemp(tmp.path().to_path_buf());
         Ok(Self {
             target: target.into(),
@@ -210,7 +220,7 @@ fn rename_all(outputs: Vec<Complete>) -> Result<(), OutputError> {
         match tmp.persist(&target) {
             Ok(_) => {
                 temps.retain(|p| p != &temp_path);
-                RENAMED_ANY.store(true, std::sync::atomic::Ordering::SeqCst);
+                RENAMED_ANY.store(true, Ordering::SeqCst);
                 renamed.push(target);
             }
             Err(e) => {

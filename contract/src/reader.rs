@@ -33,12 +33,12 @@ pub enum ReadError {
     },
     /// A record or summary index runs past the end of the file, or a chunk claims more than
     /// [`MAX_CHUNK_UNCOMPRESSED`] bytes uncompressed.
-    #[error("{path} is a damaged MCAP file: {detail}")]
+    #[error("{path} is a damaged MCAP file: {source}")]
     Damaged {
         /// The file.
         path: PathBuf,
         /// What is out of bounds, with the numbers.
-        detail: String,
+        source: Damage,
     },
     /// The file has no summary section, as when its writer was interrupted.
     #[error("{path} has no summary section (was it written completely?)")]
@@ -88,6 +88,88 @@ pub enum ReadError {
     },
 }
 
+/// What is out of bounds in a damaged MCAP file: its record framing ([`check_chunks`]) or the summary's
+/// indexes. Positions are byte offsets in the file (`at`), or in a chunk's records (`offset`).
+#[derive(Debug, Error)]
+pub enum Damage {
+    /// The file ends inside a record's opcode and length.
+    #[error("record at byte {at} is cut off")]
+    RecordCutOff {
+        /// Where the record starts.
+        at: usize,
+    },
+    /// A record's length runs past the end of the file.
+    #[error("record at byte {at} claims {len} bytes, past the end of the file")]
+    RecordPastEnd {
+        /// Where the record starts.
+        at: usize,
+        /// The length it claims.
+        len: u64,
+    },
+    /// A chunk ends inside its header (times, sizes, CRC, compression name, records length).
+    #[error("chunk at byte {at}: its header is cut off")]
+    ChunkHeaderCutOff {
+        /// Where the chunk starts.
+        at: usize,
+    },
+    /// A chunk claims to decompress to more than [`MAX_CHUNK_UNCOMPRESSED`].
+    #[error("chunk at byte {at} claims to decompress to {claimed} bytes, more than the {MAX_CHUNK_UNCOMPRESSED} cdsp accepts")]
+    ChunkTooLarge {
+        /// Where the chunk starts.
+        at: usize,
+        /// The uncompressed size it claims.
+        claimed: u64,
+    },
+    /// A chunk's records length runs past the chunk.
+    #[error("chunk at byte {at} claims {len} record bytes, more than it holds")]
+    ChunkRecordsPastEnd {
+        /// Where the chunk starts.
+        at: usize,
+        /// The records length it claims.
+        len: u64,
+    },
+    /// A compressed chunk does not decompress.
+    #[error("{compression} chunk at byte {at}: {source}")]
+    Decompress {
+        /// Where the chunk starts.
+        at: usize,
+        /// `zstd` or `lz4`.
+        compression: &'static str,
+        /// The decompressor's error.
+        source: std::io::Error,
+    },
+    /// The chunk's records end inside a record's opcode and length.
+    #[error("chunk at byte {at}: record at offset {offset} is cut off")]
+    InnerRecordCutOff {
+        /// Where the chunk starts.
+        at: usize,
+        /// Where the record starts among the chunk's records.
+        offset: usize,
+    },
+    /// A record inside a chunk runs past the chunk's records.
+    #[error("chunk at byte {at}: record at offset {offset} claims {len} bytes, more than the chunk holds")]
+    InnerRecordPastEnd {
+        /// Where the chunk starts.
+        at: usize,
+        /// Where the record starts among the chunk's records.
+        offset: usize,
+        /// The length it claims.
+        len: u64,
+    },
+    /// An index of the summary points past the end of the file.
+    #[error("the summary's index of {name} points at bytes {offset}+{length}, past the end of the {file_len}-byte file")]
+    IndexPastEnd {
+        /// The indexed record's name (a metadata record or an attachment).
+        name: String,
+        /// The index's offset.
+        offset: u64,
+        /// The index's length.
+        length: u64,
+        /// The file's size.
+        file_len: usize,
+    },
+}
+
 /// An MCAP file held in memory, with its summary.
 pub struct McapFile {
     path: PathBuf,
@@ -104,9 +186,9 @@ impl McapFile {
         })?;
         // Not an MCAP file at all (a bag, an image): the mcap crate's "bad magic" says so better.
         if data.starts_with(MAGIC) {
-            check_chunks(&data).map_err(|detail| ReadError::Damaged {
+            check_chunks(&data).map_err(|source| ReadError::Damaged {
                 path: path.into(),
-                detail,
+                source,
             })?;
         }
         let summary = mcap::Summary::read(&data)
@@ -169,10 +251,12 @@ impl McapFile {
             Some(end) if end <= self.data.len() as u64 => Ok(()),
             _ => Err(ReadError::Damaged {
                 path: self.path.clone(),
-                detail: format!(
-                    "the summary's index of {name} points at bytes {offset}+{length}, past the end of the {}-byte file",
-                    self.data.len()
-                ),
+                source: Damage::IndexPastEnd {
+                    name: name.into(),
+                    offset,
+                    length,
+                    file_len: self.data.len(),
+                },
             }),
         }
     }
@@ -266,93 +350,104 @@ impl McapFile {
 /// crate itself, except for their claimed uncompressed size, which `mcap` 0.26 allocates before
 /// decompressing (a damaged size aborted the process on an 8 EB allocation). Only the record framing is
 /// walked here, nothing is decoded twice.
-pub fn check_chunks(data: &[u8]) -> Result<(), String> {
+pub fn check_chunks(data: &[u8]) -> Result<(), Damage> {
     const MAGIC_LEN: usize = 8;
     const OP_CHUNK: u8 = 0x06;
     const OP_FOOTER: u8 = 0x02;
-    let u64_at = |b: &[u8], at: usize| {
-        b.get(at..at + 8)
-            .map(|s| u64::from_le_bytes(s.try_into().expect("8 bytes")))
-    };
-    let u32_at = |b: &[u8], at: usize| {
-        b.get(at..at + 4)
-            .map(|s| u32::from_le_bytes(s.try_into().expect("4 bytes")))
-    };
     let mut pos = MAGIC_LEN;
     while pos < data.len() {
         let Some(&op) = data.get(pos) else { break };
-        let len =
-            u64_at(data, pos + 1).ok_or_else(|| format!("record at byte {pos} is cut off"))?;
+        let len = u64_at(data, pos + 1).ok_or(Damage::RecordCutOff { at: pos })?;
         let body_start = pos + 9;
         let body = usize::try_from(len)
             .ok()
             .and_then(|len| data.get(body_start..body_start.checked_add(len)?))
-            .ok_or_else(|| {
-                format!("record at byte {pos} claims {len} bytes, past the end of the file")
-            })?;
+            .ok_or(Damage::RecordPastEnd { at: pos, len })?;
         if op == OP_FOOTER {
             break;
         }
         if op == OP_CHUNK {
-            // start time, end time, uncompressed size (u64 each), crc (u32), compression (string), records (u64 + bytes)
-            let uncompressed = u64_at(body, 16).ok_or("chunk header is cut off")?;
-            if uncompressed > MAX_CHUNK_UNCOMPRESSED {
-                return Err(format!(
-                    "chunk at byte {pos} claims to decompress to {uncompressed} bytes, more than the {MAX_CHUNK_UNCOMPRESSED} cdsp accepts"
-                ));
-            }
-            let clen = u32_at(body, 28).ok_or("chunk header is cut off")? as usize;
-            let compression = body
-                .get(32..32 + clen)
-                .ok_or("chunk compression name is cut off")?;
-            let records_len = u64_at(body, 32 + clen).ok_or("chunk header is cut off")?;
-            let records = usize::try_from(records_len)
-                .ok()
-                .and_then(|n| body.get(40 + clen..(40 + clen).checked_add(n)?))
-                .ok_or_else(|| {
-                    format!(
-                        "chunk at byte {pos} claims {records_len} record bytes, more than it holds"
-                    )
-                })?;
-            let decompressed;
-            let records: &[u8] = match compression {
-                b"" => records,
-                b"zstd" => {
-                    decompressed = zstd::bulk::decompress(records, uncompressed as usize)
-                        .map_err(|e| format!("zstd chunk at byte {pos}: {e}"))?;
-                    &decompressed
-                }
-                b"lz4" => {
-                    let mut out = Vec::new();
-                    let decoder = lz4::Decoder::new(records)
-                        .map_err(|e| format!("lz4 chunk at byte {pos}: {e}"))?;
-                    // One byte more than claimed tells a chunk that decompresses to too much.
-                    std::io::Read::read_to_end(
-                        &mut std::io::Read::take(decoder, uncompressed + 1),
-                        &mut out,
-                    )
-                    .map_err(|e| format!("lz4 chunk at byte {pos}: {e}"))?;
-                    decompressed = out;
-                    &decompressed
-                }
-                // mcap reports unsupported compressions itself.
-                _ => &[],
-            };
-            {
-                let mut at = 0usize;
-                while at < records.len() {
-                    let inner = u64_at(records, at + 1).ok_or_else(|| {
-                        format!("chunk at byte {pos}: record at offset {at} is cut off")
-                    })?;
-                    at = usize::try_from(inner)
-                        .ok()
-                        .and_then(|n| (at + 9).checked_add(n))
-                        .filter(|&end| end <= records.len())
-                        .ok_or_else(|| format!("chunk at byte {pos}: record at offset {at} claims {inner} bytes, more than the chunk holds"))?;
-                }
-            }
+            check_chunk(pos, body)?;
         }
         pos = body_start + body.len();
+    }
+    Ok(())
+}
+
+fn u64_at(b: &[u8], at: usize) -> Option<u64> {
+    b.get(at..at.checked_add(8)?)
+        .map(|s| u64::from_le_bytes(s.try_into().expect("8 bytes")))
+}
+
+fn u32_at(b: &[u8], at: usize) -> Option<u32> {
+    b.get(at..at.checked_add(4)?)
+        .map(|s| u32::from_le_bytes(s.try_into().expect("4 bytes")))
+}
+
+/// The chunk at byte `at` of the file, whose record body is `body`: its claimed size, and the framing of
+/// the records inside it (decompressed when it is compressed).
+fn check_chunk(at: usize, body: &[u8]) -> Result<(), Damage> {
+    let cut_off = || Damage::ChunkHeaderCutOff { at };
+    // start time, end time, uncompressed size (u64 each), crc (u32), compression (string), records (u64 + bytes)
+    let uncompressed = u64_at(body, 16).ok_or_else(cut_off)?;
+    if uncompressed > MAX_CHUNK_UNCOMPRESSED {
+        return Err(Damage::ChunkTooLarge {
+            at,
+            claimed: uncompressed,
+        });
+    }
+    let clen = u32_at(body, 28).ok_or_else(cut_off)? as usize;
+    let compression = body.get(32..32 + clen).ok_or_else(cut_off)?;
+    let records_len = u64_at(body, 32 + clen).ok_or_else(cut_off)?;
+    let records = usize::try_from(records_len)
+        .ok()
+        .and_then(|n| body.get(40 + clen..(40 + clen).checked_add(n)?))
+        .ok_or(Damage::ChunkRecordsPastEnd {
+            at,
+            len: records_len,
+        })?;
+    let decompressed;
+    let records: &[u8] = match compression {
+        b"" => records,
+        b"zstd" => {
+            decompressed =
+                zstd::bulk::decompress(records, uncompressed as usize).map_err(|source| {
+                    Damage::Decompress {
+                        at,
+                        compression: "zstd",
+                        source,
+                    }
+                })?;
+            &decompressed
+        }
+        b"lz4" => {
+            let lz4_error = |source| Damage::Decompress {
+                at,
+                compression: "lz4",
+                source,
+            };
+            let mut out = Vec::new();
+            let decoder = lz4::Decoder::new(records).map_err(lz4_error)?;
+            // One byte more than claimed tells a chunk that decompresses to too much.
+            std::io::Read::read_to_end(
+                &mut std::io::Read::take(decoder, uncompressed + 1),
+                &mut out,
+            )
+            .map_err(lz4_error)?;
+            decompressed = out;
+            &decompressed
+        }
+        // mcap reports unsupported compressions itself.
+        _ => &[],
+    };
+    let mut offset = 0usize;
+    while offset < records.len() {
+        let len = u64_at(records, offset + 1).ok_or(Damage::InnerRecordCutOff { at, offset })?;
+        offset = usize::try_from(len)
+            .ok()
+            .and_then(|n| (offset + 9).checked_add(n))
+            .filter(|&end| end <= records.len())
+            .ok_or(Damage::InnerRecordPastEnd { at, offset, len })?;
     }
     Ok(())
 }

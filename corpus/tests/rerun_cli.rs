@@ -1,7 +1,6 @@
 //! The three tools' `--rrd`, `--connect` and `--spawn` options end to end, against the real `rerun`
 //! binary of rerun-sdk 0.36.3 (a headless `rerun --save` server stands in for a live viewer), and
-//! `rerun-importer-cdsp` as the viewer itself calls it (`rerun FILE` with the importer on PATH), also by its
-//! deprecated name `rerun-loader-cdsp`.
+//! `rerun-importer-cdsp` as the viewer itself calls it (`rerun FILE` with the importer on PATH).
 
 use serde_json::Value;
 use std::net::{TcpListener, TcpStream};
@@ -257,19 +256,12 @@ fn rerun_with_importers(file: &Path, dirs: &[&Path], out: &Path) -> String {
     stderr
 }
 
-/// The importer alone in a directory of its own (target/ may still hold an older build's
-/// `rerun-loader-cdsp`, which the viewer would run too), or with `alias` only a link by its deprecated
-/// name to it (the binary itself under a name the viewer does not run).
-fn importer_dir(alias: bool) -> tempfile::TempDir {
+/// The importer alone in a directory of its own (target/ may hold other `rerun-importer-*` or
+/// `rerun-loader-*` binaries of older builds, which the viewer would run too).
+fn importer_dir() -> tempfile::TempDir {
     let dir = tempfile::tempdir().unwrap();
     let built = testkit::build_tools().join("rerun-importer-cdsp");
-    if alias {
-        let binary = dir.path().join("importer");
-        std::fs::copy(built, &binary).unwrap();
-        std::os::unix::fs::symlink(&binary, dir.path().join("rerun-loader-cdsp")).unwrap();
-    } else {
-        std::fs::copy(built, dir.path().join("rerun-importer-cdsp")).unwrap();
-    }
+    std::fs::copy(built, dir.path().join("rerun-importer-cdsp")).unwrap();
     dir
 }
 
@@ -285,7 +277,7 @@ fn joint_rows(d: &Value) -> usize {
 #[test]
 fn the_viewer_opens_a_kinect_bag_through_the_importer() {
     let dir = tempfile::tempdir().unwrap();
-    let importer = importer_dir(false);
+    let importer = importer_dir();
     let out = dir.path().join("bag.rrd");
     let stderr = rerun_with_importers(&bag(), &[importer.path()], &out);
     assert!(!stderr.to_lowercase().contains("deprecat"), "{stderr}");
@@ -300,27 +292,4 @@ fn the_viewer_opens_a_kinect_bag_through_the_importer() {
         "{e:?}"
     );
     assert!(joint_rows(&d) > 100);
-}
-
-/// The deprecated name `rerun-loader-cdsp` still imports (Rerun and the alias say it is deprecated), and
-/// with the importer on PATH too the bag is imported once, not twice.
-#[test]
-fn the_deprecated_loader_name_still_imports_but_never_twice() {
-    let dir = tempfile::tempdir().unwrap();
-    let importer = importer_dir(false);
-    let alias = importer_dir(true);
-
-    let once = dir.path().join("once.rrd");
-    rerun_with_importers(&bag(), &[importer.path()], &once);
-    let rows = joint_rows(&dump(&once));
-
-    let old = dir.path().join("alias.rrd");
-    let stderr = rerun_with_importers(&bag(), &[alias.path()], &old);
-    assert!(stderr.contains("rerun-loader-cdsp"), "{stderr}");
-    assert!(stderr.to_lowercase().contains("deprecat"), "{stderr}");
-    assert_eq!(joint_rows(&dump(&old)), rows);
-
-    let both = dir.path().join("both.rrd");
-    rerun_with_importers(&bag(), &[alias.path(), importer.path()], &both);
-    assert_eq!(joint_rows(&dump(&both)), rows, "imported once");
 }

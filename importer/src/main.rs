@@ -5,10 +5,6 @@
 //! exits with code 66 (`rerun::EXTERNAL_IMPORTER_INCOMPATIBLE_EXIT_CODE`) and the viewer tries the others.
 //! With this on PATH, `rerun kinect.bag` shows the skeleton and the demonstrations cdsp would cut from it,
 //! and `rerun model.mcap` also shows the learned model.
-//!
-//! Its former name `rerun-loader-cdsp` (Rerun's `rerun-loader-*` prefix, deprecated since 0.32) works as an
-//! alias: a link of that name to this binary behaves the same, with a deprecation note, and stands aside
-//! when `rerun-importer-cdsp` is on PATH too, so that a file is not imported twice.
 // The doc comments of a CLI are its --help text (clap), written for a terminal, not rustdoc.
 #![allow(
     rustdoc::broken_intra_doc_links,
@@ -23,8 +19,6 @@ use std::process::ExitCode;
 use viewer_blueprints::{Layout, RecordingName, Target, Viewer};
 
 const NAME: &str = "rerun-importer-cdsp";
-/// The name before Rerun 0.36 preferred `rerun-importer-*`: a deprecated alias.
-const DEPRECATED_NAME: &str = "rerun-loader-cdsp";
 
 /// Rerun importer for cdsp: streams Kinect recordings (ROS bags, rosbag2, CSV/JSON/.skeleton
 /// exports, LASA .mat) and cdsp model files to stdout as a Rerun recording.
@@ -147,26 +141,6 @@ fn recording_name(args: &Args, layout: Layout) -> anyhow::Result<RecordingName> 
     Ok(name)
 }
 
-/// Run under the deprecated name: a note for whoever set it up, and no second import of the file when
-/// `rerun-importer-cdsp` itself is on PATH.
-fn as_deprecated_alias() -> Option<ExitCode> {
-    let invoked = std::env::args_os().next().map(PathBuf::from)?;
-    if invoked.file_name()? != DEPRECATED_NAME {
-        return None;
-    }
-    let importer_on_path = std::env::var_os("PATH")
-        .is_some_and(|paths| std::env::split_paths(&paths).any(|dir| dir.join(NAME).is_file()));
-    if importer_on_path {
-        return Some(ExitCode::from(
-            rerun::EXTERNAL_IMPORTER_INCOMPATIBLE_EXIT_CODE as u8,
-        ));
-    }
-    tracing::warn!(
-        "{DEPRECATED_NAME} is the deprecated name of {NAME}: put {NAME} on PATH instead"
-    );
-    None
-}
-
 fn main() -> ExitCode {
     // Run by the viewer, which shows its stderr: warnings and errors only.
     cli::LogArgs {
@@ -175,9 +149,6 @@ fn main() -> ExitCode {
     }
     .init();
     let args = Args::parse();
-    if let Some(code) = as_deprecated_alias() {
-        return code;
-    }
     let Some(kind) = classify(&args.path) else {
         return ExitCode::from(rerun::EXTERNAL_IMPORTER_INCOMPATIBLE_EXIT_CODE as u8);
     };
@@ -202,3 +173,6 @@ fn main() -> ExitCode {
         }
     }
 }
+
+#[cfg(test)]
+mod tests;

@@ -19,10 +19,53 @@ use model::flow::ShearFlow;
 use model::net::ContractingNet;
 use model::settings::Selection;
 pub use model::settings::{
-    Family, FitSettings, MetricMode, ProgressRecord, SettingsError, StopReason, MAX_WARP_UNITS,
+    Family, FitSettings, MetricMode, ProgressRecord, SettingsError, StopReason,
 };
 use model::warp::Warp;
 use thiserror::Error;
+
+/// Upper limit of the network's hidden units: every certified step is an SDP over the network's
+/// parameters, and the warm start's Gauss–Newton matrix grows with the square of their count.
+pub const MAX_HIDDEN: usize = 64;
+
+/// Upper limit of the warp's total hidden units (layers × units): the warp fit's Gauss–Newton matrix grows
+/// with the square of the parameter count.
+pub const MAX_WARP_UNITS: usize = 256;
+
+/// A fit larger than fitting can afford.
+#[derive(Debug, Error, PartialEq)]
+pub enum SizeError {
+    /// More than [`MAX_HIDDEN`] hidden units in the network.
+    #[error(
+        "the network must have at most {MAX_HIDDEN} hidden units for a practical fit; got {0}"
+    )]
+    Hidden(usize),
+    /// More than [`MAX_WARP_UNITS`] hidden units in the warp's layers together.
+    #[error("a warp must have at most {MAX_WARP_UNITS} hidden units in all for a practical fit; got {layers} layers of {hidden}")]
+    Warp {
+        /// Warp layers asked for.
+        layers: usize,
+        /// Hidden units per warp layer asked for.
+        hidden: usize,
+    },
+}
+
+/// Checks settings before any work: what they mean ([`FitSettings::validate`]) and whether a fit of that
+/// size is affordable ([`SizeError`]). [`fit`] checks them too.
+pub fn check_settings(s: &FitSettings) -> Result<(), FitError> {
+    s.validate()?;
+    if s.hidden > MAX_HIDDEN {
+        return Err(SizeError::Hidden(s.hidden).into());
+    }
+    if s.warp_layers.saturating_mul(s.warp_hidden) > MAX_WARP_UNITS {
+        return Err(SizeError::Warp {
+            layers: s.warp_layers,
+            hidden: s.warp_hidden,
+        }
+        .into());
+    }
+    Ok(())
+}
 
 /// Why a fit produced no model.
 #[derive(Debug, Error)]
@@ -30,6 +73,9 @@ pub enum FitError {
     /// The settings are out of range ([`FitSettings::validate`]).
     #[error(transparent)]
     Settings(#[from] SettingsError),
+    /// The settings ask for a larger fit than fitting affords.
+    #[error(transparent)]
+    Size(#[from] SizeError),
     /// A semidefinite subproblem the fit cannot go on without (a metric step or the feasible start) was
     /// infeasible, failed or rejected in Clarabel, or gave an unusable solution. (A failed certified step only
     /// ends the iterations: [`StopReason::SolverFailure`].)
@@ -118,7 +164,7 @@ pub fn fit(
     s: &FitSettings,
     on_progress: &mut dyn FnMut(&ProgressRecord),
 ) -> Result<FitOutcome, FitError> {
-    s.validate()?;
+    check_settings(s)?;
     match s.family {
         Family::Auto => {
             let (flow, selection) = choose(&training.paths, training.dim, training.scale);
@@ -414,7 +460,7 @@ pub fn fit_network(
     s: &FitSettings,
     on_progress: &mut dyn FnMut(&ProgressRecord),
 ) -> Result<FitOutcome, FitError> {
-    s.validate()?;
+    check_settings(s)?;
     let n = samples.n;
     let w = Weights {
         alpha: s.alpha,

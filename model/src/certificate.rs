@@ -337,7 +337,7 @@ fn range_claims<B: MetricRange>(stored: &B, recomputed: &B) -> Vec<Claim> {
 #[derive(Debug, Error, PartialEq)]
 pub enum CertificateError {
     /// The model was fitted without the constraint and carries no certificate.
-    #[error("the model carries no contraction certificate (it was fitted with --unconstrained)")]
+    #[error("the model carries no contraction certificate (it was fitted without the contraction constraints)")]
     Missing,
     /// A matrix has the wrong size, a non-finite or asymmetric entry, the rate is not positive and finite, or
     /// the stored bounds do not match the model's layers.

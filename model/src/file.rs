@@ -43,7 +43,7 @@ pub enum ModelError {
         detail: String,
     },
     /// The model was written by a newer cdsp with a layout this build does not know.
-    #[error("{path}: {name} has format_version {found}, newer than this cdsp-learn reads ({FORMAT_VERSION}); update cdsp")]
+    #[error("{path}: {name} has format_version {found}, newer than this version of cdsp reads ({FORMAT_VERSION}); update cdsp")]
     NewerFormat {
         /// The model file.
         path: PathBuf,
@@ -53,7 +53,7 @@ pub enum ModelError {
         found: u64,
     },
     /// The model attachment has no `format_version`: not a model cdsp wrote.
-    #[error("{path}: {name} has no format_version field; it was not written by cdsp-learn")]
+    #[error("{path}: {name} has no format_version field, so it is not a cdsp model")]
     NoVersion {
         /// The model file.
         path: PathBuf,

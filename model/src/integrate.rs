@@ -86,7 +86,7 @@ pub enum EndReason {
 
 /// One integrated path: sample times from 0, positions (unused coordinates are 0), applied kicks.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct Path {
+pub struct IntegratedPath {
     /// Sample times in seconds from the start.
     pub times_s: Vec<f64>,
     /// State at each sample time.
@@ -119,7 +119,7 @@ pub fn integrate(
     start: &[f64],
     goal: &[f64],
     kicks: &[Kick],
-) -> Path {
+) -> IntegratedPath {
     let n = field.dim();
     let mut x: V = [0.0; MAX_DIM];
     x[..n].copy_from_slice(&start[..n]);
@@ -127,7 +127,7 @@ pub fn integrate(
     g[..n].copy_from_slice(&goal[..n]);
     let bound = DIVERGENCE_FACTOR * (dist(&x, &g, n) + stop.goal_tolerance).max(1e-9);
     let expected = (stop.time_limit_s / method.nominal_step_s()).clamp(1.0, 1e6) as usize + 1;
-    let mut path = Path {
+    let mut path = IntegratedPath {
         times_s: Vec::with_capacity(expected.min(100_000)),
         positions: Vec::with_capacity(expected.min(100_000)),
         kicks: Vec::new(),

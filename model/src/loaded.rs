@@ -21,10 +21,10 @@ pub enum LoadError {
         /// What is wrong with them.
         source: formats::DemosFileError,
     },
-    /// The certificate does not verify and uncertified models were not allowed.
+    /// The certificate does not verify and uncertified models were not allowed. (How to allow them is the
+    /// caller's to say: the tools and the Python package add their own hint.)
     #[error(
-        "model {path} is not certified as contracting: {reason}. Its rollouts may not converge; \
-         pass --allow-uncertified to replay it anyway (the output is then marked uncertified)"
+        "model {path} is not certified as contracting: {reason}. Its rollouts may not converge"
     )]
     Uncertified {
         /// The model file.

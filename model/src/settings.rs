@@ -2,7 +2,8 @@
 //! `model.mcap` stores (`docs/learning.md`). Fitting itself lives in `cdsp-learn`; these types are here so
 //! that a program reading a model needs no solver.
 //!
-//! [`FitSettings::validate`] checks the settings before a fit; each error a user can make is named here.
+//! [`FitSettings::validate`] checks that the settings mean something; each such error is named here. How
+//! large a fit may be (a cost limit of fitting) is `cdsp-learn`'s to say (`learn::fit::check_settings`).
 
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
@@ -16,9 +17,6 @@ pub enum SettingsError {
     /// A rate, weight or option combination no fit can run with; the text says which.
     #[error("invalid settings: {0}")]
     Invalid(String),
-    /// More than 64 hidden units in the network.
-    #[error("the network must have at most 64 hidden units for a practical fit; got {0}")]
-    TooManyHidden(usize),
     /// The warp's per-layer Lipschitz bound is not in `(0, max]`.
     #[error("the warp's Lipschitz bound per layer must be in (0, {max}]; got {got}")]
     WarpLipschitz {
@@ -27,15 +25,11 @@ pub enum SettingsError {
         /// The largest bound a fit accepts (below [`crate::certificate::MAX_LAYER_LIPSCHITZ`]).
         max: f64,
     },
-    /// The warp has no hidden units per layer, or more than [`MAX_WARP_UNITS`] in all.
-    #[error("a warp needs at least one hidden unit per layer and at most {max} in all; got {layers} layers of {hidden}")]
-    WarpSize {
+    /// The warp's layers have no hidden units.
+    #[error("a warp needs at least one hidden unit per layer; got {layers} layers of 0")]
+    EmptyWarpLayers {
         /// Warp layers asked for.
         layers: usize,
-        /// Hidden units per warp layer asked for.
-        hidden: usize,
-        /// The largest total ([`MAX_WARP_UNITS`]).
-        max: usize,
     },
 }
 
@@ -209,13 +203,9 @@ pub struct ProgressRecord {
     pub accepted: bool,
 }
 
-/// Upper limit of the warp's total hidden units (layers × units): the warp fit's Gauss–Newton matrix grows
-/// with the square of the parameter count.
-pub const MAX_WARP_UNITS: usize = 256;
-
 impl FitSettings {
-    /// Checks the settings before a fit: every error a user can make in them is reported here, before
-    /// any work.
+    /// Checks that the settings describe a fit: a positive rate, usable weights, a family they apply to.
+    /// (`learn::fit::check_settings` adds the limits of what a fit can afford.)
     pub fn validate(&self) -> Result<(), SettingsError> {
         if !(self.rate > 0.0 && self.rate.is_finite()) {
             return Err(SettingsError::Invalid(format!(
@@ -235,12 +225,8 @@ impl FitSettings {
         }
         if self.unconstrained && self.family != Family::Network {
             return Err(SettingsError::Invalid(
-                "an unconstrained fit exists only for the paper's network (--model paper or warp)"
-                    .into(),
+                "an unconstrained fit exists only for the network family".into(),
             ));
-        }
-        if self.hidden > 64 {
-            return Err(SettingsError::TooManyHidden(self.hidden));
         }
         if self.warp_layers > 0 {
             let max = crate::certificate::MAX_LAYER_LIPSCHITZ - 0.009;
@@ -250,11 +236,9 @@ impl FitSettings {
                     max,
                 });
             }
-            if self.warp_hidden == 0 || self.warp_layers * self.warp_hidden > MAX_WARP_UNITS {
-                return Err(SettingsError::WarpSize {
+            if self.warp_hidden == 0 {
+                return Err(SettingsError::EmptyWarpLayers {
                     layers: self.warp_layers,
-                    hidden: self.warp_hidden,
-                    max: MAX_WARP_UNITS,
                 });
             }
         }

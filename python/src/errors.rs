@@ -3,7 +3,6 @@
 use pyo3::exceptions::{PyException, PyFileNotFoundError, PyOSError, PyPermissionError};
 use pyo3::prelude::*;
 use std::error::Error;
-use std::path::Path;
 
 pyo3::create_exception!(
     cdsp,
@@ -53,11 +52,10 @@ pub fn file_error(e: &(dyn Error + 'static)) -> PyErr {
     FileFormatError::new_err(message)
 }
 
-/// `cdsp-replay`'s refusal of an uncertified model, naming the Python keyword instead of the option.
-pub fn uncertified(path: &Path, reason: &str) -> PyErr {
+/// The refusal of an uncertified model (`model::LoadError::Uncertified`) with the Python package's hint:
+/// the keyword that allows it, where `cdsp-replay` names its option.
+pub fn uncertified(e: &model::LoadError) -> PyErr {
     UncertifiedModelError::new_err(format!(
-        "model {} is not certified as contracting: {reason}. Its rollouts may not converge; pass \
-         allow_uncertified=True to use it anyway (certify() then says why it is refused)",
-        path.display()
+        "{e}; pass allow_uncertified=True to use it anyway (certify() then says why it is refused)"
     ))
 }

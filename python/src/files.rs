@@ -145,7 +145,7 @@ impl Rollout {
     /// A path of `model::integrate::integrate`, stamped as `cdsp-replay` stamps it (rounded nanoseconds).
     pub fn integrated(
         py: Python<'_>,
-        path: model::integrate::Path,
+        path: model::integrate::IntegratedPath,
         start: [f64; MAX_DIM],
         goal: [f64; MAX_DIM],
         n: usize,

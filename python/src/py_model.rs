@@ -112,7 +112,7 @@ impl Model {
         let loaded = py
             .detach(|| model::load(&path, allow_uncertified))
             .map_err(|e| match e {
-                LoadError::Uncertified { path, reason } => errors::uncertified(&path, &reason),
+                e @ LoadError::Uncertified { .. } => errors::uncertified(&e),
                 other => errors::file_error(&other),
             })?;
         let mut goal = [0.0; MAX_DIM];

@@ -11,7 +11,7 @@
 //! joint beyond its speed limit are slowed down ([`timing`]) unless the user asks for the rollouts' own pace.
 //! [`viewer`] logs the run to Rerun.
 //!
-//! The steps, one module each: `setup` ([`RobotSetup::load`]: robot, arm, URDF, frame, initial
+//! The steps, one module each: `setup` ([`RobotSetup::load`]: arm, URDF, frame, initial
 //! configuration), `solve` ([`solve`]: rollouts to [`ArmMotion`]s), `approach` ([`Approach`]: onto the paths
 //! before the task) and `write` ([`write_robot`], [`save`]: the MCAP channels and the `robot` record), beside
 //! [`plot`], [`timing`] and `viewer`. This file holds the types they share.

@@ -338,7 +338,7 @@ fn bad_robot_input_is_refused_with_a_clear_message_and_no_output() {
     let t = task();
     fails_with(
         &["--robot", "pr2", "--task", &t, "-o", o],
-        "unknown robot `pr2`; known robots are: baxter",
+        "invalid value 'pr2' for '--robot <ROBOT>'",
         &out,
     );
     fails_with(

@@ -47,7 +47,7 @@ fn replay(gain: f64) -> Replay {
 }
 
 fn run(replay: &Replay, timing: Timing) -> RobotRun {
-    let setup = RobotSetup::load("baxter", None, None, None, "neutral", false, timing).unwrap();
+    let setup = RobotSetup::load(None, None, None, "neutral", false, timing).unwrap();
     robot_sink::solve(replay, &setup).unwrap()
 }
 

@@ -5,7 +5,7 @@ mod common;
 use common::*;
 use nalgebra::{Point3, Vector3};
 use robot::baxter::{self, Side};
-use robot::{check_reach, Frame, FrameError, RobotModel};
+use robot::{check_reach, Frame, FrameError};
 use std::path::Path;
 
 fn parse(text: &str) -> Result<Frame, FrameError> {
@@ -171,11 +171,6 @@ fn working_boxes_mirror_and_names_parse() {
     assert_eq!(
         "middle".parse::<Side>().unwrap_err().to_string(),
         "unknown Baxter arm `middle`; arms are: left, right"
-    );
-    assert_eq!("baxter".parse::<RobotModel>().unwrap(), RobotModel::Baxter);
-    assert_eq!(
-        "sawyer".parse::<RobotModel>().unwrap_err().to_string(),
-        "unknown robot `sawyer`; known robots are: baxter"
     );
     assert_eq!(
         baxter::mirror(&baxter::mirror(&[0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7])),

@@ -2,6 +2,8 @@
 //! `rerun-sdk`). The virtual environment is created by `scripts/setup.sh`; a missing environment is a
 //! test failure with instructions, never a silent skip.
 
+pub mod options;
+
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::Command;

@@ -55,6 +55,14 @@ pub enum SourceError {
         /// What is wrong.
         detail: String,
     },
+    /// A rosbag2 MCAP file's record framing is damaged (found before the `mcap` crate reads it).
+    #[error("{path}: MCAP: {source}")]
+    DamagedMcap {
+        /// The storage file.
+        path: PathBuf,
+        /// What is out of bounds.
+        source: contract::Damage,
+    },
     /// The topic asked for (`--topic`) is not in the bag.
     #[error("{path}: no topic {topic}; topics in the file: {available}")]
     NoSuchTopic {

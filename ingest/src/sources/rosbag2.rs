@@ -43,7 +43,10 @@ pub fn open_mcap<S: SampleStore>(
         path: file_path.clone(),
         detail,
     };
-    contract::reader::check_chunks(&data).map_err(|e| corrupt(format!("MCAP: {e}")))?;
+    contract::reader::check_chunks(&data).map_err(|source| SourceError::DamagedMcap {
+        path: file_path.clone(),
+        source,
+    })?;
     let mut collector = TopicCollector::new(options);
     // Channel id → (topic, how to decode it, message count).
     let mut channels: HashMap<u16, (String, Option<MessageKind>, u64)> = HashMap::new();

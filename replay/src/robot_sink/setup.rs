@@ -2,7 +2,7 @@
 //! the initial configuration and the IK options. Everything here fails before any motion is generated.
 
 use robot::baxter::{self, ArmError, Side, UnknownArm};
-use robot::{AxisTask, Frame, FrameError, IkOptions, RobotModel, UnknownRobot, Urdf, UrdfError};
+use robot::{AxisTask, Frame, FrameError, IkOptions, Urdf, UrdfError};
 use serde::Serialize;
 use std::path::Path;
 use std::str::FromStr;
@@ -106,9 +106,6 @@ pub const SAMPLE_FRAME: &str = include_str!("../../../sample_logs/robot_from_per
 /// Why the robot could not be set up from the command line's choices.
 #[derive(Debug, Error)]
 pub enum SetupError {
-    /// The robot name is not one cdsp knows (only `baxter`).
-    #[error(transparent)]
-    Robot(#[from] UnknownRobot),
     /// The arm name is neither `left` nor `right`.
     #[error(transparent)]
     Arm(#[from] UnknownArm),
@@ -137,12 +134,10 @@ pub enum SetupError {
 }
 
 impl RobotSetup {
-    /// A setup from names and files: `robot` (only `baxter`), `arm` (`left`/`right`, or both), a URDF (the
-    /// bundled one if `None`), a frame file (the sample's if `None`), an `--initial` value, whether the
-    /// gripper must also point down, and whether too fast motions are slowed down.
-    #[allow(clippy::too_many_arguments)]
+    /// Baxter's setup from names and files: `arm` (`left`/`right`, or both), a URDF (the bundled one if
+    /// `None`), a frame file (the sample's if `None`), an `--initial` value, whether the gripper must also
+    /// point down, and whether too fast motions are slowed down.
     pub fn load(
-        robot: &str,
         arm: Option<&str>,
         urdf: Option<&Path>,
         frame: Option<&Path>,
@@ -150,9 +145,6 @@ impl RobotSetup {
         pointing_down: bool,
         timing: Timing,
     ) -> Result<Self, SetupError> {
-        match robot.parse::<RobotModel>()? {
-            RobotModel::Baxter => {}
-        }
         let arm = arm.map(str::parse::<Side>).transpose()?;
         let (urdf, urdf_name) = match urdf {
             Some(path) => (

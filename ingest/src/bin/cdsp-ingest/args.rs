@@ -1,7 +1,7 @@
 //! The arguments of `cdsp-ingest` (their doc comments are its `--help`), the settings they give, and which
 //! of the three modes (one file, one file per recording, one merged file) they ask for.
 
-use anyhow::{anyhow, bail, Result};
+use anyhow::Result;
 use clap::Parser;
 use ingest::pipeline::{RestThresholds, Settings, Smoothing, Window};
 use ingest::sources::SourceOptions;
@@ -167,19 +167,12 @@ impl FromStr for SpeedLimit {
 }
 
 impl Cli {
-    /// The pipeline settings for `dim`-D data, checked.
-    pub fn settings(&self, dim: usize) -> Result<Settings> {
-        let defaults = Settings::defaults_for(dim);
-        let rest = RestThresholds {
-            rest_speed: self.rest_speed,
-            move_speed: self.move_speed,
-            min_duration_s: self.min_duration,
-        };
-        if !(rest.rest_speed > 0.0 && rest.move_speed >= rest.rest_speed) {
-            return Err(anyhow!(
+    /// The values no recording can be ingested with (a usage error: they do not depend on the data).
+    fn check_values(&self) -> Result<(), String> {
+        if !(self.rest_speed > 0.0 && self.move_speed >= self.rest_speed) {
+            return Err(format!(
                 "--rest-speed must be positive and at most --move-speed (got {} and {})",
-                rest.rest_speed,
-                rest.move_speed
+                self.rest_speed, self.move_speed
             ));
         }
         for (name, v) in [
@@ -188,9 +181,21 @@ impl Cli {
             ("--goal-radius", self.goal_radius),
         ] {
             if !(v.is_finite() && v >= 0.0) {
-                return Err(anyhow!("{name} must be a non-negative number, got {v}"));
+                return Err(format!("{name} must be a non-negative number, got {v}"));
             }
         }
+        Ok(())
+    }
+
+    /// The pipeline settings for `dim`-D data, checked.
+    pub fn settings(&self, dim: usize) -> Result<Settings> {
+        self.check_values().map_err(cli::usage)?;
+        let defaults = Settings::defaults_for(dim);
+        let rest = RestThresholds {
+            rest_speed: self.rest_speed,
+            move_speed: self.move_speed,
+            min_duration_s: self.min_duration,
+        };
         Ok(Settings {
             joint: self.joint.clone(),
             user: self.user.clone(),
@@ -205,6 +210,53 @@ impl Cli {
             goal_radius: self.goal_radius,
             keep_all: self.keep_all,
         })
+    }
+}
+
+/// What `--list` does not use: the options of ingesting and of its outputs.
+const NOT_LISTED: [&str; 18] = [
+    "output",
+    "merge",
+    "jobs",
+    "joint",
+    "user",
+    "segments",
+    "keep_all",
+    "smooth",
+    "rest_speed",
+    "move_speed",
+    "min_duration",
+    "max_speed",
+    "max_gap",
+    "goal_radius",
+    "skeleton",
+    "rrd",
+    "spawn",
+    "connect",
+];
+
+/// The thresholds of cutting at rest, which `--segment` windows replace.
+const REST_OPTIONS: [&str; 3] = ["rest_speed", "move_speed", "min_duration"];
+
+impl cli::CheckedArgs for Cli {
+    /// Options that have no effect in the mode chosen are refused, naming what they belong to. (Those that
+    /// need one recording are checked once directories are searched: [`Cli::check_batch`].)
+    fn check(&self, given: &cli::Given) -> Result<(), String> {
+        if self.list {
+            return given.only_for(&NOT_LISTED, false, "ingesting (-o)", "--list");
+        }
+        self.check_values()?;
+        let at_rest = self.segments.is_empty();
+        given.only_for(
+            &REST_OPTIONS,
+            at_rest,
+            "cutting at rest",
+            "--segment windows",
+        )?;
+        let mode = self.mode().map_err(|e| e.to_string())?;
+        let one_file = matches!(mode, Mode::Single { .. });
+        let to = "batch ingest (-o DIR/, --output-dir or --merge)";
+        given.only_for(&["jobs"], !one_file, to, "one recording into one file")
     }
 }
 
@@ -230,10 +282,8 @@ impl Cli {
         if let Some(dir) = &self.output_dir {
             return Ok(Mode::PerInput { dir: dir.clone() });
         }
-        let output = self
-            .output
-            .clone()
-            .ok_or_else(|| anyhow!("--output is required"))?;
+        // clap requires it without --output-dir and --list.
+        let output = (self.output.clone()).ok_or_else(|| cli::usage("--output is required"))?;
         if self.merge {
             return Ok(Mode::Merge { output });
         }
@@ -246,24 +296,31 @@ impl Cli {
                 input: input.clone(),
                 output,
             }),
-            _ => bail!(
+            _ => Err(cli::usage(format!(
                 "{} recordings but one output file {}: give -o DIR/ for one demos file per recording, or --merge \
                  to write all their demonstrations into {}",
                 self.inputs.len(),
                 output.display(),
                 output.display()
-            ),
+            ))),
         }
     }
 
     /// Options that apply to one recording at a time cannot be combined with several.
     pub fn check_batch(&self, recordings: usize) -> Result<()> {
         if recordings > 1 && !self.segments.is_empty() {
-            bail!("--segment windows are times in one recording; give one recording with them");
+            return Err(cli::usage(
+                "--segment windows are times in one recording; give one recording with them",
+            ));
         }
         if self.viewer.target().is_some() {
-            bail!("--rrd/--spawn/--connect show one recording; run cdsp-ingest per recording to view it");
+            return Err(cli::usage(
+                "--rrd/--spawn/--connect show one recording; run cdsp-ingest per recording to view it",
+            ));
         }
         Ok(())
     }
 }
+
+#[cfg(test)]
+mod tests;

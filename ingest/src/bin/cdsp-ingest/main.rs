@@ -13,7 +13,6 @@ mod job;
 
 use anyhow::{bail, Context, Result};
 use args::{Cli, Mode};
-use clap::Parser;
 use contract::{AtomicOutput, Ros2McapWriter};
 use ingest::batch;
 use ingest::listing::{Listing, TrackSummary};
@@ -33,7 +32,8 @@ use std::process::ExitCode;
 static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
 
 fn main() -> ExitCode {
-    let cli = Cli::parse();
+    cli::remove_outputs_on_interrupt();
+    let cli: Cli = cli::parse();
     cli.log.init();
     cli::exit_status(run(&cli))
 }
@@ -41,7 +41,7 @@ fn main() -> ExitCode {
 fn run(cli: &Cli) -> Result<ExitCode> {
     if cli.list {
         let [input] = cli.inputs.as_slice() else {
-            bail!("--list shows one recording; give just one");
+            return Err(cli::usage("--list shows one recording; give just one"));
         };
         let recording = read::<TrackSummary>(input, &cli.source_options())?;
         let listing = Listing::of(input, &recording);
@@ -181,7 +181,7 @@ fn per_input(cli: &Cli, dir: &Path) -> Result<ExitCode> {
 /// Every recording's demonstrations in one file; any failure writes nothing.
 fn merge(cli: &Cli, output_path: &Path) -> Result<()> {
     if cli.skeleton {
-        bail!("--skeleton cannot be combined with --merge: the recordings' skeletons would overlap in time on one /tf");
+        return Err(cli::usage("--skeleton cannot be combined with --merge: the recordings' skeletons would overlap in time on one /tf"));
     }
     let recordings = batch::discover(&cli.inputs, None)?;
     cli.check_batch(recordings.len())?;

@@ -148,7 +148,7 @@ pub struct FitArgs {
     #[arg(long, default_value_t = FitSettings::default().beta)]
     pub beta: f64,
     /// Certified contraction rate λ in 1/s: |z(t)|_M <= exp(-λt)|z(0)|_M.
-    #[arg(long, alias = "lambda", default_value_t = FitSettings::default().rate)]
+    #[arg(long, default_value_t = FitSettings::default().rate)]
     pub rate: f64,
     /// Maximum number of certified (sequential convex) steps.
     #[arg(long, default_value_t = FitSettings::default().iterations)]
@@ -183,7 +183,56 @@ pub struct FitArgs {
     pub warp_hidden: usize,
 }
 
+impl cli::CheckedArgs for Cli {
+    fn check(&self, given: &cli::Given) -> Result<(), String> {
+        match self.command {
+            // clap refuses the fit's options beside a subcommand.
+            Some(_) => Ok(()),
+            None => self.fit.check(given),
+        }
+    }
+}
+
+/// The options of one family of models: refused with another `--model`.
+const FLOW_OPTIONS: [&str; 4] = ["flow_layers", "flow_segments", "flow_levels", "flow_shear"];
+const NETWORK_OPTIONS: [&str; 10] = [
+    "hidden",
+    "alpha",
+    "beta",
+    "rate",
+    "iterations",
+    "lm_iterations",
+    "restarts",
+    "seed",
+    "metric",
+    "unconstrained",
+];
+const WARP_OPTIONS: [&str; 2] = ["warp_layers", "warp_hidden"];
+
 impl FitArgs {
+    /// Options of another model than `--model` chooses are refused, naming the model they belong to.
+    fn check(&self, given: &cli::Given) -> Result<(), String> {
+        let model = match self.model {
+            ModelArg::Auto => "--model auto",
+            ModelArg::Flow => "--model flow",
+            ModelArg::Paper => "--model paper",
+            ModelArg::Warp => "--model warp",
+        };
+        let network = matches!(self.model, ModelArg::Paper | ModelArg::Warp);
+        let flow = self.model == ModelArg::Flow;
+        given.only_for(&FLOW_OPTIONS, flow, "--model flow", model)?;
+        given.only_for(&NETWORK_OPTIONS, network, "--model paper or warp", model)?;
+        given.only_for(
+            &WARP_OPTIONS,
+            self.model == ModelArg::Warp,
+            "--model warp",
+            model,
+        )?;
+        let learned = network && matches!(self.metric, MetricArg::Learn);
+        let here = if network { "--metric identity" } else { model };
+        given.only_for(&["metric_rounds"], learned, "--metric learn", here)
+    }
+
     /// Which demonstrations and goal.
     pub fn data(&self) -> DataOptions {
         DataOptions {
@@ -231,3 +280,6 @@ impl FitArgs {
         }
     }
 }
+
+#[cfg(test)]
+mod tests;

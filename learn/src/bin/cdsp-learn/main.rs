@@ -11,7 +11,6 @@ mod args;
 
 use anyhow::{bail, Context, Result};
 use args::{Cli, Command, FitArgs};
-use clap::Parser;
 use contract::McapFile;
 use learn::inputs::combine;
 use learn::metrics::{evaluate, EvalOptions};
@@ -20,7 +19,8 @@ use learn::{learn_model, write_learned, Family, Model};
 use std::path::{Path, PathBuf};
 
 fn main() -> std::process::ExitCode {
-    let cli = Cli::parse();
+    cli::remove_outputs_on_interrupt();
+    let cli: Cli = cli::parse();
     cli.log.init();
     let result = match cli.command {
         Some(Command::Certify { model, json }) => certify(&model, json),
@@ -38,14 +38,13 @@ fn main() -> std::process::ExitCode {
 }
 
 fn run_fit(args: FitArgs) -> Result<()> {
+    // clap requires both without a subcommand.
     let (inputs, Some(output)) = (&args.inputs, &args.output) else {
-        bail!("usage: cdsp-learn DEMOS... -o MODEL")
+        return Err(cli::usage("usage: cdsp-learn DEMOS... -o MODEL"));
     };
-    if inputs.is_empty() {
-        bail!("usage: cdsp-learn DEMOS... -o MODEL")
-    }
     let settings = args.settings();
-    settings.validate()?;
+    // The settings come from the command line alone: one that cannot be fitted is a usage error.
+    learn::fit::check_settings(&settings).map_err(cli::usage)?;
     let run = contract::RunOutputs::hold();
     // The recording must not replace any of the demos files nor the model.
     let input_paths: Vec<&Path> = inputs.iter().map(PathBuf::as_path).collect();

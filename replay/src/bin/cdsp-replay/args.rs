@@ -10,12 +10,19 @@ use replay::starts::{parse_numbers, Aabb, StartSpec};
 use replay::task::Task;
 use std::path::PathBuf;
 
-#[derive(Clone, Copy, ValueEnum)]
+#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum Integrator {
     /// Classic fixed-step Runge-Kutta 4 (step: --step).
     Rk4,
     /// Adaptive Dormand-Prince 5(4) (tolerances: --rtol, --atol; largest step: --step).
     Dopri,
+}
+
+/// The robots `--robot` drives.
+#[derive(Clone, Copy, ValueEnum)]
+pub enum Robot {
+    /// Rethink's Baxter: two 7-joint arms (its URDF is bundled).
+    Baxter,
 }
 
 /// Replays a learned contracting model: rollouts from chosen starts (optionally towards a new goal,
@@ -58,7 +65,7 @@ pub struct Args {
     /// demonstrations' box grown by --start-margin, seeded by --seed), `grid:NxN[xN]` (over that box),
     /// or a CSV file with one `x,y[,z]` start per line.
     #[arg(long, default_value = "demos", value_name = "SPEC")]
-    pub starts: String,
+    pub starts: StartSpec,
 
     /// Seed of random starts and perturbations (the same seed gives byte-identical output).
     #[arg(long, default_value_t = 0)]
@@ -75,7 +82,7 @@ pub struct Args {
     /// Perturb every rollout after a step: `step=50,max=1.0` translates the state by a random vector
     /// of length uniform in [0, max]; repeat the option for several perturbations.
     #[arg(long, value_name = "step=N,max=M")]
-    pub perturb: Vec<String>,
+    pub perturb: Vec<PerturbSpec>,
 
     /// A scene file (TOML) of obstacles (points, spheres, boxes) and the method avoiding them
     /// (`potential` or `modulation`).
@@ -125,12 +132,12 @@ pub struct Args {
     #[arg(long)]
     pub allow_uncertified: bool,
 
-    /// Drive this robot (known: baxter) with the generated motions: each task segment moves its arm, mapped
+    /// Drive this robot with the generated motions: each task segment moves its arm, mapped
     /// into the robot base frame (--frame) and solved by IK; the MCAP output gains /robot/joint_states (all
     /// 14 joints), /tf, /robot_description and /robot/<arm>/{target,gripper}, the cdsp.replay metadata a
     /// per-segment report (worst IK error, peak joint speeds against the URDF limits).
-    #[arg(long, value_name = "ROBOT")]
-    pub robot: Option<String>,
+    #[arg(long, value_enum, value_name = "ROBOT")]
+    pub robot: Option<Robot>,
 
     /// Move only this arm (left or right): the other arm's task segments are left out, and rollouts that
     /// name no arm move this one [default: each segment's own arm; armless rollouts move the left arm].
@@ -192,6 +199,45 @@ pub enum Command {
     },
 }
 
+impl cli::CheckedArgs for Args {
+    /// Options that have no effect with the others are refused, naming what they belong to.
+    fn check(&self, given: &cli::Given) -> Result<(), String> {
+        if self.command.is_some() {
+            // clap refuses the run's options beside a subcommand.
+            return Ok(());
+        }
+        let integrator = match self.integrator {
+            Integrator::Rk4 => "--integrator rk4",
+            Integrator::Dopri => "--integrator dopri",
+        };
+        let dopri = self.integrator == Integrator::Dopri;
+        given.only_for(&["rtol", "atol"], dopri, "--integrator dopri", integrator)?;
+        let starts = match (&self.task, &self.starts) {
+            (Some(_), _) => "--task",
+            (None, StartSpec::Demos) => "--starts demos",
+            (None, StartSpec::Random { .. }) => "--starts random",
+            (None, StartSpec::Grid { .. }) => "--starts grid",
+            (None, StartSpec::File { .. } | StartSpec::Points { .. }) => "--starts from a file",
+        };
+        let in_a_box = matches!(starts, "--starts random" | "--starts grid");
+        let to = "--starts random:N or grid:NxN[xN]";
+        given.only_for(&["start_box", "start_margin"], in_a_box, to, starts)?;
+        let seeded = starts == "--starts random" || !self.perturb.is_empty();
+        let to = "--starts random:N or --perturb";
+        let here = format!("{starts} without --perturb");
+        given.only_for(&["seed"], seeded, to, &here)?;
+        let outputs = [&self.output, &self.plot, &self.joints_plot];
+        if outputs.iter().all(|o| o.is_none()) && self.viewer.target().is_none() {
+            return Err(
+                "nothing to write: give -o OUT.mcap, --plot OUT.png, --joints-plot OUT.png and/or \
+                 --rrd/--spawn/--connect"
+                    .into(),
+            );
+        }
+        Ok(())
+    }
+}
+
 impl Args {
     /// The settings of the run; what is left open comes from the model (`replay::defaults`).
     pub fn settings(&self, model: &Model, demos: &[Demonstration]) -> anyhow::Result<Settings> {
@@ -214,7 +260,7 @@ impl Args {
                 task: Task::load(path, dim)?,
             },
             None => Plan::Starts {
-                starts: self.starts.parse::<StartSpec>()?,
+                starts: self.starts.clone(),
                 goal: (self.goal.as_deref())
                     .map(|g| parse_numbers(g, "--goal"))
                     .transpose()?,
@@ -227,12 +273,13 @@ impl Args {
             method,
             stop,
             seed: self.seed,
-            perturbations: (self.perturb.iter())
-                .map(|p| p.parse::<PerturbSpec>())
-                .collect::<Result<Vec<_>, _>>()?,
+            perturbations: self.perturb.clone(),
             workspace: boxed(&self.workspace, "--workspace")?,
             start_box: boxed(&self.start_box, "--start-box")?,
             start_margin: self.start_margin,
         })
     }
 }
+
+#[cfg(test)]
+mod tests;

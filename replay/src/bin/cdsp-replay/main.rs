@@ -9,9 +9,8 @@
 
 mod args;
 
-use anyhow::{anyhow, bail, Context, Result};
+use anyhow::{Context, Result};
 use args::{Args, Command};
-use clap::Parser;
 use replay::generate::{Provenance, Replay, Request};
 use replay::obstacles::Scene;
 use replay::record::{RolloutsInfo, RunSummary};
@@ -21,13 +20,14 @@ use std::path::Path;
 use tracing::info;
 
 fn main() -> std::process::ExitCode {
-    let args = Args::parse();
+    cli::remove_outputs_on_interrupt();
+    let args: Args = cli::parse();
     args.log.init();
     cli::exit_status(run(args).map(|()| std::process::ExitCode::SUCCESS))
 }
 
 fn robot_setup(args: &Args) -> Result<Option<RobotSetup>> {
-    let Some(name) = args.robot.as_deref() else {
+    let Some(args::Robot::Baxter) = args.robot else {
         return Ok(None);
     };
     let timing = if args.keep_rollout_timing {
@@ -40,15 +40,7 @@ fn robot_setup(args: &Args) -> Result<Option<RobotSetup>> {
         args.urdf.as_deref(),
         args.frame.as_deref(),
     );
-    let setup = RobotSetup::load(
-        name,
-        arm,
-        urdf,
-        frame,
-        &args.initial,
-        args.pointing_down,
-        timing,
-    )?;
+    let setup = RobotSetup::load(arm, urdf, frame, &args.initial, args.pointing_down, timing)?;
     Ok(Some(setup))
 }
 
@@ -58,17 +50,16 @@ fn run(args: Args) -> Result<()> {
         return cli::print(*json, &serde_json::to_value(&info)?, &info);
     }
     let model_path = (args.model.clone())
-        .ok_or_else(|| anyhow!("usage: cdsp-replay MODEL -o OUT.mcap (see --help)"))?;
+        .ok_or_else(|| cli::usage("give the model: cdsp-replay MODEL -o OUT.mcap (see --help)"))?;
     let outputs = contract::RunOutputs::hold();
-    if args.output.is_none()
-        && args.plot.is_none()
-        && args.joints_plot.is_none()
-        && args.viewer.target().is_none()
-    {
-        bail!("nothing to write: give -o OUT.mcap, --plot OUT.png, --joints-plot OUT.png and/or --rrd/--spawn/--connect");
-    }
     let robot_setup = robot_setup(&args)?;
-    let loaded = model::load(&model_path, args.allow_uncertified)?;
+    let loaded = model::load(&model_path, args.allow_uncertified).map_err(|e| match e {
+        e @ model::LoadError::Uncertified { .. } => cli::with_hint(
+            e,
+            "pass --allow-uncertified to replay it anyway (the output is then marked uncertified)",
+        ),
+        other => other.into(),
+    })?;
     let inputs: Vec<&Path> = [
         Some(model_path.as_path()),
         args.task.as_deref(),

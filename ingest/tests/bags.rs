@@ -182,6 +182,15 @@ fn write_case(fx: &Fixtures, name: &str, bytes: &[u8]) -> PathBuf {
     path
 }
 
+/// What check_chunks found out of bounds in a damaged rosbag2 MCAP file.
+fn mcap_damage(result: Result<Recording, SourceError>, what: &str) -> contract::Damage {
+    match result {
+        Err(SourceError::DamagedMcap { source, .. }) => source,
+        Err(other) => panic!("{what}: expected a DamagedMcap error, got {other}"),
+        Ok(_) => panic!("{what}: a damaged bag was read without error"),
+    }
+}
+
 fn corrupt_detail(result: Result<Recording, SourceError>, what: &str) -> String {
     match result {
         Err(SourceError::Corrupt { detail, .. }) => detail,
@@ -297,9 +306,13 @@ fn files_that_are_not_bags_are_rejected() {
     corrupt_detail(open(&fake, None), "garbage after the bag magic");
     let mut mcap = std::fs::read(fx.dir.join("openni_mcap/openni_mcap.mcap")).unwrap();
     mcap.truncate(mcap.len() / 2);
-    corrupt_detail(
+    let damage = mcap_damage(
         open(&write_case(&fx, "half.mcap", &mcap), None),
         "truncated MCAP",
+    );
+    assert!(
+        matches!(damage, contract::Damage::RecordPastEnd { .. }),
+        "{damage}"
     );
     let db = fx.dir.join("damaged/other.db3");
     let _ = std::fs::remove_file(&db);
@@ -418,11 +431,21 @@ fn mcap_chunk_record_longer_than_its_chunk_is_an_error() {
     );
     let first_inner = pos + 9 + 40;
     mcap[first_inner + 1 + 3] = 0x7f; // the first inner record now claims about 2 GB
-    let detail = corrupt_detail(
+    let damage = mcap_damage(
         open(&write_case(&fx, "long_inner.mcap", &mcap), None),
         "MCAP chunk record past its chunk",
     );
-    assert!(detail.contains("more than the chunk holds"), "{detail}");
+    assert!(
+        matches!(
+            damage,
+            contract::Damage::InnerRecordPastEnd { offset: 0, .. }
+        ),
+        "{damage}"
+    );
+    assert!(
+        damage.to_string().contains("more than the chunk holds"),
+        "{damage}"
+    );
 }
 
 fn open_only(path: &Path, joint: &str) -> Recording {

@@ -321,7 +321,7 @@ def main():
     work.mkdir(exist_ok=True)
     run = lambda *args: subprocess.run([str(a) for a in args], check=True, capture_output=True)
     run(bin_dir / "cdsp-ingest", SAMPLE_BAG, "-o", work / "demos.mcap")
-    run(bin_dir / "cdsp-learn", work / "demos.mcap", "-o", work / "model.mcap", "--hidden", "3", "--iterations", "3", "--restarts", "1")
+    run(bin_dir / "cdsp-learn", work / "demos.mcap", "-o", work / "model.mcap")
     run(bin_dir / "cdsp-learn", work / "demos.mcap", "-o", work / "umodel.mcap", "--model", "paper", "--unconstrained", "--hidden", "3", "--restarts", "1")
     bag_cases(out)
     ros1_tf_claiming_2_32(out)

@@ -159,7 +159,7 @@ fn values_no_recording_can_be_ingested_with_and_several_recordings_into_one_file
         &["a.bag", "-o", "d.mcap", "--max-gap=-1"],
         &["a.bag", "b.bag", "-o", "d.mcap"],
     ] {
-        let e = parse(argv).err().expect("refused");
+        let e = parse(argv).expect_err("refused");
         assert_eq!(e.exit_code(), 2, "{argv:?}: {e}");
     }
 }

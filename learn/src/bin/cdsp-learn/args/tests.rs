@@ -354,11 +354,18 @@ const CASES: &[C] = &[
         "json",
         &["eval", "m.mcap", "d.mcap", "--json=scores.json"],
     ),
-    C::accepted("eval", "grid", &["eval", "m.mcap", "d.mcap", "--grid", "5"]),
+    C::accepted("eval", "grid", &["eval", "m.mcap", "d.mcap", "--grid", "5"]).refused_in(
+        &["d.mcap", "-o", "m.mcap", "--grid", "5"],
+        "--grid applies only to 'cdsp-learn eval'",
+    ),
     C::accepted(
         "eval",
         "dtw_stride",
         &["eval", "m.mcap", "d.mcap", "--dtw-stride", "10"],
+    )
+    .refused_in(
+        &["info", "m.mcap", "--dtw-stride=10"],
+        "--dtw-stride applies only to 'cdsp-learn eval'",
     ),
     C::accepted("eval", "help", &["eval", "--help"]),
 ];
@@ -376,4 +383,9 @@ fn the_fit_options_are_refused_beside_a_subcommand() {
         .err()
         .expect("refused");
     assert_eq!(e.exit_code(), 2, "{e}");
+    let text = e.to_string();
+    assert!(
+        text.contains("--hidden applies only to 'cdsp-learn' without a subcommand"),
+        "{text}"
+    );
 }

@@ -287,4 +287,12 @@ fn a_run_without_outputs_and_the_run_options_beside_info_are_usage_errors() {
     }
     let e = parse(&["m.mcap"]).err().expect("refused");
     assert!(e.to_string().contains("nothing to write"), "{e}");
+    let e = parse(&["info", "r.mcap", "--plot", "p.png"])
+        .err()
+        .expect("refused");
+    let text = e.to_string();
+    assert!(
+        text.contains("--plot applies only to 'cdsp-replay' without a subcommand"),
+        "{text}"
+    );
 }

@@ -64,12 +64,13 @@ pub struct Cli {
     #[arg(long, requires = "output")]
     pub merge: bool,
 
-    /// Recordings read at the same time in batch use (default: one per CPU core).
+    /// Batch use: recordings read at the same time (default: one per CPU core).
     #[arg(short, long, value_name = "N")]
     pub jobs: Option<usize>,
 
     /// Print what the recording holds (topics with type and message count, frames, users, joints,
-    /// each track's time span and tracked samples) and exit without writing anything.
+    /// each track's time span and tracked samples) and exit without writing anything. Only --topic and
+    /// --json apply; the options of ingesting are refused with it.
     #[arg(long)]
     pub list: bool,
 
@@ -104,16 +105,17 @@ pub struct Cli {
     #[arg(long, value_name = "WINDOW,ORDER|none", default_value_t = Settings::defaults_for(3).smoothing)]
     pub smooth: Smoothing,
 
-    /// Speed (units/s, m/s for 3-D data) below which the joint is at rest; motions end at the first
-    /// sample below it.
+    /// Cutting at rest (not with --segment): speed (units/s, m/s for 3-D data) below which the joint is
+    /// at rest; motions end at the first sample below it.
     #[arg(long, value_name = "SPEED", default_value_t = RestThresholds::default().rest_speed)]
     pub rest_speed: f64,
 
-    /// Speed a motion must reach somewhere to count as a motion rather than tracking noise.
+    /// Cutting at rest: speed a motion must reach somewhere to count as a motion rather than tracking
+    /// noise.
     #[arg(long, value_name = "SPEED", default_value_t = RestThresholds::default().move_speed)]
     pub move_speed: f64,
 
-    /// Motions shorter than this many seconds are dropped.
+    /// Cutting at rest: motions shorter than this many seconds are dropped.
     #[arg(long, value_name = "SECONDS", default_value_t = RestThresholds::default().min_duration_s)]
     pub min_duration: f64,
 

@@ -123,7 +123,7 @@ pub struct FitArgs {
     #[arg(long, default_value_t = DataOptions::default().max_train_samples)]
     pub max_train_samples: usize,
     /// Which model to fit (see the values); the default is the most accurate certified model the data
-    /// supports.
+    /// supports. The options marked with a model apply to it only: with another, they are refused.
     #[arg(long, value_enum, default_value = "auto")]
     pub model: ModelArg,
     /// --model flow: number of ridge-shear layers of the flow.
@@ -138,37 +138,40 @@ pub struct FitArgs {
     /// --model flow: weight of the splines' slope penalty (larger: a smoother, less detailed flow).
     #[arg(long, default_value_t = FlowSettings::default().shear)]
     pub flow_shear: f64,
-    /// Number of hidden sigmoid units h (--model paper, warp).
+    /// --model paper, warp: number of hidden sigmoid units h.
     #[arg(long, default_value_t = FitSettings::default().hidden)]
     pub hidden: usize,
-    /// Weight α of the (normalised) velocity error.
+    /// --model paper, warp: weight α of the (normalised) velocity error.
     #[arg(long, default_value_t = FitSettings::default().alpha)]
     pub alpha: f64,
-    /// Weight β of the regulariser |W|² + |U|² + |b|².
+    /// --model paper, warp: weight β of the regulariser |W|² + |U|² + |b|².
     #[arg(long, default_value_t = FitSettings::default().beta)]
     pub beta: f64,
-    /// Certified contraction rate λ in 1/s: |z(t)|_M <= exp(-λt)|z(0)|_M.
+    /// --model paper, warp: certified contraction rate λ in 1/s: |z(t)|_M <= exp(-λt)|z(0)|_M (the flow
+    /// certifies the rate its fit gives).
     #[arg(long, default_value_t = FitSettings::default().rate)]
     pub rate: f64,
-    /// Maximum number of certified (sequential convex) steps.
+    /// --model paper, warp: maximum number of certified (sequential convex) steps.
     #[arg(long, default_value_t = FitSettings::default().iterations)]
     pub iterations: usize,
-    /// Maximum Levenberg–Marquardt iterations per restart of the warm start.
+    /// --model paper, warp: maximum Levenberg–Marquardt iterations per restart of the warm start.
     #[arg(long, default_value_t = FitSettings::default().lm_iterations)]
     pub lm_iterations: usize,
-    /// Number of seeded random restarts of the warm start.
+    /// --model paper, warp: number of seeded random restarts of the warm start.
     #[arg(long, default_value_t = FitSettings::default().restarts)]
     pub restarts: usize,
-    /// Seed of the restarts (same seed and data: byte-identical model file).
+    /// --model paper, warp: seed of the restarts (same seed and data: byte-identical model file; the
+    /// flow's fit has no random start).
     #[arg(long, default_value_t = FitSettings::default().seed)]
     pub seed: u64,
-    /// Metric of the certificate.
+    /// --model paper, warp: metric of the certificate.
     #[arg(long, value_enum, default_value = "identity")]
     pub metric: MetricArg,
-    /// Number of metric updates with --metric learn.
+    /// --metric learn: number of metric updates.
     #[arg(long, default_value_t = FitSettings::default().metric_rounds)]
     pub metric_rounds: usize,
-    /// Levenberg–Marquardt only: the paper's Experiment 2 baseline, with no certificate.
+    /// --model paper, warp: Levenberg–Marquardt only, the paper's Experiment 2 baseline, with no
+    /// certificate.
     #[arg(long)]
     pub unconstrained: bool,
     /// Print a JSON summary of the fit on stdout instead of the text lines.
@@ -178,7 +181,7 @@ pub struct FitArgs {
     /// y_dot = g(y)).
     #[arg(long, default_value_t = 4)]
     pub warp_layers: usize,
-    /// Hidden tanh units per warp layer.
+    /// --model warp: hidden tanh units per warp layer.
     #[arg(long, default_value_t = FitSettings::default().warp_hidden)]
     pub warp_hidden: usize,
 }

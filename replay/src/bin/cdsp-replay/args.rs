@@ -97,11 +97,11 @@ pub struct Args {
     #[arg(long, value_name = "SECONDS")]
     pub step: Option<f64>,
 
-    /// Dormand-Prince relative tolerance.
+    /// --integrator dopri: relative tolerance.
     #[arg(long, default_value_t = 1e-6)]
     pub rtol: f64,
 
-    /// Dormand-Prince absolute tolerance (world units).
+    /// --integrator dopri: absolute tolerance (world units).
     #[arg(long, default_value_t = 1e-8)]
     pub atol: f64,
 

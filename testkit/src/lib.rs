@@ -8,6 +8,8 @@ pub mod process;
 pub use nix::sys::signal::Signal;
 pub use process::{output, status, status_within, Child};
 
+pub mod options;
+
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::Command;

@@ -1,7 +1,7 @@
 //! The arguments of `cdsp-ingest` (their doc comments are its `--help`), the settings they give, and which
 //! of the three modes (one file, one file per recording, one merged file) they ask for.
 
-use anyhow::{anyhow, bail, Result};
+use anyhow::Result;
 use clap::Parser;
 use ingest::pipeline::{RestThresholds, Settings, Smoothing, Window};
 use ingest::sources::SourceOptions;
@@ -64,12 +64,13 @@ pub struct Cli {
     #[arg(long, requires = "output")]
     pub merge: bool,
 
-    /// Recordings read at the same time in batch use (default: one per CPU core).
+    /// Batch use: recordings read at the same time (default: one per CPU core).
     #[arg(short, long, value_name = "N")]
     pub jobs: Option<usize>,
 
     /// Print what the recording holds (topics with type and message count, frames, users, joints,
-    /// each track's time span and tracked samples) and exit without writing anything.
+    /// each track's time span and tracked samples) and exit without writing anything. Only --topic and
+    /// --json apply; the options of ingesting are refused with it.
     #[arg(long)]
     pub list: bool,
 
@@ -104,16 +105,17 @@ pub struct Cli {
     #[arg(long, value_name = "WINDOW,ORDER|none", default_value_t = Settings::defaults_for(3).smoothing)]
     pub smooth: Smoothing,
 
-    /// Speed (units/s, m/s for 3-D data) below which the joint is at rest; motions end at the first
-    /// sample below it.
+    /// Cutting at rest (not with --segment): speed (units/s, m/s for 3-D data) below which the joint is
+    /// at rest; motions end at the first sample below it.
     #[arg(long, value_name = "SPEED", default_value_t = RestThresholds::default().rest_speed)]
     pub rest_speed: f64,
 
-    /// Speed a motion must reach somewhere to count as a motion rather than tracking noise.
+    /// Cutting at rest: speed a motion must reach somewhere to count as a motion rather than tracking
+    /// noise.
     #[arg(long, value_name = "SPEED", default_value_t = RestThresholds::default().move_speed)]
     pub move_speed: f64,
 
-    /// Motions shorter than this many seconds are dropped.
+    /// Cutting at rest: motions shorter than this many seconds are dropped.
     #[arg(long, value_name = "SECONDS", default_value_t = RestThresholds::default().min_duration_s)]
     pub min_duration: f64,
 
@@ -167,19 +169,12 @@ impl FromStr for SpeedLimit {
 }
 
 impl Cli {
-    /// The pipeline settings for `dim`-D data, checked.
-    pub fn settings(&self, dim: usize) -> Result<Settings> {
-        let defaults = Settings::defaults_for(dim);
-        let rest = RestThresholds {
-            rest_speed: self.rest_speed,
-            move_speed: self.move_speed,
-            min_duration_s: self.min_duration,
-        };
-        if !(rest.rest_speed > 0.0 && rest.move_speed >= rest.rest_speed) {
-            return Err(anyhow!(
+    /// The values no recording can be ingested with (a usage error: they do not depend on the data).
+    fn check_values(&self) -> Result<(), String> {
+        if !(self.rest_speed > 0.0 && self.move_speed >= self.rest_speed) {
+            return Err(format!(
                 "--rest-speed must be positive and at most --move-speed (got {} and {})",
-                rest.rest_speed,
-                rest.move_speed
+                self.rest_speed, self.move_speed
             ));
         }
         for (name, v) in [
@@ -188,9 +183,21 @@ impl Cli {
             ("--goal-radius", self.goal_radius),
         ] {
             if !(v.is_finite() && v >= 0.0) {
-                return Err(anyhow!("{name} must be a non-negative number, got {v}"));
+                return Err(format!("{name} must be a non-negative number, got {v}"));
             }
         }
+        Ok(())
+    }
+
+    /// The pipeline settings for `dim`-D data, checked.
+    pub fn settings(&self, dim: usize) -> Result<Settings> {
+        self.check_values().map_err(cli::usage)?;
+        let defaults = Settings::defaults_for(dim);
+        let rest = RestThresholds {
+            rest_speed: self.rest_speed,
+            move_speed: self.move_speed,
+            min_duration_s: self.min_duration,
+        };
         Ok(Settings {
             joint: self.joint.clone(),
             user: self.user.clone(),
@@ -205,6 +212,53 @@ impl Cli {
             goal_radius: self.goal_radius,
             keep_all: self.keep_all,
         })
+    }
+}
+
+/// What `--list` does not use: the options of ingesting and of its outputs.
+const NOT_LISTED: [&str; 18] = [
+    "output",
+    "merge",
+    "jobs",
+    "joint",
+    "user",
+    "segments",
+    "keep_all",
+    "smooth",
+    "rest_speed",
+    "move_speed",
+    "min_duration",
+    "max_speed",
+    "max_gap",
+    "goal_radius",
+    "skeleton",
+    "rrd",
+    "spawn",
+    "connect",
+];
+
+/// The thresholds of cutting at rest, which `--segment` windows replace.
+const REST_OPTIONS: [&str; 3] = ["rest_speed", "move_speed", "min_duration"];
+
+impl cli::CheckedArgs for Cli {
+    /// Options that have no effect in the mode chosen are refused, naming what they belong to. (Those that
+    /// need one recording are checked once directories are searched: [`Cli::check_batch`].)
+    fn check(&self, given: &cli::Given) -> Result<(), String> {
+        if self.list {
+            return given.only_for(&NOT_LISTED, false, "ingesting (-o)", "--list");
+        }
+        self.check_values()?;
+        let at_rest = self.segments.is_empty();
+        given.only_for(
+            &REST_OPTIONS,
+            at_rest,
+            "cutting at rest",
+            "--segment windows",
+        )?;
+        let mode = self.mode().map_err(|e| e.to_string())?;
+        let one_file = matches!(mode, Mode::Single { .. });
+        let to = "batch ingest (-o DIR/, --output-dir or --merge)";
+        given.only_for(&["jobs"], !one_file, to, "one recording into one file")
     }
 }
 
@@ -230,10 +284,8 @@ impl Cli {
         if let Some(dir) = &self.output_dir {
             return Ok(Mode::PerInput { dir: dir.clone() });
         }
-        let output = self
-            .output
-            .clone()
-            .ok_or_else(|| anyhow!("--output is required"))?;
+        // clap requires it without --output-dir and --list.
+        let output = (self.output.clone()).ok_or_else(|| cli::usage("--output is required"))?;
         if self.merge {
             return Ok(Mode::Merge { output });
         }
@@ -246,24 +298,31 @@ impl Cli {
                 input: input.clone(),
                 output,
             }),
-            _ => bail!(
+            _ => Err(cli::usage(format!(
                 "{} recordings but one output file {}: give -o DIR/ for one demos file per recording, or --merge \
                  to write all their demonstrations into {}",
                 self.inputs.len(),
                 output.display(),
                 output.display()
-            ),
+            ))),
         }
     }
 
     /// Options that apply to one recording at a time cannot be combined with several.
     pub fn check_batch(&self, recordings: usize) -> Result<()> {
         if recordings > 1 && !self.segments.is_empty() {
-            bail!("--segment windows are times in one recording; give one recording with them");
+            return Err(cli::usage(
+                "--segment windows are times in one recording; give one recording with them",
+            ));
         }
         if self.viewer.target().is_some() {
-            bail!("--rrd/--spawn/--connect show one recording; run cdsp-ingest per recording to view it");
+            return Err(cli::usage(
+                "--rrd/--spawn/--connect show one recording; run cdsp-ingest per recording to view it",
+            ));
         }
         Ok(())
     }
 }
+
+#[cfg(test)]
+mod tests;

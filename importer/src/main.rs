@@ -2,7 +2,7 @@
 //!
 //! The Rerun viewer runs every executable on PATH named `rerun-importer-*` with the path of a file it is
 //! asked to open, and reads an `.rrd` stream from its stdout. An importer that does not handle the file
-//! exits with code 66 (`rerun::EXTERNAL_IMPORTER_INCOMPATIBLE_EXIT_CODE`) and the viewer tries the others.
+//! exits with code 66 (`EXTERNAL_IMPORTER_INCOMPATIBLE_EXIT_CODE`) and the viewer tries the others.
 //! With this on PATH, `rerun kinect.bag` shows the skeleton and the demonstrations cdsp would cut from it,
 //! and `rerun model.mcap` also shows the learned model.
 //!
@@ -20,7 +20,9 @@ use anyhow::Context;
 use clap::Parser;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
-use viewer_blueprints::{Layout, RecordingName, Target, Viewer};
+use viewer_blueprints::{
+    Layout, RecordingName, Target, Viewer, EXTERNAL_IMPORTER_INCOMPATIBLE_EXIT_CODE,
+};
 
 const NAME: &str = "rerun-importer-cdsp";
 /// The name before Rerun 0.36 preferred `rerun-importer-*`: a deprecated alias.
@@ -158,7 +160,7 @@ fn as_deprecated_alias() -> Option<ExitCode> {
         .is_some_and(|paths| std::env::split_paths(&paths).any(|dir| dir.join(NAME).is_file()));
     if importer_on_path {
         return Some(ExitCode::from(
-            rerun::EXTERNAL_IMPORTER_INCOMPATIBLE_EXIT_CODE as u8,
+            EXTERNAL_IMPORTER_INCOMPATIBLE_EXIT_CODE as u8,
         ));
     }
     tracing::warn!(
@@ -179,7 +181,7 @@ fn main() -> ExitCode {
         return code;
     }
     let Some(kind) = classify(&args.path) else {
-        return ExitCode::from(rerun::EXTERNAL_IMPORTER_INCOMPATIBLE_EXIT_CODE as u8);
+        return ExitCode::from(EXTERNAL_IMPORTER_INCOMPATIBLE_EXIT_CODE as u8);
     };
     if let Some(prefix) = &args.entity_path_prefix {
         tracing::warn!(

@@ -72,7 +72,8 @@ fn other_files_are_not_ours() {
             .unwrap();
         assert_eq!(
             out.status.code(),
-            Some(rerun::EXTERNAL_IMPORTER_INCOMPATIBLE_EXIT_CODE),
+            // Rerun's external importer protocol (`rerun::EXTERNAL_IMPORTER_INCOMPATIBLE_EXIT_CODE`).
+            Some(66),
             "{}",
             file.display()
         );

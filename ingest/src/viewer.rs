@@ -8,10 +8,9 @@
 
 use super::pipeline::{Outcome, Report};
 use super::{Recording, Track};
-use rerun::{
-    LineStrips3D, Points3D, Radius, RecordingStream, RecordingStreamResult, TextDocument,
-    TimeColumn,
-};
+use re_sdk_types::archetypes::{LineStrips3D, Points3D, TextDocument};
+use re_sdk_types::components::{Radius};
+use re_sdk::{RecordingStream, RecordingStreamResult, log::TimeColumn};
 use std::collections::BTreeMap;
 use viewer_blueprints::entities::{self, timelines};
 use viewer_blueprints::logging::{f32v, log_world_frame, seconds_since};
@@ -174,7 +173,7 @@ fn log_selected_joint(
         entities::SELECTED_JOINT,
         &Points3D::update_fields()
             .with_radii([Radius::new_ui_points(7.0)])
-            .with_colors([rerun::Color::from_rgb(230, 30, 30)])
+            .with_colors([re_sdk_types::components::Color::from_rgb(230, 30, 30)])
             .with_labels([report.joint.as_str()]),
     )
 }
@@ -233,7 +232,7 @@ fn log_gaps(
     rec.log_static(
         entities::GAPS,
         &LineStrips3D::new(strips)
-            .with_colors([rerun::Color::from_rgb(255, 0, 255)])
+            .with_colors([re_sdk_types::components::Color::from_rgb(255, 0, 255)])
             .with_radii([Radius::new_ui_points(2.0)])
             .with_labels(labels),
     )
@@ -258,7 +257,7 @@ fn log_segment_boundaries(rec: &RecordingStream, report: &Report) -> RecordingSt
                 d.index,
                 if what == "start" { d.start_s } else { d.end_s }
             ));
-            colors.push(rerun::Color::from_rgb(c.0, c.1, c.2));
+            colors.push(re_sdk_types::components::Color::from_rgb(c.0, c.1, c.2));
         }
     }
     rec.log_static(

@@ -8,10 +8,9 @@ use model::certificate::{CertificateError, CertificateReport};
 use model::net::ContractingNet;
 use model::settings::ProgressRecord;
 use model::Model;
-use rerun::{
-    Arrows3D, Points3D, Radius, RecordingStream, RecordingStreamResult, Scalars, SeriesLines,
-    TextDocument, TimeColumn,
-};
+use re_sdk_types::archetypes::{Arrows3D, Points3D, Scalars, SeriesLines, TextDocument};
+use re_sdk_types::components::{Radius};
+use re_sdk::{RecordingStream, RecordingStreamResult, log::TimeColumn};
 use std::fmt::Write as _;
 use viewer_blueprints::entities::{self, timelines};
 use viewer_blueprints::logging::{f32x3, log_world_frame};
@@ -165,7 +164,7 @@ pub fn log_field(
         entities::VECTOR_FIELD,
         &Arrows3D::from_vectors(vectors.iter().map(|v| f32x3(&v.map(|c| c * k))))
             .with_origins(origins.iter().map(f32x3))
-            .with_colors([rerun::Color::from_rgb(120, 160, 220)]),
+            .with_colors([re_sdk_types::components::Color::from_rgb(120, 160, 220)]),
     )?;
     let mut g = [0.0; 3];
     g[..n].copy_from_slice(&goal[..n]);
@@ -173,7 +172,7 @@ pub fn log_field(
         entities::GOAL,
         &Points3D::new([f32x3(&g)])
             .with_labels([format!("goal (field arrows x{k:.3} s)")])
-            .with_colors([rerun::Color::from_rgb(255, 215, 0)])
+            .with_colors([re_sdk_types::components::Color::from_rgb(255, 215, 0)])
             .with_radii([Radius::new_ui_points(9.0)]),
     )
 }

@@ -8,10 +8,9 @@
 use super::generate::{Event, Replay, Rollout};
 use super::obstacles::{Obstacle, Shape};
 use model::field::MAX_DIM;
-use rerun::{
-    Arrows3D, Boxes3D, Ellipsoids3D, FillMode, LineStrips3D, Points3D, Radius, RecordingStream,
-    RecordingStreamResult, TextDocument, TextLog, TimeColumn,
-};
+use re_sdk_types::archetypes::{Arrows3D, Boxes3D, Ellipsoids3D, LineStrips3D, Points3D, TextDocument, TextLog};
+use re_sdk_types::components::{FillMode, Radius};
+use re_sdk::{RecordingStream, RecordingStreamResult, log::TimeColumn};
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use viewer_blueprints::entities::{self, timelines};
@@ -51,7 +50,7 @@ pub fn log_scene(
         entities::GOAL,
         &Points3D::new(goals.iter().map(f32x3))
             .with_labels(goals.iter().map(|_| "goal"))
-            .with_colors([rerun::Color::from_rgb(255, 215, 0)])
+            .with_colors([re_sdk_types::components::Color::from_rgb(255, 215, 0)])
             .with_radii([Radius::new_ui_points(9.0)]),
     )?;
     for (i, o) in obstacles.iter().enumerate() {
@@ -61,8 +60,8 @@ pub fn log_scene(
 }
 
 fn log_obstacle(rec: &RecordingStream, i: usize, o: &Obstacle) -> RecordingStreamResult<()> {
-    let body_color = rerun::Color::from_unmultiplied_rgba(200, 60, 60, 160);
-    let reach_color = rerun::Color::from_unmultiplied_rgba(200, 60, 60, 90);
+    let body_color = re_sdk_types::components::Color::from_unmultiplied_rgba(200, 60, 60, 160);
+    let reach_color = re_sdk_types::components::Color::from_unmultiplied_rgba(200, 60, 60, 90);
     let label = [o.name.as_str()];
     match &o.shape {
         Shape::Point { center } => {
@@ -92,7 +91,7 @@ fn log_obstacle(rec: &RecordingStream, i: usize, o: &Obstacle) -> RecordingStrea
         } => {
             let q = nalgebra::UnitQuaternion::from_euler_angles(rpy[0], rpy[1], rpy[2]);
             let quat =
-                rerun::Quaternion::from_xyzw([q.i as f32, q.j as f32, q.k as f32, q.w as f32]);
+                re_sdk_types::datatypes::Quaternion::from_xyzw([q.i as f32, q.j as f32, q.k as f32, q.w as f32]);
             rec.log_static(
                 entities::obstacle(i),
                 &Boxes3D::from_centers_and_half_sizes([f32x3(center)], [f32x3(half_size)])
@@ -120,7 +119,7 @@ fn log_influence_sphere(
     i: usize,
     center: &[f64; 3],
     radius: f64,
-    c: rerun::Color,
+    c: re_sdk_types::components::Color,
 ) -> RecordingStreamResult<()> {
     rec.log_static(
         entities::obstacle_influence(i),
@@ -138,7 +137,7 @@ pub fn log_rollouts(rec: &RecordingStream, paths: &[Rollout]) -> RecordingStream
     if longest == 0 {
         return Ok(());
     }
-    let colors: Vec<rerun::Color> = (0..paths.len()).map(color).collect();
+    let colors: Vec<re_sdk_types::components::Color> = (0..paths.len()).map(color).collect();
 
     // Heads: one row per step holding one point per rollout.
     let mut heads = Vec::with_capacity(longest * paths.len());

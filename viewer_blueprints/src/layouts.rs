@@ -2,18 +2,16 @@
 //! The tools embed them in what they log; `write-blueprints` saves them as `.rbl` files.
 
 use crate::entities::{self, timelines};
-use rerun::blueprint::components::{PanelState, PlayState};
-use rerun::blueprint::{
+use re_sdk::blueprint::components::{PanelState, PlayState};
+use re_sdk::blueprint::{
     Blueprint, BlueprintActivation, BlueprintPanel, ContainerLike, Horizontal, SelectionPanel,
     Spatial3DView, TextDocumentView, TextLogView, TimePanel, TimeSeriesView, Vertical,
 };
-use rerun::external::re_log_types::BlueprintActivationCommand;
-use rerun::external::re_sdk_types::blueprint::archetypes::PlotLegend;
-use rerun::log::{Chunk, LogMsg, RowId};
-use rerun::{
-    EntityPath, RecordingStream, RecordingStreamBuilder, RecordingStreamResult, StoreKind,
-};
-use rerun::{TimePoint, Timeline};
+use re_sdk::external::re_log_types::BlueprintActivationCommand;
+use re_sdk_types::blueprint::archetypes::PlotLegend;
+use re_sdk::log::{Chunk, LogMsg, RowId};
+use re_sdk::{EntityPath, RecordingStream, RecordingStreamBuilder, RecordingStreamResult, StoreKind};
+use re_sdk::{TimePoint, Timeline};
 
 /// One layout per stage, plus the robot view of a replay.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]

@@ -13,4 +13,6 @@ pub use cli::ViewerArgs;
 pub use layouts::Layout;
 pub use name::RecordingName;
 pub use rbl::write_rbl;
-pub use viewer::{Target, Viewer, ViewerError, RERUN_SDK_PIP};
+pub use viewer::{
+    Target, Viewer, ViewerError, EXTERNAL_IMPORTER_INCOMPATIBLE_EXIT_CODE, RERUN_SDK_PIP,
+};

@@ -3,25 +3,24 @@
 use crate::entities;
 use crate::entities::timelines;
 use formats::Demonstration;
-use rerun::{
-    Arrows3D, LineStrips3D, Points3D, Radius, RecordingStream, RecordingStreamResult, Scalars,
-    SeriesLines, TimeColumn,
-};
+use re_sdk_types::archetypes::{Arrows3D, LineStrips3D, Points3D, Scalars, SeriesLines};
+use re_sdk_types::components::{Radius};
+use re_sdk::{RecordingStream, RecordingStreamResult, log::TimeColumn};
 
 /// Declares the world right-handed with z up (cdsp's convention, also ROS's), so the 3-D views
 /// orient themselves correctly.
 pub fn log_world_frame(rec: &RecordingStream) -> RecordingStreamResult<()> {
-    rec.log_static(entities::WORLD, &rerun::ViewCoordinates::RIGHT_HAND_Z_UP())
+    rec.log_static(entities::WORLD, &re_sdk_types::archetypes::ViewCoordinates::RIGHT_HAND_Z_UP())
 }
 
 /// A fixed, distinguishable colour for item `k` (the Tableau 10 palette, cycled), so that
 /// demonstration 3 has the same colour in every view and every run.
-pub fn color(k: usize) -> rerun::Color {
+pub fn color(k: usize) -> re_sdk_types::components::Color {
     const TABLEAU10: [u32; 10] = [
         0x4e79a7ff, 0xf28e2bff, 0xe15759ff, 0x76b7b2ff, 0x59a14fff, 0xedc948ff, 0xb07aa1ff,
         0xff9da7ff, 0x9c755fff, 0xbab0acff,
     ];
-    rerun::Color::from_u32(TABLEAU10[k % TABLEAU10.len()])
+    re_sdk_types::components::Color::from_u32(TABLEAU10[k % TABLEAU10.len()])
 }
 
 /// Rerun stores positions as f32; cdsp computes in f64.

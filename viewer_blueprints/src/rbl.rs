@@ -3,8 +3,8 @@
 
 use crate::layouts::Layout;
 use crate::viewer::{RrdFileSink, ViewerError};
-use rerun::blueprint::BlueprintActivation;
-use rerun::log::LogMsg;
+use re_sdk::blueprint::BlueprintActivation;
+use re_sdk::log::LogMsg;
 use std::path::Path;
 
 /// Writes `layout` as an `.rbl` file at `path` (atomically).

@@ -5,14 +5,19 @@
 use crate::layouts::Layout;
 use crate::name::RecordingName;
 use contract::{AtomicOutput, OutputError};
-use rerun::external::re_log_encoding::{CrateVersion, EncodeError, Encoder, EncodingOptions};
-use rerun::sink::{LogSink, SinkFlushError};
-use rerun::{RecordingStream, RecordingStreamBuilder, RecordingStreamError, SpawnError};
+use re_sdk::external::re_log_encoding::{CrateVersion, EncodeError, Encoder, EncodingOptions};
+use re_sdk::sink::{LogSink, SinkFlushError};
+use re_sdk::{RecordingStream, RecordingStreamBuilder, RecordingStreamError, SpawnError};
 use std::net::{TcpStream, ToSocketAddrs};
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex, MutexGuard};
 use std::time::Duration;
 use thiserror::Error;
+
+/// The exit code by which an external importer tells the Rerun viewer that it does not handle a file, so
+/// that the viewer tries the others: Rerun's importer protocol, `rerun::EXTERNAL_IMPORTER_INCOMPATIBLE_EXIT_CODE`
+/// (the `rerun` umbrella crate is not a dependency of cdsp, see the workspace's Cargo.toml).
+pub const EXTERNAL_IMPORTER_INCOMPATIBLE_EXIT_CODE: i32 = 66;
 
 /// The `rerun-sdk` release whose viewer matches the `rerun` crate cdsp is built with.
 pub const RERUN_SDK_PIP: &str = "pip install rerun-sdk==0.36.3";
@@ -45,7 +50,7 @@ pub enum ViewerError {
     /// The `--connect` URL is not a Rerun proxy address, or its host does not resolve.
     #[error(
         "`{url}` is not a Rerun viewer address (expected e.g. `{}`): {reason}",
-        rerun::DEFAULT_CONNECT_URL
+        re_sdk::DEFAULT_CONNECT_URL
     )]
     BadUrl {
         /// The URL given.
@@ -104,11 +109,11 @@ impl Viewer {
                 (stream, Some(sink))
             }
             Target::Spawn => {
-                rerun::spawn(&rerun::SpawnOptions::default()).map_err(|e| match e {
+                re_sdk::spawn(&re_sdk::SpawnOptions::default()).map_err(|e| match e {
                     SpawnError::ExecutableNotFoundInPath { .. } => ViewerError::RerunNotInstalled,
                     other => ViewerError::Spawn(other),
                 })?;
-                (builder.connect_grpc_opts(rerun::DEFAULT_CONNECT_URL)?, None)
+                (builder.connect_grpc_opts(re_sdk::DEFAULT_CONNECT_URL)?, None)
             }
             Target::Connect(url) => {
                 probe_viewer(url)?;
@@ -120,7 +125,7 @@ impl Viewer {
         stream.send_recording_name(name.name.as_str())?;
         layout.send(
             &stream,
-            rerun::blueprint::BlueprintActivation {
+            re_sdk::blueprint::BlueprintActivation {
                 make_active: true,
                 make_default: false,
             },
@@ -150,9 +155,9 @@ fn probe_viewer(url: &str) -> Result<(), ViewerError> {
         url: url.to_owned(),
         reason,
     };
-    let uri: rerun::external::re_uri::ProxyUri = url
+    let uri: re_sdk::external::re_uri::ProxyUri = url
         .parse()
-        .map_err(|e: rerun::external::re_uri::Error| bad(e.to_string()))?;
+        .map_err(|e: re_sdk::external::re_uri::Error| bad(e.to_string()))?;
     let host = uri.origin.host.to_string();
     let addrs: Vec<_> = (host.as_str(), uri.origin.port)
         .to_socket_addrs()
@@ -210,7 +215,7 @@ impl RrdFileSink {
         self.state.lock().unwrap_or_else(|p| p.into_inner())
     }
 
-    pub(crate) fn append(&self, msg: &rerun::log::LogMsg) {
+    pub(crate) fn append(&self, msg: &re_sdk::log::LogMsg) {
         let mut state = self.lock();
         if state.error.is_some() {
             return;
@@ -245,7 +250,7 @@ impl RrdFileSink {
 struct SharedSink(Arc<RrdFileSink>);
 
 impl LogSink for SharedSink {
-    fn send(&self, msg: rerun::log::LogMsg) {
+    fn send(&self, msg: re_sdk::log::LogMsg) {
         self.0.append(&msg);
     }
 

@@ -18,11 +18,9 @@
 
 use super::{RobotRun, RobotState};
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
-use rerun::{
-    Boxes3D, Capsules3D, Cylinders3D, Ellipsoids3D, EntityPath, EntityPathPart, FillMode,
-    LineStrips3D, RecordingStream, RecordingStreamResult, Scalars, SeriesLines, TextDocument,
-    TimeColumn, Transform3D,
-};
+use re_sdk_types::archetypes::{Boxes3D, Capsules3D, Cylinders3D, Ellipsoids3D, LineStrips3D, Scalars, SeriesLines, TextDocument, Transform3D};
+use re_sdk_types::components::{FillMode};
+use re_sdk::{EntityPath, EntityPathPart, RecordingStream, RecordingStreamResult, log::TimeColumn};
 use robot::baxter;
 use robot::urdf_rs;
 use robot::Frame;
@@ -62,7 +60,7 @@ fn base_in_world(frame: &Frame) -> Transform3D {
     if frame.scale == 1.0 {
         transform
     } else {
-        transform.with_scale(rerun::Scale3D::uniform((1.0 / frame.scale) as f32))
+        transform.with_scale(re_sdk_types::components::Scale3D::uniform((1.0 / frame.scale) as f32))
     }
 }
 
@@ -70,8 +68,8 @@ fn f32v(v: &Vector3<f64>) -> [f32; 3] {
     [v.x as f32, v.y as f32, v.z as f32]
 }
 
-fn quat(q: &UnitQuaternion<f64>) -> rerun::Quaternion {
-    rerun::Quaternion::from_xyzw([q.i as f32, q.j as f32, q.k as f32, q.w as f32])
+fn quat(q: &UnitQuaternion<f64>) -> re_sdk_types::datatypes::Quaternion {
+    re_sdk_types::datatypes::Quaternion::from_xyzw([q.i as f32, q.j as f32, q.k as f32, q.w as f32])
 }
 
 fn pose(p: &urdf_rs::Pose) -> Isometry3<f64> {
@@ -173,7 +171,7 @@ fn log_links(
         .iter()
         .map(|c| vec![Isometry3::identity(); c.links().len()])
         .collect();
-    let mut rows: HashMap<&str, (Vec<[f32; 3]>, Vec<rerun::Quaternion>)> = driven
+    let mut rows: HashMap<&str, (Vec<[f32; 3]>, Vec<re_sdk_types::datatypes::Quaternion>)> = driven
         .keys()
         .map(|&name| {
             (
@@ -228,9 +226,9 @@ fn log_visuals(
     #[derive(Default)]
     struct Batch {
         centers: Vec<[f32; 3]>,
-        rotations: Vec<rerun::Quaternion>,
+        rotations: Vec<re_sdk_types::datatypes::Quaternion>,
         sizes: Vec<[f32; 3]>,
-        colors: Vec<rerun::Color>,
+        colors: Vec<re_sdk_types::components::Color>,
     }
     let (mut boxes, mut cylinders, mut capsules, mut spheres) = (
         Batch::default(),
@@ -252,7 +250,7 @@ fn log_visuals(
             })
             .unwrap_or([0.6, 0.6, 0.6, 1.0]);
         let c = rgba.map(|v| (v.clamp(0.0, 1.0) * 255.0).round() as u8);
-        let color = rerun::Color::from_unmultiplied_rgba(c[0], c[1], c[2], c[3]);
+        let color = re_sdk_types::components::Color::from_unmultiplied_rgba(c[0], c[1], c[2], c[3]);
         let (batch, center, size): (&mut Batch, _, [f64; 3]) = match &visual.geometry {
             urdf_rs::Geometry::Box { size } => {
                 let [x, y, z] = size.0;
@@ -350,14 +348,14 @@ fn log_paths(rec: &RecordingStream, run: &RobotRun) -> RecordingStreamResult<()>
             format!("{path}/target"),
             &LineStrips3D::new([strip(&motion.path.targets)])
                 .with_colors([color(motion.rollout)])
-                .with_radii([rerun::Radius::new_ui_points(3.0)])
+                .with_radii([re_sdk_types::components::Radius::new_ui_points(3.0)])
                 .with_labels([format!("{} target", motion.label)]),
         )?;
         rec.log_static(
             format!("{path}/gripper"),
             &LineStrips3D::new([strip(&motion.path.reached)])
-                .with_colors([rerun::Color::from_rgb(20, 20, 20)])
-                .with_radii([rerun::Radius::new_ui_points(1.5)]),
+                .with_colors([re_sdk_types::components::Color::from_rgb(20, 20, 20)])
+                .with_radii([re_sdk_types::components::Radius::new_ui_points(1.5)]),
         )?;
     }
     Ok(())
@@ -396,7 +394,7 @@ fn log_joint_series(
                 .columns_of_unit_batches()?,
         )?;
         let limits = entities::joint_limits(name);
-        let faint = rerun::Color::from_unmultiplied_rgba(150, 150, 150, 160);
+        let faint = re_sdk_types::components::Color::from_unmultiplied_rgba(150, 150, 150, 160);
         rec.log_static(
             limits.as_str(),
             &SeriesLines::new()

@@ -125,7 +125,8 @@ fn other_files_are_not_ours() {
         let out = testkit::output(importer().arg(&file).args(["--recording-id", "r"]));
         assert_eq!(
             out.status.code(),
-            Some(rerun::EXTERNAL_IMPORTER_INCOMPATIBLE_EXIT_CODE),
+            // Rerun's external importer protocol (`rerun::EXTERNAL_IMPORTER_INCOMPATIBLE_EXIT_CODE`).
+            Some(66),
             "{}",
             file.display()
         );

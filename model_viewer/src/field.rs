@@ -1,7 +1,9 @@
 //! The vector field as arrows on a grid around the demonstrations, and the goal.
 
 use formats::Demonstration;
-use rerun::{Arrows3D, Points3D, Radius, RecordingStream, RecordingStreamResult};
+use re_sdk_types::archetypes::{Arrows3D, Points3D};
+use re_sdk_types::components::{Radius};
+use re_sdk::{RecordingStream, RecordingStreamResult};
 use viewer_blueprints::entities;
 use viewer_blueprints::logging::f32x3;
 
@@ -78,7 +80,7 @@ pub fn log_field(
         entities::VECTOR_FIELD,
         &Arrows3D::from_vectors(vectors.iter().map(|v| f32x3(&v.map(|c| c * k))))
             .with_origins(origins.iter().map(f32x3))
-            .with_colors([rerun::Color::from_rgb(120, 160, 220)]),
+            .with_colors([re_sdk_types::components::Color::from_rgb(120, 160, 220)]),
     )?;
     let mut g = [0.0; 3];
     g[..n].copy_from_slice(&goal[..n]);
@@ -86,7 +88,7 @@ pub fn log_field(
         entities::GOAL,
         &Points3D::new([f32x3(&g)])
             .with_labels([format!("goal (field arrows x{k:.3} s)")])
-            .with_colors([rerun::Color::from_rgb(255, 215, 0)])
+            .with_colors([re_sdk_types::components::Color::from_rgb(255, 215, 0)])
             .with_radii([Radius::new_ui_points(9.0)]),
     )
 }

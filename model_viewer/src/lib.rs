@@ -16,7 +16,7 @@ pub use progress::log_progress;
 use formats::Demonstration;
 use model::settings::ProgressRecord;
 use model::Model;
-use rerun::{RecordingStream, RecordingStreamResult};
+use re_sdk::{RecordingStream, RecordingStreamResult};
 use viewer_blueprints::logging::{log_demonstrations, log_world_frame};
 
 /// Everything about one fit: training curves, demonstrations, the field and its certificate.

@@ -1,7 +1,8 @@
 //! The training curves: objective, data error and certificate margin per progress record.
 
 use model::settings::ProgressRecord;
-use rerun::{RecordingStream, RecordingStreamResult, Scalars, SeriesLines, TimeColumn};
+use re_sdk_types::archetypes::{Scalars, SeriesLines};
+use re_sdk::{RecordingStream, RecordingStreamResult, log::TimeColumn};
 use viewer_blueprints::entities::{self, timelines};
 
 /// One row per progress record; the `iteration` timeline counts records (phases restart their own

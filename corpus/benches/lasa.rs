@@ -41,16 +41,7 @@ fn demos_of(path: &std::path::Path) -> DemoSet {
     let recording = ingest::sources::open(path, &Default::default()).expect("LASA file reads");
     let outcome = ingest::run_pipeline(&recording, &ingest::Settings::defaults_for(2))
         .expect("pipeline runs");
-    let record = formats::IngestRecord {
-        tool_version: contract::TOOL_VERSION.into(),
-        sources: vec![],
-        joint: String::new(),
-        user: None,
-        frame_id: String::new(),
-        dim: 2,
-        settings: serde_json::Value::Null,
-        summary: serde_json::Value::Null,
-    };
+    let record = testkit::placeholder_ingest_record("", "", 2);
     DemoSet {
         demos: outcome.demos,
         record,
@@ -133,7 +124,7 @@ fn score(set: &DemoSet, settings: &FitSettings, loo: bool) -> Result<Row, String
             .fit
             .selection
             .as_ref()
-            .map_or(String::new(), |s| s.chosen.clone()),
+            .map_or(String::new(), |s| s.chosen.to_string()),
     })
 }
 

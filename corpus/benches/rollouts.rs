@@ -25,16 +25,7 @@ fn models() -> [(&'static str, model::Model); 2] {
         .expect("the sample has reaches");
     let set = formats::DemoSet {
         demos: outcome.demos,
-        record: formats::IngestRecord {
-            tool_version: contract::TOOL_VERSION.into(),
-            sources: vec![],
-            joint: "right_hand".into(),
-            user: None,
-            frame_id: "openni_depth_frame".into(),
-            dim: 3,
-            settings: serde_json::Value::Null,
-            summary: serde_json::Value::Null,
-        },
+        record: testkit::placeholder_ingest_record("right_hand", "openni_depth_frame", 3),
         file_sha256: None,
     };
     let fit = |settings: &learn::FitSettings| {

@@ -39,8 +39,12 @@ fn write_sample_demos(out: &Path) -> usize {
         user: Some("1".into()),
         frame_id: "openni_depth_frame".into(),
         dim: 3,
-        settings: serde_json::to_value(&settings).unwrap(),
-        summary: serde_json::Value::Null,
+        settings: formats::IngestSettings {
+            pipeline: settings,
+            topic: None,
+            skeleton: false,
+        },
+        summary: formats::IngestSummary::Recording(outcome.report.clone()),
     };
     let file = AtomicOutput::create(out, &[]).unwrap();
     let mut w = Ros2McapWriter::new(file).unwrap();

@@ -1,39 +1,15 @@
 //! `demos.mcap`: writing demonstrations in the channel contract (`docs/contract.md`) and reading them back.
 
 use crate::demonstration::Demonstration;
+use crate::ingest_record::IngestRecord;
 use crate::record;
-use crate::source::SourceRef;
 use contract::msgs::{Header, PointStamped, Time, Vector3Stamped};
 use contract::{topics, McapFile, ReadError, Ros2McapWriter, WriterError};
 use nalgebra::Vector3;
-use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::io::{Seek, Write};
 use std::path::{Path, PathBuf};
 use thiserror::Error;
-
-/// The `cdsp.ingest` metadata record: provenance and every setting of the run.
-///
-/// In the MCAP metadata map every field is stored under its own key as JSON text.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct IngestRecord {
-    /// The cdsp version that wrote the record.
-    pub tool_version: String,
-    /// Every recording the demonstrations come from, in order.
-    pub sources: Vec<SourceRef>,
-    /// The joint used, canonical name (`right_hand`; `pen` for LASA).
-    pub joint: String,
-    /// The person chosen, or `None` for single-person sources (and merges of several people).
-    pub user: Option<String>,
-    /// The frame of every position.
-    pub frame_id: String,
-    /// 2 for planar benchmarks, 3 otherwise.
-    pub dim: usize,
-    /// Every option of the run (smoothing, segmentation, outlier thresholds, ...).
-    pub settings: serde_json::Value,
-    /// Per-demonstration report and the spread of the end points.
-    pub summary: serde_json::Value,
-}
 
 /// Demonstrations with the record of how they were made.
 #[derive(Debug, Clone, PartialEq)]
@@ -276,7 +252,6 @@ pub fn demos_from(file: &McapFile) -> Result<DemoSet, DemosFileError> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::source::Format;
     use contract::AtomicOutput;
 
     fn sample() -> (Vec<Demonstration>, IngestRecord) {
@@ -289,20 +264,7 @@ mod tests {
                 .collect(),
             velocities: (0..5).map(|_| Vector3::new(30.0, 0.0, 0.0)).collect(),
         };
-        let record = IngestRecord {
-            tool_version: contract::TOOL_VERSION.into(),
-            sources: vec![SourceRef {
-                path: "kinect.bag".into(),
-                sha256: "00".repeat(32),
-                format: Format::Ros1Bag,
-            }],
-            joint: "right_hand".into(),
-            user: Some("1".into()),
-            frame_id: "openni_depth_frame".into(),
-            dim: 3,
-            settings: serde_json::json!({"smoothing": {"window": 9, "order": 3}}),
-            summary: serde_json::json!({"demos": 2}),
-        };
+        let record = crate::test_support::record("kinect.bag", Some("1"), 2);
         (vec![demo(0.0), demo(10.0)], record)
     }
 

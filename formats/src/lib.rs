@@ -1,7 +1,8 @@
 //! The files between cdsp's stages, below all of them: a [`Demonstration`] and where it came from
-//! ([`SourceRef`], [`Format`]), the `demos.mcap` codec ([`write_demos`], [`read_demonstrations`]) and the
-//! JSON-text metadata records every cdsp file carries ([`record`]), and the one way records of several parts are
-//! merged ([`merge`]).
+//! ([`SourceRef`], [`Format`]), the `demos.mcap` codec ([`write_demos`], [`read_demonstrations`]) with its
+//! `cdsp.ingest` record ([`IngestRecord`]: ingest's settings and report, typed, in [`ingest_record`]), the
+//! reading of `rollouts.mcap` ([`rollouts_file`]), the one way typed records go to and from MCAP metadata maps
+//! of JSON text ([`record`]), and the one way records of several parts are merged ([`merge`]).
 //!
 //! ```
 //! use formats::{Demonstration, Format};
@@ -21,15 +22,19 @@
 pub mod demonstration;
 pub mod demos_file;
 pub mod dim;
+pub mod ingest_record;
 pub mod merge;
 pub mod record;
 pub mod rollouts_file;
 pub mod source;
+#[cfg(test)]
+mod test_support;
 
 pub use demonstration::Demonstration;
 pub use demos_file::{
     demos_from, read_demonstrations, write_demo_messages, write_demos, write_ingest_record,
-    DemoSet, DemosFileError, IngestRecord,
+    DemoSet, DemosFileError,
 };
 pub use dim::{Dim, DimError, MAX_DIM};
+pub use ingest_record::{IngestRecord, IngestSettings, IngestSummary};
 pub use source::{Format, SourceRef};

@@ -1,25 +1,9 @@
 //! One `cdsp.ingest` record for demonstrations gathered from several places: recordings ingested
 //! together (`cdsp-ingest … --merge`) or demos files learned from together (`cdsp-learn a.mcap b.mcap`).
 
-use crate::demos_file::IngestRecord;
+pub use crate::ingest_record::Origin;
+use crate::ingest_record::{IngestRecord, IngestSummary, MergedPart};
 use crate::source::SourceRef;
-use serde::Serialize;
-
-/// Where one part of a merged set came from.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub enum Origin {
-    /// A recording ingested in the same run.
-    #[serde(rename = "source")]
-    Recording(SourceRef),
-    /// A demos file read as it was.
-    #[serde(rename = "demos_file")]
-    DemosFile {
-        /// The file's path as given.
-        path: String,
-        /// SHA-256 of the file, lower-case hex.
-        sha256: String,
-    },
-}
 
 /// One part: its origin, how many demonstrations it gives, and its own record.
 #[derive(Debug, Clone, PartialEq)]
@@ -30,15 +14,6 @@ pub struct Part<'a> {
     pub demos: usize,
     /// The part's own `cdsp.ingest` record.
     pub record: &'a IngestRecord,
-}
-
-#[derive(Serialize)]
-struct Entry<'a> {
-    #[serde(flatten)]
-    origin: &'a Origin,
-    first_demo: usize,
-    demos: usize,
-    summary: &'a serde_json::Value,
 }
 
 /// The record of the parts' demonstrations concatenated in order. Joint, frame, dimension, settings and tool
@@ -55,17 +30,17 @@ pub fn merge(parts: &[Part<'_>]) -> Option<IngestRecord> {
         }
     }
     let mut first_demo = 0;
-    let entries: Vec<serde_json::Value> = parts
+    let merged = parts
         .iter()
         .map(|p| {
-            let entry = Entry {
-                origin: &p.origin,
+            let part = MergedPart {
+                origin: p.origin.clone(),
                 first_demo,
                 demos: p.demos,
-                summary: &p.record.summary,
+                summary: p.record.summary.clone(),
             };
             first_demo += p.demos;
-            serde_json::to_value(entry).unwrap_or_default()
+            part
         })
         .collect();
     let user = parts
@@ -76,7 +51,7 @@ pub fn merge(parts: &[Part<'_>]) -> Option<IngestRecord> {
     Some(IngestRecord {
         sources,
         user,
-        summary: serde_json::json!({ "merged": entries }),
+        summary: IngestSummary::Merged { merged },
         ..first.clone()
     })
 }
@@ -84,24 +59,7 @@ pub fn merge(parts: &[Part<'_>]) -> Option<IngestRecord> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::source::Format;
-
-    fn record(path: &str, user: Option<&str>, demos: usize) -> IngestRecord {
-        IngestRecord {
-            tool_version: "0.1.0".into(),
-            sources: vec![SourceRef {
-                path: path.into(),
-                sha256: "ab".repeat(32),
-                format: Format::Ros1Bag,
-            }],
-            joint: "right_hand".into(),
-            user: user.map(Into::into),
-            frame_id: "openni_depth_frame".into(),
-            dim: 3,
-            settings: serde_json::json!({"smoothing": 9}),
-            summary: serde_json::json!({ "demos": vec![0; demos] }),
-        }
-    }
+    use crate::test_support::record;
 
     #[test]
     fn parts_are_numbered_on_and_sources_listed_once() {
@@ -132,13 +90,24 @@ mod tests {
             vec![a.sources[0].clone(), b.sources[0].clone()]
         );
         assert_eq!(merged.user, None, "the users differ");
-        let entries = merged.summary["merged"].as_array().unwrap();
-        assert_eq!(entries[0]["source"]["path"], "a.bag");
-        assert_eq!(entries[1]["demos_file"]["path"], "b.demos.mcap");
-        assert_eq!(entries[1]["first_demo"], 2);
-        assert_eq!(entries[2]["first_demo"], 5);
-        assert_eq!(entries[1]["summary"], b.summary);
+        let IngestSummary::Merged { merged: entries } = &merged.summary else {
+            panic!("not merged: {:?}", merged.summary);
+        };
+        assert_eq!(entries[0].origin, Origin::Recording(a.sources[0].clone()));
+        assert_eq!(entries[1].origin, parts[1].origin);
+        let firsts: Vec<usize> = entries.iter().map(|e| e.first_demo).collect();
+        assert_eq!(firsts, [0, 2, 5]);
+        assert_eq!(entries[1].summary, b.summary);
+        assert_eq!(merged.summary.part_of(4), Some(&entries[1]));
+        assert_eq!(merged.summary.part_of(7), None);
         assert_eq!(merged.settings, a.settings);
+        // Stored as the contract says: each part under its origin's key, with its own summary.
+        let json = serde_json::to_value(&merged.summary).unwrap();
+        assert_eq!(json["merged"][0]["source"]["path"], "a.bag");
+        assert_eq!(json["merged"][1]["demos_file"]["path"], "b.demos.mcap");
+        assert_eq!(json["merged"][1]["summary"]["demos"][2]["index"], 2);
+        let back: IngestSummary = serde_json::from_value(json).unwrap();
+        assert_eq!(back, merged.summary);
     }
 
     #[test]

@@ -20,22 +20,31 @@ pub fn to_map<T: Serialize>(record: &T) -> Result<BTreeMap<String, String>, serd
     }
 }
 
-/// The JSON object of a metadata map. Values that are not JSON text are taken as strings: cdsp-learn
-/// before model format 3 wrote `tool_version` and `demos_sha256` raw.
-pub fn to_object(map: &BTreeMap<String, String>) -> serde_json::Map<String, serde_json::Value> {
-    map.iter()
-        .map(|(k, v)| {
-            let value = serde_json::from_str(v).unwrap_or_else(|_| v.clone().into());
-            (k.clone(), value)
-        })
-        .collect()
-}
-
-/// The typed record of a metadata map (see [`to_object`] for values written raw).
+/// The typed record of a metadata map. Every value must be JSON text; the error names the key that is not.
 pub fn from_map<T: DeserializeOwned>(
     map: &BTreeMap<String, String>,
 ) -> Result<T, serde_json::Error> {
-    serde_json::from_value(serde_json::Value::Object(to_object(map)))
+    from_map_with_raw(map, &[])
+}
+
+/// [`from_map`] for a record some of whose keys older files wrote as raw text instead of JSON text: a value
+/// of one of `raw_keys` that is not JSON text is read as a string (cdsp-learn before model format 3 wrote
+/// `tool_version` and `demos_sha256` so). Any other key must be JSON text.
+pub fn from_map_with_raw<T: DeserializeOwned>(
+    map: &BTreeMap<String, String>,
+    raw_keys: &[&str],
+) -> Result<T, serde_json::Error> {
+    let object = map
+        .iter()
+        .map(|(k, v)| match serde_json::from_str(v) {
+            Ok(value) => Ok((k.clone(), value)),
+            Err(_) if raw_keys.contains(&k.as_str()) => Ok((k.clone(), v.clone().into())),
+            Err(e) => Err(serde::de::Error::custom(format!(
+                "{k} is not JSON text: {e}"
+            ))),
+        })
+        .collect::<Result<serde_json::Map<_, _>, serde_json::Error>>()?;
+    serde_json::from_value(serde_json::Value::Object(object))
 }
 
 fn kind(v: &serde_json::Value) -> &'static str {
@@ -77,15 +86,21 @@ mod tests {
     }
 
     #[test]
-    fn raw_legacy_strings_read_as_strings() {
+    fn raw_text_reads_as_a_string_only_under_the_keys_given() {
         let map = BTreeMap::from([
             ("name".to_string(), "0.1.0".to_string()),
             ("values".to_string(), "[1.5]".to_string()),
             ("maybe".to_string(), "7".to_string()),
         ]);
-        let r: R = from_map(&map).unwrap();
+        let r: R = from_map_with_raw(&map, &["name"]).unwrap();
         assert_eq!(r.name, "0.1.0");
         assert_eq!(r.maybe, Some(7));
+        let err = from_map::<R>(&map).unwrap_err().to_string();
+        assert!(err.contains("name is not JSON text"), "{err}");
+        let mut raw_values = map.clone();
+        raw_values.insert("values".into(), "1.5, 2".into());
+        let err = from_map_with_raw::<R>(&raw_values, &["name"]).unwrap_err();
+        assert!(err.to_string().contains("values is not JSON text"), "{err}");
     }
 
     #[test]

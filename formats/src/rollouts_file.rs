@@ -1,12 +1,15 @@
 //! Reading `rollouts.mcap` (written by `cdsp-replay`, `replay::mcap_sink`; `docs/contract.md`): every
 //! rollout's positions and events with its row of the `cdsp.replay` record.
 //!
-//! Below the stages with the other file formats (the Python package reads rollouts with it).
+//! Below the stages with the other file formats (the Python package reads rollouts with it). The record's
+//! part that every reader of rollouts needs — dimension, frame and the table of rollouts — is
+//! [`RolloutTable`], defined here; `replay::record::ReplayRecord`, the whole record its writer and
+//! `cdsp-replay info` use, is it and what only replay knows (the run's settings, the scene, the model's lineage).
 //!
 //! ```
 //! use contract::msgs::{Header, PointStamped};
 //! use contract::{topics, Ros2McapWriter};
-//! use std::collections::BTreeMap;
+//! use formats::rollouts_file::{EndReason, RolloutReport, RolloutRow, RolloutTable};
 //!
 //! // A rollouts file as cdsp-replay writes one (docs/contract.md): a position channel per rollout and the
 //! // `cdsp.replay` record, every value JSON text.
@@ -17,30 +20,129 @@
 //!     let stamp = i as u64 * 10_000_000;
 //!     w.write(&topics::rollout_position(0), stamp, &PointStamped { header: Header::new(stamp, "world"), point: [x, 0.0, 0.0] })?;
 //! }
-//! let record = BTreeMap::from([
-//!     ("dim".to_string(), "2".to_string()),
-//!     ("frame_id".to_string(), "\"world\"".to_string()),
-//!     ("rollouts".to_string(), r#"[{"rollout": 0, "label": "start 0", "end": "converged"}]"#.to_string()),
-//! ]);
-//! w.metadata(topics::METADATA_REPLAY, record)?;
+//! let report = RolloutReport {
+//!     end: EndReason::Converged,
+//!     converged: true,
+//!     final_error: 0.125,
+//!     time_to_goal_s: Some(0.02),
+//!     path_length: 0.375,
+//!     min_clearance: None,
+//!     penetrated: false,
+//!     stuck: false,
+//!     samples: 3,
+//! };
+//! let row = RolloutRow { rollout: 0, label: "start 0".into(), arm: None, start: vec![0.5, 0.0], goal: vec![0.0, 0.0], report };
+//! let table = RolloutTable { dim: 2, frame_id: "world".into(), rollouts: vec![row] };
+//! w.metadata(topics::METADATA_REPLAY, formats::record::to_map(&table)?)?;
 //! w.finish()?;
 //!
 //! let file = formats::rollouts_file::read_rollouts(&path)?;
 //! std::fs::remove_file(&path)?;
 //! assert_eq!((file.dim, file.frame_id.as_str()), (2, "world"));
 //! let r = &file.rollouts[0];
-//! assert_eq!((r.label.as_str(), r.row["end"].as_str()), ("start 0", Some("converged")));
+//! assert_eq!(r.label, "start 0");
+//! assert_eq!(r.row.as_ref().map(|row| row.report.end), Some(EndReason::Converged));
 //! assert_eq!(r.stamps_ns, [0, 10_000_000, 20_000_000]);
 //! assert_eq!(r.positions.last(), Some(&[0.125, 0.0, 0.0]));
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
+use crate::record;
 use contract::msgs::cdsp::ReplayEvent;
 use contract::msgs::PointStamped;
 use contract::{topics, McapFile, ReadError};
+use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use thiserror::Error;
+
+/// The part of the `cdsp.replay` record every reader of a rollouts file needs (the keys `dim`, `frame_id` and
+/// `rollouts` of the record).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RolloutTable {
+    /// The model's dimension, 2 or 3.
+    pub dim: usize,
+    /// The coordinate frame of the positions.
+    pub frame_id: String,
+    /// One row per rollout, in rollout order.
+    pub rollouts: Vec<RolloutRow>,
+}
+
+/// One rollout in the record's table: which it is, where it went from and to, and how it ended.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RolloutRow {
+    /// The `k` of its topics.
+    pub rollout: usize,
+    /// `start 3`, or a task segment's name.
+    pub label: String,
+    /// The arm of a task segment; `None` for rollouts from starts.
+    pub arm: Option<Arm>,
+    /// The first position (`dim` coordinates).
+    pub start: Vec<f64>,
+    /// The goal it was run towards (`dim` coordinates).
+    pub goal: Vec<f64>,
+    /// How it ended and how close it came to obstacles (stored beside the other keys of the row).
+    #[serde(flatten)]
+    pub report: RolloutReport,
+}
+
+/// Which arm a task segment moves.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Arm {
+    /// The left arm (`left`).
+    Left,
+    /// The right arm (`right`).
+    Right,
+}
+
+impl Arm {
+    /// The name used in task files, records and messages: `left` or `right`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Arm::Left => "left",
+            Arm::Right => "right",
+        }
+    }
+}
+
+/// What happened to one rollout (computed by `replay::report::assess` from the samples).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RolloutReport {
+    /// Why the integration stopped.
+    pub end: EndReason,
+    /// It stopped within the goal tolerance.
+    pub converged: bool,
+    /// Distance from the goal at the last sample.
+    pub final_error: f64,
+    /// First time within the goal tolerance (seconds since the rollout's start).
+    pub time_to_goal_s: Option<f64>,
+    /// Length of the polyline through the samples, in the model's units.
+    pub path_length: f64,
+    /// Smallest distance to any obstacle surface over the samples (`None` without obstacles).
+    pub min_clearance: Option<f64>,
+    /// A sample lay inside an obstacle.
+    pub penetrated: bool,
+    /// Not converged and not moving: blocked by the step guard, or it covered less than the goal
+    /// tolerance over the last tenth of the time limit (a spurious equilibrium, e.g. a potential's saddle).
+    pub stuck: bool,
+    /// Number of samples.
+    pub samples: usize,
+}
+
+/// Why a rollout ended: the integrator's verdict (`model::integrate`), stored in each row of the record.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum EndReason {
+    /// Reached the goal tolerance.
+    Converged,
+    /// Ran out of time before reaching the goal.
+    TimeLimit,
+    /// The guard refused every step down to a vanishing step size.
+    Blocked,
+    /// The state became non-finite or left every reasonable bound.
+    Diverged,
+}
 
 /// Why a rollouts file could not be read.
 #[derive(Debug, Error)]
@@ -50,7 +152,7 @@ pub enum RolloutsFileError {
     #[error(transparent)]
     Read(#[from] ReadError),
     /// A value of the `cdsp.replay` record is not JSON text, or `dim`, `frame_id` or `rollouts` is missing
-    /// or malformed.
+    /// or malformed, or `dim` is neither 2 nor 3.
     #[error("{path}: metadata record {record} is malformed: {detail}")]
     BadRecord {
         /// The file.
@@ -89,8 +191,8 @@ pub struct StoredRollout {
     pub positions: Vec<[f64; 3]>,
     /// The events of this rollout (perturbations, dwells), in file order.
     pub events: Vec<ReplayEvent>,
-    /// The row of the record's `rollouts` table (start, goal, report), `null` when absent.
-    pub row: serde_json::Value,
+    /// The row of the record's `rollouts` table (start, goal, report), `None` when absent.
+    pub row: Option<RolloutRow>,
 }
 
 /// A whole rollouts file.
@@ -100,8 +202,6 @@ pub struct RolloutsFile {
     pub dim: usize,
     /// The frame of every position.
     pub frame_id: String,
-    /// The `cdsp.replay` record, every value parsed from its JSON text.
-    pub record: BTreeMap<String, serde_json::Value>,
     /// Ordered by `k`.
     pub rollouts: Vec<StoredRollout>,
 }
@@ -114,29 +214,14 @@ pub fn read_rollouts(path: &Path) -> Result<RolloutsFile, RolloutsFileError> {
         record: topics::METADATA_REPLAY.into(),
         detail,
     };
-    let record = file
-        .metadata(topics::METADATA_REPLAY, "cdsp-replay")?
-        .into_iter()
-        .map(
-            |(k, v)| match serde_json::from_str::<serde_json::Value>(&v) {
-                Ok(value) => Ok((k, value)),
-                Err(e) => Err(bad(format!("{k} is not JSON text: {e}"))),
-            },
-        )
-        .collect::<Result<BTreeMap<_, _>, _>>()?;
-    let dim = match record.get("dim").and_then(|d| d.as_u64()) {
-        Some(d @ (2 | 3)) => d as usize,
-        other => return Err(bad(format!("dim is {other:?}, expected 2 or 3"))),
-    };
-    let frame_id = record
-        .get("frame_id")
-        .and_then(|f| f.as_str())
-        .ok_or_else(|| bad("frame_id is missing or not a string".into()))?
-        .to_string();
-    let rows = record
-        .get("rollouts")
-        .and_then(|r| r.as_array())
-        .ok_or_else(|| bad("rollouts is missing or not a list".into()))?;
+    let map = file.metadata(topics::METADATA_REPLAY, "cdsp-replay")?;
+    let table: RolloutTable = record::from_map(&map).map_err(|e| bad(e.to_string()))?;
+    let RolloutTable {
+        dim,
+        frame_id,
+        rollouts: rows,
+    } = table;
+    crate::dim::Dim::try_from(dim).map_err(|e| bad(e.to_string()))?;
 
     let mut samples: BTreeMap<usize, Vec<PointStamped>> = BTreeMap::new();
     for topic in file.topics().keys() {
@@ -176,18 +261,10 @@ pub fn read_rollouts(path: &Path) -> Result<RolloutsFile, RolloutsFileError> {
         }
         // A perturbation repeats its stamp (the jump happens at no time): a stable sort keeps file order.
         points.sort_by_key(|m| m.header.stamp.nanos().unwrap_or(0));
-        let row = rows
-            .iter()
-            .find(|r| r.get("rollout").and_then(|i| i.as_u64()) == Some(k as u64))
-            .cloned()
-            .unwrap_or(serde_json::Value::Null);
+        let row = rows.iter().find(|r| r.rollout == k).cloned();
         rollouts.push(StoredRollout {
             index: k,
-            label: row
-                .get("label")
-                .and_then(|l| l.as_str())
-                .unwrap_or_default()
-                .to_string(),
+            label: row.as_ref().map(|r| r.label.clone()).unwrap_or_default(),
             stamps_ns: points
                 .iter()
                 .map(|m| m.header.stamp.nanos().unwrap_or(0))
@@ -200,7 +277,6 @@ pub fn read_rollouts(path: &Path) -> Result<RolloutsFile, RolloutsFileError> {
     Ok(RolloutsFile {
         dim,
         frame_id,
-        record,
         rollouts,
     })
 }

@@ -2,14 +2,18 @@
 //! become [`Demonstration`]s of one joint, written as `demos.mcap` in the channel contract.
 //!
 //! Data flows `sources` (file → [`Recording`]) → pipeline (cleaning, segmentation, smoothing,
-//! differentiation → [`Demonstration`]s) → `formats::demos_file` (the MCAP contract).
+//! differentiation → [`Demonstration`]s) → `formats::demos_file` (the MCAP contract). [`job`] runs a recording
+//! through them as `cdsp-ingest` does (hashing it meanwhile) and makes the record of the demos file it gives;
+//! [`batch`] finds the recordings of a batch; what the tool prints is [`summary`]'s and [`listing`]'s.
 
 pub mod batch;
+pub mod job;
 pub mod listing;
 pub mod pipeline;
 pub mod recording;
 pub mod skeleton_file;
 pub mod sources;
+pub mod summary;
 #[cfg(feature = "viewer")]
 pub mod viewer;
 

@@ -758,7 +758,8 @@ fn merged_ingest_holds_every_recordings_demonstrations_and_names_every_input() {
     );
     assert_eq!(set.record.joint, "right_hand");
     assert_eq!(set.record.user.as_deref(), Some("1"));
-    let parts = set.record.summary["merged"].as_array().unwrap();
+    let stored = serde_json::to_value(&set.record.summary).unwrap();
+    let parts = stored["merged"].as_array().unwrap();
     assert_eq!(parts[1]["first_demo"], 5);
     assert_eq!(parts[1]["demos"], 5);
     assert_eq!(parts[1]["source"]["path"], b.to_str().unwrap());

@@ -3,7 +3,7 @@
 //! Smoothing is also compared with scipy's Savitzky–Golay filter (an independent implementation).
 
 use ingest::pipeline::{
-    self, DropReason, PipelineError, Segmentation, Settings, Smoothing, Window,
+    self, DropReason, PipelineError, Segmentation, Settings, Smoothing, UserChoice, Window,
 };
 use ingest::{NaturalSegmentation, Recording, Track, TrackSample};
 use nalgebra::Vector3;
@@ -191,8 +191,8 @@ fn reaches_are_kept_returns_dropped_and_a_dropout_mid_reach_loses_only_that_reac
     let r = &out.report;
     assert_eq!(r.segmentation, Segmentation::RestToRest);
     assert_eq!(
-        (r.user.as_deref(), r.user_choice.as_str()),
-        (Some("1"), "the only user")
+        (r.user.as_deref(), &r.user_choice),
+        (Some("1"), &UserChoice::OnlyUser)
     );
     assert_eq!(r.samples.outliers, 1);
     assert_eq!(
@@ -445,10 +445,13 @@ fn selection_errors_list_what_exists_and_the_default_user_is_the_longest_tracked
     );
     let out = pipeline::run(&rec, &Settings::defaults_for(3)).unwrap();
     assert_eq!(out.report.user.as_deref(), Some("2"));
+    let UserChoice::TrackedLongest { users } = &out.report.user_choice else {
+        panic!("{}", out.report.user_choice);
+    };
+    let counts: Vec<&str> = users.iter().map(|u| u.user.as_str()).collect();
+    assert_eq!(counts, ["1", "2"], "{}", out.report.user_choice);
     assert!(
-        out.report
-            .user_choice
-            .contains("tracked longest of 2 users"),
+        users[1].tracked > users[0].tracked,
         "{}",
         out.report.user_choice
     );
@@ -572,9 +575,11 @@ fn smoothing_equals_scipy_savgol_filter_on_uniform_stamps() {
         .collect();
     let times: Vec<f64> = (0..50).map(|i| i as f64 / 30.0).collect();
     let points: Vec<Vector3<f64>> = values.iter().map(|&v| Vector3::new(v, 0.0, 0.0)).collect();
-    let ours = pipeline::SavitzkyGolay::new(9, 3)
-        .unwrap()
-        .apply(&times, &points);
+    let ours = pipeline::savgol::smooth(
+        &pipeline::SavitzkyGolay::new(9, 3).unwrap(),
+        &times,
+        &points,
+    );
     let script = "import json, sys\nfrom scipy.signal import savgol_filter\nx = json.loads(sys.argv[1])\nprint(json.dumps(savgol_filter(x, 9, 3, mode='interp').tolist()))";
     let out = std::process::Command::new(testkit::python())
         .arg("-c")

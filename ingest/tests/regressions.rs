@@ -23,18 +23,12 @@ fn a_demonstration_without_samples_is_refused() {
         velocities: (0..samples).map(|_| Vector3::new(30.0, 0.0, 0.0)).collect(),
     };
     let record = IngestRecord {
-        tool_version: contract::TOOL_VERSION.into(),
         sources: vec![SourceRef {
             path: "kinect.bag".into(),
             sha256: "00".repeat(32),
             format: ingest::Format::Ros1Bag,
         }],
-        joint: "right_hand".into(),
-        user: None,
-        frame_id: "openni_depth_frame".into(),
-        dim: 3,
-        settings: serde_json::json!({}),
-        summary: serde_json::json!({"demos": 3}),
+        ..testkit::placeholder_ingest_record("right_hand", "openni_depth_frame", 3)
     };
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("demos.mcap");

@@ -19,7 +19,8 @@ use model::flow::ShearFlow;
 use model::net::ContractingNet;
 use model::settings::Selection;
 pub use model::settings::{
-    Family, FitSettings, MetricMode, ProgressRecord, SettingsError, StopReason, MAX_WARP_UNITS,
+    Family, FitSettings, MetricMode, Phase, ProgressRecord, SettingsError, StopReason,
+    MAX_WARP_UNITS,
 };
 use model::warp::Warp;
 use thiserror::Error;
@@ -80,12 +81,12 @@ fn record(
     net: &ContractingNet,
     samples: &Samples,
     w: Weights,
-    phase: &str,
+    phase: Phase,
     iteration: usize,
 ) -> ProgressRecord {
     let v = value(net, samples, w);
     ProgressRecord {
-        phase: phase.into(),
+        phase,
         iteration,
         objective: v.total,
         data_error: v.data_mse.sqrt(),
@@ -173,8 +174,11 @@ fn fit_flow_model(
     let fitted = fit_flow(&training.paths, training.dim, &s.flow, &mut |step| {
         let record = ProgressRecord {
             phase: match step.stage {
-                Stage::Shooting => format!("flow_shooting_{}", step.start),
-                Stage::Rollout { segments } => format!("flow_{segments}_{}", step.start),
+                Stage::Shooting => Phase::FlowShooting { start: step.start },
+                Stage::Rollout { segments } => Phase::FlowLevel {
+                    segments,
+                    start: step.start,
+                },
             },
             iteration: step.iteration,
             objective: step.objective,
@@ -195,7 +199,7 @@ fn fit_flow_model(
         }
     })?;
     let record = ProgressRecord {
-        phase: "flow".into(),
+        phase: Phase::Flow,
         iteration: fitted.iterations,
         objective: fitted.objective,
         data_error: fitted.trajectory_mse.sqrt(),
@@ -260,7 +264,7 @@ fn fit_warp_first(
     };
     let a = fit_warp(samples, settings);
     progress.emit(ProgressRecord {
-        phase: "warp".into(),
+        phase: Phase::Warp,
         iteration: a.iterations,
         objective: a.objective,
         data_error: a.data_mse.sqrt(),
@@ -376,7 +380,7 @@ fn certified_round(
         };
         let verified = check(&step.net, metric, s.rate, step.p.clone());
         let accepted = actual > 0.0 && ratio > 0.1 && verified.is_ok();
-        let mut r = record(&step.net, samples, w, "step", *steps);
+        let mut r = record(&step.net, samples, w, Phase::Step, *steps);
         r.step_size = step.step_size;
         r.trust_radius = Some(rho);
         r.accepted = accepted;
@@ -433,7 +437,7 @@ pub fn fit_network(
     };
     let samples = mapped.as_ref().unwrap_or(samples);
     let lm = fit_unconstrained(n, s.hidden, samples, w, s.restarts, s.lm_iterations, s.seed);
-    progress.emit(record(&lm.net, samples, w, "lm", lm.iterations));
+    progress.emit(record(&lm.net, samples, w, Phase::Lm, lm.iterations));
     // The outcome of either path: unconstrained (no certificate) or certified.
     let outcome = |net: ContractingNet,
                    certificate: Option<Certificate>,
@@ -476,7 +480,7 @@ pub fn fit_network(
         metric = metric_step(None, &lm.net, s.rate, s.solver_margin)?.metric;
     }
     let (mut it, margin) = feasible_start(&lm.net, samples, w, &metric, s)?;
-    let mut r = record(&it.net, samples, w, "feasible", 0);
+    let mut r = record(&it.net, samples, w, Phase::Feasible, 0);
     r.constraint_margin = Some(margin);
     progress.emit(r);
 
@@ -506,7 +510,7 @@ pub fn fit_network(
                 source,
             })?;
         (metric, it.cert) = (m.metric, cert);
-        let mut r = record(&it.net, samples, w, "metric", steps);
+        let mut r = record(&it.net, samples, w, Phase::Metric, steps);
         r.constraint_margin = Some(margin);
         progress.emit(r);
     };
@@ -559,7 +563,7 @@ mod tests {
             assert!(out
                 .progress
                 .iter()
-                .filter(|r| r.accepted && r.phase != "lm")
+                .filter(|r| r.accepted && r.phase != Phase::Lm)
                 .all(|r| r.constraint_margin.unwrap() < 0.0));
         }
         assert!(

@@ -205,7 +205,8 @@ fn check_goals(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use formats::{Demonstration, SourceRef};
+    use formats::ingest_record::Report;
+    use formats::{Demonstration, IngestSummary, SourceRef};
     use nalgebra::Vector3;
 
     /// A straight 3-D motion from `start` to `end` in `frame`.
@@ -223,18 +224,21 @@ mod tests {
         DemoSet {
             demos: vec![demo.clone(), demo],
             record: IngestRecord {
-                tool_version: "test".into(),
                 sources: vec![SourceRef {
                     path: format!("{sha}.bag"),
                     sha256: format!("bag-{sha}"),
                     format: formats::Format::Ros1Bag,
                 }],
-                joint: "right_hand".into(),
                 user: Some("1".into()),
-                frame_id: frame.into(),
-                dim: 3,
-                settings: serde_json::json!({}),
-                summary: serde_json::json!({ "file": sha }),
+                // Each file's summary its own (the merged record must keep each one's).
+                summary: match testkit::placeholder_ingest_record("right_hand", frame, 3).summary {
+                    IngestSummary::Recording(report) => IngestSummary::Recording(Report {
+                        recording_start_ns: sha.bytes().map(u64::from).sum(),
+                        ..report
+                    }),
+                    merged => merged,
+                },
+                ..testkit::placeholder_ingest_record("right_hand", frame, 3)
             },
             file_sha256: Some(sha.into()),
         }
@@ -274,10 +278,19 @@ mod tests {
             .map(|s| s.sha256.as_str())
             .collect();
         assert_eq!(shas, ["bag-a", "bag-b"]);
-        let merged = &combined.record.summary["merged"];
-        assert_eq!(merged[1]["first_demo"], 2);
-        assert_eq!(merged[1]["demos_file"]["sha256"], "b");
-        assert_eq!(merged[0]["summary"], serde_json::json!({ "file": "a" }));
+        let IngestSummary::Merged { merged } = &combined.record.summary else {
+            panic!("not merged: {:?}", combined.record.summary);
+        };
+        assert_eq!(merged[1].first_demo, 2);
+        assert_eq!(
+            merged[1].origin,
+            Origin::DemosFile {
+                path: "b.mcap".into(),
+                sha256: "b".into()
+            }
+        );
+        assert_eq!(merged[0].summary, a.record.summary);
+        assert_ne!(merged[1].summary, a.record.summary);
         let names: Vec<(&str, &str, usize)> = inputs
             .iter()
             .map(|i| (i.path.as_str(), i.sha256.as_str(), i.demos))

@@ -26,16 +26,9 @@
 //! };
 //! let set = DemoSet {
 //!     demos: vec![demo(0.2), demo(0.0), demo(-0.2)],
-//!     record: IngestRecord {
-//!         tool_version: "doc".into(),
-//!         sources: vec![],
-//!         joint: "right_hand".into(),
-//!         user: None,
-//!         frame_id: "world".into(),
-//!         dim: 2,
-//!         settings: serde_json::Value::Null,
-//!         summary: serde_json::Value::Null,
-//!     },
+//!     // Demonstrations made here, not ingested: a placeholder record (a demos file read with
+//!     // `formats::read_demonstrations` carries the record of the recording it was made from).
+//!     record: testkit::placeholder_ingest_record("right_hand", "world", 2),
 //!     file_sha256: None,
 //! };
 //! // The paper's network (fast to fit); `FitSettings::default()` is the certified flow chosen on held-out data.

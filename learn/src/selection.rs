@@ -15,7 +15,7 @@ use crate::flow_fit::{closed_form_rollout, fit_flow, FlowFit, FlowSettings};
 use crate::metrics::dtw_distance;
 use crate::rollout::rk4_with;
 use crate::training::Trajectory;
-pub use model::settings::{CandidateScore, Selection};
+pub use model::settings::{CandidateScore, FlowCandidate, Selection};
 
 /// Fewer demonstrations than this leave none to hold out.
 pub const MIN_DEMOS_TO_CHOOSE: usize = 3;
@@ -25,11 +25,11 @@ pub const MIN_DEMOS_TO_CHOOSE: usize = 3;
 pub const MARGIN: f64 = 0.1;
 
 /// The candidates for n-D data, most detailed first.
-pub fn candidates(n: usize) -> Vec<(&'static str, FlowSettings)> {
-    vec![
-        ("detailed", FlowSettings::detailed(n)),
-        ("smooth", FlowSettings::smooth(n)),
-    ]
+pub fn candidates(n: usize) -> Vec<(FlowCandidate, FlowSettings)> {
+    [FlowCandidate::Detailed, FlowCandidate::Smooth]
+        .into_iter()
+        .map(|c| (c, c.settings(n)))
+        .collect()
 }
 
 /// Chooses the flow settings for `paths` (scaled coordinates, scale `scale` to report world units).
@@ -40,11 +40,11 @@ pub fn choose(paths: &[Trajectory], n: usize, scale: f64) -> (FlowSettings, Sele
         let selection = Selection {
             held_out: Vec::new(),
             candidates: vec![CandidateScore {
-                name: name.into(),
+                name,
                 settings: settings.clone(),
                 held_out_dtwd: None,
             }],
-            chosen: name.into(),
+            chosen: name,
         };
         return (settings, selection);
     }
@@ -71,7 +71,7 @@ pub fn choose(paths: &[Trajectory], n: usize, scale: f64) -> (FlowSettings, Sele
                     * scale
             });
             CandidateScore {
-                name: (*name).into(),
+                name: *name,
                 settings: settings.clone(),
                 held_out_dtwd: score.filter(|s| s.is_finite()),
             }
@@ -85,7 +85,7 @@ pub fn choose(paths: &[Trajectory], n: usize, scale: f64) -> (FlowSettings, Sele
     };
     let selection = Selection {
         held_out,
-        chosen: scores[chosen].name.clone(),
+        chosen: scores[chosen].name,
         candidates: scores,
     };
     (all[chosen].1.clone(), selection)

@@ -45,18 +45,13 @@ fn arcs(count: usize, samples: usize, goal: [f64; 3]) -> Vec<Demonstration> {
 
 fn record() -> IngestRecord {
     IngestRecord {
-        tool_version: contract::TOOL_VERSION.into(),
         sources: vec![SourceRef {
             path: "synthetic.bag".into(),
             sha256: "ab".repeat(32),
             format: formats::Format::Ros1Bag,
         }],
-        joint: "right_hand".into(),
         user: Some("1".into()),
-        frame_id: "openni_depth_frame".into(),
-        dim: 3,
-        settings: serde_json::json!({"synthetic": true}),
-        summary: serde_json::json!({}),
+        ..testkit::placeholder_ingest_record("right_hand", "openni_depth_frame", 3)
     }
 }
 
@@ -378,20 +373,30 @@ fn several_demos_files_are_learned_together_and_each_is_named() {
     assert_eq!(summary["certified"], true);
     assert!(summary["certificate"]["margin"].as_f64().unwrap() < 0.0);
     assert_eq!(summary["vrmse"].as_f64().unwrap(), ab.fit.vrmse);
-    let meta = contract::McapFile::open(&f.path("ab.model.mcap"))
-        .unwrap()
-        .metadata("cdsp.learn", "cdsp-learn")
-        .unwrap();
-    let listed: serde_json::Value = serde_json::from_str(&meta["inputs"]).unwrap();
-    assert_eq!(listed, summary["inputs"]);
+    let stored =
+        model::LearnRecord::read(&contract::McapFile::open(&f.path("ab.model.mcap")).unwrap())
+            .unwrap();
+    assert_eq!(
+        serde_json::to_value(&stored.inputs).unwrap(),
+        summary["inputs"]
+    );
+    assert_eq!(stored.demos_sha256, None, "learned from two files");
     // The model carries all four demonstrations and a record naming both recordings and both files.
     let carried = formats::read_demonstrations(&f.path("ab.model.mcap")).unwrap();
     assert_eq!(carried.demos, all);
+    let part = carried
+        .record
+        .summary
+        .part_of(2)
+        .expect("demonstration 2 is of a part");
     assert_eq!(
-        carried.record.summary["merged"][1]["demos_file"]["sha256"],
-        sha("b.mcap")
+        part.origin,
+        formats::merge::Origin::DemosFile {
+            path: f.s("b.mcap"),
+            sha256: sha("b.mcap")
+        }
     );
-    assert_eq!(carried.record.summary["merged"][1]["first_demo"], 2);
+    assert_eq!(part.first_demo, 2);
 
     // info: the lineage from both recordings through both files to the model.
     let info = json_of(&cdsp_learn(&["info", &f.s("ab.model.mcap"), "--json"]));

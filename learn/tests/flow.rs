@@ -83,7 +83,7 @@ fn fewer_than_three_demonstrations_get_the_smooth_flow_without_a_choice() {
     let learned = fit(&demo_set(2), &FitSettings::default());
     let selection = learned.model.fit.selection.as_ref().unwrap();
     assert!(selection.held_out.is_empty());
-    assert_eq!(selection.chosen, "smooth");
+    assert_eq!(selection.chosen, model::settings::FlowCandidate::Smooth);
     assert!(learned.model.verify().is_ok());
 }
 

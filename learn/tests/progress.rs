@@ -2,12 +2,12 @@
 //! equal (absent margins included), and models written while the channel held JSON still give theirs.
 
 use contract::{topics, AtomicOutput, McapFile, Ros2McapWriter};
-use learn::fit::ProgressRecord;
+use learn::fit::{Phase, ProgressRecord};
 use std::path::Path;
 
-fn record(phase: &str, iteration: usize, margin: Option<f64>) -> ProgressRecord {
+fn record(phase: Phase, iteration: usize, margin: Option<f64>) -> ProgressRecord {
     ProgressRecord {
-        phase: phase.into(),
+        phase,
         iteration,
         objective: 1.0 / (iteration as f64 + 1.0),
         data_error: 0.5,
@@ -21,9 +21,17 @@ fn record(phase: &str, iteration: usize, margin: Option<f64>) -> ProgressRecord 
 #[test]
 fn records_round_trip_through_ros_messages() {
     let records = vec![
-        record("lm", 0, None),
-        record("feasible", 0, Some(-1e-3)),
-        record("step", 1, Some(-2e-6)),
+        record(Phase::Lm, 0, None),
+        record(Phase::Feasible, 0, Some(-1e-3)),
+        record(Phase::Step, 1, Some(-2e-6)),
+        record(
+            Phase::FlowLevel {
+                segments: 16,
+                start: 2,
+            },
+            3,
+            None,
+        ),
     ];
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("progress.mcap");
@@ -56,6 +64,6 @@ fn a_model_with_the_older_json_channel_still_gives_its_progress() {
     let progress = model::progress::read(&file).unwrap();
     assert!(messages > 10);
     assert_eq!(progress.len(), messages);
-    assert_eq!(progress[0].phase, "lm");
+    assert_eq!(progress[0].phase, Phase::Lm);
     assert!(progress.iter().any(|p| p.constraint_margin.is_some()));
 }

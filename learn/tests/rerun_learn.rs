@@ -16,7 +16,11 @@ fn dump(rrd: &std::path::Path) -> Value {
 
 fn record(i: usize, margin: Option<f64>) -> ProgressRecord {
     ProgressRecord {
-        phase: if margin.is_some() { "step" } else { "lm" }.into(),
+        phase: if margin.is_some() {
+            model::Phase::Step
+        } else {
+            model::Phase::Lm
+        },
         iteration: i,
         objective: 10.0 / (1.0 + i as f64),
         data_error: 1.0 / (1.0 + i as f64),

@@ -81,6 +81,24 @@ pub enum ModelError {
     /// The model could not be serialised to JSON.
     #[error("cannot encode the model: {0}")]
     Encode(#[from] serde_json::Error),
+    /// A record of the training-progress channel names no phase of a fit.
+    #[error("{path}: training progress: {detail}")]
+    Progress {
+        /// The model file.
+        path: PathBuf,
+        /// What is wrong.
+        detail: String,
+    },
+    /// The `cdsp.learn` metadata record does not parse.
+    #[error("{path}: metadata record {record} is malformed: {detail}")]
+    BadRecord {
+        /// The model file.
+        path: PathBuf,
+        /// The record's name.
+        record: String,
+        /// What is wrong with it.
+        detail: String,
+    },
 }
 
 /// Summary numbers of the fit.
@@ -442,7 +460,12 @@ impl ModelFile {
 
 /// The `cdsp.learn` metadata record (`docs/contract.md`): what a tool that does not parse the model
 /// attachment needs to know about the fit. Every value is JSON text; before format 3, `tool_version` and
-/// `demos_sha256` were written raw (they still read, see `formats::record`).
+/// `demos_sha256` were written raw, and `""` for no `demos_sha256` ([`LearnRecord::read`] reads them).
+///
+/// It lives here rather than in `cdsp-formats` with the other records because what it holds — the fit's
+/// settings, the training data's options, why the fit stopped — are the model's types ([`crate::settings`]),
+/// which a reader of a model file needs anyway; it is still the one type its writer ([`ModelFile::write`]) and
+/// every reader use.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct LearnRecord {
     /// The cdsp version that wrote the file.
@@ -466,7 +489,30 @@ pub struct LearnRecord {
     pub certified: bool,
 }
 
+/// The keys of `cdsp.learn` that models before format 3 wrote as raw text instead of JSON text.
+const RAW_BEFORE_FORMAT_3: [&str; 2] = ["tool_version", "demos_sha256"];
+
 impl LearnRecord {
+    /// The `cdsp.learn` record of a model file already read, as stored (also from models of formats 1 and 2).
+    pub fn read(file: &McapFile) -> Result<LearnRecord, ModelError> {
+        let map = file.metadata(topics::METADATA_LEARN, "cdsp-learn")?;
+        let legacy = map
+            .get("format_version")
+            .and_then(|v| v.parse::<u32>().ok())
+            .is_some_and(|v| v < 3);
+        let raw: &[&str] = if legacy { &RAW_BEFORE_FORMAT_3 } else { &[] };
+        let mut record: LearnRecord =
+            formats::record::from_map_with_raw(&map, raw).map_err(|e| ModelError::BadRecord {
+                path: file.path().into(),
+                record: topics::METADATA_LEARN.into(),
+                detail: e.to_string(),
+            })?;
+        if legacy && record.demos_sha256.as_deref() == Some("") {
+            record.demos_sha256 = None;
+        }
+        Ok(record)
+    }
+
     /// The record of `model`; `certified`: whether its certificate verified (the caller has verified it).
     pub fn of(model: &Model, certified: bool) -> LearnRecord {
         let p = &model.provenance;

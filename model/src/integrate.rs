@@ -70,19 +70,8 @@ pub struct Kick {
     pub delta: V,
 }
 
-/// Why a rollout ended.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum EndReason {
-    /// Reached the goal tolerance.
-    Converged,
-    /// Ran out of time before reaching the goal.
-    TimeLimit,
-    /// The guard refused every step down to a vanishing step size.
-    Blocked,
-    /// The state became non-finite or left every reasonable bound.
-    Diverged,
-}
+/// Why a rollout ended; a rollouts file stores it in each row of its record, so the type is `cdsp-formats`'s.
+pub use formats::rollouts_file::EndReason;
 
 /// One integrated path: sample times from 0, positions (unused coordinates are 0), applied kicks.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

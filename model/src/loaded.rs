@@ -1,9 +1,10 @@
 //! Loading a model with everything a program that runs it records about it:
 //! its sha256, whether its certificate verifies, the demonstrations it carries and their lineage.
 
+use crate::certificate::{CertificateReport, MethodKind};
 use crate::file::{LearnRecord, Model, ModelError, ModelFile, Provenance};
 use formats::{DemoSet, IngestRecord};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use thiserror::Error;
 
@@ -35,13 +36,13 @@ pub enum LoadError {
 }
 
 /// Whether the model carries a valid contraction certificate.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "status", rename_all = "snake_case")]
 pub enum Certification {
     /// `verify()` recomputed the certificate from the parameters.
     Certified {
-        /// Method, rate (1/s), margin and metric of the verified certificate, as JSON.
-        detail: serde_json::Value,
+        /// What the verified certificate is.
+        detail: Verified,
     },
     /// Used only with `--allow-uncertified`: convergence is not guaranteed.
     Uncertified {
@@ -53,6 +54,31 @@ pub enum Certification {
         /// What the field is, e.g. `linear test field`.
         description: String,
     },
+}
+
+/// The verified certificate as a program that ran the model records it: method, rate, margin and metric
+/// (what [`CertificateReport`] holds beyond them is recomputed by whoever needs it).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Verified {
+    /// How the certificate covers the slope box.
+    pub method: MethodKind,
+    /// λ in 1/s, as certified.
+    pub rate: f64,
+    /// Largest eigenvalue that had to be negative.
+    pub margin: f64,
+    /// M, row-major.
+    pub metric: Vec<f64>,
+}
+
+impl From<&CertificateReport> for Verified {
+    fn from(report: &CertificateReport) -> Self {
+        Verified {
+            method: report.method,
+            rate: report.rate,
+            margin: report.margin,
+            metric: report.metric.clone(),
+        }
+    }
 }
 
 impl Certification {
@@ -77,7 +103,7 @@ pub struct LoadedModel {
 }
 
 /// Where a loaded model came from, as a rollouts file records it (`cdsp.replay` → `lineage`).
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ModelLineage {
     /// The model's `cdsp.learn` record.
     #[serde(rename = "cdsp.learn")]
@@ -101,12 +127,7 @@ pub fn load(path: &Path, allow_uncertified: bool) -> Result<LoadedModel, LoadErr
     })?;
     let certification = match model.verify() {
         Ok(report) => Certification::Certified {
-            detail: serde_json::json!({
-                "method": report.method,
-                "rate": report.rate,
-                "margin": report.margin,
-                "metric": report.metric,
-            }),
+            detail: Verified::from(&report),
         },
         Err(e) if allow_uncertified => Certification::Uncertified {
             reason: e.to_string(),

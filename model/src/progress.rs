@@ -24,7 +24,7 @@ fn message(r: &ProgressRecord) -> TrainingProgress {
         accepted,
     } = r;
     TrainingProgress {
-        phase: phase.clone(),
+        phase: phase.to_string(),
         iteration: u32::try_from(*iteration).unwrap_or(u32::MAX),
         objective: *objective,
         data_error: *data_error,
@@ -35,10 +35,10 @@ fn message(r: &ProgressRecord) -> TrainingProgress {
     }
 }
 
-fn record(m: TrainingProgress) -> ProgressRecord {
+fn record(m: TrainingProgress) -> Result<ProgressRecord, String> {
     let present = |x: f64| (!x.is_nan()).then_some(x);
-    ProgressRecord {
-        phase: m.phase,
+    Ok(ProgressRecord {
+        phase: m.phase.parse()?,
         iteration: m.iteration as usize,
         objective: m.objective,
         data_error: m.data_error,
@@ -46,7 +46,7 @@ fn record(m: TrainingProgress) -> ProgressRecord {
         step_size: m.step_size,
         trust_radius: present(m.trust_radius),
         accepted: m.accepted,
-    }
+    })
 }
 
 /// Writes the records in order.
@@ -68,12 +68,18 @@ pub fn read(file: &McapFile) -> Result<Vec<ProgressRecord>, ModelError> {
         .is_some_and(|schema| schema == JSON_SCHEMA);
     let mut records = Vec::new();
     let mut bad_json = None;
+    let mut bad_phase = None;
     file.for_each_message(|topic, _, data| {
         if topic != topics::TRAINING_PROGRESS {
             return Ok(());
         }
         if !json {
-            records.push(record(file.decode::<TrainingProgress>(topic, data)?));
+            match record(file.decode::<TrainingProgress>(topic, data)?) {
+                Ok(r) => records.push(r),
+                Err(e) => {
+                    bad_phase.get_or_insert(e);
+                }
+            }
         } else {
             match serde_json::from_slice(data) {
                 Ok(r) => records.push(r),
@@ -84,6 +90,12 @@ pub fn read(file: &McapFile) -> Result<Vec<ProgressRecord>, ModelError> {
         }
         Ok(())
     })?;
+    if let Some(detail) = bad_phase {
+        return Err(ModelError::Progress {
+            path: file.path().into(),
+            detail,
+        });
+    }
     match bad_json {
         None => Ok(records),
         Some(e) => Err(ModelError::Json {

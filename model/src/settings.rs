@@ -188,11 +188,98 @@ impl std::fmt::Display for StopReason {
     }
 }
 
+/// The part of a fit a progress record belongs to. Stored (in the progress channel and in JSON) as its name:
+/// `lm`, `feasible`, `step`, `metric`, `warp`, `flow`, `flow_shooting_<start>`, `flow_<segments>_<start>`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Phase {
+    /// The unconstrained Levenberg–Marquardt warm start of the paper's network.
+    Lm,
+    /// The first certified network.
+    Feasible,
+    /// A certified step of the network.
+    Step,
+    /// A step of the metric (`--metric learn`).
+    Metric,
+    /// The warp's fit in front of the network.
+    Warp,
+    /// The flow family's fit as a whole (its last record).
+    Flow,
+    /// The multiple-shooting start of the flow fit from one of its starts.
+    FlowShooting {
+        /// Which start of the coarsest level.
+        start: usize,
+    },
+    /// A level of the flow fit.
+    FlowLevel {
+        /// Spline pieces on the level.
+        segments: usize,
+        /// Which start of the coarsest level.
+        start: usize,
+    },
+}
+
+impl std::fmt::Display for Phase {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Phase::Lm => f.write_str("lm"),
+            Phase::Feasible => f.write_str("feasible"),
+            Phase::Step => f.write_str("step"),
+            Phase::Metric => f.write_str("metric"),
+            Phase::Warp => f.write_str("warp"),
+            Phase::Flow => f.write_str("flow"),
+            Phase::FlowShooting { start } => write!(f, "flow_shooting_{start}"),
+            Phase::FlowLevel { segments, start } => write!(f, "flow_{segments}_{start}"),
+        }
+    }
+}
+
+impl std::str::FromStr for Phase {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        let number = |n: &str| n.parse::<usize>().ok();
+        let phase = match s {
+            "lm" => Some(Phase::Lm),
+            "feasible" => Some(Phase::Feasible),
+            "step" => Some(Phase::Step),
+            "metric" => Some(Phase::Metric),
+            "warp" => Some(Phase::Warp),
+            "flow" => Some(Phase::Flow),
+            _ => match s.strip_prefix("flow_shooting_") {
+                Some(start) => number(start).map(|start| Phase::FlowShooting { start }),
+                None => s
+                    .strip_prefix("flow_")
+                    .and_then(|rest| rest.split_once('_'))
+                    .and_then(|(segments, start)| {
+                        Some(Phase::FlowLevel {
+                            segments: number(segments)?,
+                            start: number(start)?,
+                        })
+                    }),
+            },
+        };
+        phase.ok_or_else(|| format!("{s:?} is not a phase of a fit"))
+    }
+}
+
+impl Serialize for Phase {
+    fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        serializer.collect_str(self)
+    }
+}
+
+impl<'de> Deserialize<'de> for Phase {
+    fn deserialize<D: serde::Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+        String::deserialize(deserializer)?
+            .parse()
+            .map_err(serde::de::Error::custom)
+    }
+}
+
 /// One record of the training-progress channel (`crate::progress`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ProgressRecord {
-    /// `lm`, `feasible`, `step` or `metric`.
-    pub phase: String,
+    /// The part of the fit the record belongs to.
+    pub phase: Phase,
     /// The phase's own iteration number.
     pub iteration: usize,
     /// The value the phase minimises at this iterate.
@@ -467,11 +554,41 @@ impl Default for DataOptions {
     }
 }
 
+/// The two flows `--model auto` chooses between ([`FlowSettings::detailed`], [`FlowSettings::smooth`]),
+/// stored by name (`detailed`, `smooth`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FlowCandidate {
+    /// The more detailed flow.
+    Detailed,
+    /// The smoother flow.
+    Smooth,
+}
+
+impl FlowCandidate {
+    /// The candidate's flow settings for n-D data.
+    pub fn settings(self, n: usize) -> FlowSettings {
+        match self {
+            FlowCandidate::Detailed => FlowSettings::detailed(n),
+            FlowCandidate::Smooth => FlowSettings::smooth(n),
+        }
+    }
+}
+
+impl std::fmt::Display for FlowCandidate {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            FlowCandidate::Detailed => "detailed",
+            FlowCandidate::Smooth => "smooth",
+        })
+    }
+}
+
 /// One candidate's held-out result.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct CandidateScore {
-    /// `detailed` or `smooth`.
-    pub name: String,
+    /// Which candidate.
+    pub name: FlowCandidate,
     /// Its flow settings.
     pub settings: FlowSettings,
     /// Mean held-out DTW distance, world units (`None`: its rollouts failed at the data's rate).
@@ -485,13 +602,41 @@ pub struct Selection {
     pub held_out: Vec<usize>,
     /// Every candidate, with its held-out score.
     pub candidates: Vec<CandidateScore>,
-    /// The name of the chosen candidate.
-    pub chosen: String,
+    /// The chosen candidate.
+    pub chosen: FlowCandidate,
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn phases_are_stored_by_their_names() {
+        for (phase, name) in [
+            (Phase::Lm, "lm"),
+            (Phase::Feasible, "feasible"),
+            (Phase::Step, "step"),
+            (Phase::Metric, "metric"),
+            (Phase::Warp, "warp"),
+            (Phase::Flow, "flow"),
+            (Phase::FlowShooting { start: 2 }, "flow_shooting_2"),
+            (
+                Phase::FlowLevel {
+                    segments: 16,
+                    start: 0,
+                },
+                "flow_16_0",
+            ),
+        ] {
+            assert_eq!(phase.to_string(), name);
+            assert_eq!(name.parse::<Phase>(), Ok(phase));
+            let json = serde_json::to_string(&phase).unwrap();
+            assert_eq!(serde_json::from_str::<Phase>(&json).unwrap(), phase);
+        }
+        for bad in ["", "lbfgs", "flow_x_1", "flow_16", "flow_shooting_"] {
+            assert!(bad.parse::<Phase>().is_err(), "{bad}");
+        }
+    }
 
     #[test]
     fn flow_weights_must_be_non_negative_and_finite() {

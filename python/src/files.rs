@@ -50,21 +50,17 @@ impl Demonstration {
     }
 }
 
-/// The recording demonstration `k` came from, when the record says: its only source, or the entry of a
-/// merged ingest file whose range holds `k`.
+/// The recording demonstration `k` came from, when the record says: its only source, or the recording of the
+/// part of a merged ingest file whose range holds `k`.
 fn source_of(record: &formats::IngestRecord, k: usize) -> Option<serde_json::Value> {
-    if let [only] = record.sources.as_slice() {
-        return serde_json::to_value(only).ok();
-    }
-    let merged = record.summary.get("merged")?.as_array()?;
-    merged.iter().find_map(|entry| {
-        let first = entry.get("first_demo")?.as_u64()? as usize;
-        let count = entry.get("demos")?.as_u64()? as usize;
-        (first..first + count)
-            .contains(&k)
-            .then(|| entry.get("source").cloned())
-            .flatten()
-    })
+    let source = match record.sources.as_slice() {
+        [only] => only,
+        _ => match &record.summary.part_of(k)?.origin {
+            formats::ingest_record::Origin::Recording(source) => source,
+            formats::ingest_record::Origin::DemosFile { .. } => return None,
+        },
+    };
+    serde_json::to_value(source).ok()
 }
 
 /// The demonstrations of a demos.mcap (or of a model.mcap, which carries them).
@@ -135,6 +131,11 @@ pub struct Rollout {
     report: Py<PyAny>,
 }
 
+/// A row of the rollouts table as the JSON object the file stores.
+fn row_json(row: &formats::rollouts_file::RolloutRow) -> PyResult<serde_json::Value> {
+    serde_json::to_value(row).map_err(|e| errors::FileFormatError::new_err(e.to_string()))
+}
+
 fn end_name(end: model::integrate::EndReason) -> Option<String> {
     serde_json::to_value(end)
         .ok()
@@ -170,14 +171,14 @@ impl Rollout {
     }
 
     fn stored(py: Python<'_>, r: StoredRollout, n: usize) -> PyResult<Rollout> {
-        let point = |key: &str| -> Option<Vec<f64>> {
-            let values = r.row.get(key)?.as_array()?;
-            values.iter().map(|c| c.as_f64()).collect()
-        };
-        let start = point("start")
+        let start = (r.row.as_ref().map(|row| row.start.clone()))
             .or_else(|| r.positions.first().map(|p| p[..n].to_vec()))
             .unwrap_or_default();
-        let goal = point("goal").unwrap_or_default();
+        let goal = r
+            .row
+            .as_ref()
+            .map(|row| row.goal.clone())
+            .unwrap_or_default();
         let events: Vec<serde_json::Value> = r
             .events
             .iter()
@@ -199,13 +200,12 @@ impl Rollout {
             position: convert::points_array(py, r.positions.into_iter(), n)?.unbind(),
             start: convert::vector_array(py, start)?.unbind(),
             goal: convert::vector_array(py, goal)?.unbind(),
-            end: r
-                .row
-                .get("end")
-                .and_then(|e| e.as_str())
-                .map(str::to_string),
+            end: r.row.as_ref().and_then(|row| end_name(row.report.end)),
             events: convert::json_to_py(py, &serde_json::Value::Array(events))?.unbind(),
-            report: convert::json_to_py(py, &r.row)?.unbind(),
+            report: match &r.row {
+                Some(row) => convert::json_to_py(py, &row_json(row)?)?.unbind(),
+                None => py.None(),
+            },
             label: r.label,
         })
     }

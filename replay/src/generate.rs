@@ -12,7 +12,7 @@ use model::field::{GoalField, Towards, VectorField, MAX_DIM};
 use model::integrate::{integrate, Method, StepGuard, StopRule, Unguarded};
 use model::Certification;
 use rayon::prelude::*;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
 /// A request that cannot be generated; nothing is generated then.
@@ -76,7 +76,7 @@ pub enum GenerateError {
 }
 
 /// What to generate: rollouts from a set of starts towards one goal, or a task's segments.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum Plan {
     /// One rollout from each start, all towards one goal.
@@ -94,7 +94,7 @@ pub enum Plan {
 }
 
 /// Every setting of a run (recorded verbatim in the output metadata).
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Settings {
     /// What to generate.
     pub plan: Plan,

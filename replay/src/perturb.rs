@@ -7,7 +7,7 @@ use model::integrate::Kick;
 use rand::Rng;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
 /// A `--perturb` text that is not `step=N,max=M`; the message says what is wrong.
@@ -19,7 +19,7 @@ pub struct PerturbError {
 }
 
 /// One scheduled perturbation: after `step` integration steps, a kick of length up to `max`.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct PerturbSpec {
     /// Integration steps before the kick.
     pub step: usize,

@@ -1,86 +1,79 @@
-//! The `cdsp.replay` metadata record of a rollouts file (`docs/contract.md`), written and read through
-//! `formats::record` (every value JSON text), and `cdsp-replay info`'s view of it.
+//! The `cdsp.replay` metadata record of a rollouts file (`docs/contract.md`): [`ReplayRecord`], written and
+//! read through `formats::record` (every value JSON text), and what `cdsp-replay` prints ([`RolloutsInfo`] for
+//! `info`, [`RunSummary`] after a run).
 
 use crate::generate::{Replay, Settings};
 use crate::obstacles::Scene;
-use crate::report::{RolloutReport, Summary};
+use crate::report::Summary;
 use contract::{topics, McapFile, ReadError};
+use formats::rollouts_file::{RolloutRow, RolloutTable};
 use model::lineage::{FileRef, Lineage};
-use model::{Certification, ModelLineage, Provenance};
+use model::{Certification, ModelLineage};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::fmt;
 use std::path::{Path, PathBuf};
 use thiserror::Error;
 
-/// The record as written (`mcap_sink::metadata`).
-#[derive(Serialize)]
-pub struct ReplayRecord<'a> {
+/// The `cdsp.replay` record: where the field came from, every setting of the run, the obstacles, the totals
+/// and a row per rollout. The one type its writer (`mcap_sink`) and its readers (`cdsp-replay info`; the
+/// dimension, frame and rows through [`RolloutTable`], which `formats::rollouts_file` reads) use. A file written
+/// with `--robot` also has a `robot` key (`robot_sink`), which this record leaves aside.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct ReplayRecord {
     /// The version of the tools that wrote it.
-    pub tool_version: &'a str,
+    pub tool_version: String,
     /// The model file the field came from, if any.
-    pub model_path: &'a Option<String>,
+    pub model_path: Option<String>,
     /// SHA-256 of the model file (hex), if any.
-    pub model_sha256: &'a Option<String>,
+    pub model_sha256: Option<String>,
     /// Whether the model's certificate was verified.
     pub certified: bool,
     /// The verified certificate's details, or why it failed.
-    pub certification: &'a Certification,
+    pub certification: Certification,
     /// The model's `cdsp.learn` record, its demonstrations' `cdsp.ingest` record and its provenance.
-    pub lineage: &'a Option<ModelLineage>,
-    /// The model's dimension.
-    pub dim: usize,
-    /// The coordinate frame of the positions.
-    pub frame_id: &'a str,
-    /// Every setting of the run.
-    pub settings: &'a Settings,
-    /// The obstacles, if any.
-    pub scene: &'a Option<Scene>,
-    /// Totals over the rollouts.
-    pub summary: &'a Summary,
-    /// One row per rollout, in rollout order.
-    pub rollouts: Vec<TableRow<'a>>,
-}
-
-/// One rollout in the record's table.
-#[derive(Serialize)]
-pub struct TableRow<'a> {
-    rollout: usize,
-    label: &'a str,
-    arm: Option<&'static str>,
-    start: &'a [f64],
-    goal: &'a [f64],
+    pub lineage: Option<ModelLineage>,
+    /// The dimension, the frame and one row per rollout (keys `dim`, `frame_id`, `rollouts`).
     #[serde(flatten)]
-    report: &'a RolloutReport,
+    pub table: RolloutTable,
+    /// Every setting of the run.
+    pub settings: Settings,
+    /// The obstacles, if any.
+    pub scene: Option<Scene>,
+    /// Totals over the rollouts.
+    pub summary: Summary,
 }
 
-impl<'a> ReplayRecord<'a> {
-    /// The record of `replay` (the robot sink adds its `robot` entry to the map).
-    pub fn of(replay: &'a Replay) -> Self {
+impl ReplayRecord {
+    /// The record of `replay`.
+    pub fn of(replay: &Replay) -> Self {
         let dim = replay.dim;
         let p = &replay.provenance;
+        let rollouts = (replay.rollouts.iter().enumerate())
+            .map(|(k, r)| RolloutRow {
+                rollout: k,
+                label: r.label.clone(),
+                arm: r.arm,
+                start: r.start[..dim].to_vec(),
+                goal: r.goal[..dim].to_vec(),
+                report: r.report.clone(),
+            })
+            .collect();
         ReplayRecord {
-            tool_version: contract::TOOL_VERSION,
-            model_path: &p.model_path,
-            model_sha256: &p.model_sha256,
+            tool_version: contract::TOOL_VERSION.into(),
+            model_path: p.model_path.clone(),
+            model_sha256: p.model_sha256.clone(),
             certified: p.certification.is_certified(),
-            certification: &p.certification,
-            lineage: &p.lineage,
-            dim,
-            frame_id: &replay.frame_id,
-            settings: &replay.settings,
-            scene: &replay.scene,
-            summary: &replay.summary,
-            rollouts: (replay.rollouts.iter().enumerate())
-                .map(|(k, r)| TableRow {
-                    rollout: k,
-                    label: &r.label,
-                    arm: r.arm.map(|a| a.name()),
-                    start: &r.start[..dim],
-                    goal: &r.goal[..dim],
-                    report: &r.report,
-                })
-                .collect(),
+            certification: p.certification.clone(),
+            lineage: p.lineage.clone(),
+            table: RolloutTable {
+                dim,
+                frame_id: replay.frame_id.clone(),
+                rollouts,
+            },
+            settings: replay.settings.clone(),
+            scene: replay.scene.clone(),
+            summary: replay.summary.clone(),
         }
     }
 
@@ -88,22 +81,11 @@ impl<'a> ReplayRecord<'a> {
     pub fn to_map(&self) -> Result<BTreeMap<String, String>, serde_json::Error> {
         formats::record::to_map(self)
     }
-}
 
-/// What `cdsp-replay info` reads back from a record.
-#[derive(Debug, Clone, Deserialize)]
-struct StoredRecord {
-    model_path: Option<String>,
-    model_sha256: Option<String>,
-    certified: bool,
-    settings: serde_json::Value,
-    summary: serde_json::Value,
-    lineage: StoredLineage,
-}
-
-#[derive(Debug, Clone, Deserialize)]
-struct StoredLineage {
-    model_provenance: Provenance,
+    /// The record of a metadata map.
+    pub fn from_map(map: &BTreeMap<String, String>) -> Result<Self, serde_json::Error> {
+        formats::record::from_map(map)
+    }
 }
 
 /// Why `cdsp-replay info` cannot read a rollouts file.
@@ -149,10 +131,10 @@ pub struct RolloutsInfo {
     pub rollouts: String,
     /// Whether the model's certificate was verified when the rollouts were made.
     pub certified: bool,
-    /// The record's `summary`, as stored.
-    pub summary: serde_json::Value,
-    /// The record's `settings`, as stored.
-    pub settings: serde_json::Value,
+    /// The record's `summary`.
+    pub summary: Summary,
+    /// The record's `settings`.
+    pub settings: Settings,
     /// What the rollouts were made from.
     pub lineage: RolloutLineage,
 }
@@ -162,13 +144,16 @@ impl RolloutsInfo {
     pub fn read(path: &Path) -> Result<RolloutsInfo, InfoError> {
         let file = McapFile::open(path)?;
         let map = file.metadata(topics::METADATA_REPLAY, "cdsp-replay")?;
-        let record: StoredRecord =
-            formats::record::from_map(&map).map_err(|e| InfoError::Record {
-                path: path.into(),
-                detail: e.to_string(),
-            })?;
+        let bad = |detail: String| InfoError::Record {
+            path: path.into(),
+            detail,
+        };
+        let record = ReplayRecord::from_map(&map).map_err(|e| bad(e.to_string()))?;
+        let lineage = record
+            .lineage
+            .ok_or_else(|| bad("it names no model (no lineage)".into()))?;
         let model = Lineage::of_model(
-            &record.lineage.model_provenance,
+            &lineage.model_provenance,
             record.model_path.as_deref().unwrap_or("-"),
             record.model_sha256.as_deref().unwrap_or("-"),
         );
@@ -188,16 +173,16 @@ impl RolloutsInfo {
 
 impl fmt::Display for RolloutsInfo {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        let count = |key: &str| self.summary[key].as_u64().unwrap_or(0);
+        let s = &self.summary;
         writeln!(
             f,
             "rollouts {}: {}/{} converged, {} stuck, {} diverged, {} penetrating{}",
             self.rollouts,
-            count("converged"),
-            count("rollouts"),
-            count("stuck"),
-            count("diverged"),
-            count("penetrating"),
+            s.converged,
+            s.rollouts,
+            s.stuck,
+            s.diverged,
+            s.penetrating,
             if self.certified {
                 ""
             } else {

@@ -2,33 +2,11 @@
 //! path length, stuck — computed from the generated samples, so every sink reports the same numbers.
 
 use crate::obstacles::{clearance, Obstacle};
+/// What happened to one rollout: a row of the rollouts file's table, so the type is `cdsp-formats`'s.
+pub use formats::rollouts_file::RolloutReport;
 use model::field::MAX_DIM;
 use model::integrate::EndReason;
-use serde::Serialize;
-
-/// What happened to one rollout.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct RolloutReport {
-    /// Why the integration stopped.
-    pub end: EndReason,
-    /// It stopped within the goal tolerance.
-    pub converged: bool,
-    /// Distance from the goal at the last sample.
-    pub final_error: f64,
-    /// First time within the goal tolerance (seconds since the rollout's start).
-    pub time_to_goal_s: Option<f64>,
-    /// Length of the polyline through the samples, in the model's units.
-    pub path_length: f64,
-    /// Smallest distance to any obstacle surface over the samples (`None` without obstacles).
-    pub min_clearance: Option<f64>,
-    /// A sample lay inside an obstacle.
-    pub penetrated: bool,
-    /// Not converged and not moving: blocked by the step guard, or it covered less than the goal
-    /// tolerance over the last tenth of the time limit (a spurious equilibrium, e.g. a potential's saddle).
-    pub stuck: bool,
-    /// Number of samples.
-    pub samples: usize,
-}
+use serde::{Deserialize, Serialize};
 
 fn dist(a: &[f64; MAX_DIM], b: &[f64; MAX_DIM]) -> f64 {
     a.iter()
@@ -86,7 +64,7 @@ pub fn assess(
 }
 
 /// Totals over all rollouts.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Summary {
     /// Number of rollouts.
     pub rollouts: usize,

@@ -5,7 +5,7 @@ use model::field::MAX_DIM;
 use rand::Rng;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use thiserror::Error;
 
@@ -129,7 +129,7 @@ pub fn parse_numbers(s: &str, what: &str) -> Result<Vec<f64>, ParseError> {
 pub const MAX_STARTS: usize = 100_000;
 
 /// How the starts are chosen (also recorded in the output's settings).
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum StartSpec {
     /// Each demonstration's first sample (`demos`, the default).
@@ -209,7 +209,7 @@ impl std::str::FromStr for StartSpec {
 }
 
 /// An axis-aligned box (used for random and grid starts and for the goal workspace).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Aabb {
     /// The lower corner (only the first `dim` coordinates count).
     pub min: [f64; MAX_DIM],

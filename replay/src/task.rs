@@ -66,25 +66,8 @@ pub enum TaskError {
     },
 }
 
-/// Which arm a segment moves.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Arm {
-    /// The left arm (`left`).
-    Left,
-    /// The right arm (`right`).
-    Right,
-}
-
-impl Arm {
-    /// The name used in task files and messages: `left` or `right`.
-    pub fn name(self) -> &'static str {
-        match self {
-            Arm::Left => "left",
-            Arm::Right => "right",
-        }
-    }
-}
+/// Which arm a segment moves (stored in the rows of the rollouts file, so the type is `cdsp-formats`'s).
+pub use formats::rollouts_file::Arm;
 
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -123,7 +106,7 @@ struct SegmentEntry {
 }
 
 /// One reaching motion of a task.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Segment {
     /// The segment's name (used as the rollout's label).
     pub name: String,
@@ -143,7 +126,7 @@ pub struct Segment {
 }
 
 /// A parsed task.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Task {
     /// The file's `name`, or else its file stem.
     pub name: String,

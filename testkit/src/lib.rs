@@ -229,3 +229,43 @@ fn build_tools_now() -> PathBuf {
     }
     profile_dir
 }
+
+/// A `cdsp.ingest` record for demonstrations made in memory by a test or a benchmark, which no recording was
+/// ingested into: no sources, ingest's default settings for `dim`, and a report of nothing (what such a record
+/// says is not what the test is about; a demos file read from disk carries the real one).
+pub fn placeholder_ingest_record(joint: &str, frame_id: &str, dim: usize) -> formats::IngestRecord {
+    use formats::ingest_record::report::{Report, SampleCounts, Segmentation, Spread, UserChoice};
+    use formats::ingest_record::Settings;
+    formats::IngestRecord {
+        tool_version: "test".into(),
+        sources: Vec::new(),
+        joint: joint.into(),
+        user: None,
+        frame_id: frame_id.into(),
+        dim,
+        settings: formats::IngestSettings {
+            pipeline: Settings::defaults_for(dim),
+            topic: None,
+            skeleton: false,
+        },
+        summary: formats::IngestSummary::Recording(Report {
+            joint: joint.into(),
+            user: None,
+            user_choice: UserChoice::SinglePersonSource,
+            frame_id: frame_id.into(),
+            dim,
+            recording_start_ns: 0,
+            segmentation: Segmentation::OnePerEpisode,
+            samples: SampleCounts::default(),
+            demos: Vec::new(),
+            dropped: Vec::new(),
+            gaps: Vec::new(),
+            goal: [0.0; 3],
+            spread: Spread {
+                count: 0,
+                max: 0.0,
+                rms: 0.0,
+            },
+        }),
+    }
+}

@@ -4,7 +4,7 @@
 
 use super::report::{DropReason, DroppedSegment, Segmentation};
 use super::tracking::Piece;
-use super::{derivative, segment, PipelineError, Settings, Smoothing, Window};
+use super::{derivative, savgol, segment, PipelineError, Settings, Smoothing, Window};
 use nalgebra::Vector3;
 use std::ops::Range;
 
@@ -75,10 +75,11 @@ pub(super) fn smooth(
         .into_iter()
         .map(|piece| {
             let times_s = piece.times_s(origin_ns);
-            let positions = if piece.samples() >= min_samples {
-                smoothing.apply(&times_s, &piece.positions)
-            } else {
-                piece.positions.clone()
+            let positions = match smoothing {
+                Smoothing::SavitzkyGolay(sg) if piece.samples() >= min_samples => {
+                    savgol::smooth(sg, &times_s, &piece.positions)
+                }
+                _ => piece.positions.clone(),
             };
             Smoothed {
                 piece,

@@ -24,125 +24,18 @@ pub mod tracking;
 pub use error::PipelineError;
 pub use report::{
     DemoSummary, DropReason, Dropped, DroppedSegment, Gap, GapCause, Report, SampleCounts,
-    Segmentation, Spread,
+    Segmentation, Spread, UserChoice,
 };
+// What the pipeline is run with is stored in the `cdsp.ingest` record, whose readers are below the stages:
+// the settings' types are `formats::ingest_record::settings`'s.
+pub use formats::ingest_record::settings::{Settings, Smoothing};
 pub use savgol::SavitzkyGolay;
 pub use segment::{RestThresholds, Window};
 
 use crate::{Demonstration, NaturalSegmentation, Recording};
 use cut::{Cut, MinSamples, Smoothed};
 use nalgebra::Vector3;
-use serde::{Deserialize, Serialize};
-use std::fmt;
-use std::str::FromStr;
 use tracking::{Limits, Piece};
-
-/// How positions are smoothed before differentiation.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(tag = "kind", rename_all = "snake_case")]
-pub enum Smoothing {
-    /// The raw positions are differentiated.
-    None,
-    /// A Savitzky–Golay filter over the sample times ([`SavitzkyGolay`]).
-    SavitzkyGolay {
-        /// Samples in the window (odd).
-        window: usize,
-        /// Degree of the local polynomial.
-        order: usize,
-    },
-}
-
-impl Smoothing {
-    /// The fewest samples a demonstration may have: the smoothing window, and at least the three
-    /// samples a second-order difference needs.
-    pub fn min_samples(&self) -> usize {
-        match self {
-            Self::None => 3,
-            Self::SavitzkyGolay { window, .. } => (*window).max(3),
-        }
-    }
-
-    fn apply(&self, times_s: &[f64], x: &[Vector3<f64>]) -> Vec<Vector3<f64>> {
-        match *self {
-            Self::None => x.to_vec(),
-            Self::SavitzkyGolay { window, order } => {
-                SavitzkyGolay { window, order }.apply(times_s, x)
-            }
-        }
-    }
-}
-
-impl fmt::Display for Smoothing {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            Self::None => write!(f, "none"),
-            Self::SavitzkyGolay { window, order } => write!(f, "{window},{order}"),
-        }
-    }
-}
-
-impl FromStr for Smoothing {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
-        if s.trim().eq_ignore_ascii_case("none") {
-            return Ok(Self::None);
-        }
-        let sg: SavitzkyGolay = s.parse()?;
-        Ok(Self::SavitzkyGolay {
-            window: sg.window,
-            order: sg.order,
-        })
-    }
-}
-
-/// Every setting of the pipeline; stored verbatim in the `cdsp.ingest` record.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct Settings {
-    /// `None`: `right_hand`, or the only joint of a single-joint recording.
-    pub joint: Option<String>,
-    /// `None`: the only user, or the one tracked longest.
-    pub user: Option<String>,
-    /// How positions are smoothed before differentiation.
-    pub smoothing: Smoothing,
-    /// Fastest believable joint speed in position units per second; `None` disables jump detection.
-    pub max_speed: Option<f64>,
-    /// Longest hole without a tracked sample a demonstration may span, in seconds.
-    pub max_gap_s: f64,
-    /// An exact `(0, 0, 0)` is a lost joint (Kinect trackers), not a position.
-    pub zero_is_untracked: bool,
-    /// Explicit windows; empty means the recording's natural segmentation (rest to rest, or one
-    /// demonstration per episode).
-    pub windows: Vec<Window>,
-    /// The speeds that tell rest from motion in rest-to-rest segmentation.
-    pub rest: RestThresholds,
-    /// End points within this distance of the goal cluster's centre count as reaching the goal.
-    pub goal_radius: f64,
-    /// Keep motions that do not end at the goal.
-    pub keep_all: bool,
-}
-
-impl Settings {
-    /// Defaults for data of dimension `dim`. 3-D data is skeleton tracking in metres: physical limits
-    /// (5 m/s is faster than any arm moves) and zero means lost. 2-D benchmarks (LASA) are in their own
-    /// units and end exactly at the origin: no speed limit, zero is a position.
-    pub fn defaults_for(dim: usize) -> Self {
-        Self {
-            joint: None,
-            user: None,
-            smoothing: Smoothing::SavitzkyGolay {
-                window: 9,
-                order: 3,
-            },
-            max_speed: (dim == 3).then_some(5.0),
-            max_gap_s: 0.1,
-            zero_is_untracked: dim == 3,
-            windows: Vec::new(),
-            rest: RestThresholds::default(),
-            goal_radius: 0.1,
-            keep_all: false,
-        }
-    }
-}
 
 /// The demonstrations and how they were obtained.
 #[derive(Debug, Clone, PartialEq)]

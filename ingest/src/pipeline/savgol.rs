@@ -9,98 +9,41 @@
 
 use nalgebra::{DMatrix, Vector3};
 use rayon::prelude::*;
-use serde::{Deserialize, Serialize};
-use std::fmt;
-use std::str::FromStr;
 
-/// Highest polynomial order accepted (powers of the scaled time stay well conditioned up to here).
-pub const MAX_ORDER: usize = 8;
+pub use formats::ingest_record::settings::{SavitzkyGolay, MAX_ORDER};
 
-/// A Savitzky–Golay window: `window` samples (odd, at least 3), polynomial degree `order < window`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-pub struct SavitzkyGolay {
-    /// Samples in the window.
-    pub window: usize,
-    /// Degree of the fitted polynomial.
-    pub order: usize,
-}
-
-impl SavitzkyGolay {
-    /// Checks the window: odd (so it centres on a sample), at least 3, and longer than the degree
-    /// (otherwise the fit interpolates and smooths nothing).
-    pub fn new(window: usize, order: usize) -> Result<Self, String> {
-        if window < 3 || window.is_multiple_of(2) {
-            return Err(format!(
-                "smoothing window must be an odd number of samples >= 3, got {window}"
-            ));
-        }
-        if order > MAX_ORDER {
-            return Err(format!(
-                "smoothing order {order} is above {MAX_ORDER}: such polynomials follow the noise and are numerically ill-conditioned"
-            ));
-        }
-        if order >= window {
-            return Err(format!(
-                "smoothing order {order} must be less than the window {window}"
-            ));
-        }
-        Ok(Self { window, order })
+/// Smooths `values` sampled at strictly increasing `times_s` with the window `sg`; needs at least
+/// `sg.window` samples (the caller checks, see [`super::Smoothing::min_samples`]).
+pub fn smooth(sg: &SavitzkyGolay, times_s: &[f64], values: &[Vector3<f64>]) -> Vec<Vector3<f64>> {
+    let n = values.len();
+    debug_assert_eq!(times_s.len(), n);
+    if n < sg.window {
+        return values.to_vec();
     }
-
-    /// Smooths `values` sampled at strictly increasing `times_s`; needs at least `window` samples
-    /// (the caller checks, see [`super::Smoothing::min_samples`]).
-    pub fn apply(&self, times_s: &[f64], values: &[Vector3<f64>]) -> Vec<Vector3<f64>> {
-        let n = values.len();
-        debug_assert_eq!(times_s.len(), n);
-        if n < self.window {
-            return values.to_vec();
-        }
-        let half = self.window / 2;
-        let cols = self.order + 1;
-        // One least-squares fit per sample: the pipeline's largest cost on a long track, split over
-        // the cores (collected in order, so the result does not depend on how).
-        (0..n)
-            .into_par_iter()
-            .map(|i| {
-                let start = i.saturating_sub(half).min(n - self.window);
-                let idx = start..start + self.window;
-                let tc = times_s[i];
-                // Scale time to about [-1, 1] over the window so the Vandermonde matrix stays well conditioned.
-                let scale = 0.5 * (times_s[idx.end - 1] - times_s[idx.start]);
-                let a = DMatrix::from_fn(self.window, cols, |r, c| {
-                    ((times_s[start + r] - tc) / scale).powi(c as i32)
-                });
-                let y = DMatrix::from_fn(self.window, 3, |r, c| values[start + r][c]);
-                // The fitted polynomial evaluated at tc is its constant coefficient.
-                let coeffs = a
-                    .svd(true, true)
-                    .solve(&y, 1e-12)
-                    .unwrap_or_else(|_| DMatrix::zeros(cols, 3));
-                Vector3::new(coeffs[(0, 0)], coeffs[(0, 1)], coeffs[(0, 2)])
-            })
-            .collect()
-    }
-}
-
-impl fmt::Display for SavitzkyGolay {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "{},{}", self.window, self.order)
-    }
-}
-
-impl FromStr for SavitzkyGolay {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
-        let (w, o) = s
-            .split_once(',')
-            .ok_or_else(|| format!("expected WINDOW,ORDER (e.g. 9,3), got {s:?}"))?;
-        let parse = |x: &str, what: &str| {
-            x.trim()
-                .parse::<usize>()
-                .map_err(|_| format!("{what} {x:?} is not a whole number"))
-        };
-        Self::new(parse(w, "window")?, parse(o, "order")?)
-    }
+    let half = sg.window / 2;
+    let cols = sg.order + 1;
+    // One least-squares fit per sample: the pipeline's largest cost on a long track, split over
+    // the cores (collected in order, so the result does not depend on how).
+    (0..n)
+        .into_par_iter()
+        .map(|i| {
+            let start = i.saturating_sub(half).min(n - sg.window);
+            let idx = start..start + sg.window;
+            let tc = times_s[i];
+            // Scale time to about [-1, 1] over the window so the Vandermonde matrix stays well conditioned.
+            let scale = 0.5 * (times_s[idx.end - 1] - times_s[idx.start]);
+            let a = DMatrix::from_fn(sg.window, cols, |r, c| {
+                ((times_s[start + r] - tc) / scale).powi(c as i32)
+            });
+            let y = DMatrix::from_fn(sg.window, 3, |r, c| values[start + r][c]);
+            // The fitted polynomial evaluated at tc is its constant coefficient.
+            let coeffs = a
+                .svd(true, true)
+                .solve(&y, 1e-12)
+                .unwrap_or_else(|_| DMatrix::zeros(cols, 3));
+            Vector3::new(coeffs[(0, 0)], coeffs[(0, 1)], coeffs[(0, 2)])
+        })
+        .collect()
 }
 
 #[cfg(test)]
@@ -132,7 +75,7 @@ mod tests {
             )
         };
         let values: Vec<_> = times.iter().map(|&t| cubic(t)).collect();
-        let smoothed = SavitzkyGolay::new(9, 3).unwrap().apply(&times, &values);
+        let smoothed = smooth(&SavitzkyGolay::new(9, 3).unwrap(), &times, &values);
         for (i, (s, v)) in smoothed.iter().zip(&values).enumerate() {
             assert!((s - v).norm() < 1e-10, "sample {i}: {s:?} vs {v:?}");
         }
@@ -146,7 +89,7 @@ mod tests {
             .iter()
             .map(|&t| Vector3::new(t.powi(4) * 50.0, 0.0, 0.0))
             .collect();
-        let smoothed = SavitzkyGolay::new(9, 3).unwrap().apply(&times, &values);
+        let smoothed = smooth(&SavitzkyGolay::new(9, 3).unwrap(), &times, &values);
         let worst = smoothed
             .iter()
             .zip(&values)
@@ -163,7 +106,7 @@ mod tests {
         let unit = |k: usize| {
             let mut v = [Vector3::zeros(); 5];
             v[k].x = 1.0;
-            SavitzkyGolay::new(5, 2).unwrap().apply(&times, &v)[2].x
+            smooth(&SavitzkyGolay::new(5, 2).unwrap(), &times, &v)[2].x
         };
         let expected = [-3.0, 12.0, 17.0, 12.0, -3.0].map(|c| c / 35.0);
         for (k, e) in expected.iter().enumerate() {
@@ -173,27 +116,5 @@ mod tests {
                 unit(k)
             );
         }
-    }
-
-    #[test]
-    fn parses_and_validates_settings() {
-        assert_eq!(
-            "9,3".parse::<SavitzkyGolay>().unwrap(),
-            SavitzkyGolay {
-                window: 9,
-                order: 3
-            }
-        );
-        assert!("8,3".parse::<SavitzkyGolay>().unwrap_err().contains("odd"));
-        assert!("5,5"
-            .parse::<SavitzkyGolay>()
-            .unwrap_err()
-            .contains("less than"));
-        assert!("9".parse::<SavitzkyGolay>().is_err());
-        assert!("31,9"
-            .parse::<SavitzkyGolay>()
-            .unwrap_err()
-            .contains("above 8"));
-        assert!("9,x".parse::<SavitzkyGolay>().is_err());
     }
 }

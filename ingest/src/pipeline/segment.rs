@@ -7,32 +7,9 @@
 //! as is one shorter than `min_duration_s`.
 
 use super::report::DropReason;
+pub use formats::ingest_record::settings::{RestThresholds, Window};
 use nalgebra::Vector3;
-use serde::{Deserialize, Serialize};
-use std::fmt;
 use std::ops::Range;
-use std::str::FromStr;
-
-/// Speeds (position units per second) and the minimum duration of rest-to-rest segmentation.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct RestThresholds {
-    /// Below this the joint is at rest; a motion ends at the first sample below it.
-    pub rest_speed: f64,
-    /// A motion must reach this speed; must be at least `rest_speed`.
-    pub move_speed: f64,
-    /// Shorter motions are dropped as twitches, in seconds.
-    pub min_duration_s: f64,
-}
-
-impl Default for RestThresholds {
-    fn default() -> Self {
-        Self {
-            rest_speed: 0.05,
-            move_speed: 0.2,
-            min_duration_s: 0.3,
-        }
-    }
-}
 
 /// A motion found in a piece: its sample range, and why it is dropped, if it is.
 #[derive(Debug, Clone, PartialEq)]
@@ -83,54 +60,6 @@ pub fn rest_to_rest(
     motions
 }
 
-/// An explicit `--segment` window in seconds since the recording's first sample, both ends included.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct Window {
-    /// Start, seconds.
-    pub start_s: f64,
-    /// End, seconds.
-    pub end_s: f64,
-}
-
-impl Window {
-    /// The index range of the samples of `times_s` inside the window.
-    pub fn range(&self, times_s: &[f64]) -> Range<usize> {
-        let a = times_s.partition_point(|&t| t < self.start_s);
-        let b = times_s.partition_point(|&t| t <= self.end_s);
-        a..b.max(a)
-    }
-}
-
-impl fmt::Display for Window {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "{}:{}", self.start_s, self.end_s)
-    }
-}
-
-impl FromStr for Window {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
-        let (a, b) = s
-            .split_once(':')
-            .ok_or_else(|| format!("expected T0:T1 in seconds (e.g. 2.5:4), got {s:?}"))?;
-        let parse = |x: &str| {
-            x.trim()
-                .parse::<f64>()
-                .ok()
-                .filter(|v| v.is_finite() && *v >= 0.0)
-                .ok_or_else(|| format!("{x:?} is not a time in seconds >= 0"))
-        };
-        let w = Window {
-            start_s: parse(a)?,
-            end_s: parse(b)?,
-        };
-        if w.end_s <= w.start_s {
-            return Err(format!("window {s:?} ends before it starts"));
-        }
-        Ok(w)
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -179,22 +108,5 @@ mod tests {
             rest_to_rest(&t[3..], &moving_at_start, &RestThresholds::default())[0].dropped,
             Some(DropReason::StartsInMotion)
         );
-    }
-
-    #[test]
-    fn windows_parse_and_select() {
-        let w: Window = "0.15:0.4".parse().unwrap();
-        assert_eq!(w.range(&[0.0, 0.1, 0.2, 0.3, 0.4, 0.5]), 2..5);
-        assert_eq!(
-            Window {
-                start_s: 2.0,
-                end_s: 3.0
-            }
-            .range(&[0.0, 1.0]),
-            2..2
-        );
-        assert!("3:2".parse::<Window>().is_err());
-        assert!("a:2".parse::<Window>().is_err());
-        assert!("2".parse::<Window>().is_err());
     }
 }

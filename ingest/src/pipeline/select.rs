@@ -7,6 +7,7 @@
 //! the most tracked samples (ties to the lowest user name), and the report says so — Kinect trackers
 //! assign new user numbers to passers-by, who are rarely the demonstrator.
 
+use super::report::{TrackedUser, UserChoice};
 use super::tracking::tracked;
 use super::PipelineError;
 use crate::{Recording, Track};
@@ -21,7 +22,7 @@ pub struct Selection<'a> {
     /// The chosen person; `None` for single-person sources.
     pub user: Option<String>,
     /// How the user was chosen, for the report.
-    pub how: String,
+    pub how: UserChoice,
 }
 
 /// The joint learnt from when none is named: reaching is demonstrated with the right hand.
@@ -67,11 +68,11 @@ pub fn select<'a>(
                     available: users.into_iter().map(String::from).collect(),
                 });
             }
-            (Some(u.to_string()), "given".to_string())
+            (Some(u.to_string()), UserChoice::Given)
         }
         None => match users.as_slice() {
-            [] => (None, "single-person source".to_string()),
-            [only] => (Some(only.to_string()), "the only user".to_string()),
+            [] => (None, UserChoice::SinglePersonSource),
+            [only] => (Some(only.to_string()), UserChoice::OnlyUser),
             many => {
                 let tracked_samples = |u: &str| -> usize {
                     of_joint
@@ -94,18 +95,14 @@ pub fn select<'a>(
                     .max_by_key(|(_, n)| *n)
                     .map(|(u, _)| *u)
                     .unwrap_or(many[0]);
-                let listing = counts
+                let users = counts
                     .iter()
-                    .map(|(u, n)| format!("{u}: {n}"))
-                    .collect::<Vec<_>>()
-                    .join(", ");
-                (
-                    Some(best.to_string()),
-                    format!(
-                        "tracked longest of {} users (tracked samples {listing})",
-                        many.len()
-                    ),
-                )
+                    .map(|&(user, tracked)| TrackedUser {
+                        user: user.to_string(),
+                        tracked,
+                    })
+                    .collect();
+                (Some(best.to_string()), UserChoice::TrackedLongest { users })
             }
         },
     };

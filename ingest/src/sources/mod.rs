@@ -13,6 +13,8 @@ pub mod rosbag2;
 pub mod tf;
 
 use crate::recording::{Recording, SampleStore};
+/// The formats cdsp reads: what [`detect`] finds is what the readers write into the provenance.
+pub use formats::Format;
 use std::path::{Path, PathBuf};
 use thiserror::Error;
 
@@ -76,25 +78,6 @@ pub enum SourceError {
     },
 }
 
-/// The formats cdsp reads.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Format {
-    /// A ROS 1 bag (`#ROSBAG V2.0`).
-    Ros1Bag,
-    /// A rosbag2 bag in MCAP storage.
-    Rosbag2Mcap,
-    /// A rosbag2 bag in sqlite3 (`.db3`) storage.
-    Rosbag2Sqlite,
-    /// A Kinect v2 skeleton CSV export.
-    KinectCsv,
-    /// An Azure Kinect body-tracking JSON export.
-    AzureKinectJson,
-    /// An NTU RGB+D `.skeleton` file.
-    NtuSkeleton,
-    /// A LASA handwriting dataset `.mat` file (MATLAB level 5).
-    LasaMat,
-}
-
 /// Detects the format from the first bytes and the extension.
 pub fn detect(path: &Path) -> Result<Format, SourceError> {
     use std::io::Read;
@@ -121,12 +104,12 @@ pub fn detect(path: &Path) -> Result<Format, SourceError> {
     } else if head.starts_with(b"\x89MCAP0\r\n") {
         Format::Rosbag2Mcap
     } else if head.starts_with(b"SQLite format 3\0") {
-        Format::Rosbag2Sqlite
+        Format::Rosbag2Sqlite3
     } else if head.starts_with(b"MATLAB 5.0 MAT-file") {
         Format::LasaMat
     } else {
         match ext.as_str() {
-            "csv" => Format::KinectCsv,
+            "csv" => Format::KinectV2Csv,
             "json" => Format::AzureKinectJson,
             "skeleton" => Format::NtuSkeleton,
             // MAT-files without a level-5 text header (7.3, level 4) go to the MAT reader, which says why it refuses them.
@@ -182,7 +165,7 @@ pub fn open_into<S: SampleStore>(
     // Skeleton exports and .mat files have no topics; a topic given for one is a mistake, not a no-op.
     let is_bag = matches!(
         format,
-        Format::Ros1Bag | Format::Rosbag2Mcap | Format::Rosbag2Sqlite
+        Format::Ros1Bag | Format::Rosbag2Mcap | Format::Rosbag2Sqlite3
     );
     if let (Some(topic), false) = (&options.topic, is_bag) {
         return Err(SourceError::Unsupported {
@@ -193,12 +176,12 @@ pub fn open_into<S: SampleStore>(
         });
     }
     match format {
-        Format::KinectCsv => kinect_csv::read(path).map(Recording::into_store),
+        Format::KinectV2Csv => kinect_csv::read(path).map(Recording::into_store),
         Format::AzureKinectJson => azure_json::read(path).map(Recording::into_store),
         Format::NtuSkeleton => ntu_skeleton::read(path).map(Recording::into_store),
         Format::LasaMat => lasa_mat::read(path).map(Recording::into_store),
         Format::Ros1Bag => ros1::open(path, options),
         Format::Rosbag2Mcap => rosbag2::open_mcap(path, options),
-        Format::Rosbag2Sqlite => rosbag2::open_sqlite(path, options),
+        Format::Rosbag2Sqlite3 => rosbag2::open_sqlite(path, options),
     }
 }

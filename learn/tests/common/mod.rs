@@ -1,7 +1,7 @@
 //! Demonstrations shared by the flow and warp tests: 2-D reaches that curl around the goal.
 #![allow(dead_code)] // each test binary uses its own part
 
-use formats::{DemoSet, Demonstration, IngestRecord};
+use formats::{DemoSet, Demonstration};
 use learn::fit::{Family, FitSettings};
 use learn::Model;
 use nalgebra::Vector3;
@@ -50,16 +50,7 @@ pub fn spirals(count: usize, samples: usize) -> Vec<Demonstration> {
 pub fn demo_set(count: usize) -> DemoSet {
     DemoSet {
         demos: spirals(count, 300),
-        record: IngestRecord {
-            tool_version: contract::TOOL_VERSION.into(),
-            sources: vec![],
-            joint: String::new(),
-            user: None,
-            frame_id: "world".into(),
-            dim: 2,
-            settings: serde_json::Value::Null,
-            summary: serde_json::Value::Null,
-        },
+        record: testkit::placeholder_ingest_record("", "world", 2),
         file_sha256: None,
     }
 }

@@ -10,7 +10,7 @@ pub mod shape;
 use model::field::{VectorField, MAX_DIM};
 use model::integrate::StepGuard;
 pub use scene::{Scene, SceneError};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 pub use shape::{Body, Shape};
 
 /// The potential's default strength `eta`: the paper's (Experiment 5).
@@ -19,7 +19,7 @@ pub const DEFAULT_ETA: f64 = 0.01;
 pub const DEFAULT_INFLUENCE: f64 = 0.1;
 
 /// How obstacles change the field.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "method", rename_all = "snake_case")]
 pub enum AvoidanceMethod {
     /// `x_dot = f(x) - sum_i grad V_i(x)`, `V_i = eta/2 (1/d_i - 1/D_i)^2` within `D_i` (docs/replay.md, "Scene files").
@@ -34,8 +34,10 @@ pub enum AvoidanceMethod {
     },
 }
 
-/// One obstacle of a scene.
-#[derive(Debug, Clone, Serialize)]
+/// One obstacle of a scene. A stored one (in a rollouts file's record) reads back without its scene file
+/// line, which only messages use.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(from = "StoredObstacle")]
 pub struct Obstacle {
     /// The scene file's `name`, or `<kind><k>` (e.g. `sphere0`) without one.
     pub name: String,
@@ -49,6 +51,26 @@ pub struct Obstacle {
     /// The shape ready for distance queries.
     #[serde(skip)]
     pub body: Body,
+}
+
+/// What a record stores of an [`Obstacle`]; its body is made again from the shape.
+#[derive(Deserialize)]
+struct StoredObstacle {
+    name: String,
+    shape: Shape,
+    influence: f64,
+}
+
+impl From<StoredObstacle> for Obstacle {
+    fn from(o: StoredObstacle) -> Self {
+        Obstacle {
+            name: o.name,
+            body: Body::new(o.shape.clone()),
+            shape: o.shape,
+            influence: o.influence,
+            line: 0,
+        }
+    }
 }
 
 /// Distance from `x` to the nearest obstacle surface (negative inside one), or +inf without obstacles.

@@ -111,7 +111,7 @@ struct ObstacleEntry {
 }
 
 /// The obstacles and the method that avoids them.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Scene {
     /// How the obstacles change the field, with its parameters.
     pub method: AvoidanceMethod,

@@ -1,6 +1,6 @@
 //! `cdsp-ingest`: a recording (ROS bag, skeleton export, LASA .mat) in, `demos.mcap` out.
-//! A thin CLI over the library: `sources::open` → `pipeline::run` → `write_demos`; `args` parses the
-//! command line, `job` runs one recording, this file the three modes.
+//! A thin CLI over the library: `args` parses the command line; this file runs the three modes (one file, one
+//! file per recording, one merged file) with `ingest::job` and prints `ingest::summary`'s reports.
 // The doc comments of a CLI are its --help text (clap), written for a terminal, not rustdoc.
 #![allow(
     rustdoc::broken_intra_doc_links,
@@ -9,23 +9,22 @@
 )]
 
 mod args;
-mod job;
 
-use anyhow::{bail, Context, Result};
+use anyhow::{anyhow, bail, Context, Result};
 use args::{Cli, Mode};
 use clap::Parser;
-use contract::{AtomicOutput, Ros2McapWriter};
-use ingest::batch;
+use cli::progress::ProgressBar;
+use contract::AtomicOutput;
+use ingest::job::{self, Ingested, Job, JobError};
 use ingest::listing::{Listing, TrackSummary};
-use ingest::sources;
-use job::{
-    batch_bar, failure, ingest_into, ingest_one, merged_record, nothing_left, print_merged, read,
-    thread_pool, Ingested,
-};
+use ingest::pipeline::Dropped;
+use ingest::summary::{self, FileOutcome, Merged, NothingLeft, PerInput, Single};
+use ingest::{batch, sources};
 use rayon::prelude::*;
-use serde_json::json;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+use std::sync::mpsc::RecvTimeoutError;
+use std::time::{Duration, Instant};
 
 // Reading a bag allocates and frees each piece's samples on worker threads; glibc's allocator hands
 // such memory back to the kernel and faults it in again, window after window.
@@ -43,32 +42,39 @@ fn run(cli: &Cli) -> Result<ExitCode> {
         let [input] = cli.inputs.as_slice() else {
             bail!("--list shows one recording; give just one");
         };
-        let recording = read::<TrackSummary>(input, &cli.source_options())?;
+        let recording = reading(input, || {
+            job::read::<TrackSummary>(input, &cli.source_options())
+        })?;
         let listing = Listing::of(input, &recording);
         cli::print(cli.json, &serde_json::to_value(&listing)?, &listing)?;
         return Ok(ExitCode::SUCCESS);
     }
+    let settings = |dim| cli.settings(dim).map_err(|e| cli::error_text(&e));
+    let job = |batch| Job {
+        source: cli.source_options(),
+        joint: cli.joint.clone(),
+        skeleton: cli.skeleton,
+        settings: &settings,
+        batch,
+    };
     match cli.mode()? {
-        Mode::Single { input, output } => single(cli, &input, &output).map(|()| ExitCode::SUCCESS),
-        Mode::PerInput { dir } => per_input(cli, &dir),
-        Mode::Merge { output } => merge(cli, &output).map(|()| ExitCode::SUCCESS),
+        Mode::Single { input, output } => {
+            single(cli, &job(false), &input, &output).map(|()| ExitCode::SUCCESS)
+        }
+        Mode::PerInput { dir } => per_input(cli, &job(true), &dir),
+        Mode::Merge { output } => merge(cli, &job(true), &output).map(|()| ExitCode::SUCCESS),
     }
 }
 
-fn single(cli: &Cli, input: &Path, output_path: &Path) -> Result<()> {
+fn single(cli: &Cli, job: &Job, input: &Path, output_path: &Path) -> Result<()> {
     // Refuse a bad output before the (possibly long) read; a rosbag2 directory's storage file is an input too.
     let content = sources::content_file(input)?;
     let run = contract::RunOutputs::hold();
     let output = AtomicOutput::create(output_path, &[input, content.as_path()])?;
     let with_viewer = cli.viewer.target().is_some();
-    let (item, demos) = ingest_into(
-        cli,
-        input,
-        &content,
-        cli.skeleton || with_viewer,
-        true,
-        output,
-    )
+    let (item, demos) = reading(input, || {
+        job.ingest_into(input, &content, cli.skeleton || with_viewer, output)
+    })
     .map_err(|e| nothing_left(cli, input, e))?;
     // Opened once the input is hashed: the recording's id follows its contents (reading is quick).
     let layout = viewer_blueprints::Layout::Ingest;
@@ -76,7 +82,7 @@ fn single(cli: &Cli, input: &Path, output_path: &Path) -> Result<()> {
     let viewer = cli
         .viewer
         .open(layout, &name, &[input, content.as_path(), output_path])?;
-    item.finish(cli, demos)?;
+    item.finish(job, demos)?;
     let outcome = &item.outcome;
     if let Some(viewer) = viewer {
         let recording = item.recording.as_ref().expect("kept for the viewer");
@@ -91,36 +97,53 @@ fn single(cli: &Cli, input: &Path, output_path: &Path) -> Result<()> {
         outcome.demos.len(),
         output_path.display()
     );
+    let summary = Single {
+        output: output_path,
+        item: &item,
+    };
+    cli::print(cli.json, &summary.json(), &summary)
+}
 
+/// A recording that gave no demonstration may have been cut into thousands of segments; the error
+/// summarises them. With --json every one is printed on stdout, beside the error; without, the message says
+/// so.
+fn nothing_left(cli: &Cli, input: &Path, e: JobError) -> anyhow::Error {
+    let e = anyhow::Error::new(e);
+    let Some(dropped) = e.downcast_ref::<JobError>().and_then(JobError::dropped) else {
+        return e;
+    };
+    let error = cli::error_text(&e);
     if cli.json {
-        let summary = json!({ "output": output_path.display().to_string(), "source": item.source, "report": outcome.report });
-        println!("{}", serde_json::to_string_pretty(&summary)?);
+        let failed = NothingLeft {
+            input,
+            error,
+            dropped,
+        };
+        match cli::print(true, &failed.json(), &failed) {
+            Ok(()) => e,
+            Err(printing) => printing,
+        }
+    } else if dropped.segments.len() > Dropped::FIRST {
+        let n = dropped.segments.len();
+        anyhow!("{error}\n  `cdsp-ingest --json` lists all {n} dropped segments")
     } else {
-        print!("{}", outcome.report);
+        e
     }
-    Ok(())
 }
 
 /// One demos file per recording. Every recording is attempted; each failure is reported with its file
 /// name, and the exit status is 1 if any failed.
-fn per_input(cli: &Cli, dir: &Path) -> Result<ExitCode> {
+fn per_input(cli: &Cli, job: &Job, dir: &Path) -> Result<ExitCode> {
     let recordings = batch::discover(&cli.inputs, Some(dir))?;
     cli.check_batch(recordings.len())?;
     let jobs = batch::outputs(&recordings, dir)?;
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
 
     let bar = batch_bar(jobs.len());
-    let results: Vec<Result<Ingested>> = thread_pool(cli)?.install(|| {
+    let results: Vec<Result<Ingested, JobError>> = thread_pool(cli)?.install(|| {
         jobs.par_iter()
             .map(|(input, output)| {
-                let result = (|| {
-                    let content = sources::content_file(input)?;
-                    let out = AtomicOutput::create(output, &[input.as_path(), content.as_path()])?;
-                    let (item, demos) =
-                        ingest_into(cli, input, &content, cli.skeleton, false, out)?;
-                    item.finish(cli, demos)?;
-                    Ok(item)
-                })();
+                let result = job.write_demos_file(input, output);
                 bar.inc(1);
                 result
             })
@@ -128,50 +151,38 @@ fn per_input(cli: &Cli, dir: &Path) -> Result<ExitCode> {
     });
     bar.finish_and_clear();
 
-    let mut files = Vec::new();
-    let mut failed = 0;
-    for ((input, output), result) in jobs.iter().zip(&results) {
-        match result {
-            Ok(item) => {
-                tracing::info!(
-                    "{} -> {}: {} demonstrations",
-                    input.display(),
-                    output.display(),
-                    item.outcome.demos.len()
-                );
-                files.push(json!({ "input": input.display().to_string(), "output": output.display().to_string(),
-                    "ok": true, "source": item.source, "demos": item.outcome.demos.len() }));
-            }
-            Err(e) => {
-                failed += 1;
-                tracing::error!("{}", failure(input, e));
-                files.push(json!({ "input": input.display().to_string(), "output": output.display().to_string(),
-                    "ok": false, "error": failure(input, e) }));
-            }
-        }
-    }
-    if cli.json {
-        let summary = json!({ "mode": "per-input", "files": files, "succeeded": jobs.len() - failed, "failed": failed });
-        println!("{}", serde_json::to_string_pretty(&summary)?);
-    } else {
-        for ((input, output), result) in jobs.iter().zip(&results) {
-            match result {
-                Ok(item) => println!(
-                    "ok      {} -> {} ({} demonstrations)",
-                    input.display(),
-                    output.display(),
-                    item.outcome.demos.len()
-                ),
-                Err(e) => println!("FAILED  {}", failure(input, e)),
-            }
-        }
-        println!(
-            "{} of {} recordings ingested",
-            jobs.len() - failed,
-            jobs.len()
-        );
-    }
-    Ok(if failed == 0 {
+    let files = jobs
+        .iter()
+        .zip(results.into_iter().map(|r| r.map_err(anyhow::Error::new)))
+        .map(|((input, output), result)| {
+            let result = match result {
+                Ok(item) => {
+                    let n = item.outcome.demos.len();
+                    let (i, o) = (input.display(), output.display());
+                    tracing::info!("{i} -> {o}: {n} demonstrations");
+                    Ok(item)
+                }
+                Err(e) => {
+                    let error = summary::naming(input, cli::error_text(&e));
+                    tracing::error!("{error}");
+                    Err(error)
+                }
+            };
+            (input, output, result)
+        })
+        .collect::<Vec<_>>();
+    let summary = PerInput {
+        files: files
+            .iter()
+            .map(|(input, output, result)| FileOutcome {
+                input,
+                output,
+                result: result.as_ref().map_err(Clone::clone),
+            })
+            .collect(),
+    };
+    cli::print(cli.json, &summary.json(), &summary)?;
+    Ok(if summary.failed() == 0 {
         ExitCode::SUCCESS
     } else {
         ExitCode::FAILURE
@@ -179,7 +190,7 @@ fn per_input(cli: &Cli, dir: &Path) -> Result<ExitCode> {
 }
 
 /// Every recording's demonstrations in one file; any failure writes nothing.
-fn merge(cli: &Cli, output_path: &Path) -> Result<()> {
+fn merge(cli: &Cli, job: &Job, output_path: &Path) -> Result<()> {
     if cli.skeleton {
         bail!("--skeleton cannot be combined with --merge: the recordings' skeletons would overlap in time on one /tf");
     }
@@ -197,12 +208,12 @@ fn merge(cli: &Cli, output_path: &Path) -> Result<()> {
     let output = AtomicOutput::create(output_path, &inputs)?;
 
     let bar = batch_bar(recordings.len());
-    let results: Vec<Result<Ingested>> = thread_pool(cli)?.install(|| {
+    let results: Vec<Result<Ingested, JobError>> = thread_pool(cli)?.install(|| {
         recordings
             .par_iter()
             .zip(&contents)
             .map(|(input, content)| {
-                let r = ingest_one(cli, input, content, false, false);
+                let r = job.ingest(input, content, false);
                 bar.inc(1);
                 r
             })
@@ -215,8 +226,9 @@ fn merge(cli: &Cli, output_path: &Path) -> Result<()> {
         match result {
             Ok(item) => items.push(item),
             Err(e) => {
-                tracing::error!("{}", failure(input, &e));
-                errors.push(failure(input, &e));
+                let error = summary::naming(input, cli::error_text(&e.into()));
+                tracing::error!("{error}");
+                errors.push(error);
             }
         }
     }
@@ -230,19 +242,66 @@ fn merge(cli: &Cli, output_path: &Path) -> Result<()> {
         );
     }
 
-    let record = merged_record(cli, &items)?;
-    let demos: Vec<ingest::Demonstration> = items
-        .iter()
-        .flat_map(|i| i.outcome.demos.iter().cloned())
-        .collect();
-    let mut writer = Ros2McapWriter::new(output)?;
-    ingest::write_demos(&mut writer, &demos, &record)?;
-    writer.finish()?.commit()?;
+    let record = job::merged_record(job, &items)?;
+    let demos = job::write_merged(output, &items, &record)?;
     tracing::info!(
         "wrote {} demonstrations from {} recordings to {}",
-        demos.len(),
+        demos,
         items.len(),
         output_path.display()
     );
-    print_merged(cli, output_path, &items, &record, demos.len())
+    let summary = Merged {
+        output: output_path,
+        items: &items,
+        record: &record,
+        demos,
+    };
+    cli::print(cli.json, &summary.json(), &summary)
+}
+
+/// Runs `read` (reading `path`), showing a spinner (on a terminal) if it takes over a second. The source
+/// readers report no byte progress, so the spinner shows the file size and elapsed time.
+fn reading<T>(path: &Path, read: impl FnOnce() -> T) -> T {
+    let started = Instant::now();
+    // The reading runs on this thread (its decoding on the thread pool); a second thread shows the
+    // spinner if it takes over a second, and is told at once when the reading is done.
+    std::thread::scope(|scope| {
+        let (done, finished) = std::sync::mpsc::channel::<()>();
+        scope.spawn(move || {
+            if let Err(RecvTimeoutError::Timeout) = finished.recv_timeout(Duration::from_secs(1)) {
+                let size = std::fs::metadata(path).map(|m| m.len()).unwrap_or(0);
+                let bar = cli::progress::spinner("{spinner} {msg} [{elapsed}]")
+                    .with_elapsed(started.elapsed())
+                    .with_message(format!(
+                        "reading {} ({:.1} MB)",
+                        path.display(),
+                        size as f64 / 1e6
+                    ));
+                bar.enable_steady_tick(Duration::from_millis(100));
+                let _ = finished.recv();
+                bar.finish_and_clear();
+            }
+        });
+        let result = read();
+        drop(done);
+        result
+    })
+}
+
+/// The pool batch ingest reads recordings on (`--jobs`, default: one thread per core).
+fn thread_pool(cli: &Cli) -> Result<rayon::ThreadPool> {
+    if cli.jobs == Some(0) {
+        bail!("--jobs must be at least 1");
+    }
+    Ok(rayon::ThreadPoolBuilder::new()
+        .num_threads(cli.jobs.unwrap_or(0))
+        .build()?)
+}
+
+/// Progress over the recordings of a batch.
+fn batch_bar(len: usize) -> ProgressBar {
+    cli::progress::bar(
+        len as u64,
+        "{spinner} [{bar:30}] {pos}/{len} recordings [{elapsed}] {msg}",
+    )
 }

@@ -1,0 +1,363 @@
+//! One recording through the library as `cdsp-ingest` runs it, in each of its three modes: read, cut into
+//! demonstrations and hashed at the same time ([`Job::ingest`], [`Job::ingest_into`]), and the `cdsp.ingest`
+//! record of the file it gives ([`Ingested::record`]), or of a file merging several ([`merged_record`], which
+//! checks first that they can be merged). What the tool prints about it is [`crate::summary`]'s.
+
+use crate::pipeline::select::DEFAULT_JOINT;
+use crate::pipeline::{Dropped, PipelineError, Settings};
+use crate::recording::{Recording, SampleStore, Track};
+use crate::sources::{self, SourceError, SourceOptions};
+use crate::{write_demo_messages, write_demos, write_ingest_record, write_skeleton, Outcome};
+use contract::{AtomicOutput, OutputError, Ros2McapWriter, WriterError};
+use formats::merge::{self, Origin, Part};
+use formats::{Demonstration, IngestRecord, IngestSettings, IngestSummary, SourceRef};
+use std::panic::AssertUnwindSafe;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+use thiserror::Error;
+
+/// Why a recording gave no demos file, or recordings no merged one.
+#[derive(Debug, Error)]
+pub enum JobError {
+    /// The recording could not be read.
+    #[error(transparent)]
+    Source(#[from] SourceError),
+    /// A source reader panicked: a bug, reported as this recording's failure rather than the run's.
+    #[error("the reader of {} crashed", path.display())]
+    ReaderCrashed {
+        /// The recording.
+        path: PathBuf,
+    },
+    /// The options give no usable settings for the recording's dimension.
+    #[error("{0}")]
+    Settings(String),
+    /// The pipeline found no demonstrations, or could not run (its errors do not name the file; this does).
+    #[error("{}", input.display())]
+    Pipeline {
+        /// The recording.
+        input: PathBuf,
+        /// What the pipeline found.
+        source: PipelineError,
+    },
+    /// The recording could not be hashed.
+    #[error("hashing {}", path.display())]
+    Hash {
+        /// The file hashed (a rosbag2 directory's storage file).
+        path: PathBuf,
+        /// What the operating system said.
+        source: std::io::Error,
+    },
+    /// The demos file could not be written.
+    #[error(transparent)]
+    Write(#[from] WriterError),
+    /// The demos file could not be created or renamed into place.
+    #[error(transparent)]
+    Output(#[from] OutputError),
+    /// Two recordings to be merged give different joints or frames.
+    #[error("cannot merge: {first} gives {what} {a:?} but {other} gives {b:?}")]
+    Mismatch {
+        /// `joint` or `frame`.
+        what: &'static str,
+        /// The first recording.
+        first: String,
+        /// Its joint or frame.
+        a: String,
+        /// The recording that differs.
+        other: String,
+        /// Its joint or frame.
+        b: String,
+    },
+    /// Two recordings to be merged are of different dimensions.
+    #[error("cannot merge: {first} is {a}-D but {other} is {b}-D")]
+    Dimension {
+        /// The first recording.
+        first: String,
+        /// Its dimension.
+        a: usize,
+        /// The recording that differs.
+        other: String,
+        /// Its dimension.
+        b: usize,
+    },
+    /// There was nothing to merge.
+    #[error("no recordings to merge")]
+    NothingToMerge,
+}
+
+impl JobError {
+    /// The segments a recording that gave no demonstration was cut into ([`PipelineError::NothingLeft`]).
+    pub fn dropped(&self) -> Option<&Dropped> {
+        match self {
+            Self::Pipeline {
+                source: PipelineError::NothingLeft(dropped),
+                ..
+            } => Some(dropped),
+            _ => None,
+        }
+    }
+}
+
+/// The settings of the pipeline for data of a dimension (their defaults depend on it:
+/// [`Settings::defaults_for`]), or why the options give none.
+pub type SettingsFor<'a> = &'a (dyn Fn(usize) -> Result<Settings, String> + Sync);
+
+/// What every recording of a run is read and cut with, and what its demos file holds beside the
+/// demonstrations.
+pub struct Job<'a> {
+    /// What to read (`--topic`).
+    pub source: SourceOptions,
+    /// The joint asked for (`--joint`); without it the pipeline's default.
+    pub joint: Option<String>,
+    /// Also write the chosen person's raw skeleton (`--skeleton`).
+    pub skeleton: bool,
+    /// The pipeline's settings.
+    pub settings: SettingsFor<'a>,
+    /// Several recordings are ingested: each one's reading is logged at debug level only (the run logs a
+    /// line per recording itself).
+    pub batch: bool,
+}
+
+/// One recording read and cut into demonstrations.
+pub struct Ingested {
+    /// The recording, with its hash and format.
+    pub source: SourceRef,
+    /// Its dimension.
+    pub dim: usize,
+    /// The settings it was cut with.
+    pub settings: Settings,
+    /// The demonstrations and the report.
+    pub outcome: Outcome,
+    /// Kept only when the skeleton is written or a viewer shown; recordings can be large.
+    pub recording: Option<Recording>,
+}
+
+/// A recording's demos file whose demonstrations are written, not yet its `cdsp.ingest` record
+/// ([`Ingested::finish`]).
+pub struct DemosOutput(Ros2McapWriter<AtomicOutput>);
+
+/// Reads a whole recording into `S` (every sample, or for `--list` a summary of each track), logging how long
+/// it took. A reader that panics is reported as [`JobError::ReaderCrashed`].
+pub fn read<S: SampleStore>(
+    path: &Path,
+    options: &SourceOptions,
+) -> Result<Recording<S>, JobError> {
+    read_logged(path, options, true)
+}
+
+fn read_logged<S: SampleStore>(
+    path: &Path,
+    options: &SourceOptions,
+    info: bool,
+) -> Result<Recording<S>, JobError> {
+    let started = Instant::now();
+    let recording =
+        std::panic::catch_unwind(AssertUnwindSafe(|| sources::open_into::<S>(path, options)))
+            .map_err(|_| JobError::ReaderCrashed { path: path.into() })??;
+    let (format, tracks) = (recording.format, recording.tracks.len());
+    let seconds = started.elapsed().as_secs_f64();
+    if info {
+        tracing::info!(
+            "read {} ({format}, {tracks} tracks) in {seconds:.2} s",
+            path.display()
+        );
+    } else {
+        tracing::debug!(
+            "read {} ({format}, {tracks} tracks) in {seconds:.2} s",
+            path.display()
+        );
+    }
+    Ok(recording)
+}
+
+impl Job<'_> {
+    /// Reads `input`, cuts it into demonstrations and hashes `content` (the file whose bytes it is:
+    /// [`sources::content_file`]). `keep_recording`: keep the recording (for a skeleton or a viewer).
+    pub fn ingest(
+        &self,
+        input: &Path,
+        content: &Path,
+        keep_recording: bool,
+    ) -> Result<Ingested, JobError> {
+        self.ingest_then(input, content, keep_recording, |_| Ok(()))
+            .map(|(item, ())| item)
+    }
+
+    /// [`Job::ingest`], writing the demonstrations to `output` while the input is still being hashed (the
+    /// hash of a large bag takes longer than reading and cutting it); [`Ingested::finish`] completes it.
+    pub fn ingest_into(
+        &self,
+        input: &Path,
+        content: &Path,
+        keep_recording: bool,
+        output: AtomicOutput,
+    ) -> Result<(Ingested, DemosOutput), JobError> {
+        self.ingest_then(input, content, keep_recording, |outcome| {
+            let mut writer = Ros2McapWriter::new(output)?;
+            write_demo_messages(&mut writer, &outcome.demos)?;
+            Ok(DemosOutput(writer))
+        })
+    }
+
+    /// One recording into its own demos file `output` (the batch mode of one file per recording): the
+    /// demonstrations, the record and, with a skeleton, the skeleton; `output` may be neither `input` nor
+    /// the file whose bytes it is.
+    pub fn write_demos_file(&self, input: &Path, output: &Path) -> Result<Ingested, JobError> {
+        let content = sources::content_file(input)?;
+        let out = AtomicOutput::create(output, &[input, content.as_path()])?;
+        let (item, demos) = self.ingest_into(input, &content, self.skeleton, out)?;
+        item.finish(self, demos)?;
+        Ok(item)
+    }
+
+    /// Reads, cuts and hashes `input`, doing `then` with the demonstrations beside the hashing.
+    fn ingest_then<T: Send>(
+        &self,
+        input: &Path,
+        content: &Path,
+        keep_recording: bool,
+        then: impl FnOnce(&Outcome) -> Result<T, JobError> + Send,
+    ) -> Result<(Ingested, T), JobError> {
+        let options = SourceOptions {
+            // Without a skeleton to write or show, only the samples of the joint learnt from are needed.
+            only_joint: (!keep_recording).then(|| {
+                self.joint
+                    .clone()
+                    .unwrap_or_else(|| DEFAULT_JOINT.to_owned())
+            }),
+            ..self.source.clone()
+        };
+        // Hashing a large bag takes about as long as reading it: it runs beside the reading and the pipeline,
+        // as a task of the same thread pool, so that the hash and the decoding share the cores rather than
+        // three threads two.
+        let (sha256, cut) = rayon::join(
+            || contract::sha256_file(content),
+            || -> Result<_, JobError> {
+                let recording = read_logged(input, &options, !self.batch)?;
+                let settings = (self.settings)(recording.dim).map_err(JobError::Settings)?;
+                let outcome = crate::run_pipeline(&recording, &settings).map_err(|source| {
+                    JobError::Pipeline {
+                        input: input.into(),
+                        source,
+                    }
+                })?;
+                let done = then(&outcome)?;
+                Ok((recording, settings, outcome, done))
+            },
+        );
+        let (recording, settings, outcome, done) = cut?;
+        let sha256 = sha256.map_err(|source| JobError::Hash {
+            path: content.into(),
+            source,
+        })?;
+        let item = Ingested {
+            source: SourceRef {
+                path: input.display().to_string(),
+                sha256,
+                format: recording.format,
+            },
+            dim: recording.dim,
+            settings,
+            outcome,
+            recording: keep_recording.then_some(recording),
+        };
+        Ok((item, done))
+    }
+}
+
+impl Ingested {
+    /// The `cdsp.ingest` record of a file holding this recording's demonstrations alone.
+    pub fn record(&self, job: &Job) -> IngestRecord {
+        let report = &self.outcome.report;
+        IngestRecord {
+            tool_version: contract::TOOL_VERSION.into(),
+            sources: vec![self.source.clone()],
+            joint: report.joint.clone(),
+            user: report.user.clone(),
+            frame_id: report.frame_id.clone(),
+            dim: self.dim,
+            settings: IngestSettings {
+                pipeline: self.settings.clone(),
+                topic: job.source.topic.clone(),
+                skeleton: job.skeleton,
+            },
+            summary: IngestSummary::Recording(report.clone()),
+        }
+    }
+
+    /// Completes `output` ([`Job::ingest_into`]): the record, and with a skeleton the chosen person's raw
+    /// skeleton.
+    pub fn finish(&self, job: &Job, output: DemosOutput) -> Result<(), JobError> {
+        let DemosOutput(mut writer) = output;
+        write_ingest_record(&mut writer, &self.record(job))?;
+        if let (true, Some(recording)) = (job.skeleton, &self.recording) {
+            let person: Vec<&Track> = recording
+                .tracks
+                .iter()
+                .filter(|t| t.user == self.outcome.report.user)
+                .collect();
+            write_skeleton(&mut writer, &person)?;
+        }
+        writer.finish()?.commit()?;
+        Ok(())
+    }
+}
+
+/// The `cdsp.ingest` record of a file merging `items` in order (`formats::merge`), after checking that the
+/// recordings give the same joint, frame and dimension.
+pub fn merged_record(job: &Job, items: &[Ingested]) -> Result<IngestRecord, JobError> {
+    let first = items.first().ok_or(JobError::NothingToMerge)?;
+    let r0 = &first.outcome.report;
+    for item in &items[1..] {
+        let r = &item.outcome.report;
+        for (what, a, b) in [
+            ("joint", &r0.joint, &r.joint),
+            ("frame", &r0.frame_id, &r.frame_id),
+        ] {
+            if a != b {
+                return Err(JobError::Mismatch {
+                    what,
+                    first: first.source.path.clone(),
+                    a: a.clone(),
+                    other: item.source.path.clone(),
+                    b: b.clone(),
+                });
+            }
+        }
+        if item.dim != first.dim {
+            return Err(JobError::Dimension {
+                first: first.source.path.clone(),
+                a: first.dim,
+                other: item.source.path.clone(),
+                b: item.dim,
+            });
+        }
+    }
+    let records: Vec<IngestRecord> = items.iter().map(|i| i.record(job)).collect();
+    let parts: Vec<Part> = items
+        .iter()
+        .zip(&records)
+        .map(|(i, record)| Part {
+            origin: Origin::Recording(i.source.clone()),
+            demos: i.outcome.demos.len(),
+            record,
+        })
+        .collect();
+    merge::merge(&parts).ok_or(JobError::NothingToMerge)
+}
+
+/// Writes the demonstrations of `items`, in order, with their merged `record` ([`merged_record`]) to `output`;
+/// returns how many there are.
+pub fn write_merged(
+    output: AtomicOutput,
+    items: &[Ingested],
+    record: &IngestRecord,
+) -> Result<usize, JobError> {
+    let demos: Vec<Demonstration> = items
+        .iter()
+        .flat_map(|i| i.outcome.demos.iter().cloned())
+        .collect();
+    let mut writer = Ros2McapWriter::new(output)?;
+    write_demos(&mut writer, &demos, record)?;
+    writer.finish()?.commit()?;
+    Ok(demos.len())
+}

@@ -129,7 +129,7 @@ impl McapFile {
 
     /// The SHA-256 of the whole file as read (lineage records it; no second read of the file).
     pub fn sha256(&self) -> String {
-        crate::provenance::sha256_hex(&self.data)
+        crate::hash::sha256_hex(&self.data)
     }
 
     /// The file's summary section (schemas, channels, indexes, statistics).

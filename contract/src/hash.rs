@@ -1,4 +1,5 @@
-//! Content hashes that tie every output to the exact inputs it was made from.
+//! Content hashes that tie every output to the exact inputs it was made from (the `sha256` of every
+//! provenance: `formats::SourceRef`, `model::Provenance`, the lineage of a rollouts file).
 
 use sha2::{Digest, Sha256};
 use std::io::Read;

@@ -44,7 +44,7 @@ fn write_sample_demos(out: &Path) -> usize {
             topic: None,
             skeleton: false,
         },
-        summary: formats::IngestSummary::Recording(outcome.report.clone()),
+        summary: formats::IngestSummary::Recording(Box::new(outcome.report.clone())),
     };
     let file = AtomicOutput::create(out, &[]).unwrap();
     let mut w = Ros2McapWriter::new(file).unwrap();

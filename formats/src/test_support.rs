@@ -64,6 +64,6 @@ pub fn record(path: &str, user: Option<&str>, demos: usize) -> IngestRecord {
             topic: None,
             skeleton: false,
         },
-        summary: IngestSummary::Recording(report(demos)),
+        summary: IngestSummary::Recording(Box::new(report(demos))),
     }
 }

@@ -280,7 +280,7 @@ impl Ingested {
                 topic: job.source.topic.clone(),
                 skeleton: job.skeleton,
             },
-            summary: IngestSummary::Recording(report.clone()),
+            summary: IngestSummary::Recording(Box::new(report.clone())),
         }
     }
 

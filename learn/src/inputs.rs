@@ -232,10 +232,12 @@ mod tests {
                 user: Some("1".into()),
                 // Each file's summary its own (the merged record must keep each one's).
                 summary: match testkit::placeholder_ingest_record("right_hand", frame, 3).summary {
-                    IngestSummary::Recording(report) => IngestSummary::Recording(Report {
-                        recording_start_ns: sha.bytes().map(u64::from).sum(),
-                        ..report
-                    }),
+                    IngestSummary::Recording(report) => {
+                        IngestSummary::Recording(Box::new(Report {
+                            recording_start_ns: sha.bytes().map(u64::from).sum(),
+                            ..*report
+                        }))
+                    }
                     merged => merged,
                 },
                 ..testkit::placeholder_ingest_record("right_hand", frame, 3)

@@ -248,7 +248,7 @@ pub fn placeholder_ingest_record(joint: &str, frame_id: &str, dim: usize) -> for
             topic: None,
             skeleton: false,
         },
-        summary: formats::IngestSummary::Recording(Report {
+        summary: formats::IngestSummary::Recording(Box::new(Report {
             joint: joint.into(),
             user: None,
             user_choice: UserChoice::SinglePersonSource,
@@ -266,6 +266,6 @@ pub fn placeholder_ingest_record(joint: &str, frame_id: &str, dim: usize) -> for
                 max: 0.0,
                 rms: 0.0,
             },
-        }),
+        })),
     }
 }

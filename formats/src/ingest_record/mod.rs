@@ -54,8 +54,9 @@ pub struct IngestSettings {
 #[derive(Debug, Clone, PartialEq, Serialize)]
 #[serde(untagged)]
 pub enum IngestSummary {
-    /// The report of the one recording the file was made from.
-    Recording(Report),
+    /// The report of the one recording the file was made from (boxed: a report is large, a merged summary is a
+    /// list of them).
+    Recording(Box<Report>),
     /// The parts of a merged file, in demonstration order.
     Merged {
         /// One entry per part.
@@ -88,7 +89,7 @@ impl<'de> Deserialize<'de> for IngestSummary {
             }
             serde_json::from_value(value).map(|Merged { merged }| Self::Merged { merged })
         } else {
-            serde_json::from_value(value).map(Self::Recording)
+            serde_json::from_value(value).map(|report| Self::Recording(Box::new(report)))
         };
         parsed.map_err(serde::de::Error::custom)
     }

@@ -361,3 +361,87 @@ pub fn write_merged(
     writer.finish()?.commit()?;
     Ok(demos.len())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::pipeline::RestThresholds;
+
+    fn root() -> PathBuf {
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
+    }
+
+    fn defaults(dim: usize) -> Result<Settings, String> {
+        Ok(Settings::defaults_for(dim))
+    }
+
+    fn job(settings: SettingsFor) -> Job {
+        Job {
+            source: SourceOptions::default(),
+            joint: None,
+            skeleton: false,
+            settings,
+            batch: false,
+        }
+    }
+
+    #[test]
+    fn a_demos_file_holds_the_record_of_its_recording() {
+        let job = job(&defaults);
+        let bag = root().join("sample_logs/kinect_reach.bag");
+        let dir = tempfile::tempdir().unwrap();
+        let out = dir.path().join("demos.mcap");
+        let item = job.write_demos_file(&bag, &out).unwrap();
+        let set = formats::read_demonstrations(&out).unwrap();
+        assert_eq!(set.demos, item.outcome.demos);
+        assert_eq!(set.record, item.record(&job));
+        assert_eq!(set.record.settings.pipeline, Settings::defaults_for(3));
+        assert_eq!(item.source.sha256, contract::sha256_file(&bag).unwrap());
+    }
+
+    #[test]
+    fn recordings_merge_only_when_they_agree_and_a_recording_without_reaches_says_what_it_dropped()
+    {
+        let job = job(&defaults);
+        let bag = root().join("sample_logs/kinect_reach.bag");
+        let mat = root().join("fuzz/corpus-seeds/lasa_mat/lasa_like_plain.mat");
+        let (reaches, lasa) = (
+            job.ingest(&bag, &bag, false).unwrap(),
+            job.ingest(&mat, &mat, false).unwrap(),
+        );
+        let n = reaches.outcome.demos.len();
+        let twice = [job.ingest(&bag, &bag, false).unwrap(), reaches];
+        let record = merged_record(&job, &twice).unwrap();
+        assert_eq!(record.summary.part_of(n).map(|p| p.first_demo), Some(n));
+        let [_, reaches] = twice;
+        let err = merged_record(&job, &[reaches, lasa]).unwrap_err();
+        assert!(
+            matches!(
+                err,
+                JobError::Mismatch { .. } | JobError::Dimension { a: 3, b: 2, .. }
+            ),
+            "{err}"
+        );
+        assert!(matches!(
+            merged_record(&job, &[]),
+            Err(JobError::NothingToMerge)
+        ));
+
+        let never_long_enough = |dim| {
+            Ok(Settings {
+                rest: RestThresholds {
+                    min_duration_s: 100.0,
+                    ..RestThresholds::default()
+                },
+                ..Settings::defaults_for(dim)
+            })
+        };
+        let err = self::job(&never_long_enough)
+            .ingest(&bag, &bag, false)
+            .err()
+            .expect("no reach lasts 100 s");
+        let dropped = err.dropped().expect("the pipeline left nothing");
+        assert!(!dropped.segments.is_empty());
+        assert!(err.to_string().contains("kinect_reach.bag"), "{err}");
+    }
+}

@@ -43,7 +43,7 @@ pub struct FileOutcome<'a> {
     /// Its demos file.
     pub output: &'a Path,
     /// The recording ingested, or the error (naming the recording: [`naming`]).
-    pub result: Result<&'a Ingested, String>,
+    pub result: Result<Ingested, String>,
 }
 
 /// One demos file per recording.

@@ -151,36 +151,25 @@ fn per_input(cli: &Cli, job: &Job, dir: &Path) -> Result<ExitCode> {
     });
     bar.finish_and_clear();
 
-    let files = jobs
-        .iter()
-        .zip(results.into_iter().map(|r| r.map_err(anyhow::Error::new)))
+    let files = (jobs.iter().zip(results))
         .map(|((input, output), result)| {
-            let result = match result {
+            let result = result.map_err(|e| summary::naming(input, cli::error_text(&e.into())));
+            match &result {
                 Ok(item) => {
                     let n = item.outcome.demos.len();
                     let (i, o) = (input.display(), output.display());
                     tracing::info!("{i} -> {o}: {n} demonstrations");
-                    Ok(item)
                 }
-                Err(e) => {
-                    let error = summary::naming(input, cli::error_text(&e));
-                    tracing::error!("{error}");
-                    Err(error)
-                }
-            };
-            (input, output, result)
-        })
-        .collect::<Vec<_>>();
-    let summary = PerInput {
-        files: files
-            .iter()
-            .map(|(input, output, result)| FileOutcome {
+                Err(error) => tracing::error!("{error}"),
+            }
+            FileOutcome {
                 input,
                 output,
-                result: result.as_ref().map_err(Clone::clone),
-            })
-            .collect(),
-    };
+                result,
+            }
+        })
+        .collect();
+    let summary = PerInput { files };
     cli::print(cli.json, &summary.json(), &summary)?;
     Ok(if summary.failed() == 0 {
         ExitCode::SUCCESS

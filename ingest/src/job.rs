@@ -416,10 +416,7 @@ mod tests {
         let [_, reaches] = twice;
         let err = merged_record(&job, &[reaches, lasa]).unwrap_err();
         assert!(
-            matches!(
-                err,
-                JobError::Mismatch { .. } | JobError::Dimension { a: 3, b: 2, .. }
-            ),
+            matches!(err, JobError::Mismatch { what: "joint", .. }),
             "{err}"
         );
         assert!(matches!(

@@ -8,7 +8,7 @@
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use model::integrate::{Method, StopRule};
-use replay::generate::{Plan, Provenance, Request, Settings};
+use replay::generate::{FieldSource, Plan, Request, Settings};
 use replay::starts::{Aabb, StartSpec};
 use replay::Certification;
 use replay::{GoalField, Towards, VectorField};
@@ -127,7 +127,7 @@ fn rollouts(_c: &mut Criterion) {
         frame_id: "world".into(),
         scene: None,
         settings,
-        provenance: Provenance {
+        source: FieldSource {
             model_path: None,
             model_sha256: None,
             certification: Certification::Analytic {

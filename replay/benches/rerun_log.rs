@@ -3,7 +3,7 @@
 //! other sizes). Generation comes first and is not timed.
 
 use model::integrate::{Method, StopRule};
-use replay::generate::{Plan, Provenance, Request, Settings};
+use replay::generate::{FieldSource, Plan, Request, Settings};
 use replay::starts::{Aabb, StartSpec};
 use replay::viewer::log_replay;
 use replay::{Certification, LinearField};
@@ -43,7 +43,7 @@ fn main() {
         }),
         start_margin: 0.0,
     };
-    let provenance = Provenance {
+    let source = FieldSource {
         model_path: None,
         model_sha256: None,
         certification: Certification::Analytic {
@@ -58,7 +58,7 @@ fn main() {
         frame_id: "world".into(),
         scene: None,
         settings,
-        provenance,
+        source,
     }
     .generate(&|| {})
     .unwrap();

@@ -168,9 +168,10 @@ impl Rollout {
     }
 }
 
-/// Where the field came from.
+/// Where the field came from: the model file, whether its certificate verified, and the model's own lineage
+/// (the model's provenance, `model::Provenance`, is part of it).
 #[derive(Debug, Clone, Serialize)]
-pub struct Provenance {
+pub struct FieldSource {
     /// The model file, if the field came from one.
     pub model_path: Option<String>,
     /// SHA-256 of the model file's bytes (hex), if it came from one.
@@ -191,7 +192,7 @@ pub struct Replay {
     /// The settings it was generated with.
     pub settings: Settings,
     /// Where the field came from.
-    pub provenance: Provenance,
+    pub source: FieldSource,
     /// The model's training demonstrations, written beside the rollouts for comparison.
     #[serde(skip)]
     pub demos: Vec<Demonstration>,
@@ -229,7 +230,7 @@ pub struct Request<'a> {
     /// Every setting of the run.
     pub settings: Settings,
     /// Where the field came from.
-    pub provenance: Provenance,
+    pub source: FieldSource,
 }
 
 fn to_point(v: &[f64], dim: usize, what: &str) -> Result<[f64; MAX_DIM], GenerateError> {
@@ -461,7 +462,7 @@ impl Request<'_> {
             demos: self.demos,
             scene: self.scene,
             settings: self.settings,
-            provenance: self.provenance,
+            source: self.source,
         })
     }
 

@@ -19,6 +19,6 @@ pub mod task;
 pub mod viewer;
 
 // The fields and integrators replay runs are `cdsp-model`'s (a controller runs them without replay).
-pub use generate::{Event, GenerateError, Plan, Provenance, Replay, Request, Rollout, Settings};
+pub use generate::{Event, FieldSource, GenerateError, Plan, Replay, Request, Rollout, Settings};
 pub use model::field::{GoalField, LinearField, Towards, VectorField};
 pub use model::Certification;

@@ -113,10 +113,10 @@ pub(crate) fn write_png(
 use image::ImageEncoder;
 
 fn draw_header(area: &Area<'_>, replay: &Replay) -> Result<(), PlotError> {
-    let certified = replay.provenance.certification.is_certified();
+    let certified = replay.source.certification.is_certified();
     // The file's name, not where it lies: the same picture from any directory (docs keep these images).
     let model = replay
-        .provenance
+        .source
         .model_path
         .as_deref()
         .map(Path::new)

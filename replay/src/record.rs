@@ -48,7 +48,7 @@ impl ReplayRecord {
     /// The record of `replay`.
     pub fn of(replay: &Replay) -> Self {
         let dim = replay.dim;
-        let p = &replay.provenance;
+        let p = &replay.source;
         let rollouts = (replay.rollouts.iter().enumerate())
             .map(|(k, r)| RolloutRow {
                 rollout: k,

@@ -3,7 +3,7 @@
 //! the one in rollouts.mcap (read by the Python `mcap` packages).
 
 use model::integrate::{Method, StopRule};
-use replay::generate::{Plan, Provenance, Request, Settings};
+use replay::generate::{FieldSource, Plan, Request, Settings};
 use replay::obstacles::Scene;
 use replay::perturb::PerturbSpec;
 use replay::starts::{Aabb, StartSpec};
@@ -77,7 +77,7 @@ fn replay() -> Replay {
         }),
         start_margin: 0.0,
     };
-    let provenance = Provenance {
+    let source = FieldSource {
         model_path: None,
         model_sha256: None,
         certification: Certification::Analytic {
@@ -92,7 +92,7 @@ fn replay() -> Replay {
         frame_id: "world".into(),
         scene: Some(scene),
         settings,
-        provenance,
+        source,
     }
     .generate(&|| {})
     .unwrap()

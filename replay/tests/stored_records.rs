@@ -3,7 +3,7 @@
 //! it records, generated again from nothing but the record and the model, gives the very same file.
 
 use contract::{topics, McapFile};
-use replay::generate::{Provenance, Request};
+use replay::generate::{FieldSource, Request};
 use replay::record::{ReplayRecord, RolloutsInfo};
 use std::path::{Path, PathBuf};
 
@@ -66,7 +66,7 @@ fn a_stored_run_generated_again_from_its_record_gives_the_same_file() {
             frame_id: record.table.frame_id.clone(),
             scene: record.scene.clone(),
             settings: record.settings.clone(),
-            provenance: Provenance {
+            source: FieldSource {
                 model_path: record.model_path.clone(),
                 model_sha256: Some(loaded.sha256.clone()),
                 certification: loaded.certification.clone(),

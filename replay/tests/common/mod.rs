@@ -2,7 +2,7 @@
 #![allow(dead_code)]
 
 use model::integrate::{Method, StopRule};
-use replay::generate::{Plan, Provenance, Request, Settings};
+use replay::generate::{FieldSource, Plan, Request, Settings};
 use replay::obstacles::Scene;
 use replay::perturb::PerturbSpec;
 use replay::starts::{Aabb, StartSpec};
@@ -38,7 +38,7 @@ pub fn request<'a>(
         frame_id: "world".into(),
         scene,
         settings,
-        provenance: Provenance {
+        source: FieldSource {
             model_path: None,
             model_sha256: None,
             certification: Certification::Analytic {

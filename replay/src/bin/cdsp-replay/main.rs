@@ -12,7 +12,7 @@ mod args;
 use anyhow::{anyhow, bail, Context, Result};
 use args::{Args, Command};
 use clap::Parser;
-use replay::generate::{Provenance, Replay, Request};
+use replay::generate::{FieldSource, Replay, Request};
 use replay::obstacles::Scene;
 use replay::record::{RolloutsInfo, RunSummary};
 use replay::robot_sink::{self, RobotRun, RobotSetup};
@@ -110,7 +110,7 @@ fn run(args: Args) -> Result<()> {
         frame_id,
         scene: args.obstacles.as_deref().map(Scene::load).transpose()?,
         settings,
-        provenance: Provenance {
+        source: FieldSource {
             model_path: Some(model_path.display().to_string()),
             model_sha256: Some(loaded.sha256.clone()),
             certification: loaded.certification.clone(),

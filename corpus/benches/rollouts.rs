@@ -8,7 +8,7 @@
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use model::integrate::{Method, StopRule};
-use replay::generate::{Plan, Provenance, Request, Settings};
+use replay::generate::{FieldSource, Plan, Request, Settings};
 use replay::starts::{Aabb, StartSpec};
 use replay::Certification;
 use replay::{GoalField, Towards, VectorField};
@@ -25,16 +25,7 @@ fn models() -> [(&'static str, model::Model); 2] {
         .expect("the sample has reaches");
     let set = formats::DemoSet {
         demos: outcome.demos,
-        record: formats::IngestRecord {
-            tool_version: contract::TOOL_VERSION.into(),
-            sources: vec![],
-            joint: "right_hand".into(),
-            user: None,
-            frame_id: "openni_depth_frame".into(),
-            dim: 3,
-            settings: serde_json::Value::Null,
-            summary: serde_json::Value::Null,
-        },
+        record: testkit::placeholder_ingest_record("right_hand", "openni_depth_frame", 3),
         file_sha256: None,
     };
     let fit = |settings: &learn::FitSettings| {
@@ -136,7 +127,7 @@ fn rollouts(_c: &mut Criterion) {
         frame_id: "world".into(),
         scene: None,
         settings,
-        provenance: Provenance {
+        source: FieldSource {
             model_path: None,
             model_sha256: None,
             certification: Certification::Analytic {

@@ -16,7 +16,7 @@ use crate::metrics::dtw_distance;
 use crate::training::Trajectory;
 use model::field::VectorField;
 use model::integrate::fixed_steps;
-pub use model::settings::{CandidateScore, Selection};
+pub use model::settings::{CandidateScore, FlowCandidate, Selection};
 
 /// Fewer demonstrations than this leave none to hold out.
 pub const MIN_DEMOS_TO_CHOOSE: usize = 3;
@@ -26,11 +26,11 @@ pub const MIN_DEMOS_TO_CHOOSE: usize = 3;
 pub const MARGIN: f64 = 0.1;
 
 /// The candidates for n-D data, most detailed first.
-pub fn candidates(n: usize) -> Vec<(&'static str, FlowSettings)> {
-    vec![
-        ("detailed", FlowSettings::detailed(n)),
-        ("smooth", FlowSettings::smooth(n)),
-    ]
+pub fn candidates(n: usize) -> Vec<(FlowCandidate, FlowSettings)> {
+    [FlowCandidate::Detailed, FlowCandidate::Smooth]
+        .into_iter()
+        .map(|c| (c, c.settings(n)))
+        .collect()
 }
 
 /// Chooses the flow settings for `paths` (scaled coordinates, scale `scale` to report world units).
@@ -41,11 +41,11 @@ pub fn choose(paths: &[Trajectory], n: usize, scale: f64) -> (FlowSettings, Sele
         let selection = Selection {
             held_out: Vec::new(),
             candidates: vec![CandidateScore {
-                name: name.into(),
+                name,
                 settings: settings.clone(),
                 held_out_dtwd: None,
             }],
-            chosen: name.into(),
+            chosen: name,
         };
         return (settings, selection);
     }
@@ -72,7 +72,7 @@ pub fn choose(paths: &[Trajectory], n: usize, scale: f64) -> (FlowSettings, Sele
                     * scale
             });
             CandidateScore {
-                name: (*name).into(),
+                name: *name,
                 settings: settings.clone(),
                 held_out_dtwd: score.filter(|s| s.is_finite()),
             }
@@ -86,7 +86,7 @@ pub fn choose(paths: &[Trajectory], n: usize, scale: f64) -> (FlowSettings, Sele
     };
     let selection = Selection {
         held_out,
-        chosen: scores[chosen].name.clone(),
+        chosen: scores[chosen].name,
         candidates: scores,
     };
     (all[chosen].1.clone(), selection)

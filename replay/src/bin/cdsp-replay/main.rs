@@ -11,7 +11,7 @@ mod args;
 
 use anyhow::{Context, Result};
 use args::{Args, Command};
-use replay::generate::{Provenance, Replay, Request};
+use replay::generate::{FieldSource, Replay, Request};
 use replay::obstacles::Scene;
 use replay::record::{RolloutsInfo, RunSummary};
 use replay::robot_sink::{self, RobotRun, RobotSetup};
@@ -101,7 +101,7 @@ fn run(args: Args) -> Result<()> {
         frame_id,
         scene: args.obstacles.as_deref().map(Scene::load).transpose()?,
         settings,
-        provenance: Provenance {
+        source: FieldSource {
             model_path: Some(model_path.display().to_string()),
             model_sha256: Some(loaded.sha256.clone()),
             certification: loaded.certification.clone(),

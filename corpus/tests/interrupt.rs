@@ -80,7 +80,10 @@ fn interrupted_while_writing(mut command: Command, out_dir: &Path, signal: Signa
     }
     // Let it write for a moment, so the temporary file holds data.
     std::thread::sleep(Duration::from_millis(300));
-    assert!(child.try_wait().is_none(), "finished too quickly for the test");
+    assert!(
+        child.try_wait().is_none(),
+        "finished too quickly for the test"
+    );
     child.signal(signal);
     let output = child.wait();
     let stderr = String::from_utf8_lossy(&output.stderr);

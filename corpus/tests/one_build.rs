@@ -77,3 +77,57 @@ fn the_tools_and_the_tests_resolve_the_same_features() {
         differing.join("\n")
     );
 }
+
+/// The libraries whose dependencies the test profile optimises (Cargo.toml, "The test profile"): what a
+/// program that fits, runs or reads models links, without the `viewer` feature.
+const LIBRARIES: [&str; 7] = [
+    "cdsp-contract",
+    "cdsp-formats",
+    "cdsp-model",
+    "cdsp-ingest",
+    "cdsp-learn",
+    "cdsp-replay",
+    "cdsp-robot",
+];
+
+#[test]
+fn the_test_profile_optimises_exactly_the_libraries_dependencies() {
+    let mut args = vec!["--no-default-features", "-e", "normal,no-proc-macro"];
+    for l in LIBRARIES {
+        args.extend(["-p", l]);
+    }
+    let needed: BTreeSet<String> = resolved(&args)
+        .into_keys()
+        .filter(|p| !p.contains("(/"))
+        .map(|p| p.split(' ').next().unwrap().to_string())
+        .collect();
+    assert!(
+        needed.contains("nalgebra") && needed.contains("zstd-sys"),
+        "{needed:?}"
+    );
+    let manifest: toml::Table =
+        std::fs::read_to_string(testkit::workspace_root().join("Cargo.toml"))
+            .unwrap()
+            .parse()
+            .unwrap();
+    let packages = &manifest["profile"]["dev"]["package"];
+    assert_eq!(
+        packages["*"]["opt-level"].as_integer(),
+        Some(0),
+        "the viewer stack is not optimised"
+    );
+    let optimised: BTreeSet<String> = packages
+        .as_table()
+        .unwrap()
+        .iter()
+        .filter(|(name, p)| *name != "*" && p["opt-level"].as_integer() == Some(2))
+        .map(|(name, _)| name.clone())
+        .collect();
+    let missing: Vec<_> = needed.difference(&optimised).collect();
+    let extra: Vec<_> = optimised.difference(&needed).collect();
+    assert!(
+        missing.is_empty() && extra.is_empty(),
+        "[profile.dev.package] must list exactly the dependencies of {LIBRARIES:?} at opt-level 2: \
+         missing {missing:?} (tests would run them unoptimised), not needed {extra:?}"
+    );
+}

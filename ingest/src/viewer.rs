@@ -8,9 +8,9 @@
 
 use super::pipeline::{Outcome, Report};
 use super::{Recording, Track};
+use re_sdk::{log::TimeColumn, RecordingStream, RecordingStreamResult};
 use re_sdk_types::archetypes::{LineStrips3D, Points3D, TextDocument};
-use re_sdk_types::components::{Radius};
-use re_sdk::{RecordingStream, RecordingStreamResult, log::TimeColumn};
+use re_sdk_types::components::Radius;
 use std::collections::BTreeMap;
 use viewer_blueprints::entities::{self, timelines};
 use viewer_blueprints::logging::{f32v, log_world_frame, seconds_since};

@@ -2,8 +2,8 @@
 
 use model::certificate::{CertificateError, CertificateReport};
 use model::net::ContractingNet;
-use re_sdk_types::archetypes::{TextDocument};
 use re_sdk::{RecordingStream, RecordingStreamResult};
+use re_sdk_types::archetypes::TextDocument;
 use std::fmt::Write as _;
 use viewer_blueprints::entities;
 

@@ -1,9 +1,9 @@
 //! The vector field as arrows on a grid around the demonstrations, and the goal.
 
 use formats::Demonstration;
-use re_sdk_types::archetypes::{Arrows3D, Points3D};
-use re_sdk_types::components::{Radius};
 use re_sdk::{RecordingStream, RecordingStreamResult};
+use re_sdk_types::archetypes::{Arrows3D, Points3D};
+use re_sdk_types::components::Radius;
 use viewer_blueprints::entities;
 use viewer_blueprints::logging::f32x3;
 

@@ -1,8 +1,8 @@
 //! The training curves: objective, data error and certificate margin per progress record.
 
 use model::settings::ProgressRecord;
+use re_sdk::{log::TimeColumn, RecordingStream, RecordingStreamResult};
 use re_sdk_types::archetypes::{Scalars, SeriesLines};
-use re_sdk::{RecordingStream, RecordingStreamResult, log::TimeColumn};
 use viewer_blueprints::entities::{self, timelines};
 
 /// One row per progress record; the `iteration` timeline counts records (phases restart their own

@@ -8,9 +8,11 @@
 use super::generate::{Event, Replay, Rollout};
 use super::obstacles::{Obstacle, Shape};
 use model::field::MAX_DIM;
-use re_sdk_types::archetypes::{Arrows3D, Boxes3D, Ellipsoids3D, LineStrips3D, Points3D, TextDocument, TextLog};
+use re_sdk::{log::TimeColumn, RecordingStream, RecordingStreamResult};
+use re_sdk_types::archetypes::{
+    Arrows3D, Boxes3D, Ellipsoids3D, LineStrips3D, Points3D, TextDocument, TextLog,
+};
 use re_sdk_types::components::{FillMode, Radius};
-use re_sdk::{RecordingStream, RecordingStreamResult, log::TimeColumn};
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use viewer_blueprints::entities::{self, timelines};
@@ -90,8 +92,9 @@ fn log_obstacle(rec: &RecordingStream, i: usize, o: &Obstacle) -> RecordingStrea
             rpy,
         } => {
             let q = nalgebra::UnitQuaternion::from_euler_angles(rpy[0], rpy[1], rpy[2]);
-            let quat =
-                re_sdk_types::datatypes::Quaternion::from_xyzw([q.i as f32, q.j as f32, q.k as f32, q.w as f32]);
+            let quat = re_sdk_types::datatypes::Quaternion::from_xyzw([
+                q.i as f32, q.j as f32, q.k as f32, q.w as f32,
+            ]);
             rec.log_static(
                 entities::obstacle(i),
                 &Boxes3D::from_centers_and_half_sizes([f32x3(center)], [f32x3(half_size)])

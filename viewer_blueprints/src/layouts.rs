@@ -8,10 +8,12 @@ use re_sdk::blueprint::{
     Spatial3DView, TextDocumentView, TextLogView, TimePanel, TimeSeriesView, Vertical,
 };
 use re_sdk::external::re_log_types::BlueprintActivationCommand;
-use re_sdk_types::blueprint::archetypes::PlotLegend;
 use re_sdk::log::{Chunk, LogMsg, RowId};
-use re_sdk::{EntityPath, RecordingStream, RecordingStreamBuilder, RecordingStreamResult, StoreKind};
+use re_sdk::{
+    EntityPath, RecordingStream, RecordingStreamBuilder, RecordingStreamResult, StoreKind,
+};
 use re_sdk::{TimePoint, Timeline};
+use re_sdk_types::blueprint::archetypes::PlotLegend;
 
 /// One layout per stage, plus the robot view of a replay.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]

@@ -3,14 +3,17 @@
 use crate::entities;
 use crate::entities::timelines;
 use formats::Demonstration;
+use re_sdk::{log::TimeColumn, RecordingStream, RecordingStreamResult};
 use re_sdk_types::archetypes::{Arrows3D, LineStrips3D, Points3D, Scalars, SeriesLines};
-use re_sdk_types::components::{Radius};
-use re_sdk::{RecordingStream, RecordingStreamResult, log::TimeColumn};
+use re_sdk_types::components::Radius;
 
 /// Declares the world right-handed with z up (cdsp's convention, also ROS's), so the 3-D views
 /// orient themselves correctly.
 pub fn log_world_frame(rec: &RecordingStream) -> RecordingStreamResult<()> {
-    rec.log_static(entities::WORLD, &re_sdk_types::archetypes::ViewCoordinates::RIGHT_HAND_Z_UP())
+    rec.log_static(
+        entities::WORLD,
+        &re_sdk_types::archetypes::ViewCoordinates::RIGHT_HAND_Z_UP(),
+    )
 }
 
 /// A fixed, distinguishable colour for item `k` (the Tableau 10 palette, cycled), so that

@@ -113,7 +113,10 @@ impl Viewer {
                     SpawnError::ExecutableNotFoundInPath { .. } => ViewerError::RerunNotInstalled,
                     other => ViewerError::Spawn(other),
                 })?;
-                (builder.connect_grpc_opts(re_sdk::DEFAULT_CONNECT_URL)?, None)
+                (
+                    builder.connect_grpc_opts(re_sdk::DEFAULT_CONNECT_URL)?,
+                    None,
+                )
             }
             Target::Connect(url) => {
                 probe_viewer(url)?;

@@ -137,7 +137,10 @@ fn recordings_embed_the_committed_blueprint() {
     .unwrap();
     viewer
         .stream()
-        .log_static("world/goal", &re_sdk_types::archetypes::Points3D::new([[0.0f32, 0.0, 0.0]]))
+        .log_static(
+            "world/goal",
+            &re_sdk_types::archetypes::Points3D::new([[0.0f32, 0.0, 0.0]]),
+        )
         .unwrap();
     viewer.finish().unwrap();
     testkit::rerun_rrd_verify(&[&rrd]);

@@ -9,7 +9,10 @@ use viewer_blueprints::{Layout, RecordingName, Target, Viewer, ViewerError};
 fn log_something(viewer: &Viewer) {
     viewer
         .stream()
-        .log_static("world/goal", &re_sdk_types::archetypes::Points3D::new([[1.0f32, 2.0, 3.0]]))
+        .log_static(
+            "world/goal",
+            &re_sdk_types::archetypes::Points3D::new([[1.0f32, 2.0, 3.0]]),
+        )
         .unwrap();
 }
 

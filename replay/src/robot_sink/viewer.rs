@@ -18,9 +18,12 @@
 
 use super::{RobotRun, RobotState};
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
-use re_sdk_types::archetypes::{Boxes3D, Capsules3D, Cylinders3D, Ellipsoids3D, LineStrips3D, Scalars, SeriesLines, TextDocument, Transform3D};
-use re_sdk_types::components::{FillMode};
-use re_sdk::{EntityPath, EntityPathPart, RecordingStream, RecordingStreamResult, log::TimeColumn};
+use re_sdk::{log::TimeColumn, EntityPath, EntityPathPart, RecordingStream, RecordingStreamResult};
+use re_sdk_types::archetypes::{
+    Boxes3D, Capsules3D, Cylinders3D, Ellipsoids3D, LineStrips3D, Scalars, SeriesLines,
+    TextDocument, Transform3D,
+};
+use re_sdk_types::components::FillMode;
 use robot::baxter;
 use robot::urdf_rs;
 use robot::Frame;
@@ -60,7 +63,9 @@ fn base_in_world(frame: &Frame) -> Transform3D {
     if frame.scale == 1.0 {
         transform
     } else {
-        transform.with_scale(re_sdk_types::components::Scale3D::uniform((1.0 / frame.scale) as f32))
+        transform.with_scale(re_sdk_types::components::Scale3D::uniform(
+            (1.0 / frame.scale) as f32,
+        ))
     }
 }
 

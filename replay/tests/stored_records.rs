@@ -60,6 +60,9 @@ fn a_stored_run_generated_again_from_its_record_gives_the_same_file() {
     for (name, model, certified) in RUNS {
         let (record, _) = record(name);
         let loaded = model::load(&stored(model), !certified).unwrap();
+        // The model verifies today as it did then; the record's own words for it are what the run wrote (an
+        // uncertified model's reason has been reworded since: issue 22 took the tools' flags out of it).
+        assert_eq!(loaded.certification.is_certified(), certified, "{name}");
         let request = Request {
             field: &loaded.model,
             demos: loaded.demos.demos.clone(),
@@ -69,7 +72,7 @@ fn a_stored_run_generated_again_from_its_record_gives_the_same_file() {
             source: FieldSource {
                 model_path: record.model_path.clone(),
                 model_sha256: Some(loaded.sha256.clone()),
-                certification: loaded.certification.clone(),
+                certification: record.certification.clone(),
                 lineage: Some(loaded.lineage.clone()),
             },
         };

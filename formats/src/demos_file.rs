@@ -5,7 +5,6 @@ use crate::ingest_record::IngestRecord;
 use crate::record;
 use contract::msgs::{Header, PointStamped, Time, Vector3Stamped};
 use contract::{topics, McapFile, ReadError, Ros2McapWriter, WriterError};
-use nalgebra::Vector3;
 use std::collections::BTreeMap;
 use std::io::{Seek, Write};
 use std::path::{Path, PathBuf};
@@ -133,10 +132,10 @@ pub fn write_demo_messages<W: Write + Seek>(
             .zip(&demo.velocities)
         {
             position.header.stamp = Time::from_nanos(t);
-            position.point = [p.x, p.y, p.z];
+            position.point = [p[0], p[1], p[2]];
             writer.write(&pos_topic, t, &position)?;
             velocity.header.stamp = position.header.stamp;
-            velocity.vector = [v.x, v.y, v.z];
+            velocity.vector = [v[0], v[1], v[2]];
             writer.write(&vel_topic, t, &velocity)?;
         }
     }
@@ -236,8 +235,8 @@ pub fn demos_from(file: &McapFile) -> Result<DemoSet, DemosFileError> {
                 });
             }
             demo.stamps_ns.push(position_ns);
-            demo.positions.push(Vector3::from(p.point));
-            demo.velocities.push(Vector3::from(v.vector));
+            demo.positions.push(crate::point::padded(&p.point));
+            demo.velocities.push(crate::point::padded(&v.vector));
         }
         demos.push(demo);
     }
@@ -260,9 +259,11 @@ mod tests {
             dim: 3,
             stamps_ns: (0..5).map(|i| 1_000_000_000 + i * 33_333_333).collect(),
             positions: (0..5)
-                .map(|i| Vector3::new(offset + i as f64, 0.5, -0.25))
+                .map(|i| crate::point::padded(&[offset + i as f64, 0.5, -0.25]))
                 .collect(),
-            velocities: (0..5).map(|_| Vector3::new(30.0, 0.0, 0.0)).collect(),
+            velocities: (0..5)
+                .map(|_| crate::point::padded(&[30.0, 0.0, 0.0]))
+                .collect(),
         };
         let record = crate::test_support::record("kinect.bag", Some("1"), 2);
         (vec![demo(0.0), demo(10.0)], record)

@@ -3,7 +3,6 @@
 //! by `cdsp-ingest`, emitted with `--json`, and stored in the `cdsp.ingest` record of demos.mcap (`summary`),
 //! so it is defined here, below the stages, where every reader of a demos file finds it.
 
-use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 use std::fmt;
 use std::str::FromStr;
@@ -332,7 +331,7 @@ pub struct Spread {
 
 impl Spread {
     /// The spread of `points` around `goal`.
-    pub fn of(points: &[Vector3<f64>], goal: &Vector3<f64>) -> Self {
+    pub fn of(points: &[crate::Point], goal: &crate::Point) -> Self {
         let d: Vec<f64> = points.iter().map(|p| (p - goal).norm()).collect();
         let max = d.iter().copied().fold(0.0, f64::max);
         let rms = if d.is_empty() {

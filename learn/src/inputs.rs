@@ -159,13 +159,13 @@ fn check_goals(
     dim: usize,
     max_goal_spread: f64,
 ) -> Result<(), CombineError> {
-    let mean = |points: &mut dyn Iterator<Item = nalgebra::Vector3<f64>>| {
-        let (sum, n) = points.fold((nalgebra::Vector3::zeros(), 0usize), |(s, n), p| {
+    let mean = |points: &mut dyn Iterator<Item = formats::Point>| {
+        let (sum, n) = points.fold((formats::Point::zeros(), 0usize), |(s, n), p| {
             (s + p, n + 1)
         });
         (n > 0).then(|| sum / n as f64)
     };
-    let ends: Vec<(&Path, nalgebra::Vector3<f64>)> = files
+    let ends: Vec<(&Path, formats::Point)> = files
         .iter()
         .filter_map(|(p, s)| Some((*p, mean(&mut s.demos.iter().filter_map(|d| d.end()))?)))
         .collect();
@@ -207,12 +207,11 @@ mod tests {
     use super::*;
     use formats::ingest_record::Report;
     use formats::{Demonstration, IngestSummary, SourceRef};
-    use nalgebra::Vector3;
 
     /// A straight 3-D motion from `start` to `end` in `frame`.
     fn set(start: [f64; 3], end: [f64; 3], frame: &str, sha: &str) -> DemoSet {
-        let (a, b) = (Vector3::from(start), Vector3::from(end));
-        let positions: Vec<Vector3<f64>> =
+        let (a, b) = (formats::point::padded(&start), formats::point::padded(&end));
+        let positions: Vec<formats::Point> =
             (0..=10).map(|i| a + (b - a) * (i as f64 / 10.0)).collect();
         let demo = Demonstration {
             frame_id: frame.into(),

@@ -98,7 +98,7 @@ pub struct Evaluation {
     pub options: EvalOptions,
 }
 
-fn coords(v: &nalgebra::Vector3<f64>, dim: usize) -> Vec<f64> {
+fn coords(v: &formats::Point, dim: usize) -> Vec<f64> {
     v.as_slice()[..dim].to_vec()
 }
 

@@ -170,8 +170,8 @@ pub struct TrainingSet {
     pub sample_period_s: f64,
 }
 
-fn coords(v: &nalgebra::Vector3<f64>, dim: usize) -> [f64; 3] {
-    let mut out = [0.0; 3];
+fn coords(v: &formats::Point, dim: usize) -> [f64; formats::MAX_DIM] {
+    let mut out = [0.0; formats::MAX_DIM];
     out[..dim].copy_from_slice(&v.as_slice()[..dim]);
     out
 }
@@ -242,10 +242,10 @@ fn goal_of(
     opts: &DataOptions,
 ) -> Result<(Vec<f64>, f64), DataError> {
     let dim = demos[0].dim;
-    let ends: Vec<[f64; 3]> = (demos.iter().filter_map(|d| d.end()))
+    let ends: Vec<[f64; formats::MAX_DIM]> = (demos.iter().filter_map(|d| d.end()))
         .map(|e| coords(&e, dim))
         .collect();
-    let mut mean_end = [0.0; 3];
+    let mut mean_end = [0.0; formats::MAX_DIM];
     for e in &ends {
         for c in 0..dim {
             mean_end[c] += e[c] / ends.len() as f64;
@@ -363,13 +363,12 @@ pub fn prepare(all_demos: &[Demonstration], opts: &DataOptions) -> Result<Traini
 #[cfg(test)]
 pub(crate) mod tests {
     use super::*;
-    use nalgebra::Vector3;
 
     /// A straight reach from `start` to `end` with a smooth speed profile, 30 Hz.
     pub(crate) fn reach(start: [f64; 3], end: [f64; 3], samples: usize) -> Demonstration {
         let dt = 1.0 / 30.0;
         let total = dt * (samples - 1) as f64;
-        let (s, e) = (Vector3::from(start), Vector3::from(end));
+        let (s, e) = (formats::point::padded(&start), formats::point::padded(&end));
         let mut positions = Vec::new();
         let mut velocities = Vec::new();
         for j in 0..samples {
@@ -453,7 +452,7 @@ pub(crate) mod tests {
         still
             .velocities
             .iter_mut()
-            .for_each(|v| *v = Vector3::zeros());
+            .for_each(|v| *v = formats::Point::zeros());
         assert_eq!(
             prepare(&[still], &opts).unwrap_err(),
             DataError::ZeroVelocities

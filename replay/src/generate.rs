@@ -311,7 +311,7 @@ impl Request<'_> {
         let mut points: Vec<[f64; MAX_DIM]> = self
             .demos
             .iter()
-            .flat_map(|d| d.positions.iter().map(|p| [p.x, p.y, p.z]))
+            .flat_map(|d| d.positions.iter().map(|p| (*p).into()))
             .collect();
         if points.is_empty() {
             return Err(GenerateError::NoDemos { what: what.into() });
@@ -410,7 +410,7 @@ impl Request<'_> {
                         self.demos
                             .iter()
                             .filter_map(|d| d.start())
-                            .map(|p| [p.x, p.y, p.z])
+                            .map(|p| p.into())
                             .collect()
                     }
                     StartSpec::Random { count } => starts::random(

@@ -180,7 +180,7 @@ pub fn write_channels<W: Write + Seek>(
                 id: k as i32,
                 marker_type: marker_type::SPHERE,
                 pose: Pose {
-                    position: *g,
+                    position: [g[0], g[1], g[2]],
                     ..Default::default()
                 },
                 scale: [replay.settings.stop.goal_tolerance.max(1e-3) * 2.0; 3],
@@ -198,7 +198,7 @@ pub fn write_channels<W: Write + Seek>(
                 t,
                 &PointStamped {
                     header: Header::new(t, &demo.frame_id),
-                    point: [p.x, p.y, p.z],
+                    point: [p[0], p[1], p[2]],
                 },
             )?;
         }
@@ -212,7 +212,7 @@ pub fn write_channels<W: Write + Seek>(
                 t,
                 &PointStamped {
                     header: Header::new(t, frame),
-                    point: *p,
+                    point: [p[0], p[1], p[2]],
                 },
             )?;
         }

@@ -170,7 +170,7 @@ fn bounds(replay: &Replay, axes: (usize, usize)) -> ((f64, f64), (f64, f64)) {
         }
     };
     for d in &replay.demos {
-        d.positions.iter().for_each(|p| add(&[p.x, p.y, p.z], 0.0));
+        d.positions.iter().for_each(|p| add(&(*p).into(), 0.0));
     }
     for r in &replay.rollouts {
         // A diverging rollout would shrink everything else to a dot: frame only its start
@@ -191,7 +191,7 @@ fn bounds(replay: &Replay, axes: (usize, usize)) -> ((f64, f64), (f64, f64)) {
                     center, half_size, ..
                 } => (*center, half_size.iter().map(|h| h * h).sum::<f64>().sqrt()),
             };
-            add(&c, r);
+            add(&formats::point::padded(&c).into(), r);
         }
     }
     if !lo[0].is_finite() {
@@ -405,7 +405,7 @@ fn draw_demos_and_goals(
 ) -> Result<(), PlotError> {
     let pick = |p: &[f64; MAX_DIM]| (p[axes.0], p[axes.1]);
     for d in &replay.demos {
-        let pts: Vec<(f64, f64)> = d.positions.iter().map(|p| pick(&[p.x, p.y, p.z])).collect();
+        let pts: Vec<(f64, f64)> = d.positions.iter().map(|p| pick(&(*p).into())).collect();
         chart
             .draw_series(LineSeries::new(pts, BLACK.mix(0.8).stroke_width(3)))
             .map_err(draw_err)?;

@@ -34,6 +34,7 @@ pub use segment::{RestThresholds, Window};
 
 use crate::{Demonstration, NaturalSegmentation, Recording};
 use cut::{Cut, MinSamples, Smoothed};
+use formats::point::{from_xyz, xyz};
 use nalgebra::Vector3;
 use tracking::{Limits, Piece};
 
@@ -261,7 +262,8 @@ impl Goal {
             .filter(|(_, &g)| g)
             .map(|(e, _)| *e)
             .collect();
-        let spread = Spread::of(&goal_ends, &centre);
+        let goal_ends: Vec<formats::Point> = goal_ends.into_iter().map(from_xyz).collect();
+        let spread = Spread::of(&goal_ends, &from_xyz(centre));
         Self {
             centre,
             ends,
@@ -315,13 +317,14 @@ fn differentiate(
         let s = &smoothed[k.cut.piece];
         let range = k.cut.range.clone();
         let times = &s.times_s[range.clone()];
-        let positions = s.positions[range.clone()].to_vec();
+        let positions = &s.positions[range.clone()];
+        let velocities = derivative::central_differences(times, positions);
         let demo = Demonstration {
             frame_id: frame_id.to_string(),
             dim,
             stamps_ns: s.piece.stamps_ns[range].to_vec(),
-            velocities: derivative::central_differences(times, &positions),
-            positions,
+            positions: positions.iter().copied().map(from_xyz).collect(),
+            velocities: velocities.into_iter().map(from_xyz).collect(),
         };
         summaries.push(DemoSummary {
             index: demos.len(),
@@ -330,7 +333,7 @@ fn differentiate(
             end_s: times[times.len() - 1],
             duration_s: demo.duration_s(),
             samples: demo.len(),
-            start: demo.positions[0].into(),
+            start: xyz(&demo.positions[0]).into(),
             end: k.end.into(),
             distance_to_goal: k.distance,
         });

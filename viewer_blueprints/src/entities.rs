@@ -50,6 +50,10 @@ pub fn demo_position(k: usize) -> String {
 pub fn demo_velocity(k: usize) -> String {
     format!("{DEMOS}/{k}/velocity")
 }
+/// Demonstration `k`: coordinate `c` of a joint-space state over sample time.
+pub fn demo_coordinate(k: usize, c: usize) -> String {
+    format!("{DEMOS}/{k}/coordinate/{c}")
+}
 /// Demonstration `k`: its speed series.
 pub fn demo_speed(k: usize) -> String {
     format!("{SPEED_PLOTS}/demo_{k}")

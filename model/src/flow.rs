@@ -18,10 +18,11 @@ use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
 use formats::MAX_DIM;
-/// Largest number of layers (the per-layer slopes of one evaluation live on the stack).
+/// Largest number of layers.
 pub const MAX_LAYERS: usize = 32;
 
-type Vec3 = [f64; MAX_DIM];
+/// A point on the stack: the first n coordinates are used, the rest are 0.
+type Padded = [f64; MAX_DIM];
 
 /// Why a flow's parameters were rejected (on construction and when read from a file).
 #[derive(Debug, Error, PartialEq)]
@@ -62,15 +63,17 @@ pub struct ShearFlow {
     n: usize,
     knots: Knots,
     layers: Vec<ShearLayer>,
-    /// Packed copies for the hot loop: directions, shear vectors (n − 1 per layer), coefficients (spline
-    /// `k·(n−1) + j` is profile j of layer k) and the same splines in power form.
-    dirs: Vec<Vec3>,
-    vecs: Vec<[Vec3; MAX_DIM - 1]>,
+    /// The directions and shear vectors zero-padded, for [`ShearFlow::direction`] and
+    /// [`ShearFlow::shear`] (shear j of layer k at `k·(n−1) + j`).
+    dirs: Vec<Padded>,
+    vecs: Vec<Padded>,
+    /// The hot loop's copy, n² numbers per layer and nothing padded: `a_k / step` (the ridge coordinate
+    /// in knot units, `q = (a_k/step)ᵀp − lo/step`), then the n − 1 shear vectors.
+    packed: Vec<f64>,
+    /// Spline `k·(n−1) + j` is profile j of layer k: coefficients and the same splines in power form.
     coef: Vec<f64>,
     pieces: Pieces,
-    /// `a_k / step`: the ridge coordinate in knot units, `q = (a_k/step)ᵀp − lo/step`.
-    qdirs: Vec<Vec3>,
-    origin: Vec3,
+    origin: Padded,
 }
 
 impl TryFrom<FlowParams> for ShearFlow {
@@ -96,12 +99,12 @@ pub struct LayerTrace {
     /// The four B-splines at the point's ridge coordinate.
     pub local: Local,
     /// `w = Σ_j v_j t_j'(s)`: the layer's Jacobian is `I + w aᵀ`.
-    pub w: Vec3,
+    pub w: Padded,
 }
 
 impl ShearFlow {
-    /// A flow of `layers` on the knot grid `knots` in dimension `n` (2 or 3), checked for shape and finite
-    /// parameters.
+    /// A flow of `layers` on the knot grid `knots` in dimension `n` (2 to [`MAX_DIM`]), checked for shape
+    /// and finite parameters.
     pub fn new(n: usize, knots: Knots, layers: Vec<ShearLayer>) -> Result<Self, FlowError> {
         if !(2..=MAX_DIM).contains(&n) {
             return Err(FlowError::Shape(format!(
@@ -119,7 +122,8 @@ impl ShearFlow {
         }
         let c = knots.coefficients();
         let mut dirs = Vec::with_capacity(layers.len());
-        let mut vecs = Vec::with_capacity(layers.len());
+        let mut vecs = Vec::with_capacity(layers.len() * (n - 1));
+        let mut packed = Vec::with_capacity(layers.len() * n * n);
         let mut coef = Vec::with_capacity(layers.len() * (n - 1) * c);
         for (k, l) in layers.iter().enumerate() {
             let shape_ok = l.direction.len() == n
@@ -142,29 +146,26 @@ impl ShearFlow {
             if all.clone().any(|x| !x.is_finite()) {
                 return Err(FlowError::NonFinite { layer: k });
             }
-            let mut a = [0.0; MAX_DIM];
-            a[..n].copy_from_slice(&l.direction);
-            let mut v = [[0.0; MAX_DIM]; MAX_DIM - 1];
-            for (j, s) in l.shears.iter().enumerate() {
-                v[j][..n].copy_from_slice(s);
+            dirs.push(padded(&l.direction));
+            packed.extend(l.direction.iter().map(|x| x / knots.step));
+            for s in &l.shears {
+                vecs.push(padded(s));
+                packed.extend_from_slice(s);
             }
-            dirs.push(a);
-            vecs.push(v);
             for p in &l.profiles {
                 coef.extend_from_slice(p);
             }
         }
         let pieces = Pieces::new(&knots, coef.chunks_exact(c));
-        let qdirs = dirs.iter().map(|a| a.map(|x| x / knots.step)).collect();
         let mut flow = ShearFlow {
             n,
             knots,
             layers,
             dirs,
             vecs,
+            packed,
             coef,
             pieces,
-            qdirs,
             origin: [0.0; MAX_DIM],
         };
         flow.origin = flow.forward(&[0.0; MAX_DIM]);
@@ -173,14 +174,26 @@ impl ShearFlow {
 
     /// Deterministic, well-spread ridge directions and shear directions exactly orthogonal to them for
     /// `layers` layers: golden-angle steps of the direction's angle in 2-D, a Fibonacci lattice on the half
-    /// sphere in 3-D.
+    /// sphere in 3-D, and from 4-D on the minimum of a repulsion energy on the (n−1)-sphere
+    /// ([`spread_lines`]).
     pub fn default_directions(n: usize, layers: usize) -> Vec<(Vec<f64>, Vec<Vec<f64>>)> {
         Self::directions(n, layers, 0.0)
     }
 
-    /// [`ShearFlow::default_directions`] turned by `offset` radians about the vertical (3-D) or the
-    /// origin (2-D): another set as well spread.
+    /// [`ShearFlow::default_directions`] turned by `offset` radians about the vertical (3-D), the origin
+    /// (2-D) or in each of the coordinate planes (x₀, x₁), (x₂, x₃), … (n ≥ 4): another set as well
+    /// spread.
     pub fn directions(n: usize, layers: usize, offset: f64) -> Vec<(Vec<f64>, Vec<Vec<f64>>)> {
+        if n >= 4 {
+            return spread_lines(n, layers)
+                .into_iter()
+                .map(|a| {
+                    let a = if offset == 0.0 { a } else { turned(a, offset) };
+                    let v = exact_complement(&a);
+                    (a, v)
+                })
+                .collect();
+        }
         let golden = std::f64::consts::PI * (3.0 - 5f64.sqrt());
         (0..layers)
             .map(|k| {
@@ -193,9 +206,9 @@ impl ShearFlow {
                     let h = 1.0 - (k as f64 + 0.5) / layers as f64;
                     let r = (1.0 - h * h).sqrt();
                     let (s, c) = turn.sin_cos();
-                    let a = [r * c, r * s, h];
-                    let (v1, v2) = exact_complement(&a);
-                    (a.to_vec(), vec![v1.to_vec(), v2.to_vec()])
+                    let a = vec![r * c, r * s, h];
+                    let v = exact_complement(&a);
+                    (a, v)
                 }
             })
             .collect()
@@ -226,27 +239,30 @@ impl ShearFlow {
         &self.coef[at..at + c]
     }
     /// The ridge direction `a_k` of layer `k` (unused coordinates 0).
-    pub fn direction(&self, k: usize) -> &Vec3 {
+    pub fn direction(&self, k: usize) -> &Padded {
         &self.dirs[k]
     }
     /// Shear direction `v_j` of layer `k` (unused coordinates 0).
-    pub fn shear(&self, k: usize, j: usize) -> &Vec3 {
-        &self.vecs[k][j]
+    pub fn shear(&self, k: usize, j: usize) -> &Padded {
+        &self.vecs[k * (self.n - 1) + j]
+    }
+
+    /// Layer k's n² packed numbers: `a_k/step`, then the shear vectors.
+    #[inline(always)]
+    fn packed_layer<const N: usize>(&self, k: usize) -> &[f64] {
+        &self.packed[k * N * N..(k + 1) * N * N]
     }
 
     /// `φ(z)` (not shifted).
-    pub fn forward(&self, z: &[f64]) -> Vec3 {
+    pub fn forward(&self, z: &[f64]) -> Padded {
         let mut p = [0.0; MAX_DIM];
         p[..self.n].copy_from_slice(&z[..self.n]);
-        match self.n {
-            2 => self.shift_n::<2>(p, 1.0),
-            _ => self.shift_n::<3>(p, 1.0),
-        }
+        with_dim!(self.n, self, shift_n(p, 1.0))
     }
 
     /// Applies the layers forwards (`sign` 1) or, in reverse order, their inverses (`sign` −1).
     #[inline(always)]
-    fn shift_n<const N: usize>(&self, mut p: Vec3, sign: f64) -> Vec3 {
+    fn shift_n<const N: usize>(&self, mut p: Padded, sign: f64) -> Padded {
         if sign > 0.0 {
             (0..self.layers.len()).for_each(|k| self.shear_step::<N>(k, &mut p, sign));
         } else {
@@ -258,16 +274,16 @@ impl ShearFlow {
     }
 
     /// Layer k's profiles at p: the knot position `q = (a_k/step)ᵀp − lo/step` and, per shear j, `t_j`
-    /// and `dt_j/dq`. Every evaluation of φ and of f goes through here, so the same point is always
-    /// mapped with the same rounding (and `φ(0) − φ(0)` is exactly 0 in `f`).
+    /// and `dt_j/dq` (entry N − 1 unused). Every evaluation of φ and of f goes through here, so the same
+    /// point is always mapped with the same rounding (and `φ(0) − φ(0)` is exactly 0 in `f`).
     #[inline(always)]
-    fn profiles_at<const N: usize>(&self, k: usize, p: &Vec3) -> (f64, [(f64, f64); MAX_DIM - 1]) {
-        let a = &self.qdirs[k];
+    fn profiles_at<const N: usize>(&self, k: usize, p: &[f64]) -> (f64, [(f64, f64); N]) {
+        let (a, p) = (&self.packed_layer::<N>(k)[..N], &p[..N]);
         let mut q = -self.pieces.offset();
         for c in 0..N {
             q += a[c] * p[c];
         }
-        let mut out = [(0.0, 0.0); MAX_DIM - 1];
+        let mut out = [(0.0, 0.0); N];
         for (j, o) in out.iter_mut().enumerate().take(N - 1) {
             *o = self.pieces.value_and_slope_in_knots(k * (N - 1) + j, q);
         }
@@ -276,10 +292,11 @@ impl ShearFlow {
 
     /// `p ← p + sign · V_k t_k(a_kᵀp)`: layer k (sign 1) or its inverse (sign −1).
     #[inline(always)]
-    fn shear_step<const N: usize>(&self, k: usize, p: &mut Vec3, sign: f64) {
+    fn shear_step<const N: usize>(&self, k: usize, p: &mut Padded, sign: f64) {
         let (_, profiles) = self.profiles_at::<N>(k, p);
+        let layer = self.packed_layer::<N>(k);
         for (j, &(t, _)) in profiles.iter().enumerate().take(N - 1) {
-            let v = &self.vecs[k][j];
+            let v = &layer[N * (j + 1)..N * (j + 2)];
             for c in 0..N {
                 p[c] += sign * v[c] * t;
             }
@@ -288,14 +305,11 @@ impl ShearFlow {
 
     /// `φ(p)` (sign 1) or `φ⁻¹(p)` (sign −1) of many unshifted points in place, four at a time: each
     /// point is a chain of dependent steps, and four independent chains keep the core busy.
-    pub fn shift_many(&self, points: &mut [Vec3], sign: f64) {
-        match self.n {
-            2 => self.shift_many_n::<2>(points, sign),
-            _ => self.shift_many_n::<3>(points, sign),
-        }
+    pub fn shift_many(&self, points: &mut [Padded], sign: f64) {
+        with_dim!(self.n, self, shift_many_n(points, sign))
     }
 
-    fn shift_many_n<const N: usize>(&self, points: &mut [Vec3], sign: f64) {
+    fn shift_many_n<const N: usize>(&self, points: &mut [Padded], sign: f64) {
         let layers = self.layers.len();
         let mut chunks = points.chunks_exact_mut(4);
         for chunk in &mut chunks {
@@ -313,20 +327,18 @@ impl ShearFlow {
 
     /// Layer `k` (forwards, sign 1, or its inverse, sign −1) in place; returns its spline pieces (for the
     /// fit's derivatives) and the rank-one part `w = V t'(s)` of its Jacobian `I + w aᵀ` at the input.
-    fn apply(&self, k: usize, p: &mut Vec3, sign: f64) -> (Local, Vec3) {
-        match self.n {
-            2 => self.apply_n::<2>(k, p, sign),
-            _ => self.apply_n::<3>(k, p, sign),
-        }
+    fn apply(&self, k: usize, p: &mut Padded, sign: f64) -> (Local, Padded) {
+        with_dim!(self.n, self, apply_n(k, p, sign))
     }
 
-    fn apply_n<const N: usize>(&self, k: usize, p: &mut Vec3, sign: f64) -> (Local, Vec3) {
+    fn apply_n<const N: usize>(&self, k: usize, p: &mut Padded, sign: f64) -> (Local, Padded) {
         let step = self.knots.step;
         let (q, profiles) = self.profiles_at::<N>(k, p);
         let local = self.knots.locate(self.knots.lo + q * step);
+        let layer = self.packed_layer::<N>(k);
         let mut w = [0.0; MAX_DIM];
         for (j, &(t, dq)) in profiles.iter().enumerate().take(N - 1) {
-            let v = &self.vecs[k][j];
+            let v = &layer[N * (j + 1)..N * (j + 2)];
             for c in 0..N {
                 p[c] += sign * v[c] * t;
                 w[c] += v[c] * dq / step;
@@ -356,15 +368,12 @@ impl ShearFlow {
     }
 
     /// `φ⁻¹(q)` for an unshifted point `q`.
-    pub fn inverse_abs(&self, q: Vec3) -> Vec3 {
-        match self.n {
-            2 => self.shift_n::<2>(q, -1.0),
-            _ => self.shift_n::<3>(q, -1.0),
-        }
+    pub fn inverse_abs(&self, q: Padded) -> Padded {
+        with_dim!(self.n, self, shift_n(q, -1.0))
     }
 
     /// `φ(z)` (unshifted) with what each layer did, for the fit's derivatives.
-    pub fn forward_trace(&self, z: &Vec3, trace: &mut Vec<LayerTrace>) -> Vec3 {
+    pub fn forward_trace(&self, z: &Padded, trace: &mut Vec<LayerTrace>) -> Padded {
         trace.clear();
         let mut p = *z;
         for k in 0..self.layers.len() {
@@ -376,7 +385,7 @@ impl ShearFlow {
 
     /// `φ⁻¹(q)` (unshifted) with what each inverse layer did; `trace[k]` is layer k's inverse, evaluated at
     /// the point after undoing layers `L−1 … k+1` (its `w` is `V_k t_k'` there).
-    pub fn inverse_trace(&self, q: &Vec3, trace: &mut Vec<LayerTrace>) -> Vec3 {
+    pub fn inverse_trace(&self, q: &Padded, trace: &mut Vec<LayerTrace>) -> Padded {
         let layers = self.layers.len();
         trace.clear();
         trace.resize(
@@ -397,17 +406,14 @@ impl ShearFlow {
     /// `out = f(z) = Jφ(z)⁻¹ g(φ(z) − φ(0))`.
     #[inline]
     pub fn field(&self, g: &ContractingNet, z: &[f64], out: &mut [f64]) {
-        match self.n {
-            2 => self.field_n::<2>(g, z, out),
-            _ => self.field_n::<3>(g, z, out),
-        }
+        with_dim!(self.n, self, field_n(g, z, out))
     }
 
     fn field_n<const N: usize>(&self, g: &ContractingNet, z: &[f64], out: &mut [f64]) {
         // One pass forward: the point and Jφ = Π (I + w aᵀ) (rank-one updates, no storage per layer),
         // then one n×n solve; Jφ's determinant is 1 for orthogonal shears, and never small (certified).
-        let mut p = [0.0; N];
-        p.copy_from_slice(&z[..N]);
+        let mut p = [0.0; MAX_DIM];
+        p[..N].copy_from_slice(&z[..N]);
         let mut jac = [[0.0; N]; N];
         for (r, row) in jac.iter_mut().enumerate() {
             row[r] = 1.0;
@@ -415,11 +421,12 @@ impl ShearFlow {
         for k in 0..self.layers.len() {
             // In knot units: q = (a/step)ᵀp − lo/step and w = V t'(q) per unit of q, so that the rank-one
             // update uses a/step as well (Jφ gains w (a/step)ᵀ, the same as (V t'(s)) aᵀ).
-            let a = &self.qdirs[k];
-            let (_, profiles) = self.profiles_at::<N>(k, &p_full(&p));
+            let (_, profiles) = self.profiles_at::<N>(k, &p);
+            let layer = self.packed_layer::<N>(k);
+            let a = &layer[..N];
             let mut w = [0.0; N];
             for (j, &(t, d)) in profiles.iter().enumerate().take(N - 1) {
-                let v = &self.vecs[k][j];
+                let v = &layer[N * (j + 1)..N * (j + 2)];
                 for c in 0..N {
                     p[c] += v[c] * t;
                     w[c] += v[c] * d;
@@ -502,7 +509,7 @@ impl ShearFlow {
             }
             for j in 0..n - 1 {
                 let (t, d, dd) = local.eval(self.profile(k, j));
-                let v = self.vecs[k][j];
+                let v = self.shear(k, j);
                 for r in 0..n {
                     p[r] += v[r] * t;
                     b[r] += v[r] * d * ab;
@@ -532,15 +539,14 @@ impl ShearFlow {
     }
 }
 
-/// An N-point as a [`Vec3`] (zero-padded).
-#[inline(always)]
-fn p_full<const N: usize>(p: &[f64; N]) -> Vec3 {
+fn padded(x: &[f64]) -> Padded {
     let mut out = [0.0; MAX_DIM];
-    out[..N].copy_from_slice(p);
+    out[..x.len()].copy_from_slice(x);
     out
 }
 
-/// `J x = b` for n = 2, 3 by the adjugate (Cramer's rule): one division.
+/// `J x = b`: by the adjugate (Cramer's rule, one division) for n = 2, 3, by Gaussian elimination with
+/// partial pivoting beyond.
 #[inline(always)]
 fn solve_small<const N: usize>(j: &[[f64; N]; N], b: &[f64; N]) -> [f64; N] {
     let mut x = [0.0; N];
@@ -548,7 +554,7 @@ fn solve_small<const N: usize>(j: &[[f64; N]; N], b: &[f64; N]) -> [f64; N] {
         let det = j[0][0] * j[1][1] - j[0][1] * j[1][0];
         x[0] = (j[1][1] * b[0] - j[0][1] * b[1]) / det;
         x[1] = (j[0][0] * b[1] - j[1][0] * b[0]) / det;
-    } else {
+    } else if N == 3 {
         let c00 = j[1][1] * j[2][2] - j[1][2] * j[2][1];
         let c01 = j[1][2] * j[2][0] - j[1][0] * j[2][2];
         let c02 = j[1][0] * j[2][1] - j[1][1] * j[2][0];
@@ -574,26 +580,137 @@ fn solve_small<const N: usize>(j: &[[f64; N]; N], b: &[f64; N]) -> [f64; N] {
         for r in 0..3 {
             x[r] = (adj[r][0] * b[0] + adj[r][1] * b[1] + adj[r][2] * b[2]) * inv;
         }
+    } else {
+        let mut m = *j;
+        x = *b;
+        for col in 0..N {
+            let mut pivot = col;
+            for r in col + 1..N {
+                if m[r][col].abs() > m[pivot][col].abs() {
+                    pivot = r;
+                }
+            }
+            m.swap(col, pivot);
+            x.swap(col, pivot);
+            let inv = 1.0 / m[col][col];
+            for r in col + 1..N {
+                let factor = m[r][col] * inv;
+                for c in col + 1..N {
+                    m[r][c] -= factor * m[col][c];
+                }
+                x[r] -= factor * x[col];
+            }
+        }
+        for col in (0..N).rev() {
+            let mut acc = x[col];
+            for c in col + 1..N {
+                acc -= m[col][c] * x[c];
+            }
+            x[col] = acc / m[col][col];
+        }
     }
     x
 }
 
-/// Two shear directions orthogonal to the unit vector `a` *exactly*, in real arithmetic on the stored
-/// numbers: with m the largest coordinate of a and p, q the others, `v₁ = a_m e_p − a_p e_m` and
-/// `v₂ = a_m e_q − a_q e_m` (`aᵀv = a_p a_m − a_m a_p = 0`). They span a's complement (|v| ≥ 1/√3) and
-/// need not be unit or orthogonal to each other: the splines carry the amounts.
-fn exact_complement(a: &[f64; 3]) -> ([f64; 3], [f64; 3]) {
-    let m = (0..3)
+/// n − 1 shear directions orthogonal to the unit vector `a` *exactly*, in floating point on the stored
+/// numbers: with m the largest coordinate of a, `v_q = a_m e_q − a_q e_m` for q = m + 1, m + 2, … (mod n),
+/// whose only non-zero products with a are `a_q a_m` and `−a_m a_q`, equal floats, so `aᵀv_q` is exactly
+/// 0. They span a's complement: `V Vᵀ = a_m² I + a₋ₘa₋ₘᵀ`, so their smallest singular value is
+/// `|a_m| ≥ 1/√n`; they need not be unit or orthogonal to each other: the splines carry the amounts.
+fn exact_complement(a: &[f64]) -> Vec<Vec<f64>> {
+    let n = a.len();
+    let m = (0..n)
         .max_by(|&i, &j| a[i].abs().total_cmp(&a[j].abs()))
         .unwrap_or(0);
-    let (p, q) = ((m + 1) % 3, (m + 2) % 3);
-    let mut v1 = [0.0; 3];
-    v1[p] = a[m];
-    v1[m] = -a[p];
-    let mut v2 = [0.0; 3];
-    v2[q] = a[m];
-    v2[m] = -a[q];
-    (v1, v2)
+    (1..n)
+        .map(|i| {
+            let q = (m + i) % n;
+            let mut v = vec![0.0; n];
+            v[q] = a[m];
+            v[m] = -a[q];
+            v
+        })
+        .collect()
+}
+
+/// Iterations of the descent in [`spread_lines`]: with its shrinking step, enough for n lines or fewer to
+/// end orthogonal to 1e-3 and for more to come within a few tenths of the Welch bound of the largest
+/// `|a_iᵀa_j|` (a few milliseconds for 32 lines).
+const SPREAD_ITERATIONS: usize = 1000;
+
+/// `count` unit vectors in Rⁿ spread out as lines (a ridge direction and its negative make the same
+/// layer): a minimum of the energy `Σ_{i<j} 1/(1 − (a_iᵀa_j)²)`, which grows without bound as two lines
+/// meet, by projected gradient descent from a Weyl sequence on the cube. Only +, −, ×, / and √ enter, so
+/// the result is the same on every IEEE machine; each vector's last coordinate is made non-negative.
+fn spread_lines(n: usize, count: usize) -> Vec<Vec<f64>> {
+    const ROOTS: [f64; 8] = [2.0, 3.0, 5.0, 7.0, 11.0, 13.0, 17.0, 19.0];
+    let normalised = |mut v: Vec<f64>| {
+        let norm = v.iter().map(|x| x * x).sum::<f64>().sqrt();
+        v.iter_mut().for_each(|x| *x /= norm);
+        v
+    };
+    let mut lines: Vec<Vec<f64>> = (0..count)
+        .map(|k| {
+            let v = (0..n)
+                .map(|c| {
+                    let x = (k + 1) as f64 * ROOTS[c].sqrt();
+                    2.0 * (x - x.floor()) - 1.0
+                })
+                .collect();
+            normalised(v)
+        })
+        .collect();
+    let mut grads = vec![vec![0.0; n]; count];
+    for it in 0..SPREAD_ITERATIONS {
+        let mut largest = 0.0f64;
+        for (i, g) in grads.iter_mut().enumerate() {
+            g.iter_mut().for_each(|x| *x = 0.0);
+            for (j, b) in lines.iter().enumerate() {
+                if j != i {
+                    let c: f64 = lines[i].iter().zip(b).map(|(x, y)| x * y).sum();
+                    let d = 1.0 - c * c;
+                    let weight = 2.0 * c / (d * d).max(1e-300);
+                    g.iter_mut().zip(b).for_each(|(x, y)| *x += weight * y);
+                }
+            }
+            // Only the part tangent to the sphere moves the line.
+            let radial: f64 = g.iter().zip(&lines[i]).map(|(x, y)| x * y).sum();
+            g.iter_mut()
+                .zip(&lines[i])
+                .for_each(|(x, y)| *x -= radial * y);
+            largest = largest.max(g.iter().map(|x| x * x).sum::<f64>().sqrt());
+        }
+        if largest == 0.0 {
+            break;
+        }
+        // The line that is pushed hardest moves by `step` radians at most; the step shrinks like 1/t.
+        let step = 0.3 / (1.0 + it as f64 / 25.0) / largest;
+        for (a, g) in lines.iter_mut().zip(&grads) {
+            let moved = a.iter().zip(g).map(|(x, y)| x - step * y).collect();
+            *a = normalised(moved);
+        }
+    }
+    lines
+        .into_iter()
+        .map(|mut a| {
+            if a[n - 1] < 0.0 {
+                a.iter_mut().for_each(|x| *x = -*x);
+            }
+            a
+        })
+        .collect()
+}
+
+/// `a` turned by `angle` in each of the coordinate planes (x₀, x₁), (x₂, x₃), …: a rotation, so a set of
+/// lines keeps its spread.
+fn turned(mut a: Vec<f64>, angle: f64) -> Vec<f64> {
+    let (s, c) = angle.sin_cos();
+    for pair in a.chunks_exact_mut(2) {
+        let (x, y) = (pair[0], pair[1]);
+        pair[0] = c * x - s * y;
+        pair[1] = s * x + c * y;
+    }
+    a
 }
 
 fn identity(n: usize) -> [f64; MAX_DIM * MAX_DIM] {
@@ -605,7 +722,7 @@ fn identity(n: usize) -> [f64; MAX_DIM * MAX_DIM] {
 }
 
 /// `m ← (I + w aᵀ) m`.
-fn rank_one_left(n: usize, w: &Vec3, a: &Vec3, m: &mut [f64; MAX_DIM * MAX_DIM]) {
+fn rank_one_left(n: usize, w: &Padded, a: &Padded, m: &mut [f64; MAX_DIM * MAX_DIM]) {
     let mut am = [0.0; MAX_DIM];
     for c in 0..n {
         am[c] = (0..n).map(|r| a[r] * m[r * n + c]).sum();
@@ -628,7 +745,7 @@ fn mat_mul(n: usize, a: &[f64], b: &[f64]) -> [f64; MAX_DIM * MAX_DIM] {
 }
 
 /// Solves `J x = rhs` by Gaussian elimination with partial pivoting.
-fn solve(n: usize, jac: &[f64; MAX_DIM * MAX_DIM], mut rhs: Vec3) -> Vec3 {
+fn solve(n: usize, jac: &[f64; MAX_DIM * MAX_DIM], mut rhs: Padded) -> Padded {
     let mut m = *jac;
     for col in 0..n {
         let pivot = (col..n)
@@ -659,6 +776,7 @@ fn solve(n: usize, jac: &[f64; MAX_DIM * MAX_DIM], mut rhs: Vec3) -> Vec3 {
 pub(crate) mod tests {
     use super::*;
     use crate::test_support::central;
+    use nalgebra::DMatrix;
 
     /// A flow of `layers` layers on the default directions with seeded wavy profiles.
     pub(crate) fn example_flow(n: usize, layers: usize) -> ShearFlow {
@@ -682,35 +800,53 @@ pub(crate) mod tests {
         ShearFlow::new(n, knots, layers).unwrap()
     }
 
+    /// `g(y) = −K y` with sym(K) positive definite (diagonally dominant beyond 3-D).
     pub(crate) fn example_latent(n: usize) -> ContractingNet {
-        let k = if n == 2 {
-            vec![1.2, 0.4, -0.3, 0.9]
-        } else {
-            vec![1.2, 0.4, 0.0, -0.3, 0.9, 0.1, 0.0, -0.2, 1.1]
+        let k = match n {
+            2 => vec![1.2, 0.4, -0.3, 0.9],
+            3 => vec![1.2, 0.4, 0.0, -0.3, 0.9, 0.1, 0.0, -0.2, 1.1],
+            _ => (0..n * n)
+                .map(|i| match (i / n, i % n) {
+                    (r, c) if r == c => 1.0 + 0.1 * r as f64,
+                    (r, c) if c == r + 1 => 0.3,
+                    (r, c) if r == c + 1 => -0.2,
+                    _ => 0.0,
+                })
+                .collect(),
         };
         ContractingNet::linear(n, k).unwrap()
     }
 
+    /// Test points in n-D: a few inside the knot grid's reach and one far outside.
+    fn points(n: usize) -> Vec<Vec<f64>> {
+        let base: [[f64; 8]; 3] = [
+            [0.4, -0.8, 0.3, 0.1, -0.5, 0.6, -0.2, 0.7],
+            [-1.3, 0.2, 0.9, -0.4, 0.8, -0.1, 1.1, -0.6],
+            [4.5, 1.7, -2.2, 3.1, -1.9, 2.6, -3.3, 1.2],
+        ];
+        base.iter().map(|p| p[..n].to_vec()).collect()
+    }
+
     #[test]
     fn goal_is_an_equilibrium_exactly() {
-        for n in [2, 3] {
+        for n in 2..=MAX_DIM {
             let (flow, g) = (example_flow(n, 5), example_latent(n));
-            let mut f = [1.0; 3];
-            flow.field(&g, &[0.0; 3][..n], &mut f[..n]);
-            assert!(f[..n].iter().all(|&x| x == 0.0), "{f:?}");
+            let mut f = [1.0; MAX_DIM];
+            flow.field(&g, &[0.0; MAX_DIM][..n], &mut f[..n]);
+            assert!(f[..n].iter().all(|&x| x == 0.0), "{n}-D: {f:?}");
         }
     }
 
     #[test]
     fn inverse_undoes_the_map() {
-        for n in [2, 3] {
+        for n in 2..=MAX_DIM {
             let flow = example_flow(n, 7);
-            for z in [[0.3, -0.7, 0.2], [2.5, 1.1, -3.0], [-0.01, 0.02, 0.5]] {
-                let (mut y, mut back) = ([0.0; 3], [0.0; 3]);
-                flow.map(&z[..n], &mut y[..n]);
+            for z in points(n) {
+                let (mut y, mut back) = ([0.0; MAX_DIM], [0.0; MAX_DIM]);
+                flow.map(&z, &mut y[..n]);
                 flow.unmap(&y[..n], &mut back[..n]);
                 for c in 0..n {
-                    assert!((back[c] - z[c]).abs() < 1e-13, "{back:?} vs {z:?}");
+                    assert!((back[c] - z[c]).abs() < 1e-13, "{n}-D: {back:?} vs {z:?}");
                 }
             }
         }
@@ -718,31 +854,32 @@ pub(crate) mod tests {
 
     #[test]
     fn jacobians_match_central_differences_inside_and_outside_the_grid() {
-        for n in [2, 3] {
-            let (flow, g) = (example_flow(n, 6), example_latent(n));
-            for z in [[0.4, -0.8, 0.3], [-1.3, 0.2, 0.9], [4.5, 1.7, -2.2]] {
-                let z = &z[..n];
-                let (mut y, mut jphi) = ([0.0; 3], [0.0; 9]);
+        // 2-D and 3-D as always; 4-D, 7-D (a 7-DoF arm) and 8-D (the largest) beyond.
+        for (n, layers) in [(2, 6), (3, 6), (4, 8), (7, 12), (8, 16)] {
+            let (flow, g) = (example_flow(n, layers), example_latent(n));
+            for z in points(n) {
+                let z = &z[..];
+                let (mut y, mut jphi) = ([0.0; MAX_DIM], [0.0; MAX_DIM * MAX_DIM]);
                 flow.map_with_jacobian(z, &mut y[..n], &mut jphi[..n * n]);
                 let fd = central(|z, out| flow.map(z, out), z, n);
                 for k in 0..n * n {
                     assert!(
                         (fd[k] - jphi[k]).abs() < 1e-7,
-                        "Jφ {k}: {} vs {}",
+                        "{n}-D Jφ {k}: {} vs {}",
                         jphi[k],
                         fd[k]
                     );
                 }
-                let (mut f, mut df) = ([0.0; 3], [0.0; 9]);
+                let (mut f, mut df) = ([0.0; MAX_DIM], [0.0; MAX_DIM * MAX_DIM]);
                 flow.field_with_jacobian(&g, z, &mut f[..n], &mut df[..n * n]);
-                let mut plain = [0.0; 3];
+                let mut plain = [0.0; MAX_DIM];
                 flow.field(&g, z, &mut plain[..n]);
                 assert_eq!(f, plain);
                 let fd = central(|z, out| flow.field(&g, z, out), z, n);
                 for k in 0..n * n {
                     assert!(
                         (fd[k] - df[k]).abs() < 1e-6,
-                        "Df {k}: {} vs {}",
+                        "{n}-D Df {k}: {} vs {}",
                         df[k],
                         fd[k]
                     );
@@ -753,62 +890,110 @@ pub(crate) mod tests {
 
     #[test]
     fn field_solves_the_pulled_back_equation() {
-        for n in [2, 3] {
+        for n in 2..=MAX_DIM {
             let (flow, g) = (example_flow(n, 6), example_latent(n));
-            let z = [0.7, -0.3, 0.4];
-            let (mut y, mut jphi, mut f, mut gy) = ([0.0; 3], [0.0; 9], [0.0; 3], [0.0; 3]);
-            flow.map_with_jacobian(&z[..n], &mut y[..n], &mut jphi[..n * n]);
-            flow.field(&g, &z[..n], &mut f[..n]);
+            let z = &points(n)[0];
+            let (mut y, mut jphi, mut f, mut gy) = (
+                [0.0; MAX_DIM],
+                [0.0; MAX_DIM * MAX_DIM],
+                [0.0; MAX_DIM],
+                [0.0; MAX_DIM],
+            );
+            flow.map_with_jacobian(z, &mut y[..n], &mut jphi[..n * n]);
+            flow.field(&g, z, &mut f[..n]);
             g.eval(&y[..n], &mut gy[..n]);
             for r in 0..n {
                 let lhs: f64 = (0..n).map(|c| jphi[r * n + c] * f[c]).sum();
-                assert!((lhs - gy[r]).abs() < 1e-13, "{lhs} vs {}", gy[r]);
+                assert!((lhs - gy[r]).abs() < 1e-13, "{n}-D: {lhs} vs {}", gy[r]);
             }
         }
     }
 
     #[test]
     fn directions_are_unit_and_orthogonal_to_independent_shears() {
-        for n in [2, 3] {
-            for (a, v) in ShearFlow::default_directions(n, 20) {
-                let norm: f64 = a.iter().map(|x| x * x).sum();
-                assert!((norm - 1.0).abs() < 1e-15);
-                for vj in &v {
-                    assert_eq!(a.iter().zip(vj).map(|(x, y)| x * y).sum::<f64>(), 0.0);
-                    assert!(vj.iter().map(|x| x * x).sum::<f64>() >= 1.0 / 3.0 - 1e-15);
-                }
-                if n == 3 {
-                    let c = [
-                        v[0][1] * v[1][2] - v[0][2] * v[1][1],
-                        v[0][2] * v[1][0] - v[0][0] * v[1][2],
-                        v[0][0] * v[1][1] - v[0][1] * v[1][0],
-                    ];
-                    assert!(c.iter().map(|x| x * x).sum::<f64>() > 0.1, "independent");
+        for n in 2..=MAX_DIM {
+            for offset in [0.0, 0.7] {
+                for (a, v) in ShearFlow::directions(n, 20, offset) {
+                    let norm: f64 = a.iter().map(|x| x * x).sum();
+                    assert!((norm - 1.0).abs() < 1e-15, "{n}-D: |a|² = {norm}");
+                    assert_eq!(v.len(), n - 1);
+                    for vj in &v {
+                        // Exactly 0 in floating point, not merely small.
+                        assert_eq!(a.iter().zip(vj).map(|(x, y)| x * y).sum::<f64>(), 0.0);
+                    }
+                    // They span a's complement: the (n−1)×n matrix V has full rank, with its smallest
+                    // singular value |a_m| ≥ 1/√n (module documentation of `exact_complement`).
+                    let rows = DMatrix::from_fn(n - 1, n, |r, c| v[r][c]);
+                    let smallest = rows.singular_values().min();
+                    let floor = (1.0 / n as f64).sqrt() * (1.0 - 1e-12);
+                    assert!(smallest >= floor, "{n}-D: σ_min {smallest} < {floor}");
                 }
             }
         }
     }
 
     #[test]
+    fn ridge_directions_beyond_three_d_are_well_spread_and_reproducible() {
+        for n in 4..=MAX_DIM {
+            for layers in [1, 8, 12, 16, 32] {
+                let set = ShearFlow::default_directions(n, layers);
+                assert_eq!(set, ShearFlow::default_directions(n, layers));
+                let lines: Vec<&Vec<f64>> = set.iter().map(|(a, _)| a).collect();
+                let worst = largest_cosine(&lines);
+                // n lines or fewer: orthogonal; beyond, near the Welch bound √((L − n)/(n(L − 1))) that
+                // no set of L lines beats (16 random unit vectors in 7-D come within 0.87 of each other;
+                // these within 0.39, the bound being 0.29).
+                let welch =
+                    ((layers as f64 - n as f64).max(0.0) / (n * (layers.max(2) - 1)) as f64).sqrt();
+                let bound = if layers <= n { 1e-3 } else { welch + 0.35 };
+                assert!(
+                    worst <= bound,
+                    "{n}-D, {layers} lines: largest |cos| {worst}"
+                );
+                assert!(lines.iter().all(|a| a[n - 1] >= 0.0));
+                // A turned set is as well spread and different.
+                let turned = ShearFlow::directions(n, layers, 1.1);
+                let other: Vec<&Vec<f64>> = turned.iter().map(|(a, _)| a).collect();
+                assert!((largest_cosine(&other) - worst).abs() < 1e-12);
+                assert_ne!(other, lines);
+            }
+        }
+    }
+
+    fn largest_cosine(lines: &[&Vec<f64>]) -> f64 {
+        let mut worst = 0.0f64;
+        for i in 0..lines.len() {
+            for j in 0..i {
+                let c: f64 = lines[i].iter().zip(lines[j]).map(|(x, y)| x * y).sum();
+                worst = worst.max(c.abs());
+            }
+        }
+        worst
+    }
+
+    #[test]
     fn serde_round_trips_and_validates_shapes() {
-        let flow = example_flow(3, 4);
-        let json = serde_json::to_string(&flow).unwrap();
-        assert!(
-            !json.contains("origin") && !json.contains("coef\""),
-            "{json}"
-        );
-        assert_eq!(serde_json::from_str::<ShearFlow>(&json).unwrap(), flow);
-        let mut layers = flow.layers().to_vec();
-        layers[1].profiles[0].pop();
-        assert!(matches!(
-            ShearFlow::new(3, flow.knots(), layers).unwrap_err(),
-            FlowError::Shape(_)
-        ));
-        let mut layers = flow.layers().to_vec();
-        layers[2].shears[1][0] = f64::NAN;
-        assert_eq!(
-            ShearFlow::new(3, flow.knots(), layers).unwrap_err(),
-            FlowError::NonFinite { layer: 2 }
-        );
+        for n in [3, 7] {
+            let flow = example_flow(n, 4);
+            let json = serde_json::to_string(&flow).unwrap();
+            assert!(
+                !json.contains("origin") && !json.contains("coef\"") && !json.contains("packed"),
+                "{json}"
+            );
+            assert_eq!(serde_json::from_str::<ShearFlow>(&json).unwrap(), flow);
+            let mut layers = flow.layers().to_vec();
+            layers[1].profiles[0].pop();
+            assert!(matches!(
+                ShearFlow::new(n, flow.knots(), layers).unwrap_err(),
+                FlowError::Shape(_)
+            ));
+            let mut layers = flow.layers().to_vec();
+            layers[2].shears[1][0] = f64::NAN;
+            assert_eq!(
+                ShearFlow::new(n, flow.knots(), layers).unwrap_err(),
+                FlowError::NonFinite { layer: 2 }
+            );
+        }
+        assert!(ShearFlow::new(MAX_DIM + 1, Knots::symmetric(1.0, 4), vec![]).is_err());
     }
 }

@@ -518,26 +518,37 @@ mod tests {
 
     #[test]
     fn stops_at_the_goal_tolerance_and_applies_kicks() {
-        let f = LinearField::isotropic(3, 2.0, &[0.0, 0.0, 0.0]);
-        let kick = Kick {
-            after_step: 5,
-            delta: [0.5, 0.0, 0.0],
-        };
-        let p = integrate(
-            &f,
-            &Unguarded,
-            &Method::Rk4 { step_s: 0.05 },
-            &stop(1e-3, 60.0),
-            &[1.0, 0.0, 0.0],
-            &[0.0; 3],
-            &[kick],
-        );
-        assert_eq!(p.end, EndReason::Converged);
-        assert_eq!(p.kicks.len(), 1);
-        let (i, _) = p.kicks[0];
-        assert_eq!(i, 6);
-        assert!((p.positions[i][0] - p.positions[i - 1][0] - 0.5).abs() < 1e-12);
-        assert_eq!(p.times_s[i], p.times_s[i - 1]);
+        // 3-D and the largest dimension: the state arrays hold any n up to MAX_DIM.
+        for n in [3, MAX_DIM] {
+            let f = LinearField::isotropic(n, 2.0, &vec![0.0; n]);
+            let mut delta = [0.0; MAX_DIM];
+            delta[n - 1] = 0.5;
+            let kick = Kick {
+                after_step: 5,
+                delta,
+            };
+            let mut start = vec![0.0; n];
+            start[n - 1] = 1.0;
+            let p = integrate(
+                &f,
+                &Unguarded,
+                &Method::Rk4 { step_s: 0.05 },
+                &stop(1e-3, 60.0),
+                &start,
+                &vec![0.0; n],
+                &[kick],
+            );
+            assert_eq!(p.end, EndReason::Converged);
+            assert_eq!(p.kicks.len(), 1);
+            let (i, _) = p.kicks[0];
+            assert_eq!(i, 6);
+            assert!((p.positions[i][n - 1] - p.positions[i - 1][n - 1] - 0.5).abs() < 1e-12);
+            assert_eq!(p.times_s[i], p.times_s[i - 1]);
+            assert!(p
+                .positions
+                .iter()
+                .all(|x| x[..n - 1].iter().all(|&v| v == 0.0)));
+        }
     }
 
     #[test]

@@ -25,6 +25,25 @@
 //! // `Towards::new(&model, model.goal())` is the `VectorField` to integrate.
 //! ```
 
+/// `$obj.$method::<N>(args)` with `N` the runtime state dimension `$n` (2 to [`MAX_DIM`]; larger values
+/// take the [`MAX_DIM`] arm, which callers rule out on construction): a fixed size lets the compiler
+/// unroll the small loops of one evaluation and keep its arrays in registers.
+macro_rules! with_dim {
+    ($n:expr, $obj:expr, $method:ident ( $($arg:expr),* $(,)? )) => {
+        match $n {
+            2 => $obj.$method::<2>($($arg),*),
+            3 => $obj.$method::<3>($($arg),*),
+            4 => $obj.$method::<4>($($arg),*),
+            5 => $obj.$method::<5>($($arg),*),
+            6 => $obj.$method::<6>($($arg),*),
+            7 => $obj.$method::<7>($($arg),*),
+            _ => $obj.$method::<8>($($arg),*),
+        }
+    };
+}
+// `with_dim!` lists every dimension up to MAX_DIM.
+const _: () = assert!(formats::MAX_DIM == 8);
+
 pub mod certificate;
 pub mod field;
 pub mod file;

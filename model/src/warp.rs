@@ -8,8 +8,8 @@
 //!
 //! The model in goal-relative scaled coordinates is `y = φ(z) − φ(0)`, `ẏ = g(y)`, i.e.
 //! `f(z) = Jφ(z)⁻¹ g(φ(z) − φ(0))`. `f(0) = 0` exactly: `φ(0) − φ(0)` is exactly zero and `g(0) = 0`.
-//! Everything here works on the stack for n ≤ [`MAX_DIM`] (the models are 2-D or 3-D), so evaluating `f`
-//! allocates nothing.
+//! Everything here works on the stack for n ≤ [`MAX_DIM`] (every state dimension cdsp handles), so
+//! evaluating `f` allocates nothing.
 
 use crate::net::ContractingNet;
 use serde::{Deserialize, Serialize};
@@ -85,9 +85,9 @@ impl From<Warp> for WarpParams {
 }
 
 /// A point on the stack (the first n entries are used).
-pub type Vec3 = [f64; MAX_DIM];
+pub type Point = [f64; MAX_DIM];
 /// A Jacobian on the stack, row-major n×n in the first n² entries.
-pub type Mat3 = [f64; MAX_DIM * MAX_DIM];
+pub type Mat = [f64; MAX_DIM * MAX_DIM];
 
 impl Warp {
     /// A warp of `layers` in dimension `n` (1 to [`MAX_DIM`]), checked for sizes and finite parameters.
@@ -132,7 +132,7 @@ impl Warp {
     }
 
     /// `φ(z)` (not shifted).
-    fn forward(&self, z: &[f64], out: &mut Vec3) {
+    fn forward(&self, z: &[f64], out: &mut Point) {
         let n = self.n;
         out[..n].copy_from_slice(&z[..n]);
         for l in &self.layers {
@@ -171,7 +171,7 @@ impl Warp {
         jac[..n * n].copy_from_slice(&j[..n * n]);
     }
 
-    fn forward_with_jacobian(&self, z: &[f64]) -> (Vec3, Mat3) {
+    fn forward_with_jacobian(&self, z: &[f64]) -> (Point, Mat) {
         let mut p = [0.0; MAX_DIM];
         p[..self.n].copy_from_slice(&z[..self.n]);
         self.run_layers(0..self.layers.len(), p, identity(self.n))
@@ -180,21 +180,20 @@ impl Warp {
     /// Applies `layers` to the point `p` and the Jacobian `jac` accumulated so far (`Jφ` of the layers
     /// before them): the chain rule `jac ← J_k(p) · jac`, `p ← φ_k(p)`, layer by layer. Starting part-way
     /// lets the warp fit re-run only the layers from a changed one on.
-    pub fn run_layers(&self, layers: std::ops::Range<usize>, p: Vec3, jac: Mat3) -> (Vec3, Mat3) {
+    pub fn run_layers(&self, layers: std::ops::Range<usize>, p: Point, jac: Mat) -> (Point, Mat) {
         // A fixed dimension lets the compiler unroll the tiny loops (about 2× faster than a runtime n).
         match self.n {
             1 => self.run_layers_n::<1>(layers, p, jac),
-            2 => self.run_layers_n::<2>(layers, p, jac),
-            _ => self.run_layers_n::<3>(layers, p, jac),
+            n => with_dim!(n, self, run_layers_n(layers, p, jac)),
         }
     }
 
     fn run_layers_n<const N: usize>(
         &self,
         layers: std::ops::Range<usize>,
-        mut p: Vec3,
-        mut jac: Mat3,
-    ) -> (Vec3, Mat3) {
+        mut p: Point,
+        mut jac: Mat,
+    ) -> (Point, Mat) {
         for l in &self.layers[layers] {
             // J_k = I + Σ_j (1 − t_j²) v_j a_jᵀ at the layer's input.
             let mut step = identity(N);
@@ -220,7 +219,7 @@ impl Warp {
     }
 
     /// `f = Jφ⁻¹ g(p − φ(0))` from the end point `p = φ(z)` and `jac = Jφ(z)` of [`Warp::run_layers`].
-    pub fn finish_field(&self, g: &ContractingNet, p: &Vec3, jac: &Mat3, out: &mut [f64]) {
+    pub fn finish_field(&self, g: &ContractingNet, p: &Point, jac: &Mat, out: &mut [f64]) {
         let n = self.n;
         let mut y = [0.0; MAX_DIM];
         for c in 0..n {
@@ -283,7 +282,7 @@ impl Warp {
     /// `D²φ(z)[a, b]` by forward propagation through the layers:
     /// `D²(F∘G)[a, b] = D²F(G)[DG a, DG b] + DF(G) D²G[a, b]`, and for one layer
     /// `D²φ_k[a, b] = Σ_j tanh''(a_jᵀp + c_j) (a_jᵀa)(a_jᵀb) v_j` with `tanh'' = −2 tanh (1 − tanh²)`.
-    fn second_derivative(&self, z: &[f64], a0: &Vec3, b0: &Vec3) -> Vec3 {
+    fn second_derivative(&self, z: &[f64], a0: &Point, b0: &Point) -> Point {
         let n = self.n;
         let mut p = [0.0; MAX_DIM];
         p[..n].copy_from_slice(&z[..n]);
@@ -292,7 +291,7 @@ impl Warp {
             let (pin, ain, bin, sin) = (p, a, b, s);
             for j in 0..l.hidden {
                 let w = l.a_row(j, n);
-                let dot = |x: &Vec3| (0..n).map(|c| w[c] * x[c]).sum::<f64>();
+                let dot = |x: &Point| (0..n).map(|c| w[c] * x[c]).sum::<f64>();
                 let t = tanh(l.c[j] + dot(&pin));
                 let d1 = 1.0 - t * t;
                 let d2 = -2.0 * t * d1;
@@ -324,8 +323,8 @@ fn tanh(x: f64) -> f64 {
     (e - 1.0) / (e + 1.0)
 }
 
-/// The n×n identity as a [`Mat3`].
-pub fn identity(n: usize) -> Mat3 {
+/// The n×n identity as a [`Mat`].
+pub fn identity(n: usize) -> Mat {
     let mut m = [0.0; MAX_DIM * MAX_DIM];
     for i in 0..n {
         m[i * n + i] = 1.0;
@@ -334,7 +333,7 @@ pub fn identity(n: usize) -> Mat3 {
 }
 
 #[inline(always)]
-fn mat_mul(n: usize, a: &Mat3, b: &Mat3) -> Mat3 {
+fn mat_mul(n: usize, a: &Mat, b: &Mat) -> Mat {
     let mut out = [0.0; MAX_DIM * MAX_DIM];
     for r in 0..n {
         for c in 0..n {
@@ -350,7 +349,7 @@ fn mat_mul(n: usize, a: &Mat3, b: &Mat3) -> Mat3 {
 
 /// Solves `J x = rhs` in place by Gaussian elimination with partial pivoting. `Jφ` is certified
 /// non-singular (its singular values are at least `Π(1 − Lip_k) > 0`), so no pivot vanishes.
-fn solve(n: usize, jac: &Mat3, rhs: &mut Vec3) {
+fn solve(n: usize, jac: &Mat, rhs: &mut Point) {
     let mut m = *jac;
     for col in 0..n {
         let mut pivot = col;
@@ -497,7 +496,7 @@ pub(crate) mod tests {
         let mut y = [0.0; 3];
         warp.map(&[0.1, 0.2, 0.3], &mut y);
         assert_eq!(y, [0.1, 0.2, 0.3]);
-        assert!(Warp::new(4, vec![]).is_err());
+        assert!(Warp::new(MAX_DIM + 1, vec![]).is_err());
         let bad = WarpLayer {
             hidden: 2,
             a: vec![1.0; 3],

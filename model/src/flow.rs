@@ -70,6 +70,9 @@ pub struct ShearFlow {
     /// The hot loop's copy, n² numbers per layer and nothing padded: `a_k / step` (the ridge coordinate
     /// in knot units, `q = (a_k/step)ᵀp − lo/step`), then the n − 1 shear vectors.
     packed: Vec<f64>,
+    /// From 4-D on, when every layer's shears are in the form `exact_complement` makes: the few
+    /// non-zero entries, which move a point in O(n) per layer instead of O(n²).
+    pivots: Option<Vec<Pivot>>,
     /// Spline `k·(n−1) + j` is profile j of layer k: coefficients and the same splines in power form.
     coef: Vec<f64>,
     pieces: Pieces,
@@ -90,6 +93,43 @@ impl From<ShearFlow> for FlowParams {
             knots: f.knots,
             layers: f.layers,
         }
+    }
+}
+
+/// A layer whose every shear `v_j` is zero outside a common coordinate m and one other, `q_j`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Pivot {
+    m: usize,
+    q: [usize; MAX_DIM - 1],
+    /// `v_j[q_j]` and `v_j[m]`.
+    at_q: [f64; MAX_DIM - 1],
+    at_m: [f64; MAX_DIM - 1],
+}
+
+impl Pivot {
+    /// The pivot form of `shears`, if they have one.
+    fn of(shears: &[Vec<f64>]) -> Option<Pivot> {
+        let n = shears.first()?.len();
+        (0..n).find_map(|m| {
+            let mut pivot = Pivot {
+                m,
+                q: [0; MAX_DIM - 1],
+                at_q: [0.0; MAX_DIM - 1],
+                at_m: [0.0; MAX_DIM - 1],
+            };
+            for (j, v) in shears.iter().enumerate() {
+                let mut others = (0..n).filter(|&c| c != m && v[c] != 0.0);
+                // A shear along e_m alone gets any other coordinate, with entry 0.
+                let q = others.next().unwrap_or((m + 1) % n);
+                if others.next().is_some() {
+                    return None;
+                }
+                pivot.q[j] = q;
+                pivot.at_q[j] = v[q];
+                pivot.at_m[j] = v[m];
+            }
+            Some(pivot)
+        })
     }
 }
 
@@ -157,6 +197,11 @@ impl ShearFlow {
             }
         }
         let pieces = Pieces::new(&knots, coef.chunks_exact(c));
+        let pivots = if n >= 4 {
+            layers.iter().map(|l| Pivot::of(&l.shears)).collect()
+        } else {
+            None
+        };
         let mut flow = ShearFlow {
             n,
             knots,
@@ -164,6 +209,7 @@ impl ShearFlow {
             dirs,
             vecs,
             packed,
+            pivots,
             coef,
             pieces,
             origin: [0.0; MAX_DIM],
@@ -279,10 +325,15 @@ impl ShearFlow {
     #[inline(always)]
     fn profiles_at<const N: usize>(&self, k: usize, p: &[f64]) -> (f64, [(f64, f64); N]) {
         let (a, p) = (&self.packed_layer::<N>(k)[..N], &p[..N]);
-        let mut q = -self.pieces.offset();
-        for c in 0..N {
-            q += a[c] * p[c];
-        }
+        let q = if N <= 3 {
+            let mut q = -self.pieces.offset();
+            for c in 0..N {
+                q += a[c] * p[c];
+            }
+            q
+        } else {
+            dot::<N>(a, p) - self.pieces.offset()
+        };
         let mut out = [(0.0, 0.0); N];
         for (j, o) in out.iter_mut().enumerate().take(N - 1) {
             *o = self.pieces.value_and_slope_in_knots(k * (N - 1) + j, q);
@@ -294,6 +345,9 @@ impl ShearFlow {
     #[inline(always)]
     fn shear_step<const N: usize>(&self, k: usize, p: &mut Padded, sign: f64) {
         let (_, profiles) = self.profiles_at::<N>(k, p);
+        if N > 3 {
+            return self.move_along::<N>(k, p, sign, &profiles);
+        }
         let layer = self.packed_layer::<N>(k);
         for (j, &(t, _)) in profiles.iter().enumerate().take(N - 1) {
             let v = &layer[N * (j + 1)..N * (j + 2)];
@@ -301,6 +355,59 @@ impl ShearFlow {
                 p[c] += sign * v[c] * t;
             }
         }
+    }
+
+    /// `p ← p + sign Σ_j v_j t_j` for n ≥ 4, with the profiles `(t_j, ·)` of layer k at p. Every move of
+    /// a point from 4-D on goes through here (so φ, φ⁻¹ and f round alike).
+    #[inline(always)]
+    fn move_along<const N: usize>(
+        &self,
+        k: usize,
+        p: &mut Padded,
+        sign: f64,
+        profiles: &[(f64, f64); N],
+    ) {
+        if let Some(pivots) = &self.pivots {
+            let pv = &pivots[k];
+            let mut along_m = [0.0; 2];
+            for (j, &(t, _)) in profiles.iter().enumerate().take(N - 1) {
+                p[pv.q[j]] += sign * pv.at_q[j] * t;
+                along_m[j % 2] += pv.at_m[j] * t;
+            }
+            p[pv.m] += sign * (along_m[0] + along_m[1]);
+        } else {
+            let layer = self.packed_layer::<N>(k);
+            for (j, &(t, _)) in profiles.iter().enumerate().take(N - 1) {
+                let v = &layer[N * (j + 1)..N * (j + 2)];
+                for c in 0..N {
+                    p[c] += sign * v[c] * t;
+                }
+            }
+        }
+    }
+
+    /// `w = Σ_j v_j d_j` for n ≥ 4 from the slopes `(·, d_j)` of layer k's profiles.
+    #[inline(always)]
+    fn slopes_along<const N: usize>(&self, k: usize, profiles: &[(f64, f64); N]) -> [f64; N] {
+        let mut w = [0.0; N];
+        if let Some(pivots) = &self.pivots {
+            let pv = &pivots[k];
+            let mut along_m = [0.0; 2];
+            for (j, &(_, d)) in profiles.iter().enumerate().take(N - 1) {
+                w[pv.q[j]] += pv.at_q[j] * d;
+                along_m[j % 2] += pv.at_m[j] * d;
+            }
+            w[pv.m] += along_m[0] + along_m[1];
+        } else {
+            let layer = self.packed_layer::<N>(k);
+            for (j, &(_, d)) in profiles.iter().enumerate().take(N - 1) {
+                let v = &layer[N * (j + 1)..N * (j + 2)];
+                for c in 0..N {
+                    w[c] += v[c] * d;
+                }
+            }
+        }
+        w
     }
 
     /// `φ(p)` (sign 1) or `φ⁻¹(p)` (sign −1) of many unshifted points in place, four at a time: each
@@ -335,8 +442,16 @@ impl ShearFlow {
         let step = self.knots.step;
         let (q, profiles) = self.profiles_at::<N>(k, p);
         let local = self.knots.locate(self.knots.lo + q * step);
-        let layer = self.packed_layer::<N>(k);
         let mut w = [0.0; MAX_DIM];
+        if N > 3 {
+            self.move_along::<N>(k, p, sign, &profiles);
+            let slopes = self.slopes_along::<N>(k, &profiles);
+            for c in 0..N {
+                w[c] = slopes[c] / step;
+            }
+            return (local, w);
+        }
+        let layer = self.packed_layer::<N>(k);
         for (j, &(t, dq)) in profiles.iter().enumerate().take(N - 1) {
             let v = &layer[N * (j + 1)..N * (j + 2)];
             for c in 0..N {
@@ -410,8 +525,13 @@ impl ShearFlow {
     }
 
     fn field_n<const N: usize>(&self, g: &ContractingNet, z: &[f64], out: &mut [f64]) {
+        if N > 3 {
+            return self.field_by_layers::<N>(g, z, out);
+        }
         // One pass forward: the point and Jφ = Π (I + w aᵀ) (rank-one updates, no storage per layer),
         // then one n×n solve; Jφ's determinant is 1 for orthogonal shears, and never small (certified).
+        // In 2-D and 3-D the 2n² operations per layer cost about what storing w would, and this is the
+        // arithmetic every model of those dimensions has been evaluated with.
         let mut p = [0.0; MAX_DIM];
         p[..N].copy_from_slice(&z[..N]);
         let mut jac = [[0.0; N]; N];
@@ -451,6 +571,39 @@ impl ShearFlow {
         let mut u = [0.0; N];
         g.eval(&y, &mut u);
         out[..N].copy_from_slice(&solve_small(&jac, &u));
+    }
+
+    /// [`ShearFlow::field`] for n ≥ 4, where the Jacobian's n² entries per layer would dominate: the
+    /// forward pass keeps each layer's `w` (on the stack, [`MAX_LAYERS`] of them) and the way back solves
+    /// `Jφ f = u` one layer at a time, `(I + w aᵀ)⁻¹x = x − w (aᵀx)/(1 + aᵀw)` (Sherman–Morrison), in O(n)
+    /// per layer. `1 + aᵀw` is exactly 1 for exactly orthogonal shears and at least `1 − skew` ≥ 1/2 for
+    /// any certified flow (`certificate::flow_bounds`).
+    fn field_by_layers<const N: usize>(&self, g: &ContractingNet, z: &[f64], out: &mut [f64]) {
+        let mut p = [0.0; MAX_DIM];
+        p[..N].copy_from_slice(&z[..N]);
+        let layers = self.layers.len();
+        // Per layer: w and 1/(1 + aᵀw), computed off the chain of dependent steps that φ(z) is.
+        let mut ws = [([0.0; N], 0.0); MAX_LAYERS];
+        for (k, (w, inv)) in ws.iter_mut().enumerate().take(layers) {
+            // In knot units, as in the 2-D/3-D path: layer k's Jacobian is I + w (a/step)ᵀ.
+            let (_, profiles) = self.profiles_at::<N>(k, &p);
+            self.move_along::<N>(k, &mut p, 1.0, &profiles);
+            *w = self.slopes_along::<N>(k, &profiles);
+            *inv = 1.0 / (1.0 + dot::<N>(&self.packed_layer::<N>(k)[..N], w));
+        }
+        let mut y = [0.0; N];
+        for c in 0..N {
+            y[c] = p[c] - self.origin[c];
+        }
+        let mut x = [0.0; N];
+        g.eval(&y, &mut x);
+        for (k, (w, inv)) in ws.iter().enumerate().take(layers).rev() {
+            let s = dot::<N>(&self.packed_layer::<N>(k)[..N], &x) * inv;
+            for c in 0..N {
+                x[c] -= w[c] * s;
+            }
+        }
+        out[..N].copy_from_slice(&x);
     }
 
     /// `y = φ(z) − φ(0)` and `Jφ(z)` (row-major n×n).
@@ -539,14 +692,25 @@ impl ShearFlow {
     }
 }
 
+/// `aᵀb` over the first N entries in four partial sums: a quarter of the latency of one running sum
+/// (evaluating φ is a chain of such products), for n ≥ 4.
+#[inline(always)]
+fn dot<const N: usize>(a: &[f64], b: &[f64]) -> f64 {
+    let (a, b) = (&a[..N], &b[..N]);
+    let mut acc = [0.0; 4];
+    for c in 0..N {
+        acc[c % 4] += a[c] * b[c];
+    }
+    (acc[0] + acc[1]) + (acc[2] + acc[3])
+}
+
 fn padded(x: &[f64]) -> Padded {
     let mut out = [0.0; MAX_DIM];
     out[..x.len()].copy_from_slice(x);
     out
 }
 
-/// `J x = b`: by the adjugate (Cramer's rule, one division) for n = 2, 3, by Gaussian elimination with
-/// partial pivoting beyond.
+/// `J x = b` for n = 2, 3 by the adjugate (Cramer's rule): one division.
 #[inline(always)]
 fn solve_small<const N: usize>(j: &[[f64; N]; N], b: &[f64; N]) -> [f64; N] {
     let mut x = [0.0; N];
@@ -554,7 +718,7 @@ fn solve_small<const N: usize>(j: &[[f64; N]; N], b: &[f64; N]) -> [f64; N] {
         let det = j[0][0] * j[1][1] - j[0][1] * j[1][0];
         x[0] = (j[1][1] * b[0] - j[0][1] * b[1]) / det;
         x[1] = (j[0][0] * b[1] - j[1][0] * b[0]) / det;
-    } else if N == 3 {
+    } else {
         let c00 = j[1][1] * j[2][2] - j[1][2] * j[2][1];
         let c01 = j[1][2] * j[2][0] - j[1][0] * j[2][2];
         let c02 = j[1][0] * j[2][1] - j[1][1] * j[2][0];
@@ -579,34 +743,6 @@ fn solve_small<const N: usize>(j: &[[f64; N]; N], b: &[f64; N]) -> [f64; N] {
         ];
         for r in 0..3 {
             x[r] = (adj[r][0] * b[0] + adj[r][1] * b[1] + adj[r][2] * b[2]) * inv;
-        }
-    } else {
-        let mut m = *j;
-        x = *b;
-        for col in 0..N {
-            let mut pivot = col;
-            for r in col + 1..N {
-                if m[r][col].abs() > m[pivot][col].abs() {
-                    pivot = r;
-                }
-            }
-            m.swap(col, pivot);
-            x.swap(col, pivot);
-            let inv = 1.0 / m[col][col];
-            for r in col + 1..N {
-                let factor = m[r][col] * inv;
-                for c in col + 1..N {
-                    m[r][c] -= factor * m[col][c];
-                }
-                x[r] -= factor * x[col];
-            }
-        }
-        for col in (0..N).rev() {
-            let mut acc = x[col];
-            for c in col + 1..N {
-                acc -= m[col][c] * x[c];
-            }
-            x[col] = acc / m[col][col];
         }
     }
     x
@@ -800,6 +936,47 @@ pub(crate) mod tests {
         ShearFlow::new(n, knots, layers).unwrap()
     }
 
+    /// [`example_flow`] with every layer's shears mixed into dense vectors (still orthogonal to the
+    /// direction up to rounding): the hot loop's general path from 4-D on.
+    pub(crate) fn dense_flow(n: usize, layers: usize) -> ShearFlow {
+        let flow = example_flow(n, layers);
+        let layers = flow
+            .layers()
+            .iter()
+            .map(|l| {
+                let shears = (0..n - 1)
+                    .map(|j| {
+                        (0..n)
+                            .map(|c| {
+                                (0..n - 1)
+                                    .map(|i| l.shears[i][c] * if i == j { 1.0 } else { 0.2 })
+                                    .sum()
+                            })
+                            .collect()
+                    })
+                    .collect();
+                ShearLayer {
+                    shears,
+                    ..l.clone()
+                }
+            })
+            .collect();
+        let dense = ShearFlow::new(n, flow.knots(), layers).unwrap();
+        assert_eq!(dense.pivots.is_some(), false);
+        dense
+    }
+
+    /// Both forms of every flow beyond 3-D (the pivoted form `exact_complement` makes, and dense shears).
+    fn flows(n: usize, layers: usize) -> Vec<ShearFlow> {
+        let flow = example_flow(n, layers);
+        assert_eq!(flow.pivots.is_some(), n >= 4);
+        if n >= 4 {
+            vec![flow, dense_flow(n, layers)]
+        } else {
+            vec![flow]
+        }
+    }
+
     /// `g(y) = −K y` with sym(K) positive definite (diagonally dominant beyond 3-D).
     pub(crate) fn example_latent(n: usize) -> ContractingNet {
         let k = match n {
@@ -830,17 +1007,19 @@ pub(crate) mod tests {
     #[test]
     fn goal_is_an_equilibrium_exactly() {
         for n in 2..=MAX_DIM {
-            let (flow, g) = (example_flow(n, 5), example_latent(n));
-            let mut f = [1.0; MAX_DIM];
-            flow.field(&g, &[0.0; MAX_DIM][..n], &mut f[..n]);
-            assert!(f[..n].iter().all(|&x| x == 0.0), "{n}-D: {f:?}");
+            for flow in flows(n, 5) {
+                let g = example_latent(n);
+                let mut f = [1.0; MAX_DIM];
+                flow.field(&g, &[0.0; MAX_DIM][..n], &mut f[..n]);
+                assert!(f[..n].iter().all(|&x| x == 0.0), "{n}-D: {f:?}");
+            }
         }
     }
 
     #[test]
     fn inverse_undoes_the_map() {
-        for n in 2..=MAX_DIM {
-            let flow = example_flow(n, 7);
+        for flow in (2..=MAX_DIM).flat_map(|n| flows(n, 7)) {
+            let n = flow.dim();
             for z in points(n) {
                 let (mut y, mut back) = ([0.0; MAX_DIM], [0.0; MAX_DIM]);
                 flow.map(&z, &mut y[..n]);
@@ -856,8 +1035,11 @@ pub(crate) mod tests {
     fn jacobians_match_central_differences_inside_and_outside_the_grid() {
         // 2-D and 3-D as always; 4-D, 7-D (a 7-DoF arm) and 8-D (the largest) beyond.
         for (n, layers) in [(2, 6), (3, 6), (4, 8), (7, 12), (8, 16)] {
-            let (flow, g) = (example_flow(n, layers), example_latent(n));
-            for z in points(n) {
+            for (flow, z) in flows(n, layers)
+                .iter()
+                .flat_map(|f| points(n).into_iter().map(move |z| (f, z)))
+            {
+                let g = example_latent(n);
                 let z = &z[..];
                 let (mut y, mut jphi) = ([0.0; MAX_DIM], [0.0; MAX_DIM * MAX_DIM]);
                 flow.map_with_jacobian(z, &mut y[..n], &mut jphi[..n * n]);
@@ -889,9 +1071,28 @@ pub(crate) mod tests {
     }
 
     #[test]
+    fn the_pivoted_and_the_dense_loop_are_the_same_map() {
+        for n in 4..=MAX_DIM {
+            let (flow, g) = (example_flow(n, 9), example_latent(n));
+            let mut dense = flow.clone();
+            dense.pivots = None;
+            for z in points(n) {
+                let (mut a, mut b) = ([0.0; MAX_DIM], [0.0; MAX_DIM]);
+                flow.field(&g, &z, &mut a[..n]);
+                dense.field(&g, &z, &mut b[..n]);
+                let (pa, pb) = (flow.forward(&z), dense.forward(&z));
+                for c in 0..n {
+                    assert!((a[c] - b[c]).abs() < 1e-13, "{n}-D f: {a:?} vs {b:?}");
+                    assert!((pa[c] - pb[c]).abs() < 1e-13, "{n}-D φ: {pa:?} vs {pb:?}");
+                }
+            }
+        }
+    }
+
+    #[test]
     fn field_solves_the_pulled_back_equation() {
-        for n in 2..=MAX_DIM {
-            let (flow, g) = (example_flow(n, 6), example_latent(n));
+        for flow in (2..=MAX_DIM).flat_map(|n| flows(n, 6)) {
+            let (n, g) = (flow.dim(), example_latent(flow.dim()));
             let z = &points(n)[0];
             let (mut y, mut jphi, mut f, mut gy) = (
                 [0.0; MAX_DIM],

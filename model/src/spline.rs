@@ -200,9 +200,11 @@ impl Pieces {
     #[inline(always)]
     pub fn value_and_slope_in_knots(&self, k: usize, q: f64) -> (f64, f64) {
         if q >= 0.0 && q < self.segments as f64 {
-            let i = q as usize;
+            // Through i64: one instruction each way on x86-64, where usize ↔ f64 takes several; the same
+            // numbers, since 0 ≤ q < segments.
+            let i = q as i64;
             let f = q - i as f64;
-            let [a0, a1, a2, a3] = self.polys[k * self.segments + i];
+            let [a0, a1, a2, a3] = self.polys[k * self.segments + i as usize];
             let t = a0 + f * (a1 + f * (a2 + f * a3));
             let d = a1 + f * (2.0 * a2 + 3.0 * f * a3);
             (t, d)

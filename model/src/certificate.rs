@@ -926,4 +926,234 @@ mod tests {
         // Rejected: the sampled witness finds expanding points too (near z₁ = 0, where σ' = 1/4).
         assert!(sampled_witness(&expanding(), &m, 0.1, &points) > 0.0);
     }
+
+    /// A flow in n-D from seeded random parameters, built without the fitter or the default directions:
+    /// random unit ridge directions; shears exactly orthogonal to them (`exact_complement`) or dense
+    /// random vectors with a small part along the direction (a skew the bounds must charge); profiles
+    /// with random coefficients.
+    fn random_flow(n: usize, layers: usize, seed: u64, orthogonal: bool) -> ShearFlow {
+        use crate::flow::{exact_complement, ShearLayer};
+        use crate::spline::Knots;
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let knots = Knots::symmetric(1.3, 8);
+        let layers = (0..layers)
+            .map(|_| {
+                let raw: Vec<f64> = (0..n).map(|_| rng.random_range(-1.0..1.0)).collect();
+                let direction: Vec<f64> = raw.iter().map(|x| x / frob(&raw)).collect();
+                let shears = if orthogonal {
+                    exact_complement(&direction)
+                } else {
+                    (0..n - 1)
+                        .map(|_| {
+                            let along = rng.random_range(-0.05..0.05);
+                            let r: Vec<f64> = (0..n).map(|_| rng.random_range(-0.6..0.6)).collect();
+                            let ar: f64 = r.iter().zip(&direction).map(|(x, a)| x * a).sum();
+                            (0..n).map(|c| r[c] + (along - ar) * direction[c]).collect()
+                        })
+                        .collect()
+                };
+                let profiles = (0..n - 1)
+                    .map(|_| {
+                        (0..knots.coefficients())
+                            .map(|_| rng.random_range(-0.08..0.08))
+                            .collect()
+                    })
+                    .collect();
+                ShearLayer {
+                    direction,
+                    shears,
+                    profiles,
+                }
+            })
+            .collect();
+        ShearFlow::new(n, knots, layers).unwrap()
+    }
+
+    /// A random symmetric positive definite metric `B Bᵀ + I/2`.
+    fn random_metric(n: usize, seed: u64) -> Vec<f64> {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let b = DMatrix::from_fn(n, n, |_, _| rng.random_range(-0.5..0.5));
+        let m = &b * b.transpose() + DMatrix::identity(n, n) * 0.5;
+        let mut out = vec![0.0; n * n];
+        for r in 0..n {
+            for c in 0..n {
+                // Exactly symmetric, as a stored metric must be.
+                out[r * n + c] = 0.5 * (m[(r, c)] + m[(c, r)]);
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn flow_bounds_in_4_to_8_d_are_recomputed_and_hold_everywhere_sampled() {
+        for n in 4..=8 {
+            for orthogonal in [true, false] {
+                let flow = random_flow(n, 10, 40 + n as u64, orthogonal);
+                let metric = random_metric(n, n as u64);
+                let bounds = flow_bounds(&flow, &metric).unwrap();
+                // The per-layer slope bound, recomputed here from the stored numbers alone:
+                // |a| Σ_j |v_j| max_i |c_{i+1} − c_i| / step.
+                let step = flow.knots().step;
+                for (k, layer) in flow.layers().iter().enumerate() {
+                    let slope: f64 = layer
+                        .shears
+                        .iter()
+                        .zip(&layer.profiles)
+                        .map(|(v, c)| {
+                            let steepest = c
+                                .windows(2)
+                                .map(|w| (w[1] - w[0]).abs())
+                                .fold(0.0, f64::max);
+                            frob(v) * steepest / step
+                        })
+                        .sum::<f64>()
+                        * frob(&layer.direction);
+                    let stored = bounds.layer_slopes[k];
+                    assert!(
+                        stored >= slope && stored <= slope * (1.0 + 1e-9),
+                        "{n}-D layer {k}: {stored} vs {slope}"
+                    );
+                    let skew = bounds.layer_skew[k];
+                    if orthogonal {
+                        assert!(skew < 1e-12, "{n}-D layer {k}: skew {skew}");
+                    } else {
+                        assert!(skew > 1e-6 && skew <= MAX_FLOW_SKEW, "{skew}");
+                    }
+                }
+                // The statements hold at points near the goal, on the grid and far beyond it.
+                let [lo, hi] = bounds.jacobian_singular_values;
+                let [m_lo, m_hi] = bounds.metric_eigenvalues;
+                let m = mat(n, &metric);
+                for z in witness_points(n, 20, 3) {
+                    let (mut y, mut jac) = (vec![0.0; n], vec![0.0; n * n]);
+                    flow.map_with_jacobian(&z, &mut y, &mut jac);
+                    let j = mat(n, &jac);
+                    let sv = j.clone().singular_values();
+                    assert!(
+                        sv.min() >= lo && sv.max() <= hi,
+                        "{n}-D at {z:?}: {sv} vs [{lo}, {hi}]"
+                    );
+                    let mz = j.transpose() * &m * &j;
+                    let eig = SymmetricEigen::new(sym(&mz)).eigenvalues;
+                    assert!(eig.min() >= m_lo * (1.0 - 1e-12) && eig.max() <= m_hi * (1.0 + 1e-12));
+                }
+                assert!(
+                    (bounds.metric_condition - m_hi / m_lo).abs()
+                        <= 1e-12 * bounds.metric_condition
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn tampered_flows_and_bounds_in_4_to_8_d_are_refused() {
+        for n in 4..=8 {
+            let flow = random_flow(n, 8, 7 * n as u64, true);
+            let k: Vec<f64> = (0..n * n)
+                .map(|i| if i % (n + 1) == 0 { 1.0 } else { 0.0 })
+                .collect();
+            let net = ContractingNet::linear(n, k).unwrap();
+            let cert = Certificate {
+                metric: random_metric(n, 1)
+                    .iter()
+                    .map(|x| x * 0.0)
+                    .collect::<Vec<_>>(),
+                rate: 0.5,
+                method: CertificateMethod::Vertex,
+            };
+            // A metric of zeros is not positive definite: refused before anything else.
+            let refused = verify_model(
+                &net,
+                Coordinates::Shear {
+                    flow: &flow,
+                    stored: None,
+                },
+                &cert,
+            );
+            assert!(matches!(
+                refused,
+                Err(CertificateError::MetricNotPositiveDefinite { .. })
+            ));
+            let cert = Certificate {
+                metric: identity(n),
+                ..cert
+            };
+            let stored = flow_bounds(&flow, &cert.metric).unwrap();
+            let ok = |flow: &ShearFlow, stored: &FlowBounds| {
+                verify_model(
+                    &net,
+                    Coordinates::Shear {
+                        flow,
+                        stored: Some(stored),
+                    },
+                    &cert,
+                )
+            };
+            let report = ok(&flow, &stored).unwrap();
+            assert_eq!(report.flow.as_ref(), Some(&stored));
+            assert!(report
+                .statements()
+                .iter()
+                .any(|s| s.contains("ridge shears")));
+
+            // Stored bounds better than the parameters give.
+            let mut tight = stored.clone();
+            tight.jacobian_singular_values[0] *= 1.01;
+            assert!(matches!(
+                ok(&flow, &tight),
+                Err(CertificateError::WarpBoundsMismatch { .. })
+            ));
+            let mut tight = stored.clone();
+            tight.layer_slopes[3] *= 0.9;
+            assert!(matches!(
+                ok(&flow, &tight),
+                Err(CertificateError::WarpBoundsMismatch { .. })
+            ));
+            let mut tight = stored.clone();
+            tight.metric_condition *= 0.99;
+            assert!(matches!(
+                ok(&flow, &tight),
+                Err(CertificateError::WarpBoundsMismatch { .. })
+            ));
+            let mut short = stored.clone();
+            short.layer_skew.pop();
+            assert!(matches!(
+                ok(&flow, &short),
+                Err(CertificateError::Malformed(_))
+            ));
+
+            // Parameters changed after the bounds were stored: a steeper profile.
+            let mut layers = flow.layers().to_vec();
+            layers[2].profiles[n - 2].iter_mut().for_each(|c| *c *= 4.0);
+            let steep = ShearFlow::new(n, flow.knots(), layers).unwrap();
+            assert!(matches!(
+                ok(&steep, &stored),
+                Err(CertificateError::WarpBoundsMismatch { .. })
+            ));
+
+            // A shear turned towards its ridge direction: not certified invertible.
+            let mut layers = flow.layers().to_vec();
+            layers[1].shears[0] = layers[1].direction.iter().map(|x| 5.0 * x).collect();
+            let skewed = ShearFlow::new(n, flow.knots(), layers).unwrap();
+            assert!(matches!(
+                ok(&skewed, &stored),
+                Err(CertificateError::FlowNotInvertible { layer: 1, .. })
+            ));
+
+            // The latent field slower than the claimed rate.
+            let slow =
+                ContractingNet::linear(n, identity(n).iter().map(|x| x * 0.4).collect()).unwrap();
+            assert!(matches!(
+                verify_model(
+                    &slow,
+                    Coordinates::Shear {
+                        flow: &flow,
+                        stored: Some(&stored)
+                    },
+                    &cert
+                ),
+                Err(CertificateError::NotContracting { .. })
+            ));
+        }
+    }
 }

@@ -753,7 +753,7 @@ fn solve_small<const N: usize>(j: &[[f64; N]; N], b: &[f64; N]) -> [f64; N] {
 /// whose only non-zero products with a are `a_q a_m` and `−a_m a_q`, equal floats, so `aᵀv_q` is exactly
 /// 0. They span a's complement: `V Vᵀ = a_m² I + a₋ₘa₋ₘᵀ`, so their smallest singular value is
 /// `|a_m| ≥ 1/√n`; they need not be unit or orthogonal to each other: the splines carry the amounts.
-fn exact_complement(a: &[f64]) -> Vec<Vec<f64>> {
+pub(crate) fn exact_complement(a: &[f64]) -> Vec<Vec<f64>> {
     let n = a.len();
     let m = (0..n)
         .max_by(|&i, &j| a[i].abs().total_cmp(&a[j].abs()))

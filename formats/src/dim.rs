@@ -1,6 +1,6 @@
-//! The state dimensions cdsp handles: planar benchmarks (2), arm reaching (3) and joint spaces up to 8
-//! (a 7-DoF arm). Fields are evaluated on the stack for n ≤ [`MAX_DIM`]; every file's `dim` is checked
-//! with [`Dim`].
+//! The state dimensions cdsp handles: planar benchmarks (2), hand positions (3), joint configurations of arms
+//! (up to 7) and poses (6). Fields are evaluated on the stack for n ≤ [`MAX_DIM`]; every file's `dim` is
+//! checked with [`Dim`].
 
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
@@ -8,14 +8,14 @@ use thiserror::Error;
 /// The largest state dimension.
 pub const MAX_DIM: usize = 8;
 
-/// A state dimension cdsp handles: 2 to 8.
+/// A state dimension cdsp handles: 2 to [`MAX_DIM`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(try_from = "usize", into = "usize")]
 pub struct Dim(usize);
 
 /// A dimension cdsp does not handle; holds the number found.
 #[derive(Debug, Error, PartialEq, Eq)]
-#[error("dim is {0}, expected 2 to 8")]
+#[error("dim is {0}, expected 2 to {MAX_DIM}")]
 pub struct DimError(pub usize);
 
 impl TryFrom<usize> for Dim {
@@ -35,7 +35,7 @@ impl From<Dim> for usize {
 }
 
 impl Dim {
-    /// The dimension as a number (2 to 8).
+    /// The dimension as a number (2 to [`MAX_DIM`]).
     pub fn get(self) -> usize {
         self.0
     }
@@ -47,9 +47,9 @@ mod tests {
 
     #[test]
     fn two_to_eight_are_dimensions() {
-        assert_eq!(Dim::try_from(2).unwrap().get(), 2);
-        assert_eq!(Dim::try_from(3).map(usize::from), Ok(3));
-        assert_eq!(Dim::try_from(8).map(usize::from), Ok(8));
+        for n in 2..=8 {
+            assert_eq!(Dim::try_from(n).map(usize::from), Ok(n));
+        }
         for n in [0, 1, 9, 100] {
             assert_eq!(Dim::try_from(n), Err(DimError(n)));
         }

@@ -1046,6 +1046,57 @@ mod tests {
     }
 
     #[test]
+    fn the_paper_network_certifies_in_4_to_8_d_by_both_methods() {
+        for n in 4..=8 {
+            // K = 2I and three units whose slope terms add at most ¼|w||u| ≤ 0.3 each to sym(J).
+            let h = 3;
+            let mut rng = ChaCha8Rng::seed_from_u64(n as u64);
+            let mut unit = |scale: f64| -> Vec<f64> {
+                let v: Vec<f64> = (0..n).map(|_| rng.random_range(-1.0..1.0)).collect();
+                v.iter().map(|x| x * scale / frob(&v)).collect()
+            };
+            let (w, u): (Vec<f64>, Vec<f64>) = (
+                (0..h).flat_map(|_| unit(1.0)).collect(),
+                (0..h).flat_map(|_| unit(1.2)).collect(),
+            );
+            let k: Vec<f64> = identity(n).iter().map(|x| 2.0 * x).collect();
+            let b = (0..h).map(|i| 0.3 * i as f64).collect();
+            let net = ContractingNet::new(n, h, k, w, u, b).unwrap();
+            let vertex = Certificate {
+                metric: identity(n),
+                rate: 0.5,
+                method: CertificateMethod::Vertex,
+            };
+            let report = verify(&net, &vertex).unwrap();
+            // A sampled witness never beats the exact vertex margin.
+            let points = witness_points(n, 50, 1);
+            assert!(sampled_witness(&net, &vertex.metric, 0.5, &points) <= report.margin + 1e-12);
+            // P_i = ¼|w_i||u_i| I dominates ¼ sym(w_i u_iᵀ) and leaves sym(−K) + Σ P_i ⪯ −1.1 I.
+            let p = (0..h)
+                .map(|i| {
+                    let s = MAX_SLOPE * frob(net.w_row(i)) * frob(net.u_col(i));
+                    identity(n).iter().map(|x| x * s).collect()
+                })
+                .collect();
+            let polynomial = Certificate {
+                method: CertificateMethod::Polynomial { p },
+                ..vertex.clone()
+            };
+            // Sound but conservative: λ_max(−2I + 0.9I + 0.5I) = −0.6, never better than the vertices.
+            let margin = verify(&net, &polynomial).unwrap().margin;
+            assert!((margin + 0.6).abs() < 1e-12 && margin >= report.margin - 1e-12);
+            let greedy = Certificate {
+                rate: 1.9,
+                ..polynomial
+            };
+            assert!(matches!(
+                verify(&net, &greedy),
+                Err(CertificateError::NotContracting { .. })
+            ));
+        }
+    }
+
+    #[test]
     fn tampered_flows_and_bounds_in_4_to_8_d_are_refused() {
         for n in 4..=8 {
             let flow = random_flow(n, 8, 7 * n as u64, true);

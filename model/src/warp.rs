@@ -475,6 +475,74 @@ pub(crate) mod tests {
         }
     }
 
+    /// A warp and a network in `n`-D (up to [`MAX_DIM`]) with seeded small layers.
+    fn warp_and_net(n: usize) -> (Warp, ContractingNet) {
+        let wave = |i: usize, k: usize, s: f64| s * ((i * 7 + k * 13) as f64 * 0.37).sin();
+        let layers = (0..3)
+            .map(|k| WarpLayer {
+                hidden: 4,
+                a: (0..4 * n).map(|i| wave(i, k, 0.8)).collect(),
+                c: (0..4).map(|i| wave(i, k + 5, 0.5)).collect(),
+                v: (0..4 * n).map(|i| wave(i + 3, k, 0.06)).collect(),
+            })
+            .collect();
+        let h = 3;
+        let k = (0..n * n)
+            .map(|i| {
+                if i % (n + 1) == 0 {
+                    1.5
+                } else {
+                    wave(i, 9, 0.1)
+                }
+            })
+            .collect();
+        let net = ContractingNet::new(
+            n,
+            h,
+            k,
+            (0..h * n).map(|i| wave(i, 2, 0.4)).collect(),
+            (0..h * n).map(|i| wave(i, 4, 0.9)).collect(),
+            (0..h).map(|i| wave(i, 6, 0.5)).collect(),
+        )
+        .unwrap();
+        (Warp::new(n, layers).unwrap(), net)
+    }
+
+    #[test]
+    fn n_dimensional_jacobians_match_central_differences() {
+        for n in [4, 7, MAX_DIM] {
+            let (warp, net) = warp_and_net(n);
+            let z: Vec<f64> = (0..n).map(|c| 0.3 * c as f64 - 0.8).collect();
+            let mut f0 = [1.0; MAX_DIM];
+            warp.field(&net, &[0.0; MAX_DIM][..n], &mut f0[..n]);
+            assert!(f0[..n].iter().all(|&x| x == 0.0), "{n}-D: {f0:?}");
+            let (mut y, mut jphi) = ([0.0; MAX_DIM], [0.0; MAX_DIM * MAX_DIM]);
+            warp.map_with_jacobian(&z, &mut y[..n], &mut jphi[..n * n]);
+            let fd = central(|z, out| warp.map(z, out), &z, n);
+            for k in 0..n * n {
+                assert!((fd[k] - jphi[k]).abs() < 1e-8, "{n}-D Jφ {k}");
+            }
+            let (mut f, mut df) = ([0.0; MAX_DIM], [0.0; MAX_DIM * MAX_DIM]);
+            warp.field_with_jacobian(&net, &z, &mut f[..n], &mut df[..n * n]);
+            let fd = central(|z, out| warp.field(&net, z, out), &z, n);
+            for k in 0..n * n {
+                assert!(
+                    (fd[k] - df[k]).abs() < 1e-7,
+                    "{n}-D Df {k}: {} vs {}",
+                    df[k],
+                    fd[k]
+                );
+            }
+            // The paper's network alone (`--model paper`) in n-D.
+            let (mut g, mut jg) = ([0.0; MAX_DIM], [0.0; MAX_DIM * MAX_DIM]);
+            net.eval_with_jacobian(&z, &mut g[..n], &mut jg[..n * n]);
+            let fd = central(|z, out| net.eval(z, out), &z, n);
+            for k in 0..n * n {
+                assert!((fd[k] - jg[k]).abs() < 1e-8, "{n}-D J_g {k}");
+            }
+        }
+    }
+
     #[test]
     fn field_solves_the_pulled_back_equation() {
         // Jφ(z) f(z) must equal g(φ(z) − φ(0)).

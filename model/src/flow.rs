@@ -962,7 +962,7 @@ pub(crate) mod tests {
             })
             .collect();
         let dense = ShearFlow::new(n, flow.knots(), layers).unwrap();
-        assert_eq!(dense.pivots.is_some(), false);
+        assert!(dense.pivots.is_none());
         dense
     }
 

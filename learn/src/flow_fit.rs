@@ -39,11 +39,16 @@ pub use model::settings::FlowSettings;
 #[cfg(test)]
 use model::settings::FlowSettingsError;
 use model::spline::Knots;
+use model::MAX_DIM;
 use nalgebra::{DMatrix, DVector, Matrix2, Matrix3, Matrix4, Matrix6};
 use std::cell::Cell;
 
-type Vec3 = [f64; 3];
-type Mat3 = [f64; 9];
+/// A point of Rⁿ, n ≤ [`MAX_DIM`], zero beyond n (as the flow's own points).
+type Vecn = [f64; MAX_DIM];
+/// An n×n matrix, row-major in the first n² entries (`m[r·n + c]`), zero beyond.
+type Matn = [f64; MAX_DIM * MAX_DIM];
+const ZERO: Vecn = [0.0; MAX_DIM];
+const ZERO_MAT: Matn = [0.0; MAX_DIM * MAX_DIM];
 
 /// A fitted flow and latent field.
 #[derive(Debug, Clone)]
@@ -159,25 +164,27 @@ struct Problem<'a> {
 }
 
 /// A sparse derivative: (parameter, ∂point/∂parameter) pairs; an index may repeat.
-type Sparse = Vec<(usize, Vec3)>;
+type Sparse = Vec<(usize, Vecn)>;
 
 /// The derivative of one point (n components) in the touched parameters, deduplicated.
 struct Row {
-    values: Vec<Vec3>,
+    n: usize,
+    values: Vec<Vecn>,
     mark: Vec<bool>,
     touched: Vec<usize>,
 }
 
 impl Row {
-    fn new(p: usize) -> Row {
+    fn new(n: usize, p: usize) -> Row {
         Row {
-            values: vec![[0.0; 3]; p],
+            n,
+            values: vec![ZERO; p],
             mark: vec![false; p],
             touched: Vec::with_capacity(256),
         }
     }
     #[inline]
-    fn add(&mut self, i: usize, v: &Vec3, weight: f64) {
+    fn add(&mut self, i: usize, v: &Vecn, weight: f64) {
         if weight == 0.0 {
             return;
         }
@@ -186,14 +193,14 @@ impl Row {
             self.touched.push(i);
         }
         let x = &mut self.values[i];
-        for c in 0..3 {
+        for c in 0..self.n {
             x[c] += weight * v[c];
         }
     }
     fn clear(&mut self) {
         for &i in &self.touched {
             self.mark[i] = false;
-            self.values[i] = [0.0; 3];
+            self.values[i] = ZERO;
         }
         self.touched.clear();
     }
@@ -230,21 +237,34 @@ impl Accumulator {
     }
 
     /// Adds `GᵀG` and `Gᵀr` of one residual whose whole derivative is `row`, and clears the row.
-    fn add_row(&mut self, row: &mut Row, residual: &Vec3) {
-        let p = self.p;
-        for (x, &a) in row.touched.iter().enumerate() {
-            let va = row.values[a];
-            self.grad[a] += dot(&va, residual);
-            for &b in &row.touched[x..] {
-                let (lo, hi) = if a < b { (a, b) } else { (b, a) };
-                self.h[lo * p + hi] += dot(&va, &row.values[b]);
-            }
+    fn add_row(&mut self, row: &mut Row, residual: &Vecn) {
+        // The pairs of touched parameters are the fit's hot loop: a dot product of fixed length.
+        match row.n {
+            2 => self.add_row_n::<2>(row, residual),
+            3 => self.add_row_n::<3>(row, residual),
+            4 => self.add_row_n::<4>(row, residual),
+            5 => self.add_row_n::<5>(row, residual),
+            6 => self.add_row_n::<6>(row, residual),
+            7 => self.add_row_n::<7>(row, residual),
+            _ => self.add_row_n::<MAX_DIM>(row, residual),
         }
         row.clear();
     }
 
+    fn add_row_n<const N: usize>(&mut self, row: &Row, residual: &Vecn) {
+        let p = self.p;
+        for (x, &a) in row.touched.iter().enumerate() {
+            let va = row.values[a];
+            self.grad[a] += dot_n::<N>(&va, residual);
+            for &b in &row.touched[x..] {
+                let (lo, hi) = if a < b { (a, b) } else { (b, a) };
+                self.h[lo * p + hi] += dot_n::<N>(&va, &row.values[b]);
+            }
+        }
+    }
+
     /// Adds `D₁ᵀ S D₂ + (D₁ᵀ S D₂)ᵀ` (halved when `D₁` and `D₂` are the same term of a symmetric S).
-    fn add_bilinear(&mut self, n: usize, d1: &Sparse, s: &Mat3, d2: &Sparse, weight: f64) {
+    fn add_bilinear(&mut self, n: usize, d1: &Sparse, s: &Matn, d2: &Sparse, weight: f64) {
         for (a, u) in d1 {
             let su = mat_t_vec(n, s, u);
             for (b, v) in d2 {
@@ -275,34 +295,34 @@ impl Accumulator {
 /// spread over the parameters once per demonstration.
 struct Coupling {
     /// Row a: `Σ_j own_j[a]ᵀ A_j` (and the same for B), for the parameters in `touched`.
-    own_a: Vec<Vec3>,
-    own_b: Vec<Vec3>,
+    own_a: Vec<Vecn>,
+    own_b: Vec<Vecn>,
     mark: Vec<bool>,
     touched: Vec<usize>,
-    aa: Mat3,
-    ab: Mat3,
-    bb: Mat3,
-    ga: Vec3,
-    gb: Vec3,
+    aa: Matn,
+    ab: Matn,
+    bb: Matn,
+    ga: Vecn,
+    gb: Vecn,
 }
 
 impl Coupling {
     fn new(p: usize) -> Coupling {
         Coupling {
-            own_a: vec![[0.0; 3]; p],
-            own_b: vec![[0.0; 3]; p],
+            own_a: vec![ZERO; p],
+            own_b: vec![ZERO; p],
             mark: vec![false; p],
             touched: Vec::new(),
-            aa: [0.0; 9],
-            ab: [0.0; 9],
-            bb: [0.0; 9],
-            ga: [0.0; 3],
-            gb: [0.0; 3],
+            aa: ZERO_MAT,
+            ab: ZERO_MAT,
+            bb: ZERO_MAT,
+            ga: ZERO,
+            gb: ZERO,
         }
     }
 
     /// Records one residual with own derivative `row`, couplings `A` and `B` and residual `r`.
-    fn add(&mut self, n: usize, row: &Row, a: &Mat3, b: &Mat3, r: &Vec3) {
+    fn add(&mut self, n: usize, row: &Row, a: &Matn, b: &Matn, r: &Vecn) {
         for &i in &row.touched {
             if !self.mark[i] {
                 self.mark[i] = true;
@@ -315,9 +335,9 @@ impl Coupling {
                 self.own_b[i][c] += ub[c];
             }
         }
-        add_into(&mut self.aa, &mat_t_mul(n, a, a));
-        add_into(&mut self.ab, &mat_t_mul(n, a, b));
-        add_into(&mut self.bb, &mat_t_mul(n, b, b));
+        add_into(n, &mut self.aa, &mat_t_mul(n, a, a));
+        add_into(n, &mut self.ab, &mat_t_mul(n, a, b));
+        add_into(n, &mut self.bb, &mat_t_mul(n, b, b));
         let (ra, rb) = (mat_t_vec(n, a, r), mat_t_vec(n, b, r));
         for c in 0..n {
             self.ga[c] += ra[c];
@@ -335,8 +355,8 @@ impl Coupling {
             for (j, v) in dg {
                 acc.add_pair(i, *j, dot(&self.own_b[i], v));
             }
-            self.own_a[i] = [0.0; 3];
-            self.own_b[i] = [0.0; 3];
+            self.own_a[i] = ZERO;
+            self.own_b[i] = ZERO;
             self.mark[i] = false;
         }
         self.touched.clear();
@@ -349,17 +369,17 @@ impl Coupling {
         for (i, v) in dg {
             acc.grad[*i] += dot(&self.gb, v);
         }
-        self.aa = [0.0; 9];
-        self.ab = [0.0; 9];
-        self.bb = [0.0; 9];
-        self.ga = [0.0; 3];
-        self.gb = [0.0; 3];
+        self.aa = ZERO_MAT;
+        self.ab = ZERO_MAT;
+        self.bb = ZERO_MAT;
+        self.ga = ZERO;
+        self.gb = ZERO;
     }
 }
 
 /// `e^{−K t_j}` for every sample time (and, with `dk`, the derivatives in each latent parameter): for
 /// evenly spaced samples by products from one step, otherwise by one exponential per sample.
-fn propagators(n: usize, k: &Mat3, dk: &[Mat3], times: &[f64]) -> (Vec<Mat3>, Vec<Vec<Mat3>>) {
+fn propagators(n: usize, k: &Matn, dk: &[Matn], times: &[f64]) -> (Vec<Matn>, Vec<Vec<Matn>>) {
     let len = times.len();
     let t0 = times.first().copied().unwrap_or(0.0);
     let span = times.last().copied().unwrap_or(0.0) - t0;
@@ -373,21 +393,21 @@ fn propagators(n: usize, k: &Mat3, dk: &[Mat3], times: &[f64]) -> (Vec<Mat3>, Ve
         .enumerate()
         .all(|(j, &t)| (t - t0 - j as f64 * step).abs() <= 1e-9 * span.max(1e-9));
     let mut es = Vec::with_capacity(len);
-    let mut des: Vec<Vec<Mat3>> = Vec::with_capacity(if dk.is_empty() { 0 } else { len });
+    let mut des: Vec<Vec<Matn>> = Vec::with_capacity(if dk.is_empty() { 0 } else { len });
     if even && t0 == 0.0 {
         let e1 = expm(n, &scaled(n, k, -step));
-        let de1: Vec<Mat3> = dk
+        let de1: Vec<Matn> = dk
             .iter()
             .map(|d| expm_derivative(n, &scaled(n, k, -step), &scaled(n, d, -step)))
             .collect();
         let mut e = identity(n);
-        let mut de = vec![[0.0; 9]; dk.len()];
+        let mut de = vec![ZERO_MAT; dk.len()];
         for j in 0..len {
             if j > 0 {
                 // d(E_{j−1} E₁) = dE_{j−1} E₁ + E_{j−1} dE₁.
                 for (m, d) in de.iter_mut().enumerate() {
                     let mut next = mat_mul(n, d, &e1);
-                    add_into(&mut next, &mat_mul(n, &e, &de1[m]));
+                    add_into(n, &mut next, &mat_mul(n, &e, &de1[m]));
                     *d = next;
                 }
                 e = mat_mul(n, &e, &e1);
@@ -435,11 +455,11 @@ impl Clock {
 /// `rate · t_j` (evenly spaced if the samples are): `e^{−K rate (t − shift)} = e^{−K rate t} e^{K rate shift}`.
 fn clocked_propagators(
     n: usize,
-    k: &Mat3,
-    dk: &[Mat3],
+    k: &Matn,
+    dk: &[Matn],
     times: &[f64],
     clock: Clock,
-) -> (Vec<Mat3>, Vec<Vec<Mat3>>) {
+) -> (Vec<Matn>, Vec<Vec<Matn>>) {
     let scaled_times: Vec<f64> = times.iter().map(|t| clock.rate * t).collect();
     let (mut es, mut des) = propagators(n, k, dk, &scaled_times);
     if clock.shift == 0.0 {
@@ -448,7 +468,7 @@ fn clocked_propagators(
     let back = clock.rate * clock.shift;
     let a = scaled(n, k, back);
     let e_shift = expm(n, &a);
-    let de_shift: Vec<Mat3> = dk
+    let de_shift: Vec<Matn> = dk
         .iter()
         .map(|d| expm_derivative(n, &a, &scaled(n, d, back)))
         .collect();
@@ -456,14 +476,14 @@ fn clocked_propagators(
         if t <= clock.shift {
             es[j] = identity(n);
             if let Some(d) = des.get_mut(j) {
-                d.iter_mut().for_each(|m| *m = [0.0; 9]);
+                d.iter_mut().for_each(|m| *m = ZERO_MAT);
             }
             continue;
         }
         if let Some(d) = des.get_mut(j) {
             for (m, dm) in d.iter_mut().enumerate() {
                 let mut next = mat_mul(n, dm, &e_shift);
-                add_into(&mut next, &mat_mul(n, &es[j], &de_shift[m]));
+                add_into(n, &mut next, &mat_mul(n, &es[j], &de_shift[m]));
                 *dm = next;
             }
         }
@@ -473,7 +493,7 @@ fn clocked_propagators(
 }
 
 impl Problem<'_> {
-    fn decode(&self, theta: &[f64]) -> Option<(ShearFlow, Mat3)> {
+    fn decode(&self, theta: &[f64]) -> Option<(ShearFlow, Matn)> {
         let Layout { n, free, .. } = self.layout;
         let layers = self
             .directions
@@ -601,7 +621,7 @@ impl Problem<'_> {
 
     /// `∂φ(z)/∂θ` (flow parameters only): layer k's output moves by `v_j B_i(s_k)` per coefficient, carried
     /// to the end by `G_k = J_{L−1} ⋯ J_{k+1}`.
-    fn point_derivative(&self, flow: &ShearFlow, z: &Vec3, trace: &mut Vec<LayerTrace>) -> Sparse {
+    fn point_derivative(&self, flow: &ShearFlow, z: &Vecn, trace: &mut Vec<LayerTrace>) -> Sparse {
         let n = self.layout.n;
         flow.forward_trace(z, trace);
         let mut out = Vec::with_capacity(trace.len() * (n - 1) * 5);
@@ -633,7 +653,7 @@ impl Problem<'_> {
 
     /// Adds `∂φ⁻¹(q)/∂θ` at fixed q (the direct dependence of a rollout point on the coefficients along its
     /// inverse path, in `trace` from [`ShearFlow::inverse_trace`]) to `row`; returns `Dφ⁻¹(q)`.
-    fn inverse_derivative(&self, flow: &ShearFlow, trace: &[LayerTrace], row: &mut Row) -> Mat3 {
+    fn inverse_derivative(&self, flow: &ShearFlow, trace: &[LayerTrace], row: &mut Row) -> Matn {
         let n = self.layout.n;
         // H_k = D(ψ_0 ∘ … ∘ ψ_{k−1}), ψ_k = φ_k⁻¹.
         let mut hk = identity(n);
@@ -676,8 +696,8 @@ impl Problem<'_> {
     fn rollout_terms(
         &self,
         flow: &ShearFlow,
-        k: &Mat3,
-        dk: &[Mat3],
+        k: &Matn,
+        dk: &[Matn],
         theta: &[f64],
         offset: usize,
     ) -> Accumulator {
@@ -686,9 +706,9 @@ impl Problem<'_> {
         let flow_len = self.layout.flow_len();
         let origin = point(flow.origin());
         let mut trace = Vec::new();
-        let d_origin = self.point_derivative(flow, &[0.0; 3], &mut trace);
+        let d_origin = self.point_derivative(flow, &ZERO, &mut trace);
         let mut acc = Accumulator::new(p);
-        let mut row = Row::new(p);
+        let mut row = Row::new(n, p);
         let mut coupling = Coupling::new(p);
         for (i, path) in self.data.paths.iter().enumerate() {
             let d_start = self.point_derivative(flow, &point(&path.z[..n]), &mut trace);
@@ -725,8 +745,8 @@ impl Problem<'_> {
     fn shooting_terms(
         &self,
         flow: &ShearFlow,
-        k: &Mat3,
-        dk: &[Mat3],
+        k: &Matn,
+        dk: &[Matn],
         horizon: f64,
         offset: usize,
     ) -> Accumulator {
@@ -735,11 +755,14 @@ impl Problem<'_> {
         let flow_len = self.layout.flow_len();
         let origin = point(flow.origin());
         let mut trace = Vec::new();
-        let d_origin = self.point_derivative(flow, &[0.0; 3], &mut trace);
+        let d_origin = self.point_derivative(flow, &ZERO, &mut trace);
         let mut acc = Accumulator::new(p);
-        let mut row = Row::new(p);
+        let mut row = Row::new(n, p);
         let mut coupling = Coupling::new(p);
-        let zero = [0.0; 9];
+        let zero = ZERO_MAT;
+        // `e^{−Kτ}` and its derivatives for the last τ: evenly spaced samples repeat it, and in n-D the
+        // n² derivatives (each a 2n×2n exponential) would otherwise dominate the fit.
+        let mut cached: Option<(f64, Matn, Vec<Matn>)> = None;
         for path in self.data.paths {
             for j in self.picks(path.len(), offset) {
                 acc.samples += 1;
@@ -751,8 +774,15 @@ impl Problem<'_> {
                     point(&path.z[j * n..(j + 1) * n]),
                     point(&path.z[to * n..(to + 1) * n]),
                 );
-                let minus_kt = scaled(n, k, -dt);
-                let e = expm(n, &minus_kt);
+                if cached.as_ref().is_none_or(|(t, _, _)| *t != dt) {
+                    let minus_kt = scaled(n, k, -dt);
+                    let des = (dk.iter())
+                        .map(|dkm| expm_derivative(n, &minus_kt, &scaled(n, dkm, -dt)))
+                        .collect();
+                    cached = Some((dt, expm(n, &minus_kt), des));
+                }
+                let (_, e, des) = cached.as_ref().expect("just computed");
+                let e = *e;
                 let from = sub(&flow.forward(&from_z[..n]), &origin);
                 let arrive = sub(&flow.forward(&to_z[..n]), &origin);
                 // Prediction e^{−Kτ}(φ(z_from) − φ(0)) against φ(z_to) − φ(0).
@@ -762,9 +792,8 @@ impl Problem<'_> {
                 for (i, v) in self.point_derivative(flow, &to_z, &mut trace) {
                     row.add(i, &v, -1.0);
                 }
-                for (m, dkm) in dk.iter().enumerate() {
-                    let de = expm_derivative(n, &minus_kt, &scaled(n, dkm, -dt));
-                    row.add(flow_len + m, &mat_vec(n, &de, &from), 1.0);
+                for (m, de) in des.iter().enumerate() {
+                    row.add(flow_len + m, &mat_vec(n, de, &from), 1.0);
                 }
                 // Through the goal: (I − E)·∂φ(0) enters the prediction minus the arrival, i.e. −(E − I)
                 // from the prediction and +I from the arrival: B = I − E.
@@ -835,11 +864,11 @@ impl LeastSquares for Problem<'_> {
 /// `e^{−Kτ}` for repeated τ (the shooting horizon spans the same number of evenly spaced samples).
 #[derive(Default)]
 struct ExpCache {
-    last: Option<(f64, Mat3)>,
+    last: Option<(f64, Matn)>,
 }
 
 impl ExpCache {
-    fn get(&mut self, n: usize, k: &Mat3, tau: f64) -> Mat3 {
+    fn get(&mut self, n: usize, k: &Matn, tau: f64) -> Matn {
         match self.last {
             Some((t, e)) if t == tau => e,
             _ => {
@@ -883,9 +912,9 @@ fn refine(free: &[f64]) -> Vec<f64> {
 }
 
 /// `K = k₀(I + BBᵀ) + Ω` from `[B (lower, row by row), Ω (upper, row by row)]`.
-fn latent_matrix(n: usize, k0: f64, p: &[f64]) -> Mat3 {
+fn latent_matrix(n: usize, k0: f64, p: &[f64]) -> Matn {
     let (b, omega) = split_latent(n, p);
-    let mut k = [0.0; 9];
+    let mut k = ZERO_MAT;
     for r in 0..n {
         for c in 0..n {
             let bb: f64 = (0..n).map(|m| b[r * n + m] * b[c * n + m]).sum();
@@ -897,13 +926,13 @@ fn latent_matrix(n: usize, k0: f64, p: &[f64]) -> Mat3 {
 }
 
 /// `∂K/∂p_m` for each latent parameter m.
-fn latent_derivatives(n: usize, k0: f64, p: &[f64]) -> Vec<Mat3> {
+fn latent_derivatives(n: usize, k0: f64, p: &[f64]) -> Vec<Matn> {
     let (b, _) = split_latent(n, p);
     let mut out = Vec::with_capacity(n * n);
     for r in 0..n {
         for c in 0..=r {
             // d(BBᵀ)/dB_rc = E_rc Bᵀ + B E_cr.
-            let mut d = [0.0; 9];
+            let mut d = ZERO_MAT;
             for x in 0..n {
                 d[r * n + x] += k0 * b[x * n + c];
                 d[x * n + r] += k0 * b[x * n + c];
@@ -913,7 +942,7 @@ fn latent_derivatives(n: usize, k0: f64, p: &[f64]) -> Vec<Mat3> {
     }
     for r in 0..n {
         for c in r + 1..n {
-            let mut d = [0.0; 9];
+            let mut d = ZERO_MAT;
             d[r * n + c] = 1.0;
             d[c * n + r] = -1.0;
             out.push(d);
@@ -922,9 +951,9 @@ fn latent_derivatives(n: usize, k0: f64, p: &[f64]) -> Vec<Mat3> {
     out
 }
 
-fn split_latent(n: usize, p: &[f64]) -> (Mat3, Mat3) {
-    let mut b = [0.0; 9];
-    let mut omega = [0.0; 9];
+fn split_latent(n: usize, p: &[f64]) -> (Matn, Matn) {
+    let mut b = ZERO_MAT;
+    let mut omega = ZERO_MAT;
     let mut idx = 0;
     for r in 0..n {
         for c in 0..=r {
@@ -1097,13 +1126,13 @@ pub fn closed_form_rollout(
     latent: &ContractingNet,
     z0: &[f64],
     times: &[f64],
-) -> Vec<Vec3> {
+) -> Vec<Vecn> {
     let n = flow.dim();
-    let k = point9(latent.k());
+    let k = matrix(latent.k());
     let origin = point(flow.origin());
     let start = sub(&flow.forward(z0), &origin);
     let (es, _) = propagators(n, &k, &[], times);
-    let mut points: Vec<Vec3> = es
+    let mut points: Vec<Vecn> = es
         .iter()
         .map(|e| add(&origin, &mat_vec(n, e, &start)))
         .collect();
@@ -1111,8 +1140,8 @@ pub fn closed_form_rollout(
     points
 }
 
-fn point9(m: &[f64]) -> Mat3 {
-    let mut out = [0.0; 9];
+fn matrix(m: &[f64]) -> Matn {
+    let mut out = ZERO_MAT;
     out[..m.len()].copy_from_slice(m);
     out
 }
@@ -1129,64 +1158,77 @@ fn refine_all(theta: &[f64], n: usize, layers: usize, segments: usize) -> Vec<f6
     out
 }
 
-fn point(x: &[f64]) -> Vec3 {
-    let mut p = [0.0; 3];
+fn point(x: &[f64]) -> Vecn {
+    let mut p = ZERO;
     p[..x.len()].copy_from_slice(x);
     p
 }
 
-fn identity(n: usize) -> Mat3 {
-    let mut m = [0.0; 9];
+fn identity(n: usize) -> Matn {
+    let mut m = ZERO_MAT;
     for i in 0..n {
         m[i * n + i] = 1.0;
     }
     m
 }
 
-fn scaled(n: usize, m: &Mat3, s: f64) -> Mat3 {
-    let mut out = [0.0; 9];
+fn scaled(n: usize, m: &Matn, s: f64) -> Matn {
+    let mut out = ZERO_MAT;
     for i in 0..n * n {
         out[i] = m[i] * s;
     }
     out
 }
 
-fn scale(v: &Vec3, s: f64) -> Vec3 {
-    [v[0] * s, v[1] * s, v[2] * s]
+// Element-wise operations keep the padding beyond n at zero (0·s, 0 ± 0).
+fn scale(v: &Vecn, s: f64) -> Vecn {
+    v.map(|x| x * s)
 }
 
-fn add(a: &Vec3, b: &Vec3) -> Vec3 {
-    [a[0] + b[0], a[1] + b[1], a[2] + b[2]]
+fn add(a: &Vecn, b: &Vecn) -> Vecn {
+    std::array::from_fn(|c| a[c] + b[c])
 }
 
-fn sub(a: &Vec3, b: &Vec3) -> Vec3 {
-    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+fn sub(a: &Vecn, b: &Vecn) -> Vecn {
+    std::array::from_fn(|c| a[c] - b[c])
 }
 
-fn dot(a: &Vec3, b: &Vec3) -> f64 {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+/// `aᵀb` over every coordinate: the padding adds exact zeros, so the sum is that of the first n terms in
+/// order (as for n = 2 in the 3-slot arrays this replaced).
+fn dot(a: &Vecn, b: &Vecn) -> f64 {
+    dot_n::<MAX_DIM>(a, b)
 }
 
-fn norm2(a: &Vec3) -> f64 {
+/// `aᵀb` over the first N coordinates, left to right.
+#[inline(always)]
+fn dot_n<const N: usize>(a: &Vecn, b: &Vecn) -> f64 {
+    let mut s = a[0] * b[0];
+    for c in 1..N {
+        s += a[c] * b[c];
+    }
+    s
+}
+
+fn norm2(a: &Vecn) -> f64 {
     dot(a, a)
 }
 
-fn add_into(a: &mut Mat3, b: &Mat3) {
-    for i in 0..9 {
+fn add_into(n: usize, a: &mut Matn, b: &Matn) {
+    for i in 0..n * n {
         a[i] += b[i];
     }
 }
 
-fn sub_mat(n: usize, a: &Mat3, b: &Mat3) -> Mat3 {
-    let mut out = [0.0; 9];
+fn sub_mat(n: usize, a: &Matn, b: &Matn) -> Matn {
+    let mut out = ZERO_MAT;
     for i in 0..n * n {
         out[i] = a[i] - b[i];
     }
     out
 }
 
-fn mat_vec(n: usize, m: &Mat3, v: &Vec3) -> Vec3 {
-    let mut out = [0.0; 3];
+fn mat_vec(n: usize, m: &Matn, v: &Vecn) -> Vecn {
+    let mut out = ZERO;
     for r in 0..n {
         out[r] = (0..n).map(|c| m[r * n + c] * v[c]).sum();
     }
@@ -1194,16 +1236,16 @@ fn mat_vec(n: usize, m: &Mat3, v: &Vec3) -> Vec3 {
 }
 
 /// `mᵀ v`.
-fn mat_t_vec(n: usize, m: &Mat3, v: &Vec3) -> Vec3 {
-    let mut out = [0.0; 3];
+fn mat_t_vec(n: usize, m: &Matn, v: &Vecn) -> Vecn {
+    let mut out = ZERO;
     for c in 0..n {
         out[c] = (0..n).map(|r| m[r * n + c] * v[r]).sum();
     }
     out
 }
 
-fn mat_mul(n: usize, a: &Mat3, b: &Mat3) -> Mat3 {
-    let mut out = [0.0; 9];
+fn mat_mul(n: usize, a: &Matn, b: &Matn) -> Matn {
+    let mut out = ZERO_MAT;
     for r in 0..n {
         for c in 0..n {
             out[r * n + c] = (0..n).map(|k| a[r * n + k] * b[k * n + c]).sum();
@@ -1213,8 +1255,8 @@ fn mat_mul(n: usize, a: &Mat3, b: &Mat3) -> Mat3 {
 }
 
 /// `aᵀ b`.
-fn mat_t_mul(n: usize, a: &Mat3, b: &Mat3) -> Mat3 {
-    let mut out = [0.0; 9];
+fn mat_t_mul(n: usize, a: &Matn, b: &Matn) -> Matn {
+    let mut out = ZERO_MAT;
     for r in 0..n {
         for c in 0..n {
             out[r * n + c] = (0..n).map(|k| a[k * n + r] * b[k * n + c]).sum();
@@ -1223,9 +1265,10 @@ fn mat_t_mul(n: usize, a: &Mat3, b: &Mat3) -> Mat3 {
     out
 }
 
-/// `e^A` of an n×n matrix (row-major), by nalgebra's Padé approximant with scaling and squaring.
-pub(crate) fn expm(n: usize, a: &Mat3) -> Mat3 {
-    let mut out = [0.0; 9];
+/// `e^A` of an n×n matrix (row-major), by nalgebra's Padé approximant with scaling and squaring (fixed-size
+/// matrices in 2-D and 3-D, as these results were first computed; dynamic ones beyond).
+pub(crate) fn expm(n: usize, a: &Matn) -> Matn {
+    let mut out = ZERO_MAT;
     if n == 2 {
         let e = Matrix2::from_row_slice(&a[..4]).exp();
         for r in 0..2 {
@@ -1233,11 +1276,18 @@ pub(crate) fn expm(n: usize, a: &Mat3) -> Mat3 {
                 out[r * 2 + c] = e[(r, c)];
             }
         }
-    } else {
+    } else if n == 3 {
         let e = Matrix3::from_row_slice(&a[..9]).exp();
         for r in 0..3 {
             for c in 0..3 {
                 out[r * 3 + c] = e[(r, c)];
+            }
+        }
+    } else {
+        let e = DMatrix::from_row_slice(n, n, &a[..n * n]).exp();
+        for r in 0..n {
+            for c in 0..n {
+                out[r * n + c] = e[(r, c)];
             }
         }
     }
@@ -1245,8 +1295,8 @@ pub(crate) fn expm(n: usize, a: &Mat3) -> Mat3 {
 }
 
 /// The Fréchet derivative `d/dε e^{A + εD}` at ε = 0: the upper-right block of `exp([[A, D], [0, A]])`.
-fn expm_derivative(n: usize, a: &Mat3, d: &Mat3) -> Mat3 {
-    let mut out = [0.0; 9];
+fn expm_derivative(n: usize, a: &Matn, d: &Matn) -> Matn {
+    let mut out = ZERO_MAT;
     if n == 2 {
         let mut big = Matrix4::zeros();
         for r in 0..2 {
@@ -1262,7 +1312,7 @@ fn expm_derivative(n: usize, a: &Mat3, d: &Mat3) -> Mat3 {
                 out[r * 2 + c] = e[(r, c + 2)];
             }
         }
-    } else {
+    } else if n == 3 {
         let mut big = Matrix6::zeros();
         for r in 0..3 {
             for c in 0..3 {
@@ -1275,6 +1325,21 @@ fn expm_derivative(n: usize, a: &Mat3, d: &Mat3) -> Mat3 {
         for r in 0..3 {
             for c in 0..3 {
                 out[r * 3 + c] = e[(r, c + 3)];
+            }
+        }
+    } else {
+        let mut big = DMatrix::zeros(2 * n, 2 * n);
+        for r in 0..n {
+            for c in 0..n {
+                big[(r, c)] = a[r * n + c];
+                big[(r + n, c + n)] = a[r * n + c];
+                big[(r, c + n)] = d[r * n + c];
+            }
+        }
+        let e = big.exp();
+        for r in 0..n {
+            for c in 0..n {
+                out[r * n + c] = e[(r, c + n)];
             }
         }
     }

@@ -66,7 +66,7 @@ fn positions(set: &DemoSet, k: usize) -> Vec<Vec<f64>> {
     set.demos[k]
         .positions
         .iter()
-        .map(|p| vec![p.x, p.y])
+        .map(|p| vec![p[0], p[1]])
         .collect()
 }
 

@@ -30,6 +30,10 @@ fn arcs(count: usize, samples: usize, goal: [f64; 3]) -> Vec<Demonstration> {
                 positions.push(g + (start - g) * (1.0 - phi) + side * (pi * phi).sin());
                 velocities.push(-(start - g) * dphi + side * (pi * (pi * phi).cos() * dphi));
             }
+            let (positions, velocities) = (
+                positions.into_iter().map(formats::point::from_xyz).collect(),
+                velocities.into_iter().map(formats::point::from_xyz).collect(),
+            );
             Demonstration {
                 frame_id: "openni_depth_frame".into(),
                 dim: 3,
@@ -271,7 +275,7 @@ fn bad_input_is_refused_without_output() {
     assert!(!f.path("out.mcap").exists());
 
     let mut nan = arcs(1, 60, [0.0, 0.0, 1.0]);
-    nan[0].velocities[5].x = f64::NAN;
+    nan[0].velocities[5][0] = f64::NAN;
     write_demos_file(&f.path("nan.mcap"), &nan);
     let err = fails(&cdsp_learn(&[&f.s("nan.mcap"), "-o", &f.s("out.mcap")]));
     assert!(err.contains("not finite"), "{err}");

@@ -89,13 +89,13 @@ pub fn read_demos(py: Python<'_>, path: PathBuf) -> PyResult<Vec<Demonstration>>
                 t: convert::vector_array(py, d.times_s())?.unbind(),
                 position: convert::points_array(
                     py,
-                    d.positions.iter().map(|p| [p.x, p.y, p.z]),
+                    d.positions.iter().map(|p| (*p).into()),
                     n,
                 )?
                 .unbind(),
                 velocity: convert::points_array(
                     py,
-                    d.velocities.iter().map(|v| [v.x, v.y, v.z]),
+                    d.velocities.iter().map(|v| (*v).into()),
                     n,
                 )?
                 .unbind(),

@@ -197,7 +197,12 @@ impl Rollout {
             t: convert::vector_array(py, r.stamps_ns.iter().map(|&s| s as f64 * 1e-9).collect())?
                 .unbind(),
             stamps_ns: convert::vector_array(py, r.stamps_ns)?.unbind(),
-            position: convert::points_array(py, r.positions.into_iter(), n)?.unbind(),
+            position: convert::points_array(
+                py,
+                r.positions.iter().map(|p| formats::point::padded(p).into()),
+                n,
+            )?
+            .unbind(),
             start: convert::vector_array(py, start)?.unbind(),
             goal: convert::vector_array(py, goal)?.unbind(),
             end: r.row.as_ref().and_then(|row| end_name(row.report.end)),

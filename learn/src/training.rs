@@ -404,8 +404,8 @@ pub(crate) mod tests {
                     let tau = j as f64 / (samples - 1) as f64;
                     let bump = (std::f64::consts::PI * tau).sin();
                     let dbump = std::f64::consts::PI * (std::f64::consts::PI * tau).cos() / total;
-                    p.z += 0.15 * bump;
-                    v.z += 0.15 * dbump;
+                    p[2] += 0.15 * bump;
+                    v[2] += 0.15 * dbump;
                 }
                 d
             })
@@ -458,7 +458,7 @@ pub(crate) mod tests {
             DataError::ZeroVelocities
         );
         let mut nan = good.clone();
-        nan.positions[17].y = f64::NAN;
+        nan.positions[17][1] = f64::NAN;
         assert_eq!(
             prepare(&[nan], &opts).unwrap_err(),
             DataError::NonFinite {

@@ -55,8 +55,8 @@ pub fn scene(text: &str) -> Scene {
 
 pub fn cube(min: f64, max: f64, dim: usize) -> Aabb {
     let mut b = Aabb {
-        min: [0.0; 3],
-        max: [0.0; 3],
+        min: [0.0; model::MAX_DIM],
+        max: [0.0; model::MAX_DIM],
     };
     for i in 0..dim {
         b.min[i] = min;

@@ -29,8 +29,14 @@ fn arcs() -> Vec<Demonstration> {
                 frame_id: "world".into(),
                 dim: 3,
                 stamps_ns: (0..samples as u64).map(|j| j * 33_333_333).collect(),
-                positions: positions.into_iter().map(formats::point::from_xyz).collect(),
-                velocities: velocities.into_iter().map(formats::point::from_xyz).collect(),
+                positions: positions
+                    .into_iter()
+                    .map(formats::point::from_xyz)
+                    .collect(),
+                velocities: velocities
+                    .into_iter()
+                    .map(formats::point::from_xyz)
+                    .collect(),
             }
         })
         .collect()

@@ -31,8 +31,14 @@ fn arcs(count: usize, samples: usize, goal: [f64; 3]) -> Vec<Demonstration> {
                 velocities.push(-(start - g) * dphi + side * (pi * (pi * phi).cos() * dphi));
             }
             let (positions, velocities) = (
-                positions.into_iter().map(formats::point::from_xyz).collect(),
-                velocities.into_iter().map(formats::point::from_xyz).collect(),
+                positions
+                    .into_iter()
+                    .map(formats::point::from_xyz)
+                    .collect(),
+                velocities
+                    .into_iter()
+                    .map(formats::point::from_xyz)
+                    .collect(),
             );
             Demonstration {
                 frame_id: "openni_depth_frame".into(),

@@ -87,18 +87,10 @@ pub fn read_demos(py: Python<'_>, path: PathBuf) -> PyResult<Vec<Demonstration>>
                 dim: n,
                 stamps_ns: convert::vector_array(py, d.stamps_ns.clone())?.unbind(),
                 t: convert::vector_array(py, d.times_s())?.unbind(),
-                position: convert::points_array(
-                    py,
-                    d.positions.iter().map(|p| (*p).into()),
-                    n,
-                )?
-                .unbind(),
-                velocity: convert::points_array(
-                    py,
-                    d.velocities.iter().map(|v| (*v).into()),
-                    n,
-                )?
-                .unbind(),
+                position: convert::points_array(py, d.positions.iter().map(|p| (*p).into()), n)?
+                    .unbind(),
+                velocity: convert::points_array(py, d.velocities.iter().map(|v| (*v).into()), n)?
+                    .unbind(),
                 source: source.clone_ref(py),
                 record: record.clone_ref(py),
             })

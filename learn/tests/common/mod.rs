@@ -39,8 +39,14 @@ pub fn spirals(count: usize, samples: usize) -> Vec<Demonstration> {
                 frame_id: "world".into(),
                 dim: 2,
                 stamps_ns: (0..samples as u64).map(|j| j * 10_000_000).collect(),
-                positions: positions.into_iter().map(formats::point::from_xyz).collect(),
-                velocities: velocities.into_iter().map(formats::point::from_xyz).collect(),
+                positions: positions
+                    .into_iter()
+                    .map(formats::point::from_xyz)
+                    .collect(),
+                velocities: velocities
+                    .into_iter()
+                    .map(formats::point::from_xyz)
+                    .collect(),
             }
         })
         .collect()

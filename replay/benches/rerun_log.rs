@@ -37,10 +37,7 @@ fn main() {
         seed: 1,
         perturbations: vec![],
         workspace: None,
-        start_box: Some(Aabb {
-            min: [-1.0; 3],
-            max: [1.0; 3],
-        }),
+        start_box: Aabb::parse("-1,-1,-1,1,1,1", 3, "the start box").ok(),
         start_margin: 0.0,
     };
     let source = FieldSource {

@@ -5,7 +5,6 @@ use model::certificate::{self, Certificate, CertificateMethod};
 use model::settings::ProgressRecord;
 use model::ContractingNet;
 use model_viewer::{log_certificate, log_field, log_progress, FIELD_GRID_2D};
-use nalgebra::Vector3;
 use serde_json::Value;
 use viewer_blueprints::{Layout, RecordingName, Target, Viewer};
 
@@ -46,9 +45,9 @@ fn learn_recording_reads_back() {
         dim: 2,
         stamps_ns: (0..50).map(|i| i * 10_000_000).collect(),
         positions: (0..50)
-            .map(|i| Vector3::new(-30.0 + 0.6 * i as f64, 10.0 - 0.2 * i as f64, 0.0))
+            .map(|i| formats::point::padded(&[-30.0 + 0.6 * i as f64, 10.0 - 0.2 * i as f64]))
             .collect(),
-        velocities: (0..50).map(|_| Vector3::new(60.0, -20.0, 0.0)).collect(),
+        velocities: vec![formats::point::padded(&[60.0, -20.0]); 50],
     };
     let progress: Vec<_> = (0..6)
         .map(|i| record(i, (i >= 3).then_some(-0.5 - i as f64)))

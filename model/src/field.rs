@@ -8,7 +8,7 @@ pub use formats::MAX_DIM;
 ///
 /// `eval` must not allocate: it runs millions of times per second inside the integrators.
 pub trait VectorField: Send + Sync {
-    /// Number of coordinates of `x` (2 or 3).
+    /// Number of coordinates of `x` (2 to [`MAX_DIM`]).
     fn dim(&self) -> usize;
     /// Writes `f(x)` into `out`; both slices have length [`VectorField::dim`].
     fn eval(&self, x: &[f64], out: &mut [f64]);

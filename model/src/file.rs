@@ -151,7 +151,7 @@ pub struct Provenance {
 pub struct Model {
     /// The `cdsp-model.json` layout version the model was written with ([`FORMAT_VERSION`] when made).
     pub format_version: u32,
-    /// State dimension n, 2 or 3.
+    /// State dimension n, 2 to 8 (`formats::Dim`).
     pub dim: usize,
     /// Training goal, world units.
     pub goal: Vec<f64>,

@@ -9,8 +9,9 @@
 //! from the stored numbers, without assuming the stored directions are exactly orthogonal.
 //!
 //! The model is `y = φ(z) − φ(0)`, `ẏ = g(y)`, i.e. `f(z) = Jφ(z)⁻¹ g(φ(z) − φ(0))`. Evaluating `f` costs
-//! one pass through the layers (a dot product and a spline piece each) and one Sherman–Morrison solve per
-//! layer on the way back: no transcendental functions and no allocation.
+//! one pass through the layers (a dot product and n − 1 spline pieces each) and a solve: Cramer's rule on
+//! the accumulated Jacobian in 2-D and 3-D, one Sherman–Morrison step per layer on the way back from 4-D
+//! on (n = 2 ..= [`MAX_DIM`]): no transcendental functions and no allocation.
 
 use crate::net::ContractingNet;
 use crate::spline::{Knots, Local, Pieces};
@@ -220,8 +221,8 @@ impl ShearFlow {
 
     /// Deterministic, well-spread ridge directions and shear directions exactly orthogonal to them for
     /// `layers` layers: golden-angle steps of the direction's angle in 2-D, a Fibonacci lattice on the half
-    /// sphere in 3-D, and from 4-D on the minimum of a repulsion energy on the (n−1)-sphere
-    /// ([`spread_lines`]).
+    /// sphere in 3-D, and from 4-D on a minimum of the repulsion energy `Σ 1/(1 − (a_iᵀa_j)²)` on the
+    /// (n−1)-sphere (docs/learning.md, "Flow model").
     pub fn default_directions(n: usize, layers: usize) -> Vec<(Vec<f64>, Vec<Vec<f64>>)> {
         Self::directions(n, layers, 0.0)
     }

@@ -1006,6 +1006,27 @@ impl<'a> Data<'a> {
     }
 }
 
+/// From this dimension on the fit uses at most [`THIN_SAMPLES`] samples of each demonstration (every k-th): the Gauss–Newton matrices' exponential derivatives are n² matrices per sample, and
+/// joint-space demonstrations are smooth at that spacing.
+const THIN_FROM_DIM: usize = 4;
+const THIN_SAMPLES: usize = 200;
+
+fn thin(path: &Trajectory) -> Trajectory {
+    let len = path.len();
+    let stride = len.div_ceil(THIN_SAMPLES).max(1);
+    let n = path.z.len() / len.max(1);
+    // Evenly spaced picks keep evenly spaced samples so (their exponentials follow by products from one
+    // step); the last stride − 1 samples, at rest at the goal, may be left out.
+    let picks: Vec<usize> = (0..len).step_by(stride).collect();
+    Trajectory {
+        times: picks.iter().map(|&j| path.times[j]).collect(),
+        z: picks
+            .iter()
+            .flat_map(|&j| path.z[j * n..(j + 1) * n].iter().copied())
+            .collect(),
+    }
+}
+
 /// Fits the flow model to the trajectories (scaled coordinates), deterministically; `on_step` sees every
 /// accepted step.
 pub fn fit_flow(
@@ -1014,6 +1035,13 @@ pub fn fit_flow(
     settings: &FlowSettings,
     on_step: &mut dyn FnMut(FlowStep),
 ) -> FlowFit {
+    let thinned;
+    let paths = if n >= THIN_FROM_DIM {
+        thinned = paths.iter().map(thin).collect::<Vec<_>>();
+        &thinned[..]
+    } else {
+        paths
+    };
     let data = Data::new(paths, settings);
     let duration = data.duration;
     let levels = settings.level_segments();

@@ -25,6 +25,25 @@ pub const MIN_DEMOS_TO_CHOOSE: usize = 3;
 /// fraction.
 pub const MARGIN: f64 = 0.1;
 
+/// From this dimension on (joint space), `--model auto` fits one flow without a held-out choice: each fit
+/// costs about n² times a planar one (the latent matrix's n² parameters, n − 1 profiles per layer), and the
+/// choice would take two more.
+pub const MIN_DIM_WITHOUT_CHOICE: usize = 4;
+
+/// The flow `--model auto` fits for n ≥ [`MIN_DIM_WITHOUT_CHOICE`]: few layers of few pieces (a joint-space
+/// motion bends less per coordinate than a handwritten shape does in the plane), one start, fewer
+/// iterations. Its fit time and accuracy are measured by `learn/benches/joint.rs`.
+pub fn joint_space_settings(n: usize) -> FlowSettings {
+    FlowSettings {
+        segments: 8,
+        starts: 1,
+        iterations: 40,
+        shooting_iterations: 20,
+        gn_samples: 300,
+        ..FlowSettings::smooth(n)
+    }
+}
+
 /// The candidates for n-D data, most detailed first.
 pub fn candidates(n: usize) -> Vec<(FlowCandidate, FlowSettings)> {
     [FlowCandidate::Detailed, FlowCandidate::Smooth]
@@ -35,6 +54,19 @@ pub fn candidates(n: usize) -> Vec<(FlowCandidate, FlowSettings)> {
 
 /// Chooses the flow settings for `paths` (scaled coordinates, scale `scale` to report world units).
 pub fn choose(paths: &[Trajectory], n: usize, scale: f64) -> (FlowSettings, Selection) {
+    if n >= MIN_DIM_WITHOUT_CHOICE {
+        let settings = joint_space_settings(n);
+        let selection = Selection {
+            held_out: Vec::new(),
+            candidates: vec![CandidateScore {
+                name: FlowCandidate::Smooth,
+                settings: settings.clone(),
+                held_out_dtwd: None,
+            }],
+            chosen: FlowCandidate::Smooth,
+        };
+        return (settings, selection);
+    }
     let all = candidates(n);
     if paths.len() < MIN_DEMOS_TO_CHOOSE {
         let (name, settings) = all[1].clone();

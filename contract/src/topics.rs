@@ -8,6 +8,12 @@ pub fn demo_position(k: usize) -> String {
 pub fn demo_velocity(k: usize) -> String {
     format!("/cdsp/demos/{k}/velocity")
 }
+/// Joint-space demonstration `k` (`sensor_msgs/msg/JointState`): per sample the joints' names, positions
+/// and finite-difference velocities, in place of the position and velocity channels of Cartesian
+/// demonstrations.
+pub fn demo_joint_state(k: usize) -> String {
+    format!("/cdsp/demos/{k}/joint_state")
+}
 /// Generated positions of rollout `k` (`geometry_msgs/msg/PointStamped`).
 pub fn rollout_position(k: usize) -> String {
     format!("/cdsp/rollouts/{k}/position")
@@ -66,6 +72,10 @@ mod tests {
         assert_eq!(
             super::parse_demo_topic(&super::demo_velocity(12)),
             Some((12, "velocity"))
+        );
+        assert_eq!(
+            super::parse_demo_topic(&super::demo_joint_state(3)),
+            Some((3, "joint_state"))
         );
         assert_eq!(super::parse_demo_topic("/cdsp/demos/x/position"), None);
         assert_eq!(super::parse_demo_topic("/tf"), None);

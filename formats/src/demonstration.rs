@@ -1,24 +1,26 @@
-//! [`Demonstration`]: one reaching motion of one joint, as time-stamped positions and velocities.
+//! [`Demonstration`]: one reaching motion, as time-stamped states and their velocities.
 
-use nalgebra::Vector3;
+use crate::point::Point;
 use serde::{Deserialize, Serialize};
 
-/// One demonstrated motion: strictly increasing stamps, positions (metres, or the source's units for
-/// 2-D benchmarks such as LASA) and finite-difference velocities at the same stamps.
+/// One demonstrated motion: strictly increasing stamps, states (positions in metres, or the source's units for
+/// 2-D benchmarks such as LASA, or joint positions in the units of the file's
+/// [`StateSpace`](crate::space::StateSpace)) and finite-difference velocities at the same stamps.
 ///
-/// 2-D data (`dim == 2`) keeps `z == 0` in every sample.
+/// Every [`Point`] keeps zeros beyond `dim` (2-D data keeps `z == 0`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Demonstration {
     /// The frame the positions are expressed in (e.g. `openni_depth_frame`).
     pub frame_id: String,
-    /// Number of meaningful coordinates: 2 (planar benchmarks) or 3.
+    /// Number of meaningful coordinates: 2 (planar benchmarks), 3 (positions) or up to
+    /// [`MAX_DIM`](crate::MAX_DIM) (joint configurations).
     pub dim: usize,
     /// Sample times in nanoseconds (ROS time of the source, or since its start when it has none).
     pub stamps_ns: Vec<u64>,
     /// Position at each stamp.
-    pub positions: Vec<Vector3<f64>>,
+    pub positions: Vec<Point>,
     /// Velocity at each stamp, in position units per second.
-    pub velocities: Vec<Vector3<f64>>,
+    pub velocities: Vec<Point>,
 }
 
 impl Demonstration {
@@ -59,12 +61,17 @@ impl Demonstration {
     }
 
     /// The first position, `None` when empty.
-    pub fn start(&self) -> Option<Vector3<f64>> {
+    pub fn start(&self) -> Option<Point> {
         self.positions.first().copied()
     }
 
     /// The last position (where the motion ends), `None` when empty.
-    pub fn end(&self) -> Option<Vector3<f64>> {
+    pub fn end(&self) -> Option<Point> {
         self.positions.last().copied()
+    }
+
+    /// The meaningful coordinates of sample `i` (its first `dim` numbers).
+    pub fn coords(&self, i: usize) -> &[f64] {
+        &self.positions[i].as_slice()[..self.dim]
     }
 }

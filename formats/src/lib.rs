@@ -5,17 +5,17 @@
 //! of JSON text ([`record`]), and the one way records of several parts are merged ([`merge`]).
 //!
 //! ```
-//! use formats::{Demonstration, Format};
-//! use nalgebra::Vector3;
+//! use formats::{point::padded, Demonstration, Format, Point};
 //!
 //! let demo = Demonstration {
 //!     frame_id: "openni_depth_frame".into(),
 //!     dim: 3,
 //!     stamps_ns: vec![0, 500_000_000],
-//!     positions: vec![Vector3::new(0.4, 0.1, 1.2), Vector3::new(0.3, 0.0, 1.0)],
-//!     velocities: vec![Vector3::zeros(); 2],
+//!     positions: vec![padded(&[0.4, 0.1, 1.2]), padded(&[0.3, 0.0, 1.0])],
+//!     velocities: vec![Point::zeros(); 2],
 //! };
 //! assert_eq!(demo.duration_s(), 0.5);
+//! assert_eq!(demo.coords(1), [0.3, 0.0, 1.0]);
 //! assert_eq!(Format::Ros1Bag.to_string(), "ros1-bag");
 //! ```
 
@@ -24,9 +24,11 @@ pub mod demos_file;
 pub mod dim;
 pub mod ingest_record;
 pub mod merge;
+pub mod point;
 pub mod record;
 pub mod rollouts_file;
 pub mod source;
+pub mod space;
 #[cfg(test)]
 mod test_support;
 
@@ -37,4 +39,6 @@ pub use demos_file::{
 };
 pub use dim::{Dim, DimError, MAX_DIM};
 pub use ingest_record::{IngestRecord, IngestSettings, IngestSummary};
+pub use point::Point;
 pub use source::{Format, SourceRef};
+pub use space::{Joint, JointUnit, StateSpace};

@@ -30,14 +30,14 @@ pub fn report(demos: usize) -> Report {
                 end_s: index as f64 + 0.5,
                 duration_s: 0.5,
                 samples: 5,
-                start: [0.1, 0.2, 0.3],
-                end: [1.0, -0.2, 0.9],
+                start: vec![0.1, 0.2, 0.3],
+                end: vec![1.0, -0.2, 0.9],
                 distance_to_goal: 0.01,
             })
             .collect(),
         dropped: Vec::new(),
         gaps: Vec::new(),
-        goal: [1.0, -0.2, 0.9],
+        goal: vec![1.0, -0.2, 0.9],
         spread: Spread {
             count: demos,
             max: 0.01,
@@ -59,6 +59,7 @@ pub fn record(path: &str, user: Option<&str>, demos: usize) -> IngestRecord {
         user: user.map(Into::into),
         frame_id: "openni_depth_frame".into(),
         dim: 3,
+        space: crate::StateSpace::Cartesian,
         settings: IngestSettings {
             pipeline: Settings::defaults_for(3),
             topic: None,

@@ -10,7 +10,10 @@ use crate::sources::{self, SourceError, SourceOptions};
 use crate::{write_demo_messages, write_demos, write_ingest_record, write_skeleton, Outcome};
 use contract::{AtomicOutput, OutputError, Ros2McapWriter, WriterError};
 use formats::merge::{self, Origin, Part};
-use formats::{Demonstration, IngestRecord, IngestSettings, IngestSummary, SourceRef};
+use formats::{
+    Demonstration, IngestRecord, IngestSettings, IngestSummary, Joint, JointUnit, SourceRef,
+    StateSpace,
+};
 use std::panic::AssertUnwindSafe;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -53,10 +56,10 @@ pub enum JobError {
     /// The demos file could not be created or renamed into place.
     #[error(transparent)]
     Output(#[from] OutputError),
-    /// Two recordings to be merged give different joints or frames.
+    /// Two recordings to be merged give different joints, frames or state spaces.
     #[error("cannot merge: {first} gives {what} {a:?} but {other} gives {b:?}")]
     Mismatch {
-        /// `joint` or `frame`.
+        /// `joint`, `frame` or `state space`.
         what: &'static str,
         /// The first recording.
         first: String,
@@ -193,7 +196,7 @@ impl Job<'_> {
     ) -> Result<(Ingested, DemosOutput), JobError> {
         self.ingest_then(input, content, keep_recording, |outcome| {
             let mut writer = Ros2McapWriter::new(output)?;
-            write_demo_messages(&mut writer, &outcome.demos)?;
+            write_demo_messages(&mut writer, &outcome.demos, &outcome.space)?;
             Ok(DemosOutput(writer))
         })
     }
@@ -217,6 +220,19 @@ impl Job<'_> {
         keep_recording: bool,
         then: impl FnOnce(&Outcome) -> Result<T, JobError> + Send,
     ) -> Result<(Ingested, T), JobError> {
+        if let Some(request) = &self.source.joint_state {
+            let space = StateSpace::Joints {
+                // A JointState message does not say which joints are prismatic; the robots cdsp knows
+                // (Baxter's arms) have revolute joints only.
+                joints: (request.joints.iter())
+                    .map(|name| Joint {
+                        name: name.clone(),
+                        unit: JointUnit::Radian,
+                    })
+                    .collect(),
+            };
+            return self.ingest_joints_then(input, content, &space, then);
+        }
         let options = SourceOptions {
             // Without a skeleton to write or show, only the samples of the joint learnt from are needed.
             only_joint: (!keep_recording).then(|| {
@@ -264,6 +280,62 @@ impl Job<'_> {
     }
 }
 
+impl Job<'_> {
+    /// [`Job::ingest_then`] for the joint states of [`SourceOptions::joint_state`], in `space`.
+    fn ingest_joints_then<T: Send>(
+        &self,
+        input: &Path,
+        content: &Path,
+        space: &StateSpace,
+        then: impl FnOnce(&Outcome) -> Result<T, JobError> + Send,
+    ) -> Result<(Ingested, T), JobError> {
+        let dim = space.joints().len();
+        let (sha256, cut) = rayon::join(
+            || contract::sha256_file(content),
+            || -> Result<_, JobError> {
+                let started = Instant::now();
+                let recording = std::panic::catch_unwind(AssertUnwindSafe(|| {
+                    sources::open_joint_states(input, &self.source)
+                }))
+                .map_err(|_| JobError::ReaderCrashed { path: input.into() })??;
+                tracing::debug!(
+                    "read {} ({}, {} joint states) in {:.2} s",
+                    input.display(),
+                    recording.format,
+                    recording.samples.len(),
+                    started.elapsed().as_secs_f64()
+                );
+                let settings = (self.settings)(dim).map_err(JobError::Settings)?;
+                let outcome = crate::pipeline::run_joints(&recording, &settings, space).map_err(
+                    |source| JobError::Pipeline {
+                        input: input.into(),
+                        source,
+                    },
+                )?;
+                let done = then(&outcome)?;
+                Ok((recording.format, settings, outcome, done))
+            },
+        );
+        let (format, settings, outcome, done) = cut?;
+        let sha256 = sha256.map_err(|source| JobError::Hash {
+            path: content.into(),
+            source,
+        })?;
+        let item = Ingested {
+            source: SourceRef {
+                path: input.display().to_string(),
+                sha256,
+                format,
+            },
+            dim,
+            settings,
+            outcome,
+            recording: None,
+        };
+        Ok((item, done))
+    }
+}
+
 impl Ingested {
     /// The `cdsp.ingest` record of a file holding this recording's demonstrations alone.
     pub fn record(&self, job: &Job) -> IngestRecord {
@@ -275,9 +347,12 @@ impl Ingested {
             user: report.user.clone(),
             frame_id: report.frame_id.clone(),
             dim: self.dim,
+            space: self.outcome.space.clone(),
             settings: IngestSettings {
                 pipeline: self.settings.clone(),
-                topic: job.source.topic.clone(),
+                topic: (job.source.joint_state.as_ref())
+                    .map(|r| r.topic.clone())
+                    .or_else(|| job.source.topic.clone()),
                 skeleton: job.skeleton,
             },
             summary: IngestSummary::Recording(Box::new(report.clone())),
@@ -322,6 +397,19 @@ pub fn merged_record(job: &Job, items: &[Ingested]) -> Result<IngestRecord, JobE
                     b: b.clone(),
                 });
             }
+        }
+        if item.outcome.space != first.outcome.space {
+            let names = |i: &Ingested| match &i.outcome.space {
+                StateSpace::Cartesian => "Cartesian positions".to_owned(),
+                space => space.joint_names().join(","),
+            };
+            return Err(JobError::Mismatch {
+                what: "state space",
+                first: first.source.path.clone(),
+                a: names(first),
+                other: item.source.path.clone(),
+                b: names(item),
+            });
         }
         if item.dim != first.dim {
             return Err(JobError::Dimension {

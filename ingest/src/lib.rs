@@ -23,5 +23,7 @@ pub use formats::{
     Demonstration, DemosFileError, Format, IngestRecord, SourceRef,
 };
 pub use pipeline::{run as run_pipeline, Outcome, PipelineError, Report, Settings, Smoothing};
-pub use recording::{NaturalSegmentation, Recording, SampleStore, Track, TrackSample};
+pub use recording::{
+    JointRecording, NaturalSegmentation, Recording, SampleStore, Track, TrackSample,
+};
 pub use skeleton_file::write_skeleton;

@@ -10,13 +10,16 @@ pub use formats::Format;
 
 /// One sample of one joint. `None` means the source reported the joint as not tracked at that time
 /// (tracking state 0, a missing transform, an all-zero position); it is kept so that gaps stay visible.
+///
+/// `V` is the position's type: a 3-D position for skeleton trackers and benchmarks, a joint
+/// configuration ([`formats::Point`]) for joint states ([`JointRecording`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct TrackSample {
+pub struct TrackSample<V = Vector3<f64>> {
     /// When the sample was taken, in nanoseconds (the source's clock: message stamp or frame time).
     pub stamp_ns: u64,
     /// The joint's position in the track's frame (metres for skeleton trackers, LASA's own units for
     /// LASA); `None` when not tracked.
-    pub position: Option<Vector3<f64>>,
+    pub position: Option<V>,
 }
 
 /// Where a source puts each track's samples: all of them, in order (`Vec<TrackSample>`, what the
@@ -117,6 +120,35 @@ pub struct TopicInfo {
     pub type_name: String,
     /// How many messages the topic holds.
     pub messages: u64,
+    /// For a `sensor_msgs/JointState` topic read for its names ([`crate::sources::SourceOptions`]): every
+    /// joint name its messages carry, in the order first seen; empty otherwise.
+    pub joints: Vec<String>,
+}
+
+/// The joint states of one `sensor_msgs/JointState` topic, for the joints chosen by name
+/// (`--joint-state TOPIC --joints …`): one sample per message, the chosen joints' positions in the order
+/// they were chosen (a [`formats::Point`], padded with zeros). A message that lacks one of the chosen
+/// joints (Baxter publishes its grippers on the same topic, in messages of their own) gives a sample
+/// without a position, like a lost skeleton joint.
+#[derive(Debug, Clone, PartialEq)]
+pub struct JointRecording {
+    /// Detected format.
+    pub format: Format,
+    /// Topics in the file with their type and message count.
+    pub topics: BTreeMap<String, TopicInfo>,
+    /// The topic read.
+    pub topic: String,
+    /// The header frame of its first message (robots usually leave it empty).
+    pub frame_id: String,
+    /// The joints chosen, in the state's order.
+    pub chosen: Vec<String>,
+    /// Every joint name the topic's messages carry, in the order first seen (for errors that list
+    /// them).
+    pub names: Vec<String>,
+    /// One sample per message, in file order.
+    pub samples: Vec<TrackSample<formats::Point>>,
+    /// Messages that lacked at least one chosen joint.
+    pub lacking: usize,
 }
 
 impl Recording {

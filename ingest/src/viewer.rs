@@ -248,10 +248,12 @@ fn log_segment_boundaries(rec: &RecordingStream, report: &Report) -> RecordingSt
     let mut colors = Vec::new();
     for d in &report.demos {
         for (p, what, c) in [
-            (d.start, "start", (40, 180, 40)),
-            (d.end, "end", (200, 40, 40)),
+            (&d.start, "start", (40, 180, 40)),
+            (&d.end, "end", (200, 40, 40)),
         ] {
-            points.push(viewer_blueprints::logging::f32x3(&p));
+            // The viewer shows Cartesian recordings (a report of positions stores 3 numbers).
+            let xyz = std::array::from_fn(|i| p.get(i).copied().unwrap_or(0.0));
+            points.push(viewer_blueprints::logging::f32x3(&xyz));
             labels.push(format!(
                 "demo {} {what} ({:.2} s)",
                 d.index,

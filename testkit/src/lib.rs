@@ -252,6 +252,7 @@ pub fn placeholder_ingest_record(joint: &str, frame_id: &str, dim: usize) -> for
         user: None,
         frame_id: frame_id.into(),
         dim,
+        space: formats::StateSpace::Cartesian,
         settings: formats::IngestSettings {
             pipeline: Settings::defaults_for(dim),
             topic: None,
@@ -269,7 +270,7 @@ pub fn placeholder_ingest_record(joint: &str, frame_id: &str, dim: usize) -> for
             demos: Vec::new(),
             dropped: Vec::new(),
             gaps: Vec::new(),
-            goal: [0.0; 3],
+            goal: vec![0.0; 3],
             spread: Spread {
                 count: 0,
                 max: 0.0,

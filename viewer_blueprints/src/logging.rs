@@ -56,7 +56,9 @@ pub fn log_demonstrations(
         if demo.is_empty() {
             continue;
         }
-        let positions: Vec<[f32; 3]> = demo.positions.iter().map(f32v).collect();
+        let positions: Vec<[f32; 3]> = (demo.positions.iter())
+            .map(|p| f32v(&formats::point::xyz(p)))
+            .collect();
         let c = color(k);
         rec.log_static(
             entities::demo_path(k),
@@ -86,7 +88,10 @@ pub fn log_demonstrations(
             [times.clone()],
             Arrows3D::update_fields()
                 .with_origins(positions.iter().copied())
-                .with_vectors(demo.velocities.iter().map(|v| f32v(&(v * ARROW_TIME_S))))
+                .with_vectors(
+                    (demo.velocities.iter())
+                        .map(|v| f32v(&(formats::point::xyz(v) * ARROW_TIME_S))),
+                )
                 .columns_of_unit_batches()?,
         )?;
         rec.log_static(

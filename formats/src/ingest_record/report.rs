@@ -3,7 +3,6 @@
 //! by `cdsp-ingest`, emitted with `--json`, and stored in the `cdsp.ingest` record of demos.mcap (`summary`),
 //! so it is defined here, below the stages, where every reader of a demos file finds it.
 
-use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 use std::fmt;
 use std::str::FromStr;
@@ -19,7 +18,8 @@ pub struct Report {
     pub user_choice: UserChoice,
     /// The frame the positions are in.
     pub frame_id: String,
-    /// 2 for planar data, else 3 (positions here carry a zero third coordinate when planar).
+    /// 2 for planar data, 3 for positions (positions here carry a zero third coordinate when planar), the
+    /// number of joints in joint space.
     pub dim: usize,
     /// Stamp of the recording's first sample, the zero of every `*_s` time here.
     pub recording_start_ns: u64,
@@ -34,8 +34,9 @@ pub struct Report {
     /// Every place tracking was cut.
     pub gaps: Vec<Gap>,
     /// Mean end point of the demonstrations at the goal (the dominant cluster for rest-to-rest
-    /// segmentation, every demonstration otherwise).
-    pub goal: [f64; 3],
+    /// segmentation, every demonstration otherwise). Every point of the report is stored as 3 numbers for
+    /// Cartesian data (planar data with a zero third) and as one number per joint in joint space.
+    pub goal: Vec<f64>,
     /// How far the end points that define the goal lie from it.
     pub spread: Spread,
 }
@@ -189,9 +190,9 @@ pub struct DemoSummary {
     /// How many samples it has.
     pub samples: usize,
     /// Its first (smoothed) position, in the recording's units.
-    pub start: [f64; 3],
+    pub start: Vec<f64>,
     /// Its end point.
-    pub end: [f64; 3],
+    pub end: Vec<f64>,
     /// Distance of the end point to [`Report::goal`].
     pub distance_to_goal: f64,
 }
@@ -208,7 +209,7 @@ pub struct DroppedSegment {
     /// How many samples it has.
     pub samples: usize,
     /// Its last position.
-    pub end: [f64; 3],
+    pub end: Vec<f64>,
     /// Why it was dropped.
     pub reason: DropReason,
 }
@@ -332,7 +333,7 @@ pub struct Spread {
 
 impl Spread {
     /// The spread of `points` around `goal`.
-    pub fn of(points: &[Vector3<f64>], goal: &Vector3<f64>) -> Self {
+    pub fn of(points: &[crate::Point], goal: &crate::Point) -> Self {
         let d: Vec<f64> = points.iter().map(|p| (p - goal).norm()).collect();
         let max = d.iter().copied().fold(0.0, f64::max);
         let rms = if d.is_empty() {
@@ -348,9 +349,9 @@ impl Spread {
     }
 }
 
-fn xyz(p: &[f64; 3], dim: usize) -> String {
-    p[..dim]
-        .iter()
+fn xyz(p: &[f64], dim: usize) -> String {
+    p.iter()
+        .take(dim)
         .map(|c| format!("{c:8.3}"))
         .collect::<Vec<_>>()
         .join(" ")
@@ -371,15 +372,17 @@ impl fmt::Display for Report {
             "samples: {} total, {} untracked, {} duplicates dropped, {} outliers dropped",
             c.total, c.untracked, c.duplicates, c.outliers
         )?;
+        // A column of points is 9 characters a coordinate, and at least the 27 of a position.
+        let w = 27.max(9 * self.dim);
         writeln!(
             f,
-            "{:>3} {:>3} {:>8} {:>8} {:>7} {:>6}  {:<27}  {:<27}  {:>8}",
+            "{:>3} {:>3} {:>8} {:>8} {:>7} {:>6}  {:<w$}  {:<w$}  {:>8}",
             "#", "ep", "start_s", "end_s", "dur_s", "n", "start", "end", "to_goal"
         )?;
         for d in &self.demos {
             writeln!(
                 f,
-                "{:>3} {:>3} {:>8.3} {:>8.3} {:>7.3} {:>6}  {:<27}  {:<27}  {:>8.3}",
+                "{:>3} {:>3} {:>8.3} {:>8.3} {:>7.3} {:>6}  {:<w$}  {:<w$}  {:>8.3}",
                 d.index,
                 d.episode,
                 d.start_s,

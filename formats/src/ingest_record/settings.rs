@@ -56,6 +56,22 @@ impl Settings {
     }
 }
 
+impl Settings {
+    /// Defaults for joint states (`cdsp-ingest --joint-state`): speeds in rad/s and distances in rad, over
+    /// all the chosen joints (the Euclidean norm of the joint velocity or difference). Encoders do not
+    /// jump as skeleton trackers do, so there is no speed limit, and a joint at exactly 0 rad is a
+    /// position, not a lost reading. The rest thresholds are those of positions read in rad/s: a held arm's
+    /// encoder noise, smoothed, stays far below 0.05 rad/s, and a reach turns its joints at tenths of a
+    /// radian per second or more.
+    pub fn defaults_for_joints() -> Self {
+        Self {
+            max_speed: None,
+            zero_is_untracked: false,
+            ..Self::defaults_for(3)
+        }
+    }
+}
+
 /// How positions are smoothed before differentiation. Stored as `{"kind": "none"}` or
 /// `{"kind": "savitzky_golay", "window": 9, "order": 3}`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]

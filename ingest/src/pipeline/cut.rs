@@ -4,25 +4,30 @@
 
 use super::report::{DropReason, DroppedSegment, Segmentation};
 use super::tracking::Piece;
-use super::{derivative, savgol, segment, PipelineError, Settings, Smoothing, Window};
-use nalgebra::Vector3;
+use super::{derivative, savgol, segment, PipelineError, Settings, Smoothing, Stored, Window};
+use nalgebra::SVector;
 use std::ops::Range;
 
 /// A piece of tracking with its sample times (seconds since the recording start) and smoothed positions.
-pub(super) struct Smoothed {
-    pub piece: Piece,
+pub(super) struct Smoothed<const D: usize> {
+    pub piece: Piece<D>,
     pub times_s: Vec<f64>,
-    pub positions: Vec<Vector3<f64>>,
+    pub positions: Vec<SVector<f64, D>>,
 }
 
-impl Smoothed {
-    pub fn dropped(&self, range: Range<usize>, reason: DropReason) -> DroppedSegment {
+impl<const D: usize> Smoothed<D> {
+    pub fn dropped(
+        &self,
+        range: Range<usize>,
+        reason: DropReason,
+        stored: Stored,
+    ) -> DroppedSegment {
         DroppedSegment {
             episode: self.piece.episode,
             start_s: self.times_s[range.start],
             end_s: self.times_s[range.end - 1],
             samples: range.len(),
-            end: self.positions[range.end - 1].into(),
+            end: stored.coords(&self.positions[range.end - 1]),
             reason,
         }
     }
@@ -65,12 +70,12 @@ pub(super) fn interval(times: &[f64]) -> String {
 
 /// Smooths every piece long enough for the smoothing window; shorter ones (kept only when nothing else
 /// was tracked) stay as they are.
-pub(super) fn smooth(
-    pieces: Vec<Piece>,
+pub(super) fn smooth<const D: usize>(
+    pieces: Vec<Piece<D>>,
     smoothing: &Smoothing,
     min_samples: usize,
     origin_ns: u64,
-) -> Vec<Smoothed> {
+) -> Vec<Smoothed<D>> {
     pieces
         .into_iter()
         .map(|piece| {
@@ -91,11 +96,12 @@ pub(super) fn smooth(
 }
 
 /// The cuts of `smoothed` by `segmentation`; motions too short or not moving go to `dropped`.
-pub(super) fn cut(
-    smoothed: &[Smoothed],
+pub(super) fn cut<const D: usize>(
+    smoothed: &[Smoothed<D>],
     segmentation: Segmentation,
     settings: &Settings,
     minimum: &MinSamples,
+    stored: Stored,
     dropped: &mut Vec<DroppedSegment>,
 ) -> Result<Vec<Cut>, PipelineError> {
     Ok(match segmentation {
@@ -108,13 +114,15 @@ pub(super) fn cut(
                 range: 0..s.piece.samples(),
             })
             .collect(),
-        Segmentation::RestToRest => rest_to_rest(smoothed, settings, minimum.needed, dropped),
+        Segmentation::RestToRest => {
+            rest_to_rest(smoothed, settings, minimum.needed, stored, dropped)
+        }
     })
 }
 
 /// One cut per window; a window must fall inside one piece and hold enough samples.
-fn by_windows(
-    smoothed: &[Smoothed],
+fn by_windows<const D: usize>(
+    smoothed: &[Smoothed<D>],
     windows: &[Window],
     minimum: &MinSamples,
 ) -> Result<Vec<Cut>, PipelineError> {
@@ -161,10 +169,11 @@ fn by_windows(
 }
 
 /// The motions from rest to rest of every piece, by the speed of its smoothed positions.
-fn rest_to_rest(
-    smoothed: &[Smoothed],
+fn rest_to_rest<const D: usize>(
+    smoothed: &[Smoothed<D>],
     settings: &Settings,
     min_samples: usize,
+    stored: Stored,
     dropped: &mut Vec<DroppedSegment>,
 ) -> Vec<Cut> {
     let mut cuts = Vec::new();
@@ -177,7 +186,7 @@ fn rest_to_rest(
                 })
             });
             match reason {
-                Some(reason) => dropped.push(s.dropped(m.range, reason)),
+                Some(reason) => dropped.push(s.dropped(m.range, reason, stored)),
                 None => cuts.push(Cut {
                     piece,
                     range: m.range,

@@ -5,17 +5,22 @@
 //! (`h1 = t_i - t_{i-1}`, `h2 = t_{i+1} - t_i`), the derivative at `t_i` of the parabola through the three
 //! points; with equal steps it is the familiar `(x_{i+1} - x_{i-1}) / 2h`. The first and last samples use
 //! the one-sided three-point formula of the same parabola, so every velocity is exact for quadratics and
-//! second-order accurate.
+//! second-order accurate. Each coordinate is differenced on its own, in any dimension `D`.
 
+use nalgebra::SVector;
+#[cfg(test)]
 use nalgebra::Vector3;
 
 /// Velocities of `x` sampled at strictly increasing `times_s`. Two samples give the single slope;
 /// fewer give zero (the pipeline never produces demonstrations that short).
-pub fn central_differences(times_s: &[f64], x: &[Vector3<f64>]) -> Vec<Vector3<f64>> {
+pub fn central_differences<const D: usize>(
+    times_s: &[f64],
+    x: &[SVector<f64, D>],
+) -> Vec<SVector<f64, D>> {
     let n = x.len();
     match n {
         0 => return Vec::new(),
-        1 => return vec![Vector3::zeros()],
+        1 => return vec![SVector::zeros()],
         2 => {
             let v = (x[1] - x[0]) / (times_s[1] - times_s[0]);
             return vec![v, v];
@@ -25,7 +30,7 @@ pub fn central_differences(times_s: &[f64], x: &[Vector3<f64>]) -> Vec<Vector3<f
     let parabola = |a: usize| {
         // Derivative weights at the three nodes a, a+1, a+2, evaluated at node `at` (0, 1 or 2).
         let (h1, h2) = (times_s[a + 1] - times_s[a], times_s[a + 2] - times_s[a + 1]);
-        move |at: usize| -> Vector3<f64> {
+        move |at: usize| -> SVector<f64, D> {
             let (w0, w1, w2) = match at {
                 0 => (
                     -(2.0 * h1 + h2) / (h1 * (h1 + h2)),

@@ -18,6 +18,28 @@ pub enum PipelineError {
         /// The joints the recording has.
         available: Vec<String>,
     },
+    /// A joint chosen by name (`--joints`, `--arm`) is in no message of the joint-state topic.
+    #[error("no joint {joint:?} on {topic}; joints there: {}", list_or_none(.available))]
+    NoSuchJointState {
+        /// The joint asked for.
+        joint: String,
+        /// The topic read.
+        topic: String,
+        /// Every joint name the topic's messages carry, in the order first seen.
+        available: Vec<String>,
+    },
+    /// A joint is chosen twice.
+    #[error("joint {joint:?} is chosen twice; each joint is one coordinate of the state")]
+    RepeatedJoint {
+        /// The joint.
+        joint: String,
+    },
+    /// Fewer than 2 or more than [`formats::MAX_DIM`] joints are chosen.
+    #[error("{count} joints chosen; a joint-space state has 2 to {} joints", formats::MAX_DIM)]
+    JointCount {
+        /// How many were chosen.
+        count: usize,
+    },
     /// The user asked for (`--user`) has no track of the chosen joint.
     #[error("no user {user:?} with joint {joint:?}; users that exist: {}", list_or_none(.available))]
     NoSuchUser {

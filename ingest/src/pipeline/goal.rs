@@ -4,13 +4,17 @@
 //! together (at the goal); the returns end wherever the next start is. The goal cluster is found as:
 //! the end point with the most end points within `radius` seeds it (ties go to the earliest motion,
 //! since recordings start with a reach from rest), then the cluster is re-centred on the mean of its
-//! members and its members recomputed until it no longer changes.
+//! members and its members recomputed until it no longer changes. Distances are Euclidean in the
+//! state's coordinates (metres, or radians in joint space).
 
-use nalgebra::Vector3;
+use nalgebra::SVector;
 
 /// The cluster centre and, per end point, whether it belongs to the cluster. `ends` must not be empty.
-pub fn dominant_cluster(ends: &[Vector3<f64>], radius: f64) -> (Vector3<f64>, Vec<bool>) {
-    let within = |c: &Vector3<f64>| {
+pub fn dominant_cluster<const D: usize>(
+    ends: &[SVector<f64, D>],
+    radius: f64,
+) -> (SVector<f64, D>, Vec<bool>) {
+    let within = |c: &SVector<f64, D>| {
         ends.iter()
             .map(|e| (e - c).norm() <= radius)
             .collect::<Vec<bool>>()
@@ -38,18 +42,19 @@ pub fn dominant_cluster(ends: &[Vector3<f64>], radius: f64) -> (Vector3<f64>, Ve
 }
 
 /// The mean of the selected points (`selected` has at least one `true`).
-pub fn mean(points: &[Vector3<f64>], selected: &[bool]) -> Vector3<f64> {
+pub fn mean<const D: usize>(points: &[SVector<f64, D>], selected: &[bool]) -> SVector<f64, D> {
     let (sum, n) = points
         .iter()
         .zip(selected)
         .filter(|(_, &s)| s)
-        .fold((Vector3::zeros(), 0.0), |(s, n), (p, _)| (s + p, n + 1.0));
+        .fold((SVector::zeros(), 0.0), |(s, n), (p, _)| (s + p, n + 1.0));
     sum / n
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use nalgebra::Vector3;
 
     #[test]
     fn reaches_outnumber_returns() {

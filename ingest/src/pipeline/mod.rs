@@ -7,6 +7,11 @@
 //! cluster), [`derivative`] (central differences on uneven stamps), [`report`] (what happened); `cut` applies
 //! the segmentation to the tracked pieces. [`run`] reads as the list of steps, each a function below it.
 //!
+//! Joint states ([`run_joints`]) go through the same steps after [`joints`] has checked the joints chosen
+//! and unwrapped the revolute ones: every step works in any dimension (skeletons in 3, joint
+//! configurations padded to [`formats::MAX_DIM`]), with speeds and distances in the state's units (rad/s
+//! and rad in joint space).
+//!
 //! Velocities of a demonstration are the central differences of *its own* smoothed positions (one-sided
 //! at its first and last sample), so a demonstration read back from demos.mcap is self-consistent.
 
@@ -14,6 +19,7 @@ mod cut;
 pub mod derivative;
 pub mod error;
 pub mod goal;
+pub mod joints;
 pub mod report;
 pub mod savgol;
 pub mod segment;
@@ -32,9 +38,10 @@ pub use formats::ingest_record::settings::{Settings, Smoothing};
 pub use savgol::SavitzkyGolay;
 pub use segment::{RestThresholds, Window};
 
-use crate::{Demonstration, NaturalSegmentation, Recording};
+use crate::{Demonstration, JointRecording, NaturalSegmentation, Recording, TrackSample};
 use cut::{Cut, MinSamples, Smoothed};
-use nalgebra::Vector3;
+use formats::{point, Point, StateSpace};
+use nalgebra::SVector;
 use tracking::{Limits, Piece};
 
 /// The demonstrations and how they were obtained.
@@ -44,6 +51,20 @@ pub struct Outcome {
     pub demos: Vec<Demonstration>,
     /// What was kept, dropped and cut, and the goal.
     pub report: Report,
+    /// What the demonstrations' coordinates are.
+    pub space: StateSpace,
+}
+
+/// How many coordinates the report stores per point: 3 for Cartesian data (planar data keeps its zero
+/// `z`, as files always have), one per joint in joint space.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) struct Stored(usize);
+
+impl Stored {
+    /// The first coordinates of `v`, as the report stores them.
+    pub(crate) fn coords<const D: usize>(self, v: &SVector<f64, D>) -> Vec<f64> {
+        v.as_slice()[..self.0].to_vec()
+    }
 }
 
 /// Runs the whole pipeline on one recording: choose the track, clean it (stamps, tracking loss, fragments),
@@ -63,55 +84,210 @@ pub fn run(recording: &Recording, settings: &Settings) -> Result<Outcome, Pipeli
         .flat_map(|t| t.samples.iter().map(|s| s.stamp_ns))
         .min()
         .unwrap_or(0);
-    let segmentation = segmentation(recording, settings);
+    let episodes = chosen
+        .tracks
+        .iter()
+        .map(|t| t.episode)
+        .max()
+        .map_or(0, |e| e + 1);
+    let tracks: Vec<Input<'_, 3>> = (chosen.tracks.iter())
+        .map(|t| Input {
+            label: select::label(t, episodes),
+            episode: t.episode,
+            samples: &t.samples,
+        })
+        .collect();
+    let shape = Shape {
+        dim: recording.dim,
+        stored: Stored(3),
+        natural: recording.segmentation,
+        origin_ns,
+        frame_id: &frame_id,
+        untracked_label: select::label(chosen.tracks[0], 1),
+        joint_space: false,
+    };
+    let made = demonstrations(&tracks, settings, &shape)?;
+    Ok(made.outcome(
+        Who {
+            joint: chosen.joint,
+            user: chosen.user,
+            user_choice: chosen.how,
+        },
+        &shape,
+        StateSpace::Cartesian,
+    ))
+}
+
+/// Runs the pipeline on the joint states of a topic ([`joints`] checks the joints chosen and unwraps the
+/// revolute ones): the same steps as [`run`], in the joints' units, on the one track of the topic.
+pub fn run_joints(
+    recording: &JointRecording,
+    settings: &Settings,
+    space: &StateSpace,
+) -> Result<Outcome, PipelineError> {
+    let samples = joints::prepare(recording, space)?;
+    let origin_ns = recording.samples.iter().map(|s| s.stamp_ns).min().unwrap_or(0);
+    let label = recording.topic.clone();
+    let tracks = [Input {
+        label: label.clone(),
+        episode: 0,
+        samples: &samples,
+    }];
+    let shape = Shape {
+        dim: recording.chosen.len(),
+        stored: Stored(recording.chosen.len()),
+        natural: NaturalSegmentation::Continuous,
+        origin_ns,
+        frame_id: &recording.frame_id,
+        untracked_label: label,
+        joint_space: true,
+    };
+    let made = demonstrations(&tracks, settings, &shape)?;
+    Ok(made.outcome(
+        Who {
+            joint: ros_topics_joint(&recording.topic),
+            user: None,
+            user_choice: UserChoice::SinglePersonSource,
+        },
+        &shape,
+        space.clone(),
+    ))
+}
+
+/// The record's `joint` of a joint-state recording: its topic, as for point topics (without the leading
+/// `/`).
+fn ros_topics_joint(topic: &str) -> String {
+    crate::sources::ros_topics::strip_slash(topic).to_owned()
+}
+
+/// One track to cut demonstrations from.
+struct Input<'a, const D: usize> {
+    /// Its name in messages.
+    label: String,
+    /// The episode it is.
+    episode: usize,
+    /// Its samples, in the source's order.
+    samples: &'a [TrackSample<SVector<f64, D>>],
+}
+
+/// What the demonstrations of a set of tracks are: their dimension, how the report stores their points,
+/// how the recording divides, where its time starts and the frame.
+struct Shape<'a> {
+    dim: usize,
+    stored: Stored,
+    natural: NaturalSegmentation,
+    origin_ns: u64,
+    frame_id: &'a str,
+    /// The track named when nothing at all is tracked.
+    untracked_label: String,
+    /// Joint states (speeds in rad/s) rather than positions.
+    joint_space: bool,
+}
+
+/// Whose motions they are, for the report.
+struct Who {
+    joint: String,
+    user: Option<String>,
+    user_choice: UserChoice,
+}
+
+/// The demonstrations of a set of tracks and what the report says of them.
+struct Made {
+    demos: Vec<Demonstration>,
+    summaries: Vec<DemoSummary>,
+    segmentation: Segmentation,
+    counts: SampleCounts,
+    gaps: Vec<Gap>,
+    dropped: Vec<DroppedSegment>,
+    goal: Vec<f64>,
+    spread: Spread,
+}
+
+impl Made {
+    fn outcome(self, who: Who, shape: &Shape<'_>, space: StateSpace) -> Outcome {
+        let report = Report {
+            joint: who.joint,
+            user: who.user,
+            user_choice: who.user_choice,
+            frame_id: shape.frame_id.to_owned(),
+            dim: shape.dim,
+            recording_start_ns: shape.origin_ns,
+            segmentation: self.segmentation,
+            samples: self.counts,
+            demos: self.summaries,
+            dropped: self.dropped,
+            gaps: self.gaps,
+            goal: self.goal,
+            spread: self.spread,
+        };
+        tracing::debug!(
+            demos = self.demos.len(),
+            dropped = report.dropped.len(),
+            gaps = report.gaps.len(),
+            "pipeline done"
+        );
+        Outcome {
+            demos: self.demos,
+            report,
+            space,
+        }
+    }
+}
+
+/// The steps shared by every kind of track: clean, drop fragments, smooth, cut, keep the motions at the
+/// goal, differentiate.
+fn demonstrations<const D: usize>(
+    tracks: &[Input<'_, D>],
+    settings: &Settings,
+    shape: &Shape<'_>,
+) -> Result<Made, PipelineError> {
+    let origin_ns = shape.origin_ns;
+    let segmentation = segmentation(shape.natural, settings);
     let minimum = MinSamples::of(&settings.smoothing);
-    let clean = clean(&chosen, settings, origin_ns)?;
+    let clean = clean(tracks, settings, shape)?;
     let mut dropped = Vec::new();
     let pieces = drop_fragments(
         clean.pieces,
         segmentation,
         &minimum,
         origin_ns,
+        shape.stored,
         &mut dropped,
     )?;
     let smoothed = cut::smooth(pieces, &settings.smoothing, minimum.needed, origin_ns);
-    let cuts = cut::cut(&smoothed, segmentation, settings, &minimum, &mut dropped)?;
+    let cuts = cut::cut(
+        &smoothed,
+        segmentation,
+        settings,
+        &minimum,
+        shape.stored,
+        &mut dropped,
+    )?;
     if cuts.is_empty() {
         return Err(PipelineError::NothingLeft(Dropped {
             segments: dropped,
             move_speed: settings.rest.move_speed,
+            joint_space: shape.joint_space,
         }));
     }
     let goal = Goal::of(&smoothed, &cuts, segmentation, settings.goal_radius);
-    let kept = keep_at_goal(&smoothed, cuts, &goal, settings, &mut dropped);
-    let (demos, summaries) = differentiate(&smoothed, &kept, &frame_id, recording.dim);
+    let kept = keep_at_goal(&smoothed, cuts, &goal, settings, shape.stored, &mut dropped);
+    let (demos, summaries) = differentiate(&smoothed, &kept, shape);
     dropped.sort_by(|a, b| {
         (a.episode, a.start_s)
             .partial_cmp(&(b.episode, b.start_s))
             .unwrap_or(std::cmp::Ordering::Equal)
     });
-    let report = Report {
-        joint: chosen.joint,
-        user: chosen.user,
-        user_choice: chosen.how,
-        frame_id,
-        dim: recording.dim,
-        recording_start_ns: origin_ns,
+    Ok(Made {
+        demos,
+        summaries,
         segmentation,
-        samples: clean.counts,
-        demos: summaries,
-        dropped,
+        counts: clean.counts,
         gaps: clean.gaps,
-        goal: goal.centre.into(),
+        dropped,
+        goal: shape.stored.coords(&goal.centre),
         spread: goal.spread,
-    };
-    tracing::debug!(
-        demos = demos.len(),
-        dropped = report.dropped.len(),
-        gaps = report.gaps.len(),
-        "pipeline done"
-    );
-    Ok(Outcome { demos, report })
+    })
 }
 
 /// The one frame all the chosen tracks are in: positions in two frames cannot be one demonstration set.
@@ -129,11 +305,11 @@ fn single_frame(chosen: &select::Selection) -> Result<String, PipelineError> {
 }
 
 /// Explicit windows win; otherwise the recording's natural segmentation.
-fn segmentation(recording: &Recording, settings: &Settings) -> Segmentation {
+fn segmentation(natural: NaturalSegmentation, settings: &Settings) -> Segmentation {
     if !settings.windows.is_empty() {
         Segmentation::Windows
     } else {
-        match recording.segmentation {
+        match natural {
             NaturalSegmentation::Continuous => Segmentation::RestToRest,
             NaturalSegmentation::OnePerEpisode => Segmentation::OnePerEpisode,
         }
@@ -141,25 +317,19 @@ fn segmentation(recording: &Recording, settings: &Settings) -> Segmentation {
 }
 
 /// The chosen tracks with bad stamps refused and tracking loss cut out.
-struct Clean {
+struct Clean<const D: usize> {
     counts: SampleCounts,
     gaps: Vec<Gap>,
     /// Stretches of continuous tracking, in recording order.
-    pieces: Vec<Piece>,
+    pieces: Vec<Piece<D>>,
 }
 
 /// Validates each track's stamps and splits it at tracking loss; fails if nothing was tracked at all.
-fn clean(
-    chosen: &select::Selection,
+fn clean<const D: usize>(
+    tracks: &[Input<'_, D>],
     settings: &Settings,
-    origin_ns: u64,
-) -> Result<Clean, PipelineError> {
-    let episodes = chosen
-        .tracks
-        .iter()
-        .map(|t| t.episode)
-        .max()
-        .map_or(0, |e| e + 1);
+    shape: &Shape<'_>,
+) -> Result<Clean<D>, PipelineError> {
     let limits = Limits {
         max_speed: settings.max_speed,
         max_gap_s: settings.max_gap_s,
@@ -170,10 +340,9 @@ fn clean(
         gaps: Vec::new(),
         pieces: Vec::new(),
     };
-    for track in &chosen.tracks {
-        let label = select::label(track, episodes);
-        let (samples, duplicates) = stamps::validate(&label, &track.samples)?;
-        let split = tracking::split(&samples, track.episode, &limits, origin_ns);
+    for track in tracks {
+        let (samples, duplicates) = stamps::validate(&track.label, track.samples)?;
+        let split = tracking::split(&samples, track.episode, &limits, shape.origin_ns);
         clean.counts.total += track.samples.len();
         clean.counts.duplicates += duplicates;
         clean.counts.untracked += split.untracked;
@@ -182,9 +351,8 @@ fn clean(
         clean.pieces.extend(split.pieces);
     }
     if clean.pieces.is_empty() {
-        let track = select::label(chosen.tracks[0], 1);
         return Err(PipelineError::NothingTracked {
-            track,
+            track: shape.untracked_label.clone(),
             samples: clean.counts.total,
         });
     }
@@ -193,13 +361,14 @@ fn clean(
 
 /// Pieces too short to smooth: in a continuous recording they are fragments between gaps and are dropped
 /// (unless nothing else is left); an episode that short is an error, since the user asked for it whole.
-fn drop_fragments(
-    mut pieces: Vec<Piece>,
+fn drop_fragments<const D: usize>(
+    mut pieces: Vec<Piece<D>>,
     segmentation: Segmentation,
     minimum: &MinSamples,
     origin_ns: u64,
+    stored: Stored,
     dropped: &mut Vec<DroppedSegment>,
-) -> Result<Vec<Piece>, PipelineError> {
+) -> Result<Vec<Piece<D>>, PipelineError> {
     let needed = minimum.needed;
     if segmentation == Segmentation::RestToRest {
         if pieces.iter().all(|p| p.samples() < needed) {
@@ -214,7 +383,7 @@ fn drop_fragments(
                 start_s: times[0],
                 end_s: times[times.len() - 1],
                 samples: p.samples(),
-                end: p.positions[p.samples() - 1].into(),
+                end: stored.coords(&p.positions[p.samples() - 1]),
                 reason: DropReason::Fragment { needed },
             });
         }
@@ -233,19 +402,19 @@ fn drop_fragments(
 }
 
 /// Where the motions end and which of them end at the goal.
-struct Goal {
-    centre: Vector3<f64>,
+struct Goal<const D: usize> {
+    centre: SVector<f64, D>,
     /// The end point of each cut, and whether it is at the goal.
-    ends: Vec<Vector3<f64>>,
+    ends: Vec<SVector<f64, D>>,
     at_goal: Vec<bool>,
     spread: Spread,
 }
 
-impl Goal {
+impl<const D: usize> Goal<D> {
     /// From rest to rest the goal is the dominant cluster of end points (a continuous recording also holds
     /// motions back to the start); windows and episodes are all taken to end at the goal.
-    fn of(smoothed: &[Smoothed], cuts: &[Cut], segmentation: Segmentation, radius: f64) -> Self {
-        let ends: Vec<Vector3<f64>> = cuts
+    fn of(smoothed: &[Smoothed<D>], cuts: &[Cut], segmentation: Segmentation, radius: f64) -> Self {
+        let ends: Vec<SVector<f64, D>> = cuts
             .iter()
             .map(|c| smoothed[c.piece].positions[c.range.end - 1])
             .collect();
@@ -255,13 +424,13 @@ impl Goal {
             let all = vec![true; ends.len()];
             (goal::mean(&ends, &all), all)
         };
-        let goal_ends: Vec<Vector3<f64>> = ends
+        let goal_ends: Vec<Point> = ends
             .iter()
             .zip(&at_goal)
             .filter(|(_, &g)| g)
-            .map(|(e, _)| *e)
+            .map(|(e, _)| point::padded(e.as_slice()))
             .collect();
-        let spread = Spread::of(&goal_ends, &centre);
+        let spread = Spread::of(&goal_ends, &point::padded(centre.as_slice()));
         Self {
             centre,
             ends,
@@ -272,20 +441,21 @@ impl Goal {
 }
 
 /// A cut that becomes a demonstration, with its end point's distance to the goal.
-struct Kept {
+struct Kept<const D: usize> {
     cut: Cut,
-    end: Vector3<f64>,
+    end: SVector<f64, D>,
     distance: f64,
 }
 
 /// The cuts that end at the goal (all of them with `keep_all`); the others go to `dropped`.
-fn keep_at_goal(
-    smoothed: &[Smoothed],
+fn keep_at_goal<const D: usize>(
+    smoothed: &[Smoothed<D>],
     cuts: Vec<Cut>,
-    goal: &Goal,
+    goal: &Goal<D>,
     settings: &Settings,
+    stored: Stored,
     dropped: &mut Vec<DroppedSegment>,
-) -> Vec<Kept> {
+) -> Vec<Kept<D>> {
     let mut kept = Vec::new();
     for (cut, (&end, &reached)) in cuts.into_iter().zip(goal.ends.iter().zip(&goal.at_goal)) {
         let distance = (end - goal.centre).norm();
@@ -294,7 +464,7 @@ fn keep_at_goal(
                 distance,
                 radius: settings.goal_radius,
             };
-            dropped.push(smoothed[cut.piece].dropped(cut.range, reason));
+            dropped.push(smoothed[cut.piece].dropped(cut.range, reason, stored));
             continue;
         }
         kept.push(Kept { cut, end, distance });
@@ -303,11 +473,10 @@ fn keep_at_goal(
 }
 
 /// The demonstrations: each kept cut's smoothed positions and their velocities, with its summary.
-fn differentiate(
-    smoothed: &[Smoothed],
-    kept: &[Kept],
-    frame_id: &str,
-    dim: usize,
+fn differentiate<const D: usize>(
+    smoothed: &[Smoothed<D>],
+    kept: &[Kept<D>],
+    shape: &Shape<'_>,
 ) -> (Vec<Demonstration>, Vec<DemoSummary>) {
     let mut demos = Vec::new();
     let mut summaries = Vec::new();
@@ -315,13 +484,19 @@ fn differentiate(
         let s = &smoothed[k.cut.piece];
         let range = k.cut.range.clone();
         let times = &s.times_s[range.clone()];
-        let positions = s.positions[range.clone()].to_vec();
+        let positions = &s.positions[range.clone()];
+        // Differenced in the pipeline's own dimension, then padded: the numbers of 3-D data are those
+        // of 3-D arithmetic.
+        let velocities = derivative::central_differences(times, positions);
+        let pad = |v: &[SVector<f64, D>]| -> Vec<Point> {
+            v.iter().map(|x| point::padded(x.as_slice())).collect()
+        };
         let demo = Demonstration {
-            frame_id: frame_id.to_string(),
-            dim,
+            frame_id: shape.frame_id.to_string(),
+            dim: shape.dim,
             stamps_ns: s.piece.stamps_ns[range].to_vec(),
-            velocities: derivative::central_differences(times, &positions),
-            positions,
+            velocities: pad(&velocities),
+            positions: pad(positions),
         };
         summaries.push(DemoSummary {
             index: demos.len(),
@@ -330,8 +505,8 @@ fn differentiate(
             end_s: times[times.len() - 1],
             duration_s: demo.duration_s(),
             samples: demo.len(),
-            start: demo.positions[0].into(),
-            end: k.end.into(),
+            start: shape.stored.coords(&positions[0]),
+            end: shape.stored.coords(&k.end),
             distance_to_goal: k.distance,
         });
         demos.push(demo);

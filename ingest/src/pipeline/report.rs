@@ -25,6 +25,9 @@ pub struct Dropped {
     pub segments: Vec<DroppedSegment>,
     /// The speed the joint had to exceed somewhere to count as moving (for the "never moved" case).
     pub move_speed: f64,
+    /// Whether the data are joint states (the speed is then in rad/s, over all the chosen joints).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub joint_space: bool,
 }
 
 impl Dropped {
@@ -34,6 +37,13 @@ impl Dropped {
 
 impl fmt::Display for Dropped {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        if self.segments.is_empty() && self.joint_space {
+            return write!(
+                f,
+                "none of the chosen joints moved: their joint speed never exceeded the move speed {} rad/s",
+                self.move_speed
+            );
+        }
         if self.segments.is_empty() {
             return write!(
                 f,

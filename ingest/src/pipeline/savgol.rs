@@ -5,16 +5,23 @@
 //! replaced by the value at its own time of the least-squares polynomial of degree `order` fitted, in
 //! time, to the `window` samples around it. On uniform stamps this is exactly the classic filter; at the
 //! ends the window is shifted inwards (not shrunk), which is scipy's `mode="interp"`. A polynomial of
-//! degree `<= order` is therefore reproduced exactly everywhere, whatever the spacing.
+//! degree `<= order` is therefore reproduced exactly everywhere, whatever the spacing. Each coordinate
+//! is fitted on its own (one right-hand side of the same least-squares problem), in any dimension `D`.
 
-use nalgebra::{DMatrix, Vector3};
+use nalgebra::{DMatrix, SVector};
+#[cfg(test)]
+use nalgebra::Vector3;
 use rayon::prelude::*;
 
 pub use formats::ingest_record::settings::{SavitzkyGolay, MAX_ORDER};
 
 /// Smooths `values` sampled at strictly increasing `times_s` with the window `sg`; needs at least
 /// `sg.window` samples (the caller checks, see [`super::Smoothing::min_samples`]).
-pub fn smooth(sg: &SavitzkyGolay, times_s: &[f64], values: &[Vector3<f64>]) -> Vec<Vector3<f64>> {
+pub fn smooth<const D: usize>(
+    sg: &SavitzkyGolay,
+    times_s: &[f64],
+    values: &[SVector<f64, D>],
+) -> Vec<SVector<f64, D>> {
     let n = values.len();
     debug_assert_eq!(times_s.len(), n);
     if n < sg.window {
@@ -35,13 +42,13 @@ pub fn smooth(sg: &SavitzkyGolay, times_s: &[f64], values: &[Vector3<f64>]) -> V
             let a = DMatrix::from_fn(sg.window, cols, |r, c| {
                 ((times_s[start + r] - tc) / scale).powi(c as i32)
             });
-            let y = DMatrix::from_fn(sg.window, 3, |r, c| values[start + r][c]);
+            let y = DMatrix::from_fn(sg.window, D, |r, c| values[start + r][c]);
             // The fitted polynomial evaluated at tc is its constant coefficient.
             let coeffs = a
                 .svd(true, true)
                 .solve(&y, 1e-12)
-                .unwrap_or_else(|_| DMatrix::zeros(cols, 3));
-            Vector3::new(coeffs[(0, 0)], coeffs[(0, 1)], coeffs[(0, 2)])
+                .unwrap_or_else(|_| DMatrix::zeros(cols, D));
+            SVector::from_fn(|c, _| coeffs[(0, c)])
         })
         .collect()
 }

@@ -8,7 +8,7 @@
 
 use super::report::DropReason;
 pub use formats::ingest_record::settings::{RestThresholds, Window};
-use nalgebra::Vector3;
+use nalgebra::SVector;
 use std::ops::Range;
 
 /// A motion found in a piece: its sample range, and why it is dropped, if it is.
@@ -21,9 +21,9 @@ pub struct Motion {
 }
 
 /// Rest-to-rest motions of a piece with the given sample times and velocities.
-pub fn rest_to_rest(
+pub fn rest_to_rest<const D: usize>(
     times_s: &[f64],
-    velocities: &[Vector3<f64>],
+    velocities: &[SVector<f64, D>],
     th: &RestThresholds,
 ) -> Vec<Motion> {
     let n = velocities.len();
@@ -63,6 +63,7 @@ pub fn rest_to_rest(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use nalgebra::Vector3;
 
     /// Speed profile: rest, a reach, rest, a twitch that stays below move_speed, rest, motion cut at the end.
     fn velocities() -> (Vec<f64>, Vec<Vector3<f64>>) {

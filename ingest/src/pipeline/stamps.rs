@@ -10,14 +10,15 @@
 
 use super::PipelineError;
 use crate::TrackSample;
+use nalgebra::SVector;
 use std::borrow::Cow;
 
 /// Returns the samples with strictly increasing stamps and the number of identical duplicates dropped.
 /// Without duplicates (the usual case) the samples are not copied: a long track's copy is fresh memory.
-pub fn validate<'a>(
+pub fn validate<'a, const D: usize>(
     track: &str,
-    samples: &'a [TrackSample],
-) -> Result<(Cow<'a, [TrackSample]>, usize), PipelineError> {
+    samples: &'a [TrackSample<SVector<f64, D>>],
+) -> Result<(Cow<'a, [TrackSample<SVector<f64, D>>]>, usize), PipelineError> {
     let mut duplicates = 0;
     for (index, pair) in samples.windows(2).enumerate() {
         duplicates += usize::from(check(track, index + 1, &pair[0], &pair[1])?);
@@ -26,7 +27,7 @@ pub fn validate<'a>(
         return Ok((Cow::Borrowed(samples), 0));
     }
     // Every repeated stamp was checked to repeat the same sample: keeping the first of each is enough.
-    let mut out: Vec<TrackSample> = Vec::with_capacity(samples.len() - duplicates);
+    let mut out: Vec<TrackSample<SVector<f64, D>>> = Vec::with_capacity(samples.len() - duplicates);
     for s in samples {
         if out.last().is_none_or(|prev| prev.stamp_ns != s.stamp_ns) {
             out.push(*s);
@@ -36,11 +37,11 @@ pub fn validate<'a>(
 }
 
 /// Whether sample `index` (`s`) repeats its predecessor `prev`, or why the two cannot follow each other.
-fn check(
+fn check<const D: usize>(
     track: &str,
     index: usize,
-    prev: &TrackSample,
-    s: &TrackSample,
+    prev: &TrackSample<SVector<f64, D>>,
+    s: &TrackSample<SVector<f64, D>>,
 ) -> Result<bool, PipelineError> {
     if s.stamp_ns < prev.stamp_ns {
         return Err(PipelineError::BackwardsStamp {
@@ -61,7 +62,10 @@ fn check(
 }
 
 /// Equal positions, with NaN equal to NaN (a duplicated untracked sample is still a duplicate).
-fn same_sample(a: &TrackSample, b: &TrackSample) -> bool {
+fn same_sample<const D: usize>(
+    a: &TrackSample<SVector<f64, D>>,
+    b: &TrackSample<SVector<f64, D>>,
+) -> bool {
     match (a.position, b.position) {
         (None, None) => true,
         (Some(p), Some(q)) => p

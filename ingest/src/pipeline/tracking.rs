@@ -17,20 +17,23 @@
 
 use super::report::{seconds_since, Gap, GapCause};
 use crate::TrackSample;
+use nalgebra::SVector;
+#[cfg(test)]
 use nalgebra::Vector3;
 
-/// A stretch of continuous tracking: strictly increasing stamps and finite positions.
+/// A stretch of continuous tracking: strictly increasing stamps and finite positions (of `D`
+/// coordinates: 3 for positions, [`formats::MAX_DIM`] for joint configurations).
 #[derive(Debug, Clone, PartialEq)]
-pub struct Piece {
+pub struct Piece<const D: usize = 3> {
     /// The episode of the track it came from.
     pub episode: usize,
     /// Sample stamps, nanoseconds.
     pub stamps_ns: Vec<u64>,
     /// Sample positions, one per stamp.
-    pub positions: Vec<Vector3<f64>>,
+    pub positions: Vec<SVector<f64, D>>,
 }
 
-impl Piece {
+impl<const D: usize> Piece<D> {
     /// How many samples the piece has.
     pub fn samples(&self) -> usize {
         self.stamps_ns.len()
@@ -57,10 +60,10 @@ pub struct Limits {
 }
 
 /// The pieces of one track plus what was lost between them.
-#[derive(Debug, Default)]
-pub struct Split {
+#[derive(Debug)]
+pub struct Split<const D: usize = 3> {
     /// The stretches of continuous tracking, in time order.
-    pub pieces: Vec<Piece>,
+    pub pieces: Vec<Piece<D>>,
     /// Where and why the track was cut between them.
     pub gaps: Vec<Gap>,
     /// Samples reported as not tracked (or NaN, or zero with `zero_is_untracked`).
@@ -70,27 +73,37 @@ pub struct Split {
 }
 
 /// The position of a sample if it is tracked (see the module rule), else `None`.
-pub fn tracked(s: &TrackSample, zero_is_untracked: bool) -> Option<Vector3<f64>> {
+pub fn tracked<const D: usize>(
+    s: &TrackSample<SVector<f64, D>>,
+    zero_is_untracked: bool,
+) -> Option<SVector<f64, D>> {
     s.position.filter(|p| {
-        p.iter().all(|c| c.is_finite()) && !(zero_is_untracked && *p == Vector3::zeros())
+        p.iter().all(|c| c.is_finite()) && !(zero_is_untracked && p.iter().all(|&c| c == 0.0))
     })
 }
 
 /// Splits samples with strictly increasing stamps (see [`super::stamps::validate`]).
-pub fn split(samples: &[TrackSample], episode: usize, limits: &Limits, origin_ns: u64) -> Split {
+pub fn split<const D: usize>(
+    samples: &[TrackSample<SVector<f64, D>>],
+    episode: usize,
+    limits: &Limits,
+    origin_ns: u64,
+) -> Split<D> {
     // (index in `samples`, stamp, position) of every tracked sample. Sized at once: growing a vector
     // of a long track by doubling touches fresh memory at every step.
-    let mut points: Vec<(usize, u64, Vector3<f64>)> = Vec::with_capacity(samples.len());
+    let mut points: Vec<(usize, u64, SVector<f64, D>)> = Vec::with_capacity(samples.len());
     points.extend(
         (samples.iter().enumerate())
             .filter_map(|(i, s)| tracked(s, limits.zero_is_untracked).map(|p| (i, s.stamp_ns, p))),
     );
     let mut out = Split {
+        pieces: Vec::new(),
+        gaps: Vec::new(),
         untracked: samples.len() - points.len(),
-        ..Split::default()
+        outliers: 0,
     };
     let dt = |a: u64, b: u64| (b - a) as f64 * 1e-9;
-    let too_fast = |from: &(usize, u64, Vector3<f64>), to: &(usize, u64, Vector3<f64>)| {
+    let too_fast = |from: &(usize, u64, SVector<f64, D>), to: &(usize, u64, SVector<f64, D>)| {
         limits
             .max_speed
             .is_some_and(|m| (to.2 - from.2).norm() / dt(from.1, to.1) > m)
@@ -100,7 +113,7 @@ pub fn split(samples: &[TrackSample], episode: usize, limits: &Limits, origin_ns
         stamps_ns: Vec::new(),
         positions: Vec::new(),
     };
-    let mut last: Option<(usize, u64, Vector3<f64>)> = None;
+    let mut last: Option<(usize, u64, SVector<f64, D>)> = None;
     let mut i = 0;
     while i < points.len() {
         let p = points[i];

@@ -125,6 +125,7 @@ pub fn read(path: &Path) -> Result<Recording, SourceError> {
         TopicInfo {
             type_name: format!("Azure Kinect body frames ({bodies} body records)"),
             messages: frames.len() as u64,
+            joints: Vec::new(),
         },
     )]);
     Ok(tracks.finish(Format::AzureKinectJson, topics))

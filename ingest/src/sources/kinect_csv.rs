@@ -156,6 +156,7 @@ pub fn read(path: &Path) -> Result<Recording, SourceError> {
         TopicInfo {
             type_name: format!("Kinect v2 CSV, {} joints", layout.joints.len()),
             messages: rows,
+            joints: Vec::new(),
         },
     )]);
     Ok(tracks.finish(Format::KinectV2Csv, topics))

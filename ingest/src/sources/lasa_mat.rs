@@ -57,6 +57,7 @@ pub fn read(path: &Path) -> Result<Recording, SourceError> {
         TopicInfo {
             type_name: demos.describe(),
             messages: tracks.len() as u64,
+            joints: Vec::new(),
         },
     )]);
     Ok(Recording {

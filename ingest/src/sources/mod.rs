@@ -2,6 +2,7 @@
 //! file's magic bytes first and its extension second.
 
 pub mod azure_json;
+pub mod joint_state;
 pub mod joints;
 pub mod kinect_csv;
 pub mod lasa_mat;
@@ -12,7 +13,8 @@ pub mod ros_topics;
 pub mod rosbag2;
 pub mod tf;
 
-use crate::recording::{Recording, SampleStore};
+use crate::recording::{JointRecording, Recording, SampleStore};
+use joint_state::JointStateRequest;
 /// The formats cdsp reads: what [`detect`] finds is what the readers write into the provenance.
 pub use formats::Format;
 use std::path::{Path, PathBuf};
@@ -29,6 +31,12 @@ pub struct SourceOptions {
     /// it did (what the pipeline needs of them). If the bag turns out to hold a single other joint, which
     /// the pipeline would choose instead, it is read again in full. `None`: every sample.
     pub only_joint: Option<String>,
+    /// Read these joints of this `sensor_msgs/JointState` topic ([`open_joint_states`]) instead of a
+    /// skeleton or point topic.
+    pub joint_state: Option<JointStateRequest>,
+    /// Also read the joint names of every `sensor_msgs/JointState` topic (`--list` shows them), and list a
+    /// bag without `/tf` rather than refuse it.
+    pub joint_names: bool,
 }
 
 /// Why a file could not be read into a [`Recording`].
@@ -155,6 +163,24 @@ pub fn find_rosbag2_storage(dir: &Path) -> Result<PathBuf, SourceError> {
         1 => Ok(files.remove(0)),
         0 => Err(SourceError::UnknownFormat { path: dir.into() }),
         _ => Err(SourceError::Unsupported { path: dir.into(), detail: format!("rosbag2 directory with {} storage files; split bags are not read yet, pass one file", files.len()) }),
+    }
+}
+
+/// Reads the joint states `options` ask for ([`SourceOptions::joint_state`]) from a ROS bag.
+pub fn open_joint_states(
+    path: &Path,
+    options: &SourceOptions,
+) -> Result<JointRecording, SourceError> {
+    match detect(path)? {
+        Format::Ros1Bag => ros1::open_joint_states(path, options),
+        Format::Rosbag2Mcap => rosbag2::open_mcap_joint_states(path, options),
+        Format::Rosbag2Sqlite3 => rosbag2::open_sqlite_joint_states(path, options),
+        format => Err(SourceError::Unsupported {
+            path: path.into(),
+            detail: format!(
+                "joint states (sensor_msgs/JointState) are read from ROS bags; this is a {format:?} file"
+            ),
+        }),
     }
 }
 

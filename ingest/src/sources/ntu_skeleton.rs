@@ -164,6 +164,7 @@ fn parse(reader: impl BufRead) -> Result<Recording, String> {
         TopicInfo {
             type_name: format!("NTU RGB+D skeleton frames ({bodies_seen} body records)"),
             messages: frames as u64,
+            joints: Vec::new(),
         },
     )]);
     Ok(tracks.finish(Format::NtuSkeleton, topics))

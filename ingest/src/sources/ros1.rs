@@ -11,10 +11,10 @@ pub mod decode;
 pub mod wire;
 
 use super::ros_topics::{
-    effective_stamp, Batch, MessageKind, StampedPoint, TopicCollector, Transform, WantedTopic,
+    effective_stamp, Batch, MessageKind, StampedPoint, TopicCollector, Transform, Wanted,
 };
 use super::{SourceError, SourceOptions};
-use crate::recording::{Format, Recording, SampleStore};
+use crate::recording::{Format, JointRecording, Recording, SampleStore, TrackSample};
 use bag::{BagError, Connection};
 use std::path::Path;
 
@@ -26,12 +26,45 @@ pub fn open<S: SampleStore>(
     open_with(path, options, decode::WINDOW)
 }
 
+/// Reads the joint states `options` ask for ([`SourceOptions::joint_state`]) from a ROS 1 bag.
+pub fn open_joint_states(
+    path: &Path,
+    options: &SourceOptions,
+) -> Result<JointRecording, SourceError> {
+    collect::<Vec<TrackSample>>(path, options, decode::WINDOW)?
+        .finish_joint_states(path, Format::Ros1Bag)
+}
+
 /// [`open`], decoding `window` chunks at a time.
 pub fn open_with<S: SampleStore>(
     path: &Path,
     options: &SourceOptions,
     window: usize,
 ) -> Result<Recording<S>, SourceError> {
+    let collector = collect::<S>(path, options, window)?;
+    let left_out = collector.left_out_samples();
+    let recording = collector.finish(path, Format::Ros1Bag)?;
+    let joints = recording.joints();
+    match &options.only_joint {
+        // The pipeline's default joint is the only one of a single-joint recording: here one whose
+        // samples were left out.
+        Some(joint) if left_out && joints.len() == 1 && joints[0] != joint => {
+            let all = SourceOptions {
+                only_joint: None,
+                ..options.clone()
+            };
+            open_with(path, &all, window)
+        }
+        _ => Ok(recording),
+    }
+}
+
+/// Reads the topics `options` select into a collector, decoding `window` chunks at a time.
+fn collect<S: SampleStore>(
+    path: &Path,
+    options: &SourceOptions,
+    window: usize,
+) -> Result<TopicCollector<S>, SourceError> {
     let io = |source| SourceError::Io {
         path: path.into(),
         source,
@@ -76,21 +109,7 @@ pub fn open_with<S: SampleStore>(
     for c in &reader.connections {
         collector.count(&c.topic, c.messages);
     }
-    let left_out = collector.left_out_samples();
-    let recording = collector.finish(path, Format::Ros1Bag)?;
-    let joints = recording.joints();
-    match &options.only_joint {
-        // The pipeline's default joint is the only one of a single-joint recording: here one whose
-        // samples were left out.
-        Some(joint) if left_out && joints.len() == 1 && joints[0] != joint => {
-            let all = SourceOptions {
-                only_joint: None,
-                ..options.clone()
-            };
-            open_with(path, &all, window)
-        }
-        _ => Ok(recording),
-    }
+    Ok(collector)
 }
 
 enum ReadError {
@@ -120,7 +139,7 @@ struct Selected {
 /// Decodes the wanted topic's messages into [`Batch`]es (on worker threads).
 struct TopicDecoder<'p> {
     path: &'p Path,
-    wanted: WantedTopic,
+    wanted: Wanted,
     only_joint: Option<String>,
 }
 
@@ -162,6 +181,8 @@ impl decode::Decoder for TopicDecoder<'_> {
             }
             MessageKind::Point => wire::point_stamped(data).map(|p| batch.point(time_ns, &p)),
             MessageKind::Pose => wire::pose_stamped(data).map(|p| batch.point(time_ns, &p)),
+            MessageKind::JointState => wire::joint_state(data)
+                .map(|m| batch.joint_state(&self.wanted, &selected.topic, time_ns, &m)),
             MessageKind::Transform => wire::transform_stamped(data).map(|t| {
                 batch.point(
                     time_ns,

@@ -7,10 +7,12 @@
 //! decodes on worker threads fills a [`Batch`] per piece of the bag instead, which the collector absorbs
 //! in file order.
 
+use super::joint_state::{JointPicker, JointStateMessage, JointStateRequest, JOINT_STATE_TYPES};
 use super::tf::{self, OpenniJoint, Run, SkeletonBuilder};
 use super::{SourceError, SourceOptions};
 use crate::recording::{
-    Format, NaturalSegmentation, Recording, SampleStore, TopicInfo, Track, TrackSample,
+    Format, JointRecording, NaturalSegmentation, Recording, SampleStore, TopicInfo, Track,
+    TrackSample,
 };
 use nalgebra::Vector3;
 use std::collections::{BTreeMap, HashMap};
@@ -30,6 +32,8 @@ pub enum MessageKind {
     Pose,
     /// `geometry_msgs/TransformStamped` (the translation is used).
     Transform,
+    /// `sensor_msgs/JointState` (`--joint-state`, and every such topic's names for `--list`).
+    JointState,
 }
 
 impl MessageKind {
@@ -41,6 +45,7 @@ impl MessageKind {
             "geometry_msgs/PointStamped" => Self::Point,
             "geometry_msgs/PoseStamped" => Self::Pose,
             "geometry_msgs/TransformStamped" => Self::Transform,
+            "sensor_msgs/JointState" => Self::JointState,
             _ => return None,
         })
     }
@@ -103,6 +108,53 @@ impl WantedTopic {
         self.matches(topic)
             .then(|| MessageKind::of(type_name))
             .flatten()
+    }
+}
+
+/// Every topic a reader decodes: the skeleton or point topic (none when joint states are read instead), the
+/// joint-state topic asked for, and for `--list` every joint-state topic (for its joint names).
+#[derive(Debug, Clone)]
+pub struct Wanted {
+    topic: Option<WantedTopic>,
+    joint_state: Option<JointStateRequest>,
+    joint_names: bool,
+}
+
+impl Wanted {
+    /// What `options` ask for.
+    pub fn new(options: &SourceOptions) -> Self {
+        Self {
+            topic: options
+                .joint_state
+                .is_none()
+                .then(|| WantedTopic::new(options)),
+            joint_state: options.joint_state.clone(),
+            joint_names: options.joint_names,
+        }
+    }
+
+    /// Whether `topic` is the joint-state topic asked for.
+    fn is_joint_state(&self, topic: &str) -> bool {
+        (self.joint_state.as_ref()).is_some_and(|r| strip_slash(topic) == strip_slash(&r.topic))
+    }
+
+    /// How to decode the messages of `topic`, of type `type_name`: not at all unless it is a topic asked
+    /// for, of a type cdsp reads there ([`TopicCollector::select`] reports one of another type).
+    pub fn kind(&self, topic: &str, type_name: &str) -> Option<MessageKind> {
+        let kind = MessageKind::of(type_name);
+        let joint_state = kind == Some(MessageKind::JointState);
+        if (self.topic.as_ref()).is_some_and(|w| w.matches(topic)) {
+            return kind.filter(|_| !joint_state || self.joint_names);
+        }
+        (joint_state && (self.joint_names || self.is_joint_state(topic))).then_some(MessageKind::JointState)
+    }
+
+    /// The joints to pick from the messages of joint-state topic `topic` (none: its names only).
+    fn chosen(&self, topic: &str) -> &[String] {
+        match &self.joint_state {
+            Some(r) if self.is_joint_state(topic) => &r.joints,
+            _ => &[],
+        }
     }
 }
 
@@ -208,6 +260,8 @@ pub struct Batch {
     pub tf: TfSamples,
     /// Point-like samples with their header frame's number, in file order.
     pub points: Vec<(u32, TrackSample)>,
+    /// The joint-state topics' messages, per topic.
+    pub joint_states: Vec<(String, JointPicker)>,
 }
 
 /// The transforms of a [`Batch`], sorted on the worker as [`SkeletonBuilder`] would track them, so that
@@ -302,6 +356,33 @@ impl Batch {
         let frame = self.frames.text_id(p.frame);
         self.points.push((frame, sample(bag_ns, p)));
     }
+
+    /// Adds a joint-state message of `topic` received at `bag_ns`.
+    pub fn joint_state(
+        &mut self,
+        wanted: &Wanted,
+        topic: &str,
+        bag_ns: u64,
+        m: &JointStateMessage<'_>,
+    ) {
+        picker(&mut self.joint_states, wanted, topic).push(bag_ns, m);
+    }
+}
+
+/// The picker of `topic` among `pickers`, made on its first message.
+fn picker<'a>(
+    pickers: &'a mut Vec<(String, JointPicker)>,
+    wanted: &Wanted,
+    topic: &str,
+) -> &'a mut JointPicker {
+    let at = match pickers.iter().position(|(t, _)| t == topic) {
+        Some(at) => at,
+        None => {
+            pickers.push((topic.to_owned(), JointPicker::new(wanted.chosen(topic))));
+            pickers.len() - 1
+        }
+    };
+    &mut pickers[at].1
 }
 
 /// The earliest transform of each (child, parent) frame pair, by child.
@@ -353,8 +434,12 @@ pub(crate) fn tracked(position: [f64; 3]) -> Option<Vector3<f64>> {
 
 /// Collects the selected topic of one bag into a [`Recording`] whose samples are in `S`.
 pub struct TopicCollector<S = Vec<TrackSample>> {
-    wanted: WantedTopic,
+    wanted: Wanted,
     kind: Option<MessageKind>,
+    /// Whether the joint-state topic asked for is in the bag.
+    joint_state_found: bool,
+    /// The joint-state topics' messages, per topic.
+    joint_states: Vec<(String, JointPicker)>,
     topics: BTreeMap<String, TopicInfo>,
     skeleton: SkeletonBuilder<S>,
     /// Point-like topics: one track per header frame (normally exactly one).
@@ -367,8 +452,10 @@ impl<S: SampleStore> TopicCollector<S> {
     /// A collector for the topic `options` select, before any topic is registered.
     pub fn new(options: &SourceOptions) -> Self {
         Self {
-            wanted: WantedTopic::new(options),
+            wanted: Wanted::new(options),
             kind: None,
+            joint_state_found: false,
+            joint_states: Vec::new(),
             topics: BTreeMap::new(),
             skeleton: SkeletonBuilder::default(),
             points: BTreeMap::new(),
@@ -381,8 +468,8 @@ impl<S: SampleStore> TopicCollector<S> {
         self.left_out
     }
 
-    /// The topic being read.
-    pub fn wanted(&self) -> &WantedTopic {
+    /// The topics being read.
+    pub fn wanted(&self) -> &Wanted {
         &self.wanted
     }
 
@@ -399,17 +486,46 @@ impl<S: SampleStore> TopicCollector<S> {
             .or_insert_with(|| TopicInfo {
                 type_name: type_name.to_owned(),
                 messages: 0,
+                joints: Vec::new(),
             });
-        if !self.wanted.matches(topic) {
-            return Ok(None);
+        let kind = MessageKind::of(type_name);
+        if self.wanted.is_joint_state(topic) {
+            if kind != Some(MessageKind::JointState) {
+                return Err(SourceError::Unsupported {
+                    path: path.into(),
+                    detail: format!(
+                        "topic {topic} has type {type_name}, not sensor_msgs/JointState; --joint-state reads {}",
+                        JOINT_STATE_TYPES.join(" or ")
+                    ),
+                });
+            }
+            self.joint_state_found = true;
+            return Ok(kind);
         }
-        let kind = MessageKind::of(type_name).ok_or_else(|| SourceError::Unsupported {
+        let Some(wanted) = self.wanted.topic.as_ref().filter(|w| w.matches(topic)) else {
+            return Ok(self.wanted.kind(topic, type_name));
+        };
+        let unsupported = |detail: String| SourceError::Unsupported {
             path: path.into(),
-            detail: format!(
-                "topic {topic} has type {type_name}; cdsp reads tf/tfMessage, tf2_msgs/TFMessage, geometry_msgs/PointStamped, PoseStamped and TransformStamped"
-            ),
-        })?;
-        self.kind = Some(kind);
+            detail,
+        };
+        let kind = match kind {
+            Some(MessageKind::JointState) if !self.wanted.joint_names => {
+                return Err(unsupported(format!(
+                    "topic {topic} has type {type_name}: read joint states with --joint-state {} and --joints or --arm",
+                    wanted.0
+                )))
+            }
+            Some(kind) => kind,
+            None => {
+                return Err(unsupported(format!(
+                    "topic {topic} has type {type_name}; cdsp reads tf/tfMessage, tf2_msgs/TFMessage, geometry_msgs/PointStamped, PoseStamped and TransformStamped, and sensor_msgs/JointState with --joint-state"
+                )))
+            }
+        };
+        if kind != MessageKind::JointState {
+            self.kind = Some(kind);
+        }
         Ok(Some(kind))
     }
 
@@ -430,8 +546,16 @@ impl<S: SampleStore> TopicCollector<S> {
         self.push_point(p.frame, sample(bag_ns, p));
     }
 
+    /// Adds a joint-state message of `topic` received at `bag_ns`.
+    pub fn joint_state(&mut self, topic: &str, bag_ns: u64, m: &JointStateMessage<'_>) {
+        picker(&mut self.joint_states, &self.wanted, topic).push(bag_ns, m);
+    }
+
     /// Adds the messages of a [`Batch`] (the next piece of the bag, in file order).
     pub fn absorb(&mut self, batch: Batch) {
+        for (topic, piece) in batch.joint_states {
+            picker(&mut self.joint_states, &self.wanted, &topic).absorb(piece);
+        }
         let tf = &batch.tf;
         let left_out = !tf.left_out.0.is_empty();
         self.left_out |= left_out;
@@ -466,15 +590,75 @@ impl<S: SampleStore> TopicCollector<S> {
         }
     }
 
-    /// The recording, or why there is none (the selected topic is missing, or holds no skeleton).
-    pub fn finish(self, path: &Path, format: Format) -> Result<Recording<S>, SourceError> {
-        let Some(kind) = self.kind else {
+    /// The topics with the joint names of the joint-state topics read.
+    fn topics_with_joints(&mut self) -> BTreeMap<String, TopicInfo> {
+        let mut topics = std::mem::take(&mut self.topics);
+        for (topic, picker) in &self.joint_states {
+            if let Some(info) = topics.get_mut(topic) {
+                info.joints = picker.names().to_vec();
+            }
+        }
+        topics
+    }
+
+    /// The joint states asked for ([`SourceOptions::joint_state`]), or why there are none (the topic is
+    /// missing).
+    pub fn finish_joint_states(
+        mut self,
+        path: &Path,
+        format: Format,
+    ) -> Result<JointRecording, SourceError> {
+        let request = self.wanted.joint_state.clone().ok_or_else(|| SourceError::Unsupported {
+            path: path.into(),
+            detail: "no joint-state topic was asked for".into(),
+        })?;
+        let topics = self.topics_with_joints();
+        if !self.joint_state_found {
             return Err(SourceError::NoSuchTopic {
                 path: path.into(),
-                topic: self.wanted.0,
-                available: list_topics(&self.topics),
+                topic: request.topic,
+                available: list_topics(&topics),
+            });
+        }
+        let (topic, picker) = match (self.joint_states.iter())
+            .position(|(t, _)| self.wanted.is_joint_state(t))
+        {
+            Some(at) => self.joint_states.swap_remove(at),
+            // The topic is declared but carries no message.
+            None => (request.topic.clone(), JointPicker::new(&request.joints)),
+        };
+        Ok(picker.into_recording(format, topics, &topic))
+    }
+
+    /// The recording, or why there is none (the selected topic is missing, or holds no skeleton). Listing a
+    /// file (`SourceOptions::joint_names`) without the default topic gives a recording without tracks: its
+    /// topics, and the joint names of its joint-state topics, are what is listed.
+    pub fn finish(mut self, path: &Path, format: Format) -> Result<Recording<S>, SourceError> {
+        let topics = self.topics_with_joints();
+        let wanted = (self.wanted.topic.clone()).unwrap_or_else(|| WantedTopic(DEFAULT_TOPIC.into()));
+        let Some(kind) = self.kind else {
+            let joint_states = |(t, info): (&String, &TopicInfo)| {
+                wanted.matches(t) && MessageKind::of(&info.type_name) == Some(MessageKind::JointState)
+            };
+            if self.wanted.joint_names
+                && (wanted.0 == DEFAULT_TOPIC || topics.iter().any(joint_states))
+            {
+                return Ok(Recording {
+                    format,
+                    dim: 3,
+                    tracks: Vec::new(),
+                    segmentation: NaturalSegmentation::Continuous,
+                    topics,
+                    bones: Vec::new(),
+                });
+            }
+            return Err(SourceError::NoSuchTopic {
+                path: path.into(),
+                topic: wanted.0,
+                available: list_topics(&topics),
             });
         };
+        self.topics = topics;
         let (tracks, bones) = match kind {
             MessageKind::Tf => {
                 let skeleton = self.skeleton.finish();
@@ -483,15 +667,17 @@ impl<S: SampleStore> TopicCollector<S> {
                         path: path.into(),
                         detail: format!(
                             "{} holds no openni_tracker (`<joint>_<user>`) or kinect2_tracker (`<prefix>/user_<id>/<joint>`) skeleton frames; child frames seen: {}",
-                            self.wanted.0,
+                            wanted.0,
                             if skeleton.other_frames.is_empty() { "none".to_owned() } else { skeleton.other_frames.join(", ") }
                         ),
                     });
                 }
                 (skeleton.tracks, skeleton.bones)
             }
+            // Listed for its joint names only: no tracks.
+            MessageKind::JointState => (Vec::new(), Vec::new()),
             MessageKind::Point | MessageKind::Pose | MessageKind::Transform => {
-                let joint = strip_slash(&self.wanted.0).to_owned();
+                let joint = strip_slash(&wanted.0).to_owned();
                 let tracks = self
                     .points
                     .into_iter()

@@ -8,10 +8,13 @@
 //! MCAP topics are listed from the messages (a channel without messages is not listed): the summary
 //! section is not read, so a damaged summary cannot mislead or crash the reader.
 
+use super::joint_state::JointStateMessage;
 use super::ros_topics::{MessageKind, StampedPoint, StampedTransform, TopicCollector};
 use super::{find_rosbag2_storage, SourceError, SourceOptions};
-use crate::recording::{Format, Recording, SampleStore};
-use contract::msgs::{PointStamped, PoseStamped, RosMessage, TfMessage, Time, TransformStamped};
+use crate::recording::{Format, JointRecording, Recording, SampleStore, TrackSample};
+use contract::msgs::{
+    JointState, PointStamped, PoseStamped, RosMessage, TfMessage, Time, TransformStamped,
+};
 use contract::CdrError;
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
@@ -30,6 +33,32 @@ pub fn open_mcap<S: SampleStore>(
     path: &Path,
     options: &SourceOptions,
 ) -> Result<Recording<S>, SourceError> {
+    collect_mcap::<S>(path, options)?.finish(path, Format::Rosbag2Mcap)
+}
+
+/// Reads the joint states `options` ask for ([`SourceOptions::joint_state`]) from a rosbag2 MCAP bag.
+pub fn open_mcap_joint_states(
+    path: &Path,
+    options: &SourceOptions,
+) -> Result<JointRecording, SourceError> {
+    collect_mcap::<Vec<TrackSample>>(path, options)?
+        .finish_joint_states(path, Format::Rosbag2Mcap)
+}
+
+/// Reads the joint states `options` ask for ([`SourceOptions::joint_state`]) from a rosbag2 sqlite3 bag.
+pub fn open_sqlite_joint_states(
+    path: &Path,
+    options: &SourceOptions,
+) -> Result<JointRecording, SourceError> {
+    collect_sqlite::<Vec<TrackSample>>(path, options)?
+        .finish_joint_states(path, Format::Rosbag2Sqlite3)
+}
+
+/// Reads the topics `options` select from a rosbag2 MCAP bag into a collector.
+fn collect_mcap<S: SampleStore>(
+    path: &Path,
+    options: &SourceOptions,
+) -> Result<TopicCollector<S>, SourceError> {
     let file_path = storage(path)?;
     let io = |source| SourceError::Io {
         path: file_path.clone(),
@@ -85,7 +114,8 @@ pub fn open_mcap<S: SampleStore>(
         };
         entry.2 += 1;
         if let Some(kind) = entry.1 {
-            decode(&mut collector, kind, message.log_time, &message.data).map_err(|e| {
+            let topic = &channel.topic;
+            decode(&mut collector, kind, topic, message.log_time, &message.data).map_err(|e| {
                 corrupt(format!(
                     "message on {} at log time {} ns: {e}",
                     channel.topic, message.log_time
@@ -96,7 +126,7 @@ pub fn open_mcap<S: SampleStore>(
     for (topic, _, count) in channels.values() {
         collector.count(topic, *count);
     }
-    collector.finish(path, Format::Rosbag2Mcap)
+    Ok(collector)
 }
 
 /// Reads the selected topic of a rosbag2 sqlite3 bag.
@@ -104,6 +134,15 @@ pub fn open_sqlite<S: SampleStore>(
     path: &Path,
     options: &SourceOptions,
 ) -> Result<Recording<S>, SourceError> {
+    collect_sqlite::<S>(path, options)?.finish(path, Format::Rosbag2Sqlite3)
+}
+
+/// Reads the topics `options` select from a rosbag2 sqlite3 bag into a collector, topic after topic (each
+/// topic's messages in row id order).
+fn collect_sqlite<S: SampleStore>(
+    path: &Path,
+    options: &SourceOptions,
+) -> Result<TopicCollector<S>, SourceError> {
     use rusqlite::{Connection, OpenFlags};
     let file_path = storage(path)?;
     let db_error = |e: rusqlite::Error| SourceError::Corrupt {
@@ -131,7 +170,7 @@ pub fn open_sqlite<S: SampleStore>(
                 .collect()
         })
         .map_err(db_error)?;
-    let mut selected = None;
+    let mut selected = Vec::new();
     for (id, name, type_name, serialization) in &topics {
         if let Some(kind) = collector.select(&file_path, name, type_name)? {
             if serialization != "cdr" {
@@ -142,11 +181,11 @@ pub fn open_sqlite<S: SampleStore>(
                     ),
                 });
             }
-            selected = Some((*id, name.clone(), kind));
+            selected.push((*id, name.clone(), kind));
         }
         collector.count(name, counts.get(id).copied().unwrap_or(0));
     }
-    if let Some((id, topic, kind)) = selected {
+    for (id, topic, kind) in selected {
         let mut statement = db
             .prepare("SELECT timestamp, data FROM messages WHERE topic_id = ?1 ORDER BY id")
             .map_err(db_error)?;
@@ -161,13 +200,13 @@ pub fn open_sqlite<S: SampleStore>(
                 path: file_path.clone(),
                 detail: format!("message on {topic} has a negative timestamp {timestamp}"),
             })?;
-            decode(&mut collector, kind, bag_ns, data).map_err(|e| SourceError::Corrupt {
+            decode(&mut collector, kind, &topic, bag_ns, data).map_err(|e| SourceError::Corrupt {
                 path: file_path.clone(),
                 detail: format!("message on {topic} at timestamp {timestamp} ns: {e}"),
             })?;
         }
     }
-    collector.finish(path, Format::Rosbag2Sqlite3)
+    Ok(collector)
 }
 
 /// Why a CDR message could not be used.
@@ -186,10 +225,21 @@ fn stamp(t: Time) -> Result<u64, DecodeError> {
 fn decode<S: SampleStore>(
     collector: &mut TopicCollector<S>,
     kind: MessageKind,
+    topic: &str,
     bag_ns: u64,
     data: &[u8],
 ) -> Result<(), DecodeError> {
     match kind {
+        MessageKind::JointState => {
+            let m = JointState::from_cdr(data)?;
+            let message = JointStateMessage {
+                stamp_ns: stamp(m.header.stamp)?,
+                frame: &m.header.frame_id,
+                names: m.name.iter().map(String::as_str).collect(),
+                positions: m.position,
+            };
+            collector.joint_state(topic, bag_ns, &message);
+        }
         MessageKind::Tf => {
             for t in TfMessage::from_cdr(data)?.transforms {
                 let st = StampedTransform {

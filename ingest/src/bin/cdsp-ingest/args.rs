@@ -4,6 +4,7 @@
 use anyhow::Result;
 use clap::Parser;
 use ingest::pipeline::{RestThresholds, Settings, Smoothing, Window};
+use ingest::sources::joint_state::{self, JointStateRequest};
 use ingest::sources::SourceOptions;
 use std::path::PathBuf;
 use std::str::FromStr;
@@ -18,6 +19,10 @@ use std::str::FromStr;
 /// common goal, and writes positions and central-difference velocities per demonstration, with a
 /// `cdsp.ingest` record of the source's SHA-256 and every setting. It prints a report of what it kept,
 /// dropped and why. The format of each channel is described in docs/contract.md.
+///
+/// Kinesthetic teaching: --joint-state TOPIC reads sensor_msgs/JointState messages instead (ROS 1 bags and
+/// rosbag2), of the joints named by --joints (in that order) or --arm (Baxter's seven arm joints); the
+/// demonstrations are joint configurations, speeds in rad/s and distances in rad.
 ///
 /// Batch use (docs/pipeline.md): give several recordings or directories (searched recursively for
 /// recordings of the known formats, skipping *.demos.mcap outputs; a directory holding metadata.yaml is one
@@ -88,6 +93,24 @@ pub struct Cli {
     /// TransformStamped, or a TF message topic.
     #[arg(long)]
     pub topic: Option<String>,
+
+    /// Read joint states (sensor_msgs/JointState) from this topic instead of a skeleton: kinesthetic
+    /// demonstrations in joint space, of the joints chosen with --joints or --arm. Messages that lack a
+    /// chosen joint (Baxter's gripper messages on /robot/joint_states) are no sample; revolute joints are
+    /// unwrapped (a step of more than π between readings is a wrap); speeds (--rest-speed, --move-speed) are
+    /// in rad/s and --goal-radius in rad.
+    #[arg(long, value_name = "TOPIC")]
+    pub joint_state: Option<String>,
+
+    /// With --joint-state: the joints to learn from, by name, in the order of the state's coordinates
+    /// (2 to 8 joints).
+    #[arg(long, value_name = "J1,J2,...", value_delimiter = ',', num_args = 1..)]
+    pub joints: Vec<String>,
+
+    /// With --joint-state: Baxter's seven joints of this arm, <arm>_s0, <arm>_s1, <arm>_e0, <arm>_e1,
+    /// <arm>_w0, <arm>_w1, <arm>_w2.
+    #[arg(long, value_parser = ["left", "right"])]
+    pub arm: Option<String>,
 
     /// Use this window, in seconds since the recording's first sample, as one demonstration instead of
     /// cutting at rest (repeatable: --segment 1.5:3.2 --segment 5:7). Windows must lie inside continuous
@@ -189,10 +212,14 @@ impl Cli {
         Ok(())
     }
 
-    /// The pipeline settings for `dim`-D data, checked.
+    /// The pipeline settings for `dim`-D data (joint states with --joint-state), checked.
     pub fn settings(&self, dim: usize) -> Result<Settings> {
         self.check_values().map_err(cli::usage)?;
-        let defaults = Settings::defaults_for(dim);
+        let defaults = if self.joint_state.is_some() {
+            Settings::defaults_for_joints()
+        } else {
+            Settings::defaults_for(dim)
+        };
         let rest = RestThresholds {
             rest_speed: self.rest_speed,
             move_speed: self.move_speed,
@@ -216,7 +243,10 @@ impl Cli {
 }
 
 /// What `--list` does not use: the options of ingesting and of its outputs.
-const NOT_LISTED: [&str; 18] = [
+const NOT_LISTED: [&str; 21] = [
+    "joint_state",
+    "joints",
+    "arm",
     "output",
     "merge",
     "jobs",
@@ -237,6 +267,11 @@ const NOT_LISTED: [&str; 18] = [
     "connect",
 ];
 
+/// What reading joint states (`--joint-state`) has no use for: the options that choose and show a skeleton.
+const NOT_JOINT_STATES: [&str; 7] = [
+    "topic", "joint", "user", "skeleton", "rrd", "spawn", "connect",
+];
+
 /// The thresholds of cutting at rest, which `--segment` windows replace.
 const REST_OPTIONS: [&str; 3] = ["rest_speed", "move_speed", "min_duration"];
 
@@ -248,6 +283,7 @@ impl cli::CheckedArgs for Cli {
             return given.only_for(&NOT_LISTED, false, "ingesting (-o)", "--list");
         }
         self.check_values()?;
+        self.check_joint_states(given)?;
         let at_rest = self.segments.is_empty();
         given.only_for(
             &REST_OPTIONS,
@@ -273,9 +309,53 @@ pub enum Mode {
 }
 
 impl Cli {
+    /// `--joint-state` needs its joints (`--joints` or `--arm`, not both), and they need it.
+    fn check_joint_states(&self, given: &cli::Given) -> Result<(), String> {
+        let reading = self.joint_state.is_some();
+        given.only_for(&["joints", "arm"], reading, "--joint-state", "a skeleton")?;
+        given.only_for(&NOT_JOINT_STATES, !reading, "skeletons", "--joint-state")?;
+        if !reading {
+            return Ok(());
+        }
+        let joints = match (self.arm.is_some(), self.joints.is_empty()) {
+            (true, false) => return Err("give the joints with --joints or --arm, not both".into()),
+            (false, true) => {
+                return Err("--joint-state needs the joints to learn from: --joints J1,J2,... or --arm left|right".into())
+            }
+            _ => self.chosen_joints(),
+        };
+        if !(2..=formats::MAX_DIM).contains(&joints.len()) {
+            return Err(format!(
+                "{} joints given; a joint-space state has 2 to {} joints",
+                joints.len(),
+                formats::MAX_DIM
+            ));
+        }
+        if let Some((_, j)) = (joints.iter().enumerate()).find(|(i, j)| joints[..*i].contains(j)) {
+            return Err(format!("joint {j} is given twice"));
+        }
+        if let Some(empty) = joints.iter().position(String::is_empty) {
+            return Err(format!("joint {} of --joints has no name", empty + 1));
+        }
+        Ok(())
+    }
+
+    /// The joints `--joints` or `--arm` name, in order.
+    fn chosen_joints(&self) -> Vec<String> {
+        match &self.arm {
+            Some(arm) => joint_state::baxter_arm(arm),
+            None => self.joints.iter().map(|j| j.trim().to_owned()).collect(),
+        }
+    }
+
     pub fn source_options(&self) -> SourceOptions {
         SourceOptions {
             topic: self.topic.clone(),
+            joint_state: (self.joint_state.clone()).map(|topic| JointStateRequest {
+                topic,
+                joints: self.chosen_joints(),
+            }),
+            joint_names: self.list,
             ..SourceOptions::default()
         }
     }

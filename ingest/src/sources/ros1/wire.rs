@@ -3,6 +3,7 @@
 //! frame_id. Every count is checked against the bytes that remain; frame names are borrowed, not copied,
 //! or handed to a [`FrameNames`] that numbers them.
 
+use crate::sources::joint_state::JointStateMessage;
 use crate::sources::ros_topics::{FrameTable, StampedPoint, StampedTransform, Transform};
 use thiserror::Error;
 
@@ -210,9 +211,84 @@ pub fn pose_stamped(data: &[u8]) -> Result<StampedPoint<'_>, WireError> {
     })
 }
 
+impl<'a> Reader<'a> {
+    /// A `u32` count of items of at least `item_len` bytes each, checked against the bytes left.
+    fn count(&mut self, item_len: usize, what: &'static str) -> Result<usize, WireError> {
+        let count = self.u32(what)? as usize;
+        let available = self.data.len() - self.pos;
+        if count.saturating_mul(item_len) > available {
+            return Err(WireError::UnexpectedEnd {
+                what,
+                offset: self.pos,
+                needed: count.saturating_mul(item_len),
+                available,
+            });
+        }
+        Ok(count)
+    }
+    fn f64_array(&mut self, what: &'static str) -> Result<Vec<f64>, WireError> {
+        let n = self.count(8, what)?;
+        let bytes = self.take(8 * n, what)?;
+        Ok(bytes
+            .chunks_exact(8)
+            .map(|b| f64::from_le_bytes(b.try_into().expect("8 bytes")))
+            .collect())
+    }
+}
+
+/// `sensor_msgs/JointState`: header, `string[] name`, `float64[] position`, velocity, effort (the last two
+/// are checked and skipped).
+pub fn joint_state(data: &[u8]) -> Result<JointStateMessage<'_>, WireError> {
+    let mut r = Reader { data, pos: 0 };
+    let (stamp_ns, frame) = r.header(&mut Borrowed)?;
+    let n = r.count(4, "name count")?;
+    let names = (0..n)
+        .map(|_| r.name(&mut Borrowed, Field::Header, "name"))
+        .collect::<Result<Vec<&str>, _>>()?;
+    let positions = r.f64_array("position")?;
+    let _velocity = r.count(8, "velocity count").and_then(|n| r.take(8 * n, "velocity"))?;
+    let _effort = r.count(8, "effort count").and_then(|n| r.take(8 * n, "effort"))?;
+    r.finish().map(|()| JointStateMessage {
+        stamp_ns,
+        frame,
+        names,
+        positions,
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn decodes_joint_states_and_rejects_every_truncation() {
+        let mut b = Vec::new();
+        b.extend(1u32.to_le_bytes()); // seq
+        b.extend(4u32.to_le_bytes());
+        b.extend(7u32.to_le_bytes());
+        b.extend(4u32.to_le_bytes());
+        b.extend(b"base");
+        b.extend(2u32.to_le_bytes());
+        for name in ["j1", "joint_2"] {
+            b.extend((name.len() as u32).to_le_bytes());
+            b.extend(name.as_bytes());
+        }
+        b.extend(2u32.to_le_bytes());
+        b.extend(0.5f64.to_le_bytes());
+        b.extend(f64::NAN.to_le_bytes());
+        b.extend(0u32.to_le_bytes());
+        b.extend(1u32.to_le_bytes());
+        b.extend(2.0f64.to_le_bytes());
+        let m = joint_state(&b).unwrap();
+        assert_eq!((m.stamp_ns, m.frame), (4_000_000_007, "base"));
+        assert_eq!(m.names, ["j1", "joint_2"]);
+        assert_eq!(m.positions[0], 0.5);
+        assert!(m.positions[1].is_nan());
+        for cut in 0..b.len() {
+            assert!(joint_state(&b[..cut]).is_err(), "cut at {cut}");
+        }
+        assert!(point_stamped(&b).is_err());
+    }
 
     fn tf_message(n: u32) -> Vec<u8> {
         let mut b = n.to_le_bytes().to_vec();

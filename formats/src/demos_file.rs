@@ -402,7 +402,9 @@ mod tests {
             positions: (0..5)
                 .map(|i| crate::point::padded(&[offset + i as f64, 0.5, -0.25]))
                 .collect(),
-            velocities: (0..5).map(|_| crate::point::padded(&[30.0, 0.0, 0.0])).collect(),
+            velocities: (0..5)
+                .map(|_| crate::point::padded(&[30.0, 0.0, 0.0]))
+                .collect(),
         };
         let record = crate::test_support::record("kinect.bag", Some("1"), 2);
         (vec![demo(0.0), demo(10.0)], record)

@@ -76,8 +76,14 @@ mod tests {
     fn spaces_round_trip_and_cartesian_is_the_default() {
         let joints = StateSpace::Joints {
             joints: vec![
-                Joint { name: "right_s0".into(), unit: JointUnit::Radian },
-                Joint { name: "slider".into(), unit: JointUnit::Metre },
+                Joint {
+                    name: "right_s0".into(),
+                    unit: JointUnit::Radian,
+                },
+                Joint {
+                    name: "slider".into(),
+                    unit: JointUnit::Metre,
+                },
             ],
         };
         let text = serde_json::to_string(&joints).unwrap();

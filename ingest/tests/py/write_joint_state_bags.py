@@ -34,8 +34,9 @@ VARIANT.json holds
   "topics" ({topic: {"type" (ROS 1 spelling; rosbag2 has `/msg/` in it), "messages"}}),
   "topic", "joint_names" (the topic's joints in first-seen order, as --list shows them),
   "joints" (the chosen joints, in order), "args" (the cdsp-ingest options choosing them),
-  "units", "samples" ({"messages": on the topic, "complete": with every chosen joint finite, "lacking",
-  "nan", "duplicates"}) and the stamps of the incomplete ones,
+  "units", "samples" ({"messages": JointState messages on the topic, "complete": with every chosen joint
+  finite, "lacking": without some chosen joint, "nan": with a NaN position of one, "duplicates": identical
+  repeats}) and "lacking_stamps_ns", "nan_stamps_ns": the stamps of the incomplete ones,
   "windows_s" (each reach as [start, end] in seconds since the topic's first stamp, with 0.2 s of rest
   on either side),
   "expect": either {"demos", "goal", "reaches" ([{"start_stamp_ns", "end_stamp_ns", "start", "end"}], the
@@ -238,7 +239,6 @@ def v_shuffled():
 def v_missing():
     _, plan, msgs = six_joint_base()
     rng = random.Random(12)
-    lacking = []
     for i in range(5, len(msgs) - 5, 13):
         i += rng.randrange(0, 4)
         m = msgs[i]
@@ -246,30 +246,23 @@ def v_missing():
         keep = [k for k, n in enumerate(m["names"]) if n not in drop]
         m["names"] = [m["names"][k] for k in keep]
         m["position"] = [m["position"][k] for k in keep]
-        lacking.append(m["stamp_ns"])
     for i in range(9, len(msgs), 97):
         msgs[i]["names"].append("gripper")
         msgs[i]["position"].append(0.01)
-    v = Variant("missing", "six_joint with single messages lacking one or two chosen joints (no sample), and some carrying an extra joint `gripper`", "/joint_states", SIX, SIX_ARGS, msgs, plan, ok(plan, SIX))
-    v.lacking = lacking
-    return v
+    return Variant("missing", "six_joint with single messages lacking one or two chosen joints (no sample), and some carrying an extra joint `gripper`", "/joint_states", SIX, SIX_ARGS, msgs, plan, ok(plan, SIX))
 
 
 def v_nan():
     _, plan, msgs = six_joint_base()
     rng = random.Random(13)
-    nan = []
     for i in range(7, len(msgs) - 5, 17):
         i += rng.randrange(0, 5)
         k = rng.randrange(len(SIX))
         msgs[i]["position"][k] = float("nan")
-        nan.append(msgs[i]["stamp_ns"])
     for i in range(3, len(msgs), 23):
         if not any(math.isnan(p) for p in msgs[i]["position"]):
             msgs[i]["velocity"] = [float("nan")] * len(SIX)
-    v = Variant("nan", "six_joint with NaN positions of a chosen joint in single messages (no sample), and NaN velocities in others (ignored)", "/joint_states", SIX, SIX_ARGS, msgs, plan, ok(plan, SIX))
-    v.nan = nan
-    return v
+    return Variant("nan", "six_joint with NaN positions of a chosen joint in single messages (no sample), and NaN velocities in others (ignored)", "/joint_states", SIX, SIX_ARGS, msgs, plan, ok(plan, SIX))
 
 
 def v_duplicate_stamps():
@@ -445,7 +438,8 @@ def expectations(v):
     names = []
     for m in on_topic:
         names += [n for n in m["names"] if n not in names]
-    complete = sum(1 for m in on_topic if all(j in m["names"] and math.isfinite(m["position"][m["names"].index(j)]) for j in v.joints))
+    lacking = [m for m in on_topic if not all(j in m["names"] for j in v.joints)]
+    nan = [m for m in on_topic if all(j in m["names"] for j in v.joints) and not all(math.isfinite(m["position"][m["names"].index(j)]) for j in v.joints)]
     first_ns = min(m["stamp_ns"] for m in v.messages if m["topic"] == v.topic)
     return {
         "variant": v.name,
@@ -460,13 +454,14 @@ def expectations(v):
         "units": v.units,
         "samples": {
             "messages": len(on_topic),
-            "complete": complete,
-            "lacking": len(getattr(v, "lacking", [])),
-            "nan": len(getattr(v, "nan", [])),
+            "complete": len(on_topic) - len(lacking) - len(nan),
+            "lacking": len(lacking),
+            "nan": len(nan),
             "duplicates": getattr(v, "duplicates", 0),
         },
-        "lacking_stamps_ns": getattr(v, "lacking", []),
-        "nan_stamps_ns": getattr(v, "nan", []),
+        # The stamps of the messages cdsp must take as no sample (the grippers' own messages in `baxter`).
+        "lacking_stamps_ns": [m["stamp_ns"] for m in lacking],
+        "nan_stamps_ns": [m["stamp_ns"] for m in nan],
         "first_stamp_ns": first_ns,
         "windows_s": windows_of(v.plan, first_ns),
         "expect": v.expect,

@@ -268,8 +268,8 @@ def write_ros2(path, messages):
     ts = get_typestore(Stores.ROS2_HUMBLE)
     typ = "sensor_msgs/msg/JointState"
     w = Writer2(path, version=9, storage_plugin=StoragePlugin.MCAP)
-    # zstd-compressed MCAP chunks (what `ros2 bag record --storage-preset-profile zstd_fast` writes): a
-    # tenth of the size; metadata.yaml then names no bag-level compression.
+    # zstd-compressed MCAP chunks (as rosbag2's zstd storage presets write them): a seventh of the size;
+    # metadata.yaml then names no bag-level compression.
     w.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
     with w:
         conn = w.add_connection(TOPIC, typ, typestore=ts)

@@ -37,6 +37,9 @@ pub struct TopicLine {
     pub type_name: String,
     /// How many messages.
     pub messages: u64,
+    /// A `sensor_msgs/JointState` topic's joint names, in the order first seen (absent for other topics).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub joints: Vec<String>,
 }
 
 /// The listing of one recording.
@@ -94,6 +97,7 @@ impl Listing {
                 let line = TopicLine {
                     type_name: v.type_name.clone(),
                     messages: v.messages,
+                    joints: v.joints.clone(),
                 };
                 (k.clone(), line)
             })
@@ -187,6 +191,9 @@ impl fmt::Display for Listing {
         for (name, info) in &self.topics {
             let (kind, n) = (&info.type_name, info.messages);
             writeln!(f, "  {name:<40} {kind:<40} {n:>8} messages")?;
+            if !info.joints.is_empty() {
+                writeln!(f, "    joints: {}", info.joints.join(", "))?;
+            }
         }
         writeln!(f, "frames: {}", self.frames.join(", "))?;
         let users = if self.users.is_empty() {

@@ -119,6 +119,16 @@ pub enum PipelineError {
         /// The tracked intervals, in seconds, to choose from.
         tracked: Vec<String>,
     },
+    /// Joint-space motions that end in different configurations: from rest to rest no two of at least three
+    /// motions end within the goal radius of each other, or the windows' demonstrations end farther than
+    /// it from their mean.
+    #[error("the demonstrations end in different configurations: {detail}; end points (rad): {}; a model reaches one goal configuration, so record reaches that end together (or raise --goal-radius)", .ends.join("; "))]
+    EndsApart {
+        /// How they are apart.
+        detail: String,
+        /// The end points, each as its coordinates.
+        ends: Vec<String>,
+    },
     /// No demonstration is left: every segment was dropped (fragments, twitches, away from the goal, ...)
     /// or the joint never moved; the summary says which.
     #[error("no demonstration left after filtering: {0}")]

@@ -271,6 +271,9 @@ fn demonstrations<const D: usize>(
         }));
     }
     let goal = Goal::of(&smoothed, &cuts, segmentation, settings.goal_radius);
+    if shape.joint_space && !settings.keep_all {
+        goal.check_together(segmentation, settings.goal_radius, shape.stored)?;
+    }
     let kept = keep_at_goal(&smoothed, cuts, &goal, settings, shape.stored, &mut dropped);
     let (demos, summaries) = differentiate(&smoothed, &kept, shape);
     dropped.sort_by(|a, b| {
@@ -437,6 +440,52 @@ impl<const D: usize> Goal<D> {
             at_goal,
             spread,
         }
+    }
+}
+
+impl<const D: usize> Goal<D> {
+    /// The spread check of joint space: from rest to rest, a recording of at least three motions of which
+    /// no two end together has no goal (a single reach and its return stroke are two motions); windows
+    /// and episodes, all taken to end at the goal, must end within `radius` of their mean.
+    fn check_together(
+        &self,
+        segmentation: Segmentation,
+        radius: f64,
+        stored: Stored,
+    ) -> Result<(), PipelineError> {
+        let list = |ends: &[SVector<f64, D>]| -> Vec<String> {
+            let text = |e: &SVector<f64, D>| {
+                let c: Vec<String> = stored.coords(e).iter().map(|x| format!("{x:.3}")).collect();
+                c.join(" ")
+            };
+            ends.iter().map(text).collect()
+        };
+        let detail = if segmentation == Segmentation::RestToRest {
+            let together = self.at_goal.iter().filter(|&&g| g).count();
+            if together > 1 || self.ends.len() < 3 {
+                return Ok(());
+            }
+            let closest = (self.ends.iter().enumerate())
+                .flat_map(|(i, a)| self.ends[i + 1..].iter().map(move |b| (a - b).norm()))
+                .fold(f64::INFINITY, f64::min);
+            format!(
+                "of the {} motions no two end within --goal-radius {radius} rad of each other (the closest two end {closest:.3} rad apart)",
+                self.ends.len()
+            )
+        } else {
+            if self.spread.max <= radius {
+                return Ok(());
+            }
+            format!(
+                "the {} demonstrations end up to {:.3} rad from their mean configuration, more than --goal-radius {radius} rad",
+                self.ends.len(),
+                self.spread.max
+            )
+        };
+        Err(PipelineError::EndsApart {
+            detail,
+            ends: list(&self.ends),
+        })
     }
 }
 

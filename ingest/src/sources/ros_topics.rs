@@ -490,17 +490,10 @@ impl<S: SampleStore> TopicCollector<S> {
             });
         let kind = MessageKind::of(type_name);
         if self.wanted.is_joint_state(topic) {
-            if kind != Some(MessageKind::JointState) {
-                return Err(SourceError::Unsupported {
-                    path: path.into(),
-                    detail: format!(
-                        "topic {topic} has type {type_name}, not sensor_msgs/JointState; --joint-state reads {}",
-                        JOINT_STATE_TYPES.join(" or ")
-                    ),
-                });
-            }
-            self.joint_state_found = true;
-            return Ok(kind);
+            // Refused once every topic is known ([`Self::finish_joint_states`]), naming those that are
+            // joint states.
+            self.joint_state_found = kind == Some(MessageKind::JointState);
+            return Ok(kind.filter(|_| self.joint_state_found));
         }
         let Some(wanted) = self.wanted.topic.as_ref().filter(|w| w.matches(topic)) else {
             return Ok(self.wanted.kind(topic, type_name));
@@ -613,6 +606,22 @@ impl<S: SampleStore> TopicCollector<S> {
             detail: "no joint-state topic was asked for".into(),
         })?;
         let topics = self.topics_with_joints();
+        let asked = (topics.iter()).find(|(t, _)| self.wanted.is_joint_state(t));
+        if let (Some((topic, info)), false) = (asked, self.joint_state_found) {
+            let joint_states: Vec<&str> = (topics.iter())
+                .filter(|(_, i)| MessageKind::of(&i.type_name) == Some(MessageKind::JointState))
+                .map(|(t, _)| t.as_str())
+                .collect();
+            return Err(SourceError::Unsupported {
+                path: path.into(),
+                detail: format!(
+                    "topic {topic} has type {}, not sensor_msgs/JointState (--joint-state reads {}); joint-state topics in the file: {}",
+                    info.type_name,
+                    JOINT_STATE_TYPES.join(" or "),
+                    if joint_states.is_empty() { "none".to_owned() } else { joint_states.join(", ") }
+                ),
+            });
+        }
         if !self.joint_state_found {
             return Err(SourceError::NoSuchTopic {
                 path: path.into(),

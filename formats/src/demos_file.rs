@@ -336,7 +336,10 @@ fn joint_demos_from(
     }
     file.for_each_message(|topic, _, data| {
         if let Some((k, "joint_state")) = topics::parse_demo_topic(topic) {
-            messages.entry(k).or_default().push(file.decode(topic, data)?);
+            messages
+                .entry(k)
+                .or_default()
+                .push(file.decode(topic, data)?);
         }
         Ok(())
     })?;
@@ -435,7 +438,9 @@ mod tests {
     fn joint_space_demonstrations_are_joint_states_with_names_and_read_back() {
         use crate::space::{Joint, JointUnit};
         let dir = tempfile::tempdir().unwrap();
-        let names = ["right_s0", "right_s1", "right_e0", "right_e1", "right_w0", "right_w1", "right_w2"];
+        let names = [
+            "right_s0", "right_s1", "right_e0", "right_e1", "right_w0", "right_w1", "right_w2",
+        ];
         let demo = |offset: f64| Demonstration {
             frame_id: String::new(),
             dim: 7,
@@ -443,7 +448,9 @@ mod tests {
             positions: (0..4)
                 .map(|i| crate::point::padded(&[offset, 0.1 * i as f64, -1.0, 2.0, 0.0, 0.5, 3.5]))
                 .collect(),
-            velocities: (0..4).map(|_| crate::point::padded(&[0.0, 10.0, 0.0, 0.0, 0.0, 0.0, 0.0])).collect(),
+            velocities: (0..4)
+                .map(|_| crate::point::padded(&[0.0, 10.0, 0.0, 0.0, 0.0, 0.0, 0.0]))
+                .collect(),
         };
         let demos = vec![demo(0.0), demo(0.25)];
         let mut record = crate::test_support::record("teach.bag", None, 2);
@@ -451,24 +458,35 @@ mod tests {
         record.space = StateSpace::Joints {
             joints: names
                 .iter()
-                .map(|n| Joint { name: (*n).into(), unit: JointUnit::Radian })
+                .map(|n| Joint {
+                    name: (*n).into(),
+                    unit: JointUnit::Radian,
+                })
                 .collect(),
         };
         let path = dir.path().join("joints.mcap");
         write(&path, &demos, &record);
         let file = McapFile::open(&path).unwrap();
         let topics: Vec<String> = file.topics().into_iter().map(|(t, _)| t).collect();
-        assert_eq!(topics, ["/cdsp/demos/0/joint_state", "/cdsp/demos/1/joint_state"]);
+        assert_eq!(
+            topics,
+            ["/cdsp/demos/0/joint_state", "/cdsp/demos/1/joint_state"]
+        );
         let set = read_demonstrations(&path).unwrap();
         assert_eq!(set.demos, demos);
         assert_eq!(set.record, record);
         // The record names the joints; a Cartesian record has no `space` key at all.
-        let map = file.metadata(topics::METADATA_INGEST, "cdsp-ingest").unwrap();
+        let map = file
+            .metadata(topics::METADATA_INGEST, "cdsp-ingest")
+            .unwrap();
         assert!(map["space"].contains("right_w2"), "{map:?}");
         let (cartesian, record) = sample();
         let plain = dir.path().join("plain.mcap");
         write(&plain, &cartesian, &record);
-        let map = McapFile::open(&plain).unwrap().metadata(topics::METADATA_INGEST, "cdsp-ingest").unwrap();
+        let map = McapFile::open(&plain)
+            .unwrap()
+            .metadata(topics::METADATA_INGEST, "cdsp-ingest")
+            .unwrap();
         assert!(!map.contains_key("space"));
     }
 

@@ -35,7 +35,10 @@ pub enum PipelineError {
         joint: String,
     },
     /// Fewer than 2 or more than [`formats::MAX_DIM`] joints are chosen.
-    #[error("{count} joints chosen; a joint-space state has 2 to {} joints", formats::MAX_DIM)]
+    #[error(
+        "{count} joints chosen; a joint-space state has 2 to {} joints",
+        formats::MAX_DIM
+    )]
     JointCount {
         /// How many were chosen.
         count: usize,

@@ -94,8 +94,20 @@ mod tests {
         // numpy.unwrap([3.0, -3.0, -2.9, 3.1, 0.2, 3.1415]) (computed by numpy; the NaN and the missing
         // reading below are skipped).
         let mut samples = track(&[3.0, -3.0, -2.9, 3.1, 0.2, 3.1415]);
-        samples.insert(2, TrackSample { stamp_ns: 9, position: None });
-        samples.insert(3, TrackSample { stamp_ns: 9, position: Some(formats::point::padded(&[f64::NAN, 0.5])) });
+        samples.insert(
+            2,
+            TrackSample {
+                stamp_ns: 9,
+                position: None,
+            },
+        );
+        samples.insert(
+            3,
+            TrackSample {
+                stamp_ns: 9,
+                position: Some(formats::point::padded(&[f64::NAN, 0.5])),
+            },
+        );
         unwrap(&mut samples, 0);
         let got: Vec<f64> = (samples.iter())
             .filter_map(|s| s.position.map(|p| p[0]))
@@ -106,6 +118,9 @@ mod tests {
         for (g, w) in got.iter().zip(&want) {
             assert!((g - w).abs() < 1e-12, "{got:?} vs {want:?}");
         }
-        assert!(samples.iter().filter_map(|s| s.position).all(|p| p[1] == 0.5));
+        assert!(samples
+            .iter()
+            .filter_map(|s| s.position)
+            .all(|p| p[1] == 0.5));
     }
 }

@@ -126,7 +126,12 @@ pub fn run_joints(
     space: &StateSpace,
 ) -> Result<Outcome, PipelineError> {
     let samples = joints::prepare(recording, space)?;
-    let origin_ns = recording.samples.iter().map(|s| s.stamp_ns).min().unwrap_or(0);
+    let origin_ns = recording
+        .samples
+        .iter()
+        .map(|s| s.stamp_ns)
+        .min()
+        .unwrap_or(0);
     let label = recording.topic.clone();
     let tracks = [Input {
         label: label.clone(),

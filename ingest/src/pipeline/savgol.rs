@@ -8,9 +8,9 @@
 //! degree `<= order` is therefore reproduced exactly everywhere, whatever the spacing. Each coordinate
 //! is fitted on its own (one right-hand side of the same least-squares problem), in any dimension `D`.
 
-use nalgebra::{DMatrix, SVector};
 #[cfg(test)]
 use nalgebra::Vector3;
+use nalgebra::{DMatrix, SVector};
 use rayon::prelude::*;
 
 pub use formats::ingest_record::settings::{SavitzkyGolay, MAX_ORDER};

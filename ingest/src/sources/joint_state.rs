@@ -10,8 +10,8 @@
 
 use super::ros_topics::effective_stamp;
 use crate::recording::{Format, JointRecording, TopicInfo, TrackSample};
-use std::collections::BTreeMap;
 use formats::Point;
+use std::collections::BTreeMap;
 
 /// The type names a joint-state topic may have (ROS 1, ROS 2 spelling).
 pub const JOINT_STATE_TYPES: [&str; 2] = ["sensor_msgs/JointState", "sensor_msgs/msg/JointState"];
@@ -193,7 +193,10 @@ mod tests {
     #[test]
     fn pieces_absorbed_in_order_give_what_one_picker_gives() {
         let chosen = baxter_arm("right");
-        let names: Vec<String> = baxter_arm("left").into_iter().chain(chosen.clone()).collect();
+        let names: Vec<String> = baxter_arm("left")
+            .into_iter()
+            .chain(chosen.clone())
+            .collect();
         let names: Vec<&str> = names.iter().map(String::as_str).collect();
         let messages: Vec<JointStateMessage> = (0..20)
             .map(|i| {
@@ -214,7 +217,8 @@ mod tests {
                 piece.iter().for_each(|m| p.push(0, m));
                 joined.absorb(p);
             }
-            let recording = |p: JointPicker| p.into_recording(Format::Ros1Bag, BTreeMap::new(), "t");
+            let recording =
+                |p: JointPicker| p.into_recording(Format::Ros1Bag, BTreeMap::new(), "t");
             assert_eq!(recording(joined), recording(whole.clone()));
         }
     }

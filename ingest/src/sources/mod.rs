@@ -14,9 +14,9 @@ pub mod rosbag2;
 pub mod tf;
 
 use crate::recording::{JointRecording, Recording, SampleStore};
-use joint_state::JointStateRequest;
 /// The formats cdsp reads: what [`detect`] finds is what the readers write into the provenance.
 pub use formats::Format;
+use joint_state::JointStateRequest;
 use std::path::{Path, PathBuf};
 use thiserror::Error;
 

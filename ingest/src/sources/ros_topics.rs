@@ -146,7 +146,8 @@ impl Wanted {
         if (self.topic.as_ref()).is_some_and(|w| w.matches(topic)) {
             return kind.filter(|_| !joint_state || self.joint_names);
         }
-        (joint_state && (self.joint_names || self.is_joint_state(topic))).then_some(MessageKind::JointState)
+        (joint_state && (self.joint_names || self.is_joint_state(topic)))
+            .then_some(MessageKind::JointState)
     }
 
     /// The joints to pick from the messages of joint-state topic `topic` (none: its names only).
@@ -601,10 +602,14 @@ impl<S: SampleStore> TopicCollector<S> {
         path: &Path,
         format: Format,
     ) -> Result<JointRecording, SourceError> {
-        let request = self.wanted.joint_state.clone().ok_or_else(|| SourceError::Unsupported {
-            path: path.into(),
-            detail: "no joint-state topic was asked for".into(),
-        })?;
+        let request = self
+            .wanted
+            .joint_state
+            .clone()
+            .ok_or_else(|| SourceError::Unsupported {
+                path: path.into(),
+                detail: "no joint-state topic was asked for".into(),
+            })?;
         let topics = self.topics_with_joints();
         let asked = (topics.iter()).find(|(t, _)| self.wanted.is_joint_state(t));
         if let (Some((topic, info)), false) = (asked, self.joint_state_found) {
@@ -629,13 +634,12 @@ impl<S: SampleStore> TopicCollector<S> {
                 available: list_topics(&topics),
             });
         }
-        let (topic, picker) = match (self.joint_states.iter())
-            .position(|(t, _)| self.wanted.is_joint_state(t))
-        {
-            Some(at) => self.joint_states.swap_remove(at),
-            // The topic is declared but carries no message.
-            None => (request.topic.clone(), JointPicker::new(&request.joints)),
-        };
+        let (topic, picker) =
+            match (self.joint_states.iter()).position(|(t, _)| self.wanted.is_joint_state(t)) {
+                Some(at) => self.joint_states.swap_remove(at),
+                // The topic is declared but carries no message.
+                None => (request.topic.clone(), JointPicker::new(&request.joints)),
+            };
         Ok(picker.into_recording(format, topics, &topic))
     }
 
@@ -644,10 +648,12 @@ impl<S: SampleStore> TopicCollector<S> {
     /// topics, and the joint names of its joint-state topics, are what is listed.
     pub fn finish(mut self, path: &Path, format: Format) -> Result<Recording<S>, SourceError> {
         let topics = self.topics_with_joints();
-        let wanted = (self.wanted.topic.clone()).unwrap_or_else(|| WantedTopic(DEFAULT_TOPIC.into()));
+        let wanted =
+            (self.wanted.topic.clone()).unwrap_or_else(|| WantedTopic(DEFAULT_TOPIC.into()));
         let Some(kind) = self.kind else {
             let joint_states = |(t, info): (&String, &TopicInfo)| {
-                wanted.matches(t) && MessageKind::of(&info.type_name) == Some(MessageKind::JointState)
+                wanted.matches(t)
+                    && MessageKind::of(&info.type_name) == Some(MessageKind::JointState)
             };
             if self.wanted.joint_names
                 && (wanted.0 == DEFAULT_TOPIC || topics.iter().any(joint_states))

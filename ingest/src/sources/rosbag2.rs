@@ -41,8 +41,7 @@ pub fn open_mcap_joint_states(
     path: &Path,
     options: &SourceOptions,
 ) -> Result<JointRecording, SourceError> {
-    collect_mcap::<Vec<TrackSample>>(path, options)?
-        .finish_joint_states(path, Format::Rosbag2Mcap)
+    collect_mcap::<Vec<TrackSample>>(path, options)?.finish_joint_states(path, Format::Rosbag2Mcap)
 }
 
 /// Reads the joint states `options` ask for ([`SourceOptions::joint_state`]) from a rosbag2 sqlite3 bag.
@@ -200,9 +199,11 @@ fn collect_sqlite<S: SampleStore>(
                 path: file_path.clone(),
                 detail: format!("message on {topic} has a negative timestamp {timestamp}"),
             })?;
-            decode(&mut collector, kind, &topic, bag_ns, data).map_err(|e| SourceError::Corrupt {
-                path: file_path.clone(),
-                detail: format!("message on {topic} at timestamp {timestamp} ns: {e}"),
+            decode(&mut collector, kind, &topic, bag_ns, data).map_err(|e| {
+                SourceError::Corrupt {
+                    path: file_path.clone(),
+                    detail: format!("message on {topic} at timestamp {timestamp} ns: {e}"),
+                }
             })?;
         }
     }

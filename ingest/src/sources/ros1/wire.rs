@@ -246,8 +246,12 @@ pub fn joint_state(data: &[u8]) -> Result<JointStateMessage<'_>, WireError> {
         .map(|_| r.name(&mut Borrowed, Field::Header, "name"))
         .collect::<Result<Vec<&str>, _>>()?;
     let positions = r.f64_array("position")?;
-    let _velocity = r.count(8, "velocity count").and_then(|n| r.take(8 * n, "velocity"))?;
-    let _effort = r.count(8, "effort count").and_then(|n| r.take(8 * n, "effort"))?;
+    let _velocity = r
+        .count(8, "velocity count")
+        .and_then(|n| r.take(8 * n, "velocity"))?;
+    let _effort = r
+        .count(8, "effort count")
+        .and_then(|n| r.take(8 * n, "effort"))?;
     r.finish().map(|()| JointStateMessage {
         stamp_ns,
         frame,

@@ -136,6 +136,54 @@ const CASES: &[C] = &[
         ],
         "--list",
     ),
+    C::accepted(
+        "",
+        "joint_state",
+        &[
+            "a.bag",
+            "-o",
+            "d.mcap",
+            "--joint-state",
+            "/js",
+            "--arm",
+            "right",
+        ],
+    )
+    .refused_in(
+        &["a.bag", "-o", "d.mcap", "--joint-state", "/js"],
+        "--joints",
+    ),
+    C::accepted(
+        "",
+        "joints",
+        &[
+            "a.bag",
+            "-o",
+            "d.mcap",
+            "--joint-state",
+            "/js",
+            "--joints",
+            "a,b",
+        ],
+    )
+    .refused_in(
+        &["a.bag", "-o", "d.mcap", "--joints", "a,b"],
+        "--joint-state",
+    ),
+    C::accepted(
+        "",
+        "arm",
+        &[
+            "a.bag",
+            "-o",
+            "d.mcap",
+            "--joint-state",
+            "/js",
+            "--arm",
+            "left",
+        ],
+    )
+    .refused_in(&["a.bag", "-o", "d.mcap", "--arm", "left"], "--joint-state"),
     C::accepted("", "help", &["--help"]),
     C::accepted("", "version", &["--version"]),
 ];
@@ -162,4 +210,36 @@ fn values_no_recording_can_be_ingested_with_and_several_recordings_into_one_file
         let e = parse(argv).expect_err("refused");
         assert_eq!(e.exit_code(), 2, "{argv:?}: {e}");
     }
+}
+
+#[test]
+fn joint_states_need_their_joints_once_and_no_skeleton_options() {
+    let js = ["a.bag", "-o", "d.mcap", "--joint-state", "/js"];
+    for (extra, needle) in [
+        (&["--arm", "right", "--joints", "a,b"][..], "not both"),
+        (&["--joints", "a"][..], "1 joints given"),
+        (&["--joints", "a,b,c,d,e,f,g,h,i"][..], "9 joints given"),
+        (&["--joints", "a,b,a"][..], "joint a is given twice"),
+        (&["--joints", "a,,b"][..], "no name"),
+        (&["--arm", "right", "--skeleton"][..], "--skeleton"),
+        (&["--arm", "right", "--topic", "/tf"][..], "--topic"),
+        (&["--arm", "right", "--joint", "right_hand"][..], "--joint"),
+        (&["--arm", "right", "--rrd", "x.rrd"][..], "--rrd"),
+    ] {
+        let argv: Vec<&str> = js.iter().chain(extra).copied().collect();
+        let err = parse(&argv)
+            .err()
+            .unwrap_or_else(|| panic!("{argv:?} accepted"));
+        assert!(err.to_string().contains(needle), "{argv:?}: {err}");
+        assert_eq!(err.exit_code(), 2, "{argv:?}");
+    }
+    let cli = parse(&[&js[..], &["--arm", "right"]].concat()).unwrap();
+    let request = cli.source_options().joint_state.unwrap();
+    assert_eq!(request.joints[0], "right_s0");
+    assert_eq!(request.joints.len(), 7);
+    let cli = parse(&[&js[..], &["--joints", "j2, j1"]].concat()).unwrap();
+    assert_eq!(
+        cli.source_options().joint_state.unwrap().joints,
+        ["j2", "j1"]
+    );
 }

@@ -578,6 +578,7 @@ fn summaries_gathered_while_reading_are_those_of_the_samples() {
                 let options = SourceOptions {
                     topic: (topic != "/tf").then(|| topic.clone()),
                     only_joint: only_joint.map(str::to_owned),
+                    ..SourceOptions::default()
                 };
                 let what = format!("{name} {topic} {only_joint:?}");
                 let full = sources::open(&path, &options).unwrap_or_else(|e| panic!("{what}: {e}"));

@@ -193,8 +193,8 @@ fn reruns_are_byte_identical_and_python_mcap_reads_every_record() {
             .zip(&velocities)
             .zip(demo.positions.iter().zip(&demo.velocities))
         {
-            assert_eq!(p, &[q.x, q.y, q.z]);
-            assert_eq!(v, &[w.x, w.y, w.z]);
+            assert_eq!(p, &[q[0], q[1], q[2]]);
+            assert_eq!(v, &[w[0], w[1], w[2]]);
         }
     }
     let record = &python["record"];
@@ -499,7 +499,7 @@ fn a_lasa_file_gives_its_seven_demonstrations_with_the_source_positions() {
         assert_eq!(demo.len(), pos.len());
         for (p, q) in demo.positions.iter().zip(pos) {
             assert!(
-                (p.x - q[0]).abs() < 1e-9 && (p.y - q[1]).abs() < 1e-9 && p.z == 0.0,
+                (p[0] - q[0]).abs() < 1e-9 && (p[1] - q[1]).abs() < 1e-9 && p[2] == 0.0,
                 "{p:?} vs {q:?}"
             );
         }

@@ -6,6 +6,7 @@ use ingest::pipeline::{
     self, DropReason, PipelineError, Segmentation, Settings, Smoothing, UserChoice, Window,
 };
 use ingest::{NaturalSegmentation, Recording, Track, TrackSample};
+use formats::point::xyz;
 use nalgebra::Vector3;
 use std::collections::BTreeMap;
 
@@ -223,10 +224,10 @@ fn reaches_are_kept_returns_dropped_and_a_dropout_mid_reach_loses_only_that_reac
             "end {end} vs {}",
             stroke.t0 + stroke.d
         );
-        assert!((demo.end().unwrap() - session.goal).norm() < 0.01);
-        assert!((demo.start().unwrap() - stroke.a).norm() < 0.03);
+        assert!((xyz(&demo.end().unwrap()) - session.goal).norm() < 0.01);
+        assert!((xyz(&demo.start().unwrap()) - stroke.a).norm() < 0.03);
     }
-    assert!((Vector3::from(r.goal) - session.goal).norm() < 0.01);
+    assert!((Vector3::from_column_slice(&r.goal) - session.goal).norm() < 0.01);
     assert!(r.spread.max < 0.01 && r.spread.count == 2);
 
     // The returns are dropped as away from the goal, the broken reach as cut by the gap.
@@ -275,7 +276,7 @@ fn velocities_match_the_analytic_motion_on_jittered_stamps() {
     let mut worst: f64 = 0.0;
     for demo in &out.demos {
         for (&t, v) in demo.stamps_ns.iter().zip(&demo.velocities) {
-            worst = worst.max((v - session.velocity(secs(t))).norm());
+            worst = worst.max((xyz(v) - session.velocity(secs(t))).norm());
         }
     }
     // Peak speed is about 1 m/s; the fit and the differences keep the error at a few mm/s.
@@ -421,7 +422,7 @@ fn one_demonstration_per_episode_in_source_units() {
             demo.positions
                 .iter()
                 .chain(&demo.velocities)
-                .all(|p| p.z == 0.0),
+                .all(|p| p[2] == 0.0),
             "2-D data stays planar"
         );
         assert!(demo.end().unwrap().norm() < 1e-9);
@@ -506,7 +507,8 @@ fn a_recording_of_rest_only_has_nothing_to_learn() {
         err,
         PipelineError::NothingLeft(pipeline::Dropped {
             segments: Vec::new(),
-            move_speed: 0.2
+            move_speed: 0.2,
+            joint_space: false,
         })
     );
     assert_eq!(

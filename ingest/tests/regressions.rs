@@ -4,7 +4,6 @@ use contract::{AtomicOutput, Ros2McapWriter};
 use ingest::{
     read_demonstrations, write_demos, Demonstration, DemosFileError, IngestRecord, SourceRef,
 };
-use nalgebra::Vector3;
 
 /// A demos.mcap whose demonstration 1 has its two channels but no messages (made by rewriting a real
 /// demos file without them) was read as an empty demonstration; `cdsp-learn eval` then panicked
@@ -18,9 +17,9 @@ fn a_demonstration_without_samples_is_refused() {
             .map(|i| 1_000_000_000 + i * 33_333_333)
             .collect(),
         positions: (0..samples)
-            .map(|i| Vector3::new(i as f64, 0.5, -0.25))
+            .map(|i| formats::point::padded(&[i as f64, 0.5, -0.25]))
             .collect(),
-        velocities: (0..samples).map(|_| Vector3::new(30.0, 0.0, 0.0)).collect(),
+        velocities: (0..samples).map(|_| formats::point::padded(&[30.0, 0.0, 0.0])).collect(),
     };
     let record = IngestRecord {
         sources: vec![SourceRef {

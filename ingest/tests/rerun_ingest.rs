@@ -91,7 +91,7 @@ fn pt(v: &Value) -> [f64; 3] {
     ]
 }
 
-fn close(a: [f64; 3], b: &Vector3<f64>) -> bool {
+fn close(a: [f64; 3], b: &formats::Point) -> bool {
     (0..3).all(|i| (a[i] - b[i]).abs() <= 1e-6 * (1.0 + b[i].abs()))
 }
 
@@ -179,7 +179,7 @@ fn ingest_recording_reads_back() {
     assert_eq!(sel.len(), tracked.len());
     for (row, (stamp, p)) in sel.iter().zip(&tracked) {
         assert_eq!(row["times"]["sample_time"], secs_ns(*stamp));
-        assert!(close(pt(&row["components"]["Points3D:positions"][0]), p));
+        assert!(close(pt(&row["components"]["Points3D:positions"][0]), &formats::point::from_xyz(*p)));
     }
 
     // Gaps and segment boundaries.

@@ -104,7 +104,7 @@ mod tests {
 
     #[test]
     fn short_series() {
-        assert!(central_differences(&[], &[]).is_empty());
+        assert!(central_differences::<3>(&[], &[]).is_empty());
         assert_eq!(
             central_differences(&[1.0], &[Vector3::x()]),
             vec![Vector3::zeros()]

@@ -304,7 +304,7 @@ fn without_smoothing_positions_are_the_source_samples() {
         .collect();
     for demo in &out.demos {
         for (t, p) in demo.stamps_ns.iter().zip(&demo.positions) {
-            assert_eq!(by_stamp[t], *p);
+            assert_eq!(by_stamp[t], xyz(p));
         }
     }
 }

@@ -97,7 +97,7 @@ pub struct Cli {
     /// Read joint states (sensor_msgs/JointState) from this topic instead of a skeleton: kinesthetic
     /// demonstrations in joint space, of the joints chosen with --joints or --arm. Messages that lack a
     /// chosen joint (Baxter's gripper messages on /robot/joint_states) are no sample; revolute joints are
-    /// unwrapped (a step of more than π between readings is a wrap); speeds (--rest-speed, --move-speed) are
+    /// unwrapped (a step of more than π between readings is a wrap); the speeds of --rest-speed and --move-speed are
     /// in rad/s and --goal-radius in rad.
     #[arg(long, value_name = "TOPIC")]
     pub joint_state: Option<String>,

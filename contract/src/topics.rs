@@ -8,9 +8,20 @@ pub fn demo_position(k: usize) -> String {
 pub fn demo_velocity(k: usize) -> String {
     format!("/cdsp/demos/{k}/velocity")
 }
+/// Joint-space demonstration `k` (`sensor_msgs/msg/JointState`): per sample the joints' names, positions
+/// and finite-difference velocities, in place of the position and velocity channels of Cartesian
+/// demonstrations.
+pub fn demo_joint_state(k: usize) -> String {
+    format!("/cdsp/demos/{k}/joint_state")
+}
 /// Generated positions of rollout `k` (`geometry_msgs/msg/PointStamped`).
 pub fn rollout_position(k: usize) -> String {
     format!("/cdsp/rollouts/{k}/position")
+}
+/// Generated joint states of rollout `k` of a joint-space model (`sensor_msgs/msg/JointState`: the joints'
+/// names, positions and the field's velocities), in place of its position channel.
+pub fn rollout_joint_state(k: usize) -> String {
+    format!("/cdsp/rollouts/{k}/joint_state")
 }
 /// The generated path of a robot arm (`left` or `right`) mapped into the base frame: the IK targets
 /// (`geometry_msgs/msg/PointStamped`).
@@ -26,6 +37,11 @@ pub fn robot_gripper(arm: &str) -> String {
 pub fn parse_rollout_topic(topic: &str) -> Option<usize> {
     let rest = topic.strip_prefix("/cdsp/rollouts/")?;
     rest.strip_suffix("/position")?.parse().ok()
+}
+/// Parses `/cdsp/rollouts/<k>/joint_state` into `k`.
+pub fn parse_rollout_joint_state_topic(topic: &str) -> Option<usize> {
+    let rest = topic.strip_prefix("/cdsp/rollouts/")?;
+    rest.strip_suffix("/joint_state")?.parse().ok()
 }
 /// Parses `/cdsp/demos/<k>/<what>` into `(k, what)`.
 pub fn parse_demo_topic(topic: &str) -> Option<(usize, &str)> {
@@ -67,7 +83,14 @@ mod tests {
             super::parse_demo_topic(&super::demo_velocity(12)),
             Some((12, "velocity"))
         );
+        assert_eq!(
+            super::parse_demo_topic(&super::demo_joint_state(3)),
+            Some((3, "joint_state"))
+        );
         assert_eq!(super::parse_demo_topic("/cdsp/demos/x/position"), None);
         assert_eq!(super::parse_demo_topic("/tf"), None);
+        let joint_state = super::rollout_joint_state(4);
+        assert_eq!(super::parse_rollout_joint_state_topic(&joint_state), Some(4));
+        assert_eq!(super::parse_rollout_topic(&joint_state), None);
     }
 }

@@ -125,6 +125,7 @@ fn rollouts(_c: &mut Criterion) {
         field: &m as &dyn GoalField,
         demos: Vec::new(),
         frame_id: "world".into(),
+        space: formats::StateSpace::Cartesian,
         scene: None,
         settings,
         source: FieldSource {

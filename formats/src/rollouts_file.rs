@@ -1,5 +1,7 @@
 //! Reading `rollouts.mcap` (written by `cdsp-replay`, `replay::mcap_sink`; `docs/contract.md`): every
-//! rollout's positions and events with its row of the `cdsp.replay` record.
+//! rollout's positions and events with its row of the `cdsp.replay` record. A Cartesian model's rollouts are
+//! `geometry_msgs/PointStamped` on `/cdsp/rollouts/<k>/position`; a joint-space model's are
+//! `sensor_msgs/JointState` on `/cdsp/rollouts/<k>/joint_state`, read back with their joint names and velocities.
 //!
 //! Below the stages with the other file formats (the Python package reads rollouts with it). The record's
 //! part that every reader of rollouts needs — dimension, frame and the table of rollouts — is
@@ -32,7 +34,7 @@
 //!     samples: 3,
 //! };
 //! let row = RolloutRow { rollout: 0, label: "start 0".into(), arm: None, start: vec![0.5, 0.0], goal: vec![0.0, 0.0], report };
-//! let table = RolloutTable { dim: 2, frame_id: "world".into(), rollouts: vec![row] };
+//! let table = RolloutTable { dim: 2, frame_id: "world".into(), space: Default::default(), rollouts: vec![row] };
 //! w.metadata(topics::METADATA_REPLAY, formats::record::to_map(&table)?)?;
 //! w.finish()?;
 //!
@@ -43,13 +45,15 @@
 //! assert_eq!(r.label, "start 0");
 //! assert_eq!(r.row.as_ref().map(|row| row.report.end), Some(EndReason::Converged));
 //! assert_eq!(r.stamps_ns, [0, 10_000_000, 20_000_000]);
-//! assert_eq!(r.positions.last(), Some(&[0.125, 0.0, 0.0]));
+//! assert_eq!(r.positions.last().map(|p| &p[..3]), Some(&[0.125, 0.0, 0.0][..]));
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
 use crate::record;
+use crate::space::StateSpace;
 use contract::msgs::cdsp::ReplayEvent;
-use contract::msgs::PointStamped;
+use crate::dim::MAX_DIM;
+use contract::msgs::{JointState, PointStamped};
 use contract::{topics, McapFile, ReadError};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -60,10 +64,13 @@ use thiserror::Error;
 /// `rollouts` of the record).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct RolloutTable {
-    /// The model's dimension, 2 or 3.
+    /// The model's dimension (2 to 8).
     pub dim: usize,
     /// The coordinate frame of the positions.
     pub frame_id: String,
+    /// What the coordinates are (the model's): omitted for Cartesian models, so their records keep their bytes.
+    #[serde(default, skip_serializing_if = "StateSpace::is_cartesian")]
+    pub space: StateSpace,
     /// One row per rollout, in rollout order.
     pub rollouts: Vec<RolloutRow>,
 }
@@ -162,8 +169,21 @@ pub enum RolloutsFileError {
         /// What is wrong with it.
         detail: String,
     },
+    /// A joint-state rollout's message does not hold `dim` positions, or names other joints than the
+    /// rollout's first message.
+    #[error("{path}: rollout {k}, message {index}: {detail}")]
+    BadJointState {
+        /// The file.
+        path: PathBuf,
+        /// The rollout.
+        k: usize,
+        /// The message's index in the rollout, in stamp order.
+        index: usize,
+        /// What is wrong with it.
+        detail: String,
+    },
     /// The file has no rollout channels.
-    #[error("{path} holds no rollouts (no /cdsp/rollouts/<k>/position topics)")]
+    #[error("{path} holds no rollouts (no /cdsp/rollouts/<k>/position or /cdsp/rollouts/<k>/joint_state topics)")]
     Empty {
         /// The file.
         path: PathBuf,
@@ -178,7 +198,8 @@ pub enum RolloutsFileError {
     },
 }
 
-/// One rollout as stored: the samples of `/cdsp/rollouts/<k>/position` and its row of the record.
+/// One rollout as stored: the samples of `/cdsp/rollouts/<k>/position` (or `.../joint_state`) and its row of
+/// the record.
 #[derive(Debug, Clone, PartialEq)]
 pub struct StoredRollout {
     /// The `k` of the topic.
@@ -187,8 +208,13 @@ pub struct StoredRollout {
     pub label: String,
     /// Stamps in nanoseconds on the run's clock, ascending.
     pub stamps_ns: Vec<u64>,
-    /// Positions, unused coordinates 0.
-    pub positions: Vec<[f64; 3]>,
+    /// Positions (a joint-space rollout's joint positions), coordinates past the model's dimension 0.
+    pub positions: Vec<[f64; MAX_DIM]>,
+    /// A joint-space rollout's joint velocities at each sample (the field's), coordinates past the model's
+    /// dimension 0; empty for Cartesian rollouts, whose file stores positions only.
+    pub velocities: Vec<[f64; MAX_DIM]>,
+    /// A joint-space rollout's joint names (the model's), empty for Cartesian rollouts.
+    pub joint_names: Vec<String>,
     /// The events of this rollout (perturbations, dwells), in file order.
     pub events: Vec<ReplayEvent>,
     /// The row of the record's `rollouts` table (start, goal, report), `None` when absent.
@@ -198,10 +224,12 @@ pub struct StoredRollout {
 /// A whole rollouts file.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RolloutsFile {
-    /// 2 for planar models, 3 otherwise (checked to be one of them).
+    /// 2 for planar models, 3 for positions, the number of joints in joint space (checked to be 2 to 8).
     pub dim: usize,
     /// The frame of every position.
     pub frame_id: String,
+    /// What the coordinates are: Cartesian, or the joints of a joint-space model.
+    pub space: StateSpace,
     /// Ordered by `k`.
     pub rollouts: Vec<StoredRollout>,
 }
@@ -219,14 +247,19 @@ pub fn read_rollouts(path: &Path) -> Result<RolloutsFile, RolloutsFileError> {
     let RolloutTable {
         dim,
         frame_id,
+        space,
         rollouts: rows,
     } = table;
     crate::dim::Dim::try_from(dim).map_err(|e| bad(e.to_string()))?;
 
-    let mut samples: BTreeMap<usize, Vec<PointStamped>> = BTreeMap::new();
+    // Every rollout is one kind of channel: positions (Cartesian) or joint states (joint space).
+    let mut samples: BTreeMap<usize, Vec<Sample>> = BTreeMap::new();
     for topic in file.topics().keys() {
         if let Some(k) = topics::parse_rollout_topic(topic) {
             file.expect_type::<PointStamped>(topic)?;
+            samples.insert(k, Vec::new());
+        } else if let Some(k) = topics::parse_rollout_joint_state_topic(topic) {
+            file.expect_type::<JointState>(topic)?;
             samples.insert(k, Vec::new());
         }
     }
@@ -240,10 +273,11 @@ pub fn read_rollouts(path: &Path) -> Result<RolloutsFile, RolloutsFileError> {
     let mut events: BTreeMap<usize, Vec<ReplayEvent>> = BTreeMap::new();
     file.for_each_message(|topic, _, data| {
         if let Some(k) = topics::parse_rollout_topic(topic) {
-            samples
-                .entry(k)
-                .or_default()
-                .push(file.decode(topic, data)?);
+            let m: PointStamped = file.decode(topic, data)?;
+            samples.entry(k).or_default().push(Sample::Point(m));
+        } else if let Some(k) = topics::parse_rollout_joint_state_topic(topic) {
+            let m: JointState = file.decode(topic, data)?;
+            samples.entry(k).or_default().push(Sample::Joints(m));
         } else if has_events && topic == topics::EVENTS {
             let e: ReplayEvent = file.decode(topic, data)?;
             events.entry(e.rollout as usize).or_default().push(e);
@@ -260,16 +294,56 @@ pub fn read_rollouts(path: &Path) -> Result<RolloutsFile, RolloutsFileError> {
             });
         }
         // A perturbation repeats its stamp (the jump happens at no time): a stable sort keeps file order.
-        points.sort_by_key(|m| m.header.stamp.nanos().unwrap_or(0));
+        points.sort_by_key(|m| m.stamp_ns());
         let row = rows.iter().find(|r| r.rollout == k).cloned();
+        let stamps_ns = points.iter().map(Sample::stamp_ns).collect();
+        let (mut positions, mut velocities) = (Vec::new(), Vec::new());
+        let mut joint_names: Vec<String> = Vec::new();
+        for (index, sample) in points.iter().enumerate() {
+            match sample {
+                Sample::Point(m) => positions.push(padded(&m.point)),
+                Sample::Joints(m) => {
+                    let bad = |detail: String| RolloutsFileError::BadJointState {
+                        path: path.into(),
+                        k,
+                        index,
+                        detail,
+                    };
+                    if index == 0 {
+                        joint_names = m.name.clone();
+                    } else if m.name != joint_names {
+                        return Err(bad(format!(
+                            "names joints {:?}, the rollout's first message {:?}",
+                            m.name, joint_names
+                        )));
+                    }
+                    if m.position.len() != dim || m.name.len() != dim {
+                        return Err(bad(format!(
+                            "has {} names and {} positions, the model is {dim}-D",
+                            m.name.len(),
+                            m.position.len()
+                        )));
+                    }
+                    if !m.velocity.is_empty() && m.velocity.len() != dim {
+                        return Err(bad(format!(
+                            "has {} velocities, the model is {dim}-D",
+                            m.velocity.len()
+                        )));
+                    }
+                    positions.push(padded(&m.position));
+                    if !m.velocity.is_empty() {
+                        velocities.push(padded(&m.velocity));
+                    }
+                }
+            }
+        }
         rollouts.push(StoredRollout {
             index: k,
             label: row.as_ref().map(|r| r.label.clone()).unwrap_or_default(),
-            stamps_ns: points
-                .iter()
-                .map(|m| m.header.stamp.nanos().unwrap_or(0))
-                .collect(),
-            positions: points.iter().map(|m| m.point).collect(),
+            stamps_ns,
+            positions,
+            velocities,
+            joint_names,
             events: events.remove(&k).unwrap_or_default(),
             row,
         });
@@ -277,6 +351,32 @@ pub fn read_rollouts(path: &Path) -> Result<RolloutsFile, RolloutsFileError> {
     Ok(RolloutsFile {
         dim,
         frame_id,
+        space,
         rollouts,
     })
+}
+
+/// One message of a rollout's channel.
+enum Sample {
+    Point(PointStamped),
+    Joints(JointState),
+}
+
+impl Sample {
+    fn stamp_ns(&self) -> u64 {
+        let header = match self {
+            Sample::Point(m) => &m.header,
+            Sample::Joints(m) => &m.header,
+        };
+        header.stamp.nanos().unwrap_or(0)
+    }
+}
+
+/// `coords` padded with zeros to a state (at most `MAX_DIM` of them are kept; the callers check the count).
+fn padded(coords: &[f64]) -> [f64; MAX_DIM] {
+    let mut p = [0.0; MAX_DIM];
+    for (dst, src) in p.iter_mut().zip(coords) {
+        *dst = *src;
+    }
+    p
 }

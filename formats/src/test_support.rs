@@ -59,6 +59,7 @@ pub fn record(path: &str, user: Option<&str>, demos: usize) -> IngestRecord {
         user: user.map(Into::into),
         frame_id: "openni_depth_frame".into(),
         dim: 3,
+        space: crate::StateSpace::Cartesian,
         settings: IngestSettings {
             pipeline: Settings::defaults_for(3),
             topic: None,

@@ -56,6 +56,7 @@ fn main() {
         field: &field,
         demos: vec![],
         frame_id: "world".into(),
+        space: formats::StateSpace::Cartesian,
         scene: None,
         settings,
         source,

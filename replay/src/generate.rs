@@ -2,12 +2,13 @@
 //! perturbations, obstacles, integrator) becomes a [`Replay`] (rollouts with stamps and events,
 //! per-rollout reports and the summary).
 
+use crate::limits::LimitsReport;
 use crate::obstacles::{Avoiding, Scene};
 use crate::perturb::{kicks_for, PerturbSpec};
 use crate::report::{assess, RolloutReport, Summary};
 use crate::starts::{self, Aabb, StartSpec, StartsError};
 use crate::task::{Arm, Task};
-use formats::Demonstration;
+use formats::{Demonstration, StateSpace};
 use model::field::{GoalField, Towards, VectorField, MAX_DIM};
 use model::integrate::{integrate, Method, StepGuard, StopRule, Unguarded};
 use model::Certification;
@@ -155,6 +156,10 @@ pub struct Rollout {
     pub times_s: Vec<f64>,
     /// The position at each sample time.
     pub positions: Vec<[f64; MAX_DIM]>,
+    /// The velocity the integrated field gives at each sample (a joint-space rollout's joint velocities; the
+    /// field's, not a finite difference, so the goal's sample has exactly 0).
+    #[serde(skip)]
+    pub velocities: Vec<[f64; MAX_DIM]>,
     /// Perturbations and dwells, in sample order.
     pub events: Vec<Event>,
     /// How the rollout ended and how close it came to obstacles.
@@ -185,10 +190,13 @@ pub struct FieldSource {
 /// The generated result; sinks (MCAP, PNG, Rerun, robot joint states) only read it.
 #[derive(Debug, Clone, Serialize)]
 pub struct Replay {
-    /// The model's dimension (2 or 3).
+    /// The model's dimension (2 to 8).
     pub dim: usize,
     /// The coordinate frame of every position (the demonstrations').
     pub frame_id: String,
+    /// What the coordinates are: Cartesian positions, or the named joints of a joint-space model.
+    #[serde(skip)]
+    pub space: StateSpace,
     /// The settings it was generated with.
     pub settings: Settings,
     /// Where the field came from.
@@ -202,6 +210,9 @@ pub struct Replay {
     pub rollouts: Vec<Rollout>,
     /// Counts and extremes over all rollouts' reports.
     pub summary: Summary,
+    /// A joint-space replay's rollouts against the robot's joint limits (`None` when no robot's limits apply:
+    /// Cartesian models, or joints of no known robot).
+    pub limits: Option<LimitsReport>,
 }
 
 impl Replay {
@@ -225,6 +236,8 @@ pub struct Request<'a> {
     pub demos: Vec<Demonstration>,
     /// The coordinate frame of the positions.
     pub frame_id: String,
+    /// What the coordinates are (the model's demonstrations' space).
+    pub space: StateSpace,
     /// Obstacles to avoid, if any.
     pub scene: Option<Scene>,
     /// Every setting of the run.
@@ -244,6 +257,18 @@ fn to_point(v: &[f64], dim: usize, what: &str) -> Result<[f64; MAX_DIM], Generat
     let mut p = [0.0; MAX_DIM];
     p[..dim].copy_from_slice(v);
     Ok(p)
+}
+
+/// The velocity `field` gives at each of `positions`.
+fn velocities(field: &dyn VectorField, positions: &[[f64; MAX_DIM]]) -> Vec<[f64; MAX_DIM]> {
+    let dim = field.dim();
+    (positions.iter())
+        .map(|x| {
+            let mut v = [0.0; MAX_DIM];
+            field.eval(&x[..dim], &mut v[..dim]);
+            v
+        })
+        .collect()
 }
 
 struct Job {
@@ -367,6 +392,10 @@ impl Request<'_> {
             stop.goal_tolerance,
             obstacles,
         );
+        let velocities = match &self.scene {
+            Some(scene) => velocities(&Avoiding::new(&towards, scene), &path.positions),
+            None => velocities(&towards, &path.positions),
+        };
         let events = path
             .kicks
             .iter()
@@ -384,6 +413,7 @@ impl Request<'_> {
             t0_s: 0.0,
             times_s: path.times_s,
             positions: path.positions,
+            velocities,
             events,
             report,
         }
@@ -457,7 +487,9 @@ impl Request<'_> {
         Ok(Replay {
             dim,
             frame_id: self.frame_id,
+            space: self.space,
             summary,
+            limits: None,
             rollouts,
             demos: self.demos,
             scene: self.scene,
@@ -504,6 +536,7 @@ impl Request<'_> {
             if s.dwell_s > 0.0 {
                 r.times_s.push(end_t + s.dwell_s);
                 r.positions.push(end_x);
+                r.velocities.push([0.0; MAX_DIM]);
                 r.events.push(Event::Dwell {
                     sample: r.positions.len() - 1,
                     from_s: end_t,

@@ -6,6 +6,7 @@
 
 pub mod defaults;
 pub mod generate;
+pub mod limits;
 pub mod mcap_sink;
 pub mod obstacles;
 pub mod perturb;

@@ -1,12 +1,17 @@
 //! The MCAP sink (profile ros2, docs/contract.md): rollout positions per step, obstacles and goals as
 //! `visualization_msgs/msg/MarkerArray`, the demonstrations for comparison, an events channel and the
 //! `cdsp.replay` metadata record (model sha256, every setting, the summary table, the lineage).
+//!
+//! A joint-space model's rollouts and demonstrations are `sensor_msgs/msg/JointState` instead (the joints'
+//! names, positions and velocities: `/cdsp/rollouts/<k>/joint_state`, `/cdsp/demos/<k>/joint_state`), and it has
+//! no goal markers: its goals are configurations, which the record's rows hold.
 
 use crate::generate::{Event, Replay};
 use crate::obstacles::{Scene, Shape};
 use contract::msgs::cdsp::ReplayEvent;
 use contract::msgs::visualization::{marker_type, ColorRgba, Marker, MarkerArray};
-use contract::msgs::{Header, PointStamped, Pose};
+use contract::msgs::{Header, JointState, PointStamped, Pose};
+use formats::StateSpace;
 use contract::{topics, AtomicOutput, Ros2McapWriter, WriterError};
 use nalgebra::UnitQuaternion;
 use std::collections::BTreeMap;
@@ -155,6 +160,9 @@ pub fn write_channels<W: Write + Seek>(
     w: &mut Ros2McapWriter<W>,
     replay: &Replay,
 ) -> Result<(), SinkError> {
+    if let StateSpace::Joints { .. } = &replay.space {
+        return write_joint_channels(w, replay);
+    }
     let frame = replay.frame_id.as_str();
     if replay.scene.is_some() {
         w.declare::<MarkerArray>(topics::OBSTACLES)?;
@@ -219,6 +227,58 @@ pub fn write_channels<W: Write + Seek>(
         for e in &r.events {
             let (sample, m) = event_message(k, &r.label, e);
             w.write(EVENTS, r.stamp_ns(sample), &m)?;
+        }
+    }
+    Ok(())
+}
+
+/// A joint-space replay's channels: the demonstrations' and rollouts' joint states, and the events (a
+/// joint-space model has no obstacles; its goals are in the record).
+fn write_joint_channels<W: Write + Seek>(
+    w: &mut Ros2McapWriter<W>,
+    replay: &Replay,
+) -> Result<(), SinkError> {
+    let names: Vec<String> = (replay.space.joint_names().into_iter())
+        .map(String::from)
+        .collect();
+    let n = replay.dim;
+    for k in 0..replay.demos.len() {
+        w.declare::<JointState>(&topics::demo_joint_state(k))?;
+    }
+    for k in 0..replay.rollouts.len() {
+        w.declare::<JointState>(&topics::rollout_joint_state(k))?;
+    }
+    // One message refilled sample after sample: no allocation per message beyond the encoding.
+    let mut m = JointState {
+        header: Header::new(0, &replay.frame_id),
+        name: names,
+        position: vec![0.0; n],
+        velocity: vec![0.0; n],
+        effort: Vec::new(),
+    };
+    for (k, demo) in replay.demos.iter().enumerate() {
+        let topic = topics::demo_joint_state(k);
+        m.header.frame_id.clone_from(&demo.frame_id);
+        for ((&t, p), v) in demo.stamps_ns.iter().zip(&demo.positions).zip(&demo.velocities) {
+            m.header.stamp = contract::msgs::Time::from_nanos(t);
+            m.position.copy_from_slice(&p.as_slice()[..n]);
+            m.velocity.copy_from_slice(&v.as_slice()[..n]);
+            w.write(&topic, t, &m)?;
+        }
+    }
+    m.header.frame_id.clone_from(&replay.frame_id);
+    for (k, r) in replay.rollouts.iter().enumerate() {
+        let topic = topics::rollout_joint_state(k);
+        for (i, (p, v)) in r.positions.iter().zip(&r.velocities).enumerate() {
+            let t = r.stamp_ns(i);
+            m.header.stamp = contract::msgs::Time::from_nanos(t);
+            m.position.copy_from_slice(&p[..n]);
+            m.velocity.copy_from_slice(&v[..n]);
+            w.write(&topic, t, &m)?;
+        }
+        for e in &r.events {
+            let (sample, event) = event_message(k, &r.label, e);
+            w.write(EVENTS, r.stamp_ns(sample), &event)?;
         }
     }
     Ok(())

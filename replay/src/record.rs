@@ -3,6 +3,7 @@
 //! `info`, [`RunSummary`] after a run).
 
 use crate::generate::{Replay, Settings};
+use crate::limits::LimitsReport;
 use crate::obstacles::Scene;
 use crate::report::Summary;
 use contract::{topics, McapFile, ReadError};
@@ -42,6 +43,9 @@ pub struct ReplayRecord {
     pub scene: Option<Scene>,
     /// Totals over the rollouts.
     pub summary: Summary,
+    /// A joint-space replay's rollouts against the robot's joint limits (absent when none were checked).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub joint_limits: Option<LimitsReport>,
 }
 
 impl ReplayRecord {
@@ -69,11 +73,13 @@ impl ReplayRecord {
             table: RolloutTable {
                 dim,
                 frame_id: replay.frame_id.clone(),
+                space: replay.space.clone(),
                 rollouts,
             },
             settings: replay.settings.clone(),
             scene: replay.scene.clone(),
             summary: replay.summary.clone(),
+            joint_limits: replay.limits.clone(),
         }
     }
 
@@ -228,7 +234,7 @@ impl RunSummary<'_> {
     /// The `--json` object: outputs, model, summary and lineage.
     pub fn json(&self) -> serde_json::Value {
         let path = |p: Option<&Path>| p.map(|p| p.display().to_string());
-        serde_json::json!({
+        let mut json = serde_json::json!({
             "outputs": { "mcap": path(self.mcap), "plot": path(self.plot), "joints_plot": path(self.joints_plot) },
             "model": {
                 "path": self.model_path.display().to_string(),
@@ -237,13 +243,21 @@ impl RunSummary<'_> {
             },
             "summary": self.replay.summary,
             "lineage": self.lineage(),
-        })
+        });
+        // Only joint-space replays are checked against joint limits; other summaries keep their keys.
+        if let Some(limits) = &self.replay.limits {
+            json["joint_limits"] = serde_json::json!(limits);
+        }
+        json
     }
 }
 
 impl fmt::Display for RunSummary<'_> {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         writeln!(f, "{}", self.replay.summary.line())?;
+        if let Some(limits) = &self.replay.limits {
+            writeln!(f, "{}", limits.line())?;
+        }
         write!(f, "lineage:\n{}", self.lineage())
     }
 }

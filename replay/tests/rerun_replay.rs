@@ -90,6 +90,7 @@ fn replay() -> Replay {
         field: &field,
         demos: vec![],
         frame_id: "world".into(),
+        space: formats::StateSpace::Cartesian,
         scene: Some(scene),
         settings,
         source,

@@ -67,6 +67,7 @@ fn a_stored_run_generated_again_from_its_record_gives_the_same_file() {
             field: &loaded.model,
             demos: loaded.demos.demos.clone(),
             frame_id: record.table.frame_id.clone(),
+            space: formats::StateSpace::Cartesian,
             scene: record.scene.clone(),
             settings: record.settings.clone(),
             source: FieldSource {

@@ -252,6 +252,7 @@ pub fn placeholder_ingest_record(joint: &str, frame_id: &str, dim: usize) -> for
         user: None,
         frame_id: frame_id.into(),
         dim,
+        space: formats::StateSpace::Cartesian,
         settings: formats::IngestSettings {
             pipeline: Settings::defaults_for(dim),
             topic: None,

@@ -10,6 +10,7 @@ pub use report::Report;
 pub use settings::Settings;
 
 use crate::source::SourceRef;
+use crate::space::StateSpace;
 use serde::{Deserialize, Serialize};
 
 /// The `cdsp.ingest` metadata record: provenance and every setting of the run.
@@ -27,8 +28,12 @@ pub struct IngestRecord {
     pub user: Option<String>,
     /// The frame of every position.
     pub frame_id: String,
-    /// 2 for planar benchmarks, 3 otherwise.
+    /// 2 for planar benchmarks, 3 for positions, the number of joints in joint space.
     pub dim: usize,
+    /// What the coordinates are: the joints' names and units in joint space. Omitted for Cartesian data, so
+    /// files of positions keep the bytes they always had (and a record without it is Cartesian).
+    #[serde(default, skip_serializing_if = "StateSpace::is_cartesian")]
+    pub space: StateSpace,
     /// Every option of the run.
     pub settings: IngestSettings,
     /// The report of the recording, or of each part of a merged file.

@@ -36,6 +36,7 @@ pub fn request<'a>(
         field,
         demos: Vec::new(),
         frame_id: "world".into(),
+        space: formats::StateSpace::Cartesian,
         scene,
         settings,
         source: FieldSource {

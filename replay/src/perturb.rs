@@ -140,7 +140,7 @@ mod tests {
         let mut longest: f64 = 0.0;
         for k in 0..2000 {
             let kicks = kicks_for(&specs, 3, 1, k);
-            let len = |d: &[f64; 3]| d.iter().map(|x| x * x).sum::<f64>().sqrt();
+            let len = |d: &[f64]| d.iter().map(|x| x * x).sum::<f64>().sqrt();
             assert!(len(&kicks[0].delta) <= 1.0 + 1e-12 && len(&kicks[1].delta) <= 0.5 + 1e-12);
             longest = longest.max(len(&kicks[0].delta));
         }

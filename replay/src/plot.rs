@@ -1,5 +1,6 @@
 //! The PNG sink: demonstrations, rollouts, perturbation jumps, obstacles and goals, with the vector
-//! field's streamlines in 2-D, or three orthogonal views in 3-D. Text uses a font compiled into the
+//! field's streamlines in 2-D, or three orthogonal views in 3-D; a joint-space model's (any dimension) as one
+//! panel per joint, each coordinate against time. Text uses a font compiled into the
 //! binary (plotters' ab_glyph backend), so no system fonts are needed at run time.
 
 use crate::generate::{Event, Replay};
@@ -56,6 +57,8 @@ type Chart<'c, 'a> =
 pub const SIZE_2D: (u32, u32) = (1000, 900);
 /// Size of a 3-D model's picture (three views side by side) in pixels (width, height).
 pub const SIZE_3D: (u32, u32) = (1800, 700);
+/// Width of a joint-space model's picture, and the height of each joint's panel, in pixels.
+pub const JOINT_PANEL: (u32, u32) = (1400, 220);
 /// Streamline seeds per axis (2-D).
 const STREAM_SEEDS: usize = 18;
 
@@ -69,6 +72,9 @@ pub fn save(
     inputs: &[&Path],
 ) -> Result<(), PlotError> {
     register_font()?;
+    if !replay.space.is_cartesian() {
+        return save_joints(replay, path, inputs);
+    }
     let size = if replay.dim == 2 { SIZE_2D } else { SIZE_3D };
     let mut pixels = vec![0u8; (size.0 * size.1 * 3) as usize];
     {
@@ -85,6 +91,95 @@ pub fn save(
                 .zip([(0, 1), (0, 2), (1, 2)])
             {
                 draw_view(area, replay, axes, None)?;
+            }
+        }
+        root.present().map_err(draw_err)?;
+    }
+    write_png(&pixels, size, path, inputs)
+}
+
+/// A joint-space replay: per joint, the demonstrations (grey, on their own clock from 0) and the rollouts
+/// (coloured; red if not converged) against time, and each goal's value as a green line.
+fn save_joints(replay: &Replay, path: &Path, inputs: &[&Path]) -> Result<(), PlotError> {
+    let n = replay.dim;
+    let size = (JOINT_PANEL.0, 70 + JOINT_PANEL.1 * n as u32);
+    let names = replay.space.joint_names();
+    let units: Vec<&str> = (replay.space.joints().iter())
+        .map(|j| j.unit.symbol())
+        .collect();
+    let t_end = (replay.rollouts.iter())
+        .filter_map(|r| r.times_s.last().map(|t| r.t0_s + t))
+        .chain(replay.demos.iter().map(|d| d.times_s().last().copied().unwrap_or(0.0)))
+        .fold(1e-3, f64::max);
+    let goals = replay.goals();
+    let mut pixels = vec![0u8; (size.0 * size.1 * 3) as usize];
+    {
+        let root = BitMapBackend::with_buffer(&mut pixels, size).into_drawing_area();
+        root.fill(&WHITE).map_err(draw_err)?;
+        let (head, body) = root.split_vertically(70);
+        draw_header(&head, replay)?;
+        for (c, area) in body.split_evenly((n, 1)).iter().enumerate() {
+            let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+            let mut add = |v: f64| {
+                if v.is_finite() {
+                    (lo, hi) = (lo.min(v), hi.max(v));
+                }
+            };
+            replay.demos.iter().flat_map(|d| &d.positions).for_each(|p| add(p[c]));
+            (replay.rollouts.iter())
+                .filter(|r| r.report.end != model::integrate::EndReason::Diverged)
+                .flat_map(|r| &r.positions)
+                .for_each(|p| add(p[c]));
+            goals.iter().for_each(|g| add(g[c]));
+            if !lo.is_finite() {
+                (lo, hi) = (-1.0, 1.0);
+            }
+            let pad = 0.06 * (hi - lo).max(1e-6);
+            let name = names.get(c).copied().unwrap_or("?");
+            let unit = units.get(c).copied().unwrap_or("");
+            let mut chart = ChartBuilder::on(area)
+                .margin(8)
+                .x_label_area_size(if c + 1 == n { 30 } else { 16 })
+                .y_label_area_size(60)
+                .caption(format!("{name} ({unit})"), (FONT, 16))
+                .build_cartesian_2d(0.0..t_end, (lo - pad)..(hi + pad))
+                .map_err(draw_err)?;
+            chart
+                .configure_mesh()
+                .x_labels(10)
+                .y_labels(4)
+                .x_desc(if c + 1 == n { "time (s)" } else { "" })
+                .label_style((FONT, 12))
+                .light_line_style(RGBColor(238, 238, 238))
+                .draw()
+                .map_err(draw_err)?;
+            for d in &replay.demos {
+                let line = d.times_s().into_iter().zip(d.positions.iter().map(|p| p[c]));
+                chart
+                    .draw_series(LineSeries::new(line, RGBColor(150, 150, 150).stroke_width(2)))
+                    .map_err(draw_err)?;
+            }
+            for (k, r) in replay.rollouts.iter().enumerate() {
+                let color: RGBColor = if !r.report.converged {
+                    RGBColor(220, 30, 30)
+                } else {
+                    let (r, g, b) = Palette99::pick(k).to_rgba().rgb();
+                    RGBColor(r, g, b)
+                };
+                let line = (r.times_s.iter())
+                    .zip(&r.positions)
+                    .map(|(t, p)| (r.t0_s + t, p[c]));
+                chart
+                    .draw_series(LineSeries::new(line, color.stroke_width(1)))
+                    .map_err(draw_err)?;
+            }
+            for g in &goals {
+                chart
+                    .draw_series(LineSeries::new(
+                        [(0.0, g[c]), (t_end, g[c])],
+                        RGBColor(20, 150, 40).stroke_width(1),
+                    ))
+                    .map_err(draw_err)?;
             }
         }
         root.present().map_err(draw_err)?;

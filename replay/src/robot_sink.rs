@@ -17,6 +17,7 @@
 //! [`plot`], [`timing`] and `viewer`. This file holds the types they share.
 
 mod approach;
+pub mod joints;
 pub mod plot;
 mod setup;
 mod solve;
@@ -59,6 +60,37 @@ pub enum RobotError {
     NotThreeD {
         /// The model's dimension.
         dim: usize,
+    },
+    /// A joint-space model whose joints are not one of Baxter's arms.
+    #[error(
+        "the model's joints {joints:?} are not the 7 joints of one Baxter arm (left: {left:?}; right: {right:?})"
+    )]
+    NotArmJoints {
+        /// The model's joints.
+        joints: Vec<String>,
+        /// The left arm's joints.
+        left: Vec<String>,
+        /// The right arm's joints.
+        right: Vec<String>,
+    },
+    /// A rollout of a joint-space model is for the other arm than the model's joints (a task segment's arm,
+    /// or `--arm`).
+    #[error("rollout {label} is for the {asked} arm, but the model's joints are the {side} arm's")]
+    OtherArm {
+        /// The rollout's label.
+        label: String,
+        /// The arm asked for.
+        asked: Side,
+        /// The model's arm.
+        side: Side,
+    },
+    /// A joint-space rollout's stamps do not increase (a perturbation at no time), so no joint speed exists.
+    #[error("rollout {label}: {error}")]
+    Timing {
+        /// The rollout's label.
+        label: String,
+        /// What is wrong with its stamps.
+        error: IkError,
     },
     /// No rollout moves an arm the setup allows (e.g. `--arm right` with a task for the left arm only).
     #[error("nothing for the robot to do: the replay has no motion for the {arms} arm")]

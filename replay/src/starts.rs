@@ -408,13 +408,13 @@ mod tests {
     #[test]
     fn grid_covers_the_box_corners_and_random_is_seeded() {
         let b = Aabb {
-            min: [0.0, 0.0, 0.0],
-            max: [1.0, 2.0, 0.0],
+            min: [0.0; MAX_DIM],
+            max: [1.0, 2.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
         };
         let g = grid(&b, 2, &[2, 3]).unwrap();
         assert_eq!(g.len(), 6);
-        assert_eq!(g[0], [0.0, 0.0, 0.0]);
-        assert_eq!(g[5], [1.0, 2.0, 0.0]);
+        assert_eq!(g[0], [0.0; MAX_DIM]);
+        assert_eq!(g[5], b.max);
         assert_eq!(random(&b, 2, 10, 7), random(&b, 2, 10, 7));
         assert_ne!(random(&b, 2, 10, 7), random(&b, 2, 10, 8));
         assert!(random(&b, 2, 1000, 1).iter().all(|p| b.contains(&p[..2])));
@@ -427,7 +427,10 @@ mod tests {
         std::fs::write(&path, "# x,y\n1,2\n 3 , 4\n").unwrap();
         assert_eq!(
             from_csv(&path, 2).unwrap(),
-            vec![[1.0, 2.0, 0.0], [3.0, 4.0, 0.0]]
+            vec![
+                [1.0, 2.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+                [3.0, 4.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+            ]
         );
         std::fs::write(&path, "1,2\n3,x\n").unwrap();
         let e = from_csv(&path, 2).unwrap_err().to_string();

@@ -359,7 +359,7 @@ mod tests {
         assert_eq!(t.segments[0].line, 7);
         assert_eq!(t.segments[0].start, None);
         assert_eq!(t.segments[1].arm, Arm::Right);
-        assert_eq!(t.workspace.unwrap().max, [1.0, 1.0, 1.0]);
+        assert_eq!(t.workspace.unwrap().max[..3], [1.0, 1.0, 1.0]);
     }
 
     #[test]

@@ -27,6 +27,16 @@ pub const SUMMARY_ROWS: usize = 200;
 
 /// Logs a whole replay: scene, demonstrations, rollouts, perturbations and the summary.
 pub fn log_replay(rec: &RecordingStream, replay: &Replay) -> RecordingStreamResult<()> {
+    if !replay.space.is_cartesian() {
+        // Configurations have no place in the 3-D world: the demonstrations are logged per coordinate, and the
+        // arm (with the tip's path) by the robot sink's viewer.
+        log_world_frame(rec)?;
+        let origin = (replay.demos.iter().filter_map(|d| d.stamps_ns.first()).copied())
+            .min()
+            .unwrap_or(0);
+        viewer_blueprints::logging::log_demonstrations(rec, &replay.demos, origin)?;
+        return log_summary(rec, replay);
+    }
     let obstacles = replay.scene.as_ref().map_or(&[][..], |s| &s.obstacles[..]);
     log_scene(rec, &replay.goals(), obstacles)?;
     let origin = replay

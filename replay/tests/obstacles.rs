@@ -8,12 +8,17 @@ use replay::starts::StartSpec;
 use replay::LinearField;
 
 /// Distance from `x` to a sphere's surface, written independently of `replay::obstacles::shape`.
-fn sphere_gap(x: &[f64; 3], c: [f64; 3], r: f64, dim: usize) -> f64 {
+/// `coords` padded with zeros to a state.
+fn padded(coords: &[f64]) -> [f64; model::MAX_DIM] {
+    formats::point::padded(coords).into()
+}
+
+fn sphere_gap(x: &[f64], c: [f64; 3], r: f64, dim: usize) -> f64 {
     (0..dim).map(|i| (x[i] - c[i]).powi(2)).sum::<f64>().sqrt() - r
 }
 
 /// Is `x` strictly inside a box turned by `yaw` about z (world-from-box R = Rz(yaw))?
-fn inside_yawed_box(x: &[f64; 3], c: [f64; 3], h: [f64; 3], yaw: f64) -> bool {
+fn inside_yawed_box(x: &[f64], c: [f64; 3], h: [f64; 3], yaw: f64) -> bool {
     let (dx, dy, dz) = (x[0] - c[0], x[1] - c[1], x[2] - c[2]);
     let (s, co) = yaw.sin_cos();
     let (lx, ly) = (co * dx + s * dy, -s * dx + co * dy);
@@ -204,7 +209,7 @@ fn the_potential_method_is_counted_honestly() {
 fn potential_creates_a_stuck_point_on_the_line_behind_a_point_obstacle() {
     let field = LinearField::isotropic(2, 1.0, &[0.0, 0.0]);
     let sc = scene("method = \"potential\"\n[[obstacle]]\nkind = \"point\"\ncenter = [0.5, 0.0]\n");
-    let points = vec![[1.0, 0.0, 0.0], [1.0, 0.2, 0.0]];
+    let points = vec![padded(&[1.0, 0.0]), padded(&[1.0, 0.2])];
     let mut s = settings(StartSpec::Points { points }, None, cube(-1.0, 1.0, 2));
     s.stop.time_limit_s = 30.0;
     let replay = request(&field, s, Some(sc)).generate(&|| {}).unwrap();
@@ -223,7 +228,7 @@ fn potential_creates_a_stuck_point_on_the_line_behind_a_point_obstacle() {
 #[test]
 fn given_points_are_the_starts_and_no_points_is_an_error() {
     let field = LinearField::isotropic(2, 1.0, &[0.0, 0.0]);
-    let points = vec![[0.5, 0.25, 0.0], [-0.75, 0.5, 0.0]];
+    let points = vec![padded(&[0.5, 0.25]), padded(&[-0.75, 0.5])];
     let s = settings(StartSpec::Points { points }, None, cube(-1.0, 1.0, 2));
     let replay = request(&field, s, None).generate(&|| {}).unwrap();
     let firsts: Vec<_> = replay.rollouts.iter().map(|r| r.positions[0]).collect();

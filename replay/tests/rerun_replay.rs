@@ -32,8 +32,10 @@ fn points(v: &Value) -> Vec<[f64; 3]> {
 }
 
 /// Rerun stores f32.
-fn close(a: &[f64; 3], b: &[f64; 3]) -> bool {
+/// The first three coordinates of `a` and `b` agree (the rest of a padded state is 0).
+fn close(a: &[f64], b: &[f64]) -> bool {
     a.iter()
+        .take(3)
         .zip(b)
         .all(|(x, y)| (x - y).abs() <= 1e-6 * (1.0 + y.abs()))
 }
@@ -72,8 +74,8 @@ fn replay() -> Replay {
         perturbations: vec![PerturbSpec { step: 50, max: 0.5 }],
         workspace: None,
         start_box: Some(Aabb {
-            min: [-1.0, -1.0, -1.0],
-            max: [1.5, 1.5, 1.5],
+            min: [-1.0, -1.0, -1.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+            max: [1.5, 1.5, 1.5, 0.0, 0.0, 0.0, 0.0, 0.0],
         }),
         start_margin: 0.0,
     };

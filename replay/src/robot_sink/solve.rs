@@ -9,7 +9,7 @@ use nalgebra::Point3;
 use robot::baxter::{self, Side};
 use robot::{check_reach, ArmSolver, Chain, Frame};
 
-fn side_of(arm: crate::task::Arm) -> Side {
+pub(super) fn side_of(arm: crate::task::Arm) -> Side {
     match arm {
         crate::task::Arm::Left => Side::Left,
         crate::task::Arm::Right => Side::Right,
@@ -19,8 +19,12 @@ fn side_of(arm: crate::task::Arm) -> Side {
 /// Rate of the approach when the first motion has a single sample.
 const DEFAULT_PERIOD_S: f64 = 1.0 / 30.0;
 
-/// Solves every rollout of `replay` for the arm that performs it.
+/// Solves every rollout of `replay` for the arm that performs it: a Cartesian (3-D) model's paths by IK, a
+/// joint-space model's configurations as they are ([`super::joints`]).
 pub fn solve(replay: &Replay, setup: &RobotSetup) -> Result<RobotRun, RobotError> {
+    if !replay.space.is_cartesian() {
+        return super::joints::solve_joints(replay, setup);
+    }
     if replay.dim != 3 {
         return Err(RobotError::NotThreeD { dim: replay.dim });
     }
@@ -32,6 +36,16 @@ pub fn solve(replay: &Replay, setup: &RobotSetup) -> Result<RobotRun, RobotError
         };
         motions.push(arms.follow(replay, k, side, &setup.frame)?);
     }
+    finish(motions, setup, arms.chains, setup.frame)
+}
+
+/// The run of `motions` (in time order): slowed to the speed limits if asked, after the approach onto them.
+pub(super) fn finish(
+    mut motions: Vec<ArmMotion>,
+    setup: &RobotSetup,
+    chains: [Chain; 2],
+    frame: Frame,
+) -> Result<RobotRun, RobotError> {
     if motions.is_empty() {
         return Err(RobotError::NoMotion {
             arms: setup.arm.map_or("left or right".into(), |s| s.to_string()),
@@ -40,16 +54,16 @@ pub fn solve(replay: &Replay, setup: &RobotSetup) -> Result<RobotRun, RobotError
     if setup.timing == Timing::WithinLimits {
         slow_down(&mut motions)?;
     }
-    let approach = plan_approach(&motions, setup, &arms.chains);
+    let approach = plan_approach(&motions, setup, &chains);
     let offset = approach.offset_ns();
     for m in &mut motions {
         m.stamps_ns.iter_mut().for_each(|t| *t += offset);
     }
     Ok(RobotRun {
         urdf: setup.urdf.clone(),
-        frame: setup.frame,
+        frame,
         initial: setup.initial,
-        chains: arms.chains,
+        chains,
         approach,
         motions,
         timing: setup.timing,

@@ -71,12 +71,18 @@ pub struct Args {
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
 
-    /// Reach this goal instead of the model's training goal (comma-separated, e.g. 0.6,0.3,0.1).
+    /// Reach this goal instead of the model's training goal (comma-separated, e.g. 0.6,0.3,0.1; a
+    /// joint-space model's goal is a configuration, one number per joint in the model's order).
     #[arg(long, value_name = "X,Y[,Z]", allow_hyphen_values = true)]
     pub goal: Option<String>,
 
+    /// A joint-space model of a Baxter arm: reach the configuration whose gripper is at this point of the
+    /// robot base frame (metres), solved once by IK from the model's training goal.
+    #[arg(long, value_name = "X,Y,Z", allow_hyphen_values = true, conflicts_with = "goal")]
+    pub goal_xyz: Option<String>,
+
     /// A task file (TOML) of reaching segments per arm; replaces --starts and --goal.
-    #[arg(long, value_name = "TASK.toml", conflicts_with_all = ["starts", "goal"])]
+    #[arg(long, value_name = "TASK.toml", conflicts_with_all = ["starts", "goal", "goal_xyz"])]
     pub task: Option<PathBuf>,
 
     /// Perturb every rollout after a step: `step=50,max=1.0` translates the state by a random vector
@@ -85,7 +91,7 @@ pub struct Args {
     pub perturb: Vec<PerturbSpec>,
 
     /// A scene file (TOML) of obstacles (points, spheres, boxes) and the method avoiding them
-    /// (`potential` or `modulation`).
+    /// (`potential` or `modulation`); Cartesian models only.
     #[arg(long, value_name = "SCENE.toml")]
     pub obstacles: Option<PathBuf>,
 

@@ -11,7 +11,9 @@ mod args;
 
 use anyhow::{Context, Result};
 use args::{Args, Command};
-use replay::generate::{FieldSource, Replay, Request};
+use formats::{Joint, JointUnit, StateSpace};
+use replay::generate::{FieldSource, Plan, Replay, Request};
+use replay::limits::Limits;
 use replay::obstacles::Scene;
 use replay::record::{RolloutsInfo, RunSummary};
 use replay::robot_sink::{self, RobotRun, RobotSetup};
@@ -91,7 +93,44 @@ fn run(args: Args) -> Result<()> {
         );
     }
     let demos = loaded.demos.demos.clone();
-    let settings = args.settings(&loaded.model, &demos)?;
+    let space = state_space(&loaded);
+    let joint_names = space.joint_names();
+    if !space.is_cartesian() && args.obstacles.is_some() {
+        return Err(cli::usage(format!(
+            "--obstacles: a scene's obstacles are Cartesian (points, spheres and boxes in metres), but the model is \
+             in joint space ({}); replay it without --obstacles",
+            joint_names.join(", ")
+        )));
+    }
+    if space.is_cartesian() && args.goal_xyz.is_some() {
+        return Err(cli::usage(
+            "--goal-xyz solves a Cartesian goal into a configuration of a joint-space model, but this model is \
+             Cartesian: give the goal with --goal",
+        ));
+    }
+    // Joint limits and a Cartesian goal's IK need a robot: the one of --robot, else the bundled Baxter.
+    let urdf = (robot_setup.as_ref())
+        .map(|s| s.urdf.clone())
+        .unwrap_or_else(robot::baxter::bundled_urdf);
+    let mut settings = args.settings(&loaded.model, &demos)?;
+    if let (Some(xyz), Plan::Starts { goal, .. }) = (&args.goal_xyz, &mut settings.plan) {
+        let p = replay::starts::parse_numbers(xyz, "--goal-xyz")?;
+        let [x, y, z] = p[..] else {
+            return Err(cli::usage(format!(
+                "--goal-xyz needs 3 numbers (x,y,z in metres, robot base frame), got {}",
+                p.len()
+            )));
+        };
+        let target = nalgebra::Point3::new(x, y, z);
+        let q = robot_sink::joints::goal_configuration(
+            &joint_names,
+            &urdf,
+            &target,
+            loaded.model.goal(),
+        )?;
+        info!("--goal-xyz {x},{y},{z}: goal configuration {q:.4?}");
+        *goal = Some(q);
+    }
     let frame_id = (demos.first())
         .map(|d| d.frame_id.clone())
         .unwrap_or_else(|| loaded.demos.record.frame_id.clone());
@@ -99,6 +138,7 @@ fn run(args: Args) -> Result<()> {
         field: &loaded.model,
         demos,
         frame_id,
+        space: space.clone(),
         scene: args.obstacles.as_deref().map(Scene::load).transpose()?,
         settings,
         source: FieldSource {
@@ -109,9 +149,12 @@ fn run(args: Args) -> Result<()> {
         },
     };
     let bar = cli::progress::spinner("{spinner} {pos} rollouts ({per_sec})");
-    let replay = request.generate(&|| bar.inc(1))?;
+    let mut replay = request.generate(&|| bar.inc(1))?;
     bar.finish_and_clear();
     info!("{}", replay.summary.line());
+    if !space.is_cartesian() {
+        check_limits(&mut replay, &urdf, robot_setup.is_some())?;
+    }
     let robot_run = (robot_setup.map(|setup| robot_sink::solve(&replay, &setup))).transpose()?;
     if let Some(run) = &robot_run {
         log_robot(run);
@@ -146,6 +189,47 @@ fn run(args: Args) -> Result<()> {
         rollouts_sha256,
     };
     cli::print(args.json, &summary.json(), &summary)
+}
+
+/// What the model's coordinates are: its demonstrations' space; a model of more than 3 coordinates whose record
+/// names no joints is in joint space all the same, its joints named by position (`joint_0`, ...).
+fn state_space(loaded: &model::LoadedModel) -> StateSpace {
+    let space = loaded.demos.record.space.clone();
+    let dim = loaded.model.dim();
+    if space.is_cartesian() && dim > 3 {
+        let joints = (0..dim)
+            .map(|i| Joint {
+                name: format!("joint_{i}"),
+                unit: JointUnit::Radian,
+            })
+            .collect();
+        return StateSpace::Joints { joints };
+    }
+    space
+}
+
+/// Checks a joint-space replay against the robot's joint limits. Joints the robot does not have are an error
+/// with `--robot`, and otherwise leave the rollouts unchecked (a model of another robot).
+fn check_limits(replay: &mut Replay, urdf: &robot::Urdf, robot: bool) -> Result<()> {
+    use robot::baxter::{arm_chain, Side};
+    let chains = [arm_chain(urdf, Side::Left)?, arm_chain(urdf, Side::Right)?];
+    match Limits::of(&replay.space, &chains) {
+        Ok(limits) => {
+            let report = limits.assess(&replay.rollouts);
+            if report.within() == report.rollouts {
+                info!("{}", report.line());
+            } else {
+                tracing::warn!("{}", report.line());
+            }
+            replay.limits = Some(report);
+            Ok(())
+        }
+        Err(e) if robot => Err(e.into()),
+        Err(e) => {
+            info!("joint limits not checked: {e}");
+            Ok(())
+        }
+    }
 }
 
 /// The files of the run, under their temporary names until the run's outputs are committed.

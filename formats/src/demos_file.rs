@@ -467,7 +467,7 @@ mod tests {
         let path = dir.path().join("joints.mcap");
         write(&path, &demos, &record);
         let file = McapFile::open(&path).unwrap();
-        let topics: Vec<String> = file.topics().into_iter().map(|(t, _)| t).collect();
+        let topics: Vec<String> = file.topics().into_keys().collect();
         assert_eq!(
             topics,
             ["/cdsp/demos/0/joint_state", "/cdsp/demos/1/joint_state"]

@@ -2,11 +2,11 @@
 //! jittered stamps, a dropout, a spike; explicit windows; one-per-episode 2-D data; selection errors.
 //! Smoothing is also compared with scipy's Savitzky–Golay filter (an independent implementation).
 
+use formats::point::xyz;
 use ingest::pipeline::{
     self, DropReason, PipelineError, Segmentation, Settings, Smoothing, UserChoice, Window,
 };
 use ingest::{NaturalSegmentation, Recording, Track, TrackSample};
-use formats::point::xyz;
 use nalgebra::Vector3;
 use std::collections::BTreeMap;
 

@@ -19,7 +19,9 @@ fn a_demonstration_without_samples_is_refused() {
         positions: (0..samples)
             .map(|i| formats::point::padded(&[i as f64, 0.5, -0.25]))
             .collect(),
-        velocities: (0..samples).map(|_| formats::point::padded(&[30.0, 0.0, 0.0])).collect(),
+        velocities: (0..samples)
+            .map(|_| formats::point::padded(&[30.0, 0.0, 0.0]))
+            .collect(),
     };
     let record = IngestRecord {
         sources: vec![SourceRef {

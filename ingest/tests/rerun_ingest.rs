@@ -179,7 +179,10 @@ fn ingest_recording_reads_back() {
     assert_eq!(sel.len(), tracked.len());
     for (row, (stamp, p)) in sel.iter().zip(&tracked) {
         assert_eq!(row["times"]["sample_time"], secs_ns(*stamp));
-        assert!(close(pt(&row["components"]["Points3D:positions"][0]), &formats::point::from_xyz(*p)));
+        assert!(close(
+            pt(&row["components"]["Points3D:positions"][0]),
+            &formats::point::from_xyz(*p)
+        ));
     }
 
     // Gaps and segment boundaries.

@@ -91,9 +91,9 @@ mod tests {
 
     #[test]
     fn wraps_are_undone_as_numpy_does() {
-        // numpy.unwrap([3.0, -3.0, -2.9, 3.1, 0.2, 3.1415]) (computed by numpy; the NaN and the missing
+        // numpy.unwrap([3.0, -3.0, -2.9, 3.1, 0.2, 3.05]) (computed by numpy; the NaN and the missing
         // reading below are skipped).
-        let mut samples = track(&[3.0, -3.0, -2.9, 3.1, 0.2, 3.1415]);
+        let mut samples = track(&[3.0, -3.0, -2.9, 3.1, 0.2, 3.05]);
         samples.insert(
             2,
             TrackSample {
@@ -114,7 +114,7 @@ mod tests {
             .filter(|x| x.is_finite())
             .collect();
         let two_pi = 2.0 * PI;
-        let want = [3.0, -3.0 + two_pi, -2.9 + two_pi, 3.1, 0.2, 3.1415];
+        let want = [3.0, -3.0 + two_pi, -2.9 + two_pi, 3.1, 0.2, 3.05];
         for (g, w) in got.iter().zip(&want) {
             assert!((g - w).abs() < 1e-12, "{got:?} vs {want:?}");
         }

@@ -13,12 +13,15 @@ use crate::TrackSample;
 use nalgebra::SVector;
 use std::borrow::Cow;
 
+/// A sample of `D` coordinates.
+type Sample<const D: usize> = TrackSample<SVector<f64, D>>;
+
 /// Returns the samples with strictly increasing stamps and the number of identical duplicates dropped.
 /// Without duplicates (the usual case) the samples are not copied: a long track's copy is fresh memory.
 pub fn validate<'a, const D: usize>(
     track: &str,
-    samples: &'a [TrackSample<SVector<f64, D>>],
-) -> Result<(Cow<'a, [TrackSample<SVector<f64, D>>]>, usize), PipelineError> {
+    samples: &'a [Sample<D>],
+) -> Result<(Cow<'a, [Sample<D>]>, usize), PipelineError> {
     let mut duplicates = 0;
     for (index, pair) in samples.windows(2).enumerate() {
         duplicates += usize::from(check(track, index + 1, &pair[0], &pair[1])?);

@@ -252,7 +252,7 @@ fn log_segment_boundaries(rec: &RecordingStream, report: &Report) -> RecordingSt
             (&d.end, "end", (200, 40, 40)),
         ] {
             // The viewer shows Cartesian recordings (a report of positions stores 3 numbers).
-            let xyz = std::array::from_fn(|i| p.get(i).copied().unwrap_or(0.0));
+            let xyz: [f64; 3] = std::array::from_fn(|i| p.get(i).copied().unwrap_or(0.0));
             points.push(viewer_blueprints::logging::f32x3(&xyz));
             labels.push(format!(
                 "demo {} {what} ({:.2} s)",

@@ -61,6 +61,8 @@ pub struct JointPicker {
     /// Where each chosen joint was in the previous message: messages of one publisher repeat their order,
     /// so a comparison usually replaces a search.
     last_index: Vec<usize>,
+    /// The names of the previous message: when a message repeats them (the usual case) none is new.
+    last_names: Vec<String>,
 }
 
 impl JointPicker {
@@ -75,10 +77,13 @@ impl JointPicker {
 
     /// Adds a message received at `bag_ns`.
     pub fn push(&mut self, bag_ns: u64, m: &JointStateMessage<'_>) {
-        for name in &m.names {
-            if !self.names.iter().any(|n| n == name) {
-                self.names.push((*name).to_owned());
+        if !self.last_names.iter().eq(m.names.iter().copied()) {
+            for name in &m.names {
+                if !self.names.iter().any(|n| n == name) {
+                    self.names.push((*name).to_owned());
+                }
             }
+            self.last_names = m.names.iter().map(|&n| n.to_owned()).collect();
         }
         if self.chosen.is_empty() {
             return;

@@ -364,7 +364,15 @@ impl fmt::Display for Report {
         writeln!(
             f,
             "joint {} of user {user} ({}) in frame {}, {} segmentation",
-            self.joint, self.user_choice, self.frame_id, self.segmentation
+            self.joint,
+            self.user_choice,
+            // Robots publish joint states without a frame.
+            if self.frame_id.is_empty() {
+                "-"
+            } else {
+                &self.frame_id
+            },
+            self.segmentation
         )?;
         let c = &self.samples;
         writeln!(

@@ -163,6 +163,14 @@ fn converges(model: &Model, start: &[f64], limit: f64, tolerance: f64) -> bool {
     false
 }
 
+/// On-CPU time of the calling thread (Linux `/proc/thread-self/schedstat`): the fit time on a shared machine.
+fn thread_cpu_s() -> f64 {
+    std::fs::read_to_string("/proc/thread-self/schedstat")
+        .ok()
+        .and_then(|t| t.split_whitespace().next()?.parse::<f64>().ok())
+        .map_or(f64::NAN, |ns| ns * 1e-9)
+}
+
 fn median(v: &mut [f64]) -> f64 {
     v.sort_by(f64::total_cmp);
     v.get(v.len() / 2).copied().unwrap_or(f64::NAN)
@@ -199,10 +207,11 @@ fn main() {
         .map(|j| (j.limits.lower, j.limits.upper))
         .collect();
     println!(
-        "{:<17} {:>7} {:>9} {:>9} {:>9} {:>6} {:>6} {:>6}",
-        "shape", "fit s", "q DTWD", "tip mm", "xyz mm", "ratio", "cert", "conv%"
+        "{:<17} {:>7} {:>7} {:>9} {:>9} {:>9} {:>6} {:>6} {:>6}",
+        "shape", "fit s", "cpu s", "q DTWD", "tip mm", "xyz mm", "ratio", "cert", "conv%"
     );
-    let (mut times, mut ratios, mut conv) = (Vec::new(), Vec::new(), Vec::new());
+    let (mut times, mut cpus, mut ratios, mut conv) =
+        (Vec::new(), Vec::new(), Vec::new(), Vec::new());
     let (mut all_certified, mut joint_dtwd, mut tip_dtwd, mut xyz_dtwd) =
         (true, Vec::new(), Vec::new(), Vec::new());
     for path in &shapes {
@@ -219,7 +228,7 @@ fn main() {
             })
             .collect();
         let (joint_set, tip_set) = (set_of(joints), set_of(tips));
-        let started = Instant::now();
+        let (started, cpu) = (Instant::now(), thread_cpu_s());
         let learned = learn_model(
             &joint_set,
             &DataOptions::default(),
@@ -227,7 +236,7 @@ fn main() {
             &mut |_| {},
         )
         .expect("7-D fit");
-        let fit_s = started.elapsed().as_secs_f64();
+        let (fit_s, cpu_s) = (started.elapsed().as_secs_f64(), thread_cpu_s() - cpu);
         let cartesian = learn_model(
             &tip_set,
             &DataOptions::default(),
@@ -262,12 +271,13 @@ fn main() {
             .count();
         let share = converged as f64 / STARTS as f64;
         println!(
-            "{name:<17} {fit_s:>7.2} {q_d:>9.4} {tip_d:>9.2} {xyz_d:>9.2} {:>6.2} {:>6} {:>6.1}",
+            "{name:<17} {fit_s:>7.2} {cpu_s:>7.2} {q_d:>9.4} {tip_d:>9.2} {xyz_d:>9.2} {:>6.2} {:>6} {:>6.1}",
             tip_d / xyz_d,
             if certified { "yes" } else { "NO" },
             100.0 * share
         );
         times.push(fit_s);
+        cpus.push(cpu_s);
         ratios.push(tip_d / xyz_d);
         conv.push(share);
         all_certified &= certified;
@@ -278,12 +288,14 @@ fn main() {
     let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len().max(1) as f64;
     let max = |v: &[f64]| v.iter().copied().fold(f64::NAN, f64::max);
     println!(
-        "7-D over {} shapes: fit median {:.2} s, max {:.2} s; joint DTWD mean {:.4} rad; tip DTWD mean {:.2} mm \
+        "7-D over {} shapes: fit median {:.2} s, max {:.2} s (thread CPU median {:.2} s, max {:.2} s); joint DTWD mean {:.4} rad; tip DTWD mean {:.2} mm \
          (Cartesian {:.2} mm), ratio of means {:.2}, worst shape ratio {:.2}; certified: {}; converged from \
          random starts: mean {:.1} %, worst {:.1} %",
         shapes.len(),
         median(&mut times.clone()),
         max(&times),
+        median(&mut cpus.clone()),
+        max(&cpus),
         mean(&joint_dtwd),
         mean(&tip_dtwd),
         mean(&xyz_dtwd),

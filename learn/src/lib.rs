@@ -11,7 +11,6 @@
 //! ```
 //! use formats::{DemoSet, Demonstration, IngestRecord};
 //! use learn::{learn_model, Family, FitSettings};
-//! use nalgebra::Vector3;
 //!
 //! // Three straight reaches to the origin, sampled at 100 Hz, x(t) = x₀ e^{−t}.
 //! let demo = |y: f64| {
@@ -20,8 +19,8 @@
 //!         frame_id: "world".into(),
 //!         dim: 2,
 //!         stamps_ns: times.iter().map(|t| (t * 1e9).round() as u64).collect(),
-//!         positions: times.iter().map(|t| Vector3::new(1.0, y, 0.0) * (-t).exp()).collect(),
-//!         velocities: times.iter().map(|t| -Vector3::new(1.0, y, 0.0) * (-t).exp()).collect(),
+//!         positions: times.iter().map(|t| formats::point::padded(&[1.0, y]) * (-t).exp()).collect(),
+//!         velocities: times.iter().map(|t| -formats::point::padded(&[1.0, y]) * (-t).exp()).collect(),
 //!     }
 //! };
 //! let set = DemoSet {

@@ -30,17 +30,16 @@ pub const MARGIN: f64 = 0.1;
 /// choice would take two more.
 pub const MIN_DIM_WITHOUT_CHOICE: usize = 4;
 
-/// The flow `--model auto` fits for n ≥ [`MIN_DIM_WITHOUT_CHOICE`]: few layers of few pieces (a joint-space
-/// motion bends less per coordinate than a handwritten shape does in the plane), one start, fewer
-/// iterations. Its fit time and accuracy are measured by `learn/benches/joint.rs`.
+/// The flow `--model auto` fits for n ≥ [`MIN_DIM_WITHOUT_CHOICE`]: the detailed flow's 8 layers with half
+/// its pieces, one start and fewer iterations (a joint-space motion bends less per coordinate than a
+/// handwritten shape does in the plane). Its fit time and accuracy are measured by `learn/benches/joint.rs`.
 pub fn joint_space_settings(n: usize) -> FlowSettings {
     FlowSettings {
         segments: 8,
         starts: 1,
         iterations: 40,
         shooting_iterations: 20,
-        gn_samples: 300,
-        ..FlowSettings::smooth(n)
+        ..FlowSettings::detailed(n)
     }
 }
 

@@ -87,18 +87,10 @@ pub fn read_demos(py: Python<'_>, path: PathBuf) -> PyResult<Vec<Demonstration>>
                 dim: n,
                 stamps_ns: convert::vector_array(py, d.stamps_ns.clone())?.unbind(),
                 t: convert::vector_array(py, d.times_s())?.unbind(),
-                position: convert::points_array(
-                    py,
-                    d.positions.iter().map(|p| [p.x, p.y, p.z]),
-                    n,
-                )?
-                .unbind(),
-                velocity: convert::points_array(
-                    py,
-                    d.velocities.iter().map(|v| [v.x, v.y, v.z]),
-                    n,
-                )?
-                .unbind(),
+                position: convert::points_array(py, d.positions.iter().map(|p| (*p).into()), n)?
+                    .unbind(),
+                velocity: convert::points_array(py, d.velocities.iter().map(|v| (*v).into()), n)?
+                    .unbind(),
                 source: source.clone_ref(py),
                 record: record.clone_ref(py),
             })
@@ -197,7 +189,12 @@ impl Rollout {
             t: convert::vector_array(py, r.stamps_ns.iter().map(|&s| s as f64 * 1e-9).collect())?
                 .unbind(),
             stamps_ns: convert::vector_array(py, r.stamps_ns)?.unbind(),
-            position: convert::points_array(py, r.positions.into_iter(), n)?.unbind(),
+            position: convert::points_array(
+                py,
+                r.positions.iter().map(|p| formats::point::padded(p).into()),
+                n,
+            )?
+            .unbind(),
             start: convert::vector_array(py, start)?.unbind(),
             goal: convert::vector_array(py, goal)?.unbind(),
             end: r.row.as_ref().and_then(|row| end_name(row.report.end)),

@@ -122,7 +122,11 @@ fn joint_paths(solver: &mut ArmSolver, lasa: &[Demonstration]) -> Vec<Vec<Vec<f6
 }
 
 fn tip(chain: &Chain, q: &[f64]) -> Vec<f64> {
-    let p = chain.tip_pose(&q[..7]).expect("7 joints").translation.vector;
+    let p = chain
+        .tip_pose(&q[..7])
+        .expect("7 joints")
+        .translation
+        .vector;
     vec![p.x, p.y, p.z]
 }
 

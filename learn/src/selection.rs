@@ -30,15 +30,12 @@ pub const MARGIN: f64 = 0.1;
 /// choice would take two more.
 pub const MIN_DIM_WITHOUT_CHOICE: usize = 4;
 
-/// The flow `--model auto` fits for n ≥ [`MIN_DIM_WITHOUT_CHOICE`]: the detailed flow's 8 layers with half
-/// its pieces, one start and fewer iterations (a joint-space motion bends less per coordinate than a
-/// handwritten shape does in the plane). Its fit time and accuracy are measured by `learn/benches/joint.rs`.
+/// The flow `--model auto` fits for n ≥ [`MIN_DIM_WITHOUT_CHOICE`]: the detailed flow (8 layers of 16
+/// pieces) from one start. (8 pieces fit in two thirds of the time but follow the LASA-made joint paths about
+/// half as closely: `learn/benches/joint.rs`.) Its fit time and accuracy are measured by `learn/benches/joint.rs`.
 pub fn joint_space_settings(n: usize) -> FlowSettings {
     FlowSettings {
-        segments: 8,
         starts: 1,
-        iterations: 40,
-        shooting_iterations: 20,
         ..FlowSettings::detailed(n)
     }
 }
@@ -168,5 +165,18 @@ impl VectorField for Candidate<'_> {
     }
     fn eval(&self, z: &[f64], out: &mut [f64]) {
         self.fitted.flow.field(&self.fitted.latent, z, out)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn joint_space_fits_one_flow_without_a_choice() {
+        let (settings, selection) = choose(&[], 7, 1.0);
+        assert_eq!(settings, joint_space_settings(7));
+        assert!(selection.held_out.is_empty());
+        assert_eq!(selection.candidates.len(), 1);
     }
 }

@@ -27,12 +27,8 @@ fn arcs(count: usize, samples: usize, goal: [f64; 3]) -> Vec<Demonstration> {
                 let phi = 1.0 - (-4.0 * tau).exp() * (1.0 + 4.0 * tau);
                 let dphi = 16.0 * tau * (-4.0 * tau).exp() / total;
                 let pi = std::f64::consts::PI;
-                positions.push(formats::point::from_xyz(
-                    g + (start - g) * (1.0 - phi) + side * (pi * phi).sin(),
-                ));
-                velocities.push(formats::point::from_xyz(
-                    -(start - g) * dphi + side * (pi * (pi * phi).cos() * dphi),
-                ));
+                positions.push(g + (start - g) * (1.0 - phi) + side * (pi * phi).sin());
+                velocities.push(-(start - g) * dphi + side * (pi * (pi * phi).cos() * dphi));
             }
             let (positions, velocities) = (
                 positions

@@ -4,6 +4,7 @@
 use formats::{DemoSet, Demonstration};
 use learn::fit::{Family, FitSettings};
 use learn::Model;
+use nalgebra::Vector3;
 
 pub const GOAL: [f64; 2] = [3.0, -1.0];
 
@@ -23,14 +24,16 @@ pub fn spirals(count: usize, samples: usize) -> Vec<Demonstration> {
                 let dr = 0.6 * (1.5 - 4.5 * t) * (-1.5 * t).exp();
                 let a = start_angle + 2.5 * (1.0 - (-1.5 * t).exp());
                 let da = 2.5 * 1.5 * (-1.5 * t).exp();
-                positions.push(formats::point::padded(&[
+                positions.push(Vector3::new(
                     GOAL[0] + r * a.cos(),
                     GOAL[1] + r * a.sin(),
-                ]));
-                velocities.push(formats::point::padded(&[
+                    0.0,
+                ));
+                velocities.push(Vector3::new(
                     dr * a.cos() - r * a.sin() * da,
                     dr * a.sin() + r * a.cos() * da,
-                ]));
+                    0.0,
+                ));
             }
             Demonstration {
                 frame_id: "world".into(),

@@ -18,7 +18,7 @@ use serde::{Deserialize, Serialize};
 /// How [`evaluate`] scores a model: the convergence grid, the goal tolerance, the time limit and DTWD's stride.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct EvalOptions {
-    /// Grid points per axis (2-D: squared, 3-D: cubed).
+    /// Grid points per axis (raised to the dimension).
     pub grid_per_axis: usize,
     /// Enlargement of the bounding box (2 = twice as wide in each axis).
     pub enlarge: f64,
@@ -37,11 +37,16 @@ fn one() -> usize {
 }
 
 impl EvalOptions {
-    /// The defaults for `dim`-D models: a 20×20 grid in 2-D (8×8×8 in 3-D), the box enlarged twice, goal
+    /// The defaults for `dim`-D models: a 20×20 grid in 2-D (8×8×8 in 3-D, 3ⁿ beyond), the box enlarged twice, goal
     /// tolerance 1 % of the scale, 10× the longest demonstration's duration, DTWD on every sample.
     pub fn for_dim(dim: usize) -> Self {
         EvalOptions {
-            grid_per_axis: if dim == 2 { 20 } else { 8 },
+            // 3ⁿ in n ≥ 4 (2 187 starts in 7-D): the corners, edge midpoints and centre of the box.
+            grid_per_axis: match dim {
+                2 => 20,
+                3 => 8,
+                _ => 3,
+            },
             enlarge: 2.0,
             tolerance_rel: 0.01,
             time_factor: 10.0,

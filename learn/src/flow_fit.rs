@@ -492,6 +492,72 @@ fn clocked_propagators(
     (es, des)
 }
 
+/// For evenly spaced samples from time 0: the propagators `E_j = e^{−Kτ_j}` of [`clocked_propagators`] and
+/// the derivatives of `E_j y₀` in each latent parameter, by `u_j = E₁u_{j−1}`,
+/// `∂u_j = ∂E₁ u_{j−1} + E₁ ∂u_{j−1}` from `u_0 = e^{K·rate·shift} y₀` (powers of E₁ commute); none otherwise.
+fn clocked_vector_derivatives(
+    n: usize,
+    k: &Matn,
+    dk: &[Matn],
+    times: &[f64],
+    clock: Clock,
+    y0: &Vecn,
+) -> Option<(Vec<Matn>, Vec<Vec<Vecn>>)> {
+    let len = times.len();
+    let scaled_times: Vec<f64> = times.iter().map(|t| clock.rate * t).collect();
+    let t0 = scaled_times.first().copied().unwrap_or(0.0);
+    let span = scaled_times.last().copied().unwrap_or(0.0) - t0;
+    let step = if len > 1 {
+        span / (len - 1) as f64
+    } else {
+        0.0
+    };
+    let even = (scaled_times.iter().enumerate())
+        .all(|(j, &t)| (t - t0 - j as f64 * step).abs() <= 1e-9 * span.max(1e-9));
+    if !(even && t0 == 0.0) {
+        return None;
+    }
+    let a1 = scaled(n, k, -step);
+    let e1 = expm(n, &a1);
+    let de1: Vec<Matn> = (dk.iter())
+        .map(|d| expm_derivative(n, &a1, &scaled(n, d, -step)))
+        .collect();
+    let (e_shift, mut u, mut du) = if clock.shift == 0.0 {
+        (identity(n), *y0, vec![ZERO; dk.len()])
+    } else {
+        let back = clock.rate * clock.shift;
+        let a = scaled(n, k, back);
+        let e_shift = expm(n, &a);
+        let du = (dk.iter())
+            .map(|d| mat_vec(n, &expm_derivative(n, &a, &scaled(n, d, back)), y0))
+            .collect();
+        (e_shift, mat_vec(n, &e_shift, y0), du)
+    };
+    let mut power = identity(n);
+    let (mut es, mut dys) = (Vec::with_capacity(len), Vec::with_capacity(len));
+    for (j, &t) in times.iter().enumerate() {
+        if j > 0 {
+            for (m, d) in du.iter_mut().enumerate() {
+                *d = add(&mat_vec(n, &de1[m], &u), &mat_vec(n, &e1, d));
+            }
+            u = mat_vec(n, &e1, &u);
+            power = mat_mul(n, &power, &e1);
+        }
+        if clock.shift != 0.0 && t <= clock.shift {
+            es.push(identity(n));
+            dys.push(vec![ZERO; dk.len()]);
+        } else {
+            es.push(if clock.shift == 0.0 {
+                power
+            } else {
+                mat_mul(n, &power, &e_shift)
+            });
+            dys.push(du.clone());
+        }
+    }
+    Some((es, dys))
+}
+
 impl Problem<'_> {
     fn decode(&self, theta: &[f64]) -> Option<(ShearFlow, Matn)> {
         let Layout { n, free, .. } = self.layout;
@@ -714,15 +780,32 @@ impl Problem<'_> {
             let d_start = self.point_derivative(flow, &point(&path.z[..n]), &mut trace);
             let start = sub(&flow.forward(&path.z[..n]), &origin);
             let clock = self.clock(theta, i);
-            let (es, des) = clocked_propagators(n, k, dk, &path.times, clock);
+            // From n = 4 on, the derivatives of the rollout's latent points rather than of the matrices
+            // (the same values up to rounding, n times cheaper); 2-D/3-D keep the matrices, bit for bit.
+            let vectors = (n >= THIN_FROM_DIM)
+                .then(|| clocked_vector_derivatives(n, k, dk, &path.times, clock, &start))
+                .flatten();
+            let (es, des, dys) = match vectors {
+                Some((es, dys)) => (es, Vec::new(), dys),
+                None => {
+                    let (es, des) = clocked_propagators(n, k, dk, &path.times, clock);
+                    (es, des, Vec::new())
+                }
+            };
             for j in self.picks(path.len(), offset) {
                 acc.samples += 1;
                 let e = &es[j];
                 let y = mat_vec(n, e, &start);
                 let z = flow.inverse_trace(&add(&origin, &y), &mut trace);
                 let h = self.inverse_derivative(flow, &trace, &mut row);
-                for (m, de) in des[j].iter().enumerate() {
-                    row.add(flow_len + m, &mat_vec(n, &h, &mat_vec(n, de, &start)), 1.0);
+                if dys.is_empty() {
+                    for (m, de) in des[j].iter().enumerate() {
+                        row.add(flow_len + m, &mat_vec(n, &h, &mat_vec(n, de, &start)), 1.0);
+                    }
+                } else {
+                    for (m, dy) in dys[j].iter().enumerate() {
+                        row.add(flow_len + m, &mat_vec(n, &h, dy), 1.0);
+                    }
                 }
                 // ∂q/∂τ = −K e^{−Kτ} y₀ with ∂τ/∂shift = −rate and ∂τ/∂σ = τ after the shift.
                 if i < self.layout.demos && path.times[j] > clock.shift {
@@ -1390,8 +1473,8 @@ mod tests {
                     let start = [0.9, 0.1 + 0.2 * k as f64];
                     times.push(2.0 * tau);
                     z.extend([s * start[0] - bulge * 0.3, s * start[1] + bulge]);
-                    if n == 3 {
-                        z.push(0.3 * s + 0.2 * bulge);
+                    for c in 2..n {
+                        z.push(0.3 / (c - 1) as f64 * s + 0.2 * bulge);
                     }
                 }
                 Trajectory { times, z }
@@ -1412,10 +1495,10 @@ mod tests {
     }
 
     /// The Gauss–Newton gradient over all samples is the objective's gradient (−½ ∂Φ/∂θ), for both
-    /// targets, in 2-D and 3-D, and for unevenly spaced samples.
+    /// targets, in 2-D, 3-D and 4-D (the latent points' derivatives), and for unevenly spaced samples.
     #[test]
     fn gauss_newton_gradient_matches_the_objective() {
-        for n in [2, 3] {
+        for n in [2, 3, 4] {
             let mut paths = arcs(n);
             // Uneven times in the second demonstration: the per-sample exponential path.
             for (j, t) in paths[1].times.iter_mut().enumerate() {

@@ -31,11 +31,12 @@ pub const MARGIN: f64 = 0.1;
 pub const MIN_DIM_WITHOUT_CHOICE: usize = 4;
 
 /// The flow `--model auto` fits for n ≥ [`MIN_DIM_WITHOUT_CHOICE`]: the detailed flow (8 layers of 16
-/// pieces) from one start. (8 pieces fit in two thirds of the time but follow the LASA-made joint paths about
-/// half as closely: `learn/benches/joint.rs`.) Its fit time and accuracy are measured by `learn/benches/joint.rs`.
+/// pieces) from one start, its Gauss–Newton matrices on 250 samples. (8 pieces fit faster but follow the
+/// LASA-made joint paths about half as closely: `learn/benches/joint.rs`.) Its fit time and accuracy are measured by `learn/benches/joint.rs`.
 pub fn joint_space_settings(n: usize) -> FlowSettings {
     FlowSettings {
         starts: 1,
+        gn_samples: 250,
         ..FlowSettings::detailed(n)
     }
 }

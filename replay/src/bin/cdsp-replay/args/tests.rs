@@ -37,6 +37,23 @@ const CASES: &[C] = &[
         "goal",
         &["m.mcap", "-o", "r.mcap", "--goal", "0.1,-0.2,0.3"],
     ),
+    C::accepted(
+        "",
+        "goal_xyz",
+        &["m.mcap", "-o", "r.mcap", "--goal-xyz", "0.7,-0.4,0.1"],
+    )
+    .refused_in(
+        &[
+            "m.mcap",
+            "-o",
+            "r.mcap",
+            "--goal-xyz",
+            "0.7,-0.4,0.1",
+            "--goal",
+            "0,0,0",
+        ],
+        "--goal",
+    ),
     C::accepted("", "task", &["m.mcap", "-o", "r.mcap", "--task", "t.toml"]).refused_in(
         &[
             "m.mcap", "-o", "r.mcap", "--task", "t.toml", "--goal", "0,0,0",

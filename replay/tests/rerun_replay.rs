@@ -31,11 +31,9 @@ fn points(v: &Value) -> Vec<[f64; 3]> {
         .collect()
 }
 
-/// Rerun stores f32.
-/// The first three coordinates of `a` and `b` agree (the rest of a padded state is 0).
-fn close(a: &[f64], b: &[f64]) -> bool {
+/// Rerun stores f32 (the first three numbers of a replay state are its position).
+fn close(a: &[f64; 3], b: &[f64]) -> bool {
     a.iter()
-        .take(3)
         .zip(b)
         .all(|(x, y)| (x - y).abs() <= 1e-6 * (1.0 + y.abs()))
 }

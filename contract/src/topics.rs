@@ -90,7 +90,10 @@ mod tests {
         assert_eq!(super::parse_demo_topic("/cdsp/demos/x/position"), None);
         assert_eq!(super::parse_demo_topic("/tf"), None);
         let joint_state = super::rollout_joint_state(4);
-        assert_eq!(super::parse_rollout_joint_state_topic(&joint_state), Some(4));
+        assert_eq!(
+            super::parse_rollout_joint_state_topic(&joint_state),
+            Some(4)
+        );
         assert_eq!(super::parse_rollout_topic(&joint_state), None);
     }
 }

@@ -39,6 +39,7 @@ fn write_sample_demos(out: &Path) -> usize {
         user: Some("1".into()),
         frame_id: "openni_depth_frame".into(),
         dim: 3,
+        space: formats::StateSpace::Cartesian,
         settings: formats::IngestSettings {
             pipeline: settings,
             topic: None,

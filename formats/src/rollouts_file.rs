@@ -49,10 +49,10 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
+use crate::dim::MAX_DIM;
 use crate::record;
 use crate::space::StateSpace;
 use contract::msgs::cdsp::ReplayEvent;
-use crate::dim::MAX_DIM;
 use contract::msgs::{JointState, PointStamped};
 use contract::{topics, McapFile, ReadError};
 use serde::{Deserialize, Serialize};

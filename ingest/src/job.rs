@@ -275,6 +275,7 @@ impl Ingested {
             user: report.user.clone(),
             frame_id: report.frame_id.clone(),
             dim: self.dim,
+            space: formats::StateSpace::Cartesian,
             settings: IngestSettings {
                 pipeline: self.settings.clone(),
                 topic: job.source.topic.clone(),

@@ -147,14 +147,17 @@ pub struct Rollout {
     /// The arm of a task segment; `None` for rollouts from starts.
     pub arm: Option<Arm>,
     /// The first position (only the first `dim` coordinates count).
+    #[serde(with = "crate::state_serde")]
     pub start: [f64; MAX_DIM],
     /// The goal it was run towards (only the first `dim` coordinates count).
+    #[serde(with = "crate::state_serde")]
     pub goal: [f64; MAX_DIM],
     /// Start time on the run's clock (task segments follow each other).
     pub t0_s: f64,
     /// Sample times relative to `t0_s`.
     pub times_s: Vec<f64>,
     /// The position at each sample time.
+    #[serde(with = "crate::state_serde::list")]
     pub positions: Vec<[f64; MAX_DIM]>,
     /// The velocity the integrated field gives at each sample (a joint-space rollout's joint velocities; the
     /// field's, not a finite difference, so the goal's sample has exactly 0).

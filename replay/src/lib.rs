@@ -15,6 +15,7 @@ pub mod record;
 pub mod report;
 pub mod robot_sink;
 pub mod starts;
+pub mod state_serde;
 pub mod task;
 #[cfg(feature = "viewer")]
 pub mod viewer;

@@ -49,7 +49,11 @@ impl Limits {
     }
 
     /// The report of one rollout.
-    pub fn check(&self, positions: &[[f64; MAX_DIM]], velocities: &[[f64; MAX_DIM]]) -> RolloutLimits {
+    pub fn check(
+        &self,
+        positions: &[[f64; MAX_DIM]],
+        velocities: &[[f64; MAX_DIM]],
+    ) -> RolloutLimits {
         let mut r = RolloutLimits::default();
         for (p, v) in positions.iter().zip(velocities) {
             let (mut outside, mut fast) = (false, false);
@@ -217,7 +221,10 @@ mod tests {
         v[2][3] = -(limits.joints[3].1.velocity + 0.5);
         v[0][1] = 0.5 * speed;
         let r = limits.check(&p, &v);
-        assert_eq!((r.samples, r.samples_outside, r.samples_too_fast), (3, 1, 1));
+        assert_eq!(
+            (r.samples, r.samples_outside, r.samples_too_fast),
+            (3, 1, 1)
+        );
         assert!((r.worst_position_excess - 0.25).abs() < 1e-12);
         assert_eq!(r.worst_position_joint.as_deref(), Some("right_s1"));
         assert!((r.worst_speed_excess - 0.5).abs() < 1e-12);

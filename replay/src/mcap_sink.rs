@@ -11,8 +11,8 @@ use crate::obstacles::{Scene, Shape};
 use contract::msgs::cdsp::ReplayEvent;
 use contract::msgs::visualization::{marker_type, ColorRgba, Marker, MarkerArray};
 use contract::msgs::{Header, JointState, PointStamped, Pose};
-use formats::StateSpace;
 use contract::{topics, AtomicOutput, Ros2McapWriter, WriterError};
+use formats::StateSpace;
 use nalgebra::UnitQuaternion;
 use std::collections::BTreeMap;
 use std::io::{Seek, Write};
@@ -259,7 +259,12 @@ fn write_joint_channels<W: Write + Seek>(
     for (k, demo) in replay.demos.iter().enumerate() {
         let topic = topics::demo_joint_state(k);
         m.header.frame_id.clone_from(&demo.frame_id);
-        for ((&t, p), v) in demo.stamps_ns.iter().zip(&demo.positions).zip(&demo.velocities) {
+        for ((&t, p), v) in demo
+            .stamps_ns
+            .iter()
+            .zip(&demo.positions)
+            .zip(&demo.velocities)
+        {
             m.header.stamp = contract::msgs::Time::from_nanos(t);
             m.position.copy_from_slice(&p.as_slice()[..n]);
             m.velocity.copy_from_slice(&v.as_slice()[..n]);

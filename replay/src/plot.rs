@@ -109,7 +109,12 @@ fn save_joints(replay: &Replay, path: &Path, inputs: &[&Path]) -> Result<(), Plo
         .collect();
     let t_end = (replay.rollouts.iter())
         .filter_map(|r| r.times_s.last().map(|t| r.t0_s + t))
-        .chain(replay.demos.iter().map(|d| d.times_s().last().copied().unwrap_or(0.0)))
+        .chain(
+            replay
+                .demos
+                .iter()
+                .map(|d| d.times_s().last().copied().unwrap_or(0.0)),
+        )
         .fold(1e-3, f64::max);
     let goals = replay.goals();
     let mut pixels = vec![0u8; (size.0 * size.1 * 3) as usize];
@@ -125,7 +130,11 @@ fn save_joints(replay: &Replay, path: &Path, inputs: &[&Path]) -> Result<(), Plo
                     (lo, hi) = (lo.min(v), hi.max(v));
                 }
             };
-            replay.demos.iter().flat_map(|d| &d.positions).for_each(|p| add(p[c]));
+            replay
+                .demos
+                .iter()
+                .flat_map(|d| &d.positions)
+                .for_each(|p| add(p[c]));
             (replay.rollouts.iter())
                 .filter(|r| r.report.end != model::integrate::EndReason::Diverged)
                 .flat_map(|r| &r.positions)
@@ -154,9 +163,15 @@ fn save_joints(replay: &Replay, path: &Path, inputs: &[&Path]) -> Result<(), Plo
                 .draw()
                 .map_err(draw_err)?;
             for d in &replay.demos {
-                let line = d.times_s().into_iter().zip(d.positions.iter().map(|p| p[c]));
+                let line = d
+                    .times_s()
+                    .into_iter()
+                    .zip(d.positions.iter().map(|p| p[c]));
                 chart
-                    .draw_series(LineSeries::new(line, RGBColor(150, 150, 150).stroke_width(2)))
+                    .draw_series(LineSeries::new(
+                        line,
+                        RGBColor(150, 150, 150).stroke_width(2),
+                    ))
                     .map_err(draw_err)?;
             }
             for (k, r) in replay.rollouts.iter().enumerate() {

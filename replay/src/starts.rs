@@ -152,6 +152,7 @@ pub enum StartSpec {
     /// Points given by a program (the first `dim` coordinates of each are used); the CLI reads them from a file.
     Points {
         /// The starts (must not be empty).
+        #[serde(with = "crate::state_serde::list")]
         points: Vec<[f64; MAX_DIM]>,
     },
 }
@@ -212,8 +213,10 @@ impl std::str::FromStr for StartSpec {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Aabb {
     /// The lower corner (only the first `dim` coordinates count).
+    #[serde(with = "crate::state_serde")]
     pub min: [f64; MAX_DIM],
     /// The upper corner (only the first `dim` coordinates count).
+    #[serde(with = "crate::state_serde")]
     pub max: [f64; MAX_DIM],
 }
 

@@ -113,8 +113,10 @@ pub struct Segment {
     /// The arm that moves.
     pub arm: Arm,
     /// Where it goes, in the model's frame (coordinates past the model's dimension are 0).
+    #[serde(with = "crate::state_serde")]
     pub goal: [f64; MAX_DIM],
     /// `None`: continue from where this arm's previous segment ended (or from its home).
+    #[serde(with = "crate::state_serde::option")]
     pub start: Option<[f64; MAX_DIM]>,
     /// How long the arm holds still at the end, in seconds (0 for none).
     pub dwell_s: f64,
@@ -133,8 +135,10 @@ pub struct Task {
     /// The box every goal must lie in, if the file has `[workspace]`.
     pub workspace: Option<Aabb>,
     /// Where the left arm starts if its first segment has no start.
+    #[serde(with = "crate::state_serde::option")]
     pub home_left: Option<[f64; MAX_DIM]>,
     /// Where the right arm starts if its first segment has no start.
+    #[serde(with = "crate::state_serde::option")]
     pub home_right: Option<[f64; MAX_DIM]>,
     /// The segments, in the order they run.
     pub segments: Vec<Segment>,

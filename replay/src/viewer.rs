@@ -31,9 +31,13 @@ pub fn log_replay(rec: &RecordingStream, replay: &Replay) -> RecordingStreamResu
         // Configurations have no place in the 3-D world: the demonstrations are logged per coordinate, and the
         // arm (with the tip's path) by the robot sink's viewer.
         log_world_frame(rec)?;
-        let origin = (replay.demos.iter().filter_map(|d| d.stamps_ns.first()).copied())
-            .min()
-            .unwrap_or(0);
+        let origin = (replay
+            .demos
+            .iter()
+            .filter_map(|d| d.stamps_ns.first())
+            .copied())
+        .min()
+        .unwrap_or(0);
         viewer_blueprints::logging::log_demonstrations(rec, &replay.demos, origin)?;
         return log_summary(rec, replay);
     }

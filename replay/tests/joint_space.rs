@@ -8,7 +8,7 @@ mod common;
 
 use common::run_ok;
 use contract::{topics, McapFile};
-use formats::{Demonstration, DemoSet, Joint, JointUnit, StateSpace};
+use formats::{DemoSet, Demonstration, Joint, JointUnit, StateSpace};
 use model::certificate::{flow_bounds, Certificate, CertificateMethod};
 use model::flow::{ShearFlow, ShearLayer};
 use model::spline::Knots;
@@ -123,7 +123,8 @@ fn demos() -> Vec<Demonstration> {
         .map(|q0| {
             let times: Vec<f64> = (0..150).map(|i| i as f64 * 0.02).collect();
             // x(t) = g + (q0 − g) e^{−t}, ẋ(t) = −(q0 − g) e^{−t}.
-            let offset = |t: f64| -> Vec<f64> { (0..N).map(|j| (q0[j] - g[j]) * (-t).exp()).collect() };
+            let offset =
+                |t: f64| -> Vec<f64> { (0..N).map(|j| (q0[j] - g[j]) * (-t).exp()).collect() };
             let position = |t: f64| {
                 let d = offset(t);
                 formats::point::padded(&(0..N).map(|j| g[j] + d[j]).collect::<Vec<_>>())
@@ -225,8 +226,19 @@ fn rollouts_from_the_demonstrations_starts_converge_inside_the_joint_and_speed_l
     let report = limits.assess(&replay.rollouts);
     println!("{}", report.line());
     assert_eq!(report.within(), 5, "{}", report.line());
-    assert_eq!(report.samples, replay.rollouts.iter().map(|r| r.positions.len()).sum::<usize>());
-    assert!(report.peak_speed_ratio > 0.05 && report.peak_speed_ratio < 1.0, "{}", report.line());
+    assert_eq!(
+        report.samples,
+        replay
+            .rollouts
+            .iter()
+            .map(|r| r.positions.len())
+            .sum::<usize>()
+    );
+    assert!(
+        report.peak_speed_ratio > 0.05 && report.peak_speed_ratio < 1.0,
+        "{}",
+        report.line()
+    );
     // The published velocities are the field's at each sample.
     for r in &replay.rollouts {
         assert_eq!(r.velocities.len(), r.positions.len());
@@ -261,7 +273,8 @@ fn joint_states_read_back_by_rust_and_python_have_the_fk_of_an_independent_imple
     assert_eq!(file.rollouts.len(), 5);
     let names = Side::Right.joint_names().to_vec();
     let chain = right_chain();
-    let mut expected = json!({"names": names, "side": "right", "counts": {}, "lasts": {}, "tips": {}});
+    let mut expected =
+        json!({"names": names, "side": "right", "counts": {}, "lasts": {}, "tips": {}});
     for (k, r) in file.rollouts.iter().enumerate() {
         assert_eq!(r.joint_names, names);
         assert_eq!(r.velocities.len(), r.positions.len());
@@ -275,7 +288,8 @@ fn joint_states_read_back_by_rust_and_python_have_the_fk_of_an_independent_imple
         let key = k.to_string();
         expected["counts"][&key] = json!(r.positions.len());
         let last = |v: &[[f64; MAX_DIM]]| v.last().unwrap()[..N].to_vec();
-        expected["lasts"][&key] = json!({"position": last(&r.positions), "velocity": last(&r.velocities)});
+        expected["lasts"][&key] =
+            json!({"position": last(&r.positions), "velocity": last(&r.velocities)});
         expected["tips"][&key] = json!(tips);
     }
     // Python reads them with `mcap`, checks the same numbers and computes the tips with its own numpy FK.
@@ -290,16 +304,19 @@ fn joint_states_read_back_by_rust_and_python_have_the_fk_of_an_independent_imple
     // The check measures: a tip moved by a tenth of a millimetre fails it.
     expected["tips"]["2"][10][0] = json!(expected["tips"]["2"][10][0].as_f64().unwrap() + 1e-4);
     std::fs::write(&expected_path, expected.to_string()).unwrap();
-    let failed = testkit::output(
-        Command::new(testkit::python())
-            .arg(&script)
-            .args([s(&out), s(&expected_path), "--tol", "1e-6"]),
-    );
+    let failed = testkit::output(Command::new(testkit::python()).arg(&script).args([
+        s(&out),
+        s(&expected_path),
+        "--tol",
+        "1e-6",
+    ]));
     assert!(!failed.status.success(), "a moved tip passed the check");
 
     // The record: every key parses into the typed record and writes back to the same JSON.
     let mcap = McapFile::open(&out).unwrap();
-    let map = mcap.metadata(topics::METADATA_REPLAY, "cdsp-replay").unwrap();
+    let map = mcap
+        .metadata(topics::METADATA_REPLAY, "cdsp-replay")
+        .unwrap();
     let record = ReplayRecord::from_map(&map).unwrap();
     let report = record.joint_limits.as_ref().unwrap();
     assert_eq!((report.rollouts, report.within()), (5, 5));
@@ -310,7 +327,10 @@ fn joint_states_read_back_by_rust_and_python_have_the_fk_of_an_independent_imple
         let b: Value = serde_json::from_str(&again[key]).unwrap();
         assert_eq!(a, b, "{key}");
     }
-    assert_eq!(again.keys().collect::<Vec<_>>(), map.keys().collect::<Vec<_>>());
+    assert_eq!(
+        again.keys().collect::<Vec<_>>(),
+        map.keys().collect::<Vec<_>>()
+    );
     // The same run again writes the same bytes.
     let twice = dir.path().join("twice.mcap");
     replay_json(&[s(&model), "--starts", s(&csv), "-o", s(&twice)]);
@@ -360,7 +380,10 @@ fn baxter_follows_the_model_s_configurations_and_python_fk_reaches_the_tips() {
     let checked = testkit::run_python(&script, &[s(&out), "--tol", "1e-9"]);
     let checked: Value = serde_json::from_str(checked.trim()).unwrap();
     println!("python: {checked}");
-    assert_eq!(checked["checked"].as_u64().unwrap(), rollout.positions.len() as u64);
+    assert_eq!(
+        checked["checked"].as_u64().unwrap(),
+        rollout.positions.len() as u64
+    );
     assert!(png.exists());
 }
 
@@ -376,7 +399,15 @@ fn a_cartesian_goal_is_solved_once_into_a_configuration_the_rollouts_reach() {
     let p = chain.tip_pose(&q).unwrap().translation.vector;
     let xyz = format!("{},{},{}", p.x, p.y, p.z);
     let out = dir.path().join("goal.mcap");
-    let summary = replay_json(&[s(&model), "--starts", s(&csv), "--goal-xyz", &xyz, "-o", s(&out)]);
+    let summary = replay_json(&[
+        s(&model),
+        "--starts",
+        s(&csv),
+        "--goal-xyz",
+        &xyz,
+        "-o",
+        s(&out),
+    ]);
     assert_eq!(summary["summary"]["converged"], 5, "{summary}");
     let file = formats::rollouts_file::read_rollouts(&out).unwrap();
     let g = &file.rollouts[0].row.as_ref().unwrap().goal;
@@ -409,7 +440,10 @@ fn cartesian_obstacles_are_refused_and_the_plot_has_a_panel_per_joint() {
     let refused = testkit::output(bin().args([s(&model), "--obstacles", s(&scene), "-o", s(&out)]));
     assert_eq!(refused.status.code(), Some(2));
     let err = String::from_utf8_lossy(&refused.stderr);
-    assert!(err.contains("joint space") && err.contains("right_s0"), "{err}");
+    assert!(
+        err.contains("joint space") && err.contains("right_s0"),
+        "{err}"
+    );
     assert!(!out.exists());
 
     let png = dir.path().join("joints.png");
@@ -417,4 +451,62 @@ fn cartesian_obstacles_are_refused_and_the_plot_has_a_panel_per_joint() {
     let (w, h) = image::image_dimensions(&png).unwrap();
     let (pw, ph) = replay::plot::JOINT_PANEL;
     assert_eq!((w, h), (pw, 70 + ph * N as u32));
+}
+
+#[test]
+fn a_task_of_joint_space_segments_drives_the_model_s_arm_and_refuses_the_other() {
+    let dir = tempfile::tempdir().unwrap();
+    let (model, _) = files(dir.path());
+    let list = |q: [f64; N]| q.map(|x| format!("{x}")).join(", ");
+    let (home, g) = (starts()[0], goal());
+    let mut near = g;
+    near[1] += 0.2;
+    near[5] -= 0.3;
+    let task = |arm: &str| {
+        format!(
+            "[home]\n{arm} = [{}]\n[[segment]]\nname = \"reach\"\narm = \"{arm}\"\ngoal = [{}]\ndwell_s = 0.5\n\
+             [[segment]]\nname = \"shift\"\narm = \"{arm}\"\ngoal = [{}]\n",
+            list(home),
+            list(g),
+            list(near)
+        )
+    };
+    let path = dir.path().join("task.toml");
+    std::fs::write(&path, task("right")).unwrap();
+    let out = dir.path().join("task.mcap");
+    let summary = replay_json(&[
+        s(&model),
+        "--task",
+        s(&path),
+        "--robot",
+        "baxter",
+        "-o",
+        s(&out),
+    ]);
+    assert_eq!(summary["summary"]["converged"], 2, "{summary}");
+    assert_eq!(summary["joint_limits"]["rollouts_outside"], 0, "{summary}");
+    let file = formats::rollouts_file::read_rollouts(&out).unwrap();
+    let (a, b) = (&file.rollouts[0], &file.rollouts[1]);
+    // The second segment continues from where the first ended, after its dwell.
+    assert_eq!(b.positions[0], *a.positions.last().unwrap());
+    assert!(b.stamps_ns[0] >= *a.stamps_ns.last().unwrap());
+
+    std::fs::write(&path, task("left")).unwrap();
+    let left = dir.path().join("left.mcap");
+    let refused = testkit::output(bin().args([
+        s(&model),
+        "--task",
+        s(&path),
+        "--robot",
+        "baxter",
+        "-o",
+        s(&left),
+    ]));
+    assert_eq!(refused.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&refused.stderr);
+    assert!(
+        err.contains("is for the left arm, but the model's joints are the right arm's"),
+        "{err}"
+    );
+    assert!(!left.exists());
 }

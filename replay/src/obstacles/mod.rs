@@ -7,7 +7,7 @@ pub mod potential;
 pub mod scene;
 pub mod shape;
 
-use model::field::{VectorField, MAX_DIM};
+use model::field::VectorField;
 use model::integrate::StepGuard;
 pub use scene::{Scene, SceneError};
 use serde::{Deserialize, Serialize};
@@ -82,9 +82,10 @@ pub fn clearance(obstacles: &[Obstacle], x: &[f64]) -> f64 {
         .fold(f64::INFINITY, f64::min)
 }
 
+/// The first three coordinates of `x` (obstacles are Cartesian; a padded state's others are 0).
 fn pad(x: &[f64]) -> [f64; 3] {
     let mut p = [0.0; 3];
-    let n = x.len().min(MAX_DIM);
+    let n = x.len().min(3);
     p[..n].copy_from_slice(&x[..n]);
     p
 }

@@ -10,7 +10,8 @@ use crate::generate::Replay;
 use nalgebra::Point3;
 use robot::baxter::{self, Side};
 use robot::{
-    check_reach, ArmSolver, Chain, Frame, IkError, IkOptions, JointPath, JointSpeed, PathReport, Urdf,
+    check_reach, ArmSolver, Chain, Frame, IkError, IkOptions, JointPath, JointSpeed, PathReport,
+    Urdf,
 };
 use thiserror::Error;
 
@@ -120,13 +121,12 @@ pub fn solve_joints(replay: &Replay, setup: &RobotSetup) -> Result<RobotRun, Rob
             .map(|p| at.iter().map(|&c| p[c]).collect())
             .collect();
         let tips: Vec<Point3<f64>> = positions.iter().map(|q| tip(chain, q)).collect();
-        let reach = check_reach(chain, &side.working_box(), &tips).map_err(|error| {
-            RobotError::Reach {
+        let reach =
+            check_reach(chain, &side.working_box(), &tips).map_err(|error| RobotError::Reach {
                 label: r.label.clone(),
                 side,
                 error: Box::new(error),
-            }
-        })?;
+            })?;
         let stamps: Vec<f64> = r.times_s.iter().map(|t| r.t0_s + t).collect();
         let speeds = (chain.joints().iter())
             .map(|j| JointSpeed {

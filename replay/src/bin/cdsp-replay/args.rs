@@ -78,7 +78,12 @@ pub struct Args {
 
     /// A joint-space model of a Baxter arm: reach the configuration whose gripper is at this point of the
     /// robot base frame (metres), solved once by IK from the model's training goal.
-    #[arg(long, value_name = "X,Y,Z", allow_hyphen_values = true, conflicts_with = "goal")]
+    #[arg(
+        long,
+        value_name = "X,Y,Z",
+        allow_hyphen_values = true,
+        conflicts_with = "goal"
+    )]
     pub goal_xyz: Option<String>,
 
     /// A task file (TOML) of reaching segments per arm; replaces --starts and --goal.

@@ -26,8 +26,8 @@ fn expectation(replay: &Replay) -> serde_json::Value {
     for (k, r) in replay.rollouts.iter().enumerate() {
         let topic = contract::topics::rollout_position(k);
         counts.insert(topic.clone(), json!(r.positions.len()));
-        firsts.insert(topic.clone(), json!(r.positions[0]));
-        lasts.insert(topic, json!(r.positions.last().unwrap()));
+        firsts.insert(topic.clone(), json!(r.positions[0][..3]));
+        lasts.insert(topic, json!(r.positions.last().unwrap()[..3]));
     }
     let events: usize = replay.rollouts.iter().map(|r| r.events.len()).sum();
     counts.insert("/cdsp/obstacles".into(), json!(1));

@@ -25,6 +25,22 @@ pub const MIN_DEMOS_TO_CHOOSE: usize = 3;
 /// fraction.
 pub const MARGIN: f64 = 0.1;
 
+/// From this dimension on (joint space), `--model auto` fits one flow without a held-out choice: each fit
+/// costs about n² times a planar one (the latent matrix's n² parameters, n − 1 profiles per layer), and the
+/// choice would take two more.
+pub const MIN_DIM_WITHOUT_CHOICE: usize = 4;
+
+/// The flow `--model auto` fits for n ≥ [`MIN_DIM_WITHOUT_CHOICE`]: the detailed flow (8 layers of 16
+/// pieces) from one start, its Gauss–Newton matrices on 250 samples. (8 pieces fit faster but follow the
+/// LASA-made joint paths about half as closely: `learn/benches/joint.rs`.) Its fit time and accuracy are measured by `learn/benches/joint.rs`.
+pub fn joint_space_settings(n: usize) -> FlowSettings {
+    FlowSettings {
+        starts: 1,
+        gn_samples: 250,
+        ..FlowSettings::detailed(n)
+    }
+}
+
 /// The candidates for n-D data, most detailed first.
 pub fn candidates(n: usize) -> Vec<(FlowCandidate, FlowSettings)> {
     [FlowCandidate::Detailed, FlowCandidate::Smooth]
@@ -35,6 +51,19 @@ pub fn candidates(n: usize) -> Vec<(FlowCandidate, FlowSettings)> {
 
 /// Chooses the flow settings for `paths` (scaled coordinates, scale `scale` to report world units).
 pub fn choose(paths: &[Trajectory], n: usize, scale: f64) -> (FlowSettings, Selection) {
+    if n >= MIN_DIM_WITHOUT_CHOICE {
+        let settings = joint_space_settings(n);
+        let selection = Selection {
+            held_out: Vec::new(),
+            candidates: vec![CandidateScore {
+                name: FlowCandidate::Smooth,
+                settings: settings.clone(),
+                held_out_dtwd: None,
+            }],
+            chosen: FlowCandidate::Smooth,
+        };
+        return (settings, selection);
+    }
     let all = candidates(n);
     if paths.len() < MIN_DEMOS_TO_CHOOSE {
         let (name, settings) = all[1].clone();
@@ -137,5 +166,18 @@ impl VectorField for Candidate<'_> {
     }
     fn eval(&self, z: &[f64], out: &mut [f64]) {
         self.fitted.flow.field(&self.fitted.latent, z, out)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn joint_space_fits_one_flow_without_a_choice() {
+        let (settings, selection) = choose(&[], 7, 1.0);
+        assert_eq!(settings, joint_space_settings(7));
+        assert!(selection.held_out.is_empty());
+        assert_eq!(selection.candidates.len(), 1);
     }
 }

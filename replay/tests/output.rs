@@ -56,7 +56,7 @@ fn expectation(replay: &Replay) -> serde_json::Value {
         "counts": counts,
         "firsts": firsts,
         "lasts": lasts,
-        "markers": {"/cdsp/obstacles": markers, "/cdsp/goals": [{"type": 2, "ns": "goals", "scale": [tol, tol, tol], "position": goal, "text": ""}]},
+        "markers": {"/cdsp/obstacles": markers, "/cdsp/goals": [{"type": 2, "ns": "goals", "scale": [tol, tol, tol], "position": goal[..3], "text": ""}]},
         "events": events,
         "summary": serde_json::to_value(&replay.summary).unwrap(),
         "certified": true,

@@ -89,8 +89,8 @@ pub enum Plan {
     },
     /// A task's segments, one after another on one clock.
     Task {
-        /// The parsed task file.
-        task: Task,
+        /// The parsed task file (boxed: its padded states make it much larger than the other plan).
+        task: Box<Task>,
     },
 }
 

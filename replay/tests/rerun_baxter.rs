@@ -29,7 +29,9 @@ fn replay(gain: f64) -> Replay {
     let a = [gain, 0.0, 0.0, 0.0, gain, 0.0, 0.0, 0.0, gain];
     let field = LinearField::new(3, &a, &[1.7, -0.2, 0.9]);
     let settings = Settings {
-        plan: Plan::Task { task },
+        plan: Plan::Task {
+            task: Box::new(task),
+        },
         method: Method::Rk4 { step_s: 1.0 / 30.0 },
         stop: StopRule {
             goal_tolerance: 1e-3,

@@ -268,7 +268,7 @@ impl Args {
         let (method, stop) = defaults::integration(model, demos, &choices)?;
         let plan = match &self.task {
             Some(path) => Plan::Task {
-                task: Task::load(path, dim)?,
+                task: Box::new(Task::load(path, dim)?),
             },
             None => Plan::Starts {
                 starts: self.starts.clone(),

@@ -10,14 +10,18 @@
 
 use super::PipelineError;
 use crate::TrackSample;
+use nalgebra::SVector;
 use std::borrow::Cow;
+
+/// A sample of `D` coordinates.
+type Sample<const D: usize> = TrackSample<SVector<f64, D>>;
 
 /// Returns the samples with strictly increasing stamps and the number of identical duplicates dropped.
 /// Without duplicates (the usual case) the samples are not copied: a long track's copy is fresh memory.
-pub fn validate<'a>(
+pub fn validate<'a, const D: usize>(
     track: &str,
-    samples: &'a [TrackSample],
-) -> Result<(Cow<'a, [TrackSample]>, usize), PipelineError> {
+    samples: &'a [Sample<D>],
+) -> Result<(Cow<'a, [Sample<D>]>, usize), PipelineError> {
     let mut duplicates = 0;
     for (index, pair) in samples.windows(2).enumerate() {
         duplicates += usize::from(check(track, index + 1, &pair[0], &pair[1])?);
@@ -26,7 +30,7 @@ pub fn validate<'a>(
         return Ok((Cow::Borrowed(samples), 0));
     }
     // Every repeated stamp was checked to repeat the same sample: keeping the first of each is enough.
-    let mut out: Vec<TrackSample> = Vec::with_capacity(samples.len() - duplicates);
+    let mut out: Vec<TrackSample<SVector<f64, D>>> = Vec::with_capacity(samples.len() - duplicates);
     for s in samples {
         if out.last().is_none_or(|prev| prev.stamp_ns != s.stamp_ns) {
             out.push(*s);
@@ -36,11 +40,11 @@ pub fn validate<'a>(
 }
 
 /// Whether sample `index` (`s`) repeats its predecessor `prev`, or why the two cannot follow each other.
-fn check(
+fn check<const D: usize>(
     track: &str,
     index: usize,
-    prev: &TrackSample,
-    s: &TrackSample,
+    prev: &TrackSample<SVector<f64, D>>,
+    s: &TrackSample<SVector<f64, D>>,
 ) -> Result<bool, PipelineError> {
     if s.stamp_ns < prev.stamp_ns {
         return Err(PipelineError::BackwardsStamp {
@@ -61,7 +65,10 @@ fn check(
 }
 
 /// Equal positions, with NaN equal to NaN (a duplicated untracked sample is still a duplicate).
-fn same_sample(a: &TrackSample, b: &TrackSample) -> bool {
+fn same_sample<const D: usize>(
+    a: &TrackSample<SVector<f64, D>>,
+    b: &TrackSample<SVector<f64, D>>,
+) -> bool {
     match (a.position, b.position) {
         (None, None) => true,
         (Some(p), Some(q)) => p

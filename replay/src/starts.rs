@@ -152,6 +152,7 @@ pub enum StartSpec {
     /// Points given by a program (the first `dim` coordinates of each are used); the CLI reads them from a file.
     Points {
         /// The starts (must not be empty).
+        #[serde(with = "crate::state_serde::list")]
         points: Vec<[f64; MAX_DIM]>,
     },
 }
@@ -212,8 +213,10 @@ impl std::str::FromStr for StartSpec {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Aabb {
     /// The lower corner (only the first `dim` coordinates count).
+    #[serde(with = "crate::state_serde")]
     pub min: [f64; MAX_DIM],
     /// The upper corner (only the first `dim` coordinates count).
+    #[serde(with = "crate::state_serde")]
     pub max: [f64; MAX_DIM],
 }
 
@@ -390,6 +393,10 @@ pub fn check_finite(starts: &[[f64; MAX_DIM]], dim: usize) -> Result<(), StartsE
 mod tests {
     use super::*;
 
+    fn padded(x: &[f64]) -> [f64; MAX_DIM] {
+        formats::point::padded(x).into()
+    }
+
     #[test]
     fn specs_parse() {
         assert_eq!(
@@ -409,12 +416,12 @@ mod tests {
     fn grid_covers_the_box_corners_and_random_is_seeded() {
         let b = Aabb {
             min: [0.0; MAX_DIM],
-            max: [1.0, 2.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+            max: padded(&[1.0, 2.0]),
         };
         let g = grid(&b, 2, &[2, 3]).unwrap();
         assert_eq!(g.len(), 6);
         assert_eq!(g[0], [0.0; MAX_DIM]);
-        assert_eq!(g[5], b.max);
+        assert_eq!(g[5], padded(&[1.0, 2.0]));
         assert_eq!(random(&b, 2, 10, 7), random(&b, 2, 10, 7));
         assert_ne!(random(&b, 2, 10, 7), random(&b, 2, 10, 8));
         assert!(random(&b, 2, 1000, 1).iter().all(|p| b.contains(&p[..2])));
@@ -427,10 +434,7 @@ mod tests {
         std::fs::write(&path, "# x,y\n1,2\n 3 , 4\n").unwrap();
         assert_eq!(
             from_csv(&path, 2).unwrap(),
-            vec![
-                [1.0, 2.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
-                [3.0, 4.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
-            ]
+            vec![padded(&[1.0, 2.0]), padded(&[3.0, 4.0])]
         );
         std::fs::write(&path, "1,2\n3,x\n").unwrap();
         let e = from_csv(&path, 2).unwrap_err().to_string();

@@ -7,12 +7,14 @@ use common::*;
 use replay::starts::StartSpec;
 use replay::LinearField;
 
-/// Distance from `x` to a sphere's surface, written independently of `replay::obstacles::shape`.
-/// `coords` padded with zeros to a state.
-fn padded(coords: &[f64]) -> [f64; model::MAX_DIM] {
-    formats::point::padded(coords).into()
+/// A start of `StartSpec::Points`: its coordinates, zero beyond them.
+fn padded(x: &[f64]) -> [f64; model::MAX_DIM] {
+    let mut p = [0.0; model::MAX_DIM];
+    p[..x.len()].copy_from_slice(x);
+    p
 }
 
+/// Distance from `x` to a sphere's surface, written independently of `replay::obstacles::shape`.
 fn sphere_gap(x: &[f64], c: [f64; 3], r: f64, dim: usize) -> f64 {
     (0..dim).map(|i| (x[i] - c[i]).powi(2)).sum::<f64>().sqrt() - r
 }

@@ -26,8 +26,8 @@ fn expectation(replay: &Replay) -> serde_json::Value {
     for (k, r) in replay.rollouts.iter().enumerate() {
         let topic = contract::topics::rollout_position(k);
         counts.insert(topic.clone(), json!(r.positions.len()));
-        firsts.insert(topic.clone(), json!(r.positions[0]));
-        lasts.insert(topic, json!(r.positions.last().unwrap()));
+        firsts.insert(topic.clone(), json!(r.positions[0][..3]));
+        lasts.insert(topic, json!(r.positions.last().unwrap()[..3]));
     }
     let events: usize = replay.rollouts.iter().map(|r| r.events.len()).sum();
     counts.insert("/cdsp/obstacles".into(), json!(1));
@@ -56,7 +56,7 @@ fn expectation(replay: &Replay) -> serde_json::Value {
         "counts": counts,
         "firsts": firsts,
         "lasts": lasts,
-        "markers": {"/cdsp/obstacles": markers, "/cdsp/goals": [{"type": 2, "ns": "goals", "scale": [tol, tol, tol], "position": goal, "text": ""}]},
+        "markers": {"/cdsp/obstacles": markers, "/cdsp/goals": [{"type": 2, "ns": "goals", "scale": [tol, tol, tol], "position": goal[..3], "text": ""}]},
         "events": events,
         "summary": serde_json::to_value(&replay.summary).unwrap(),
         "certified": true,

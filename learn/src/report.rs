@@ -78,7 +78,14 @@ fn selection(f: &mut fmt::Formatter<'_>, sel: &Selection) -> fmt::Result {
             None => format!("{} (no score)", c.name),
         })
         .collect();
-    if sel.held_out.is_empty() {
+    if sel.chosen == model::settings::FlowCandidate::JointSpace {
+        writeln!(
+            f,
+            "chosen: {} (from {}-D on one flow is fitted, without a held-out choice)",
+            sel.chosen,
+            crate::selection::MIN_DIM_WITHOUT_CHOICE
+        )
+    } else if sel.held_out.is_empty() {
         writeln!(
             f,
             "chosen: {} (fewer than {} demonstrations: none held out)",

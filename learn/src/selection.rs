@@ -34,11 +34,7 @@ pub const MIN_DIM_WITHOUT_CHOICE: usize = 4;
 /// pieces) from one start, its Gauss–Newton matrices on 250 samples. (8 pieces fit faster but follow the
 /// LASA-made joint paths about half as closely: `learn/benches/joint.rs`.) Its fit time and accuracy are measured by `learn/benches/joint.rs`.
 pub fn joint_space_settings(n: usize) -> FlowSettings {
-    FlowSettings {
-        starts: 1,
-        gn_samples: 250,
-        ..FlowSettings::detailed(n)
-    }
+    FlowCandidate::JointSpace.settings(n)
 }
 
 /// The candidates for n-D data, most detailed first.
@@ -56,11 +52,11 @@ pub fn choose(paths: &[Trajectory], n: usize, scale: f64) -> (FlowSettings, Sele
         let selection = Selection {
             held_out: Vec::new(),
             candidates: vec![CandidateScore {
-                name: FlowCandidate::Smooth,
+                name: FlowCandidate::JointSpace,
                 settings: settings.clone(),
                 held_out_dtwd: None,
             }],
-            chosen: FlowCandidate::Smooth,
+            chosen: FlowCandidate::JointSpace,
         };
         return (settings, selection);
     }

@@ -539,7 +539,8 @@ impl Default for DataOptions {
 }
 
 /// The two flows `--model auto` chooses between ([`FlowSettings::detailed`], [`FlowSettings::smooth`]),
-/// stored by name (`detailed`, `smooth`).
+/// and the one it fits without a choice in joint space (n ≥ 4), stored by name (`detailed`, `smooth`,
+/// `joint_space`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum FlowCandidate {
@@ -547,6 +548,9 @@ pub enum FlowCandidate {
     Detailed,
     /// The smoother flow.
     Smooth,
+    /// From 4-D on: the detailed flow from one start, its Gauss–Newton matrices on 250 samples, without a
+    /// held-out choice (each fit costs about n² times a planar one).
+    JointSpace,
 }
 
 impl FlowCandidate {
@@ -555,6 +559,11 @@ impl FlowCandidate {
         match self {
             FlowCandidate::Detailed => FlowSettings::detailed(n),
             FlowCandidate::Smooth => FlowSettings::smooth(n),
+            FlowCandidate::JointSpace => FlowSettings {
+                starts: 1,
+                gn_samples: 250,
+                ..FlowSettings::detailed(n)
+            },
         }
     }
 }
@@ -564,6 +573,7 @@ impl std::fmt::Display for FlowCandidate {
         f.write_str(match self {
             FlowCandidate::Detailed => "detailed",
             FlowCandidate::Smooth => "smooth",
+            FlowCandidate::JointSpace => "joint-space",
         })
     }
 }

@@ -340,7 +340,17 @@ fn log_visuals(
 
 /// Motion `m`'s target path (the rollout in the base frame) and the gripper path reached.
 pub fn motion_path(m: usize, label: &str) -> String {
-    format!("{PATHS}/{m}_{label}")
+    // A label is free text ("start 0"); an entity path part keeps letters, digits, `_` and `-`.
+    let part: String = (label.chars())
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || c == '-' {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect();
+    format!("{PATHS}/{m}_{part}")
 }
 
 fn log_paths(rec: &RecordingStream, run: &RobotRun) -> RecordingStreamResult<()> {

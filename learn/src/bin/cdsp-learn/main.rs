@@ -69,7 +69,7 @@ fn run_fit(args: FitArgs) -> Result<()> {
         files = inputs.len(),
         "fitting {} ({})",
         match settings.family {
-            Family::Auto => "the flow chosen on held-out demonstrations".to_string(),
+            Family::Auto => "the default flow (--model auto)".to_string(),
             Family::Flow => format!("a flow of {} layers", settings.flow.layers),
             Family::Network => format!("the paper's network, h = {}", settings.hidden),
         },

@@ -20,7 +20,10 @@ fn tool(name: &str) -> PathBuf {
 fn fixture() -> &'static (PathBuf, PathBuf) {
     static FIXTURE: OnceLock<(PathBuf, PathBuf)> = OnceLock::new();
     FIXTURE.get_or_init(|| {
-        let work = Path::new(env!("CARGO_TARGET_TMPDIR")).join("interrupt");
+        // One directory per process: `ctrl_c_passes_with_sigint_ignored` runs this binary again beside the
+        // running tests, and a shared directory would be removed under them.
+        let work = Path::new(env!("CARGO_TARGET_TMPDIR"))
+            .join(format!("interrupt-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&work);
         std::fs::create_dir_all(&work).unwrap();
         let demos = work.join("demos.mcap");
@@ -71,10 +74,14 @@ fn interrupted_while_writing(mut command: Command, out_dir: &Path, signal: Signa
     );
     let start = Instant::now();
     while !partial_in(out_dir) {
-        assert!(
-            child.try_wait().is_none(),
-            "finished before its output was being written"
-        );
+        if child.try_wait().is_some() {
+            let output = child.wait();
+            panic!(
+                "finished ({}) before its output was being written; stderr:\n{}",
+                output.status,
+                String::from_utf8_lossy(&output.stderr)
+            );
+        }
         assert!(start.elapsed() < DEADLINE, "no .partial file appeared");
         std::thread::sleep(Duration::from_millis(20));
     }

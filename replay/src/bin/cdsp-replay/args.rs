@@ -226,6 +226,7 @@ impl cli::CheckedArgs for Args {
         let to = "--starts random:N or --perturb";
         let here = format!("{starts} without --perturb");
         given.only_for(&["seed"], seeded, to, &here)?;
+        self.check_values()?;
         let outputs = [&self.output, &self.plot, &self.joints_plot];
         if outputs.iter().all(|o| o.is_none()) && self.viewer.target().is_none() {
             return Err(
@@ -239,6 +240,29 @@ impl cli::CheckedArgs for Args {
 }
 
 impl Args {
+    /// Numbers that cannot mean anything are usage errors, found before the model is read.
+    fn check_values(&self) -> Result<(), String> {
+        let positive = [
+            ("--step", self.step),
+            ("--rtol", Some(self.rtol)),
+            ("--atol", Some(self.atol)),
+            ("--tol", self.tol),
+            ("--time-limit", self.time_limit),
+        ];
+        for (name, value) in positive {
+            match value {
+                Some(v) if !(v.is_finite() && v > 0.0) => {
+                    return Err(format!("{name} must be a positive number, got {v}"))
+                }
+                _ => {}
+            }
+        }
+        if let Some(goal) = &self.goal {
+            parse_numbers(goal, "--goal").map_err(|e| e.to_string())?;
+        }
+        Ok(())
+    }
+
     /// The settings of the run; what is left open comes from the model (`replay::defaults`).
     pub fn settings(&self, model: &Model, demos: &[Demonstration]) -> anyhow::Result<Settings> {
         let dim = model.dim();

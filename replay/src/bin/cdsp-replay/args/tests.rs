@@ -296,3 +296,38 @@ fn a_run_without_outputs_and_the_run_options_beside_info_are_usage_errors() {
         "{text}"
     );
 }
+
+#[test]
+fn numbers_that_cannot_mean_anything_are_usage_errors() {
+    let cases: [(&[&str], &str); 6] = [
+        (&["--goal", "1,nan,2"], "--goal"),
+        (&["--goal", "1,x"], "--goal"),
+        (&["--step", "0"], "--step must be a positive number, got 0"),
+        (&["--step=-0.01"], "--step must be a positive number"),
+        (&["--tol", "inf"], "--tol must be a positive number"),
+        (
+            &["--time-limit", "nan"],
+            "--time-limit must be a positive number",
+        ),
+    ];
+    for (extra, expected) in cases {
+        let argv: Vec<&str> = ["m.mcap", "-o", "r.mcap"]
+            .iter()
+            .chain(extra)
+            .copied()
+            .collect();
+        let e = parse(&argv).err().expect("refused");
+        assert_eq!(e.exit_code(), 2, "{argv:?}: {e}");
+        assert!(e.to_string().contains(expected), "{argv:?}: {e}");
+    }
+    assert!(parse(&[
+        "m.mcap",
+        "-o",
+        "r.mcap",
+        "--goal",
+        "0.6,0.3,0.1",
+        "--step",
+        "0.01"
+    ])
+    .is_ok());
+}

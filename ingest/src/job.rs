@@ -11,8 +11,8 @@ use crate::{write_demo_messages, write_demos, write_ingest_record, write_skeleto
 use contract::{AtomicOutput, OutputError, Ros2McapWriter, WriterError};
 use formats::merge::{self, Origin, Part};
 use formats::{
-    Demonstration, IngestRecord, IngestSettings, IngestSummary, Joint, JointUnit, SourceRef,
-    StateSpace,
+    Demonstration, Format, IngestRecord, IngestSettings, IngestSummary, Joint, JointUnit,
+    SourceRef, StateSpace,
 };
 use std::panic::AssertUnwindSafe;
 use std::path::{Path, PathBuf};
@@ -242,45 +242,27 @@ impl Job<'_> {
             }),
             ..self.source.clone()
         };
-        // Hashing a large bag takes about as long as reading it: it runs beside the reading and the pipeline,
-        // as a task of the same thread pool, so that the hash and the decoding share the cores rather than
-        // three threads two.
-        let (sha256, cut) = rayon::join(
-            || contract::sha256_file(content),
-            || -> Result<_, JobError> {
-                let recording = read_logged(input, &options, !self.batch)?;
-                let settings = (self.settings)(recording.dim).map_err(JobError::Settings)?;
-                let outcome = crate::run_pipeline(&recording, &settings).map_err(|source| {
-                    JobError::Pipeline {
-                        input: input.into(),
-                        source,
-                    }
-                })?;
-                let done = then(&outcome)?;
-                Ok((recording, settings, outcome, done))
-            },
-        );
-        let (recording, settings, outcome, done) = cut?;
-        let sha256 = sha256.map_err(|source| JobError::Hash {
-            path: content.into(),
-            source,
-        })?;
-        let item = Ingested {
-            source: SourceRef {
-                path: input.display().to_string(),
-                sha256,
+        self.cut_beside_hashing(input, content, || {
+            let recording = read_logged(input, &options, !self.batch)?;
+            let settings = (self.settings)(recording.dim).map_err(JobError::Settings)?;
+            let outcome = crate::run_pipeline(&recording, &settings).map_err(|source| {
+                JobError::Pipeline {
+                    input: input.into(),
+                    source,
+                }
+            })?;
+            let done = then(&outcome)?;
+            Ok(Cut {
                 format: recording.format,
-            },
-            dim: recording.dim,
-            settings,
-            outcome,
-            recording: keep_recording.then_some(recording),
-        };
-        Ok((item, done))
+                dim: recording.dim,
+                settings,
+                outcome,
+                recording: keep_recording.then_some(recording),
+                done,
+            })
+        })
     }
-}
 
-impl Job<'_> {
     /// [`Job::ingest_then`] for the joint states of [`SourceOptions::joint_state`], in `space`.
     fn ingest_joints_then<T: Send>(
         &self,
@@ -290,33 +272,52 @@ impl Job<'_> {
         then: impl FnOnce(&Outcome) -> Result<T, JobError> + Send,
     ) -> Result<(Ingested, T), JobError> {
         let dim = space.joints().len();
-        let (sha256, cut) = rayon::join(
-            || contract::sha256_file(content),
-            || -> Result<_, JobError> {
-                let started = Instant::now();
-                let recording = std::panic::catch_unwind(AssertUnwindSafe(|| {
-                    sources::open_joint_states(input, &self.source)
-                }))
-                .map_err(|_| JobError::ReaderCrashed { path: input.into() })??;
-                tracing::debug!(
-                    "read {} ({}, {} joint states) in {:.2} s",
-                    input.display(),
-                    recording.format,
-                    recording.samples.len(),
-                    started.elapsed().as_secs_f64()
-                );
-                let settings = (self.settings)(dim).map_err(JobError::Settings)?;
-                let outcome = crate::pipeline::run_joints(&recording, &settings, space).map_err(
-                    |source| JobError::Pipeline {
+        self.cut_beside_hashing(input, content, || {
+            let started = Instant::now();
+            let recording = std::panic::catch_unwind(AssertUnwindSafe(|| {
+                sources::open_joint_states(input, &self.source)
+            }))
+            .map_err(|_| JobError::ReaderCrashed { path: input.into() })??;
+            tracing::debug!(
+                "read {} ({}, {} joint states) in {:.2} s",
+                input.display(),
+                recording.format,
+                recording.samples.len(),
+                started.elapsed().as_secs_f64()
+            );
+            let settings = (self.settings)(dim).map_err(JobError::Settings)?;
+            let outcome =
+                crate::pipeline::run_joints(&recording, &settings, space).map_err(|source| {
+                    JobError::Pipeline {
                         input: input.into(),
                         source,
-                    },
-                )?;
-                let done = then(&outcome)?;
-                Ok((recording.format, settings, outcome, done))
-            },
-        );
-        let (format, settings, outcome, done) = cut?;
+                    }
+                })?;
+            let done = then(&outcome)?;
+            Ok(Cut {
+                format: recording.format,
+                dim,
+                settings,
+                outcome,
+                recording: None,
+                done,
+            })
+        })
+    }
+
+    /// Runs `cut` (reading and cutting `input`) beside hashing `content`, and puts the two together.
+    ///
+    /// Hashing a large bag takes about as long as reading it: it runs beside the reading and the pipeline,
+    /// as a task of the same thread pool, so that the hash and the decoding share the cores rather than
+    /// three threads two.
+    fn cut_beside_hashing<T: Send>(
+        &self,
+        input: &Path,
+        content: &Path,
+        cut: impl FnOnce() -> Result<Cut<T>, JobError> + Send,
+    ) -> Result<(Ingested, T), JobError> {
+        let (sha256, cut) = rayon::join(|| contract::sha256_file(content), cut);
+        let cut = cut?;
         let sha256 = sha256.map_err(|source| JobError::Hash {
             path: content.into(),
             source,
@@ -325,15 +326,25 @@ impl Job<'_> {
             source: SourceRef {
                 path: input.display().to_string(),
                 sha256,
-                format,
+                format: cut.format,
             },
-            dim,
-            settings,
-            outcome,
-            recording: None,
+            dim: cut.dim,
+            settings: cut.settings,
+            outcome: cut.outcome,
+            recording: cut.recording,
         };
-        Ok((item, done))
+        Ok((item, cut.done))
     }
+}
+
+/// What reading and cutting one recording gave, before its hash is known.
+struct Cut<T> {
+    format: Format,
+    dim: usize,
+    settings: Settings,
+    outcome: Outcome,
+    recording: Option<Recording>,
+    done: T,
 }
 
 impl Ingested {

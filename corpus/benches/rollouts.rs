@@ -120,6 +120,7 @@ fn rollouts(_c: &mut Criterion) {
         workspace: None,
         start_box: Some(b),
         start_margin: 0.0,
+        speed_limits: None,
     };
     let request = Request {
         field: &m as &dyn GoalField,

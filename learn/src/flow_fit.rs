@@ -1110,6 +1110,55 @@ fn thin(path: &Trajectory) -> Trajectory {
     }
 }
 
+/// A coordinate of the principal basis below this share of the largest second moment (a tenth of its
+/// spread) gets no ridge directions of its own (the shears still move it).
+const SUBSPACE_SHARE: f64 = 1e-2;
+
+/// From 4-D on, the orthonormal directions along which the samples spread (eigenvectors of `mean z zᵀ`
+/// with at least [`SUBSPACE_SHARE`] of the largest eigenvalue, at least two, largest first, each signed so
+/// that its largest coordinate is positive): the ridge directions are spread in their span
+/// ([`ShearFlow::directions_in`]). Below 4-D, or when the samples fill the space, the standard basis.
+fn principal_basis(paths: &[Trajectory], n: usize) -> Vec<Vec<f64>> {
+    let standard = || {
+        (0..n)
+            .map(|i| (0..n).map(|j| f64::from(u8::from(i == j))).collect())
+            .collect()
+    };
+    if n < THIN_FROM_DIM {
+        return standard();
+    }
+    let mut moment = DMatrix::<f64>::zeros(n, n);
+    for z in paths.iter().flat_map(|p| p.z.chunks_exact(n)) {
+        let z = DVector::from_column_slice(z);
+        moment += &z * z.transpose();
+    }
+    let eigen = moment.symmetric_eigen();
+    let mut order: Vec<usize> = (0..n).collect();
+    order.sort_by(|&i, &j| eigen.eigenvalues[j].total_cmp(&eigen.eigenvalues[i]));
+    let largest = eigen.eigenvalues[order[0]];
+    let kept: Vec<usize> = order
+        .iter()
+        .enumerate()
+        .take_while(|&(rank, &i)| rank < 2 || eigen.eigenvalues[i] >= SUBSPACE_SHARE * largest)
+        .map(|(_, &i)| i)
+        .collect();
+    tracing::debug!(
+        "ridge directions in a {}-D principal subspace of {n}-D data",
+        kept.len().min(n)
+    );
+    if kept.len() == n || !largest.is_finite() || largest <= 0.0 {
+        return standard();
+    }
+    kept.iter()
+        .map(|&i| {
+            let u = eigen.eigenvectors.column(i);
+            let m = u.iamax();
+            let sign = if u[m] < 0.0 { -1.0 } else { 1.0 };
+            u.iter().map(|x| sign * x).collect()
+        })
+        .collect()
+}
+
 /// Fits the flow model to the trajectories (scaled coordinates), deterministically; `on_step` sees every
 /// accepted step.
 pub fn fit_flow(
@@ -1126,11 +1175,12 @@ pub fn fit_flow(
         paths
     };
     let data = Data::new(paths, settings);
+    let basis = principal_basis(paths, n);
     let duration = data.duration;
     let levels = settings.level_segments();
     let problem_for = |target: Target, segments: usize, turn: f64| Problem {
         data: &data,
-        directions: ShearFlow::directions(n, settings.layers, turn),
+        directions: ShearFlow::directions_in(&basis, n, settings.layers, turn),
         target,
         layout: Layout {
             n,

@@ -261,6 +261,36 @@ impl ShearFlow {
             .collect()
     }
 
+    /// [`ShearFlow::directions`] of the subspace spanned by `basis` (r orthonormal vectors of Rⁿ, 2 ≤ r ≤
+    /// n): the r-D set `b_k` laid into Rⁿ as `a_k = Σ_i b_k,i basis_i` (renormalised), with shear vectors
+    /// exactly orthogonal to `a_k` in all n coordinates. Data that varies along few directions of a large
+    /// space (a reach of a 7-joint arm) then gets every layer's resolution along them; the shears still
+    /// move the other coordinates. With r = n the set is `directions(n, …)` itself.
+    pub fn directions_in(
+        basis: &[Vec<f64>],
+        n: usize,
+        layers: usize,
+        offset: f64,
+    ) -> Vec<(Vec<f64>, Vec<Vec<f64>>)> {
+        let r = basis.len();
+        if r >= n || r < 2 {
+            return Self::directions(n, layers, offset);
+        }
+        Self::directions(r, layers, offset)
+            .into_iter()
+            .map(|(b, _)| {
+                let mut a = vec![0.0; n];
+                for (bi, u) in b.iter().zip(basis) {
+                    a.iter_mut().zip(u).for_each(|(x, ui)| *x += bi * ui);
+                }
+                let norm = a.iter().map(|x| x * x).sum::<f64>().sqrt();
+                a.iter_mut().for_each(|x| *x /= norm);
+                let v = exact_complement(&a);
+                (a, v)
+            })
+            .collect()
+    }
+
     /// The state dimension n.
     pub fn dim(&self) -> usize {
         self.n

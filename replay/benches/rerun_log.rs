@@ -39,6 +39,7 @@ fn main() {
         workspace: None,
         start_box: Aabb::parse("-1,-1,-1,1,1,1", 3, "the start box").ok(),
         start_margin: 0.0,
+        speed_limits: None,
     };
     let source = FieldSource {
         model_path: None,

@@ -6,6 +6,7 @@ use crate::limits::LimitsReport;
 use crate::obstacles::{Avoiding, Scene};
 use crate::perturb::{kicks_for, PerturbSpec};
 use crate::report::{assess, RolloutReport, Summary};
+use crate::speed::SpeedLimited;
 use crate::starts::{self, Aabb, StartSpec, StartsError};
 use crate::task::{Arm, Task};
 use formats::{Demonstration, StateSpace};
@@ -113,6 +114,10 @@ pub struct Settings {
     pub start_box: Option<Aabb>,
     /// How far the demonstrations' box is grown on every side, as a fraction of its largest side.
     pub start_margin: f64,
+    /// The fastest each coordinate may move (model units per second): rollouts are slowed where the field
+    /// would exceed one ([`SpeedLimited`]); `None` integrates the field's own pace.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub speed_limits: Option<Vec<f64>>,
 }
 
 /// Something that happened during a rollout, at a sample index.
@@ -359,29 +364,22 @@ impl Request<'_> {
             time_limit_s: job.time_limit_s,
             ..self.settings.stop
         };
-        let path = match &self.scene {
-            Some(scene) => {
-                let avoiding = Avoiding::new(&towards, scene);
-                integrate(
-                    &avoiding,
-                    &avoiding as &dyn StepGuard,
-                    &self.settings.method,
-                    &stop,
-                    &job.start,
-                    &job.goal,
-                    &kicks,
-                )
-            }
-            None => integrate(
-                &towards as &dyn VectorField,
-                &Unguarded,
-                &self.settings.method,
-                &stop,
-                &job.start,
-                &job.goal,
-                &kicks,
-            ),
+        let avoiding = (self.scene.as_ref()).map(|scene| Avoiding::new(&towards, scene));
+        let (field, guard): (&dyn VectorField, &dyn StepGuard) = match &avoiding {
+            Some(avoiding) => (avoiding, avoiding),
+            None => (&towards, &Unguarded),
         };
+        let limited = (self.settings.speed_limits.as_deref()).map(|l| SpeedLimited::new(field, l));
+        let field = limited.as_ref().map_or(field, |l| l as &dyn VectorField);
+        let path = integrate(
+            field,
+            guard,
+            &self.settings.method,
+            &stop,
+            &job.start,
+            &job.goal,
+            &kicks,
+        );
         let obstacles = self
             .scene
             .as_ref()
@@ -395,10 +393,7 @@ impl Request<'_> {
             stop.goal_tolerance,
             obstacles,
         );
-        let velocities = match &self.scene {
-            Some(scene) => velocities(&Avoiding::new(&towards, scene), &path.positions),
-            None => velocities(&towards, &path.positions),
-        };
+        let velocities = velocities(field, &path.positions);
         let events = path
             .kicks
             .iter()

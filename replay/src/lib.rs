@@ -14,6 +14,7 @@ pub mod plot;
 pub mod record;
 pub mod report;
 pub mod robot_sink;
+pub mod speed;
 pub mod starts;
 pub mod state_serde;
 pub mod task;

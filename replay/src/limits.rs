@@ -48,6 +48,15 @@ impl Limits {
         Ok(Self { joints })
     }
 
+    /// Each coordinate's speed limit times `share` (a rollout slowed to these stays within the limits
+    /// despite rounding when `share` is a little below 1).
+    pub fn speeds(&self, share: f64) -> Vec<f64> {
+        self.joints
+            .iter()
+            .map(|(_, l)| share * l.velocity)
+            .collect()
+    }
+
     /// The report of one rollout.
     pub fn check(
         &self,

@@ -181,19 +181,17 @@ fn chains() -> [robot::Chain; 2] {
     ]
 }
 
-#[test]
-fn rollouts_from_the_demonstrations_starts_converge_inside_the_joint_and_speed_limits() {
-    let model = joint_model();
-    model.verify().unwrap();
+/// Rollouts of `model` from the demonstrations' starts by RK4, slowed to `speed_limits` if given.
+fn replay_from_demo_starts(model: &Model, speed_limits: Option<Vec<f64>>) -> replay::Replay {
     let choices = replay::defaults::Choices {
         integrator: replay::defaults::Integrator::Rk4,
         step_s: None,
         goal_tolerance: None,
-        time_limit_s: None,
+        time_limit_s: Some(60.0),
     };
-    let (method, stop) = replay::defaults::integration(&model, &demos(), &choices).unwrap();
+    let (method, stop) = replay::defaults::integration(model, &demos(), &choices).unwrap();
     let request = Request {
-        field: &model,
+        field: model,
         demos: demos(),
         frame_id: "base".into(),
         space: space(),
@@ -210,6 +208,7 @@ fn rollouts_from_the_demonstrations_starts_converge_inside_the_joint_and_speed_l
             workspace: None,
             start_box: None,
             start_margin: 0.25,
+            speed_limits,
         },
         source: FieldSource {
             model_path: None,
@@ -220,7 +219,72 @@ fn rollouts_from_the_demonstrations_starts_converge_inside_the_joint_and_speed_l
             lineage: None,
         },
     };
-    let replay = request.generate(&|| {}).unwrap();
+    request.generate(&|| {}).unwrap()
+}
+
+/// The distance from `p` to the polyline through `path` (the first N coordinates).
+fn distance_to_path(p: &[f64; MAX_DIM], path: &[[f64; MAX_DIM]]) -> f64 {
+    let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>();
+    (path.windows(2))
+        .map(|w| {
+            let d: Vec<f64> = (0..N).map(|i| w[1][i] - w[0][i]).collect();
+            let r: Vec<f64> = (0..N).map(|i| p[i] - w[0][i]).collect();
+            let t = (dot(&r, &d) / dot(&d, &d).max(f64::MIN_POSITIVE)).clamp(0.0, 1.0);
+            (0..N)
+                .map(|i| (r[i] - t * d[i]).powi(2))
+                .sum::<f64>()
+                .sqrt()
+        })
+        .fold(f64::INFINITY, f64::min)
+}
+
+#[test]
+fn rollouts_slowed_to_tight_speed_limits_keep_the_path_and_stay_within_them() {
+    let model = joint_model();
+    let free = replay_from_demo_starts(&model, None);
+    let limits = Limits::of(&space(), &chains()).unwrap();
+    let peak = limits.assess(&free.rollouts).peak_speed_ratio;
+    // Limits at a third of the free rollouts' peak: every rollout must be slowed somewhere.
+    let tight: Vec<f64> = limits.speeds(peak / 3.0);
+    let slowed = replay_from_demo_starts(&model, Some(tight.clone()));
+    assert_eq!(slowed.summary.converged, 5, "{}", slowed.summary.line());
+    for (f, s) in free.rollouts.iter().zip(&slowed.rollouts) {
+        // Within to rounding (`limit / |v| · v`); the CLI asks for 99.9 % of the URDF's limits for this.
+        assert!(
+            (s.velocities.iter()).all(|v| (0..N).all(|j| v[j].abs() <= tight[j] * (1.0 + 1e-12)))
+        );
+        let fastest = |r: &replay::Rollout| {
+            (r.velocities.iter())
+                .map(|v| (0..N).map(|j| v[j].abs() / tight[j]).fold(0.0, f64::max))
+                .fold(0.0, f64::max)
+        };
+        assert!(
+            fastest(f) > 1.5,
+            "the free rollout exceeds the tight limits"
+        );
+        assert!(
+            fastest(s) > 0.999,
+            "the slowed rollout runs at its limit somewhere"
+        );
+        let (tf, ts) = (f.times_s.last().unwrap(), s.times_s.last().unwrap());
+        assert!(ts > tf, "slowed arrives later: {ts} s vs {tf} s");
+        // The same path: every slowed sample lies on the free rollout's polyline (to the integrator's error).
+        let span = (0..N)
+            .map(|i| (f.start[i] - f.goal[i]).powi(2))
+            .sum::<f64>()
+            .sqrt();
+        let off = (s.positions.iter())
+            .map(|p| distance_to_path(p, &f.positions))
+            .fold(0.0, f64::max);
+        assert!(off < 2e-3 * span, "{off} rad off a path of {span} rad");
+    }
+}
+
+#[test]
+fn rollouts_from_the_demonstrations_starts_converge_inside_the_joint_and_speed_limits() {
+    let model = joint_model();
+    model.verify().unwrap();
+    let replay = replay_from_demo_starts(&model, None);
     assert_eq!(replay.summary.converged, 5, "{}", replay.summary.line());
     let limits = Limits::of(&space(), &chains()).unwrap();
     let report = limits.assess(&replay.rollouts);

@@ -42,6 +42,7 @@ fn replay(gain: f64) -> Replay {
         workspace: None,
         start_box: None,
         start_margin: 0.0,
+        speed_limits: None,
     };
     common::request(&field, settings, None)
         .generate(&|| {})

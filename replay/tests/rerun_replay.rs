@@ -76,6 +76,7 @@ fn replay() -> Replay {
             max: [1.5, 1.5, 1.5, 0.0, 0.0, 0.0, 0.0, 0.0],
         }),
         start_margin: 0.0,
+        speed_limits: None,
     };
     let source = FieldSource {
         model_path: None,

@@ -24,6 +24,7 @@ pub fn settings(starts: StartSpec, goal: Option<Vec<f64>>, start_box: Aabb) -> S
         workspace: None,
         start_box: Some(start_box),
         start_margin: 0.25,
+        speed_limits: None,
     }
 }
 

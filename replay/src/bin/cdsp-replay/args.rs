@@ -180,10 +180,12 @@ pub struct Args {
     #[arg(long, requires = "robot")]
     pub pointing_down: bool,
 
-    /// Publish the robot's motions at the rollouts' own pace even where a joint would exceed its URDF speed
-    /// limit (reported as a warning) [default: such a motion is slowed down, as a whole, until its fastest
-    /// joint stays within its limit, and everything after it moves later; the report says "slowed xK"].
-    #[arg(long, requires = "robot")]
+    /// Integrate and publish at the field's own pace even where a joint would exceed its URDF speed limit
+    /// (reported as a warning) [default: a joint-space model's rollouts slow down wherever a joint would
+    /// exceed its limit (the same path, reached later); a robot motion made by IK that would is slowed down
+    /// as a whole until its fastest joint stays within its limit, and everything after it moves later; the
+    /// report says "slowed xK"].
+    #[arg(long)]
     pub keep_rollout_timing: bool,
 
     /// Draw the robot's joint trajectories (with their limits) into this PNG.
@@ -312,6 +314,7 @@ impl Args {
             workspace: boxed(&self.workspace, "--workspace")?,
             start_box: boxed(&self.start_box, "--start-box")?,
             start_margin: self.start_margin,
+            speed_limits: None,
         })
     }
 }

@@ -13,9 +13,10 @@ use anyhow::{Context, Result};
 use args::{Args, Command};
 use formats::{Joint, JointUnit, StateSpace};
 use replay::generate::{FieldSource, Plan, Replay, Request};
-use replay::limits::Limits;
+use replay::limits::{Limits, LimitsReport};
 use replay::obstacles::Scene;
 use replay::record::{RolloutsInfo, RunSummary};
+use replay::robot_sink::timing::SLOWED_PEAK_SHARE;
 use replay::robot_sink::{self, RobotRun, RobotSetup};
 use replay::{mcap_sink, plot};
 use std::path::Path;
@@ -113,6 +114,10 @@ fn run(args: Args) -> Result<()> {
         .map(|s| s.urdf.clone())
         .unwrap_or_else(robot::baxter::bundled_urdf);
     let mut settings = args.settings(&loaded.model, &demos)?;
+    let limits = joint_limits(&space, &urdf, robot_setup.is_some())?;
+    if let (Some(limits), false) = (&limits, args.keep_rollout_timing) {
+        settings.speed_limits = Some(limits.speeds(SLOWED_PEAK_SHARE));
+    }
     if let (Some(xyz), Plan::Starts { goal, .. }) = (&args.goal_xyz, &mut settings.plan) {
         let p = replay::starts::parse_numbers(xyz, "--goal-xyz")?;
         let [x, y, z] = p[..] else {
@@ -152,9 +157,7 @@ fn run(args: Args) -> Result<()> {
     let mut replay = request.generate(&|| bar.inc(1))?;
     bar.finish_and_clear();
     info!("{}", replay.summary.line());
-    if !space.is_cartesian() {
-        check_limits(&mut replay, &urdf, robot_setup.is_some())?;
-    }
+    replay.limits = limits.as_ref().map(|l| assessed(l, &replay.rollouts));
     let robot_run = (robot_setup.map(|setup| robot_sink::solve(&replay, &setup))).transpose()?;
     if let Some(run) = &robot_run {
         log_robot(run);
@@ -208,28 +211,34 @@ fn state_space(loaded: &model::LoadedModel) -> StateSpace {
     space
 }
 
-/// Checks a joint-space replay against the robot's joint limits. Joints the robot does not have are an error
-/// with `--robot`, and otherwise leave the rollouts unchecked (a model of another robot).
-fn check_limits(replay: &mut Replay, urdf: &robot::Urdf, robot: bool) -> Result<()> {
+/// The robot's limits of a joint-space model's joints (`None` for a Cartesian model). Joints the robot does
+/// not have are an error with `--robot`, and otherwise leave the rollouts unlimited and unchecked (a model of
+/// another robot).
+fn joint_limits(space: &StateSpace, urdf: &robot::Urdf, robot: bool) -> Result<Option<Limits>> {
     use robot::baxter::{arm_chain, Side};
+    if space.is_cartesian() {
+        return Ok(None);
+    }
     let chains = [arm_chain(urdf, Side::Left)?, arm_chain(urdf, Side::Right)?];
-    match Limits::of(&replay.space, &chains) {
-        Ok(limits) => {
-            let report = limits.assess(&replay.rollouts);
-            if report.within() == report.rollouts {
-                info!("{}", report.line());
-            } else {
-                tracing::warn!("{}", report.line());
-            }
-            replay.limits = Some(report);
-            Ok(())
-        }
+    match Limits::of(space, &chains) {
+        Ok(limits) => Ok(Some(limits)),
         Err(e) if robot => Err(e.into()),
         Err(e) => {
             info!("joint limits not checked: {e}");
-            Ok(())
+            Ok(None)
         }
     }
+}
+
+/// The rollouts against the joint limits, logged (a warning when some rollout leaves them).
+fn assessed(limits: &Limits, rollouts: &[replay::Rollout]) -> LimitsReport {
+    let report = limits.assess(rollouts);
+    if report.within() == report.rollouts {
+        info!("{}", report.line());
+    } else {
+        tracing::warn!("{}", report.line());
+    }
+    report
 }
 
 /// The files of the run, under their temporary names until the run's outputs are committed.

@@ -258,10 +258,11 @@ const CASES: &[C] = &[
             "baxter",
             "--keep-rollout-timing",
         ],
-    )
-    .refused_in(
+    ),
+    C::accepted(
+        "",
+        "keep_rollout_timing",
         &["m.mcap", "-o", "r.mcap", "--keep-rollout-timing"],
-        "--robot",
     ),
     C::accepted(
         "",

@@ -381,20 +381,9 @@ impl Coupling {
 /// evenly spaced samples by products from one step, otherwise by one exponential per sample.
 fn propagators(n: usize, k: &Matn, dk: &[Matn], times: &[f64]) -> (Vec<Matn>, Vec<Vec<Matn>>) {
     let len = times.len();
-    let t0 = times.first().copied().unwrap_or(0.0);
-    let span = times.last().copied().unwrap_or(0.0) - t0;
-    let step = if len > 1 {
-        span / (len - 1) as f64
-    } else {
-        0.0
-    };
-    let even = times
-        .iter()
-        .enumerate()
-        .all(|(j, &t)| (t - t0 - j as f64 * step).abs() <= 1e-9 * span.max(1e-9));
     let mut es = Vec::with_capacity(len);
     let mut des: Vec<Vec<Matn>> = Vec::with_capacity(if dk.is_empty() { 0 } else { len });
-    if even && t0 == 0.0 {
+    if let Some(step) = even_step(times) {
         let e1 = expm(n, &scaled(n, k, -step));
         let de1: Vec<Matn> = dk
             .iter()
@@ -431,6 +420,21 @@ fn propagators(n: usize, k: &Matn, dk: &[Matn], times: &[f64]) -> (Vec<Matn>, Ve
         }
     }
     (es, des)
+}
+
+/// The step of `times` if they are evenly spaced from 0 (to 1e-9 of their span): their exponentials then
+/// follow by products from one step's.
+fn even_step(times: &[f64]) -> Option<f64> {
+    let t0 = times.first().copied().unwrap_or(0.0);
+    let span = times.last().copied().unwrap_or(0.0) - t0;
+    let step = if times.len() > 1 {
+        span / (times.len() - 1) as f64
+    } else {
+        0.0
+    };
+    let even = (times.iter().enumerate())
+        .all(|(j, &t)| (t - t0 - j as f64 * step).abs() <= 1e-9 * span.max(1e-9));
+    (even && t0 == 0.0).then_some(step)
 }
 
 /// A demonstration's clock: the rollout at `τ = rate · max(0, t − shift)` is compared with the sample at t.
@@ -505,18 +509,7 @@ fn clocked_vector_derivatives(
 ) -> Option<(Vec<Matn>, Vec<Vec<Vecn>>)> {
     let len = times.len();
     let scaled_times: Vec<f64> = times.iter().map(|t| clock.rate * t).collect();
-    let t0 = scaled_times.first().copied().unwrap_or(0.0);
-    let span = scaled_times.last().copied().unwrap_or(0.0) - t0;
-    let step = if len > 1 {
-        span / (len - 1) as f64
-    } else {
-        0.0
-    };
-    let even = (scaled_times.iter().enumerate())
-        .all(|(j, &t)| (t - t0 - j as f64 * step).abs() <= 1e-9 * span.max(1e-9));
-    if !(even && t0 == 0.0) {
-        return None;
-    }
+    let step = even_step(&scaled_times)?;
     let a1 = scaled(n, k, -step);
     let e1 = expm(n, &a1);
     let de1: Vec<Matn> = (dk.iter())
@@ -1089,16 +1082,23 @@ impl<'a> Data<'a> {
     }
 }
 
-/// From this dimension on the fit uses at most [`THIN_SAMPLES`] samples of each demonstration (every k-th): the Gauss–Newton matrices' exponential derivatives are n² matrices per sample, and
-/// joint-space demonstrations are smooth at that spacing.
+/// From this dimension on the fit uses at most [`THIN_SAMPLES`] samples of each demonstration, evenly spaced
+/// in time: the Gauss–Newton matrices' exponential derivatives are n² matrices per sample (by products from
+/// one step's only for evenly spaced samples), and joint-space demonstrations are smooth at that spacing.
 const THIN_FROM_DIM: usize = 4;
 const THIN_SAMPLES: usize = 200;
 
+/// Every k-th sample of `path` (at most [`THIN_SAMPLES`]); samples that are not evenly spaced in time (a
+/// recording's stamps jitter) are first interpolated linearly onto as many evenly spaced times over the
+/// same duration.
 fn thin(path: &Trajectory) -> Trajectory {
     let len = path.len();
     let stride = len.div_ceil(THIN_SAMPLES).max(1);
     let n = path.z.len() / len.max(1);
-    // Evenly spaced picks keep evenly spaced samples so (their exponentials follow by products from one
+    if len > 1 && even_step(&path.times).is_none() {
+        return evenly_resampled(path, n, (len - 1) / stride + 1);
+    }
+    // Evenly spaced picks keep evenly spaced samples (their exponentials follow by products from one
     // step); the last stride − 1 samples, at rest at the goal, may be left out.
     let picks: Vec<usize> = (0..len).step_by(stride).collect();
     Trajectory {
@@ -1108,6 +1108,29 @@ fn thin(path: &Trajectory) -> Trajectory {
             .flat_map(|&j| path.z[j * n..(j + 1) * n].iter().copied())
             .collect(),
     }
+}
+
+/// `path` (at least 2 samples, times increasing from 0) linearly interpolated at `count` evenly spaced
+/// times from 0 to its last sample's.
+fn evenly_resampled(path: &Trajectory, n: usize, count: usize) -> Trajectory {
+    let count = count.max(2);
+    let step = path.times[path.len() - 1] / (count - 1) as f64;
+    let mut z = Vec::with_capacity(count * n);
+    let mut i = 0;
+    let times: Vec<f64> = (0..count).map(|j| j as f64 * step).collect();
+    for &t in &times {
+        while i + 2 < path.len() && path.times[i + 1] <= t {
+            i += 1;
+        }
+        let (t0, t1) = (path.times[i], path.times[i + 1]);
+        let w = ((t - t0) / (t1 - t0)).clamp(0.0, 1.0);
+        let (a, b) = (
+            &path.z[i * n..(i + 1) * n],
+            &path.z[(i + 1) * n..(i + 2) * n],
+        );
+        z.extend(a.iter().zip(b).map(|(a, b)| a + w * (b - a)));
+    }
+    Trajectory { times, z }
 }
 
 /// A coordinate of the principal basis below this share of the largest second moment (a tenth of its
@@ -1624,6 +1647,39 @@ mod tests {
                 "at {s}: {a} vs {b}"
             );
         }
+    }
+
+    #[test]
+    fn jittered_joint_space_samples_are_thinned_onto_an_even_grid() {
+        let n = 4;
+        // 450 samples at about 100 Hz with ±3 ms of jitter, moving linearly in time.
+        let times: Vec<f64> = (0..450)
+            .map(|j| (0.01 * j as f64 + 0.003 * ((j * 7919 % 13) as f64 / 6.0 - 1.0)).max(0.0))
+            .collect();
+        let along = |t: f64| [0.5 - 0.2 * t, 0.1 * t, -0.3 + 0.05 * t, 0.7 * t];
+        let path = Trajectory {
+            z: times.iter().flat_map(|&t| along(t)).collect(),
+            times: times.clone(),
+        };
+        assert!(even_step(&path.times).is_none());
+        let thinned = thin(&path);
+        let step = even_step(&thinned.times).expect("evenly spaced");
+        assert_eq!(thinned.len(), 150);
+        assert!((step * 149.0 - times[449]).abs() < 1e-12);
+        for (t, z) in thinned.times.iter().zip(thinned.z.chunks_exact(n)) {
+            let want = along(*t);
+            assert!(
+                z.iter().zip(&want).all(|(a, b)| (a - b).abs() < 1e-12),
+                "{z:?} vs {want:?}"
+            );
+        }
+        // Evenly spaced samples are picked, not interpolated.
+        let even = Trajectory {
+            times: (0..450).map(|j| 0.01 * j as f64).collect(),
+            z: path.z.clone(),
+        };
+        let picked = thin(&even);
+        assert_eq!(picked.z[n..2 * n], path.z[3 * n..4 * n]);
     }
 
     #[test]

@@ -15,6 +15,7 @@ import pytest
 ROOT = Path(__file__).resolve().parents[2]
 BIN = Path(os.environ.get("CDSP_BIN_DIR", ROOT / "target" / "debug"))
 SAMPLE_BAG = ROOT / "sample_logs" / "kinect_reach.bag"
+JOINT_SAMPLE_BAG = ROOT / "sample_logs" / "baxter_teach.bag"
 
 
 def tool(name: str) -> Path:
@@ -105,3 +106,22 @@ class Sample:
 @pytest.fixture(scope="session")
 def sample(tmp_path_factory) -> Sample:
     return Sample(tmp_path_factory.mktemp("sample"))
+
+
+class JointSample:
+    """The kinesthetic Baxter bag in joint space: ingest (right arm, 7 joints) → learn → replay from the
+    demonstrations' starts at the field's own pace (`--keep-rollout-timing`, as `Model.rollout` integrates)."""
+
+    def __init__(self, out: Path):
+        self.dir = out
+        self.demos = out / "demos.mcap"
+        self.model = out / "model.mcap"
+        self.rollouts = out / "rollouts.mcap"
+        run("cdsp-ingest", JOINT_SAMPLE_BAG, "--joint-state", "/robot/joint_states", "--arm", "right",
+            "-o", self.demos, "-q")
+        run("cdsp-learn", self.demos, "-o", self.model, "-q")
+
+
+@pytest.fixture(scope="session")
+def joint_sample(tmp_path_factory) -> JointSample:
+    return JointSample(tmp_path_factory.mktemp("joint_sample"))

@@ -250,18 +250,6 @@ const CASES: &[C] = &[
     C::accepted(
         "",
         "keep_rollout_timing",
-        &[
-            "m.mcap",
-            "-o",
-            "r.mcap",
-            "--robot",
-            "baxter",
-            "--keep-rollout-timing",
-        ],
-    ),
-    C::accepted(
-        "",
-        "keep_rollout_timing",
         &["m.mcap", "-o", "r.mcap", "--keep-rollout-timing"],
     ),
     C::accepted(

@@ -186,15 +186,17 @@ impl SampleStore for TrackSummary {
 impl fmt::Display for Listing {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         let (format, dim, duration) = (self.format, self.dim, self.duration_s);
-        writeln!(f, "{}: {format} ({dim}-D), {duration:.3} s", self.input)?;
-        writeln!(f, "topics:")?;
-        for (name, info) in &self.topics {
-            let (kind, n) = (&info.type_name, info.messages);
-            writeln!(f, "  {name:<40} {kind:<40} {n:>8} messages")?;
-            if !info.joints.is_empty() {
-                writeln!(f, "    joints: {}", info.joints.join(", "))?;
-            }
+        if self.tracks.is_empty() {
+            // A robot's bag of joint states only: no skeleton or point track to describe.
+            writeln!(f, "{}: {format}, no skeleton or point tracks", self.input)?;
+            self.fmt_topics(f)?;
+            return write!(
+                f,
+                "ingest a JointState topic with --joint-state TOPIC and --arm left|right (Baxter) or --joints a,b,..."
+            );
         }
+        writeln!(f, "{}: {format} ({dim}-D), {duration:.3} s", self.input)?;
+        self.fmt_topics(f)?;
         writeln!(f, "frames: {}", self.frames.join(", "))?;
         let users = if self.users.is_empty() {
             "-".to_string()
@@ -221,6 +223,20 @@ impl fmt::Display for Listing {
                 t.end_s,
                 t.frame
             )?;
+        }
+        Ok(())
+    }
+}
+
+impl Listing {
+    fn fmt_topics(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        writeln!(f, "topics:")?;
+        for (name, info) in &self.topics {
+            let (kind, n) = (&info.type_name, info.messages);
+            writeln!(f, "  {name:<40} {kind:<40} {n:>8} messages")?;
+            if !info.joints.is_empty() {
+                writeln!(f, "    joints: {}", info.joints.join(", "))?;
+            }
         }
         Ok(())
     }

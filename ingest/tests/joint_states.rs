@@ -263,6 +263,12 @@ fn the_command_lists_writes_joint_states_python_reads_and_refuses_bad_joints() {
             text.contains("joints: head_nod, head_pan, left_e0"),
             "{text}"
         );
+        // A bag of joint states only has no skeleton to describe, and says how to ingest it.
+        assert!(
+            text.contains("no skeleton or point tracks") && text.contains("--joint-state TOPIC"),
+            "{text}"
+        );
+        assert!(!text.contains("-D)"), "{text}");
 
         let out = dir.path().join("demos.mcap");
         let made = cdsp_ingest(&[

@@ -6,7 +6,7 @@
 //! On a machine that other work shares, wall-clock time understates the speed; the bench also prints the
 //! rate per second of this thread's time on a core (Linux: `/proc/thread-self/schedstat`).
 
-use model::flow::{ShearFlow, ShearLayer};
+use model::flow::ShearFlow;
 use model::spline::Knots;
 use model::ContractingNet;
 use std::hint::black_box;
@@ -14,24 +14,10 @@ use std::time::Instant;
 
 /// A flow on the default directions with wavy profiles of moderate slope.
 fn flow(n: usize, layers: usize, segments: usize) -> ShearFlow {
-    let knots = Knots::symmetric(1.3, segments);
-    let c = knots.coefficients();
-    let layers = ShearFlow::default_directions(n, layers)
-        .into_iter()
-        .enumerate()
-        .map(|(k, (direction, shears))| ShearLayer {
-            direction,
-            profiles: (0..n - 1)
-                .map(|j| {
-                    (0..c)
-                        .map(|i| 0.05 * ((i * 7 + k * 3 + j * 5) as f64 * 0.9).sin())
-                        .collect()
-                })
-                .collect(),
-            shears,
-        })
-        .collect();
-    ShearFlow::new(n, knots, layers).expect("valid flow")
+    ShearFlow::on_default_directions(n, layers, Knots::symmetric(1.3, segments), |k, j, i| {
+        0.05 * ((i * 7 + k * 3 + j * 5) as f64 * 0.9).sin()
+    })
+    .expect("valid flow")
 }
 
 /// `g(y) = −K y` with a diagonally dominant K.

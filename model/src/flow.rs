@@ -227,6 +227,33 @@ impl ShearFlow {
         Self::directions(n, layers, 0.0)
     }
 
+    /// A flow of `layers` layers on [`ShearFlow::default_directions`] whose profile `j` of layer `k` has the
+    /// coefficients `coefficient(k, j, i)`, i over the knot grid's coefficients (examples, tests and
+    /// benchmarks build flows so).
+    pub fn on_default_directions(
+        n: usize,
+        layers: usize,
+        knots: Knots,
+        coefficient: impl Fn(usize, usize, usize) -> f64,
+    ) -> Result<Self, FlowError> {
+        let layers = Self::default_directions(n, layers)
+            .into_iter()
+            .enumerate()
+            .map(|(k, (direction, shears))| ShearLayer {
+                direction,
+                profiles: (0..n.saturating_sub(1))
+                    .map(|j| {
+                        (0..knots.coefficients())
+                            .map(|i| coefficient(k, j, i))
+                            .collect()
+                    })
+                    .collect(),
+                shears,
+            })
+            .collect();
+        Self::new(n, knots, layers)
+    }
+
     /// [`ShearFlow::default_directions`] turned by `offset` radians about the vertical (3-D), the origin
     /// (2-D) or in each of the coordinate planes (x₀, x₁), (x₂, x₃), … (n ≥ 4): another set as well
     /// spread.
@@ -947,24 +974,10 @@ pub(crate) mod tests {
 
     /// A flow of `layers` layers on the default directions with seeded wavy profiles.
     pub(crate) fn example_flow(n: usize, layers: usize) -> ShearFlow {
-        let knots = Knots::symmetric(1.2, 6);
-        let c = knots.coefficients();
-        let layers = ShearFlow::default_directions(n, layers)
-            .into_iter()
-            .enumerate()
-            .map(|(k, (direction, shears))| ShearLayer {
-                direction,
-                profiles: (0..n - 1)
-                    .map(|j| {
-                        (0..c)
-                            .map(|i| 0.15 * ((i * 7 + k * 3 + j * 5) as f64 * 0.9).sin())
-                            .collect()
-                    })
-                    .collect(),
-                shears,
-            })
-            .collect();
-        ShearFlow::new(n, knots, layers).unwrap()
+        ShearFlow::on_default_directions(n, layers, Knots::symmetric(1.2, 6), |k, j, i| {
+            0.15 * ((i * 7 + k * 3 + j * 5) as f64 * 0.9).sin()
+        })
+        .unwrap()
     }
 
     /// [`example_flow`] with every layer's shears mixed into dense vectors (still orthogonal to the

@@ -4,7 +4,7 @@
 
 use model::certificate::{flow_bounds, Certificate, CertificateError, CertificateMethod};
 use model::field::Towards;
-use model::flow::{ShearFlow, ShearLayer};
+use model::flow::ShearFlow;
 use model::integrate::{integrate, EndReason, Method, StopRule, Unguarded};
 use model::spline::Knots;
 use model::{ContractingNet, Model, ModelError, ModelFile};
@@ -22,23 +22,10 @@ fn stored() -> ModelFile {
 /// A certified n-D flow model: the default directions with wavy profiles in front of `g(y) = −K y`
 /// (sym K ⪰ 0.8 I), certified at rate 0.5 in M = I.
 fn joint_model(n: usize, layers: usize) -> Model {
-    let knots = Knots::symmetric(1.3, 16);
-    let flow_layers = ShearFlow::default_directions(n, layers)
-        .into_iter()
-        .enumerate()
-        .map(|(k, (direction, shears))| ShearLayer {
-            direction,
-            profiles: (0..n - 1)
-                .map(|j| {
-                    (0..knots.coefficients())
-                        .map(|i| 0.06 * ((i * 5 + k * 11 + j * 3) as f64 * 0.7).sin())
-                        .collect()
-                })
-                .collect(),
-            shears,
-        })
-        .collect();
-    let flow = ShearFlow::new(n, knots, flow_layers).unwrap();
+    let flow = ShearFlow::on_default_directions(n, layers, Knots::symmetric(1.3, 16), |k, j, i| {
+        0.06 * ((i * 5 + k * 11 + j * 3) as f64 * 0.7).sin()
+    })
+    .unwrap();
     let identity: Vec<f64> = (0..n * n)
         .map(|i| if i % (n + 1) == 0 { 1.0 } else { 0.0 })
         .collect();

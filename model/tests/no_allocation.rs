@@ -1,7 +1,7 @@
 //! Evaluating a flow model's field and Jacobian allocates nothing, in every dimension up to 8 (stack
 //! arrays of `MAX_DIM`): counted by a global allocator, per thread.
 
-use model::flow::{ShearFlow, ShearLayer};
+use model::flow::ShearFlow;
 use model::spline::Knots;
 use model::{ContractingNet, MAX_DIM};
 use std::alloc::{GlobalAlloc, Layout, System};
@@ -41,16 +41,10 @@ fn the_field_and_its_jacobian_allocate_nothing_in_any_dimension() {
         "the counter counts"
     );
     for n in 2..=MAX_DIM {
-        let knots = Knots::symmetric(1.3, 8);
-        let layers = ShearFlow::default_directions(n, 12)
-            .into_iter()
-            .map(|(direction, shears)| ShearLayer {
-                direction,
-                shears,
-                profiles: vec![(0..knots.coefficients()).map(|i| 0.01 * i as f64).collect(); n - 1],
-            })
-            .collect();
-        let flow = ShearFlow::new(n, knots, layers).unwrap();
+        let flow = ShearFlow::on_default_directions(n, 12, Knots::symmetric(1.3, 8), |_, _, i| {
+            0.01 * i as f64
+        })
+        .unwrap();
         let k = (0..n * n)
             .map(|i| if i % (n + 1) == 0 { 1.0 } else { 0.0 })
             .collect();

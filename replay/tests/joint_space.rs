@@ -10,7 +10,7 @@ use common::run_ok;
 use contract::{topics, McapFile};
 use formats::{DemoSet, Demonstration, Joint, JointUnit, StateSpace};
 use model::certificate::{flow_bounds, Certificate, CertificateMethod};
-use model::flow::{ShearFlow, ShearLayer};
+use model::flow::ShearFlow;
 use model::spline::Knots;
 use model::{ContractingNet, Model, ModelFile, MAX_DIM};
 use replay::generate::{FieldSource, Plan, Request, Settings};
@@ -68,23 +68,10 @@ fn stored() -> ModelFile {
 
 /// A certified 7-D flow model towards [`goal`]: wavy ridge shears in front of `g(y) = −K y`.
 fn joint_model() -> Model {
-    let knots = Knots::symmetric(1.3, 16);
-    let layers = ShearFlow::default_directions(N, 8)
-        .into_iter()
-        .enumerate()
-        .map(|(k, (direction, shears))| ShearLayer {
-            direction,
-            profiles: (0..N - 1)
-                .map(|j| {
-                    (0..knots.coefficients())
-                        .map(|i| 0.05 * ((i * 5 + k * 11 + j * 3) as f64 * 0.7).sin())
-                        .collect()
-                })
-                .collect(),
-            shears,
-        })
-        .collect();
-    let flow = ShearFlow::new(N, knots, layers).unwrap();
+    let flow = ShearFlow::on_default_directions(N, 8, Knots::symmetric(1.3, 16), |k, j, i| {
+        0.05 * ((i * 5 + k * 11 + j * 3) as f64 * 0.7).sin()
+    })
+    .unwrap();
     let identity: Vec<f64> = (0..N * N)
         .map(|i| if i % (N + 1) == 0 { 1.0 } else { 0.0 })
         .collect();

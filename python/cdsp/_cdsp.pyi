@@ -81,8 +81,9 @@ class Model:
     def velocity(self, x: _Floats) -> _F64:
         """``f(x)`` towards ``goal``: ``x`` of shape ``(dim,)`` gives ``(dim,)``, an ``(N, dim)`` batch
         gives ``(N, dim)``. float64 arrays are read in place (others are converted first); the loop runs
-        in Rust with the GIL released for large batches. Raises ``ValueError`` for a wrong shape or a
-        non-finite coordinate."""
+        in Rust with the GIL released for large batches. Raises ``ValueError`` for a wrong shape, a
+        non-finite coordinate, a complex array (never cast: pass ``x.real``), or a finite state so far from
+        the goal that its velocity overflows (never a non-finite result)."""
 
     def jacobian(self, x: _Floats) -> _F64:
         """``∂f/∂x``: ``(dim, dim)`` for one state, ``(N, dim, dim)`` for a batch (row ``i`` is ``∂f_i``)."""
@@ -94,6 +95,10 @@ class Model:
         The rollout ends early when it comes within ``tol`` of the goal (``end == "converged"``; with the
         default 0 only at the goal itself) or diverges; otherwise it has ``steps + 1`` samples. (The clock
         is a sum of steps, as in ``cdsp-replay``: rounding can shorten the last step by a few ulps.)
+        Raises ``MemoryError`` before it starts when ``steps + 1`` samples would need more memory than the
+        machine has available (or the process's limits allow). Integrates the field's own pace: a joint-space
+        model is not slowed to a robot's speed limits (``cdsp-replay --keep-rollout-timing`` gives the same
+        numbers).
         """
 
     def certify(self) -> CertificateReport:

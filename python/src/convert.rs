@@ -5,7 +5,7 @@
 
 use model::field::MAX_DIM;
 use numpy::ndarray::{ArrayD, ArrayViewD, IxDyn};
-use numpy::{IntoPyArray, PyArray1, PyArrayDyn};
+use numpy::{AllowTypeChange, IntoPyArray, PyArray1, PyArrayDyn, PyArrayLikeDyn};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
@@ -88,6 +88,42 @@ impl<'a> States<'a> {
                 Ok(States::Batch { rows, data })
             }
             _ => Err(wrong()),
+        }
+    }
+}
+
+/// `x` as float64 states: any real array-like numpy converts (lists, ints, float32, other layouts), but not a
+/// complex one, whose imaginary part numpy's cast would drop with only a warning.
+pub fn real<'py>(
+    x: &Bound<'py, PyAny>,
+    what: &str,
+) -> PyResult<PyArrayLikeDyn<'py, f64, AllowTypeChange>> {
+    let array = x.py().import("numpy")?.call_method1("asarray", (x,))?;
+    let kind: String = array.getattr("dtype")?.getattr("kind")?.extract()?;
+    if kind == "c" {
+        return Err(PyValueError::new_err(format!(
+            "{what} is complex: states are real (pass {what}.real if the imaginary part is meant to be dropped)"
+        )));
+    }
+    array.extract()
+}
+
+/// The first value of `out` (`width` per state) that is not finite, as an error naming its state: f(x) of a
+/// finite state overflows when the state lies too far from the goal for double precision.
+pub fn finite_results(out: &[f64], width: usize, what: &str, batch: bool) -> PyResult<()> {
+    match out.iter().position(|v| !v.is_finite()) {
+        None => Ok(()),
+        Some(k) => {
+            let at = if batch {
+                format!("x[{}]", k / width)
+            } else {
+                "x".to_string()
+            };
+            Err(PyValueError::new_err(format!(
+                "{what} at {at} is {}: the state lies too far from the goal for the model's arithmetic \
+                 (its numbers overflow)",
+                out[k]
+            )))
         }
     }
 }

@@ -3,7 +3,7 @@
 //! Thin by design: numpy arrays in and out (`convert`), cdsp's errors as Python exceptions with the
 //! tools' messages (`errors`), and the library calls themselves — `py_model` loads, evaluates and rolls out a
 //! learned model with the `model` crate exactly as `cdsp-replay` does, `files` reads the three kinds of file
-//! (`formats::read_demonstrations`, `formats::rollouts_file`).
+//! (`formats::read_demonstrations`, `formats::rollouts_file`); `memory` refuses a rollout that cannot fit in memory.
 //!
 //! Everything is behind the `extension` feature, which maturin turns on.
 
@@ -13,6 +13,8 @@ mod convert;
 mod errors;
 #[cfg(feature = "extension")]
 mod files;
+#[cfg(feature = "extension")]
+mod memory;
 #[cfg(feature = "extension")]
 mod py_model;
 

@@ -4,10 +4,11 @@
 use crate::convert::{self, States};
 use crate::errors;
 use crate::files::Rollout;
+use crate::memory;
 use model::field::MAX_DIM;
 use model::integrate::{integrate, Method, StopRule, Unguarded};
 use model::{GoalField, LoadError, LoadedModel, Towards};
-use numpy::{AllowTypeChange, PyArray1, PyArrayDyn, PyArrayLikeDyn, PyArrayMethods};
+use numpy::{PyArray1, PyArrayDyn, PyArrayMethods};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use std::path::PathBuf;
@@ -60,17 +61,20 @@ impl Model {
     fn map_states<'py>(
         &self,
         py: Python<'py>,
-        x: &PyArrayLikeDyn<'py, f64, AllowTypeChange>,
+        x: &Bound<'py, PyAny>,
         width: usize,
+        what: &str,
         eval: fn(&Self, &[f64], &mut [f64]),
         shape: fn(Python<'py>, Vec<f64>, usize) -> Bound<'py, PyArrayDyn<f64>>,
     ) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
         let n = self.dim_();
+        let x = convert::real(x, "x")?;
         let view = x.as_array();
         match States::of(&view, n, "x")? {
             States::One(x) => {
                 let mut out = [0.0; MAX_DIM * MAX_DIM];
                 eval(self, &x[..n], &mut out[..width]);
+                convert::finite_results(&out[..width], width, what, false)?;
                 let flat = PyArray1::from_slice(py, &out[..width]);
                 if width == n {
                     Ok(flat.to_dyn().clone())
@@ -86,6 +90,7 @@ impl Model {
                 } else {
                     eval(self, xs, &mut out);
                 }
+                convert::finite_results(&out, width, what, true)?;
                 Ok(shape(py, out, n))
             }
         }
@@ -173,7 +178,8 @@ impl Model {
     }
 
     /// The same model towards another goal (shape (dim,)), sharing the parameters.
-    fn with_goal(&self, goal: PyArrayLikeDyn<'_, f64, AllowTypeChange>) -> PyResult<Self> {
+    fn with_goal(&self, goal: &Bound<'_, PyAny>) -> PyResult<Self> {
+        let goal = convert::real(goal, "goal")?;
         let view = goal.as_array();
         let goal = convert::one_state(&view, self.dim_(), "goal")?;
         Ok(Model {
@@ -187,20 +193,27 @@ impl Model {
     fn velocity<'py>(
         &self,
         py: Python<'py>,
-        x: PyArrayLikeDyn<'py, f64, AllowTypeChange>,
+        x: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
         let n = self.dim_();
-        self.map_states(py, &x, n, Self::velocities, convert::batch_array)
+        self.map_states(py, x, n, "f(x)", Self::velocities, convert::batch_array)
     }
 
     /// df/dx: (dim, dim) for one state, (N, dim, dim) for a batch.
     fn jacobian<'py>(
         &self,
         py: Python<'py>,
-        x: PyArrayLikeDyn<'py, f64, AllowTypeChange>,
+        x: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
         let n = self.dim_();
-        self.map_states(py, &x, n * n, Self::jacobians, convert::blocks_array)
+        self.map_states(
+            py,
+            x,
+            n * n,
+            "df/dx",
+            Self::jacobians,
+            convert::blocks_array,
+        )
     }
 
     /// RK4 of step dt for steps * dt seconds from x0, ending early within tol of the goal or on
@@ -209,12 +222,13 @@ impl Model {
     fn rollout(
         &self,
         py: Python<'_>,
-        x0: PyArrayLikeDyn<'_, f64, AllowTypeChange>,
+        x0: &Bound<'_, PyAny>,
         dt: f64,
         steps: usize,
         tol: f64,
     ) -> PyResult<Rollout> {
         let n = self.dim_();
+        let x0 = convert::real(x0, "x0")?;
         let view = x0.as_array();
         let start = convert::one_state(&view, n, "x0")?;
         let step_s = positive(dt, "dt")?;
@@ -227,6 +241,7 @@ impl Model {
                 "tol must be a finite distance >= 0, got {tol}"
             )));
         }
+        memory::check_rollout(steps, n)?;
         let stop = StopRule {
             goal_tolerance: tol,
             time_limit_s,

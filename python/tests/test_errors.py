@@ -1,11 +1,14 @@
 """Bad inputs raise, with the messages the command-line tools print: wrong shapes, non-finite numbers, a
-damaged or tampered model file, a demos or rollouts file given as a model, a missing file."""
+damaged or tampered model file, a demos or rollouts file given as a model, a missing file; and the boundary a
+notebook user pokes: complex arrays, a finite state whose velocity overflows, a rollout too long for memory."""
+
+import sys
 
 import numpy as np
 import pytest
 
 import cdsp
-from conftest import cli_error, run
+from conftest import cli_error, run, run_within
 from mcap_edit import rewrite_model
 
 
@@ -149,3 +152,68 @@ def test_outputs_are_fresh_and_inputs_untouched(model):
     np.testing.assert_array_equal(model.velocity(x)[0], model.velocity(x[0]))
     with pytest.raises(ValueError):
         model.goal[0] = 1.0  # attributes are read-only
+
+
+def test_complex_states_are_refused_not_cast(model):
+    z = np.array([1 + 2j, 0, 0])
+    for f in (model.velocity, model.jacobian):
+        with pytest.raises(ValueError, match="x is complex: states are real"):
+            f(z)
+        with pytest.raises(ValueError, match="x is complex"):
+            f(np.tile(z, (4, 1)))
+    with pytest.raises(ValueError, match="x is complex"):
+        model.velocity([1j, 0.0, 0.0])
+    with pytest.raises(ValueError, match="goal is complex"):
+        model.with_goal(z)
+    with pytest.raises(ValueError, match="x0 is complex"):
+        model.rollout(z, 0.01, 10)
+    # A complex dtype whose imaginary parts are all zero is still complex: say .real.
+    with pytest.raises(ValueError, match=r"pass x\.real"):
+        model.velocity(model.goal.astype(complex))
+
+
+def test_an_overflowing_velocity_raises_instead_of_returning_nan(model):
+    far = np.full(3, 1e308)
+    with pytest.raises(ValueError, match=r"f\(x\) at x is .*too far from the goal"):
+        model.velocity(far)
+    batch = np.tile(model.goal, (5, 1))
+    batch[3] = far
+    with pytest.raises(ValueError, match=r"f\(x\) at x\[3\] is"):
+        model.velocity(batch)
+    with pytest.raises(ValueError, match=r"df/dx at x\[3\] is"):
+        model.jacobian(batch)
+    # Far but representable states still give finite numbers.
+    assert np.isfinite(model.velocity(np.full(3, 1e6))).all()
+
+
+# A child with its address space limited to this: a regression that starts filling memory fails there, quickly,
+# instead of swapping the machine.
+MEMORY_LIMIT = 6 * 1024**3
+
+
+def test_a_rollout_that_cannot_fit_in_memory_raises_before_it_starts(sample):
+    script = f"""
+import resource, time, numpy as np, cdsp
+resource.setrlimit(resource.RLIMIT_AS, ({MEMORY_LIMIT}, {MEMORY_LIMIT}))
+m = cdsp.Model.open({str(sample.model)!r})
+x0 = m.goal + np.array([0.3, 0.2, -0.1])
+for steps in (10**12, 10**8):
+    started = time.monotonic()
+    try:
+        m.rollout(x0, 0.01, steps)
+        print("no error for", steps)
+    except MemoryError as e:
+        print("MemoryError", steps, round(time.monotonic() - started, 3), e)
+r = m.rollout(x0, 0.01, 10**5)
+print("ok", len(r))
+"""
+    done = run_within([sys.executable, "-c", script], deadline_s=120)
+    assert done.returncode == 0, done.stderr
+    lines = done.stdout.splitlines()
+    assert len(lines) == 3, done.stdout
+    for line, steps in zip(lines, (10**12, 10**8)):
+        words = line.split()
+        assert words[:2] == ["MemoryError", str(steps)], line
+        assert float(words[2]) < 0.5, line  # refused before it starts
+        assert "more than the" in line and "available" in line
+    assert lines[2] == "ok 100001"

@@ -276,6 +276,7 @@ fn sample_case(chain: &Chain) -> (DemoSet, DemoSet) {
             joint_state: Some(ingest::sources::joint_state::JointStateRequest {
                 topic: "/robot/joint_states".into(),
                 joints: Side::Right.joint_names().to_vec(),
+                prismatic: Vec::new(),
             }),
             ..Default::default()
         },

@@ -222,12 +222,16 @@ impl Job<'_> {
     ) -> Result<(Ingested, T), JobError> {
         if let Some(request) = &self.source.joint_state {
             let space = StateSpace::Joints {
-                // A JointState message does not say which joints are prismatic; the robots cdsp knows
-                // (Baxter's arms) have revolute joints only.
+                // A JointState message does not say which joints are prismatic: the request does
+                // (`--prismatic`), and the others are revolute.
                 joints: (request.joints.iter())
                     .map(|name| Joint {
                         name: name.clone(),
-                        unit: JointUnit::Radian,
+                        unit: if request.prismatic.contains(name) {
+                            JointUnit::Metre
+                        } else {
+                            JointUnit::Radian
+                        },
                     })
                     .collect(),
             };

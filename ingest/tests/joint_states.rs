@@ -49,6 +49,7 @@ impl Variant {
         JointStateRequest {
             topic: self.spec["topic"].as_str().unwrap().into(),
             joints: strings(&self.spec["joints"]),
+            prismatic: Vec::new(),
         }
     }
 }
@@ -393,4 +394,62 @@ fn the_baxter_sample_gives_its_five_reaches_reproducibly() {
         }
     }
     assert_eq!(bytes[0], bytes[1], "the same bag gave different bytes");
+}
+
+/// `--prismatic` marks chosen joints as metres in the demos file (the others stay radians); a joint that is not
+/// chosen is a usage error that writes nothing.
+#[test]
+fn prismatic_joints_are_recorded_in_metres() {
+    let root = testkit::workspace_root();
+    let bag = root.join("sample_logs/baxter_teach.bag");
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("demos.mcap");
+    let made = cdsp_ingest(&[
+        &bag,
+        &"--joint-state",
+        &"/robot/joint_states",
+        &"--arm",
+        &"right",
+        &"--prismatic",
+        &"right_w2",
+        &"-o",
+        &out,
+    ]);
+    assert!(
+        made.status.success(),
+        "{}",
+        String::from_utf8_lossy(&made.stderr)
+    );
+    let set = ingest::read_demonstrations(&out).unwrap();
+    let units: Vec<(String, formats::JointUnit)> = (set.record.space.joints().iter())
+        .map(|j| (j.name.clone(), j.unit))
+        .collect();
+    assert_eq!(units.len(), 7);
+    for (name, unit) in &units {
+        let want = if name == "right_w2" {
+            formats::JointUnit::Metre
+        } else {
+            formats::JointUnit::Radian
+        };
+        assert_eq!(*unit, want, "{name}");
+    }
+    let wrong = dir.path().join("wrong.mcap");
+    let refused = cdsp_ingest(&[
+        &bag,
+        &"--joint-state",
+        &"/robot/joint_states",
+        &"--arm",
+        &"right",
+        &"--prismatic",
+        &"head_pan",
+        &"-o",
+        &wrong,
+    ]);
+    let err = String::from_utf8_lossy(&refused.stderr);
+    assert_eq!(refused.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("--prismatic head_pan is not one of the chosen joints (right_s0"),
+        "{err}"
+    );
+    assert!(!wrong.exists());
 }

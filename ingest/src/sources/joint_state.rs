@@ -32,6 +32,8 @@ pub struct JointStateRequest {
     pub topic: String,
     /// The joints chosen, in order.
     pub joints: Vec<String>,
+    /// Those of `joints` that are prismatic (metres, not unwrapped); the others are revolute (radians).
+    pub prismatic: Vec<String>,
 }
 
 /// One decoded `sensor_msgs/JointState` message, its names borrowed from the message bytes where the wire

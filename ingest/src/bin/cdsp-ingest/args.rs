@@ -112,6 +112,11 @@ pub struct Cli {
     #[arg(long, value_parser = ["left", "right"])]
     pub arm: Option<String>,
 
+    /// With --joint-state: these of the chosen joints are prismatic (positions in metres, speeds in m/s, never
+    /// unwrapped); every other joint is revolute (radians). A JointState message does not say which is which.
+    #[arg(long, value_name = "J1,J2,...", value_delimiter = ',', num_args = 1..)]
+    pub prismatic: Vec<String>,
+
     /// Use this window, in seconds since the recording's first sample, as one demonstration instead of
     /// cutting at rest (repeatable: --segment 1.5:3.2 --segment 5:7). Windows must lie inside continuous
     /// tracking.
@@ -243,10 +248,11 @@ impl Cli {
 }
 
 /// What `--list` does not use: the options of ingesting and of its outputs.
-const NOT_LISTED: [&str; 21] = [
+const NOT_LISTED: [&str; 22] = [
     "joint_state",
     "joints",
     "arm",
+    "prismatic",
     "output",
     "merge",
     "jobs",
@@ -312,7 +318,12 @@ impl Cli {
     /// `--joint-state` needs its joints (`--joints` or `--arm`, not both), and they need it.
     fn check_joint_states(&self, given: &cli::Given) -> Result<(), String> {
         let reading = self.joint_state.is_some();
-        given.only_for(&["joints", "arm"], reading, "--joint-state", "a skeleton")?;
+        given.only_for(
+            &["joints", "arm", "prismatic"],
+            reading,
+            "--joint-state",
+            "a skeleton",
+        )?;
         given.only_for(&NOT_JOINT_STATES, !reading, "skeletons", "--joint-state")?;
         if !reading {
             return Ok(());
@@ -337,6 +348,12 @@ impl Cli {
         if let Some(empty) = joints.iter().position(String::is_empty) {
             return Err(format!("joint {} of --joints has no name", empty + 1));
         }
+        if let Some(p) = (self.prismatic.iter()).find(|p| !joints.contains(&p.trim().to_owned())) {
+            return Err(format!(
+                "--prismatic {p} is not one of the chosen joints ({})",
+                joints.join(", ")
+            ));
+        }
         Ok(())
     }
 
@@ -354,6 +371,7 @@ impl Cli {
             joint_state: (self.joint_state.clone()).map(|topic| JointStateRequest {
                 topic,
                 joints: self.chosen_joints(),
+                prismatic: self.prismatic.iter().map(|j| j.trim().to_owned()).collect(),
             }),
             joint_names: self.list,
             ..SourceOptions::default()

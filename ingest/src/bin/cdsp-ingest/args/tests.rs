@@ -184,6 +184,25 @@ const CASES: &[C] = &[
         ],
     )
     .refused_in(&["a.bag", "-o", "d.mcap", "--arm", "left"], "--joint-state"),
+    C::accepted(
+        "",
+        "prismatic",
+        &[
+            "a.bag",
+            "-o",
+            "d.mcap",
+            "--joint-state",
+            "/js",
+            "--joints",
+            "a,b",
+            "--prismatic",
+            "b",
+        ],
+    )
+    .refused_in(
+        &["a.bag", "-o", "d.mcap", "--prismatic", "b"],
+        "--joint-state",
+    ),
     C::accepted("", "help", &["--help"]),
     C::accepted("", "version", &["--version"]),
 ];

@@ -5,7 +5,10 @@
 
 use model::field::MAX_DIM;
 use numpy::ndarray::{ArrayD, ArrayViewD, IxDyn};
-use numpy::{AllowTypeChange, IntoPyArray, PyArray1, PyArrayDyn, PyArrayLikeDyn};
+use numpy::{
+    AllowTypeChange, IntoPyArray, PyArray1, PyArrayDescrMethods, PyArrayDyn, PyArrayLikeDyn, PyUntypedArray,
+    PyUntypedArrayMethods,
+};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
@@ -98,9 +101,14 @@ pub fn real<'py>(
     x: &Bound<'py, PyAny>,
     what: &str,
 ) -> PyResult<PyArrayLikeDyn<'py, f64, AllowTypeChange>> {
-    let array = x.py().import("numpy")?.call_method1("asarray", (x,))?;
-    let kind: String = array.getattr("dtype")?.getattr("kind")?.extract()?;
-    if kind == "c" {
+    // An ndarray's dtype is read directly (a one-state call stays well under a microsecond); anything else is
+    // made an array by numpy first, once.
+    let array = match x.cast::<PyUntypedArray>() {
+        Ok(a) => a.clone().into_any(),
+        Err(_) => x.py().import("numpy")?.call_method1("asarray", (x,))?,
+    };
+    let kind = array.cast::<PyUntypedArray>().map(|a| a.dtype().kind());
+    if kind.is_ok_and(|k| k == b'c') {
         return Err(PyValueError::new_err(format!(
             "{what} is complex: states are real (pass {what}.real if the imaginary part is meant to be dropped)"
         )));

@@ -1650,6 +1650,46 @@ mod tests {
     }
 
     #[test]
+    fn the_principal_basis_spans_the_plane_of_planar_data_in_seven_dimensions() {
+        // A curve in the plane of u = (1, 1, 0, …)/√2 and w = e₄, with a small wobble along e₆ (2 % of the
+        // spread: below the 10 % that earns directions of its own).
+        let n = 7;
+        let s = 0.5f64.sqrt();
+        let z: Vec<f64> = (0..300)
+            .flat_map(|j| {
+                let t = j as f64 / 299.0;
+                let (a, b) = (
+                    0.8 * (1.0 - t) * (3.0 * t).cos(),
+                    0.5 * (1.0 - t) * (5.0 * t).sin(),
+                );
+                [s * a, s * a, 0.0, 0.0, b, 0.012 * (9.0 * t).sin(), 0.0]
+            })
+            .collect();
+        let path = Trajectory {
+            times: (0..300).map(|j| 0.01 * j as f64).collect(),
+            z,
+        };
+        let basis = principal_basis(std::slice::from_ref(&path), n);
+        assert_eq!(basis.len(), 2);
+        for u in &basis {
+            let norm: f64 = u.iter().map(|x| x * x).sum();
+            assert!((norm - 1.0).abs() < 1e-12);
+            // Inside the plane: no component along e₂, e₃, e₅, e₆ (e₅ only by the wobble's correlation).
+            assert!(u[2].abs() + u[3].abs() + u[6].abs() < 1e-12, "{u:?}");
+            assert!((u[0] - u[1]).abs() < 1e-9, "{u:?}");
+        }
+        // Data that fills the space, and 3-D data, keep the standard basis (the n-D direction sets).
+        let full = Trajectory {
+            times: (0..50).map(|j| 0.01 * j as f64).collect(),
+            z: (0..50 * n)
+                .map(|i| ((i * 7919) % 101) as f64 / 50.0 - 1.0)
+                .collect(),
+        };
+        assert_eq!(principal_basis(std::slice::from_ref(&full), n).len(), n);
+        assert_eq!(principal_basis(std::slice::from_ref(&path), 3).len(), 3);
+    }
+
+    #[test]
     fn jittered_joint_space_samples_are_thinned_onto_an_even_grid() {
         let n = 4;
         // 450 samples at about 100 Hz with ±3 ms of jitter, moving linearly in time.

@@ -1155,6 +1155,48 @@ pub(crate) mod tests {
     }
 
     #[test]
+    fn directions_in_a_subspace_lie_in_it_with_exact_shears_over_all_coordinates() {
+        // An orthonormal pair of 7-D vectors (a rotated plane), and a 3-D subspace.
+        let s = 0.5f64.sqrt();
+        let plane = vec![
+            vec![s, 0.0, s, 0.0, 0.0, 0.0, 0.0],
+            vec![0.0, 0.6, 0.0, 0.0, 0.8, 0.0, 0.0],
+        ];
+        let mut space = plane.clone();
+        space.push(vec![-s, 0.0, s, 0.0, 0.0, 0.0, 0.0]);
+        for basis in [plane, space] {
+            let r = basis.len();
+            let set = ShearFlow::directions_in(&basis, 7, 12, 0.3);
+            let planar = ShearFlow::directions(r, 12, 0.3);
+            for ((a, v), (b, _)) in set.iter().zip(&planar) {
+                let norm: f64 = a.iter().map(|x| x * x).sum();
+                assert!((norm - 1.0).abs() < 1e-15);
+                // a = Σ b_i basis_i: its coordinates along the basis are the r-D direction's.
+                for (bi, u) in b.iter().zip(&basis) {
+                    let along: f64 = a.iter().zip(u).map(|(x, y)| x * y).sum();
+                    assert!((along - bi).abs() < 1e-14, "{along} vs {bi}");
+                }
+                assert_eq!(v.len(), 6);
+                for vj in v {
+                    assert_eq!(a.iter().zip(vj).map(|(x, y)| x * y).sum::<f64>(), 0.0);
+                }
+            }
+        }
+        // The whole space, or a basis too small to spread lines in, gives the n-D set itself.
+        let identity: Vec<Vec<f64>> = (0..4)
+            .map(|i| (0..4).map(|j| f64::from(u8::from(i == j))).collect())
+            .collect();
+        assert_eq!(
+            ShearFlow::directions_in(&identity, 4, 8, 0.0),
+            ShearFlow::directions(4, 8, 0.0)
+        );
+        assert_eq!(
+            ShearFlow::directions_in(&identity[..1], 4, 8, 0.0),
+            ShearFlow::directions(4, 8, 0.0)
+        );
+    }
+
+    #[test]
     fn directions_are_unit_and_orthogonal_to_independent_shears() {
         for n in 2..=MAX_DIM {
             for offset in [0.0, 0.7] {

@@ -6,8 +6,8 @@
 use model::field::MAX_DIM;
 use numpy::ndarray::{ArrayD, ArrayViewD, IxDyn};
 use numpy::{
-    AllowTypeChange, IntoPyArray, PyArray1, PyArrayDescrMethods, PyArrayDyn, PyArrayLikeDyn, PyUntypedArray,
-    PyUntypedArrayMethods,
+    AllowTypeChange, IntoPyArray, PyArray1, PyArrayDescrMethods, PyArrayDyn, PyArrayLikeDyn,
+    PyUntypedArray, PyUntypedArrayMethods,
 };
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;

@@ -10,13 +10,14 @@ use super::obstacles::{Obstacle, Shape};
 use model::field::MAX_DIM;
 use re_sdk::{log::TimeColumn, RecordingStream, RecordingStreamResult};
 use re_sdk_types::archetypes::{
-    Arrows3D, Boxes3D, Ellipsoids3D, LineStrips3D, Points3D, TextDocument, TextLog,
+    Arrows3D, Boxes3D, Ellipsoids3D, LineStrips3D, Points3D, Scalars, SeriesLines, TextDocument,
+    TextLog,
 };
 use re_sdk_types::components::{FillMode, Radius};
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use viewer_blueprints::entities::{self, timelines};
-use viewer_blueprints::logging::{color, f32x3, log_world_frame};
+use viewer_blueprints::logging::{color, f32x3, log_world_frame, seconds_since};
 
 /// Steps per trail piece: the trail lags the moving point by less than this, and a rollout costs
 /// `1 + 1/TRAIL_STRIDE` times its points.
@@ -28,17 +29,10 @@ pub const SUMMARY_ROWS: usize = 200;
 /// Logs a whole replay: scene, demonstrations, rollouts, perturbations and the summary.
 pub fn log_replay(rec: &RecordingStream, replay: &Replay) -> RecordingStreamResult<()> {
     if !replay.space.is_cartesian() {
-        // Configurations have no place in the 3-D world: the demonstrations are logged per coordinate, and the
-        // arm (with the tip's path) by the robot sink's viewer.
+        // Configurations have no place in the 3-D world: demonstrations and rollouts are plotted per joint
+        // (the `joint_replay` layout), and the arm with the tip's path by the robot sink's viewer.
         log_world_frame(rec)?;
-        let origin = (replay
-            .demos
-            .iter()
-            .filter_map(|d| d.stamps_ns.first())
-            .copied())
-        .min()
-        .unwrap_or(0);
-        viewer_blueprints::logging::log_demonstrations(rec, &replay.demos, origin)?;
+        log_coordinates(rec, replay)?;
         return log_summary(rec, replay);
     }
     let obstacles = replay.scene.as_ref().map_or(&[][..], |s| &s.obstacles[..]);
@@ -207,6 +201,75 @@ pub fn log_rollouts(rec: &RecordingStream, paths: &[Rollout]) -> RecordingStream
         )?;
     }
     log_perturbations(rec, paths)
+}
+
+/// Every joint of every demonstration and rollout as a series over `sample_time`, each from its own start
+/// (demonstrations faint, rollouts in their colours): `entities::coordinate_of_demo` / `coordinate_of_rollout`.
+pub fn log_coordinates(rec: &RecordingStream, replay: &Replay) -> RecordingStreamResult<()> {
+    let names = replay.space.joint_names();
+    let name = |c: usize| {
+        names
+            .get(c)
+            .map_or_else(|| format!("coordinate {c}"), |n| n.to_string())
+    };
+    for (k, d) in replay.demos.iter().enumerate() {
+        let t0 = d.stamps_ns.first().copied().unwrap_or(0);
+        let times = TimeColumn::new_duration_secs(
+            timelines::SAMPLE_TIME,
+            d.stamps_ns.iter().map(|&t| seconds_since(t0, t)),
+        );
+        for c in 0..replay.dim {
+            let values = d.positions.iter().map(|p| p[c]);
+            let label = format!("{} demo {k}", name(c));
+            let line = SeriesLines::new()
+                .with_names([label])
+                .with_colors([DEMO_GREY]);
+            log_series(
+                rec,
+                &entities::coordinate_of_demo(c, k),
+                &times,
+                values,
+                &line,
+            )?;
+        }
+    }
+    for (k, r) in replay.rollouts.iter().enumerate() {
+        let times =
+            TimeColumn::new_duration_secs(timelines::SAMPLE_TIME, r.times_s.iter().copied());
+        for c in 0..replay.dim {
+            let values = r.positions.iter().map(|p| p[c]);
+            let label = format!("{} {}", name(c), r.label);
+            let line = SeriesLines::new()
+                .with_names([label])
+                .with_colors([color(k)]);
+            log_series(
+                rec,
+                &entities::coordinate_of_rollout(c, k),
+                &times,
+                values,
+                &line,
+            )?;
+        }
+    }
+    Ok(())
+}
+
+/// Demonstrations under the rollouts: a light grey.
+const DEMO_GREY: u32 = 0xb4b4b4ff;
+
+fn log_series(
+    rec: &RecordingStream,
+    entity: &str,
+    times: &TimeColumn,
+    values: impl Iterator<Item = f64>,
+    line: &SeriesLines,
+) -> RecordingStreamResult<()> {
+    rec.send_columns(
+        entity,
+        [times.clone()],
+        Scalars::new(values).columns_of_unit_batches()?,
+    )?;
+    rec.log_static(entity, line)
 }
 
 /// A perturbation drawn as an arrow: from the state before it, by its jump, coloured as its rollout.

@@ -561,3 +561,53 @@ fn a_task_of_joint_space_segments_drives_the_model_s_arm_and_refuses_the_other()
     );
     assert!(!left.exists());
 }
+
+/// Without a robot, `--rrd` of a joint-space replay plots every joint of the demonstrations and rollouts (the
+/// `joint_replay` layout), read back by the Rerun SDK: the rollouts' values are the MCAP's, from t = 0.
+#[test]
+fn the_rerun_recording_plots_every_joint_of_the_demonstrations_and_rollouts() {
+    let dir = tempfile::tempdir().unwrap();
+    let (model, csv) = files(dir.path());
+    let (out, rrd) = (dir.path().join("rollouts.mcap"), dir.path().join("run.rrd"));
+    run_ok(bin().args([
+        s(&model),
+        "--starts",
+        s(&csv),
+        "-o",
+        s(&out),
+        "--rrd",
+        s(&rrd),
+    ]));
+    testkit::rerun_rrd_verify(&[&rrd]);
+    let script = testkit::workspace_root().join("viewer_blueprints/tests/py/check_rrd_dump.py");
+    let dump: Value = serde_json::from_str(&testkit::run_python(
+        &script,
+        &[s(&rrd), "/plots/coordinates"],
+    ))
+    .unwrap();
+    assert_eq!(dump["blueprints"], json!(["cdsp-replay"]));
+    let entities = &dump["recordings"][0]["entities"];
+    let file = formats::rollouts_file::read_rollouts(&out).unwrap();
+    let names = Side::Right.joint_names();
+    for (k, r) in file.rollouts.iter().enumerate() {
+        for (c, name) in names.iter().enumerate() {
+            let e = &entities[format!("/plots/coordinates/{c}/rollout_{k}")];
+            let rows = e["rows"].as_array().unwrap();
+            assert_eq!(rows.len(), r.positions.len());
+            for (row, p) in rows.iter().zip(&r.positions) {
+                assert_eq!(row["components"]["Scalars:scalars"], json!([p[c]]));
+            }
+            let label = e["static"]["SeriesLines:names"].to_string();
+            assert!(label.contains(name.as_str()), "{label}");
+        }
+    }
+    let demos = (0..5)
+        .flat_map(|k| (0..N).map(move |c| format!("/plots/coordinates/{c}/demo_{k}")))
+        .filter(|e| {
+            entities[e]["rows"]
+                .as_array()
+                .is_some_and(|r| !r.is_empty())
+        })
+        .count();
+    assert_eq!(demos, 5 * N);
+}

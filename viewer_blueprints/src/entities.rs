@@ -111,6 +111,19 @@ pub fn obstacle_influence(i: usize) -> String {
 pub const ROBOT: &str = "world/robot";
 /// Joint-angle plots (one series per joint).
 pub const JOINT_PLOTS: &str = "robot/joints";
+
+// --- replay in joint space (without a robot) ----------------------------------------------------------
+
+/// A joint-space replay's coordinates over time: the demonstrations and the rollouts, each from its own start.
+pub const COORDINATE_PLOTS: &str = "plots/coordinates";
+/// Coordinate `c` (a joint) of demonstration `k` over `sample_time` from the demonstration's start.
+pub fn coordinate_of_demo(c: usize, k: usize) -> String {
+    format!("{COORDINATE_PLOTS}/{c}/demo_{k}")
+}
+/// Coordinate `c` (a joint) of rollout `k` over `sample_time` from the rollout's start.
+pub fn coordinate_of_rollout(c: usize, k: usize) -> String {
+    format!("{COORDINATE_PLOTS}/{c}/rollout_{k}")
+}
 /// Markdown report of the robot run (per motion: IK error, joint speeds, reach, slowing).
 pub const ROBOT_REPORT: &str = "robot/report";
 

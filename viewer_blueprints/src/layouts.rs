@@ -27,15 +27,19 @@ pub enum Layout {
     Replay,
     /// A replay's robot run: the Baxter arm with the rollouts and the goal, its joint angles and report.
     Baxter,
+    /// `cdsp-replay` of a joint-space model without a robot: every joint of the demonstrations and rollouts
+    /// over time, the rollouts' summary and the events log.
+    JointReplay,
 }
 
 impl Layout {
     /// Every layout, in declaration order.
-    pub const ALL: [Layout; 4] = [
+    pub const ALL: [Layout; 5] = [
         Layout::Ingest,
         Layout::Learn,
         Layout::Replay,
         Layout::Baxter,
+        Layout::JointReplay,
     ];
 
     /// Short name, also the `.rbl` file stem.
@@ -45,6 +49,7 @@ impl Layout {
             Layout::Learn => "learn",
             Layout::Replay => "replay",
             Layout::Baxter => "baxter",
+            Layout::JointReplay => "joint_replay",
         }
     }
 
@@ -60,7 +65,7 @@ impl Layout {
         match self {
             Layout::Ingest => "cdsp-ingest",
             Layout::Learn => "cdsp-learn",
-            Layout::Replay | Layout::Baxter => "cdsp-replay",
+            Layout::Replay | Layout::Baxter | Layout::JointReplay => "cdsp-replay",
         }
     }
 
@@ -73,6 +78,8 @@ impl Layout {
             // The robot moves on its own clock (approach, task segments one after another, slowed ones
             // stretched); the rollouts stay on `step`.
             Layout::Baxter => timelines::ROBOT_TIME,
+            // Demonstrations and rollouts, each from its own start.
+            Layout::JointReplay => timelines::SAMPLE_TIME,
         }
     }
 
@@ -211,6 +218,25 @@ impl Layout {
                 .into(),
             ])
             .with_column_shares([3.0, 2.0]),
+            Layout::JointReplay => Horizontal::new([
+                // Up to 8 joints × (demonstrations + rollouts): hovering a line names it.
+                without_legend(
+                    TimeSeriesView::new("Joint coordinates")
+                        .with_origin(entities::COORDINATE_PLOTS),
+                    &mut hidden_legends,
+                ),
+                Vertical::new([
+                    TextDocumentView::new("Rollout summary")
+                        .with_origin(entities::REPLAY_SUMMARY)
+                        .into(),
+                    TextLogView::new("Events")
+                        .with_origin(entities::EVENTS)
+                        .into(),
+                ])
+                .with_row_shares([2.0, 1.0])
+                .into(),
+            ])
+            .with_column_shares([3.0, 1.0]),
         };
         let time_panel = TimePanel::new().with_timeline(self.timeline());
         let blueprint = match self {

@@ -122,6 +122,14 @@ fn layouts_have_the_views_the_issue_asks_for() {
             ("TextDocument", "Robot report", "/robot/report")
         ])
     );
+    assert_eq!(
+        views_of(Layout::JointReplay),
+        owned(&[
+            ("TimeSeries", "Joint coordinates", "/plots/coordinates"),
+            ("TextDocument", "Rollout summary", "/replay/summary"),
+            ("TextLog", "Events", "/replay/events")
+        ])
+    );
 }
 
 #[test]
@@ -153,7 +161,7 @@ fn recordings_embed_the_committed_blueprint() {
 /// The Baxter layout's joint plot (14 joints and 28 limit lines) hides its legend, which would cover the
 /// plot; the other time series views keep theirs.
 #[test]
-fn only_the_joint_plot_hides_its_legend() {
+fn only_the_joint_plots_hide_their_legends() {
     let dir = tempfile::tempdir().unwrap();
     for layout in Layout::ALL {
         let file = dir.path().join(layout.file_name());
@@ -168,7 +176,7 @@ fn only_the_joint_plot_hides_its_legend() {
                 .as_str()
                 .unwrap();
             let legend = &entities.get(&format!("{path}/PlotLegend"));
-            if name == "Joint angles" {
+            if name == "Joint angles" || name == "Joint coordinates" {
                 let legend = legend.unwrap_or_else(|| panic!("{layout:?}: no legend setting"));
                 assert_eq!(legend["PlotLegend:visible"], serde_json::json!([false]));
             } else {

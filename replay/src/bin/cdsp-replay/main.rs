@@ -79,8 +79,10 @@ fn run(args: Args) -> Result<()> {
         .chain(args.plot.as_deref())
         .chain(args.joints_plot.as_deref())
         .collect();
+    let space = state_space(&loaded);
     let layout = match robot_setup {
         Some(_) => viewer_blueprints::Layout::Baxter,
+        None if !space.is_cartesian() => viewer_blueprints::Layout::JointReplay,
         None => viewer_blueprints::Layout::Replay,
     };
     let name = viewer_blueprints::RecordingName::of_inputs(
@@ -94,7 +96,6 @@ fn run(args: Args) -> Result<()> {
         );
     }
     let demos = loaded.demos.demos.clone();
-    let space = state_space(&loaded);
     let joint_names = space.joint_names();
     if !space.is_cartesian() && args.obstacles.is_some() {
         return Err(cli::usage(format!(

@@ -182,16 +182,7 @@ impl Layout {
                 Spatial3DView::new("Scene")
                     .with_origin(entities::WORLD)
                     .into(),
-                Vertical::new([
-                    TextDocumentView::new("Rollout summary")
-                        .with_origin(entities::REPLAY_SUMMARY)
-                        .into(),
-                    TextLogView::new("Events")
-                        .with_origin(entities::EVENTS)
-                        .into(),
-                ])
-                .with_row_shares([2.0, 1.0])
-                .into(),
+                summary_and_events(),
             ])
             .with_column_shares([3.0, 1.0]),
             Layout::Baxter => Horizontal::new([
@@ -225,16 +216,7 @@ impl Layout {
                         .with_origin(entities::COORDINATE_PLOTS),
                     &mut hidden_legends,
                 ),
-                Vertical::new([
-                    TextDocumentView::new("Rollout summary")
-                        .with_origin(entities::REPLAY_SUMMARY)
-                        .into(),
-                    TextLogView::new("Events")
-                        .with_origin(entities::EVENTS)
-                        .into(),
-                ])
-                .with_row_shares([2.0, 1.0])
-                .into(),
+                summary_and_events(),
             ])
             .with_column_shares([3.0, 1.0]),
         };
@@ -250,6 +232,20 @@ impl Layout {
         };
         (blueprint, hidden_legends)
     }
+}
+
+/// A replay's rollout summary above its events log.
+fn summary_and_events() -> ContainerLike {
+    Vertical::new([
+        TextDocumentView::new("Rollout summary")
+            .with_origin(entities::REPLAY_SUMMARY)
+            .into(),
+        TextLogView::new("Events")
+            .with_origin(entities::EVENTS)
+            .into(),
+    ])
+    .with_row_shares([2.0, 1.0])
+    .into()
 }
 
 /// `view`, noting its blueprint path in `hidden` so that [`Layout::messages`] hides its legend.

@@ -6,6 +6,10 @@
 # line when it is absent; CDSP_REQUIRE_SHARED_FIXTURES=1 (set by .ci/run) makes that a failure instead.
 set -euo pipefail
 cd "$(dirname "$0")/.."
+# Nothing here reads standard input. Started as a background job, it may inherit a pipe that another program
+# writes to: cargo's `rustc -` probe would then compile what it finds there, fail, and cache the failure in
+# target/.rustc_info.json for every later cargo command (seen once when CI ran from a job-controlled shell).
+exec </dev/null
 scripts/setup.sh
 export PATH="$PWD/.venv/bin:$PATH"
 # Style, lints and documentation are part of the tests (a failure here stops before the long test run).

@@ -8,27 +8,18 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 # Nothing here reads standard input.
 exec </dev/null
-# cargo caches what rustc says about the target (`rustc - --print=...`) in target/.rustc_info.json, failures too.
-# On a fresh target directory that probe has been seen to fail while a build ran (twice on 25 Dec: it compiled
-# text that other compiler processes had printed, and no cause was found); every later cargo command then stopped
-# with the cached failure. Each command below re-probes instead (a fraction of a second).
-fresh_probe() { rm -f target/.rustc_info.json; }
+# scripts/cargo-retry: cargo, once more after a failed probe of rustc (it says why).
 scripts/setup.sh
 export PATH="$PWD/.venv/bin:$PATH"
 # Style, lints and documentation are part of the tests (a failure here stops before the long test run).
 cargo fmt --all --check
-fresh_probe
-cargo clippy --workspace --all-targets --locked -- -D warnings
-fresh_probe
-RUSTDOCFLAGS="-D warnings" cargo doc --workspace --no-deps --locked --quiet
+scripts/cargo-retry clippy --workspace --all-targets --locked -- -D warnings
+RUSTDOCFLAGS="-D warnings" scripts/cargo-retry doc --workspace --no-deps --locked --quiet
 # The Python module is behind a feature the workspace build leaves off (python/Cargo.toml says why): lint it apart.
-fresh_probe
-cargo clippy -p cdsp-python --features extension --all-targets --locked -- -D warnings
-fresh_probe
-RUSTDOCFLAGS="-D warnings" cargo doc -p cdsp-python --features extension --no-deps --locked --quiet
+scripts/cargo-retry clippy -p cdsp-python --features extension --all-targets --locked -- -D warnings
+RUSTDOCFLAGS="-D warnings" scripts/cargo-retry doc -p cdsp-python --features extension --no-deps --locked --quiet
 status=0
-fresh_probe
-cargo test --workspace --locked --no-fail-fast "$@" || status=$?
+scripts/cargo-retry test --workspace --locked --no-fail-fast "$@" || status=$?
 # The Python package (installed by setup.sh) against the tools and the example that cargo test has just built.
 .venv/bin/python -m pytest -p no:cacheprovider python/tests || status=$?
 exit $status

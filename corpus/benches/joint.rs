@@ -33,6 +33,7 @@ use rand::{Rng, SeedableRng};
 use robot::baxter::{arm_chain, bundled_urdf, Side};
 use robot::{ArmSolver, AxisTask, Chain, IkOptions};
 use std::time::Instant;
+use testkit::{median, thread_cpu_s};
 
 /// Where the shapes' goal lies (base frame, m) and how far the farthest sample lies from it.
 const GOAL: [f64; 3] = [0.60, -0.35, -0.05];
@@ -168,19 +169,6 @@ fn converges(model: &Model, start: &[f64], limit: f64, tolerance: f64) -> bool {
         }
     }
     false
-}
-
-/// On-CPU time of the calling thread (Linux `/proc/thread-self/schedstat`): the fit time on a shared machine.
-fn thread_cpu_s() -> f64 {
-    std::fs::read_to_string("/proc/thread-self/schedstat")
-        .ok()
-        .and_then(|t| t.split_whitespace().next()?.parse::<f64>().ok())
-        .map_or(f64::NAN, |ns| ns * 1e-9)
-}
-
-fn median(v: &mut [f64]) -> f64 {
-    v.sort_by(f64::total_cmp);
-    v.get(v.len() / 2).copied().unwrap_or(f64::NAN)
 }
 
 /// One case's numbers.
@@ -347,18 +335,7 @@ fn main() {
         .skip(1)
         .filter(|a| !a.starts_with('-'))
         .collect();
-    let dir = testkit::lasa_dir();
-    let mut shapes: Vec<_> = std::fs::read_dir(&dir)
-        .expect("LASA directory")
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| p.extension().is_some_and(|e| e == "mat"))
-        .filter(|p| {
-            let stem = p.file_stem().unwrap_or_default().to_string_lossy();
-            !stem.starts_with("Multi_Models")
-                && (filter.is_empty() || filter.iter().any(|f| stem == *f))
-        })
-        .collect();
-    shapes.sort();
+    let shapes = testkit::lasa_shapes(&filter);
     let chain = arm_chain(&bundled_urdf(), Side::Right).expect("Baxter's right arm");
     let mut solver = ArmSolver::new(
         chain.clone(),

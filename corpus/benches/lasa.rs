@@ -23,6 +23,7 @@ use learn::metrics::{dtw_distance_every, evaluate, EvalOptions};
 use learn::pipeline::learn_model;
 use learn::training::DataOptions;
 use std::time::Instant;
+use testkit::{median, thread_cpu_s};
 
 struct Row {
     vrmse: f64,
@@ -47,19 +48,6 @@ fn demos_of(path: &std::path::Path) -> DemoSet {
         record,
         file_sha256: None,
     }
-}
-
-/// On-CPU time of the calling thread (Linux `/proc/thread-self/schedstat`).
-fn thread_cpu_s() -> f64 {
-    std::fs::read_to_string("/proc/thread-self/schedstat")
-        .ok()
-        .and_then(|t| t.split_whitespace().next()?.parse::<f64>().ok())
-        .map_or(f64::NAN, |ns| ns * 1e-9)
-}
-
-fn median(v: &mut [f64]) -> f64 {
-    v.sort_by(f64::total_cmp);
-    v.get(v.len() / 2).copied().unwrap_or(f64::NAN)
 }
 
 fn positions(set: &DemoSet, k: usize) -> Vec<Vec<f64>> {
@@ -160,18 +148,7 @@ fn main() {
         .skip(1)
         .filter(|a| !a.starts_with('-'))
         .collect();
-    let dir = testkit::lasa_dir();
-    let mut shapes: Vec<_> = std::fs::read_dir(&dir)
-        .expect("LASA directory")
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| p.extension().is_some_and(|e| e == "mat"))
-        .filter(|p| {
-            let stem = p.file_stem().unwrap_or_default().to_string_lossy();
-            !stem.starts_with("Multi_Models")
-                && (filter.is_empty() || filter.iter().any(|f| stem == *f))
-        })
-        .collect();
-    shapes.sort();
+    let shapes = testkit::lasa_shapes(&filter);
     let only: Option<Vec<String>> = std::env::var("LASA_MODELS")
         .ok()
         .map(|v| v.split(',').map(|w| w.trim().to_string()).collect());

@@ -1167,7 +1167,7 @@ fn principal_basis(paths: &[Trajectory], n: usize) -> Vec<Vec<f64>> {
         .collect();
     tracing::debug!(
         "ridge directions in a {}-D principal subspace of {n}-D data",
-        kept.len().min(n)
+        kept.len()
     );
     if kept.len() == n || !largest.is_finite() || largest <= 0.0 {
         return standard();

@@ -214,42 +214,21 @@ pub fn log_coordinates(rec: &RecordingStream, replay: &Replay) -> RecordingStrea
     };
     for (k, d) in replay.demos.iter().enumerate() {
         let t0 = d.stamps_ns.first().copied().unwrap_or(0);
-        let times = TimeColumn::new_duration_secs(
-            timelines::SAMPLE_TIME,
-            d.stamps_ns.iter().map(|&t| seconds_since(t0, t)),
-        );
-        for c in 0..replay.dim {
-            let values = d.positions.iter().map(|p| p[c]);
-            let label = format!("{} demo {k}", name(c));
-            let line = SeriesLines::new()
-                .with_names([label])
-                .with_colors([DEMO_GREY]);
-            log_series(
-                rec,
-                &entities::coordinate_of_demo(c, k),
-                &times,
-                values,
-                &line,
-            )?;
-        }
+        let times = d.stamps_ns.iter().map(|&t| seconds_since(t0, t));
+        let series = Series {
+            entity: &|c| entities::coordinate_of_demo(c, k),
+            label: &|c| format!("{} demo {k}", name(c)),
+            color: DEMO_GREY.into(),
+        };
+        series.log(rec, times, &d.positions, replay.dim)?;
     }
     for (k, r) in replay.rollouts.iter().enumerate() {
-        let times =
-            TimeColumn::new_duration_secs(timelines::SAMPLE_TIME, r.times_s.iter().copied());
-        for c in 0..replay.dim {
-            let values = r.positions.iter().map(|p| p[c]);
-            let label = format!("{} {}", name(c), r.label);
-            let line = SeriesLines::new()
-                .with_names([label])
-                .with_colors([color(k)]);
-            log_series(
-                rec,
-                &entities::coordinate_of_rollout(c, k),
-                &times,
-                values,
-                &line,
-            )?;
-        }
+        let series = Series {
+            entity: &|c| entities::coordinate_of_rollout(c, k),
+            label: &|c| format!("{} {}", name(c), r.label),
+            color: color(k),
+        };
+        series.log(rec, r.times_s.iter().copied(), &r.positions, replay.dim)?;
     }
     Ok(())
 }
@@ -257,19 +236,37 @@ pub fn log_coordinates(rec: &RecordingStream, replay: &Replay) -> RecordingStrea
 /// Demonstrations under the rollouts: a light grey.
 const DEMO_GREY: u32 = 0xb4b4b4ff;
 
-fn log_series(
-    rec: &RecordingStream,
-    entity: &str,
-    times: &TimeColumn,
-    values: impl Iterator<Item = f64>,
-    line: &SeriesLines,
-) -> RecordingStreamResult<()> {
-    rec.send_columns(
-        entity,
-        [times.clone()],
-        Scalars::new(values).columns_of_unit_batches()?,
-    )?;
-    rec.log_static(entity, line)
+/// One path's coordinates as series: where each goes, what it is called, its colour.
+struct Series<'a> {
+    entity: &'a dyn Fn(usize) -> String,
+    label: &'a dyn Fn(usize) -> String,
+    color: re_sdk_types::components::Color,
+}
+
+impl Series<'_> {
+    /// Coordinate `c` of every point, for c below `dim`, over `times` (seconds).
+    fn log<P: std::ops::Index<usize, Output = f64>>(
+        &self,
+        rec: &RecordingStream,
+        times: impl Iterator<Item = f64>,
+        points: &[P],
+        dim: usize,
+    ) -> RecordingStreamResult<()> {
+        let times = TimeColumn::new_duration_secs(timelines::SAMPLE_TIME, times);
+        for c in 0..dim {
+            let entity = (self.entity)(c);
+            rec.send_columns(
+                entity.as_str(),
+                [times.clone()],
+                Scalars::new(points.iter().map(|p| p[c])).columns_of_unit_batches()?,
+            )?;
+            let line = SeriesLines::new()
+                .with_names([(self.label)(c)])
+                .with_colors([self.color]);
+            rec.log_static(entity.as_str(), &line)?;
+        }
+        Ok(())
+    }
 }
 
 /// A perturbation drawn as an arrow: from the state before it, by its jump, coloured as its rollout.

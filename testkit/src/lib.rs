@@ -95,6 +95,38 @@ pub fn lasa_dir() -> PathBuf {
     PathBuf::from(out.trim())
 }
 
+/// The 26 single-pattern LASA shapes (`.mat` files of [`lasa_dir`], the `Multi_Models` files left out), sorted;
+/// only those whose stem is in `only` unless it is empty (a benchmark's command-line filter).
+pub fn lasa_shapes(only: &[String]) -> Vec<PathBuf> {
+    let mut shapes: Vec<PathBuf> = std::fs::read_dir(lasa_dir())
+        .expect("LASA directory")
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|e| e == "mat"))
+        .filter(|p| {
+            let stem = p.file_stem().unwrap_or_default().to_string_lossy();
+            !stem.starts_with("Multi_Models")
+                && (only.is_empty() || only.iter().any(|f| stem == *f))
+        })
+        .collect();
+    shapes.sort();
+    shapes
+}
+
+/// On-CPU time of the calling thread in seconds (Linux `/proc/thread-self/schedstat`; NaN elsewhere): a fit's
+/// time on a machine that other jobs share.
+pub fn thread_cpu_s() -> f64 {
+    std::fs::read_to_string("/proc/thread-self/schedstat")
+        .ok()
+        .and_then(|t| t.split_whitespace().next()?.parse::<f64>().ok())
+        .map_or(f64::NAN, |ns| ns * 1e-9)
+}
+
+/// The median of `v` (the upper one for an even count; NaN when empty), sorting it in place.
+pub fn median(v: &mut [f64]) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v.get(v.len() / 2).copied().unwrap_or(f64::NAN)
+}
+
 /// The `rerun` CLI of the test environment (from `rerun-sdk==0.36.3`, matching the Rust crate). This is the
 /// wheel's binary itself, not the `.venv/bin/rerun` Python launcher: a test that stops a server it started must
 /// reach the server, and killing the launcher would leave the binary running.

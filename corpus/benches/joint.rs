@@ -192,6 +192,7 @@ fn measure(chain: &Chain, joint_set: &DemoSet, tip_set: &DemoSet) -> Row {
         joint_set,
         &DataOptions::default(),
         &FitSettings::default(),
+        learn::Cancel::never(),
         &mut |_| {},
     )
     .expect("7-D fit");
@@ -200,6 +201,7 @@ fn measure(chain: &Chain, joint_set: &DemoSet, tip_set: &DemoSet) -> Row {
         tip_set,
         &DataOptions::default(),
         &FitSettings::default(),
+        learn::Cancel::never(),
         &mut |_| {},
     )
     .expect("3-D fit");

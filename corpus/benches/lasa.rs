@@ -68,7 +68,8 @@ fn leave_one_out(set: &DemoSet, settings: &FitSettings, goal: &[f64]) -> f64 {
                 goal: Some(goal.to_vec()),
                 ..DataOptions::default()
             };
-            let learned = learn_model(set, &data, settings, &mut |_| {}).expect("fit on six");
+            let learned = learn_model(set, &data, settings, learn::Cancel::never(), &mut |_| {})
+                .expect("fit on six");
             let path = positions(set, k);
             let dt = set.demos[k].mean_period_s();
             let rollout = learn::metrics::rollout(&learned.model, &path[0], dt, path.len() - 1);
@@ -80,8 +81,14 @@ fn leave_one_out(set: &DemoSet, settings: &FitSettings, goal: &[f64]) -> f64 {
 
 fn score(set: &DemoSet, settings: &FitSettings, loo: bool) -> Result<Row, String> {
     let (wall, cpu) = (Instant::now(), thread_cpu_s());
-    let learned = learn_model(set, &DataOptions::default(), settings, &mut |_| {})
-        .map_err(|e| e.to_string())?;
+    let learned = learn_model(
+        set,
+        &DataOptions::default(),
+        settings,
+        learn::Cancel::never(),
+        &mut |_| {},
+    )
+    .map_err(|e| e.to_string())?;
     let (wall, cpu) = (wall.elapsed().as_secs_f64(), thread_cpu_s() - cpu);
     let labels: Vec<usize> = (0..set.demos.len()).collect();
     let opts = EvalOptions {

@@ -29,9 +29,15 @@ fn models() -> [(&'static str, model::Model); 2] {
         file_sha256: None,
     };
     let fit = |settings: &learn::FitSettings| {
-        learn::pipeline::learn_model(&set, &Default::default(), settings, &mut |_| {})
-            .expect("the sample fits")
-            .model
+        learn::pipeline::learn_model(
+            &set,
+            &Default::default(),
+            settings,
+            learn::Cancel::never(),
+            &mut |_| {},
+        )
+        .expect("the sample fits")
+        .model
     };
     let paper = learn::FitSettings {
         family: learn::fit::Family::Network,

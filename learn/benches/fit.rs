@@ -82,7 +82,9 @@ fn main() {
         let mut last = None;
         for _ in 0..5 {
             let t = Instant::now();
-            last = Some(fit(&set, &settings, &mut |_| {}).expect("fit succeeds"));
+            last = Some(
+                fit(&set, &settings, learn::Cancel::never(), &mut |_| {}).expect("fit succeeds"),
+            );
             times.push(t.elapsed().as_secs_f64());
         }
         times.sort_by(f64::total_cmp);

@@ -30,8 +30,8 @@
 //! The derivative of `e^{−Kt}` in K is the Fréchet derivative, from the exponential of a block-triangular
 //! matrix; for evenly spaced samples both follow by products from one time step.
 
-use crate::lm::{minimise, LeastSquares, Stopping};
-use crate::objective::GaussNewton;
+use crate::cancel::Cancel;
+use crate::lm::{minimise, GaussNewton, LeastSquares, Stopping};
 use crate::training::Trajectory;
 use model::flow::{LayerTrace, ShearFlow, ShearLayer};
 use model::net::ContractingNet;
@@ -1183,11 +1183,12 @@ fn principal_basis(paths: &[Trajectory], n: usize) -> Vec<Vec<f64>> {
 }
 
 /// Fits the flow model to the trajectories (scaled coordinates), deterministically; `on_step` sees every
-/// accepted step.
+/// accepted step. A cancelled fit returns where it stopped.
 pub fn fit_flow(
     paths: &[Trajectory],
     n: usize,
     settings: &FlowSettings,
+    cancel: &Cancel,
     on_step: &mut dyn FnMut(FlowStep),
 ) -> FlowFit {
     let thinned;
@@ -1226,6 +1227,7 @@ pub fn fit_flow(
                 problem,
                 theta,
                 stopping(max_iter),
+                cancel,
                 &mut |iteration, objective| {
                     on_step(FlowStep {
                         stage,
@@ -1726,8 +1728,8 @@ mod tests {
     fn fit_is_deterministic_and_follows_the_arcs() {
         for n in [2, 3] {
             let paths = arcs(n);
-            let a = fit_flow(&paths, n, &small(), &mut |_| {});
-            let b = fit_flow(&paths, n, &small(), &mut |_| {});
+            let a = fit_flow(&paths, n, &small(), Cancel::never(), &mut |_| {});
+            let b = fit_flow(&paths, n, &small(), Cancel::never(), &mut |_| {});
             assert_eq!(a.flow, b.flow);
             assert_eq!(a.latent, b.latent);
             let untrained = fit_flow(
@@ -1738,6 +1740,7 @@ mod tests {
                     shooting_iterations: 0,
                     ..small()
                 },
+                Cancel::never(),
                 &mut |_| {},
             );
             assert!(

@@ -10,7 +10,7 @@
 //!
 //! ```
 //! use formats::{DemoSet, Demonstration, IngestRecord};
-//! use learn::{learn_model, Family, FitSettings};
+//! use learn::{learn_model, Cancel, Family, FitSettings};
 //!
 //! // Three straight reaches to the origin, sampled at 100 Hz, x(t) = x₀ e^{−t}.
 //! let demo = |y: f64| {
@@ -32,29 +32,42 @@
 //! };
 //! // The paper's network (fast to fit); `FitSettings::default()` is the certified flow chosen on held-out data.
 //! let settings = FitSettings { family: Family::Network, ..FitSettings::default() };
-//! let learned = learn_model(&set, &Default::default(), &settings, &mut |_| {}).unwrap();
+//! let learned = learn_model(&set, &Default::default(), &settings, Cancel::never(), &mut |_| {}).unwrap();
 //! let report = learned.model.verify().expect("a fitted model carries a certificate that verifies");
 //! assert!(report.rate > 0.0);
 //! ```
 
 // Links the system OpenBLAS that Clarabel's PSD cone calls through LAPACK.
+#[cfg(feature = "sdp")]
 extern crate openblas_src;
 
+pub mod cancel;
 pub mod fit;
 mod flow_fit;
 pub mod inputs;
 mod lm;
+#[cfg(feature = "sdp")]
 mod metric;
 pub mod metrics;
+#[cfg(feature = "sdp")]
+mod network_fit;
+#[cfg(feature = "sdp")]
 mod objective;
+pub mod options;
 pub mod pipeline;
 pub mod report;
+#[cfg(feature = "sdp")]
 mod scp;
+#[cfg(feature = "sdp")]
 mod sdp;
 mod selection;
 pub mod training;
+#[cfg(feature = "sdp")]
+mod warm_start;
+#[cfg(feature = "sdp")]
 mod warp_fit;
 
+pub use cancel::Cancel;
 pub use fit::{fit, Family, FitError, FitOutcome, FitSettings, MetricMode, StopReason};
 pub use pipeline::{learn_model, write_learned, LearnError, Learned};
 // The model a fit produces, and everything to run and verify it, is `cdsp-model`'s.

@@ -1,8 +1,11 @@
 //! The fitting objective `Φ(θ) = α · mean_j |v_j − f(z_j)|² / mean_j |v_j|² + β (|W|² + |U|² + |b|²)` and
-//! its Gauss–Newton model. The data term is the paper's sum of squared velocity errors, normalised by the
-//! number of samples and by the mean squared speed, so that it is dimensionless (1 = predicting zero
-//! velocity everywhere) and `α`, `β` mean the same for any data set size, speed or time scale.
+//! its Gauss–Newton model (`H = (α/N v̄²) GᵀG + β D`, `g = (α/N v̄²) Gᵀr − β D θ`, where `G = ∂f/∂θ` is
+//! stacked over samples, `r = v − f` and `D` selects the regularised, network, parameters). The data term is
+//! the paper's sum of squared velocity errors, normalised by the number of samples and by the mean squared
+//! speed, so that it is dimensionless (1 = predicting zero velocity everywhere) and `α`, `β` mean the same for
+//! any data set size, speed or time scale.
 
+use crate::lm::GaussNewton;
 use crate::training::Samples;
 use model::net::{ContractingNet, ParamLayout};
 use nalgebra::{DMatrix, DVector};
@@ -46,14 +49,6 @@ pub fn value(net: &ContractingNet, samples: &Samples, w: Weights) -> Value {
         total: w.alpha * relative + w.beta * regulariser(&net.params(), layout),
         data_mse,
     }
-}
-
-/// The Gauss–Newton model around θ: `Φ(θ + Δ) ≈ Φ(θ) − 2 gᵀΔ + ΔᵀHΔ` with
-/// `H = (α/N v̄²) GᵀG + β D` and `g = (α/N v̄²) Gᵀr − β D θ`, where `G = ∂f/∂θ` stacked over samples,
-/// `r = v − f` and `D` selects the regularised (network) parameters.
-pub struct GaussNewton {
-    pub h: DMatrix<f64>,
-    pub g: DVector<f64>,
 }
 
 /// Writes `∂f/∂θ` at `z` into `rows` (n rows of length p, row-major) and returns f(z) in `f`.

@@ -1,6 +1,7 @@
 //! From demonstrations to a [`Model`]: data preparation, the fit, the stats and the provenance.
 //! The CLI, the tests and the benchmarks all go through [`learn_model`].
 
+use crate::cancel::Cancel;
 use crate::fit::{fit, FitError, FitOutcome, FitSettings, ProgressRecord};
 use crate::metrics;
 use crate::training::{prepare, DataError, DataOptions, TrainingSet};
@@ -30,15 +31,17 @@ pub struct Learned {
     pub progress: Vec<ProgressRecord>,
 }
 
-/// Fits a model to the demonstrations of `set`.
+/// Fits a model to the demonstrations of `set`; `on_progress` sees every progress record, and setting
+/// `cancel` stops the fit ([`FitError::Cancelled`]).
 pub fn learn_model(
     set: &DemoSet,
     data: &DataOptions,
     settings: &FitSettings,
+    cancel: &Cancel,
     on_progress: &mut dyn FnMut(&ProgressRecord),
 ) -> Result<Learned, LearnError> {
     let training = prepare(&set.demos, data)?;
-    let outcome: FitOutcome = fit(&training, settings, on_progress)?;
+    let outcome: FitOutcome = fit(&training, settings, cancel, on_progress)?;
     let n = training.dim;
     let metric = match &outcome.certificate {
         Some(c) => c.metric.clone(),

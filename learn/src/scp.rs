@@ -18,7 +18,7 @@
 //! the network fixed (no Δ for W, U, b) the subproblem is exact: the nearest certified K, always feasible
 //! because a large enough K satisfies it.
 
-use crate::objective::GaussNewton;
+use crate::lm::GaussNewton;
 use crate::sdp::{Affine, Problem, SdpError, SymAffine, SymVar};
 use model::certificate::{max_eigenvalue, MAX_SLOPE};
 use model::net::ContractingNet;

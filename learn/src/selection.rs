@@ -11,6 +11,7 @@
 //! demonstration. With fewer than three demonstrations nothing can be held out, and the smooth candidate is
 //! used (with so little data the safer choice).
 
+use crate::cancel::Cancel;
 use crate::flow_fit::{closed_form_rollout, fit_flow, FlowFit, FlowSettings};
 use crate::metrics::dtw_distance;
 use crate::training::Trajectory;
@@ -45,8 +46,14 @@ pub fn candidates(n: usize) -> Vec<(FlowCandidate, FlowSettings)> {
         .collect()
 }
 
-/// Chooses the flow settings for `paths` (scaled coordinates, scale `scale` to report world units).
-pub fn choose(paths: &[Trajectory], n: usize, scale: f64) -> (FlowSettings, Selection) {
+/// Chooses the flow settings for `paths` (scaled coordinates, scale `scale` to report world units); a
+/// cancelled choice is meaningless, and [`crate::fit()`] discards it.
+pub fn choose(
+    paths: &[Trajectory],
+    n: usize,
+    scale: f64,
+    cancel: &Cancel,
+) -> (FlowSettings, Selection) {
     if n >= MIN_DIM_WITHOUT_CHOICE {
         let settings = joint_space_settings(n);
         let selection = Selection {
@@ -86,7 +93,7 @@ pub fn choose(paths: &[Trajectory], n: usize, scale: f64) -> (FlowSettings, Sele
                 starts: 1,
                 ..settings.clone()
             };
-            let fitted = fit_flow(&train, n, &quick, &mut |_| {});
+            let fitted = fit_flow(&train, n, &quick, cancel, &mut |_| {});
             let steady = train.iter().all(|p| replays_at_data_rate(&fitted, p, n));
             let score = steady.then(|| {
                 held_out
@@ -171,7 +178,7 @@ mod tests {
 
     #[test]
     fn joint_space_fits_one_flow_without_a_choice() {
-        let (settings, selection) = choose(&[], 7, 1.0);
+        let (settings, selection) = choose(&[], 7, 1.0, Cancel::never());
         assert_eq!(settings, joint_space_settings(7));
         assert!(selection.held_out.is_empty());
         assert_eq!(selection.candidates.len(), 1);

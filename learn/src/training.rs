@@ -387,7 +387,9 @@ pub(crate) mod tests {
         }
     }
 
-    /// Reaches from `count` starts to the origin with a sideways arc, like the paper's Experiment 2.
+    /// Reaches from `count` starts to the origin with a sideways arc, like the paper's Experiment 2 (for the
+    /// network's tests).
+    #[cfg(feature = "sdp")]
     pub(crate) fn curved_reaches(count: usize, samples: usize) -> Vec<Demonstration> {
         (0..count)
             .map(|k| {

@@ -12,9 +12,11 @@
 //! composition of layers is long, and the optimiser only needs a descent direction — every accepted
 //! step is checked on the exact objective.
 
-use crate::lm::{linear_k, minimise, LeastSquares, Stopping};
-use crate::objective::{GaussNewton, Weights};
+use crate::cancel::Cancel;
+use crate::lm::{minimise, GaussNewton, LeastSquares, Stopping};
+use crate::objective::Weights;
 use crate::training::Samples;
+use crate::warm_start::linear_k;
 use model::net::ContractingNet;
 use model::warp::{identity, Warp, WarpLayer};
 use model::MAX_DIM;
@@ -232,8 +234,9 @@ fn strided(samples: &Samples, max: usize) -> Samples {
     out
 }
 
-/// Step A: fits φ and the linear field to `samples` (scaled coordinates), deterministically for a seed.
-pub fn fit_warp(samples: &Samples, s: WarpSettings) -> WarpFit {
+/// Step A: fits φ and the linear field to `samples` (scaled coordinates), deterministically for a seed
+/// (a cancelled fit returns where it stopped).
+pub fn fit_warp(samples: &Samples, s: WarpSettings, cancel: &Cancel) -> WarpFit {
     let subset = strided(samples, WARP_TRAIN_SAMPLES);
     let problem = WarpProblem {
         n: samples.n,
@@ -245,6 +248,7 @@ pub fn fit_warp(samples: &Samples, s: WarpSettings) -> WarpFit {
         &problem,
         start,
         Stopping::iterations(s.iterations),
+        cancel,
         &mut |_, _| {},
     );
     let (warp, _linear) = problem.decode(&m.theta).expect("accepted iterates decode");
@@ -320,8 +324,8 @@ mod tests {
     #[test]
     fn warp_fit_is_deterministic_certified_and_better_than_linear() {
         let data = hook(120);
-        let a = fit_warp(&data, settings());
-        let b = fit_warp(&data, settings());
+        let a = fit_warp(&data, settings(), Cancel::never());
+        let b = fit_warp(&data, settings(), Cancel::never());
         assert_eq!(a.warp, b.warp);
         assert_eq!(a.objective, b.objective);
         let identity = Warp::new(2, vec![]).unwrap();
@@ -331,6 +335,7 @@ mod tests {
                 layers: 0,
                 ..settings()
             },
+            Cancel::never(),
         );
         assert_eq!(linear_only.warp, identity);
         assert!(

@@ -2,12 +2,13 @@
 //! held-out demonstrations) from 2-D demonstrations that curl around the goal, certified, written and read
 //! back; the certificate is recomputed from the parameters and refuses tampered ones; f(goal) = 0 exactly;
 //! the Jacobian agrees with finite differences; trajectories from a hundred times the data's radius
-//! converge; the same seed gives the same bytes; model files of formats 1 and 2 still load and certify.
+//! converge; the same seed gives the same bytes; model files of formats 1 and 2 still load and certify; a
+//! cancelled fit stops.
 
 use formats::DemoSet;
-use learn::fit::{Family, FitSettings};
+use learn::fit::{Family, FitError, FitSettings};
 use learn::metrics::{evaluate, EvalOptions};
-use learn::pipeline::{learn_model, write_learned, Learned};
+use learn::pipeline::{learn_model, write_learned, LearnError, Learned};
 use learn::training::DataOptions;
 use learn::Model;
 use model::certificate::CertificateError;
@@ -18,7 +19,14 @@ mod common;
 use common::{assert_jacobian_matches_differences, demo_set, paper, GOAL};
 
 fn fit(set: &DemoSet, settings: &FitSettings) -> Learned {
-    learn_model(set, &DataOptions::default(), settings, &mut |_| {}).unwrap()
+    learn_model(
+        set,
+        &DataOptions::default(),
+        settings,
+        learn::Cancel::never(),
+        &mut |_| {},
+    )
+    .unwrap()
 }
 
 fn data_path() -> &'static Path {
@@ -227,4 +235,51 @@ fn model_files_of_formats_1_and_2_still_load_and_certify() {
     let mut v = [1.0; 3];
     v2.velocity(v2.goal(), v2.goal(), &mut v);
     assert_eq!(v, [0.0; 3]);
+}
+
+#[test]
+fn a_cancelled_fit_stops_with_an_error_and_no_model() {
+    let set = demo_set(3);
+    let fit_with = |settings: &FitSettings, cancel: &learn::Cancel, records: &mut usize| {
+        learn_model(&set, &DataOptions::default(), settings, cancel, &mut |_| {
+            *records += 1
+        })
+    };
+    // Cancelled before it starts: the held-out choice and the fit stop at once.
+    let (cancel, mut records) = (learn::Cancel::new(), 0);
+    cancel.cancel();
+    let e = fit_with(&FitSettings::default(), &cancel, &mut records).err();
+    assert!(
+        matches!(e, Some(LearnError::Fit(FitError::Cancelled))),
+        "{e:?}"
+    );
+    assert_eq!(records, 0);
+    // Cancelled from another thread while it runs: it stops well before its end.
+    let mut all = 0;
+    fit_with(&small_flow(), learn::Cancel::never(), &mut all).unwrap();
+    let cancel = learn::Cancel::new();
+    let mut records = 0;
+    let e = std::thread::scope(|scope| {
+        let fitting = scope.spawn(|| {
+            learn_model(
+                &set,
+                &DataOptions::default(),
+                &small_flow(),
+                &cancel,
+                &mut |_| {
+                    records += 1;
+                    if records == 3 {
+                        // What the Python package's Ctrl-C does from the waiting thread.
+                        cancel.cancel();
+                    }
+                },
+            )
+        });
+        fitting.join().expect("the fit does not panic").err()
+    });
+    assert!(
+        matches!(e, Some(LearnError::Fit(FitError::Cancelled))),
+        "{e:?}"
+    );
+    assert!(records < all / 2, "{records} of {all} progress records");
 }

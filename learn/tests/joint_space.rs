@@ -85,8 +85,14 @@ fn distance(a: &[f64], b: &[f64]) -> f64 {
 fn flows_in_4d_and_7d_are_certified_and_reach_the_goal() {
     for n in [4, 7] {
         let (set, goal) = set(n, 90);
-        let learned = learn_model(&set, &DataOptions::default(), &small_flow(), &mut |_| {})
-            .unwrap_or_else(|e| panic!("{n}-D fit: {e}"));
+        let learned = learn_model(
+            &set,
+            &DataOptions::default(),
+            &small_flow(),
+            learn::Cancel::never(),
+            &mut |_| {},
+        )
+        .unwrap_or_else(|e| panic!("{n}-D fit: {e}"));
         let model = &learned.model;
         assert_eq!(model.dim, n);
         let report = model.verify().expect("the fitted flow is certified");
@@ -115,8 +121,14 @@ fn the_paper_network_fits_in_4d() {
         lm_iterations: 30,
         ..FitSettings::default()
     };
-    let learned = learn_model(&set, &DataOptions::default(), &settings, &mut |_| {})
-        .expect("4-D network fit");
+    let learned = learn_model(
+        &set,
+        &DataOptions::default(),
+        &settings,
+        learn::Cancel::never(),
+        &mut |_| {},
+    )
+    .expect("4-D network fit");
     assert_eq!(learned.model.dim, 4);
     learned
         .model

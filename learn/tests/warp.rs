@@ -26,7 +26,14 @@ fn warped_settings() -> FitSettings {
 }
 
 fn fit(settings: &FitSettings) -> Learned {
-    learn_model(&demo_set(3), &DataOptions::default(), settings, &mut |_| {}).unwrap()
+    learn_model(
+        &demo_set(3),
+        &DataOptions::default(),
+        settings,
+        learn::Cancel::never(),
+        &mut |_| {},
+    )
+    .unwrap()
 }
 
 #[test]

@@ -42,7 +42,7 @@ fn run_fit(args: FitArgs) -> Result<()> {
     let (inputs, Some(output)) = (&args.inputs, &args.output) else {
         return Err(cli::usage("usage: cdsp-learn DEMOS... -o MODEL"));
     };
-    let settings = args.settings();
+    let settings = args.options.settings();
     // The settings come from the command line alone: one that cannot be fitted is a usage error.
     learn::fit::check_settings(&settings).map_err(cli::usage)?;
     let run = contract::RunOutputs::hold();
@@ -63,7 +63,7 @@ fn run_fit(args: FitArgs) -> Result<()> {
         .collect();
     let name = viewer_blueprints::RecordingName::of_inputs(layout, &hashed);
     let viewer = args.viewer.open(layout, &name, &not_these)?;
-    let (set, demos_inputs) = combine(files, args.max_goal_spread)?;
+    let (set, demos_inputs) = combine(files, args.options.max_goal_spread)?;
     tracing::info!(
         demos = set.demos.len(),
         files = inputs.len(),
@@ -83,16 +83,22 @@ fn run_fit(args: FitArgs) -> Result<()> {
         (settings.iterations + 2) as u64,
         "{spinner} [{bar:30}] {pos}/{len} {msg}",
     );
-    let mut learned = learn_model(&set, &args.data(), &settings, &mut |r| {
-        bar.inc(1);
-        let margin = r
-            .constraint_margin
-            .map_or("-".into(), |m| format!("{m:.2e}"));
-        bar.set_message(format!(
-            "{} objective {:.5} margin {margin}",
-            r.phase, r.objective
-        ));
-    })?;
+    let mut learned = learn_model(
+        &set,
+        &args.options.data(),
+        &settings,
+        learn::Cancel::never(),
+        &mut |r| {
+            bar.inc(1);
+            let margin = r
+                .constraint_margin
+                .map_or("-".into(), |m| format!("{m:.2e}"));
+            bar.set_message(format!(
+                "{} objective {:.5} margin {margin}",
+                r.phase, r.objective
+            ));
+        },
+    )?;
     bar.finish_and_clear();
     learned.model.provenance.inputs = demos_inputs;
     write_learned(output, &learned, &set, &input_paths)?;

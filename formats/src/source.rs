@@ -26,6 +26,13 @@ pub enum Format {
     /// A LASA handwriting data set `.mat` file (2-D).
     #[serde(rename = "lasa-mat")]
     LasaMat,
+    /// Arrays of times and positions handed over in memory (the Python package's
+    /// `Demonstration.from_arrays`), velocities by the pipeline's differences; not a file.
+    #[serde(rename = "arrays")]
+    Arrays,
+    /// The same with velocities given beside the positions, used as given.
+    #[serde(rename = "arrays-with-velocities")]
+    ArraysWithVelocities,
 }
 
 impl Format {
@@ -39,6 +46,8 @@ impl Format {
             Format::NtuSkeleton => "ntu-skeleton",
             Format::AzureKinectJson => "azure-kinect-json",
             Format::LasaMat => "lasa-mat",
+            Format::Arrays => "arrays",
+            Format::ArraysWithVelocities => "arrays-with-velocities",
         }
     }
 }

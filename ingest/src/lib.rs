@@ -6,6 +6,7 @@
 //! through them as `cdsp-ingest` does (hashing it meanwhile) and makes the record of the demos file it gives;
 //! [`batch`] finds the recordings of a batch; what the tool prints is [`summary`]'s and [`listing`]'s.
 
+pub mod arrays;
 pub mod batch;
 pub mod job;
 pub mod listing;

@@ -70,6 +70,20 @@ impl Settings {
             ..Self::defaults_for(3)
         }
     }
+
+    /// Demonstrations given as arrays (`ingest::arrays`): each is taken as it is, its positions neither
+    /// smoothed, split at gaps nor dropped for its end point, and only differentiated.
+    pub fn for_arrays() -> Self {
+        Self {
+            smoothing: Smoothing::None,
+            max_speed: None,
+            // No hole in an array is a tracking loss (JSON has no infinity: the largest number stands for it).
+            max_gap_s: f64::MAX,
+            zero_is_untracked: false,
+            keep_all: true,
+            ..Self::defaults_for(3)
+        }
+    }
 }
 
 /// How positions are smoothed before differentiation. Stored as `{"kind": "none"}` or

@@ -159,6 +159,47 @@ pub fn run_joints(
     ))
 }
 
+/// Runs the pipeline on demonstrations given as arrays (`crate::arrays`): one episode each, cut as they are
+/// ([`NaturalSegmentation::OnePerEpisode`]), in `dim` coordinates (a joint space from 4 on).
+pub fn run_arrays(
+    episodes: &[Vec<TrackSample<Point>>],
+    dim: usize,
+    frame_id: &str,
+    settings: &Settings,
+    space: StateSpace,
+) -> Result<Outcome, PipelineError> {
+    let origin_ns = (episodes.iter().flatten())
+        .map(|s| s.stamp_ns)
+        .min()
+        .unwrap_or(0);
+    let tracks: Vec<Input<'_, { formats::MAX_DIM }>> = (episodes.iter().enumerate())
+        .map(|(episode, samples)| Input {
+            label: format!("demonstration {episode}"),
+            episode,
+            samples,
+        })
+        .collect();
+    let shape = Shape {
+        dim,
+        stored: Stored(dim.max(3)),
+        natural: NaturalSegmentation::OnePerEpisode,
+        origin_ns,
+        frame_id,
+        untracked_label: "the arrays".into(),
+        joint_space: !space.is_cartesian(),
+    };
+    let made = demonstrations(&tracks, settings, &shape)?;
+    Ok(made.outcome(
+        Who {
+            joint: crate::arrays::JOINT.into(),
+            user: None,
+            user_choice: UserChoice::SinglePersonSource,
+        },
+        &shape,
+        space,
+    ))
+}
+
 /// The record's `joint` of a joint-state recording: its topic, as for point topics (without the leading
 /// `/`).
 fn ros_topics_joint(topic: &str) -> String {

@@ -217,5 +217,9 @@ pub fn open_into<S: SampleStore>(
         Format::Ros1Bag => ros1::open(path, options),
         Format::Rosbag2Mcap => rosbag2::open_mcap(path, options),
         Format::Rosbag2Sqlite3 => rosbag2::open_sqlite(path, options),
+        // `detect` finds files only; arrays are handed over in memory (`ingest::arrays`).
+        Format::Arrays | Format::ArraysWithVelocities => {
+            Err(SourceError::UnknownFormat { path: path.into() })
+        }
     }
 }

@@ -125,8 +125,8 @@ pub struct FitOptions {
     /// --model paper, warp: number of seeded random restarts of the warm start.
     #[cfg_attr(feature = "cli", arg(long, default_value_t = FitSettings::default().restarts))]
     pub restarts: usize,
-    /// --model paper, warp: seed of the restarts (same seed and data: byte-identical model file; the
-    /// flow's fit has no random start).
+    /// Seed of the network's random restarts (same seed and data: byte-identical model file). Any model
+    /// records it, but the flow's fit (auto, flow) has no random start: for it the seed changes nothing.
     #[cfg_attr(feature = "cli", arg(long, default_value_t = FitSettings::default().seed))]
     pub seed: u64,
     /// --model paper, warp: metric of the certificate.
@@ -187,7 +187,8 @@ impl Default for FitOptions {
 
 /// The options that belong to one model (or to the learned metric), by field name.
 const FLOW_OPTIONS: [&str; 4] = ["flow_layers", "flow_segments", "flow_levels", "flow_shear"];
-const NETWORK_OPTIONS: [&str; 10] = [
+// `seed` is every model's: the flow's fit has no random start, but a seed asked for is recorded, not refused.
+const NETWORK_OPTIONS: [&str; 9] = [
     "hidden",
     "alpha",
     "beta",
@@ -195,7 +196,6 @@ const NETWORK_OPTIONS: [&str; 10] = [
     "iterations",
     "lm_iterations",
     "restarts",
-    "seed",
     "metric",
     "unconstrained",
 ];

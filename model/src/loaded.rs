@@ -3,6 +3,7 @@
 
 use crate::certificate::{CertificateReport, MethodKind};
 use crate::file::{LearnRecord, Model, ModelError, ModelFile, Provenance};
+use crate::settings::ProgressRecord;
 use formats::{DemoSet, IngestRecord};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -100,6 +101,8 @@ pub struct LoadedModel {
     pub certification: Certification,
     /// The `cdsp.learn` and `cdsp.ingest` records and the model's provenance.
     pub lineage: ModelLineage,
+    /// The fit's progress records, which the model file stores beside it.
+    pub progress: Vec<ProgressRecord>,
 }
 
 /// Where a loaded model came from, as a rollouts file records it (`cdsp.replay` → `lineage`).
@@ -118,37 +121,56 @@ pub struct ModelLineage {
 /// Loads `path` (read once); a model whose certificate does not verify is refused unless
 /// `allow_uncertified`.
 pub fn load(path: &Path, allow_uncertified: bool) -> Result<LoadedModel, LoadError> {
-    let ModelFile { model, demos, .. } = ModelFile::read(path).map_err(|e| match e {
+    let file = ModelFile::read(path).map_err(|e| match e {
         ModelError::Demos(source) => LoadError::Demos {
             path: path.into(),
             source,
         },
         other => LoadError::Model(other),
     })?;
-    let certification = match model.verify() {
-        Ok(report) => Certification::Certified {
-            detail: Verified::from(&report),
-        },
-        Err(e) if allow_uncertified => Certification::Uncertified {
-            reason: e.to_string(),
-        },
-        Err(e) => {
-            return Err(LoadError::Uncertified {
-                path: path.into(),
+    LoadedModel::verified(file, path, allow_uncertified)
+}
+
+impl LoadedModel {
+    /// The model of `file` (read from `path`, or fitted in memory and named by `path` in messages), its
+    /// certificate recomputed from the parameters: refused when it does not verify unless `allow_uncertified`.
+    /// The sha256 is the file's (empty for a model not read from a file).
+    pub fn verified(
+        file: ModelFile,
+        path: &Path,
+        allow_uncertified: bool,
+    ) -> Result<LoadedModel, LoadError> {
+        let ModelFile {
+            model,
+            demos,
+            progress,
+        } = file;
+        let certification = match model.verify() {
+            Ok(report) => Certification::Certified {
+                detail: Verified::from(&report),
+            },
+            Err(e) if allow_uncertified => Certification::Uncertified {
                 reason: e.to_string(),
-            })
-        }
-    };
-    let lineage = ModelLineage {
-        learn: LearnRecord::of(&model, certification.is_certified()),
-        ingest: demos.record.clone(),
-        model_provenance: model.provenance.clone(),
-    };
-    Ok(LoadedModel {
-        sha256: demos.file_sha256.clone().unwrap_or_default(),
-        model,
-        demos,
-        certification,
-        lineage,
-    })
+            },
+            Err(e) => {
+                return Err(LoadError::Uncertified {
+                    path: path.into(),
+                    reason: e.to_string(),
+                })
+            }
+        };
+        let lineage = ModelLineage {
+            learn: LearnRecord::of(&model, certification.is_certified()),
+            ingest: demos.record.clone(),
+            model_provenance: model.provenance.clone(),
+        };
+        Ok(LoadedModel {
+            sha256: demos.file_sha256.clone().unwrap_or_default(),
+            model,
+            demos,
+            certification,
+            lineage,
+            progress,
+        })
+    }
 }

@@ -1,16 +1,19 @@
 """cdsp: certified contracting motions learned from demonstrations, from Python.
 
-Load a model written by ``cdsp-learn`` and use its certified vector field from a controller loop or a
-notebook, or read the files of every stage::
+Fit a certified model to demonstrations read from a file or given as numpy arrays, or load one written by
+``cdsp-learn``, and use its certified vector field from a controller loop or a notebook::
 
     import cdsp
-    model = cdsp.Model.open("out/sample/model.mcap")   # refused unless its certificate verifies
+    demos = cdsp.read_demos("out/sample/demos.mcap")    # or [cdsp.Demonstration.from_arrays(t, x), ...]
+    model = cdsp.fit(demos, progress=True)              # cdsp-learn's default, certified
+    model.save("model.mcap")                            # the bytes cdsp-learn writes from the same file
+    model = cdsp.Model.open("out/sample/model.mcap")    # refused unless its certificate verifies
     v = model.velocity(x)                               # (n,) or an (N, n) batch, numpy in and out
     path = model.with_goal(g).rollout(x0, dt=0.01, steps=500)
-    demos = cdsp.read_demos("out/sample/demos.mcap")
 
-The numbers are those of the Rust tools: ``velocity`` is ``model::Model::velocity``, ``rollout`` is
-``cdsp-replay``'s RK4 integrator, ``certify`` is ``cdsp-learn certify``. See docs/python.md.
+The numbers are those of the Rust tools: ``fit`` is ``cdsp-learn``'s fit, ``velocity`` is
+``model::Model::velocity``, ``rollout`` is ``cdsp-replay``'s RK4 integrator, ``certify`` is
+``cdsp-learn certify``. See docs/python.md.
 """
 
 from ._cdsp import (
@@ -22,8 +25,10 @@ from ._cdsp import (
     Rollout,
     UncertifiedModelError,
     __version__,
+    fit,
     read_demos,
     read_rollouts,
+    write_demos,
 )
 
 __all__ = [
@@ -35,6 +40,8 @@ __all__ = [
     "Rollout",
     "UncertifiedModelError",
     "__version__",
+    "fit",
     "read_demos",
     "read_rollouts",
+    "write_demos",
 ]

@@ -4,37 +4,142 @@
 use crate::convert;
 use crate::errors;
 use formats::rollouts_file::{self, StoredRollout};
+use formats::DemoSet;
+use ingest::arrays::ArrayDemo;
 use model::field::MAX_DIM;
 use numpy::{PyArray1, PyArrayDyn, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::PyList;
 use std::path::PathBuf;
+use std::sync::Arc;
 
-/// One demonstration of a demos (or model) file; every array is read-only.
-#[pyclass(frozen, get_all, module = "cdsp", name = "Demonstration")]
+/// One demonstration of a demos (or model) file, of a recording ingested, or given as arrays; every array is
+/// read-only.
+#[pyclass(frozen, module = "cdsp", name = "Demonstration")]
 pub struct Demonstration {
     /// The k of /cdsp/demos/<k>/....
-    index: usize,
+    #[pyo3(get)]
+    pub index: usize,
     /// The frame of the positions.
-    frame_id: String,
-    /// Number of coordinates (2 or 3).
-    dim: usize,
+    #[pyo3(get)]
+    pub frame_id: String,
+    /// Number of coordinates (2 to 8).
+    #[pyo3(get)]
+    pub dim: usize,
     /// Sample stamps, nanoseconds.
+    #[pyo3(get)]
     stamps_ns: Py<PyArray1<u64>>,
     /// Seconds since the first sample.
+    #[pyo3(get)]
     t: Py<PyArray1<f64>>,
     /// (len, dim) positions.
+    #[pyo3(get)]
     position: Py<PyArrayDyn<f64>>,
     /// (len, dim) finite-difference velocities at the same stamps.
+    #[pyo3(get)]
     velocity: Py<PyArrayDyn<f64>>,
     /// The recording it came from (path, sha256, format) when the record says, else None.
+    #[pyo3(get)]
     source: Py<PyAny>,
     /// The file's cdsp.ingest record.
+    #[pyo3(get)]
     record: Py<PyAny>,
+    /// Where it came from, for `cdsp.fit` and `cdsp.write_demos` (`crate::fitting`).
+    pub origin: Origin,
+}
+
+/// Where a [`Demonstration`] came from.
+#[derive(Clone)]
+pub enum Origin {
+    /// Demonstration `index` of a whole set: read from a file (`path`) or ingested from a recording.
+    Set {
+        /// The set, shared by its demonstrations.
+        set: Arc<Origins>,
+        /// Which one.
+        index: usize,
+    },
+    /// Arrays given to `Demonstration.from_arrays`.
+    Arrays(Arc<ArrayDemo>),
+}
+
+/// A set of demonstrations as read or ingested.
+pub struct Origins {
+    /// The demonstrations with their record (and the file's sha256 when read from one).
+    pub set: DemoSet,
+    /// The demos file they were read from, as given (`None` for a recording ingested).
+    pub path: Option<PathBuf>,
+}
+
+impl Demonstration {
+    /// Demonstration `k` of `set` as a Python object; `record` is the set's record as Python data.
+    pub fn of(
+        py: Python<'_>,
+        set: &DemoSet,
+        k: usize,
+        record: &Py<PyAny>,
+        origin: Origin,
+    ) -> PyResult<Self> {
+        let d = &set.demos[k];
+        let n = d.dim;
+        let source = match source_of(&set.record, k) {
+            Some(s) => convert::json_to_py(py, &s)?.unbind(),
+            None => py.None(),
+        };
+        Ok(Demonstration {
+            index: k,
+            frame_id: d.frame_id.clone(),
+            dim: n,
+            stamps_ns: convert::vector_array(py, d.stamps_ns.clone())?.unbind(),
+            t: convert::vector_array(py, d.times_s())?.unbind(),
+            position: convert::points_array(py, d.positions.iter().map(|p| (*p).into()), n)?
+                .unbind(),
+            velocity: convert::points_array(py, d.velocities.iter().map(|v| (*v).into()), n)?
+                .unbind(),
+            source,
+            record: record.clone_ref(py),
+            origin,
+        })
+    }
+
+    /// Every demonstration of `set` (read from `path`, or ingested), sharing one origin.
+    pub fn all_of(py: Python<'_>, set: DemoSet, path: Option<PathBuf>) -> PyResult<Vec<Self>> {
+        let record = record_py(py, &set.record)?;
+        let shared = Arc::new(Origins { set, path });
+        (0..shared.set.demos.len())
+            .map(|k| {
+                let origin = Origin::Set {
+                    set: Arc::clone(&shared),
+                    index: k,
+                };
+                Demonstration::of(py, &shared.set, k, &record, origin)
+            })
+            .collect()
+    }
+}
+
+/// A `cdsp.ingest` record as Python data.
+pub fn record_py(py: Python<'_>, record: &formats::IngestRecord) -> PyResult<Py<PyAny>> {
+    let value = serde_json::to_value(record)
+        .map_err(|e| errors::FileFormatError::new_err(e.to_string()))?;
+    Ok(convert::json_to_py(py, &value)?.unbind())
 }
 
 #[pymethods]
 impl Demonstration {
+    /// A demonstration of arrays: times t (N,) in seconds from 0, positions (N, n) and, optionally, velocities
+    /// (N, n); without them, the central differences cdsp-ingest computes (np.gradient(x, t, edge_order=2)).
+    #[staticmethod]
+    #[pyo3(signature = (t, positions, velocities = None, *, frame_id = "world"))]
+    fn from_arrays(
+        py: Python<'_>,
+        t: &Bound<'_, PyAny>,
+        positions: &Bound<'_, PyAny>,
+        velocities: Option<&Bound<'_, PyAny>>,
+        frame_id: &str,
+    ) -> PyResult<Demonstration> {
+        crate::fitting::from_arrays(py, t, positions, velocities, frame_id)
+    }
+
     fn __len__(&self, py: Python<'_>) -> usize {
         self.stamps_ns.bind(py).len()
     }
@@ -69,33 +174,7 @@ pub fn read_demos(py: Python<'_>, path: PathBuf) -> PyResult<Vec<Demonstration>>
     let set = py
         .detach(|| formats::read_demonstrations(&path))
         .map_err(|e| errors::file_error(&e))?;
-    let record_value = serde_json::to_value(&set.record)
-        .map_err(|e| errors::FileFormatError::new_err(e.to_string()))?;
-    let record = convert::json_to_py(py, &record_value)?.unbind();
-    set.demos
-        .iter()
-        .enumerate()
-        .map(|(k, d)| {
-            let n = d.dim;
-            let source = match source_of(&set.record, k) {
-                Some(s) => convert::json_to_py(py, &s)?.unbind(),
-                None => py.None(),
-            };
-            Ok(Demonstration {
-                index: k,
-                frame_id: d.frame_id.clone(),
-                dim: n,
-                stamps_ns: convert::vector_array(py, d.stamps_ns.clone())?.unbind(),
-                t: convert::vector_array(py, d.times_s())?.unbind(),
-                position: convert::points_array(py, d.positions.iter().map(|p| (*p).into()), n)?
-                    .unbind(),
-                velocity: convert::points_array(py, d.velocities.iter().map(|v| (*v).into()), n)?
-                    .unbind(),
-                source: source.clone_ref(py),
-                record: record.clone_ref(py),
-            })
-        })
-        .collect()
+    Demonstration::all_of(py, set, Some(path))
 }
 
 /// One rollout: integrated by `Model.rollout`, or read from a rollouts file; every array is read-only.

@@ -6,6 +6,7 @@ use crate::errors;
 use crate::files::Rollout;
 use crate::memory;
 use model::field::MAX_DIM;
+use model::file::ModelFile;
 use model::integrate::{integrate, Method, StopRule, Unguarded};
 use model::{GoalField, LoadError, LoadedModel, Towards};
 use numpy::{PyArray1, PyArrayDyn, PyArrayMethods};
@@ -19,8 +20,11 @@ use std::sync::Arc;
 const DETACHED_ROWS: usize = 256;
 
 struct Loaded {
-    path: PathBuf,
+    /// The file it was opened from (`None` for a model fitted in memory).
+    path: Option<PathBuf>,
     loaded: LoadedModel,
+    /// The files `save` must never replace: the model's own and the demos files it was fitted on.
+    inputs: Vec<PathBuf>,
 }
 
 /// A learned contracting model bound to a goal; see the stubs (`cdsp/_cdsp.pyi`) for the Python API.
@@ -31,6 +35,25 @@ pub struct Model {
 }
 
 impl Model {
+    /// A model fitted in memory (`cdsp.fit`) on the demos files `inputs` (none for arrays or a recording).
+    pub fn fitted(loaded: LoadedModel, inputs: Vec<PathBuf>) -> Model {
+        Model::shared(Loaded {
+            path: None,
+            loaded,
+            inputs,
+        })
+    }
+
+    fn shared(loaded: Loaded) -> Model {
+        let mut goal = [0.0; MAX_DIM];
+        let m = &loaded.loaded.model;
+        goal[..m.dim()].copy_from_slice(m.goal());
+        Model {
+            shared: Arc::new(loaded),
+            goal,
+        }
+    }
+
     fn learned(&self) -> &model::Model {
         &self.shared.loaded.model
     }
@@ -120,13 +143,31 @@ impl Model {
                 e @ LoadError::Uncertified { .. } => errors::uncertified(&e),
                 other => errors::file_error(&other),
             })?;
-        let mut goal = [0.0; MAX_DIM];
-        let n = loaded.model.dim();
-        goal[..n].copy_from_slice(loaded.model.goal());
-        Ok(Model {
-            shared: Arc::new(Loaded { path, loaded }),
-            goal,
-        })
+        Ok(Model::shared(Loaded {
+            inputs: vec![path.clone()],
+            path: Some(path),
+            loaded,
+        }))
+    }
+
+    /// Writes the model file: the model, the demonstrations it was fitted on with their record, and the fit's
+    /// progress, as cdsp-learn writes it (the same bytes for the same demonstrations and settings). Written to
+    /// a temporary file and renamed; never over the demos files it was fitted on.
+    fn save(&self, py: Python<'_>, path: PathBuf) -> PyResult<()> {
+        let l = &self.shared.loaded;
+        let file = ModelFile {
+            model: l.model.clone(),
+            demos: formats::DemoSet {
+                demos: l.demos.demos.clone(),
+                record: l.demos.record.clone(),
+                file_sha256: None,
+            },
+            progress: l.progress.clone(),
+        };
+        let inputs: Vec<&std::path::Path> =
+            self.shared.inputs.iter().map(PathBuf::as_path).collect();
+        py.detach(|| file.write(&path, &inputs))
+            .map_err(|e| errors::file_error(&e))
     }
 
     /// Number of coordinates of a state (2 or 3).
@@ -153,16 +194,19 @@ impl Model {
         self.shared.loaded.certification.is_certified()
     }
 
-    /// The file the model was read from.
+    /// The file the model was read from (None for a model fitted in memory).
     #[getter]
-    fn path(&self) -> PathBuf {
+    fn path(&self) -> Option<PathBuf> {
         self.shared.path.clone()
     }
 
-    /// SHA-256 of the model file.
+    /// SHA-256 of the model file (None for a model fitted in memory).
     #[getter]
-    fn sha256(&self) -> &str {
-        &self.shared.loaded.sha256
+    fn sha256(&self) -> Option<&str> {
+        self.shared
+            .path
+            .as_ref()
+            .map(|_| self.shared.loaded.sha256.as_str())
     }
 
     /// The model family in words.
@@ -273,8 +317,8 @@ impl Model {
         let l = &self.shared.loaded;
         let m = &l.model;
         let value = serde_json::json!({
-            "path": self.shared.path.display().to_string(),
-            "sha256": l.sha256,
+            "path": self.shared.path.as_ref().map(|p| p.display().to_string()),
+            "sha256": self.sha256(),
             "family": m.family_name(),
             "dim": m.dim(),
             "training_goal": m.goal(),
@@ -296,7 +340,10 @@ impl Model {
     fn __repr__(&self) -> String {
         format!(
             "Model({:?}, dim={}, goal={:?}, certified={})",
-            self.shared.path.display().to_string(),
+            self.shared
+                .path
+                .as_ref()
+                .map_or("fitted in memory".into(), |p| p.display().to_string()),
             self.dim_(),
             &self.goal[..self.dim_()],
             if self.certified() { "True" } else { "False" }

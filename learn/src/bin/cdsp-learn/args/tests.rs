@@ -235,10 +235,6 @@ const CASES: &[C] = &[
         "",
         "seed",
         &["d.mcap", "-o", "m.mcap", "--model", "warp", "--seed", "3"],
-    )
-    .refused_in(
-        &["d.mcap", "-o", "m.mcap", "--seed", "3"],
-        "--model paper or warp",
     ),
     C::accepted(
         "",

@@ -15,6 +15,8 @@ export PATH="$PWD/.venv/bin:$PATH"
 cargo fmt --all --check
 scripts/cargo-retry clippy --workspace --all-targets --locked -- -D warnings
 RUSTDOCFLAGS="-D warnings" scripts/cargo-retry doc --workspace --no-deps --locked --quiet
+# learn without its SDP solver is what the Python wheel fits with (learn/Cargo.toml, feature `sdp`): lint that build too.
+scripts/cargo-retry clippy -p cdsp-learn --no-default-features --all-targets --locked -- -D warnings
 # The Python module is behind a feature the workspace build leaves off (python/Cargo.toml says why): lint it apart.
 scripts/cargo-retry clippy -p cdsp-python --features extension --all-targets --locked -- -D warnings
 RUSTDOCFLAGS="-D warnings" scripts/cargo-retry doc -p cdsp-python --features extension --no-deps --locked --quiet

@@ -1,10 +1,12 @@
 //! Demonstrations given as arrays (the Python package's `Demonstration.from_arrays` and `cdsp.fit` on them):
 //! each is one episode of an in-memory recording, run through the pipeline with [`Settings::for_arrays`] —
 //! its positions kept as given (not smoothed, split or dropped) and differentiated as `cdsp-ingest`
-//! differentiates (central differences on the stamps, second order at both ends: what
-//! `np.gradient(x, t, edge_order=2)` computes) unless velocities are given too. The set's record names the
+//! differentiates (central differences, second order at both ends), on the times given rather than on the
+//! nanosecond stamps they are stored as: what `np.gradient(x, t, axis=0, edge_order=2)` computes of the same
+//! arrays. Velocities may be given too. The set's record names the
 //! arrays by the SHA-256 of their bytes, as a recording is named by its file's.
 
+use crate::pipeline::derivative::central_differences;
 use crate::pipeline::{run_arrays, PipelineError, Settings};
 use crate::TrackSample;
 use formats::ingest_record::{IngestRecord, IngestSettings, IngestSummary};
@@ -134,10 +136,12 @@ pub fn demo_set(demos: &[ArrayDemo], dim: usize, frame_id: &str) -> Result<DemoS
     let outcome = run_arrays(&episodes, dim, frame_id, &settings, space.clone())?;
     let mut demonstrations = outcome.demos;
     let given = demos.iter().any(|d| d.velocities.is_some());
+    // On the times given, not on the stamps they were rounded to: what numpy computes of the same arrays.
     for (demo, arrays) in demonstrations.iter_mut().zip(demos) {
-        if let Some(v) = &arrays.velocities {
-            demo.velocities = v.chunks_exact(dim).map(point::padded).collect();
-        }
+        demo.velocities = match &arrays.velocities {
+            Some(v) => v.chunks_exact(dim).map(point::padded).collect(),
+            None => central_differences(&arrays.times_s, &demo.positions),
+        };
     }
     let report = outcome.report;
     let record = IngestRecord {
@@ -300,9 +304,9 @@ mod tests {
         for (i, (p, v)) in demo.positions.iter().zip(&demo.velocities).enumerate() {
             let t = given.times_s[i];
             assert_eq!(p[0], given.positions[2 * i]);
-            // d/dt (t², 2t − t²), exact for a quadratic up to the stamps' nanoseconds.
-            assert!((v[0] - 2.0 * t).abs() < 1e-6, "{i}: {}", v[0]);
-            assert!((v[1] - (2.0 - 2.0 * t)).abs() < 1e-6, "{i}: {}", v[1]);
+            // d/dt (t², 2t − t²), exact for a quadratic.
+            assert!((v[0] - 2.0 * t).abs() < 1e-9, "{i}: {}", v[0]);
+            assert!((v[1] - (2.0 - 2.0 * t)).abs() < 1e-9, "{i}: {}", v[1]);
         }
         // One array alone gives the same demonstration as within a set.
         let alone = demo_set(&[reach(0.5)], 2, "world").unwrap();

@@ -1,7 +1,7 @@
 """Type stubs of cdsp's Rust core (``cdsp._cdsp``); the names are re-exported by ``cdsp``."""
 
 import os
-from typing import Any, Literal
+from typing import Any, Callable, Literal
 
 import numpy as np
 import numpy.typing as npt
@@ -60,12 +60,12 @@ class Model:
         """Whether the certificate verified when the model was opened."""
 
     @property
-    def path(self) -> str:
-        """The file the model was read from."""
+    def path(self) -> str | None:
+        """The file the model was read from (None for a model ``fit`` made in memory)."""
 
     @property
-    def sha256(self) -> str:
-        """SHA-256 of the model file (the rollouts' provenance)."""
+    def sha256(self) -> str | None:
+        """SHA-256 of the model file (the rollouts' provenance); None for a model ``fit`` made in memory."""
 
     @property
     def family(self) -> str:
@@ -74,6 +74,14 @@ class Model:
     @property
     def sample_period(self) -> float:
         """Mean sampling period of the demonstrations, seconds (``cdsp-replay``'s default step)."""
+
+    def save(self, path: _Path) -> None:
+        """Writes the model file as ``cdsp-learn`` writes it: the model, the demonstrations it was fitted on
+        with their ``cdsp.ingest`` record, and the fit's progress. ``fit(read_demos(f)).save(m)`` writes the
+        bytes ``cdsp-learn f -o m`` writes. The file is written to a temporary name and renamed; the demos
+        files the model was fitted on (and the model's own file) are never replaced (``FileExistsError``-like
+        ``OSError`` naming them). A model moved by ``with_goal`` saves its training goal: the field is
+        goal-relative, and ``cdsp-replay --goal`` moves it the same way."""
 
     def with_goal(self, goal: _Floats) -> Model:
         """The same model towards another goal (shape ``(dim,)``, finite); shares the parameters."""
@@ -141,7 +149,21 @@ class CertificateReport:
     def __bool__(self) -> bool: ...
 
 class Demonstration:
-    """One demonstration of a demos (or model) file. Arrays are read-only."""
+    """One demonstration: of a demos (or model) file (``read_demos``), or given as arrays
+    (``from_arrays``). Arrays are read-only."""
+
+    @staticmethod
+    def from_arrays(
+        t: _Floats, positions: _Floats, velocities: _Floats | None = None, *, frame_id: str = "world"
+    ) -> Demonstration:
+        """A demonstration of times ``t`` ``(N,)`` (seconds, from 0, strictly increasing to the
+        nanosecond) and ``positions`` ``(N, n)``, ``2 <= n <= 8`` (from 4 on a joint space of joints
+        ``q1``…``qn`` in radians), ``N >= 3``. Without ``velocities`` they are the central differences
+        ``cdsp-ingest`` computes (second order at both ends), on ``t`` as given: ``np.gradient(positions, t,
+        axis=0, edge_order=2)``. Positions are kept as given (not smoothed); the stamps are ``t`` rounded to
+        nanoseconds.
+        ``ValueError`` for a wrong shape, a NaN or infinite value, times that do not increase, too few
+        samples, a complex array."""
 
     index: int
     """The ``k`` of ``/cdsp/demos/<k>/…``."""
@@ -185,6 +207,41 @@ class Rollout:
 
 def read_demos(path: _Path) -> list[Demonstration]:
     """The demonstrations of a ``demos.mcap`` (or of a ``model.mcap``, which carries them)."""
+
+def write_demos(path: _Path, demos: list[Demonstration]) -> None:
+    """Writes a ``demos.mcap`` that ``cdsp-learn`` reads: of demonstrations made by ``from_arrays`` (their
+    record names the arrays by the SHA-256 of their bytes), or of whole ``read_demos`` lists (several are
+    merged as ``cdsp-learn a b`` merges them). A subset of a file is refused (``ValueError``): its record
+    describes the whole recording. Written to a temporary name and renamed; never over an input."""
+
+def fit(
+    demos: list[Demonstration],
+    *,
+    model: Literal["auto", "flow", "paper", "warp"] = "auto",
+    goal: _Floats | None = None,
+    seed: int | None = None,
+    progress: bool | Callable[[dict[str, Any]], object] | None = None,
+    **settings: Any,
+) -> Model:
+    """Fits a certified model to ``demos`` as ``cdsp-learn`` does, in memory; its certificate is verified
+    as ``Model.open`` verifies it.
+
+    ``demos``: demonstrations of one ``read_demos`` list (all of them, or a subset: ``cdsp-learn --demos``),
+    whole lists of several files (``cdsp-learn a b``), or demonstrations of ``from_arrays``.
+    ``settings``: ``cdsp-learn``'s options by their names, with its defaults and rules
+    (``flow_layers``, ``flow_segments``, ``flow_levels``, ``flow_shear``, ``max_goal_spread``,
+    ``max_train_samples``, ``hidden``, ``alpha``, ``beta``, ``rate``, ``iterations``, ``lm_iterations``,
+    ``restarts``, ``metric``, ``metric_rounds``, ``unconstrained``, ``warp_layers``, ``warp_hidden``): an
+    option of another model than ``model`` raises ``ValueError`` naming the model it belongs to; an unknown
+    name raises ``TypeError``. ``model="paper"`` and ``"warp"`` need the SDP solver, which the wheel leaves
+    out (it links no system library): ``NotImplementedError`` says to use the ``cdsp-learn`` tool.
+    ``progress``: True for a line on stderr that rewrites itself (a terminal, Jupyter), or a callable
+    given a dict per progress record (``phase``, ``iteration``, ``objective``, ``data_error``,
+    ``constraint_margin``).
+
+    The fit runs with the GIL released, on a thread of its own: other Python threads run (and fit) meanwhile.
+    Ctrl-C raises ``KeyboardInterrupt`` within an iteration of the fit (a fraction of a second) and leaves
+    nothing behind. Bad demonstrations or settings raise ``ValueError`` with the tool's message."""
 
 def read_rollouts(path: _Path) -> list[Rollout]:
     """The rollouts of a ``rollouts.mcap`` written by ``cdsp-replay``, ordered by ``k``."""

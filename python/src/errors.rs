@@ -1,6 +1,9 @@
 //! cdsp's errors as Python exceptions, with the messages the command-line tools print.
 
-use pyo3::exceptions::{PyException, PyFileNotFoundError, PyOSError, PyPermissionError};
+use pyo3::exceptions::{
+    PyException, PyFileNotFoundError, PyIsADirectoryError, PyOSError, PyPermissionError,
+    PyValueError,
+};
 use pyo3::prelude::*;
 use std::error::Error;
 
@@ -50,6 +53,19 @@ pub fn file_error(e: &(dyn Error + 'static)) -> PyErr {
         cause = c.source();
     }
     FileFormatError::new_err(message)
+}
+
+/// An output that cannot be written (`Model.save`, `write_demos`): `ValueError` for one that would replace an
+/// input, `FileNotFoundError` for a missing directory, `IsADirectoryError` for a directory, else as
+/// [`file_error`]; the message is the tools'.
+pub fn output_error(out: &contract::OutputError) -> PyErr {
+    let message = out.to_string();
+    match out {
+        contract::OutputError::SameAsInput { .. } => PyValueError::new_err(message),
+        contract::OutputError::NoDirectory { .. } => PyFileNotFoundError::new_err(message),
+        contract::OutputError::IsDirectory { .. } => PyIsADirectoryError::new_err(message),
+        other => file_error(other),
+    }
 }
 
 /// The refusal of an uncertified model (`model::LoadError::Uncertified`) with the Python package's hint:

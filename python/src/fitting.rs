@@ -207,7 +207,10 @@ pub fn write_demos(
     }
     let inputs: Vec<&Path> = resolved.paths.iter().map(PathBuf::as_path).collect();
     py.detach(|| write_set(&path, &resolved.set, &inputs))
-        .map_err(|e| errors::file_error(&*e))
+        .map_err(|e| match e.downcast_ref::<contract::OutputError>() {
+            Some(out) => errors::output_error(out),
+            None => errors::file_error(&*e),
+        })
 }
 
 fn write_set(

@@ -167,7 +167,10 @@ impl Model {
         let inputs: Vec<&std::path::Path> =
             self.shared.inputs.iter().map(PathBuf::as_path).collect();
         py.detach(|| file.write(&path, &inputs))
-            .map_err(|e| errors::file_error(&e))
+            .map_err(|e| match e {
+                model::file::ModelError::Output(out) => errors::output_error(&out),
+                other => errors::file_error(&other),
+            })
     }
 
     /// Number of coordinates of a state (2 or 3).

@@ -10,6 +10,7 @@ pub mod arrays;
 pub mod batch;
 pub mod job;
 pub mod listing;
+pub mod options;
 pub mod pipeline;
 pub mod recording;
 pub mod skeleton_file;

@@ -3,11 +3,8 @@
 
 use anyhow::Result;
 use clap::Parser;
-use ingest::pipeline::{RestThresholds, Settings, Smoothing, Window};
-use ingest::sources::joint_state::{self, JointStateRequest};
-use ingest::sources::SourceOptions;
+use ingest::options::IngestOptions;
 use std::path::PathBuf;
-use std::str::FromStr;
 
 /// Turn a recording of human reaching motions into demonstrations (demos.mcap) for `cdsp-learn`.
 ///
@@ -79,94 +76,8 @@ pub struct Cli {
     #[arg(long)]
     pub list: bool,
 
-    /// Joint to learn from, by its canonical name (openni_tracker style: right_hand, left_elbow, ...).
-    /// Default: right_hand, or the only joint of a single-joint recording (LASA's pen).
-    #[arg(long)]
-    pub joint: Option<String>,
-
-    /// Person to learn from (the tracker's user number or body id). Default: the only user, or the one
-    /// whose joint is tracked in the most samples (the report says which).
-    #[arg(long)]
-    pub user: Option<String>,
-
-    /// Read this topic instead of /tf (ROS bags only): geometry_msgs PointStamped, PoseStamped,
-    /// TransformStamped, or a TF message topic.
-    #[arg(long)]
-    pub topic: Option<String>,
-
-    /// Read joint states (sensor_msgs/JointState) from this topic instead of a skeleton: kinesthetic
-    /// demonstrations in joint space, of the joints chosen with --joints or --arm. Messages that lack a
-    /// chosen joint (Baxter's gripper messages on /robot/joint_states) are no sample; revolute joints are
-    /// unwrapped (a step of more than π between readings is a wrap); the speeds of --rest-speed and --move-speed are
-    /// in rad/s and --goal-radius in rad.
-    #[arg(long, value_name = "TOPIC")]
-    pub joint_state: Option<String>,
-
-    /// With --joint-state: the joints to learn from, by name, in the order of the state's coordinates
-    /// (2 to 8 joints).
-    #[arg(long, value_name = "J1,J2,...", value_delimiter = ',', num_args = 1..)]
-    pub joints: Vec<String>,
-
-    /// With --joint-state: Baxter's seven joints of this arm, <arm>_s0, <arm>_s1, <arm>_e0, <arm>_e1,
-    /// <arm>_w0, <arm>_w1, <arm>_w2.
-    #[arg(long, value_parser = ["left", "right"])]
-    pub arm: Option<String>,
-
-    /// With --joint-state: these of the chosen joints are prismatic (positions in metres, speeds in m/s, never
-    /// unwrapped); every other joint is revolute (radians). A JointState message does not say which is which.
-    #[arg(long, value_name = "J1,J2,...", value_delimiter = ',', num_args = 1..)]
-    pub prismatic: Vec<String>,
-
-    /// Use this window, in seconds since the recording's first sample, as one demonstration instead of
-    /// cutting at rest (repeatable: --segment 1.5:3.2 --segment 5:7). Windows must lie inside continuous
-    /// tracking.
-    #[arg(long = "segment", value_name = "T0:T1")]
-    pub segments: Vec<Window>,
-
-    /// Keep every motion, also those that do not end at the common goal (by default the strokes back to
-    /// the next start are dropped, and the report lists them).
-    #[arg(long)]
-    pub keep_all: bool,
-
-    /// Smoothing before differentiation: WINDOW,ORDER of a Savitzky–Golay fit (odd window in samples,
-    /// polynomial order below it, fitted on the real time stamps), or `none`.
-    #[arg(long, value_name = "WINDOW,ORDER|none", default_value_t = Settings::defaults_for(3).smoothing)]
-    pub smooth: Smoothing,
-
-    /// Cutting at rest (not with --segment): speed (units/s, m/s for 3-D data) below which the joint is
-    /// at rest; motions end at the first sample below it.
-    #[arg(long, value_name = "SPEED", default_value_t = RestThresholds::default().rest_speed)]
-    pub rest_speed: f64,
-
-    /// Cutting at rest: speed a motion must reach somewhere to count as a motion rather than tracking
-    /// noise.
-    #[arg(long, value_name = "SPEED", default_value_t = RestThresholds::default().move_speed)]
-    pub move_speed: f64,
-
-    /// Cutting at rest: motions shorter than this many seconds are dropped.
-    #[arg(long, value_name = "SECONDS", default_value_t = RestThresholds::default().min_duration_s)]
-    pub min_duration: f64,
-
-    /// Fastest believable joint speed (units/s); faster steps are tracking jumps: an isolated spike is
-    /// dropped, a lasting jump splits the track. `none` disables the check. Default: 5 (m/s) for 3-D
-    /// data, none for 2-D benchmarks whose units are not metres.
-    #[arg(long, value_name = "SPEED|none")]
-    pub max_speed: Option<SpeedLimit>,
-
-    /// Longest stretch without a tracked sample (seconds) that a demonstration may span; longer gaps
-    /// split the track. Nothing is ever interpolated.
-    #[arg(long, value_name = "SECONDS", default_value_t = Settings::defaults_for(3).max_gap_s)]
-    pub max_gap: f64,
-
-    /// End points within this distance (units, m for 3-D data) of the centre of the dominant cluster of
-    /// end points reach the goal.
-    #[arg(long, value_name = "DISTANCE", default_value_t = Settings::defaults_for(3).goal_radius)]
-    pub goal_radius: f64,
-
-    /// Also write the chosen person's raw skeleton (every tracked joint, unsmoothed) on /tf
-    /// (tf2_msgs/msg/TFMessage), so that viewers show the person beside the demonstrations.
-    #[arg(long)]
-    pub skeleton: bool,
+    #[command(flatten)]
+    pub options: IngestOptions,
 
     /// Print a machine-readable JSON summary on stdout instead of the report table.
     #[arg(long)]
@@ -177,74 +88,6 @@ pub struct Cli {
 
     #[command(flatten)]
     pub viewer: viewer_blueprints::ViewerArgs,
-}
-
-/// `--max-speed`: a number, or `none`.
-#[derive(Debug, Clone, Copy)]
-pub struct SpeedLimit(pub Option<f64>);
-
-impl FromStr for SpeedLimit {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
-        if s.eq_ignore_ascii_case("none") {
-            return Ok(Self(None));
-        }
-        match s.parse::<f64>() {
-            Ok(v) if v > 0.0 && v.is_finite() => Ok(Self(Some(v))),
-            _ => Err(format!("{s:?} is neither a positive speed nor `none`")),
-        }
-    }
-}
-
-impl Cli {
-    /// The values no recording can be ingested with (a usage error: they do not depend on the data).
-    fn check_values(&self) -> Result<(), String> {
-        if !(self.rest_speed > 0.0 && self.move_speed >= self.rest_speed) {
-            return Err(format!(
-                "--rest-speed must be positive and at most --move-speed (got {} and {})",
-                self.rest_speed, self.move_speed
-            ));
-        }
-        for (name, v) in [
-            ("--min-duration", self.min_duration),
-            ("--max-gap", self.max_gap),
-            ("--goal-radius", self.goal_radius),
-        ] {
-            if !(v.is_finite() && v >= 0.0) {
-                return Err(format!("{name} must be a non-negative number, got {v}"));
-            }
-        }
-        Ok(())
-    }
-
-    /// The pipeline settings for `dim`-D data (joint states with --joint-state), checked.
-    pub fn settings(&self, dim: usize) -> Result<Settings> {
-        self.check_values().map_err(cli::usage)?;
-        let defaults = if self.joint_state.is_some() {
-            Settings::defaults_for_joints()
-        } else {
-            Settings::defaults_for(dim)
-        };
-        let rest = RestThresholds {
-            rest_speed: self.rest_speed,
-            move_speed: self.move_speed,
-            min_duration_s: self.min_duration,
-        };
-        Ok(Settings {
-            joint: self.joint.clone(),
-            user: self.user.clone(),
-            smoothing: self.smooth,
-            max_speed: self.max_speed.map_or(defaults.max_speed, |l| l.0),
-            max_gap_s: self.max_gap,
-            // Fixed by the kind of data: skeleton trackers report lost joints as zero (most sources already
-            // mark those untracked themselves), benchmarks end exactly at the origin.
-            zero_is_untracked: defaults.zero_is_untracked,
-            windows: self.segments.clone(),
-            rest,
-            goal_radius: self.goal_radius,
-            keep_all: self.keep_all,
-        })
-    }
 }
 
 /// What `--list` does not use: the options of ingesting and of its outputs.
@@ -273,13 +116,8 @@ const NOT_LISTED: [&str; 22] = [
     "connect",
 ];
 
-/// What reading joint states (`--joint-state`) has no use for: the options that choose and show a skeleton.
-const NOT_JOINT_STATES: [&str; 7] = [
-    "topic", "joint", "user", "skeleton", "rrd", "spawn", "connect",
-];
-
-/// The thresholds of cutting at rest, which `--segment` windows replace.
-const REST_OPTIONS: [&str; 3] = ["rest_speed", "move_speed", "min_duration"];
+/// The viewer's options, which show a skeleton: joint states (`--joint-state`) have none to show.
+const VIEWER_OPTIONS: [&str; 3] = ["rrd", "spawn", "connect"];
 
 impl cli::CheckedArgs for Cli {
     /// Options that have no effect in the mode chosen are refused, naming what they belong to. (Those that
@@ -288,15 +126,11 @@ impl cli::CheckedArgs for Cli {
         if self.list {
             return given.only_for(&NOT_LISTED, false, "ingesting (-o)", "--list");
         }
-        self.check_values()?;
-        self.check_joint_states(given)?;
-        let at_rest = self.segments.is_empty();
-        given.only_for(
-            &REST_OPTIONS,
-            at_rest,
-            "cutting at rest",
-            "--segment windows",
-        )?;
+        let flag = |id: &str| given.flag(id);
+        self.options.check_values(&flag)?;
+        let skeleton = self.options.joint_state.is_none();
+        given.only_for(&VIEWER_OPTIONS, skeleton, "skeletons", "--joint-state")?;
+        self.options.check_combination(&|id| given.has(id), &flag)?;
         let mode = self.mode().map_err(|e| e.to_string())?;
         let one_file = matches!(mode, Mode::Single { .. });
         let to = "batch ingest (-o DIR/, --output-dir or --merge)";
@@ -315,69 +149,6 @@ pub enum Mode {
 }
 
 impl Cli {
-    /// `--joint-state` needs its joints (`--joints` or `--arm`, not both), and they need it.
-    fn check_joint_states(&self, given: &cli::Given) -> Result<(), String> {
-        let reading = self.joint_state.is_some();
-        given.only_for(
-            &["joints", "arm", "prismatic"],
-            reading,
-            "--joint-state",
-            "a skeleton",
-        )?;
-        given.only_for(&NOT_JOINT_STATES, !reading, "skeletons", "--joint-state")?;
-        if !reading {
-            return Ok(());
-        }
-        let joints = match (self.arm.is_some(), self.joints.is_empty()) {
-            (true, false) => return Err("give the joints with --joints or --arm, not both".into()),
-            (false, true) => {
-                return Err("--joint-state needs the joints to learn from: --joints J1,J2,... or --arm left|right".into())
-            }
-            _ => self.chosen_joints(),
-        };
-        if !(2..=formats::MAX_DIM).contains(&joints.len()) {
-            return Err(format!(
-                "{} joints given; a joint-space state has 2 to {} joints",
-                joints.len(),
-                formats::MAX_DIM
-            ));
-        }
-        if let Some((_, j)) = (joints.iter().enumerate()).find(|(i, j)| joints[..*i].contains(j)) {
-            return Err(format!("joint {j} is given twice"));
-        }
-        if let Some(empty) = joints.iter().position(String::is_empty) {
-            return Err(format!("joint {} of --joints has no name", empty + 1));
-        }
-        if let Some(p) = (self.prismatic.iter()).find(|p| !joints.contains(&p.trim().to_owned())) {
-            return Err(format!(
-                "--prismatic {p} is not one of the chosen joints ({})",
-                joints.join(", ")
-            ));
-        }
-        Ok(())
-    }
-
-    /// The joints `--joints` or `--arm` name, in order.
-    fn chosen_joints(&self) -> Vec<String> {
-        match &self.arm {
-            Some(arm) => joint_state::baxter_arm(arm),
-            None => self.joints.iter().map(|j| j.trim().to_owned()).collect(),
-        }
-    }
-
-    pub fn source_options(&self) -> SourceOptions {
-        SourceOptions {
-            topic: self.topic.clone(),
-            joint_state: (self.joint_state.clone()).map(|topic| JointStateRequest {
-                topic,
-                joints: self.chosen_joints(),
-                prismatic: self.prismatic.iter().map(|j| j.trim().to_owned()).collect(),
-            }),
-            joint_names: self.list,
-            ..SourceOptions::default()
-        }
-    }
-
     pub fn mode(&self) -> Result<Mode> {
         if let Some(dir) = &self.output_dir {
             return Ok(Mode::PerInput { dir: dir.clone() });
@@ -408,7 +179,7 @@ impl Cli {
 
     /// Options that apply to one recording at a time cannot be combined with several.
     pub fn check_batch(&self, recordings: usize) -> Result<()> {
-        if recordings > 1 && !self.segments.is_empty() {
+        if recordings > 1 && !self.options.segments.is_empty() {
             return Err(cli::usage(
                 "--segment windows are times in one recording; give one recording with them",
             ));

@@ -43,20 +43,14 @@ fn run(cli: &Cli) -> Result<ExitCode> {
             return Err(cli::usage("--list shows one recording; give just one"));
         };
         let recording = reading(input, || {
-            job::read::<TrackSummary>(input, &cli.source_options())
+            job::read::<TrackSummary>(input, &cli.options.source_options(true))
         })?;
         let listing = Listing::of(input, &recording);
         cli::print(cli.json, &serde_json::to_value(&listing)?, &listing)?;
         return Ok(ExitCode::SUCCESS);
     }
-    let settings = |dim| cli.settings(dim).map_err(|e| cli::error_text(&e));
-    let job = |batch| Job {
-        source: cli.source_options(),
-        joint: cli.joint.clone(),
-        skeleton: cli.skeleton,
-        settings: &settings,
-        batch,
-    };
+    let settings = |dim| Ok(cli.options.settings(dim));
+    let job = |batch| cli.options.job(&settings, batch);
     match cli.mode()? {
         Mode::Single { input, output } => {
             single(cli, &job(false), &input, &output).map(|()| ExitCode::SUCCESS)
@@ -73,7 +67,7 @@ fn single(cli: &Cli, job: &Job, input: &Path, output_path: &Path) -> Result<()> 
     let output = AtomicOutput::create(output_path, &[input, content.as_path()])?;
     let with_viewer = cli.viewer.target().is_some();
     let (item, demos) = reading(input, || {
-        job.ingest_into(input, &content, cli.skeleton || with_viewer, output)
+        job.ingest_into(input, &content, cli.options.skeleton || with_viewer, output)
     })
     .map_err(|e| nothing_left(cli, input, e))?;
     // Opened once the input is hashed: the recording's id follows its contents (reading is quick).
@@ -180,7 +174,7 @@ fn per_input(cli: &Cli, job: &Job, dir: &Path) -> Result<ExitCode> {
 
 /// Every recording's demonstrations in one file; any failure writes nothing.
 fn merge(cli: &Cli, job: &Job, output_path: &Path) -> Result<()> {
-    if cli.skeleton {
+    if cli.options.skeleton {
         return Err(cli::usage("--skeleton cannot be combined with --merge: the recordings' skeletons would overlap in time on one /tf"));
     }
     let recordings = batch::discover(&cli.inputs, None)?;

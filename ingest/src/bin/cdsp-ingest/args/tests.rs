@@ -253,12 +253,16 @@ fn joint_states_need_their_joints_once_and_no_skeleton_options() {
         assert_eq!(err.exit_code(), 2, "{argv:?}");
     }
     let cli = parse(&[&js[..], &["--arm", "right"]].concat()).unwrap();
-    let request = cli.source_options().joint_state.unwrap();
+    let request = cli.options.source_options(false).joint_state.unwrap();
     assert_eq!(request.joints[0], "right_s0");
     assert_eq!(request.joints.len(), 7);
     let cli = parse(&[&js[..], &["--joints", "j2, j1"]].concat()).unwrap();
     assert_eq!(
-        cli.source_options().joint_state.unwrap().joints,
+        cli.options
+            .source_options(false)
+            .joint_state
+            .unwrap()
+            .joints,
         ["j2", "j1"]
     );
 }

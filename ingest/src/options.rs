@@ -154,6 +154,27 @@ const REST_OPTIONS: [&str; 3] = ["rest_speed", "move_speed", "min_duration"];
 pub type Flag<'a> = &'a dyn Fn(&str) -> String;
 
 impl IngestOptions {
+    /// Every option's name but `skeleton` (which writes beside a demos file): what `cdsp.ingest` takes as
+    /// keywords.
+    pub const NAMES: [&'static str; 16] = [
+        "joint",
+        "user",
+        "topic",
+        "joint_state",
+        "joints",
+        "arm",
+        "prismatic",
+        "segments",
+        "keep_all",
+        "smooth",
+        "rest_speed",
+        "move_speed",
+        "min_duration",
+        "max_speed",
+        "max_gap",
+        "goal_radius",
+    ];
+
     /// The values no recording can be ingested with (they do not depend on the data).
     pub fn check_values(&self, flag: Flag<'_>) -> Result<(), String> {
         if !(self.rest_speed > 0.0 && self.move_speed >= self.rest_speed) {

@@ -4,7 +4,8 @@ Fit a certified model to demonstrations read from a file or given as numpy array
 ``cdsp-learn``, and use its certified vector field from a controller loop or a notebook::
 
     import cdsp
-    demos = cdsp.read_demos("out/sample/demos.mcap")    # or [cdsp.Demonstration.from_arrays(t, x), ...]
+    demos = cdsp.read_demos("out/sample/demos.mcap")    # or cdsp.ingest("teach.bag", joint="right_hand"),
+                                                        # or [cdsp.Demonstration.from_arrays(t, x), ...]
     model = cdsp.fit(demos, progress=True)              # cdsp-learn's default, certified
     model.save("model.mcap")                            # the bytes cdsp-learn writes from the same file
     model = cdsp.Model.open("out/sample/model.mcap")    # refused unless its certificate verifies
@@ -26,6 +27,7 @@ from ._cdsp import (
     UncertifiedModelError,
     __version__,
     fit,
+    ingest,
     read_demos,
     read_rollouts,
     write_demos,
@@ -41,6 +43,7 @@ __all__ = [
     "UncertifiedModelError",
     "__version__",
     "fit",
+    "ingest",
     "read_demos",
     "read_rollouts",
     "write_demos",

@@ -208,6 +208,16 @@ class Rollout:
 def read_demos(path: _Path) -> list[Demonstration]:
     """The demonstrations of a ``demos.mcap`` (or of a ``model.mcap``, which carries them)."""
 
+def ingest(path: _Path, **settings: Any) -> list[Demonstration]:
+    """The demonstrations ``cdsp-ingest path`` writes, in memory: the recording read and cut with
+    ``cdsp-ingest``'s options by their names and defaults (``joint``, ``user``, ``topic``, ``joint_state``,
+    ``joints``, ``arm``, ``prismatic``, ``segments`` as ``[(t0, t1), ...]``, ``keep_all``, ``smooth`` as
+    ``(window, order)`` or None, ``rest_speed``, ``move_speed``, ``min_duration``, ``max_speed`` (None: no
+    limit), ``max_gap``, ``goal_radius``), refused as it refuses them (``ValueError`` naming why, e.g.
+    ``joints applies only to joint_state, not to a skeleton``; ``TypeError`` for an unknown name). A recording
+    that gives no demonstration, lacks the joint or topic asked for (the message lists what it has) raises
+    ``ValueError``; one that cannot be read raises ``FileNotFoundError``/``OSError`` or ``FileFormatError``."""
+
 def write_demos(path: _Path, demos: list[Demonstration]) -> None:
     """Writes a ``demos.mcap`` that ``cdsp-learn`` reads: of demonstrations made by ``from_arrays`` (their
     record names the arrays by the SHA-256 of their bytes), or of whole ``read_demos`` lists (several are

@@ -18,6 +18,8 @@ mod files;
 #[cfg(feature = "extension")]
 mod fitting;
 #[cfg(feature = "extension")]
+mod ingesting;
+#[cfg(feature = "extension")]
 mod memory;
 #[cfg(feature = "extension")]
 mod py_model;
@@ -38,5 +40,6 @@ fn _cdsp(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(files::read_rollouts, m)?)?;
     m.add_function(wrap_pyfunction!(fitting::fit, m)?)?;
     m.add_function(wrap_pyfunction!(fitting::write_demos, m)?)?;
+    m.add_function(wrap_pyfunction!(ingesting::ingest_recording, m)?)?;
     Ok(())
 }

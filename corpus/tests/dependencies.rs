@@ -1,15 +1,18 @@
 //! What each package links, as docs/architecture.md states it: a program that only runs or draws a model links
-//! no SDP solver (Clarabel) and no BLAS (OpenBLAS), and only ingest links a bag reader's SQLite. A dependency
+//! no SDP solver (Clarabel) and no BLAS (OpenBLAS), and only ingest (and the Python package, which ingests) links a
+//! bag reader's SQLite; the Python package fits without the solver. A dependency
 //! added for one call (the importer once linked cdsp-learn to draw a model) fails here, not in a user's build.
 
-/// The packages `cargo tree -p package` lists (every edge kind, as the plain command shows them).
-fn tree(package: &str) -> Vec<String> {
+/// The packages `cargo tree -p package` lists (every edge kind, as the plain command shows them), with the
+/// package's `features`.
+fn tree(package: &str, features: &str) -> Vec<String> {
     let out = testkit::output(
         testkit::cargo()
             .current_dir(testkit::workspace_root())
             .args([
                 "tree", "--locked", "--prefix", "none", "-f", "{p}", "-p", package,
-            ]),
+            ])
+            .args(["--features", features]),
     );
     assert!(
         out.status.success(),
@@ -24,7 +27,11 @@ fn tree(package: &str) -> Vec<String> {
 }
 
 fn assert_links_none_of(package: &str, forbidden: &[&str]) {
-    let packages = tree(package);
+    assert_with_features_links_none_of(package, "", forbidden);
+}
+
+fn assert_with_features_links_none_of(package: &str, features: &str, forbidden: &[&str]) {
+    let packages = tree(package, features);
     assert!(
         packages.iter().any(|p| p == "cdsp-model"),
         "{package}: cargo tree lists {packages:?}"
@@ -52,7 +59,15 @@ fn replay_links_neither_the_solver_nor_a_bag_reader() {
     let mut forbidden = SOLVER.to_vec();
     forbidden.extend(["cdsp-ingest", "rusqlite", "libsqlite3-sys"]);
     assert_links_none_of("cdsp-replay", &forbidden);
-    assert_links_none_of("cdsp-python", &forbidden);
+}
+
+#[test]
+fn the_python_wheel_fits_and_ingests_without_the_solver() {
+    assert_with_features_links_none_of("cdsp-python", "extension", &SOLVER[1..]);
+    let packages = tree("cdsp-python", "extension");
+    for wanted in ["cdsp-learn", "cdsp-ingest", "pyo3"] {
+        assert!(packages.iter().any(|p| p == wanted), "{wanted}: {packages:?}");
+    }
 }
 
 #[test]

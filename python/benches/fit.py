@@ -45,11 +45,12 @@ def against_cli(cli, root, shape="Angle", repeats=5):
         tmp = Path(tmp)
         demos = tmp / "demos.mcap"
         subprocess.run([str(cli.with_name("cdsp-ingest")), str(root / f"{shape}.mat"), "-o", str(demos), "-q"],
-                       check=True)
+                       check=True, stdout=subprocess.DEVNULL)
         tool, python = [], []
         for k in range(repeats):
             t0 = time.perf_counter()
-            subprocess.run([str(cli), str(demos), "-o", str(tmp / f"cli{k}.mcap"), "-q"], check=True)
+            subprocess.run([str(cli), str(demos), "-o", str(tmp / f"cli{k}.mcap"), "-q"], check=True,
+                           stdout=subprocess.DEVNULL)
             tool.append(time.perf_counter() - t0)
             t0 = time.perf_counter()
             cdsp.fit(cdsp.read_demos(demos)).save(tmp / f"py{k}.mcap")

@@ -45,7 +45,7 @@ class Model:
 
     @property
     def dim(self) -> int:
-        """Number of coordinates of a state (2 or 3)."""
+        """Number of coordinates of a state (2 or 3 for positions, up to 8 in joint space)."""
 
     @property
     def goal(self) -> _F64:

@@ -173,7 +173,7 @@ impl Model {
             })
     }
 
-    /// Number of coordinates of a state (2 or 3).
+    /// Number of coordinates of a state (2 or 3 for positions, up to 8 in joint space).
     #[getter]
     fn dim(&self) -> usize {
         self.dim_()

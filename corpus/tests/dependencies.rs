@@ -66,7 +66,10 @@ fn the_python_wheel_fits_and_ingests_without_the_solver() {
     assert_with_features_links_none_of("cdsp-python", "extension", &SOLVER[1..]);
     let packages = tree("cdsp-python", "extension");
     for wanted in ["cdsp-learn", "cdsp-ingest", "pyo3"] {
-        assert!(packages.iter().any(|p| p == wanted), "{wanted}: {packages:?}");
+        assert!(
+            packages.iter().any(|p| p == wanted),
+            "{wanted}: {packages:?}"
+        );
     }
 }
 

@@ -1,6 +1,12 @@
 //! The options of reading and cutting a recording, by name, with their defaults: what `cdsp-ingest` takes on
 //! its command line (`--keep-all`) and `cdsp.ingest` as keywords (`keep_all=True`), made into the
 //! [`SourceOptions`] and pipeline [`Settings`] of a [`Job`] in one place, with the rules of which go together.
+// The fields' doc comments are `cdsp-ingest`'s --help text (clap), written for a terminal, not rustdoc.
+#![allow(
+    rustdoc::broken_intra_doc_links,
+    rustdoc::invalid_html_tags,
+    rustdoc::bare_urls
+)]
 
 use crate::job::{Job, SettingsFor};
 use crate::pipeline::{RestThresholds, Settings, Smoothing, Window};

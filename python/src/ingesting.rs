@@ -31,14 +31,12 @@ pub fn ingest_recording(
     (options.check_values(&flag))
         .and_then(|()| options.check_combination(&|id| given.iter().any(|g| g == id), &flag))
         .map_err(PyValueError::new_err)?;
-    let set = py
-        .detach(|| read(&options, &path))
-        .map_err(|e| match e {
-            JobError::Pipeline { .. } | JobError::Settings(_) => {
-                PyValueError::new_err(errors::chain_text(&e))
-            }
-            other => errors::file_error(&other),
-        })?;
+    let set = py.detach(|| read(&options, &path)).map_err(|e| match e {
+        JobError::Pipeline { .. } | JobError::Settings(_) => {
+            PyValueError::new_err(errors::chain_text(&e))
+        }
+        other => errors::file_error(&other),
+    })?;
     Demonstration::all_of(py, set, None)
 }
 

@@ -10,7 +10,7 @@ cd "$(dirname "$0")/.."
 scripts/setup.sh
 # The test profile (dependencies at opt-level 2, see Cargo.toml): the sample is small, and scripts/test.sh then
 # reuses this build instead of compiling the Rerun SDK a second time in release.
-scripts/cargo-retry build --locked -p cdsp-ingest -p cdsp-learn -p cdsp-replay -p cdsp-rerun-importer
+cargo build --locked -p cdsp-ingest -p cdsp-learn -p cdsp-replay -p cdsp-rerun-importer
 bin=target/debug
 out=out/sample
 mkdir -p "$out"

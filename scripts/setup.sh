@@ -7,6 +7,17 @@
 # - the `cdsp` Python package (python/) built as a release wheel and installed into .venv.
 set -euo pipefail
 cd "$(dirname "$0")/.."
+sudo=""; [ "$(id -u)" -eq 0 ] || sudo="sudo"
+
+# Programs open /dev/null as empty input: cargo's probe of rustc compiles what it reads there. On this kind of
+# machine it was once a regular file holding what other processes had discarded into it, and every build failed
+# on that text (a tool run as root with `-o /dev/null` used to rename its output over the device;
+# contract::AtomicOutput now writes devices in place). Put the device back before anything runs.
+if [ ! -c /dev/null ]; then
+  echo "setup: /dev/null is not the null device but a $(stat -c %F /dev/null 2>/dev/null || echo missing file); recreating it"
+  $sudo rm -f /dev/null
+  $sudo mknod -m 666 /dev/null c 1 3
+fi
 
 debs=(libopenblas-dev libgfortran-12-dev pkg-config)
 missing=()
@@ -15,7 +26,6 @@ for p in "${debs[@]}"; do
 done
 if [ ${#missing[@]} -gt 0 ]; then
   echo "setup: installing Debian packages: ${missing[*]}"
-  sudo=""; [ "$(id -u)" -eq 0 ] || sudo="sudo"
   $sudo apt-get update -qq
   DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -qq "${missing[@]}" >/dev/null
 fi

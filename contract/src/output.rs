@@ -95,8 +95,19 @@ pub enum OutputError {
 /// A file being written; it appears at its path only when [`AtomicOutput::commit`] succeeds.
 pub struct AtomicOutput {
     target: PathBuf,
-    file: BufWriter<tempfile::NamedTempFile>,
-    _live: LiveTemp,
+    sink: Sink,
+}
+
+/// Where an output's bytes go.
+enum Sink {
+    /// A file: written under a temporary name beside it, renamed into place on commit.
+    Temp {
+        file: BufWriter<tempfile::NamedTempFile>,
+        _live: LiveTemp,
+    },
+    /// An existing device, pipe or socket (`-o /dev/null`): written in place. It holds no file to leave
+    /// half-written, and renaming over it would replace it (run as root, `/dev/null` itself) with a file.
+    Special(BufWriter<File>),
 }
 
 fn same_file(a: &Path, b: &Path) -> bool {
@@ -122,6 +133,20 @@ impl AtomicOutput {
                 path: target.into(),
             });
         }
+        let io = |source| OutputError::Io {
+            path: target.into(),
+            source,
+        };
+        if std::fs::metadata(target).is_ok_and(|m| !m.is_file()) {
+            let file = std::fs::OpenOptions::new()
+                .write(true)
+                .open(target)
+                .map_err(io)?;
+            return Ok(Self {
+                target: target.into(),
+                sink: Sink::Special(BufWriter::with_capacity(1 << 20, file)),
+            });
+        }
         let dir = match target.parent() {
             Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
             _ => PathBuf::from("."),
@@ -142,17 +167,16 @@ impl AtomicOutput {
             .prefix(&format!(".{name}."))
             .suffix(".partial")
             .tempfile_in(&dir)
-            .map_err(|source| OutputError::Io {
-                path: target.into(),
-                source,
-            })?;
+            .map_err(io)?;
         temps.push(tmp.path().to_path_buf());
         drop(temps);
         let live = LiveTemp(tmp.path().to_path_buf());
         Ok(Self {
             target: target.into(),
-            file: BufWriter::with_capacity(1 << 20, tmp),
-            _live: live,
+            sink: Sink::Temp {
+                file: BufWriter::with_capacity(1 << 20, tmp),
+                _live: live,
+            },
         })
     }
 
@@ -164,7 +188,15 @@ impl AtomicOutput {
     /// Flushes, syncs and renames the file into place; while a [`RunOutputs`] holds this run's outputs,
     /// the rename waits for [`RunOutputs::commit`].
     pub fn commit(self) -> Result<(), OutputError> {
-        let complete = self.complete()?;
+        let complete = match self.sink {
+            Sink::Temp { file, _live } => complete(self.target, file, _live)?,
+            Sink::Special(mut file) => {
+                return file.flush().map_err(|source| OutputError::Io {
+                    path: self.target,
+                    source,
+                })
+            }
+        };
         let mut held = held();
         match held.as_mut() {
             Some(outputs) => {
@@ -177,24 +209,27 @@ impl AtomicOutput {
             }
         }
     }
+}
 
-    /// Everything but the rename: the bytes are on disk under the temporary name.
-    fn complete(self) -> Result<Complete, OutputError> {
-        let target = self.target;
-        let io = |source| OutputError::Io {
-            path: target.clone(),
-            source,
-        };
-        let tmp = self.file.into_inner().map_err(|e| io(e.into_error()))?;
-        tmp.as_file().sync_all().map_err(io)?;
-        // Temp files are created 0600; outputs are ordinary files.
-        set_default_permissions(tmp.as_file()).map_err(io)?;
-        Ok(Complete {
-            tmp,
-            target,
-            _live: self._live,
-        })
-    }
+/// Everything but the rename: the bytes are on disk under the temporary name.
+fn complete(
+    target: PathBuf,
+    file: BufWriter<tempfile::NamedTempFile>,
+    live: LiveTemp,
+) -> Result<Complete, OutputError> {
+    let io = |source| OutputError::Io {
+        path: target.clone(),
+        source,
+    };
+    let tmp = file.into_inner().map_err(|e| io(e.into_error()))?;
+    tmp.as_file().sync_all().map_err(io)?;
+    // Temp files are created 0600; outputs are ordinary files.
+    set_default_permissions(tmp.as_file()).map_err(io)?;
+    Ok(Complete {
+        tmp,
+        target,
+        _live: live,
+    })
 }
 
 /// An output written in full, waiting under its temporary name to be renamed into place.
@@ -308,22 +343,48 @@ fn set_default_permissions(_file: &File) -> std::io::Result<()> {
 
 impl Write for AtomicOutput {
     fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
-        self.file.write(buf)
+        match &mut self.sink {
+            Sink::Temp { file, .. } => file.write(buf),
+            Sink::Special(file) => file.write(buf),
+        }
     }
     fn flush(&mut self) -> std::io::Result<()> {
-        self.file.flush()
+        match &mut self.sink {
+            Sink::Temp { file, .. } => file.flush(),
+            Sink::Special(file) => file.flush(),
+        }
     }
 }
 
 impl std::io::Seek for AtomicOutput {
     fn seek(&mut self, pos: std::io::SeekFrom) -> std::io::Result<u64> {
-        self.file.seek(pos)
+        match &mut self.sink {
+            Sink::Temp { file, .. } => file.seek(pos),
+            Sink::Special(file) => file.seek(pos),
+        }
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[cfg(unix)]
+    #[test]
+    fn a_device_is_written_in_place_never_replaced() {
+        use std::os::unix::fs::FileTypeExt;
+        let _one = RUN.lock().unwrap_or_else(|e| e.into_inner());
+        let null = Path::new("/dev/null");
+        let mut out = AtomicOutput::create(null, &[]).unwrap();
+        out.write_all(b"discarded").unwrap();
+        out.commit().unwrap();
+        let kind = std::fs::metadata(null).unwrap().file_type();
+        assert!(kind.is_char_device(), "/dev/null is now {kind:?}");
+        assert!(std::fs::read_dir("/dev")
+            .unwrap()
+            .filter_map(|e| e.ok())
+            .all(|e| !e.file_name().to_string_lossy().ends_with(".partial")));
+    }
 
     #[test]
     fn nothing_appears_until_commit() {

@@ -45,10 +45,7 @@ fn resolved(args: &[&str]) -> BTreeMap<String, BTreeSet<String>> {
 fn the_tools_and_the_tests_resolve_the_same_features() {
     let script = std::fs::read_to_string(testkit::workspace_root().join("scripts/run_sample.sh"))
         .expect("scripts/run_sample.sh");
-    let build = format!(
-        "scripts/cargo-retry build --locked -p {}",
-        TOOLS.join(" -p ")
-    );
+    let build = format!("cargo build --locked -p {}", TOOLS.join(" -p "));
     assert!(
         script.contains(&build),
         "scripts/run_sample.sh no longer runs `{build}`: update TOOLS here"

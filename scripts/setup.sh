@@ -10,9 +10,9 @@ cd "$(dirname "$0")/.."
 sudo=""; [ "$(id -u)" -eq 0 ] || sudo="sudo"
 
 # Programs open /dev/null as empty input: cargo's probe of rustc compiles what it reads there. On this kind of
-# machine it was once a regular file holding what other processes had discarded into it, and every build failed
-# on that text (a tool run as root with `-o /dev/null` used to rename its output over the device;
-# contract::AtomicOutput now writes devices in place). Put the device back before anything runs.
+# machine it was once found to be a regular file holding what other processes had discarded into it, and builds
+# failed on that text (what replaced it is not known; a cdsp tool run as root with `-o /dev/null` would have, by
+# renaming its output over it, until contract::AtomicOutput wrote devices in place). Put the device back first.
 if [ ! -c /dev/null ]; then
   echo "setup: /dev/null is not the null device but a $(stat -c %F /dev/null 2>/dev/null || echo missing file); recreating it"
   $sudo rm -f /dev/null

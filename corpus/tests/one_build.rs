@@ -79,7 +79,7 @@ fn the_tools_and_the_tests_resolve_the_same_features() {
 }
 
 /// The libraries whose dependencies the test profile optimises (Cargo.toml, "The test profile"): what a
-/// program that fits, runs or reads models links, without the `viewer` feature.
+/// program that fits, runs or reads models links, without the `viewer` feature (learn with its `sdp` solver).
 const LIBRARIES: [&str; 7] = [
     "cdsp-contract",
     "cdsp-formats",
@@ -92,7 +92,14 @@ const LIBRARIES: [&str; 7] = [
 
 #[test]
 fn the_test_profile_optimises_exactly_the_libraries_dependencies() {
-    let mut args = vec!["--no-default-features", "-e", "normal,no-proc-macro"];
+    // Without `viewer`, but with learn's SDP solver, which the tests of the paper's network run.
+    let mut args = vec![
+        "--no-default-features",
+        "--features",
+        "cdsp-learn/sdp",
+        "-e",
+        "normal,no-proc-macro",
+    ];
     for l in LIBRARIES {
         args.extend(["-p", l]);
     }

@@ -49,13 +49,6 @@ fn models() -> [(&'static str, model::Model); 2] {
     ]
 }
 
-/// On-CPU time of the calling thread (Linux `/proc/thread-self/schedstat`), so that numbers stay
-/// meaningful when other work shares the cores; `None` elsewhere.
-fn thread_cpu_s() -> Option<f64> {
-    let text = std::fs::read_to_string("/proc/thread-self/schedstat").ok()?;
-    Some(text.split_whitespace().next()?.parse::<f64>().ok()? * 1e-9)
-}
-
 /// User + system CPU time of the whole process (`/proc/self/stat`, clock ticks of 10 ms).
 fn process_cpu_s() -> Option<f64> {
     let text = std::fs::read_to_string("/proc/self/stat").ok()?;
@@ -84,14 +77,15 @@ fn evaluations(c: &mut Criterion) {
         let field = Towards::new(&m, &goal);
         let n = 10_000_000u64;
         let start = Instant::now();
-        let cpu0 = thread_cpu_s();
+        // On-CPU time of this thread, so that the rate stays meaningful when other work shares the cores.
+        let cpu0 = testkit::thread_cpu_s();
         let mut x = start_x.clone();
         for i in 0..n {
             field.eval(&x, &mut out);
             x[(i % 3) as usize] += 1e-12 * out[0];
         }
         let rate = n as f64 / start.elapsed().as_secs_f64();
-        let cpu_rate = cpu0.zip(thread_cpu_s()).map(|(a, b)| n as f64 / (b - a));
+        let cpu_rate = Some(n as f64 / (testkit::thread_cpu_s() - cpu0)).filter(|r| r.is_finite());
         black_box(x);
         println!(
             "model evaluations ({label}): {:.1} M/s wall, {} (single thread)",

@@ -9,14 +9,16 @@
 
 Measure the release wheel (``scripts/setup.sh`` installs one) on a quiet machine:
 
-    .venv/bin/python python/benches/fit.py [--cli target/debug/cdsp-learn] [--only lasa26,cli,interrupt,threads]
+    .venv/bin/python python/benches/fit.py [--cli target/release/cdsp-learn] [--only cli,lasa26,interrupt,threads]
 """
 
 import argparse
 import os
+import resource
 import signal
 import statistics
 import subprocess
+import sys
 import tempfile
 import threading
 import time
@@ -40,7 +42,21 @@ def arrays_of(lasa, name):
             for d in getattr(lasa.DataSet, name).demos]
 
 
-def against_cli(cli, root, shape="Angle", repeats=5):
+# One fit of a fresh interpreter, timed inside it (reading, fitting and saving; not Python's start or import).
+ONE_FIT = """
+import sys, time, resource
+import cdsp
+t0, r = time.perf_counter(), resource.getrusage(resource.RUSAGE_SELF)
+cdsp.fit(cdsp.read_demos(sys.argv[1])).save(sys.argv[2])
+r1 = resource.getrusage(resource.RUSAGE_SELF)
+print(time.perf_counter() - t0, r1.ru_utime - r.ru_utime + r1.ru_stime - r.ru_stime)
+"""
+
+
+def against_cli(cli, root, shape="Angle", repeats=9):
+    """Wall and CPU time (user + system) of `cdsp-learn` and of `cdsp.fit` + `save`, alternating, each run in a
+    process of its own: on this machine one process's speed differs from the next by several per cent (where
+    its memory lands), so both sides sample that spread alike."""
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         demos = tmp / "demos.mcap"
@@ -48,17 +64,19 @@ def against_cli(cli, root, shape="Angle", repeats=5):
                        check=True, stdout=subprocess.DEVNULL)
         tool, python = [], []
         for k in range(repeats):
-            t0 = time.perf_counter()
+            t0, r0 = time.perf_counter(), resource.getrusage(resource.RUSAGE_CHILDREN)
             subprocess.run([str(cli), str(demos), "-o", str(tmp / f"cli{k}.mcap"), "-q"], check=True,
                            stdout=subprocess.DEVNULL)
-            tool.append(time.perf_counter() - t0)
-            t0 = time.perf_counter()
-            cdsp.fit(cdsp.read_demos(demos)).save(tmp / f"py{k}.mcap")
-            python.append(time.perf_counter() - t0)
+            r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+            tool.append((time.perf_counter() - t0, r1.ru_utime - r0.ru_utime + r1.ru_stime - r0.ru_stime))
+            out = subprocess.run([sys.executable, "-c", ONE_FIT, str(demos), str(tmp / f"py{k}.mcap")],
+                                 check=True, capture_output=True, text=True).stdout.split()
+            python.append((float(out[0]), float(out[1])))
         same = all((tmp / f"py{k}.mcap").read_bytes() == (tmp / "cli0.mcap").read_bytes() for k in range(repeats))
-    t, p = statistics.median(tool), statistics.median(python)
-    print(f"{shape}: cdsp-learn {t:.3f} s, cdsp.fit + save {p:.3f} s (median of {repeats}): "
-          f"Python/CLI {p / t:.3f}; same bytes: {same}")
+    (tw, tc), (pw, pc) = [tuple(statistics.median(x[i] for x in v) for i in range(2)) for v in (tool, python)]
+    print(f"{shape} ({cli}): cdsp-learn {tw:.3f} s wall, {tc:.3f} s CPU; cdsp.fit + save {pw:.3f} s wall, "
+          f"{pc:.3f} s CPU (medians of {repeats} processes each, alternating): Python/CLI {pw / tw:.3f} wall, "
+          f"{pc / tc:.3f} CPU; same bytes: {same}")
 
 
 def lasa26(lasa, names):

@@ -4,7 +4,7 @@
 
 use crate::convert;
 use crate::errors;
-use crate::files::{Demonstration, Origin};
+use crate::files::{Demonstration, Origin, Origins};
 use crate::py_model::Model;
 use formats::DemoSet;
 use ingest::arrays::{self, ArrayDemo};
@@ -98,43 +98,15 @@ fn resolve(demos: &[&Demonstration], max_goal_spread: f64) -> PyResult<Resolved>
     if let Origin::Arrays(_) = first.origin {
         return resolve_arrays(demos, &first.frame_id);
     }
-    // The sets, in order of first appearance, with the indices given of each.
-    let mut sets: Vec<(Arc<crate::files::Origins>, Vec<usize>)> = Vec::new();
-    for d in demos {
-        let Origin::Set { set, index } = &d.origin else {
-            return Err(mixed());
-        };
-        match sets.iter_mut().find(|(s, _)| Arc::ptr_eq(s, set)) {
-            Some((_, indices)) => indices.push(*index),
-            None => sets.push((Arc::clone(set), vec![*index])),
-        }
-    }
-    let whole = |(s, indices): &(Arc<crate::files::Origins>, Vec<usize>)| {
-        indices.iter().copied().eq(0..s.set.demos.len())
-    };
+    let sets = by_set(demos)?;
     if let [(only, indices)] = sets.as_slice() {
-        let select = (!whole(&sets[0])).then(|| indices.clone());
-        let Some(path) = &only.path else {
-            return Ok(Resolved {
-                set: only.set.clone(),
-                select,
-                inputs: Vec::new(),
-                paths: Vec::new(),
-            });
-        };
-        let (set, inputs) = combine(vec![(path.clone(), only.set.clone())], max_goal_spread)
-            .map_err(|e| PyValueError::new_err(e.to_string()))?;
-        return Ok(Resolved {
-            set,
-            select,
-            inputs,
-            paths: vec![path.clone()],
-        });
+        let select = (!is_whole(only, indices)).then(|| indices.clone());
+        return resolve_set(only, select, max_goal_spread);
     }
     let files = sets
         .iter()
-        .map(|entry| match (&entry.0.path, whole(entry)) {
-            (Some(path), true) => Ok((path.clone(), entry.0.set.clone())),
+        .map(|(set, indices)| match (&set.path, is_whole(set, indices)) {
+            (Some(path), true) => Ok((path.clone(), set.set.clone())),
             _ => Err(PyValueError::new_err(
                 "demonstrations of several sets are fitted together only as every demonstration of \
                  each demos file, in order (as cdsp-learn a.mcap b.mcap); pass whole read_demos(...) lists",
@@ -149,6 +121,51 @@ fn resolve(demos: &[&Demonstration], max_goal_spread: f64) -> PyResult<Resolved>
         select: None,
         inputs,
         paths,
+    })
+}
+
+/// The sets the demonstrations come from, in order of first appearance, with the indices given of each.
+fn by_set(demos: &[&Demonstration]) -> PyResult<Vec<(Arc<Origins>, Vec<usize>)>> {
+    let mut sets: Vec<(Arc<Origins>, Vec<usize>)> = Vec::new();
+    for d in demos {
+        let Origin::Set { set, index } = &d.origin else {
+            return Err(mixed());
+        };
+        match sets.iter_mut().find(|(s, _)| Arc::ptr_eq(s, set)) {
+            Some((_, indices)) => indices.push(*index),
+            None => sets.push((Arc::clone(set), vec![*index])),
+        }
+    }
+    Ok(sets)
+}
+
+/// Whether `indices` are every demonstration of `set`, in order.
+fn is_whole(set: &Origins, indices: &[usize]) -> bool {
+    indices.iter().copied().eq(0..set.set.demos.len())
+}
+
+/// One set, all of it or the demonstrations `select`; a file read is named in the provenance as `cdsp-learn`
+/// names it.
+fn resolve_set(
+    only: &Origins,
+    select: Option<Vec<usize>>,
+    max_goal_spread: f64,
+) -> PyResult<Resolved> {
+    let Some(path) = &only.path else {
+        return Ok(Resolved {
+            set: only.set.clone(),
+            select,
+            inputs: Vec::new(),
+            paths: Vec::new(),
+        });
+    };
+    let (set, inputs) = combine(vec![(path.clone(), only.set.clone())], max_goal_spread)
+        .map_err(|e| PyValueError::new_err(e.to_string()))?;
+    Ok(Resolved {
+        set,
+        select,
+        inputs,
+        paths: vec![path.clone()],
     })
 }
 
@@ -408,12 +425,12 @@ fn run<'py>(
             }
         };
         let outcome = py.detach(|| worker.join());
-        display.finish(py)?;
-        watched?;
-        match outcome {
+        let result = watched.and_then(|()| match outcome {
             Ok(result) => result.map_err(|e| learn_error(&e)),
             Err(_) => Err(PyRuntimeError::new_err("the fit's thread panicked")),
-        }
+        });
+        display.finish(py, result.is_ok())?;
+        result
     })
 }
 
@@ -499,7 +516,8 @@ impl<'py> Display<'py> {
         }
     }
 
-    fn finish(&self, py: Python<'py>) -> PyResult<()> {
+    /// The line's last state: the fit `done`, or stopped (interrupted, or refused).
+    fn finish(&self, py: Python<'py>, done: bool) -> PyResult<()> {
         match self {
             Display::Line {
                 started, records, ..
@@ -508,7 +526,8 @@ impl<'py> Display<'py> {
                 &format!(
                     "\r{:<72}\n",
                     format!(
-                        "cdsp.fit done in {:.1} s ({records} progress records)",
+                        "cdsp.fit {} after {:.1} s ({records} progress records)",
+                        if done { "done" } else { "stopped" },
                         started.elapsed().as_secs_f64()
                     )
                 ),

@@ -176,9 +176,37 @@ def test_progress_goes_to_a_callable_or_a_line_on_stderr(sample, capfd):
     assert {"phase", "iteration", "objective", "data_error", "constraint_margin"} <= set(records[0])
     cdsp.fit(demos, model="flow", flow_layers=2, flow_levels=1, progress=True)
     err = capfd.readouterr().err
-    assert "\rcdsp.fit" in err and "cdsp.fit done in" in err
+    assert "\rcdsp.fit" in err and "cdsp.fit done after" in err
     with pytest.raises(ZeroDivisionError):
         cdsp.fit(demos, model="flow", flow_layers=2, flow_levels=1, progress=lambda r: 1 / 0)
+
+
+def test_the_progress_line_reaches_a_jupyter_cell(sample):
+    """cdsp.fit(progress=True) in a real Jupyter kernel: the line comes to the cell as stderr stream messages
+    that rewrite it in place (carriage returns), not to the kernel's own terminal."""
+    from jupyter_client.manager import start_new_kernel
+    km, kc = start_new_kernel(kernel_name="python3", startup_timeout=120)
+    try:
+        msg_id = kc.execute(
+            "import cdsp\n"
+            f"m = cdsp.fit(cdsp.read_demos({str(sample.demos)!r}), progress=True)\n"
+            "print('certified', m.certified)"
+        )
+        streams, deadline = [], time.monotonic() + 300
+        while time.monotonic() < deadline:
+            msg = kc.get_iopub_msg(timeout=deadline - time.monotonic())
+            if msg["parent_header"].get("msg_id") != msg_id:
+                continue
+            if msg["msg_type"] == "stream":
+                streams.append((msg["content"]["name"], msg["content"]["text"]))
+            if msg["msg_type"] == "status" and msg["content"]["execution_state"] == "idle":
+                break
+    finally:
+        kc.stop_channels()
+        km.shutdown_kernel(now=True)
+    err = "".join(text for name, text in streams if name == "stderr")
+    assert "".join(text for name, text in streams if name == "stdout") == "certified True\n", streams
+    assert err.count("\rcdsp.fit") >= 2 and err.split("\r")[-1].startswith("cdsp.fit done after"), err
 
 
 def test_ctrl_c_stops_a_fit(sample, tmp_path):
@@ -228,7 +256,7 @@ def test_two_threads_fit_at_once_and_get_what_one_gets(lasa_angle):
 
 
 
-def test_ingest_gives_the_demonstrations_cdsp_ingest_writes(sample, joint_sample):
+def test_ingest_gives_the_demonstrations_cdsp_ingest_writes(sample, joint_sample, tmp_path):
     from conftest import JOINT_SAMPLE_BAG, SAMPLE_BAG
     cases = [
         (cdsp.ingest(SAMPLE_BAG), sample.demos),
@@ -241,6 +269,9 @@ def test_ingest_gives_the_demonstrations_cdsp_ingest_writes(sample, joint_sample
             assert np.array_equal(a.position, b.position) and np.array_equal(a.velocity, b.velocity)
             assert np.array_equal(a.stamps_ns, b.stamps_ns)
         assert ingested[0].record == read[0].record
+        # Written out, they are the demos file cdsp-ingest writes, byte for byte.
+        cdsp.write_demos(tmp_path / "demos.mcap", ingested)
+        assert (tmp_path / "demos.mcap").read_bytes() == written.read_bytes()
     model = cdsp.fit(cases[0][0])
     assert model.certified and model.info()["provenance"]["inputs"] == []
 

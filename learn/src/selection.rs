@@ -32,8 +32,9 @@ pub const MARGIN: f64 = 0.1;
 pub const MIN_DIM_WITHOUT_CHOICE: usize = 4;
 
 /// The flow `--model auto` fits for n ≥ [`MIN_DIM_WITHOUT_CHOICE`]: the detailed flow (8 layers of 16
-/// pieces) from one start, its Gauss–Newton matrices on 250 samples. (8 pieces fit faster but follow the
-/// LASA-made joint paths about half as closely: `corpus/benches/joint.rs`.) Its fit time and accuracy are measured by `corpus/benches/joint.rs`.
+/// pieces) from one start, its Gauss–Newton matrices on 250 samples, with a smaller shear penalty
+/// ([`FlowCandidate::JointSpace`]). (8 pieces fit faster but follow the LASA-made joint paths about half as
+/// closely.) Its fit time and accuracy are measured by `corpus/benches/joint.rs`.
 pub fn joint_space_settings(n: usize) -> FlowSettings {
     FlowCandidate::JointSpace.settings(n)
 }

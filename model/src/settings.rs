@@ -549,7 +549,10 @@ pub enum FlowCandidate {
     /// The smoother flow.
     Smooth,
     /// From 4-D on: the detailed flow from one start, its Gauss–Newton matrices on 250 samples, without a
-    /// held-out choice (each fit costs about n² times a planar one).
+    /// held-out choice (each fit costs about n² times a planar one), and a thirtieth of its shear penalty:
+    /// the ridge profiles of a joint-space path must bend more sharply for the arm's tip to follow its path,
+    /// and the 3-D penalty left the LASA-made joint paths' tips up to 1.57× farther from their paths than a
+    /// Cartesian model's (1e-4: 1.21×; `corpus/benches/joint.rs`).
     JointSpace,
 }
 
@@ -562,6 +565,7 @@ impl FlowCandidate {
             FlowCandidate::JointSpace => FlowSettings {
                 starts: 1,
                 gn_samples: 250,
+                shear: 1e-4,
                 ..FlowSettings::detailed(n)
             },
         }

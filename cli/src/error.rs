@@ -6,30 +6,10 @@ use std::process::ExitCode;
 /// Exit status of a run that failed on its input, its options' values or an output.
 pub const FAILURE: u8 = 1;
 
-/// `e` and its causes on one line, separated by `: `, each cause named once.
-///
-/// Library errors often both show their source in their own message and return it as `source()` (e.g.
-/// "cannot read x.mcap: No such file or directory" with the `io::Error` as its source), and callers add
-/// context that the inner message already holds; printing the whole chain then repeats the same words two or
-/// three times. A cause whose text is already part of what is printed is left out.
+/// `e` and its causes on one line, separated by `: `, each cause named once (`contract::error_text`, which the
+/// Python package's messages use too).
 pub fn error_text(e: &anyhow::Error) -> String {
-    let mut text = String::new();
-    for cause in e.chain() {
-        let cause = cause.to_string();
-        if cause.is_empty() || text.contains(&cause) {
-            continue;
-        }
-        if text.is_empty() {
-            text = cause;
-        } else if cause.contains(&text) {
-            // A context that only repeats its cause with more words: keep the longer one.
-            text = cause;
-        } else {
-            text.push_str(": ");
-            text.push_str(&cause);
-        }
-    }
-    text
+    contract::error_text(e.as_ref())
 }
 
 /// `e` with the tool's own hint after its message (`what is wrong; hint`): what a library says is wrong,

@@ -6,6 +6,7 @@
 //! so that all of cdsp's files are valid rosbag2 MCAP files.
 
 pub mod cdr;
+pub mod error_text;
 pub mod hash;
 pub mod mcap_out;
 pub mod msgs;
@@ -15,6 +16,7 @@ pub mod topics;
 pub mod writer;
 
 pub use cdr::{CdrError, CdrReader, CdrWriter};
+pub use error_text::error_text;
 pub use hash::{sha256_file, sha256_hex};
 pub use msgs::RosMessage;
 pub use output::{AtomicOutput, OutputError, RunOutputs};

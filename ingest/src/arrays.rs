@@ -49,16 +49,6 @@ pub enum ArraysError {
         /// Its coordinates per sample.
         dim: usize,
     },
-    /// Demonstrations of different dimensions.
-    #[error("demonstration {demo} has {dim} coordinates per sample but demonstration 0 has {first}; a model is fitted in one space")]
-    MixedDims {
-        /// The demonstration that differs.
-        demo: usize,
-        /// Its dimension.
-        dim: usize,
-        /// The first one's.
-        first: usize,
-    },
     /// Fewer than [`MIN_SAMPLES`] samples.
     #[error("demonstration {demo} has {samples} samples; a demonstration needs at least {MIN_SAMPLES} (its velocities are second-order differences)")]
     TooShort {

@@ -97,6 +97,22 @@ pub fn learn_model(
     })
 }
 
+impl Learned {
+    /// What its model file holds: the model, the demonstrations used with `record` (the `cdsp.ingest` record of
+    /// the set fitted), and the progress records.
+    pub fn file(&self, record: &formats::IngestRecord) -> ModelFile {
+        ModelFile {
+            model: self.model.clone(),
+            demos: DemoSet {
+                demos: self.training.demos.clone(),
+                record: record.clone(),
+                file_sha256: None,
+            },
+            progress: self.progress.clone(),
+        }
+    }
+}
+
 /// Writes the model file of a [`Learned`] model (the demonstrations used and their ingest record with it).
 pub fn write_learned(
     path: &Path,
@@ -104,14 +120,5 @@ pub fn write_learned(
     set: &DemoSet,
     inputs: &[&Path],
 ) -> Result<(), ModelError> {
-    let file = ModelFile {
-        model: learned.model.clone(),
-        demos: DemoSet {
-            demos: learned.training.demos.clone(),
-            record: set.record.clone(),
-            file_sha256: None,
-        },
-        progress: learned.progress.clone(),
-    };
-    file.write(path, inputs)
+    learned.file(&set.record).write(path, inputs)
 }

@@ -132,6 +132,20 @@ pub fn load(path: &Path, allow_uncertified: bool) -> Result<LoadedModel, LoadErr
 }
 
 impl LoadedModel {
+    /// What its model file holds (`ModelFile::write` writes it): the model, its demonstrations and record, the
+    /// fit's progress.
+    pub fn to_file(&self) -> ModelFile {
+        ModelFile {
+            model: self.model.clone(),
+            demos: DemoSet {
+                demos: self.demos.demos.clone(),
+                record: self.demos.record.clone(),
+                file_sha256: None,
+            },
+            progress: self.progress.clone(),
+        }
+    }
+
     /// The model of `file` (read from `path`, or fitted in memory and named by `path` in messages), its
     /// certificate recomputed from the parameters: refused when it does not verify unless `allow_uncertified`.
     /// The sha256 is the file's (empty for a model not read from a file).

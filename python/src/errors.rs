@@ -68,21 +68,6 @@ pub fn output_error(out: &contract::OutputError) -> PyErr {
     }
 }
 
-/// An error with its causes, as the tools print them after `error: ` (`a: b: c`, a cause its error's text
-/// already contains left out).
-pub fn chain_text(e: &(dyn Error + 'static)) -> String {
-    let mut text = e.to_string();
-    let mut cause = e.source();
-    while let Some(c) = cause {
-        let part = c.to_string();
-        if !text.contains(&part) {
-            text = format!("{text}: {part}");
-        }
-        cause = c.source();
-    }
-    text
-}
-
 /// The refusal of an uncertified model (`model::LoadError::Uncertified`) with the Python package's hint:
 /// the keyword that allows it, where `cdsp-replay` names its option.
 pub fn uncertified(e: &model::LoadError) -> PyErr {

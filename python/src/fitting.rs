@@ -11,7 +11,6 @@ use ingest::arrays::{self, ArrayDemo};
 use learn::inputs::{combine, DemosInput};
 use learn::options::{FitOptions, MetricChoice, Misplaced, ModelChoice};
 use learn::{Cancel, FitError, LearnError, Learned};
-use model::file::ModelFile;
 use model::settings::ProgressRecord;
 use model::LoadedModel;
 use numpy::PyUntypedArrayMethods;
@@ -373,17 +372,8 @@ pub fn fit(
     data.demos = resolved.select.take();
     let display = Display::of(progress)?;
     let learned = run(py, &resolved.set, &data, &fit_settings, display)?;
-    let mut learned_model = learned.model;
-    learned_model.provenance.inputs = resolved.inputs;
-    let file = ModelFile {
-        model: learned_model,
-        demos: DemoSet {
-            demos: learned.training.demos,
-            record: resolved.set.record,
-            file_sha256: None,
-        },
-        progress: learned.progress,
-    };
+    let mut file = learned.file(&resolved.set.record);
+    file.model.provenance.inputs = resolved.inputs;
     let loaded = LoadedModel::verified(file, Path::new("(fitted in memory)"), false)
         .map_err(|e| errors::uncertified(&e))?;
     Ok(Model::fitted(loaded, resolved.paths))

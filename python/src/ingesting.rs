@@ -33,7 +33,7 @@ pub fn ingest_recording(
         .map_err(PyValueError::new_err)?;
     let set = py.detach(|| read(&options, &path)).map_err(|e| match e {
         JobError::Pipeline { .. } | JobError::Settings(_) => {
-            PyValueError::new_err(errors::chain_text(&e))
+            PyValueError::new_err(contract::error_text(&e))
         }
         other => errors::file_error(&other),
     })?;

@@ -6,7 +6,6 @@ use crate::errors;
 use crate::files::Rollout;
 use crate::memory;
 use model::field::MAX_DIM;
-use model::file::ModelFile;
 use model::integrate::{integrate, Method, StopRule, Unguarded};
 use model::{GoalField, LoadError, LoadedModel, Towards};
 use numpy::{PyArray1, PyArrayDyn, PyArrayMethods};
@@ -154,16 +153,7 @@ impl Model {
     /// progress, as cdsp-learn writes it (the same bytes for the same demonstrations and settings). Written to
     /// a temporary file and renamed; never over the demos files it was fitted on.
     fn save(&self, py: Python<'_>, path: PathBuf) -> PyResult<()> {
-        let l = &self.shared.loaded;
-        let file = ModelFile {
-            model: l.model.clone(),
-            demos: formats::DemoSet {
-                demos: l.demos.demos.clone(),
-                record: l.demos.record.clone(),
-                file_sha256: None,
-            },
-            progress: l.progress.clone(),
-        };
+        let file = self.shared.loaded.to_file();
         let inputs: Vec<&std::path::Path> =
             self.shared.inputs.iter().map(PathBuf::as_path).collect();
         py.detach(|| file.write(&path, &inputs))
